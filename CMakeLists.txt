@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.18)
+project(m2as VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: LibTorch code is 10-50x slower in Debug.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(M2AS_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(M2AS_BUILD_BENCH "Build the Google Benchmark suite" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(m2asDependencies)   # Torch, Eigen, OpenCV components, fmt, yaml-cpp, CLI11
+
+# One precompiled torch/torch.h shared by every target (reused via REUSE_FROM).
+add_library(m2as_pch OBJECT cmake/pch.cpp)
+target_link_libraries(m2as_pch PUBLIC torch)
+target_precompile_headers(m2as_pch PUBLIC <torch/torch.h>)
+
+function(m2as_library name folder)
+  add_library(${name} ${ARGN})
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/${folder}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_precompile_headers(${name} REUSE_FROM m2as_pch)
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+endfunction()
+
+add_subdirectory(data)
+add_subdirectory(torch_modules)
+add_subdirectory(trainers)
+
+# m2as::m2as: everything a LibTorch user links.
+add_library(m2as INTERFACE)
+target_link_libraries(m2as INTERFACE m2as_data m2as_torch_modules m2as_trainers)
+add_library(m2as::m2as ALIAS m2as)
+
+if(M2AS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(M2AS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- install rules and the exported CMake package ----
+install(TARGETS m2as m2as_data m2as_torch_modules m2as_trainers
+  EXPORT m2asTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS m2as_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(folder data torch_modules trainers)
+  install(DIRECTORY ${folder}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endforeach()
+install(EXPORT m2asTargets NAMESPACE m2as:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/m2asConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/m2asConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/m2asConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/m2asConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/m2asConfigVersion.cmake
+  cmake/m2asDependencies.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package m2as needs that is not installed yet (idempotent: does nothing
+# when all are present). See third_party_notes.md for what each package is for.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config
+  libtorch-dev            # LibTorch 1.13 C++ frontend and TorchScript
+  libopenblas0-openmp     # fast BLAS that follows LibTorch's thread setting (SPEC §10)
+  libeigen3-dev           # geometry (poses, rays)
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libfmt-dev libyaml-cpp-dev libcli11-dev
+  libgloo-dev             # c10d Gloo backend for multi-process training
+  python3-torch           # only to check that Python's torch.load / torch.jit.load read our files
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PACKAGES[@]} Debian packages are installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"
