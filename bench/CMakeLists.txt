@@ -1,0 +1,6 @@
+# m2as_bench: Google Benchmark at the sizes of SPEC §9.
+find_package(benchmark REQUIRED)
+file(GLOB M2AS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+add_executable(m2as_bench ${M2AS_BENCH_SOURCES})
+target_link_libraries(m2as_bench PRIVATE m2as benchmark::benchmark benchmark::benchmark_main)
+target_precompile_headers(m2as_bench REUSE_FROM m2as_pch)

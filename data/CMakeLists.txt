@@ -1,0 +1,6 @@
+# m2as_data: data sets, their generators and the stored form (SPEC §3). The bottom layer.
+m2as_library(m2as_data data
+  src/dataset.cpp
+  src/mog.cpp
+  src/mnist_fashion.cpp)
+target_link_libraries(m2as_data PUBLIC torch fmt::fmt)

@@ -1,0 +1,16 @@
+// The one project error type. Every error a user can act on (bad config, missing or corrupt
+// file, bad data) is an m2as::Error whose message names the file / key / tensor, what was
+// expected and what was found. `m2as` catches it in main, prints it and exits non-zero.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace m2as {
+
+class Error : public std::runtime_error {
+ public:
+  explicit Error(const std::string& what) : std::runtime_error(what) {}
+};
+
+}  // namespace m2as

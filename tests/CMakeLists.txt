@@ -1,0 +1,17 @@
+# One GoogleTest executable from every tests/test_*.cpp, registered test by test with CTest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+file(GLOB M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(m2as_tests ${M2AS_TEST_SOURCES})
+target_link_libraries(m2as_tests PRIVATE m2as GTest::gtest GTest::gtest_main)
+target_precompile_headers(m2as_tests REUSE_FROM m2as_pch)
+target_compile_definitions(m2as_tests PRIVATE
+  M2AS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  M2AS_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  M2AS_CLI="$<TARGET_FILE:m2as_cli>"
+  M2AS_CMAKE_COMMAND="${CMAKE_COMMAND}")
+add_dependencies(m2as_tests m2as_cli)
+gtest_discover_tests(m2as_tests
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 300)

@@ -1,0 +1,27 @@
+// `m2as doctor`: what the process really runs on (SPEC §10): LibTorch version, threads, the BLAS
+// library actually mapped into the process, and a measured float32 GEMM rate.
+#pragma once
+
+#include <string>
+
+namespace m2as::trainers {
+
+struct DoctorReport {
+  std::string torch_version;
+  int threads = 0;
+  /// Real path of the loaded BLAS shared object (from /proc/self/maps), or "" if none is mapped.
+  std::string blas_library;
+  /// "openblas-openmp", "openblas-pthread", "reference", or "unknown".
+  std::string blas_kind;
+  /// Measured float32 GEMM rate (1024x1024x1024) in GFLOP/s.
+  double gemm_gflops = 0.0;
+  /// True when the BLAS is the slow reference one (or not OpenBLAS-OpenMP).
+  bool slow_blas = false;
+};
+
+/// Runs the checks (takes about a second).
+DoctorReport run_doctor();
+/// Human-readable lines, with a WARNING line when `slow_blas`.
+std::string format_doctor(const DoctorReport& report);
+
+}  // namespace m2as::trainers
