@@ -3,4 +3,5 @@ m2as_library(m2as_data data
   src/dataset.cpp
   src/mog.cpp
   src/mnist_fashion.cpp)
-target_link_libraries(m2as_data PUBLIC torch fmt::fmt)
+find_package(ZLIB REQUIRED)
+target_link_libraries(m2as_data PUBLIC torch fmt::fmt PRIVATE ZLIB::ZLIB)

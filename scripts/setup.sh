@@ -11,6 +11,7 @@ PACKAGES=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libfmt-dev libyaml-cpp-dev libcli11-dev
+  zlib1g-dev              # reads the gzipped IDX files of fashion-MNIST
   libgloo-dev             # c10d Gloo backend for multi-process training
   python3-torch           # only to check that Python's torch.load / torch.jit.load read our files
 )
