@@ -1,0 +1,29 @@
+// M²VAE train step of SPEC §9: M = 3 (camera 96, lidar 64, proximity 64), shared trunks
+// 256 → 128, 7 subset heads 64, decoders 128 → 256, D_z = 2, derived weighting, α = β_norm =
+// 0.01, MSE, Adam 1e-3; batch 128 and 1024. Items = samples.
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "m2as/torch_modules/m2vae.h"
+
+static void BM_M2VAETrainStep(benchmark::State& state) {
+  const int64_t batch = state.range(0);
+  torch::manual_seed(0);
+  m2as::M2VAE vae(m2as::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                      .alpha(0.01)
+                      .beta_norm(0.01));
+  torch::optim::Adam opt(vae->parameters(), torch::optim::AdamOptions(1e-3));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
+  std::vector<torch::Tensor> x{at::rand({batch, 96}, gen), at::rand({batch, 64}, gen),
+                               at::rand({batch, 64}, gen)};
+  for (auto _ : state) {
+    auto loss = vae->loss(x, gen);
+    opt.zero_grad();
+    loss.total.backward();
+    opt.step();
+    benchmark::DoNotOptimize(loss.total.data_ptr());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["threads"] = at::get_num_threads();
+}
+BENCHMARK(BM_M2VAETrainStep)->Arg(128)->Arg(1024)->Unit(benchmark::kMillisecond);
