@@ -4,6 +4,8 @@
 
 #include <torch/torch.h>
 
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,10 @@ struct ScatterPanel {
   torch::Tensor points;  // float [N, 2]
   torch::Tensor labels;  // int64 [N]
 };
+
+/// The colour {r, g, b} of class `label` (and of series number `label` in plot_lines): a fixed
+/// palette of 12 distinct colours, cycled.
+std::array<uint8_t, 3> class_colour(int64_t label);
 
 /// Draws the panels in a grid (all panels share the axis range of the union of their points),
 /// with a class colour legend, and writes a PNG. Throws m2as::Error if it cannot be written.

@@ -71,6 +71,7 @@ class Progress {
   int64_t total_;
   std::chrono::steady_clock::time_point start_, last_;
   int64_t start_done_ = -1;
+  std::chrono::steady_clock::time_point first_;  // time of the first update: the ETA baseline
 };
 
 /// `h:mm:ss`.
