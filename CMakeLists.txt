@@ -25,7 +25,7 @@ target_precompile_headers(m2as_pch PUBLIC <torch/torch.h>)
 function(m2as_library name folder)
   add_library(${name} ${ARGN})
   target_include_directories(${name} PUBLIC
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/${folder}/include>
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${folder}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_precompile_headers(${name} REUSE_FROM m2as_pch)
   target_compile_options(${name} PRIVATE -Wall -Wextra)

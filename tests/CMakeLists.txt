@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
-target_link_libraries(m2as_tests PRIVATE m2as GTest::gtest GTest::gtest_main)
+target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv GTest::gtest GTest::gtest_main)
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch)
 target_compile_definitions(m2as_tests PRIVATE
   M2AS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

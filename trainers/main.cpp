@@ -1,3 +1,127 @@
-// The `m2as` command (placeholder while the trainers land).
-#include <cstdio>
-int main() { std::puts("m2as"); return 0; }
+// The `m2as` command: sub-commands for every stage of the pipeline (SPEC §11). The only place
+// that turns exceptions into messages and exit codes.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <optional>
+
+#include "m2as/data/dataset.h"
+#include "m2as/data/mnist_fashion.h"
+#include "m2as/data/mog.h"
+#include "m2as/error.h"
+#include "m2as/trainers/checkpoint.h"
+#include "m2as/trainers/config.h"
+#include "m2as/trainers/doctor.h"
+#include "m2as/trainers/export.h"
+#include "m2as/trainers/pretrain.h"
+
+namespace fs = std::filesystem;
+using namespace m2as;
+using namespace m2as::trainers;
+
+namespace {
+
+// Loads a config file and applies --set / --seed / --threads overrides (in that order).
+Config load_config(const std::string& path, const std::vector<std::string>& sets,
+                   const std::optional<int64_t>& seed, const std::optional<int>& threads) {
+  Config c = Config::load(path);
+  for (const auto& s : sets) c.apply_override(s);
+  if (seed) c.apply_override(fmt::format("seed={}", *seed));
+  if (threads) c.apply_override(fmt::format("threads={}", *threads));
+  return c;
+}
+
+void make_dir(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", dir, ec.message()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"m2as: learning active sensing with a perceived environment (M2VAE + multi-headed DQN)"};
+  app.require_subcommand(1);
+
+  auto* doctor = app.add_subcommand("doctor", "LibTorch version, threads and the BLAS really in use");
+  int doctor_threads = 0;
+  doctor->add_option("--threads", doctor_threads, "threads to measure with (default: LibTorch's)");
+
+  auto* gen = app.add_subcommand("generate-data", "write a data set as DIR/train.pt and DIR/test.pt");
+  std::string gen_dataset = "mog", gen_out, gen_cache = ".cache/mnist-fashion";
+  int64_t gen_samples = 60000, gen_seed = 1;
+  double gen_test_fraction = 0.01;
+  gen->add_option("--dataset", gen_dataset, "mog | mnist-fashion")->check(CLI::IsMember({"mog", "mnist-fashion"}));
+  gen->add_option("--out", gen_out, "output folder")->required();
+  gen->add_option("--samples", gen_samples, "samples (mog)")->check(CLI::PositiveNumber);
+  gen->add_option("--test-fraction", gen_test_fraction, "fraction in test.pt")->check(CLI::Range(1e-4, 0.5));
+  gen->add_option("--seed", gen_seed, "seed");
+  gen->add_option("--cache", gen_cache, "mnist-fashion cache (scripts/get_mnist_fashion.sh)");
+
+  auto* pre = app.add_subcommand("pretrain", "train the M2VAE (SPEC §2) into a run folder");
+  std::string pre_config, pre_out;
+  std::vector<std::string> pre_sets;
+  std::optional<int64_t> pre_seed;
+  std::optional<int> pre_threads;
+  bool pre_resume = false;
+  pre->add_option("--config", pre_config, "YAML config (configs/mog.yaml)")->required()->check(CLI::ExistingFile);
+  pre->add_option("--out", pre_out, "run folder")->required();
+  pre->add_option("--set", pre_sets, "override a config key: --set train.epochs=5");
+  pre->add_option("--seed", pre_seed, "seed (overrides the config's)");
+  pre->add_option("--threads", pre_threads, "LibTorch threads (overrides the config's)");
+  pre->add_flag("--resume", pre_resume, "continue from OUT/checkpoint.pt");
+
+  auto* exp = app.add_subcommand("export", "TorchScript exports");
+  exp->require_subcommand(1);
+  auto* exp_vae = exp->add_subcommand("vae", "export a pretrained M2VAE checkpoint");
+  std::string exp_ckpt, exp_out;
+  exp_vae->add_option("--checkpoint", exp_ckpt, "checkpoint.pt of `m2as pretrain`")->required();
+  exp_vae->add_option("--out", exp_out, "output .pt")->required();
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*doctor) {
+      if (doctor_threads > 0) torch::set_num_threads(doctor_threads);
+      auto report = run_doctor();
+      fmt::print("{}", format_doctor(report));
+      return 0;
+    }
+    if (*gen) {
+      make_dir(gen_out);
+      std::pair<data::Dataset, data::Dataset> splits;
+      if (gen_dataset == "mog")
+        splits = data::make_mog(data::MogOptions().samples(gen_samples).test_fraction(gen_test_fraction).seed(gen_seed));
+      else
+        splits = data::make_mnist_fashion(
+            data::MnistFashionOptions().cache_dir(gen_cache).test_fraction(gen_test_fraction).seed(gen_seed));
+      data::save_dataset(splits.first, (fs::path(gen_out) / "train.pt").string());
+      data::save_dataset(splits.second, (fs::path(gen_out) / "test.pt").string());
+      fmt::print(stderr, "generate-data: {}: {} train / {} test samples in {}\n", gen_dataset,
+                 splits.first.size(), splits.second.size(), gen_out);
+      return 0;
+    }
+    if (*pre) {
+      Config c = load_config(pre_config, pre_sets, pre_seed, pre_threads);
+      run_pretrain(read_pretrain_config(c), pre_out, pre_resume);
+      return 0;
+    }
+    if (*exp_vae) {
+      auto ck = VaeCheckpoint::read(exp_ckpt);
+      export_vae(ck.make_model(), exp_out);
+      fmt::print(stderr, "export: {} (epoch {}) -> {}\n", exp_ckpt, ck.epoch(), exp_out);
+      return 0;
+    }
+  } catch (const Error& e) {
+    fmt::print(stderr, "m2as: {}\n", e.what());
+    return 1;
+  } catch (const c10::Error& e) {
+    fmt::print(stderr, "m2as: LibTorch error: {}\n", e.what_without_backtrace());
+    return 1;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "m2as: {}\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,65 @@
+// YAML configuration files (SPEC §11): typed reads with range checks, `--set key=value`
+// overrides, unknown-key detection and the resolved configuration (defaults filled in) that a
+// run folder keeps. Every error names the file, the key, what was expected and what was found.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace m2as::trainers {
+
+class Config {
+ public:
+  /// Reads a YAML file; m2as::Error for a missing or unparsable file or a non-map top level.
+  static Config load(const std::string& path);
+  /// Parses YAML text; `source` names it in messages.
+  static Config parse(const std::string& yaml, const std::string& source);
+
+  /// `key.path=value` (value parsed as YAML). Applied before reading.
+  void apply_override(const std::string& assignment);
+
+  bool has(const std::string& key) const;
+  int64_t get_int(const std::string& key, int64_t fallback,
+                  int64_t min = std::numeric_limits<int64_t>::min(),
+                  int64_t max = std::numeric_limits<int64_t>::max());
+  double get_double(const std::string& key, double fallback,
+                    double min = -std::numeric_limits<double>::infinity(),
+                    double max = std::numeric_limits<double>::infinity());
+  bool get_bool(const std::string& key, bool fallback);
+  std::string get_string(const std::string& key, const std::string& fallback);
+  /// A string from a fixed set of choices.
+  std::string get_choice(const std::string& key, const std::string& fallback,
+                         const std::vector<std::string>& choices);
+  /// A list of integers, each in [min, max].
+  std::vector<int64_t> get_int_list(const std::string& key, const std::vector<int64_t>& fallback,
+                                    int64_t min = 1,
+                                    int64_t max = std::numeric_limits<int64_t>::max());
+  /// Keys of a map (e.g. per-modality settings); the map itself counts as read.
+  std::vector<std::string> map_keys(const std::string& key);
+
+  /// Throws m2as::Error naming the first key that no get_* call read (a typo, or a key of
+  /// another command's config).
+  void check_no_unknown_keys() const;
+  /// The configuration as read, defaults included (written to the run folder as config.yaml).
+  std::string resolved_yaml() const;
+  const std::string& source() const { return source_; }
+
+ private:
+  Config(YAML::Node root, std::string source) : root_(root), source_(std::move(source)) {}
+  YAML::Node lookup(const std::string& key) const;
+  void record(const std::string& key, const YAML::Node& value);
+  [[noreturn]] void fail(const std::string& key, const std::string& expected,
+                         const YAML::Node& got) const;
+
+  YAML::Node root_;
+  YAML::Node resolved_ = YAML::Node(YAML::NodeType::Map);
+  std::string source_;
+  std::set<std::string> used_;
+};
+
+}  // namespace m2as::trainers

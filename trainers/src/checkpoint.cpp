@@ -1,0 +1,166 @@
+// M²VAE checkpoints: the stored form and its validation.
+#include "m2as/trainers/checkpoint.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "m2as/error.h"
+
+namespace m2as::trainers {
+namespace {
+
+const char* fusion_name(Fusion f) {
+  switch (f) {
+    case Fusion::kSubsetEncoders: return "m2vae";
+    case Fusion::kPoE: return "poe";
+    case Fusion::kMoPoE: return "mopoe";
+  }
+  return "?";
+}
+
+}  // namespace
+
+std::string vae_options_to_yaml(const M2VAEOptions& o) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "modalities" << YAML::Value << YAML::BeginSeq;
+  for (const auto& m : o.modalities())
+    out << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name
+        << YAML::Key << "size" << YAML::Value << m.size << YAML::Key << "likelihood" << YAML::Value
+        << (m.likelihood == Likelihood::kBernoulli ? "bernoulli" : "gaussian") << YAML::EndMap;
+  out << YAML::EndSeq;
+  out << YAML::Key << "latent_dim" << YAML::Value << o.latent_dim();
+  out << YAML::Key << "trunk_hidden" << YAML::Value << YAML::Flow << o.trunk_hidden();
+  out << YAML::Key << "fusion_hidden" << YAML::Value << YAML::Flow << o.fusion_hidden();
+  out << YAML::Key << "decoder_hidden" << YAML::Value << YAML::Flow << o.decoder_hidden();
+  out << YAML::Key << "fusion" << YAML::Value << fusion_name(o.fusion());
+  out << YAML::Key << "weighting" << YAML::Value
+      << (o.weighting() == Weighting::kDerived ? "derived" : "uniform");
+  out << YAML::Key << "alpha" << YAML::Value << o.alpha();
+  out << YAML::Key << "beta_norm" << YAML::Value << o.beta_norm();
+  out << YAML::Key << "reencode_weight" << YAML::Value << o.reencode_weight();
+  out << YAML::EndMap;
+  return out.c_str();
+}
+
+M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where) {
+  try {
+    YAML::Node n = YAML::Load(yaml);
+    std::vector<Modality> mods;
+    for (const auto& m : n["modalities"]) {
+      const auto lik = m["likelihood"].as<std::string>();
+      if (lik != "bernoulli" && lik != "gaussian")
+        throw Error(fmt::format("{}: model options: unknown likelihood '{}'", where, lik));
+      mods.push_back({m["name"].as<std::string>(), m["size"].as<int64_t>(),
+                      lik == "bernoulli" ? Likelihood::kBernoulli : Likelihood::kGaussian});
+    }
+    if (mods.empty()) throw Error(fmt::format("{}: model options hold no modalities", where));
+    const auto fusion = n["fusion"].as<std::string>();
+    Fusion f = fusion == "m2vae" ? Fusion::kSubsetEncoders
+               : fusion == "poe" ? Fusion::kPoE
+               : fusion == "mopoe" ? Fusion::kMoPoE
+                                   : throw Error(fmt::format("{}: unknown fusion '{}'", where, fusion));
+    return M2VAEOptions(mods)
+        .latent_dim(n["latent_dim"].as<int64_t>())
+        .trunk_hidden(n["trunk_hidden"].as<std::vector<int64_t>>())
+        .fusion_hidden(n["fusion_hidden"].as<std::vector<int64_t>>())
+        .decoder_hidden(n["decoder_hidden"].as<std::vector<int64_t>>())
+        .fusion(f)
+        .weighting(n["weighting"].as<std::string>() == "uniform" ? Weighting::kUniform : Weighting::kDerived)
+        .alpha(n["alpha"].as<double>())
+        .beta_norm(n["beta_norm"].as<double>())
+        .reencode_weight(n["reencode_weight"].as<double>());
+  } catch (const YAML::Exception& e) {
+    throw Error(fmt::format("{}: model options are incomplete or malformed: {}", where, e.what()));
+  }
+}
+
+void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Optimizer& optimizer,
+                         const at::Generator& generator, int64_t epoch,
+                         const std::string& config_yaml) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format", c10::IValue(std::string("m2as-vae-checkpoint-1")));
+  archive.write("options", c10::IValue(vae_options_to_yaml(model->options())));
+  archive.write("config", c10::IValue(config_yaml));
+  archive.write("epoch", c10::IValue(epoch));
+  torch::serialize::OutputArchive model_archive, optimizer_archive;
+  model->save(model_archive);
+  optimizer.save(optimizer_archive);
+  archive.write("model", model_archive);
+  archive.write("optimizer", optimizer_archive);
+  archive.write("rng", generator.get_state());
+  const std::string tmp = path + ".tmp";
+  try {
+    archive.save_to(tmp);
+  } catch (const c10::Error& e) {
+    std::remove(tmp.c_str());
+    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, e.what_without_backtrace()));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+}
+
+VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
+  VaeCheckpoint ck;
+  ck.path_ = path;
+  ck.archive_ = std::make_shared<torch::serialize::InputArchive>();
+  try {
+    ck.archive_->load_from(path);
+    c10::IValue format, options, config, epoch;
+    ck.archive_->read("format", format);
+    if (!format.isString() || format.toStringRef() != "m2as-vae-checkpoint-1")
+      throw Error(fmt::format("{}: not an m2as M²VAE checkpoint (format tag missing or different)", path));
+    ck.archive_->read("options", options);
+    ck.archive_->read("config", config);
+    ck.archive_->read("epoch", epoch);
+    ck.options_ = std::make_shared<M2VAEOptions>(vae_options_from_yaml(options.toStringRef(), path));
+    ck.config_yaml_ = config.toStringRef();
+    ck.epoch_ = epoch.toInt();
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path,
+                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  }
+  return ck;
+}
+
+M2VAE VaeCheckpoint::make_model() const {
+  M2VAE model(*options_);
+  try {
+    torch::serialize::InputArchive model_archive;
+    archive_->read("model", model_archive);
+    model->load(model_archive);
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: model weights do not fit the stored options ({})", path_,
+                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  }
+  return model;
+}
+
+void VaeCheckpoint::restore_optimizer(torch::optim::Optimizer& optimizer) const {
+  try {
+    torch::serialize::InputArchive optimizer_archive;
+    archive_->read("optimizer", optimizer_archive);
+    optimizer.load(optimizer_archive);
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: optimizer state is missing or does not fit ({})", path_,
+                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  }
+}
+
+void VaeCheckpoint::restore_generator(at::Generator& generator) const {
+  torch::Tensor state;
+  try {
+    archive_->read("rng", state);
+    generator.set_state(state);
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: RNG state is missing or malformed ({})", path_,
+                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  }
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,250 @@
+// Config: typed YAML reads with key tracking (SPEC §11).
+#include "m2as/trainers/config.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include "m2as/error.h"
+
+namespace m2as::trainers {
+namespace {
+
+std::vector<std::string> split_key(const std::string& key) {
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  std::string p;
+  while (std::getline(ss, p, '.')) parts.push_back(p);
+  return parts;
+}
+
+std::string describe(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  return "a map";
+}
+
+}  // namespace
+
+Config Config::load(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("{}: cannot open the configuration file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse(ss.str(), path);
+}
+
+Config Config::parse(const std::string& yaml, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw Error(fmt::format("{}: not valid YAML: {}", source, e.what()));
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) throw Error(fmt::format("{}: expected a map of settings at the top level", source));
+  return Config(root, source);
+}
+
+void Config::apply_override(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw Error(fmt::format("--set '{}': expected key=value", assignment));
+  const std::string key = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw Error(fmt::format("--set '{}': value is not valid YAML: {}", assignment, e.what()));
+  }
+  auto parts = split_key(key);
+  // Walk down with fresh handles (yaml-cpp nodes alias; reassigning would rebind).
+  std::function<void(YAML::Node, size_t)> set = [&](YAML::Node node, size_t i) {
+    if (i + 1 == parts.size()) {
+      node[parts[i]] = value;
+      return;
+    }
+    if (!node[parts[i]] || !node[parts[i]].IsMap()) node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    set(node[parts[i]], i + 1);
+  };
+  set(root_, 0);
+}
+
+YAML::Node Config::lookup(const std::string& key) const {
+  YAML::Node node = YAML::Clone(root_);
+  for (const auto& p : split_key(key)) {
+    if (!node.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    YAML::Node child = node[p];
+    if (!child.IsDefined()) return YAML::Node(YAML::NodeType::Undefined);
+    node = child;
+  }
+  return node;
+}
+
+bool Config::has(const std::string& key) const {
+  auto n = lookup(key);
+  return n.IsDefined() && !n.IsNull();
+}
+
+void Config::record(const std::string& key, const YAML::Node& value) {
+  used_.insert(key);
+  auto parts = split_key(key);
+  std::function<void(YAML::Node, size_t)> set = [&](YAML::Node node, size_t i) {
+    if (i + 1 == parts.size()) {
+      node[parts[i]] = value;
+      return;
+    }
+    if (!node[parts[i]]) node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    set(node[parts[i]], i + 1);
+  };
+  set(resolved_, 0);
+}
+
+void Config::fail(const std::string& key, const std::string& expected, const YAML::Node& got) const {
+  throw Error(fmt::format("{}: key '{}': expected {}, got {}", source_, key, expected, describe(got)));
+}
+
+int64_t Config::get_int(const std::string& key, int64_t fallback, int64_t min, int64_t max) {
+  auto n = lookup(key);
+  int64_t v = fallback;
+  const std::string expected =
+      min == 0 && max == std::numeric_limits<int64_t>::max() ? "a non-negative integer"
+      : min == 1 && max == std::numeric_limits<int64_t>::max()
+          ? "a positive integer"
+          : fmt::format("an integer in [{}, {}]", min, max);
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, expected, n);
+    try {
+      v = n.as<int64_t>();
+    } catch (const YAML::Exception&) {
+      fail(key, expected, n);
+    }
+  }
+  if (v < min || v > max) fail(key, expected, YAML::Node(std::to_string(v)));
+  record(key, YAML::Node(v));
+  return v;
+}
+
+double Config::get_double(const std::string& key, double fallback, double min, double max) {
+  auto n = lookup(key);
+  double v = fallback;
+  std::string expected = "a number";
+  if (std::isfinite(min) && std::isfinite(max)) expected = fmt::format("a number in [{}, {}]", min, max);
+  else if (std::isfinite(min)) expected = fmt::format("a number >= {}", min);
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, expected, n);
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, expected, n);
+    }
+  }
+  if (!(v >= min && v <= max)) fail(key, expected, YAML::Node(fmt::format("{}", v)));
+  record(key, YAML::Node(v));
+  return v;
+}
+
+bool Config::get_bool(const std::string& key, bool fallback) {
+  auto n = lookup(key);
+  bool v = fallback;
+  if (n.IsDefined() && !n.IsNull()) {
+    try {
+      v = n.as<bool>();
+    } catch (const YAML::Exception&) {
+      fail(key, "true or false", n);
+    }
+  }
+  record(key, YAML::Node(v));
+  return v;
+}
+
+std::string Config::get_string(const std::string& key, const std::string& fallback) {
+  auto n = lookup(key);
+  std::string v = fallback;
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, "a string", n);
+    v = n.Scalar();
+  }
+  record(key, YAML::Node(v));
+  return v;
+}
+
+std::string Config::get_choice(const std::string& key, const std::string& fallback,
+                               const std::vector<std::string>& choices) {
+  auto n = lookup(key);
+  std::string v = fallback;
+  std::string expected = "one of";
+  for (size_t i = 0; i < choices.size(); ++i) expected += (i ? ", " : " ") + choices[i];
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, expected, n);
+    v = n.Scalar();
+  }
+  if (std::find(choices.begin(), choices.end(), v) == choices.end()) fail(key, expected, YAML::Node(v));
+  record(key, YAML::Node(v));
+  return v;
+}
+
+std::vector<int64_t> Config::get_int_list(const std::string& key, const std::vector<int64_t>& fallback,
+                                          int64_t min, int64_t max) {
+  auto n = lookup(key);
+  std::vector<int64_t> v = fallback;
+  const std::string expected = fmt::format("a list of integers in [{}, {}]", min, max);
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsSequence()) fail(key, expected, n);
+    v.clear();
+    for (const auto& item : n) {
+      try {
+        v.push_back(item.as<int64_t>());
+      } catch (const YAML::Exception&) {
+        fail(key, expected, item);
+      }
+    }
+  }
+  for (int64_t x : v)
+    if (x < min || x > max) fail(key, expected, YAML::Node(std::to_string(x)));
+  YAML::Node list(YAML::NodeType::Sequence);
+  for (int64_t x : v) list.push_back(x);
+  list.SetStyle(YAML::EmitterStyle::Flow);
+  record(key, list);
+  return v;
+}
+
+std::vector<std::string> Config::map_keys(const std::string& key) {
+  auto n = lookup(key);
+  std::vector<std::string> keys;
+  if (!n.IsDefined() || n.IsNull()) return keys;
+  if (!n.IsMap()) fail(key, "a map", n);
+  for (const auto& kv : n) keys.push_back(kv.first.as<std::string>());
+  used_.insert(key + ".*");  // children are read individually; the map itself is known
+  return keys;
+}
+
+void Config::check_no_unknown_keys() const {
+  std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& node,
+                                                                         const std::string& prefix) {
+    for (const auto& kv : node) {
+      const std::string key = (prefix.empty() ? "" : prefix + ".") + kv.first.as<std::string>();
+      if (used_.count(key)) continue;
+      if (kv.second.IsMap()) {
+        walk(kv.second, key);
+        continue;
+      }
+      throw Error(fmt::format("{}: unknown key '{}' (a typo? see the configs/ folder for the keys "
+                              "each command reads)",
+                              source_, key));
+    }
+  };
+  walk(root_, "");
+}
+
+std::string Config::resolved_yaml() const {
+  YAML::Emitter out;
+  out << resolved_;
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,282 @@
+// `m2as pretrain`: the M²VAE training loop (SPEC §2), its config and its run folder.
+#include "m2as/trainers/pretrain.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "m2as/data/mnist_fashion.h"
+#include "m2as/data/mog.h"
+#include "m2as/error.h"
+#include "m2as/trainers/checkpoint.h"
+#include "m2as/trainers/evaluation.h"
+#include "m2as/trainers/plot.h"
+#include "m2as/trainers/report.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+
+PretrainConfig read_pretrain_config(Config& c) {
+  PretrainConfig p;
+  p.seed = static_cast<uint64_t>(c.get_int("seed", 1, 0));
+  p.threads = static_cast<int>(c.get_int("threads", 2, 1, 256));
+  p.data.dataset = c.get_choice("data.dataset", "mog", {"mog", "mnist-fashion", "env"});
+  p.data.dir = c.get_string("data.dir", "");
+  p.data.samples = c.get_int("data.samples", 60000, 10);
+  p.data.test_fraction = c.get_double("data.test_fraction", 0.01, 1e-4, 0.5);
+  p.data.seed = static_cast<uint64_t>(c.get_int("data.seed", static_cast<int64_t>(p.seed), 0));
+  p.data.cache_dir = c.get_string("data.cache_dir", ".cache/mnist-fashion");
+  p.data.fashion_dir = c.get_string("data.fashion_dir", "/usr/share/datasets/fashion-mnist");
+  for (const auto& name : c.map_keys("model.likelihood"))
+    p.likelihood[name] = c.get_choice("model.likelihood." + name, "gaussian", {"gaussian", "bernoulli"});
+  p.latent_dim = c.get_int("model.latent_dim", 2, 1, 1024);
+  p.trunk_hidden = c.get_int_list("model.trunk_hidden", {256, 128}, 1, 65536);
+  if (p.trunk_hidden.empty()) throw Error(fmt::format("{}: key 'model.trunk_hidden': expected at least one layer, got an empty list", c.source()));
+  p.fusion_hidden = c.get_int_list("model.fusion_hidden", {64}, 1, 65536);
+  p.decoder_hidden = c.get_int_list("model.decoder_hidden", {128, 256}, 1, 65536);
+  p.fusion = c.get_choice("model.fusion", "m2vae", {"m2vae", "poe", "mopoe"});
+  p.weighting = c.get_choice("model.weighting", "derived", {"derived", "uniform"});
+  p.alpha = c.get_double("model.alpha", 0.01, 0.0);
+  p.beta_norm = c.get_double("model.beta_norm", 0.01, 0.0);
+  p.reencode_weight = c.get_double("model.reencode_weight", 0.0, 0.0);
+  p.epochs = c.get_int("train.epochs", 20, 1);
+  p.batch_size = c.get_int("train.batch_size", 128, 1);
+  p.lr = c.get_double("train.lr", 1e-3, 1e-12, 10.0);
+  p.max_seconds = c.get_double("train.max_seconds", 0.0, 0.0);
+  p.checkpoint_every = c.get_int("train.checkpoint_every", 1, 1);
+  p.elbo_samples = c.get_int("eval.elbo_samples", 4, 1, 1000);
+  c.check_no_unknown_keys();
+  p.resolved_yaml = c.resolved_yaml();
+  return p;
+}
+
+std::pair<data::Dataset, data::Dataset> load_pretrain_data(const DataConfig& d) {
+  if (!d.dir.empty()) {
+    auto train = data::load_dataset((fs::path(d.dir) / "train.pt").string());
+    data::DatasetSchema schema;
+    for (const auto& m : train.modalities) schema.modalities.emplace_back(m, train.dim(m));
+    auto test = data::load_dataset((fs::path(d.dir) / "test.pt").string(), schema);
+    return {std::move(train), std::move(test)};
+  }
+  if (d.dataset == "mog")
+    return data::make_mog(data::MogOptions().samples(d.samples).test_fraction(d.test_fraction).seed(d.seed));
+  if (d.dataset == "mnist-fashion")
+    return data::make_mnist_fashion(data::MnistFashionOptions()
+                                        .cache_dir(d.cache_dir)
+                                        .fashion_dir(d.fashion_dir)
+                                        .test_fraction(d.test_fraction)
+                                        .seed(d.seed));
+  throw Error(fmt::format("data set '{}' is read from a folder: set data.dir (made by `m2as "
+                          "generate-data --config configs/env.yaml --out DIR`)",
+                          d.dataset));
+}
+
+M2VAEOptions make_vae_options(const PretrainConfig& c, const data::Dataset& ds) {
+  std::vector<Modality> mods;
+  for (const auto& name : ds.modalities) {
+    auto it = c.likelihood.find(name);
+    mods.push_back({name, ds.dim(name),
+                    it != c.likelihood.end() && it->second == "bernoulli" ? Likelihood::kBernoulli
+                                                                          : Likelihood::kGaussian});
+  }
+  for (const auto& [name, _] : c.likelihood)
+    if (std::find(ds.modalities.begin(), ds.modalities.end(), name) == ds.modalities.end())
+      throw Error(fmt::format("key 'model.likelihood.{}': the data set has no modality '{}'", name, name));
+  return M2VAEOptions(mods)
+      .latent_dim(c.latent_dim)
+      .trunk_hidden(c.trunk_hidden)
+      .fusion_hidden(c.fusion_hidden)
+      .decoder_hidden(c.decoder_hidden)
+      .fusion(c.fusion == "poe" ? Fusion::kPoE : c.fusion == "mopoe" ? Fusion::kMoPoE : Fusion::kSubsetEncoders)
+      .weighting(c.weighting == "uniform" ? Weighting::kUniform : Weighting::kDerived)
+      .alpha(c.alpha)
+      .beta_norm(c.beta_norm)
+      .reencode_weight(c.reencode_weight);
+}
+
+namespace {
+
+std::vector<torch::Tensor> rows(const std::vector<torch::Tensor>& x, const torch::Tensor& index) {
+  std::vector<torch::Tensor> out;
+  for (const auto& t : x) out.push_back(t.index_select(0, index));
+  return out;
+}
+
+// Mean of every loss term over a whole split (no gradient), in chunks.
+std::map<std::string, double> split_loss(M2VAE& model, const std::vector<torch::Tensor>& x, uint64_t seed) {
+  torch::NoGradGuard no_grad;
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
+  const int64_t N = x[0].size(0), chunk = 4096;
+  std::map<std::string, double> sums;
+  for (int64_t b = 0; b < N; b += chunk) {
+    const int64_t e = std::min(N, b + chunk);
+    std::vector<torch::Tensor> xb;
+    for (const auto& t : x) xb.push_back(t.slice(0, b, e));
+    auto loss = model->loss(xb, gen);
+    sums["total"] += loss.total.item<double>() * (e - b);
+    for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (e - b);
+  }
+  for (auto& [k, v] : sums) v /= static_cast<double>(N);
+  return sums;
+}
+
+// Keeps the header and the rows with epoch <= last_epoch (what the checkpoint has seen).
+void truncate_metrics(const std::string& path, int64_t last_epoch) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::string line, text;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (header || (!line.empty() && std::stoll(line.substr(0, line.find(','))) <= last_epoch))
+      text += line + "\n";
+    header = false;
+  }
+  write_file_atomic(path, text);
+}
+
+Json to_json(const std::map<std::string, double>& m) {
+  Json j{Json::Object{}};
+  for (const auto& [k, v] : m) j[k] = v;
+  return j;
+}
+
+}  // namespace
+
+void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool resume) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+  torch::set_num_threads(cfg.threads);
+  const auto t0 = std::chrono::steady_clock::now();
+
+  auto [train, test] = load_pretrain_data(cfg.data);
+  const auto options = make_vae_options(cfg, train);
+  const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
+  const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
+
+  torch::manual_seed(cfg.seed);
+  M2VAE model(options);
+  auto optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.lr));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(cfg.seed);
+  int64_t start_epoch = 0;
+  if (resume) {
+    auto ck = VaeCheckpoint::read(ckpt_path);
+    if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
+      throw Error(fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
+                              "config asks for\n{}",
+                              ckpt_path, vae_options_to_yaml(ck.options()), vae_options_to_yaml(options)));
+    model = ck.make_model();
+    optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.lr));
+    ck.restore_optimizer(*optimizer);
+    ck.restore_generator(gen);
+    start_epoch = ck.epoch();
+    fmt::print(stderr, "pretrain: resuming {} at epoch {}\n", ckpt_path, start_epoch);
+  }
+  write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+
+  const auto x_train = model_inputs(model, train), x_test = model_inputs(model, test);
+  // Column names from one evaluation of the loss (same terms in every epoch).
+  std::vector<std::string> terms{"total"};
+  for (const auto& [k, _] : split_loss(model, rows(x_test, torch::arange(std::min<int64_t>(2, test.size()))), 0))
+    if (k != "total") terms.push_back(k);
+  std::vector<std::string> columns{"epoch", "seconds", "samples_per_second"};
+  for (const auto& split : {"train", "test"})
+    for (const auto& t : terms) columns.push_back(std::string(split) + "/" + t);
+  if (resume) truncate_metrics(metrics_path, start_epoch);
+  CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
+
+  fmt::print(stderr, "pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads\n",
+             cfg.fusion, cfg.data.dataset, train.size(), test.size(), fmt::join(model->subset_names(), " "),
+             cfg.threads);
+  Progress progress("pretrain", cfg.epochs, "epoch");
+  const int64_t N = train.size();
+  int64_t epoch = start_epoch;
+  std::vector<Series> curves{{"train/total", {}, {}}, {"test/total", {}, {}}};
+  while (epoch < cfg.epochs) {
+    model->train();
+    const auto epoch_start = std::chrono::steady_clock::now();
+    auto perm = torch::randperm(N, gen);
+    std::map<std::string, double> sums;
+    for (int64_t b = 0; b < N; b += cfg.batch_size) {
+      const int64_t e = std::min(N, b + cfg.batch_size);
+      auto loss = model->loss(rows(x_train, perm.slice(0, b, e)), gen);
+      const double total = loss.total.item<double>();
+      if (!std::isfinite(total)) {
+        std::string bad;
+        for (const auto& [k, v] : loss.terms)
+          if (!std::isfinite(v.item<double>())) bad += " " + k;
+        throw Error(fmt::format("pretrain: the loss is {} at epoch {}, batch {} (non-finite terms:{}); "
+                                "stopped, the last good checkpoint {} is kept (lower train.lr?)",
+                                total, epoch + 1, b / cfg.batch_size, bad.empty() ? " total" : bad,
+                                fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
+      }
+      optimizer->zero_grad();
+      loss.total.backward();
+      optimizer->step();
+      sums["total"] += total * (e - b);
+      for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (e - b);
+    }
+    ++epoch;
+    const double epoch_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
+    model->eval();
+    const auto test_loss = split_loss(model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(epoch));
+    std::map<std::string, double> row{{"epoch", static_cast<double>(epoch)},
+                                      {"seconds", epoch_seconds},
+                                      {"samples_per_second", N / epoch_seconds}};
+    for (const auto& t : terms) {
+      row["train/" + t] = sums[t] / static_cast<double>(N);
+      row["test/" + t] = test_loss.at(t);
+    }
+    csv.write_row(row);
+    curves[0].x.push_back(epoch), curves[0].y.push_back(row["train/total"]);
+    curves[1].x.push_back(epoch), curves[1].y.push_back(row["test/total"]);
+    if (epoch % cfg.checkpoint_every == 0 || epoch == cfg.epochs)
+      save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
+    progress.update(epoch, N, {{"loss", row["train/total"]}, {"test", row["test/total"]}});
+    if (cfg.max_seconds > 0 && progress.elapsed_seconds() > cfg.max_seconds && epoch < cfg.epochs) {
+      fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.max_seconds, epoch);
+      save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
+      break;
+    }
+  }
+
+  auto ev = evaluate_vae(model, train, test, cfg.elbo_samples, cfg.seed + 7);
+  std::vector<ScatterPanel> panels;
+  for (const auto& name : model->subset_names())
+    panels.push_back({"q(z|" + name + ")" + (cfg.latent_dim > 2 ? " dims 0,1" : ""),
+                      ev.test_means[name].slice(1, 0, std::min<int64_t>(2, cfg.latent_dim)), test.labels});
+  if (cfg.latent_dim >= 2) plot_scatter_panels(panels, (fs::path(out_dir) / "latent.png").string());
+  plot_lines(curves, "M2VAE loss (" + cfg.fusion + ", " + cfg.weighting + ")", "epoch",
+             (fs::path(out_dir) / "loss.png").string());
+
+  Json summary{Json::Object{}};
+  summary["test_elbo"] = to_json(ev.test_elbo);
+  summary["coherence_accuracy"] = to_json(ev.coherence);
+  Json cross{Json::Object{}};
+  for (const auto& [s, m] : ev.cross_reconstruction_mse) cross[s] = to_json(m);
+  summary["cross_reconstruction_mse"] = cross;
+  summary["epochs"] = epoch;
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary["seconds"] = seconds;
+  summary["dataset"] = cfg.data.dataset;
+  summary["fusion"] = cfg.fusion;
+  summary["weighting"] = cfg.weighting;
+  summary["threads"] = cfg.threads;
+  summary["seed"] = static_cast<int64_t>(cfg.seed);
+  summary["train_samples"] = train.size();
+  summary["test_samples"] = test.size();
+  write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump() + "\n");
+
+  std::string table = "subset            test ELBO   coherence\n";
+  for (const auto& name : model->subset_names())
+    table += fmt::format("{:<16} {:>10.4f}   {:>9.4f}\n", name, ev.test_elbo[name], ev.coherence[name]);
+  fmt::print(stderr, "pretrain: done in {} ({} epochs); {}\n{}", format_duration(seconds), epoch,
+             out_dir, table);
+}
+
+}  // namespace m2as::trainers
