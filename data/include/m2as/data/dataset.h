@@ -34,17 +34,28 @@ struct DatasetSchema {
   std::vector<std::pair<std::string, int64_t>> modalities;
 };
 
-/// Writes `ds` to `path` (temporary file + rename, so a good file is never half overwritten).
+/// Writes `ds` to `path` (validated first; written to `path + ".tmp"`, then renamed over `path`,
+/// so a good file is never half overwritten). The folder must exist; an empty `ds` (0 rows) is
+/// refused, since load_dataset refuses it too.
 void save_dataset(const Dataset& ds, const std::string& path);
 
 /// Reads and validates a stored split. Throws m2as::Error naming `path` and the problem for an
 /// unreadable file, a value that is not a dict of tensors, missing keys, wrong dtype or shape,
-/// NaN / Inf, negative labels, or a mismatch with `schema`. Modality order: the schema's when
-/// given, else sorted by name (pickled dicts keep insertion order, which we also honour).
+/// NaN / Inf, negative labels, zero rows, or a mismatch with `schema` (a schema modality
+/// missing, an extra modality in the file, a different size). Modality order: the schema's when
+/// given, else the file's (pickled dicts keep insertion order; save_dataset writes the
+/// modalities in `ds.modalities` order, then `label`).
 Dataset load_dataset(const std::string& path, const DatasetSchema& schema = {});
 
 /// Splits `ds` into (train, test) with `test_fraction` of the rows in test, after a seeded
-/// shuffle.
+/// shuffle: test = the first round(N · test_fraction) rows (at least 1 when test_fraction > 0)
+/// of torch::randperm(N) drawn from a CPU generator seeded with `seed`, train = the rest, both
+/// in that shuffled order. The same (ds, test_fraction, seed) gives the same split.
 std::pair<Dataset, Dataset> split_dataset(const Dataset& ds, double test_fraction, uint64_t seed);
+
+/// "float32", "int64", ... : the Python name of a dtype, for error messages.
+std::string dtype_name(c10::ScalarType type);
+/// "float32 [10, 3]" (or "an undefined tensor"): a tensor's dtype and shape, for error messages.
+std::string describe_tensor(const torch::Tensor& t);
 
 }  // namespace m2as::data
