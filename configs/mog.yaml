@@ -1,7 +1,7 @@
 # Pretraining the M²VAE on the bimodal mixture of Gaussians of the FUSION paper (SPEC §2, §3).
 # `m2as pretrain --config configs/mog.yaml --out runs/mog`
 seed: 1
-threads: 2
+threads: 1             # small MLPs: one thread is fastest here (2 logical CPUs = 1 core)
 data:
   dataset: mog          # generated in code, no download
   samples: 60000

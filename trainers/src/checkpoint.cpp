@@ -124,6 +124,10 @@ VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
   } catch (const c10::Error& e) {
     throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path,
                             std::string(e.what_without_backtrace()).substr(0, 200)));
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {  // e.g. a TorchScript module without our fields
+    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path, std::string(e.what()).substr(0, 200)));
   }
   return ck;
 }

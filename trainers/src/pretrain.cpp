@@ -209,7 +209,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
         std::string bad;
         for (const auto& [k, v] : loss.terms)
           if (!std::isfinite(v.item<double>())) bad += " " + k;
-        throw Error(fmt::format("pretrain: the loss is {} at epoch {}, batch {} (non-finite terms:{}); "
+        throw Error(fmt::format("pretrain: the loss is not finite ({}) at epoch {}, batch {} (non-finite terms:{}); "
                                 "stopped, the last good checkpoint {} is kept (lower train.lr?)",
                                 total, epoch + 1, b / cfg.batch_size, bad.empty() ? " total" : bad,
                                 fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
