@@ -27,6 +27,7 @@ function(m2as_library name folder)
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${folder}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(${name} PUBLIC cxx_std_17)  # exported: consumers need C++17 too
   target_precompile_headers(${name} REUSE_FROM m2as_pch)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
 endfunction()
