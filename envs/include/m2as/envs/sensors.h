@@ -1,0 +1,123 @@
+// The three sensor models of SPEC §1 / §4, by 2D ray casting from an observation pose. Each
+// reading is a flat float vector with every value in [0, 1]; default sizes are SPEC §1's D_m:
+// camera 32 px × RGB = 96, lidar 64, proximity 64.
+//
+// Attribute isolation (the identifiability table of SPEC §4 needs it):
+// - lidar reads only geometry (ranges): an object's colour and material have exactly no effect;
+// - proximity reads the reflectivity of the surface each beam hits, unshaded (no dependence on
+//   the hit angle or range): colour has no effect, shape only through which beams hit the
+//   object (its silhouette, unavoidable);
+// - camera reads the colour of the surface each pixel's ray hits, shaded by default flat per
+//   surface (CameraShading::surface_distance: one brightness per object from the distance of
+//   its centre, so the shading does not trace the surface's profile): material has no effect,
+//   shape only through the silhouette. CameraShading::lambert (shade by the angle between ray
+//   and normal) is offered for realism but reveals shape to the camera.
+// Noise: one Gaussian draw per output value whatever is hit, so two scenes that differ in one
+// attribute, read with equal Rng states, differ only where the attribute shows.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <vector>
+
+#include "m2as/envs/geometry.h"
+#include "m2as/envs/modality.h"
+#include "m2as/envs/options.h"
+#include "m2as/envs/ray_cast.h"
+#include "m2as/envs/rng.h"
+
+namespace m2as::envs {
+
+enum class CameraShading {
+  /// Every surface its plain colour.
+  flat,
+  /// Objects shaded by exp(−attenuation · distance to the object's centre), one value per
+  /// object; walls by exp(−attenuation · hit distance). The default.
+  surface_distance,
+  /// exp(−attenuation · hit distance) · (ambient + (1 − ambient) · cos(angle of incidence)).
+  lambert,
+};
+
+/// A 1D pinhole camera: `width` pixels over the horizontal field of view, RGB each.
+/// Output layout: pixel-major [p0.r, p0.g, p0.b, p1.r, ...], pixel 0 the leftmost (looking
+/// +fov/2 from the heading), as an image is drawn.
+struct CameraOptions {
+  /// Number of pixels W (output size 3·W).
+  M2AS_ARG(int, width) = 32;
+  /// Horizontal field of view, radians.
+  M2AS_ARG(double, fov) = kPi / 3.0;
+  /// Surfaces further than this (metres) are not seen: the pixel shows the background.
+  M2AS_ARG(double, max_range) = 5.0;
+  M2AS_ARG(CameraShading, shading) = CameraShading::surface_distance;
+  /// Per metre, for the distance shading.
+  M2AS_ARG(double, attenuation) = 0.15;
+  /// Ambient share of the Lambertian shading.
+  M2AS_ARG(double, ambient) = 0.3;
+  M2AS_ARG(Eigen::Vector3d, wall_colour) = Eigen::Vector3d(0.5, 0.5, 0.5);
+  /// Colour of a pixel whose ray hits nothing.
+  M2AS_ARG(Eigen::Vector3d, background) = Eigen::Vector3d(0.0, 0.0, 0.0);
+  /// Standard deviation of the Gaussian noise added to every value (then clamped to [0, 1]).
+  M2AS_ARG(double, noise) = 0.02;
+
+ public:
+  int dim() const { return 3 * width(); }
+};
+
+/// A planar range finder: `beams` beams evenly over the field of view, ranges / max_range.
+/// Output order: beam 0 at −fov/2 (the right), increasing counter-clockwise (ROS LaserScan
+/// order). A beam that hits nothing reads 1.
+struct LidarOptions {
+  M2AS_ARG(int, beams) = 64;
+  M2AS_ARG(double, fov) = kPi / 3.0;
+  M2AS_ARG(double, max_range) = 3.0;
+  /// Standard deviation of the noise on the normalised range.
+  M2AS_ARG(double, noise) = 0.01;
+
+ public:
+  int dim() const { return beams(); }
+};
+
+/// Reflectivity sensor: `beams` beams as the lidar's, each reading the reflectivity of the
+/// surface it hits (the material's, or wall_reflectivity), unshaded.
+struct ProximityOptions {
+  M2AS_ARG(int, beams) = 64;
+  M2AS_ARG(double, fov) = kPi / 3.0;
+  M2AS_ARG(double, max_range) = 1.5;
+  M2AS_ARG(double, wall_reflectivity) = 0.5;
+  /// Value of a beam that hits nothing within max_range.
+  M2AS_ARG(double, no_hit) = 0.0;
+  M2AS_ARG(double, noise) = 0.02;
+
+ public:
+  int dim() const { return beams(); }
+};
+
+struct SensorOptions {
+  M2AS_ARG(CameraOptions, camera);
+  M2AS_ARG(LidarOptions, lidar);
+  M2AS_ARG(ProximityOptions, proximity);
+
+ public:
+  /// D_m of a modality: 3·width, beams, beams.
+  int dim(Modality m) const;
+  double max_range(Modality m) const;
+  /// Throws m2as::Error naming `where` and the key (e.g. "sensors.lidar.beams") for sizes < 1,
+  /// a field of view outside (0, 2π] (camera: (0, π)), non-positive ranges, negative noise,
+  /// values outside [0, 1].
+  void validate(const std::string& where) const;
+};
+
+/// The ray angles of a modality relative to the heading, in output order (camera: pinhole,
+/// atan of the pixel centre over the focal length; lidar, proximity: even over the fov).
+std::vector<double> beam_angles(const SensorOptions& options, Modality m);
+
+/// The first hit of every ray of a modality from `pose`, in output order (for rendering).
+std::vector<RayHit> cast_beams(const SensorOptions& options, Modality m, const Scene& scene, const Pose2& pose);
+
+std::vector<float> sense_camera(const CameraOptions& options, const Scene& scene, const Pose2& pose, Rng& rng);
+std::vector<float> sense_lidar(const LidarOptions& options, const Scene& scene, const Pose2& pose, Rng& rng);
+std::vector<float> sense_proximity(const ProximityOptions& options, const Scene& scene, const Pose2& pose, Rng& rng);
+/// The reading of modality m (dispatches to the three above).
+std::vector<float> sense(const SensorOptions& options, Modality m, const Scene& scene, const Pose2& pose, Rng& rng);
+
+}  // namespace m2as::envs

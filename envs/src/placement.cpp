@@ -1,0 +1,150 @@
+// Seeded object and robot placement in reachable free space (SPEC §4 "Objects").
+#include "m2as/envs/placement.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "m2as/error.h"
+
+namespace m2as::envs {
+namespace {
+
+/// Labels of the component(s) each object's standoff ring touches; the common label with the
+/// largest component, or 0.
+int common_component(const NavGrid& nav, const Components& comps, const std::vector<Object>& objects,
+                     double standoff) {
+  std::set<int> common;
+  for (size_t n = 0; n < objects.size(); ++n) {
+    std::set<int> labels;
+    for (int i : standoff_ring(nav, objects[n].position, standoff))
+      if (comps.labels[i] > 0) labels.insert(comps.labels[i]);
+    if (n == 0) {
+      common = labels;
+    } else {
+      std::set<int> both;
+      for (int l : labels)
+        if (common.count(l)) both.insert(l);
+      common.swap(both);
+    }
+    if (common.empty()) return 0;
+  }
+  int best = 0;
+  for (int l : common)
+    if (best == 0 || comps.sizes[l] > comps.sizes[best]) best = l;
+  return best;
+}
+
+}  // namespace
+
+PlacedObjects place_objects(const GridMap& map, double robot_radius, const ClassTable& classes,
+                            const ObjectOptions& o, double standoff, Rng& rng) {
+  PlacedObjects out;
+  out.nav = make_nav_grid(map, robot_radius);
+  const double res = map.resolution();
+  const double half_diag = res * std::sqrt(0.5);
+  const std::string where = "m2as: " + (map.source().empty() ? std::string("map") : map.source());
+
+  // Candidate centre cells: enough clearance for the smallest object.
+  const double smallest = std::min(o.size_min(), o.size_min() * o.edgy_size_scale());
+  std::vector<int> candidates;
+  for (int i = 0; i < map.width() * map.height(); ++i)
+    if (out.nav.clearance[i] - half_diag >= smallest + o.wall_clearance()) candidates.push_back(i);
+
+  NavGrid nav_all = out.nav;
+  for (int n = 0; n < o.count(); ++n) {
+    Object obj;
+    obj.class_id = o.class_ids().empty() ? static_cast<int>(rng.uniform_int(classes.size())) : o.class_ids()[n];
+    const Shape shape = classes.shape(obj.class_id);
+    const double base = rng.uniform(o.size_min(), o.size_max());
+    obj.size = shape == Shape::round ? base : base * o.edgy_size_scale();
+    obj.orientation = rng.uniform(0.0, 0.5 * kPi);
+    const double bound = bounding_radius(obj, shape);
+    bool placed = false;
+    for (int attempt = 0; attempt < o.max_attempts() && !candidates.empty(); ++attempt) {
+      const int cell = candidates[rng.uniform_int(candidates.size())];
+      const double jx = rng.uniform(), jy = rng.uniform();
+      if (out.nav.clearance[cell] - half_diag < bound + o.wall_clearance()) continue;
+      const Cell c = out.nav.cell_of_index(cell);
+      obj.position = map.origin() + Eigen::Vector2d((c.x + jx) * res, (c.y + jy) * res);
+      bool clear = true;
+      for (const Object& other : out.objects) {
+        const double need = bound + bounding_radius(other, classes.shape(other.class_id)) + o.object_clearance();
+        clear = clear && (obj.position - other.position).norm() >= need;
+      }
+      if (!clear) continue;
+      // Cheap test first: the object's own ring must touch traversable space at all.
+      if (standoff_ring(nav_all, obj.position, standoff).empty()) continue;
+      NavGrid nav_try = nav_all;
+      block_object(nav_try, obj, shape);
+      out.objects.push_back(obj);
+      Components comps = connected_components(nav_try.traversable, nav_try.width, nav_try.height);
+      const int main = common_component(nav_try, comps, out.objects, standoff);
+      if (main == 0) {
+        out.objects.pop_back();
+        continue;
+      }
+      nav_all = std::move(nav_try);
+      out.components = std::move(comps);
+      out.main_component = main;
+      placed = true;
+      break;
+    }
+    if (!placed) {
+      std::ostringstream msg;
+      msg << where << ": key 'objects.count': no room for " << o.count() << " objects: object " << n
+          << " did not fit after " << o.max_attempts() << " draws (clearances: walls " << o.wall_clearance()
+          << " m, objects " << o.object_clearance() << " m, standoff " << standoff
+          << " m reachable); lower objects.count or the clearances, or use a larger map";
+      throw Error(msg.str());
+    }
+  }
+  out.nav = std::move(nav_all);
+  if (out.objects.empty()) {
+    out.components = connected_components(out.nav.traversable, out.nav.width, out.nav.height);
+    out.main_component = out.components.largest();
+  }
+  return out;
+}
+
+std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& classes, const RobotOptions& o,
+                                Rng& rng, const std::string& map_source) {
+  const NavGrid& nav = placed.nav;
+  std::vector<int> candidates;
+  for (int i = 0; i < nav.width * nav.height; ++i)
+    if (placed.main_component > 0 && placed.components.labels[i] == placed.main_component) candidates.push_back(i);
+  std::vector<Robot> robots;
+  for (size_t k = 0; k < o.modalities().size(); ++k) {
+    Robot robot;
+    robot.modality = o.modalities()[k];
+    bool ok = false;
+    for (int attempt = 0; attempt < o.max_attempts() && !candidates.empty(); ++attempt) {
+      const int cell = candidates[rng.uniform_int(candidates.size())];
+      const double heading = rng.uniform(-kPi, kPi);
+      const Eigen::Vector2d p = nav.cell_to_world(nav.cell_of_index(cell));
+      bool clear = true;
+      for (const Object& obj : placed.objects)
+        clear = clear && (p - obj.position).norm() - bounding_radius(obj, classes.shape(obj.class_id)) >=
+                             o.radius() + o.object_clearance();
+      for (const Robot& other : robots)
+        clear = clear && (p - other.pose.position).norm() >= 2.0 * o.radius() + o.robot_clearance();
+      if (!clear) continue;
+      robot.pose.position = p;
+      robot.pose.heading = heading;
+      ok = true;
+      break;
+    }
+    if (!ok) {
+      std::ostringstream msg;
+      msg << "m2as: " << (map_source.empty() ? std::string("map") : map_source) << ": key 'robots.modalities': no room for "
+          << o.modalities().size() << " robots: robot " << k << " did not fit after " << o.max_attempts()
+          << " draws in the space reachable from the objects";
+      throw Error(msg.str());
+    }
+    robots.push_back(robot);
+  }
+  return robots;
+}
+
+}  // namespace m2as::envs
