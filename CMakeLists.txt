@@ -17,10 +17,14 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(m2asDependencies)   # Torch, Eigen, OpenCV components, fmt, yaml-cpp, CLI11
 
-# One precompiled torch/torch.h shared by every target (reused via REUSE_FROM).
+# One precompiled torch/torch.h for all libraries (compiled -fPIC) and one for all executables
+# (-fPIE): a precompiled header is only reused by targets compiled with the same flags.
 add_library(m2as_pch OBJECT cmake/pch.cpp)
 target_link_libraries(m2as_pch PUBLIC torch)
 target_precompile_headers(m2as_pch PUBLIC <torch/torch.h>)
+add_executable(m2as_pch_exe cmake/pch_main.cpp)
+target_link_libraries(m2as_pch_exe PRIVATE torch)
+target_precompile_headers(m2as_pch_exe PRIVATE <torch/torch.h>)
 
 function(m2as_library name folder)
   add_library(${name} ${ARGN})

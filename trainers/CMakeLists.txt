@@ -7,4 +7,4 @@ target_link_libraries(m2as_trainers PUBLIC m2as_torch_modules m2as_data fmt::fmt
 add_executable(m2as_cli main.cpp)
 set_target_properties(m2as_cli PROPERTIES OUTPUT_NAME m2as)
 target_link_libraries(m2as_cli PRIVATE m2as_trainers CLI11::CLI11)
-target_precompile_headers(m2as_cli REUSE_FROM m2as_pch)
+target_precompile_headers(m2as_cli REUSE_FROM m2as_pch_exe)
