@@ -11,14 +11,13 @@
 namespace m2as::envs {
 namespace {
 
-/// Labels of the component(s) each object's standoff ring touches; the common label with the
-/// largest component, or 0.
-int common_component(const NavGrid& nav, const Components& comps, const std::vector<Object>& objects,
-                     double standoff) {
+/// The common label of the components holding a viewpoint of each object, the largest such
+/// component; 0 if there is none.
+int common_component(const NavGrid& nav, const Components& comps, const Scene& scene, double standoff) {
   std::set<int> common;
-  for (size_t n = 0; n < objects.size(); ++n) {
+  for (size_t n = 0; n < scene.objects.size(); ++n) {
     std::set<int> labels;
-    for (int i : standoff_ring(nav, objects[n].position, standoff))
+    for (int i : viewpoints_of(nav, scene, static_cast<int>(n), standoff))
       if (comps.labels[i] > 0) labels.insert(comps.labels[i]);
     if (n == 0) {
       common = labels;
@@ -37,6 +36,20 @@ int common_component(const NavGrid& nav, const Components& comps, const std::vec
 }
 
 }  // namespace
+
+std::vector<int> viewpoints_of(const NavGrid& nav, const Scene& scene, int object, double standoff) {
+  const Eigen::Vector2d centre = scene.objects.at(object).position;
+  std::vector<int> out;
+  for (int i : standoff_ring(nav, centre, standoff)) {
+    const Eigen::Vector2d p = nav.cell_to_world(nav.cell_of_index(i));
+    const Eigen::Vector2d to = centre - p;
+    const double d = to.norm();
+    if (d <= 0.0) continue;
+    const RayHit hit = cast_ray(scene, p, to / d, d);
+    if (hit.kind == HitKind::object && hit.object == object) out.push_back(i);
+  }
+  return out;
+}
 
 PlacedObjects place_objects(const GridMap& map, double robot_radius, const ClassTable& classes,
                             const ObjectOptions& o, double standoff, Rng& rng) {
@@ -80,7 +93,7 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
       block_object(nav_try, obj, shape);
       out.objects.push_back(obj);
       Components comps = connected_components(nav_try.traversable, nav_try.width, nav_try.height);
-      const int main = common_component(nav_try, comps, out.objects, standoff);
+      const int main = common_component(nav_try, comps, Scene{map, out.objects, classes}, standoff);
       if (main == 0) {
         out.objects.pop_back();
         continue;
@@ -96,7 +109,7 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
       msg << where << ": key 'objects.count': no room for " << o.count() << " objects: object " << n
           << " did not fit after " << o.max_attempts() << " draws (clearances: walls " << o.wall_clearance()
           << " m, objects " << o.object_clearance() << " m, standoff " << standoff
-          << " m reachable); lower objects.count or the clearances, or use a larger map";
+          << " m reachable and in sight); lower objects.count or the clearances, or use a larger map";
       throw Error(msg.str());
     }
   }

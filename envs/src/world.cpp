@@ -24,7 +24,7 @@ void compute_fields(World& w) {
   w.fields.clear();
   w.fields.reserve(w.objects.size());
   for (size_t n = 0; n < w.objects.size(); ++n) {
-    for (int i : standoff_ring(w.nav, w.objects[n].position, w.observation.standoff()))
+    for (int i : viewpoints_of(w.nav, w.scene(), static_cast<int>(n), w.observation.standoff()))
       if (w.main_component > 0 && w.components.labels[i] == w.main_component) w.viewpoints[n].push_back(i);
     w.fields.push_back(compute_distance_field(w.nav, w.viewpoints[n]));
   }
@@ -115,9 +115,9 @@ void update_navigation(World& w) {
   w.components = connected_components(w.nav.traversable, w.nav.width, w.nav.height);
   // The component holding viewpoints of the most objects; ties: the larger component.
   std::vector<int> objects_in(w.components.sizes.size(), 0);
-  for (const Object& o : w.objects) {
+  for (int n = 0; n < w.num_objects(); ++n) {
     std::vector<int> labels;
-    for (int i : standoff_ring(w.nav, o.position, w.observation.standoff()))
+    for (int i : viewpoints_of(w.nav, w.scene(), n, w.observation.standoff()))
       if (w.components.labels[i] > 0) labels.push_back(w.components.labels[i]);
     std::sort(labels.begin(), labels.end());
     labels.erase(std::unique(labels.begin(), labels.end()), labels.end());

@@ -13,6 +13,7 @@
 #include "m2as/envs/object_classes.h"
 #include "m2as/envs/objects.h"
 #include "m2as/envs/options.h"
+#include "m2as/envs/ray_cast.h"
 #include "m2as/envs/rng.h"
 
 namespace m2as::envs {
@@ -58,14 +59,20 @@ struct PlacedObjects {
   NavGrid nav;
   /// Components of nav.traversable.
   Components components;
-  /// The component that holds a standoff cell of every object (the largest such one).
+  /// The component that holds a viewpoint of every object (the largest such one).
   int main_component = 0;
 };
+
+/// The viewpoints of object `object`: the cells of its standoff ring (standoff_ring) from whose
+/// centre the object is in sight, i.e. the ray towards the object's centre meets this object
+/// first (no wall and no other object in between). Cell indices in increasing order.
+std::vector<int> viewpoints_of(const NavGrid& nav, const Scene& scene, int object, double standoff);
 
 /// Places options.count objects: per object, class (the fixed id or a uniform draw), size,
 /// orientation, then positions drawn uniformly from the free cells (with a uniform offset in
 /// the cell) until one keeps the clearances and leaves every placed object's standoff ring
-/// (radius `standoff` around its centre) reachable in a common component. Throws m2as::Error
+/// (radius `standoff` around its centre) reachable in a common component, from viewpoints in
+/// sight of the object (viewpoints_of). Throws m2as::Error
 /// naming the map and the key 'objects.count' when an object does not fit after max_attempts
 /// draws.
 PlacedObjects place_objects(const GridMap& map, double robot_radius, const ClassTable& classes,

@@ -6,7 +6,8 @@
 // Distance to an object (the D of SPEC §5): the shortest 8-connected path length, in metres,
 // from the robot's cell to the nearest *viewpoint* of the object: a traversable cell on its
 // standoff ring (cells whose centre is within half a cell diagonal of the circle of radius
-// `observation.standoff` around the object's centre). Every object, the target included, is an
+// `observation.standoff` around the object's centre) from which the object is in sight (no wall
+// or other object on the line to its centre), in the main component. Every object, the target included, is an
 // obstacle for driving; the robot stops on the ring, `standoff` metres from the centre, facing
 // the object. One Dijkstra sweep per object (from all its viewpoints) gives its distance from
 // every cell, so all robot–object distances of an episode are lookups. Unreachable pairs are
@@ -81,7 +82,8 @@ struct World {
   /// Components of nav.traversable and the one all objects are reachable in.
   Components components;
   int main_component = 0;
-  /// Per object: its viewpoints, the standoff-ring cells (indices) in the main component.
+  /// Per object: its viewpoints, the standoff-ring cells (indices) in sight of the object and in
+  /// the main component.
   std::vector<std::vector<int>> viewpoints;
   /// Per object: path length in cells from every cell to the object's nearest viewpoint.
   std::vector<DistanceField> fields;

@@ -1,0 +1,140 @@
+// Shortest-path distance fields of SPEC §4 on small hand-made maps: hand-computed distances,
+// √2 diagonals, no corner cutting, inflation closing a one-cell gap, unreachable goals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "m2as/envs/distance_field.h"
+
+using namespace m2as::envs;
+
+namespace {
+
+const double kS2 = std::sqrt(2.0);
+
+DistanceField field_from(const GridMap& map, double radius, Cell source) {
+  const NavGrid nav = make_nav_grid(map, radius);
+  return compute_distance_field(nav, {nav.index(source)});
+}
+
+// 5 × 5, a wall across y = 2 with a gap at x = 4 (top row first).
+GridMap wall_map() {
+  return grid_map_from_ascii({".....",
+                              ".....",
+                              "####.",
+                              ".....",
+                              "....."});
+}
+
+}  // namespace
+
+TEST(DistanceField, StraightAndDiagonalStepsCostOneAndRootTwo) {
+  const DistanceField f = field_from(wall_map(), 0.0, {0, 0});
+  EXPECT_FLOAT_EQ(f.at({0, 0}), 0.0f);
+  EXPECT_FLOAT_EQ(f.at({4, 0}), 4.0f);
+  EXPECT_NEAR(f.at({1, 1}), kS2, 1e-6);
+  EXPECT_NEAR(f.at({3, 1}), 2.0 + kS2, 1e-6);  // octile distance
+  EXPECT_NEAR(f.at({4, 1}), 3.0 + kS2, 1e-6);
+}
+
+TEST(DistanceField, GoesAroundTheWallThroughTheGapWithoutCuttingCorners) {
+  const DistanceField f = field_from(wall_map(), 0.0, {0, 0});
+  // Into the gap (4, 2) only from (4, 1): a diagonal from (3, 1) would cut the wall's corner.
+  EXPECT_NEAR(f.at({4, 2}), 4.0 + kS2, 1e-6);
+  EXPECT_NEAR(f.at({4, 3}), 5.0 + kS2, 1e-6);
+  // (4, 3) -> (3, 4) diagonal, then 3 steps left.
+  EXPECT_NEAR(f.at({0, 4}), 8.0 + 2.0 * kS2, 1e-5);
+  EXPECT_NEAR(f.at({3, 3}), 6.0 + kS2, 1e-6);  // (4,3) -> (3,3); the diagonal from (4,2) is a corner cut
+  EXPECT_EQ(f.at({0, 2}), DistanceField::kUnreachable);  // a wall cell
+}
+
+TEST(DistanceField, DescendingGivesAShortestPathToTheSource) {
+  const DistanceField f = field_from(wall_map(), 0.0, {0, 0});
+  const auto path = f.descend({0, 4});
+  ASSERT_FALSE(path.empty());
+  EXPECT_EQ(path.front(), (Cell{0, 4}));
+  EXPECT_EQ(path.back(), (Cell{0, 0}));
+  double length = 0.0;
+  bool through_gap = false;
+  for (size_t i = 1; i < path.size(); ++i) {
+    const int dx = std::abs(path[i].x - path[i - 1].x), dy = std::abs(path[i].y - path[i - 1].y);
+    ASSERT_LE(dx, 1);
+    ASSERT_LE(dy, 1);
+    length += dx + dy == 2 ? kS2 : 1.0;
+    through_gap = through_gap || path[i] == Cell{4, 2};
+  }
+  EXPECT_NEAR(length, f.at({0, 4}), 1e-5);
+  EXPECT_TRUE(through_gap);
+}
+
+TEST(DistanceField, NoDiagonalSqueezeBetweenTwoWallCorners) {
+  const GridMap map = grid_map_from_ascii({".#",
+                                           "#."});
+  const DistanceField f = field_from(map, 0.0, {0, 1});
+  EXPECT_EQ(f.at({1, 0}), DistanceField::kUnreachable);
+  EXPECT_TRUE(f.descend({1, 0}).empty());
+}
+
+TEST(DistanceField, InflationByTheRobotRadiusClosesAOneCellGap) {
+  // 9 × 7 with a wall across y = 3 and a one-cell gap at x = 4.
+  const GridMap map = grid_map_from_ascii({".........",
+                                           ".........",
+                                           ".........",
+                                           "####.####",
+                                           ".........",
+                                           ".........",
+                                           "........."});
+  const DistanceField thin = field_from(map, 0.4, {4, 1});  // radius below half a cell: fits
+  EXPECT_NEAR(thin.at({4, 5}), 4.0, 1e-6);
+  const NavGrid wide_nav = make_nav_grid(map, 0.6);
+  EXPECT_FALSE(wide_nav.is_traversable({4, 3}));
+  EXPECT_TRUE(wide_nav.is_traversable({4, 1}));
+  const DistanceField wide = compute_distance_field(wide_nav, {wide_nav.index({4, 1})});
+  EXPECT_EQ(wide.at({4, 5}), DistanceField::kUnreachable);
+  EXPECT_FALSE(wide.reachable({4, 5}));
+  EXPECT_TRUE(wide.descend({4, 5}).empty());
+}
+
+TEST(DistanceField, UnreachableGoalInAClosedRoomIsInfiniteNotZero) {
+  const GridMap map = grid_map_from_ascii({".......",
+                                           ".###...",
+                                           ".#.#...",
+                                           ".###...",
+                                           "......."});
+  const DistanceField f = field_from(map, 0.0, {6, 0});
+  EXPECT_EQ(f.at({2, 2}), DistanceField::kUnreachable);
+  EXPECT_GT(f.at({0, 4}), 0.0f);
+  EXPECT_LT(f.at({0, 4}), DistanceField::kUnreachable);
+}
+
+TEST(DistanceField, SeveralSourcesGiveTheDistanceToTheNearest) {
+  const GridMap map(7, 1, 1.0);
+  const NavGrid nav = make_nav_grid(map, 0.0);
+  const DistanceField f = compute_distance_field(nav, {nav.index({0, 0}), nav.index({6, 0})});
+  EXPECT_FLOAT_EQ(f.at({3, 0}), 3.0f);
+  EXPECT_FLOAT_EQ(f.at({5, 0}), 1.0f);
+  // No traversable source at all: unreachable everywhere.
+  const DistanceField none = compute_distance_field(nav, {});
+  EXPECT_EQ(none.at({3, 0}), DistanceField::kUnreachable);
+}
+
+TEST(NavGrid, ObjectsBlockCellsWithinTheRobotRadius) {
+  NavGrid nav = make_nav_grid(GridMap(20, 20, 0.1), 0.1);
+  block_object(nav, Object{{1.0, 1.0}, 0.2, 0.0, 0}, Shape::round);
+  EXPECT_FALSE(nav.is_traversable(nav.world_to_cell({1.0, 1.0})));
+  // Cell centre (1.25, 1.05): 0.255 from the centre, 0.055 from the boundary: < 0.1 + 0.05.
+  EXPECT_FALSE(nav.is_traversable({12, 10}));
+  // Cell centre (1.45, 1.05): 0.253 from the boundary.
+  EXPECT_TRUE(nav.is_traversable({14, 10}));
+}
+
+TEST(NavGrid, StandoffRingIsTheCellsAtTheStandoffDistance) {
+  const NavGrid nav = make_nav_grid(GridMap(40, 40, 0.05), 0.0);
+  const Eigen::Vector2d centre(1.0, 1.0);
+  const auto ring = standoff_ring(nav, centre, 0.5);
+  ASSERT_FALSE(ring.empty());
+  for (int i : ring) EXPECT_NEAR((nav.cell_to_world(nav.cell_of_index(i)) - centre).norm(), 0.5, 0.05 * std::sqrt(0.5) + 1e-9);
+  // About 2π · 10 cells of perimeter, the band ~1.4 cells wide.
+  EXPECT_GT(ring.size(), 60u);
+  EXPECT_LT(ring.size(), 120u);
+}
