@@ -192,7 +192,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   fmt::print(stderr, "pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads\n",
              cfg.fusion, cfg.data.dataset, train.size(), test.size(), fmt::join(model->subset_names(), " "),
              cfg.threads);
-  Progress progress("pretrain", cfg.epochs, "epoch");
+  Progress progress("pretrain", cfg.epochs, "epoch", "samples");
   const int64_t N = train.size();
   int64_t epoch = start_epoch;
   std::vector<Series> curves{{"train/total", {}, {}}, {"test/total", {}, {}}};

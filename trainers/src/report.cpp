@@ -270,8 +270,8 @@ std::string format_rate(double per_second) {
 
 }  // namespace
 
-Progress::Progress(std::string label, int64_t total, std::string unit)
-    : label_(std::move(label)), unit_(std::move(unit)), total_(total) {
+Progress::Progress(std::string label, int64_t total, std::string unit, std::string item)
+    : label_(std::move(label)), unit_(std::move(unit)), item_(std::move(item)), total_(total) {
   start_ = last_ = first_ = std::chrono::steady_clock::now();
 }
 
@@ -289,7 +289,7 @@ void Progress::update(int64_t done, int64_t items,
 
   const double interval = seconds_between(last_, now);
   if (items > 0 && interval > 0)
-    line += fmt::format("  {} items/s", format_rate(static_cast<double>(items) / interval));
+    line += fmt::format("  {} {}/s", format_rate(static_cast<double>(items) / interval), item_);
   line += "  elapsed " + format_duration(seconds_between(start_, now));
 
   // ETA from the average rate of `done` since the first update (a resumed run starts at its

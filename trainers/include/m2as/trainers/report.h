@@ -59,7 +59,8 @@ class Json {
 /// `pretrain  epoch 3/30  loss 1.2345  test 1.2001  45.1k samples/s  eta 0:01:12`.
 class Progress {
  public:
-  Progress(std::string label, int64_t total, std::string unit);
+  /// `item` names what the rate counts (`samples` gives `… samples/s`).
+  Progress(std::string label, int64_t total, std::string unit, std::string item = "items");
   /// `done` units finished so far (of `total`); `items` work items done since the last update
   /// (for the rate); `fields` extra name/value pairs shown in order.
   void update(int64_t done, int64_t items,
@@ -67,7 +68,7 @@ class Progress {
   double elapsed_seconds() const;
 
  private:
-  std::string label_, unit_;
+  std::string label_, unit_, item_;
   int64_t total_;
   std::chrono::steady_clock::time_point start_, last_;
   int64_t start_done_ = -1;
