@@ -23,7 +23,7 @@ namespace m2as::trainers {
 PretrainConfig read_pretrain_config(Config& c) {
   PretrainConfig p;
   p.seed = static_cast<uint64_t>(c.get_int("seed", 1, 0));
-  p.threads = static_cast<int>(c.get_int("threads", 2, 1, 256));
+  p.threads = static_cast<int>(c.get_int("threads", 1, 1, 256));
   p.data.dataset = c.get_choice("data.dataset", "mog", {"mog", "mnist-fashion", "env"});
   p.data.dir = c.get_string("data.dir", "");
   p.data.samples = c.get_int("data.samples", 60000, 10);

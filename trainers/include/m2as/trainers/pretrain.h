@@ -29,7 +29,7 @@ struct DataConfig {
 
 struct PretrainConfig {
   uint64_t seed = 1;
-  int threads = 2;
+  int threads = 1;
   DataConfig data;
   /// Per modality name: "gaussian" or "bernoulli" (modalities not listed: gaussian).
   std::map<std::string, std::string> likelihood;
