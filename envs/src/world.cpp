@@ -172,6 +172,17 @@ std::optional<Pose2> approach_pose(const World& world, const Eigen::Vector2d& fr
   return pose;
 }
 
+Pose2 observation_pose(const World& world, int object, const Eigen::Vector2d& stop) {
+  field_of(world, object);  // range check
+  const Eigen::Vector2d centre = world.objects[object].position;
+  const Eigen::Vector2d away = stop - centre;
+  const double d = away.norm();
+  Pose2 pose;
+  pose.position = d > 0.0 ? Eigen::Vector2d(centre + world.observation.standoff() / d * away) : stop;
+  pose.heading = std::atan2(-away.y(), -away.x());
+  return pose;
+}
+
 Pose2 perturb_pose(const Pose2& pose, const ObservationOptions& options, Rng& rng) {
   Pose2 out = pose;
   const double nx = rng.normal(), ny = rng.normal(), nh = rng.normal();
@@ -193,10 +204,7 @@ Observation observe(const World& world, Modality modality, int object, Rng& rng)
         << world.observation.standoff() << " m";
     throw Error(msg.str());
   }
-  Pose2 pose;
-  pose.position = world.nav.cell_to_world(world.nav.cell_of_index(views[rng.uniform_int(views.size())]));
-  const Eigen::Vector2d to = world.objects[object].position - pose.position;
-  pose.heading = std::atan2(to.y(), to.x());
+  const Pose2 pose = observation_pose(world, object, world.nav.cell_to_world(world.nav.cell_of_index(views[rng.uniform_int(views.size())])));
   return observe_from(world, modality, perturb_pose(pose, world.observation, rng), rng);
 }
 
@@ -212,7 +220,8 @@ Observation observe_by_robot(const World& world, int robot, int object, Rng& rng
     msg << "m2as: " << world.map.source() << ": object " << object << " is unreachable from robot " << robot;
     throw Error(msg.str());
   }
-  return observe_from(world, world.robots[robot].modality, perturb_pose(*pose, world.observation, rng), rng);
+  return observe_from(world, world.robots[robot].modality,
+                      perturb_pose(observation_pose(world, object, pose->position), world.observation, rng), rng);
 }
 
 }  // namespace m2as::envs

@@ -66,10 +66,19 @@ struct CameraOptions {
 /// A planar range finder: `beams` beams evenly over the field of view, ranges / max_range.
 /// Output order: beam 0 at −fov/2 (the right), increasing counter-clockwise (ROS LaserScan
 /// order). A beam that hits nothing reads 1.
+///
+/// The defaults (0.5 rad ≈ 29°, 1 m) focus the beams on the object seen from the standoff (an
+/// object of radius 0.14 m at 0.6 m spans ≈ 27°), so its range profile — curved for a
+/// cylinder, flat faces and corners for a cube — and not the walls behind dominates the
+/// reading. Measured with an MLP probe (256-128, 4 800 training readings from the default
+/// world, test on other worlds): the lidar tells the cube from the cylinders 92 % of the time
+/// and the three cylinders apart at chance (camera: green from red 100 %, red classes at
+/// chance; proximity: shiny from matte 100 %, matte classes at chance). A 60° fov with a 3 m
+/// range gave 53 % (with pose noise 0.02 m / 0.03 rad).
 struct LidarOptions {
   M2AS_ARG(int, beams) = 64;
-  M2AS_ARG(double, fov) = kPi / 3.0;
-  M2AS_ARG(double, max_range) = 3.0;
+  M2AS_ARG(double, fov) = 0.5;
+  M2AS_ARG(double, max_range) = 1.0;
   /// Standard deviation of the noise on the normalised range.
   M2AS_ARG(double, noise) = 0.01;
 

@@ -40,9 +40,11 @@ struct ObservationOptions {
   /// largest object's bounding radius plus the robot radius.
   M2AS_ARG(double, standoff) = 0.6;
   /// Standard deviation of the position noise of an observation pose (each axis), metres.
-  M2AS_ARG(double, position_noise) = 0.02;
-  /// Standard deviation of the heading noise of an observation pose, radians.
-  M2AS_ARG(double, heading_noise) = 0.03;
+  M2AS_ARG(double, position_noise) = 0.01;
+  /// Standard deviation of the heading noise of an observation pose, radians. Keep pose noise
+  /// small: 0.03 rad shifts the lidar's profile by 4 beams; with 0.02 m / 0.03 rad an MLP probe
+  /// recognises the cube from the lidar 74 % of the time instead of 92 %.
+  M2AS_ARG(double, heading_noise) = 0.01;
 };
 
 /// Example: `WorldOptions().objects(ObjectOptions().count(4)).distance_scale(10.0)`.
@@ -116,9 +118,16 @@ Eigen::MatrixXd robot_object_distances(const World& world, bool normalised = tru
 /// The cell centres of a shortest path from the cell containing `from` to the object's nearest
 /// viewpoint (first the start cell, last the viewpoint); empty when unreachable.
 std::vector<Eigen::Vector2d> path_to_object(const World& world, const Eigen::Vector2d& from, int object);
-/// Where a robot at `from` observes the object from: the centre of the viewpoint its shortest
-/// path ends in, heading towards the object's centre (noise-free); std::nullopt if unreachable.
+/// Where a robot at `from` stops to observe the object: the centre of the viewpoint cell its
+/// shortest path ends in, heading towards the object's centre; std::nullopt if unreachable.
+/// This is the robot's new pose after the move (a traversable cell, so distances from it are
+/// defined); it senses from observation_pose(world, object, stop.position).
 std::optional<Pose2> approach_pose(const World& world, const Eigen::Vector2d& from, int object);
+
+/// The noise-free sensing pose for a robot stopped at `stop`: `stop` moved radially onto the
+/// standoff circle (at most half a cell diagonal away), exactly `standoff` metres from the
+/// object's centre, facing it. Removes the grid's jitter of the viewing distance.
+Pose2 observation_pose(const World& world, int object, const Eigen::Vector2d& stop);
 
 /// A pose with Gaussian noise of `options` on position and heading.
 Pose2 perturb_pose(const Pose2& pose, const ObservationOptions& options, Rng& rng);
@@ -133,10 +142,11 @@ struct Observation {
 /// The reading of `modality` from `pose` exactly (no pose noise; sensor noise from rng).
 Observation observe_from(const World& world, Modality modality, const Pose2& pose, Rng& rng);
 /// A reading of object `object` by `modality` from a random viewpoint (uniform over the
-/// object's viewpoints, facing it, with pose noise): what the `env` data set is made of.
+/// object's viewpoints, at observation_pose, with pose noise): what the `env` data set is made
+/// of.
 Observation observe(const World& world, Modality modality, int object, Rng& rng);
-/// Robot `robot` observes object `object` with its modality from its approach pose (with pose
-/// noise). Throws m2as::Error when the object is unreachable from the robot.
+/// Robot `robot` observes object `object` with its modality from the observation_pose of its
+/// approach pose (with pose noise). Throws m2as::Error when the object is unreachable from the robot.
 Observation observe_by_robot(const World& world, int robot, int object, Rng& rng);
 
 }  // namespace m2as::envs
