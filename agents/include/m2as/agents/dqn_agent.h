@@ -1,0 +1,139 @@
+// The DQN meta-agent of SPEC §6 on the M-headed network: ε-greedy acting under action masks,
+// Double-DQN targets (van Hasselt et al., AAAI 2016) with masked bootstrap, Huber loss weighted
+// by importance weights, Adam, gradient-norm clipping and a target network (hard copy every C
+// updates or Polyak averaging).
+#pragma once
+
+#include <torch/torch.h>
+
+#include "m2as/agents/policy.h"
+#include "m2as/agents/replay.h"
+#include "m2as/agents/transitions.h"
+#include "m2as/torch_modules/multi_head_dqn.h"
+
+namespace m2as::agents {
+
+enum class EpsilonDecay {
+  /// ε(t) = start + (end − start) · min(t, steps) / steps.
+  kLinear,
+  /// ε(t) = start · (end / start)^(min(t, steps) / steps): geometric, end reached at `steps`.
+  kExponential,
+};
+
+/// The exploration schedule. Example: `EpsilonSchedule().start(1.0).end(0.01).steps(20000)`.
+struct EpsilonSchedule {
+  /// ε after t decisions.
+  double value(int64_t t) const;
+
+  /// ε at step 0.
+  TORCH_ARG(double, start) = 1.0;
+  /// ε from `steps` on.
+  TORCH_ARG(double, end) = 0.01;
+  /// Number of decisions (acted rows) over which ε goes from start to end.
+  TORCH_ARG(int64_t, steps) = 10000;
+  TORCH_ARG(EpsilonDecay, decay) = EpsilonDecay::kLinear;
+};
+
+enum class TargetUpdate {
+  /// θ⁻ ← θ after every `target_update_every` updates.
+  kHard,
+  /// θ⁻ ← (1 − τ) θ⁻ + τ θ after every update.
+  kPolyak,
+};
+
+/// Options of DQNAgent. Example (SPEC §9):
+/// `DQNAgentOptions(MultiHeadDQNOptions(12, 5, 3)).gamma(0.95).lr(1e-3).batch_size(64)`.
+struct DQNAgentOptions {
+  /* implicit */ DQNAgentOptions(MultiHeadDQNOptions network) : network_(std::move(network)) {}
+  /// The online (and target) network.
+  TORCH_ARG(MultiHeadDQNOptions, network);
+  /// Discount γ of transitions that carry no discount of their own.
+  TORCH_ARG(double, gamma) = 0.95;
+  /// Adam learning rate.
+  TORCH_ARG(double, lr) = 1e-3;
+  /// Batch size of train_step.
+  TORCH_ARG(int64_t, batch_size) = 64;
+  /// Double DQN: a* = argmax_valid Q_online(s'), bootstrap Q_target(s', a*); else max_valid Q_target.
+  TORCH_ARG(bool, double_dqn) = true;
+  TORCH_ARG(TargetUpdate, target_update) = TargetUpdate::kHard;
+  /// C of the hard target update.
+  TORCH_ARG(int64_t, target_update_every) = 1000;
+  /// τ of the Polyak target update.
+  TORCH_ARG(double, tau) = 0.005;
+  /// δ of the Huber loss (quadratic below, linear above).
+  TORCH_ARG(double, huber_delta) = 1.0;
+  /// Maximal global L2 norm of the gradient; <= 0 switches clipping off.
+  TORCH_ARG(double, grad_clip_norm) = 10.0;
+  TORCH_ARG(EpsilonSchedule, epsilon) = EpsilonSchedule();
+  /// Seeds the network initialisation, exploration and replay sampling.
+  TORCH_ARG(uint64_t, seed) = 0;
+};
+
+/// What one update did. `td_errors` (float [B], y − Q(s, a), detached) feed update_priorities.
+struct DQNUpdate {
+  double loss = 0;
+  double mean_abs_td = 0;
+  double mean_q = 0;
+  double grad_norm = 0;  ///< before clipping
+  torch::Tensor td_errors;
+};
+
+class DQNAgent {
+ public:
+  explicit DQNAgent(DQNAgentOptions options);
+
+  /// ε-greedy actions int64 [B] with the given ε: each row explores with probability ε,
+  /// uniformly over its valid actions, and otherwise takes the greedy valid action. Invalid
+  /// actions are never returned (m2as::Error for a row without a valid action).
+  torch::Tensor act(const PolicyInput& input, double epsilon);
+  /// ε-greedy with ε = epsilon() of the schedule; advances decisions() by B.
+  torch::Tensor act(const PolicyInput& input);
+  /// Greedy valid actions (ε = 0).
+  torch::Tensor greedy(const PolicyInput& input);
+
+  /// The bootstrap targets y = R + γ^n (1 − done) Q_target(s', a*) [B] (no autograd), with
+  /// a* = argmax over the valid actions of s' of Q_online (Double DQN) or of Q_target; a next
+  /// state without valid actions counts as terminal.
+  torch::Tensor targets(const Transitions& batch);
+
+  /// One gradient step on the Huber loss of Q_online(s, a) − y, weighted by `weights` [B]
+  /// (undefined = 1), with gradient clipping and the target update. m2as::Error without any
+  /// change to the networks or the optimiser when the loss or the gradient norm is not finite.
+  DQNUpdate update(const Transitions& batch, const torch::Tensor& weights = {});
+  /// Samples batch_size() transitions with the agent's generator, updates, and feeds the TD
+  /// errors back to a prioritised replay.
+  DQNUpdate train_step(ReplayBuffer& replay);
+
+  /// θ⁻ ← θ.
+  void sync_target();
+
+  /// ε of the schedule at decisions().
+  double epsilon() const { return options_.epsilon().value(decisions_); }
+  /// Rows acted on by act(input) (the schedule's clock).
+  int64_t decisions() const { return decisions_; }
+  /// Gradient steps taken.
+  int64_t updates() const { return updates_; }
+
+  MultiHeadDQN online() const { return online_; }
+  MultiHeadDQN target() const { return target_; }
+  torch::optim::Adam& optimizer() { return *optimizer_; }
+  at::Generator generator() const { return gen_; }
+  const DQNAgentOptions& options() const { return options_; }
+
+  /// Everything needed to continue exactly: architecture, online and target networks, Adam
+  /// state, counters and the generator state. load() refuses (m2as::Error naming the sizes) an
+  /// archive of another architecture.
+  void save(torch::serialize::OutputArchive& archive) const;
+  void load(torch::serialize::InputArchive& archive);
+
+ private:
+  DQNAgentOptions options_;
+  MultiHeadDQN online_;
+  MultiHeadDQN target_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  at::Generator gen_;
+  int64_t decisions_ = 0;
+  int64_t updates_ = 0;
+};
+
+}  // namespace m2as::agents

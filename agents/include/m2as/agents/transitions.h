@@ -1,0 +1,33 @@
+// A batch of transitions of the perceived environment (SPEC §5, §6) as a structure of arrays:
+// what robots hand to the replay buffer, what the replay hands to the DQN update.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <vector>
+
+namespace m2as::agents {
+
+/// B transitions (s, m, a, R, s', mask', done, γ^n), one tensor per field, rows aligned.
+struct Transitions {
+  torch::Tensor state;       ///< float [B, S]: policy state of the acting robot
+  torch::Tensor head;        ///< int64 [B]: its modality (the DQN head)
+  torch::Tensor action;      ///< int64 [B]: the action taken, in [0, A)
+  torch::Tensor reward;      ///< float [B]: the (n-step) return R = Σ_k γ^k r_k
+  torch::Tensor next_state;  ///< float [B, S]: the state n steps later
+  torch::Tensor next_mask;   ///< bool [B, A]: valid actions in next_state
+  torch::Tensor done;        ///< float [B] (0 / 1; bool accepted): the episode ended within the n steps
+  /// float [B]: the bootstrap discount γ^n (n = steps actually summed). Undefined means γ of
+  /// a 1-step transition (ReplayOptions::gamma or DQNAgentOptions::gamma).
+  torch::Tensor discount;
+
+  /// Number of rows (0 for an empty, undefined batch).
+  int64_t size() const { return state.defined() ? state.size(0) : 0; }
+  /// Rows `index` (int64 [k]) of every field.
+  Transitions index_select(const torch::Tensor& index) const;
+};
+
+/// Concatenates batches row-wise, skipping empty ones (all empty gives an empty batch).
+Transitions cat(const std::vector<Transitions>& parts);
+
+}  // namespace m2as::agents

@@ -1,0 +1,212 @@
+// The DQN agent of SPEC §6: masked ε-greedy, Double-DQN targets, Huber, Adam, clipping, target.
+#include "m2as/agents/dqn_agent.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <limits>
+
+#include "m2as/error.h"
+
+namespace m2as::agents {
+namespace {
+
+// Architecture as a tensor, compared by load(): S, A, M, |trunk|, trunk…, head….
+torch::Tensor architecture(const MultiHeadDQNOptions& o) {
+  std::vector<int64_t> v{o.state_dim(), o.num_actions(), o.num_heads(),
+                         static_cast<int64_t>(o.trunk_hidden().size())};
+  v.insert(v.end(), o.trunk_hidden().begin(), o.trunk_hidden().end());
+  v.insert(v.end(), o.head_hidden().begin(), o.head_hidden().end());
+  return torch::tensor(v, torch::kLong);
+}
+
+std::string describe_architecture(const torch::Tensor& a) {
+  auto v = a.to(torch::kLong).contiguous();
+  const int64_t* p = v.data_ptr<int64_t>();
+  const int64_t n = v.numel();
+  if (n < 4 || n < 4 + p[3]) return "an unreadable architecture";
+  std::vector<int64_t> trunk(p + 4, p + 4 + p[3]), head(p + 4 + p[3], p + n);
+  return fmt::format("state {}, actions {}, heads {}, trunk [{}], head [{}]", p[0], p[1], p[2],
+                     fmt::join(trunk, ", "), fmt::join(head, ", "));
+}
+
+torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& key) {
+  torch::Tensor t;
+  if (!archive.try_read(key, t)) throw Error("agent checkpoint: missing '" + key + "'");
+  return t;
+}
+
+void check_batch(const Transitions& b, int64_t S, int64_t A) {
+  const int64_t B = b.size();
+  auto ok = [&](const torch::Tensor& t, std::vector<int64_t> sizes) {
+    return t.defined() && t.sizes() == c10::IntArrayRef(sizes);
+  };
+  if (B == 0 || !ok(b.head, {B}) || !ok(b.action, {B}) || !ok(b.reward, {B}) || !ok(b.next_state, {B, S}) ||
+      !ok(b.next_mask, {B, A}) || !ok(b.done, {B}) || !ok(b.state, {B, S}) ||
+      (b.discount.defined() && !ok(b.discount, {B})) || b.head.scalar_type() != torch::kLong ||
+      b.action.scalar_type() != torch::kLong || b.next_mask.scalar_type() != torch::kBool)
+    throw Error(fmt::format("DQN update: the batch does not have the shapes of state {} and {} actions "
+                            "(state [B, S], head / action int64 [B], next_mask bool [B, A], rest [B])",
+                            S, A));
+}
+
+}  // namespace
+
+double EpsilonSchedule::value(int64_t t) const {
+  if (steps() <= 0) return end();
+  const double frac = std::min(1.0, static_cast<double>(std::max<int64_t>(t, 0)) / steps());
+  if (decay() == EpsilonDecay::kLinear) return start() + (end() - start()) * frac;
+  if (start() <= 0 || end() <= 0) return frac < 1 ? start() : end();
+  return start() * std::pow(end() / start(), frac);
+}
+
+DQNAgent::DQNAgent(DQNAgentOptions options)
+    : options_(std::move(options)),
+      online_(options_.network()),
+      target_(options_.network()),
+      gen_(at::make_generator<at::CPUGeneratorImpl>(options_.seed())) {
+  const auto& o = options_;
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw Error("DQN agent: " + what);
+  };
+  require(o.gamma() >= 0 && o.gamma() <= 1, fmt::format("gamma must be in [0, 1], got {}", o.gamma()));
+  require(o.lr() > 0, fmt::format("lr must be positive, got {}", o.lr()));
+  require(o.batch_size() > 0, fmt::format("batch_size must be positive, got {}", o.batch_size()));
+  require(o.target_update_every() > 0,
+          fmt::format("target_update_every must be positive, got {}", o.target_update_every()));
+  require(o.tau() > 0 && o.tau() <= 1, fmt::format("tau must be in (0, 1], got {}", o.tau()));
+  require(o.huber_delta() > 0, fmt::format("huber_delta must be positive, got {}", o.huber_delta()));
+  online_->reset_parameters(gen_);
+  sync_target();
+  for (auto& p : target_->parameters()) p.set_requires_grad(false);
+  optimizer_ = std::make_unique<torch::optim::Adam>(online_->parameters(), torch::optim::AdamOptions(o.lr()));
+}
+
+torch::Tensor DQNAgent::act(const PolicyInput& input, double epsilon) {
+  check_policy_input(input, options_.network().num_actions());
+  const int64_t B = input.state.size(0);
+  torch::NoGradGuard no_grad;
+  if (epsilon <= 0) return masked_argmax(online_->forward(input.state, input.head), input.mask);
+  auto random = uniform_valid_actions(input.mask, gen_);
+  if (epsilon >= 1) return random;
+  auto explore = at::rand({B}, gen_) < epsilon;
+  auto greedy = masked_argmax(online_->forward(input.state, input.head), input.mask);
+  return torch::where(explore, random, greedy);
+}
+
+torch::Tensor DQNAgent::act(const PolicyInput& input) {
+  auto a = act(input, epsilon());
+  decisions_ += input.state.size(0);
+  return a;
+}
+
+torch::Tensor DQNAgent::greedy(const PolicyInput& input) { return act(input, 0.0); }
+
+torch::Tensor DQNAgent::targets(const Transitions& b) {
+  torch::NoGradGuard no_grad;
+  auto q_target = target_->forward(b.next_state, b.head);
+  torch::Tensor next_value;
+  if (options_.double_dqn()) {
+    auto best = masked_argmax(online_->forward(b.next_state, b.head), b.next_mask);
+    next_value = q_target.gather(1, best.unsqueeze(1)).squeeze(1);
+  } else {
+    next_value = q_target.masked_fill(b.next_mask.logical_not(), -std::numeric_limits<float>::infinity())
+                     .amax(1);
+  }
+  // A next state without a valid action is terminal: nothing to bootstrap from.
+  auto live = b.next_mask.any(1).logical_and(b.done.to(torch::kBool).logical_not());
+  next_value = torch::where(live, next_value, torch::zeros_like(next_value));
+  auto discount = b.discount.defined() ? b.discount : torch::full_like(b.reward, options_.gamma());
+  return b.reward + discount * next_value;
+}
+
+DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weights) {
+  const int64_t A = options_.network().num_actions();
+  check_batch(batch, options_.network().state_dim(), A);
+  auto y = targets(batch);
+  auto q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
+  auto per_sample = torch::huber_loss(q, y, at::Reduction::None, options_.huber_delta());
+  auto loss = weights.defined() ? (per_sample * weights).mean() : per_sample.mean();
+  DQNUpdate out;
+  out.loss = loss.item<double>();
+  if (!std::isfinite(out.loss))
+    throw Error(fmt::format("DQN update {}: the loss is {} (check rewards and states for NaN or inf); "
+                            "no step was taken",
+                            updates_ + 1, out.loss));
+  optimizer_->zero_grad();
+  loss.backward();
+  const auto params = online_->parameters();
+  if (options_.grad_clip_norm() > 0) {
+    out.grad_norm = torch::nn::utils::clip_grad_norm_(params, options_.grad_clip_norm());
+  } else {
+    std::vector<torch::Tensor> norms;
+    for (const auto& p : params)
+      if (p.grad().defined()) norms.push_back(p.grad().norm());
+    out.grad_norm = torch::stack(norms).norm().item<double>();
+  }
+  if (!std::isfinite(out.grad_norm)) {
+    optimizer_->zero_grad();
+    throw Error(fmt::format("DQN update {}: the gradient norm is {}; no step was taken", updates_ + 1,
+                            out.grad_norm));
+  }
+  optimizer_->step();
+  ++updates_;
+  if (options_.target_update() == TargetUpdate::kPolyak) {
+    torch::NoGradGuard no_grad;
+    const double tau = options_.tau();
+    auto src = online_->parameters(), dst = target_->parameters();
+    for (size_t i = 0; i < src.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
+  } else if (updates_ % options_.target_update_every() == 0) {
+    sync_target();
+  }
+  auto td = (y - q).detach();
+  auto stats = torch::stack({td.abs().mean(), q.detach().mean()});
+  out.mean_abs_td = stats[0].item<double>();
+  out.mean_q = stats[1].item<double>();
+  out.td_errors = td;
+  return out;
+}
+
+DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
+  auto sample = replay.sample(options_.batch_size(), gen_);
+  auto result = update(sample.batch, replay.options().prioritized() ? sample.weights : torch::Tensor());
+  replay.update_priorities(sample.indices, result.td_errors);
+  return result;
+}
+
+void DQNAgent::sync_target() { copy_parameters(online_, target_); }
+
+void DQNAgent::save(torch::serialize::OutputArchive& archive) const {
+  archive.write("architecture", architecture(options_.network()));
+  torch::serialize::OutputArchive online, target, optimizer;
+  online_->save(online);
+  target_->save(target);
+  optimizer_->save(optimizer);
+  archive.write("online", online);
+  archive.write("target", target);
+  archive.write("optimizer", optimizer);
+  archive.write("decisions", torch::tensor(decisions_, torch::kLong));
+  archive.write("updates", torch::tensor(updates_, torch::kLong));
+  archive.write("generator", gen_.get_state());
+}
+
+void DQNAgent::load(torch::serialize::InputArchive& archive) {
+  const auto want = architecture(options_.network());
+  const auto got = read(archive, "architecture");
+  if (!got.sizes().equals(want.sizes()) || !torch::equal(got, want))
+    throw Error(fmt::format("agent checkpoint: the network has {}, the configuration wants {}",
+                            describe_architecture(got), describe_architecture(want)));
+  torch::serialize::InputArchive online, target, optimizer;
+  if (!archive.try_read("online", online) || !archive.try_read("target", target) ||
+      !archive.try_read("optimizer", optimizer))
+    throw Error("agent checkpoint: missing the online / target network or the optimizer state");
+  online_->load(online);
+  target_->load(target);
+  for (auto& p : target_->parameters()) p.set_requires_grad(false);
+  optimizer_->load(optimizer);
+  decisions_ = read(archive, "decisions").item<int64_t>();
+  updates_ = read(archive, "updates").item<int64_t>();
+  gen_.set_state(read(archive, "generator"));
+}
+
+}  // namespace m2as::agents

@@ -1,0 +1,73 @@
+// n-step returns (SPEC §6): R = Σ_{k<n} γ^k r_{t+k}, bootstrap γ^n from s_{t+n}, flush at the end.
+#include "m2as/agents/n_step.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "m2as/error.h"
+
+namespace m2as::agents {
+
+NStepAccumulator::NStepAccumulator(int64_t n, double gamma) : n_(n), gamma_(gamma) {
+  if (n < 1) throw Error(fmt::format("n-step returns: n must be >= 1, got {}", n));
+  if (!(gamma >= 0 && gamma <= 1)) throw Error(fmt::format("n-step returns: gamma must be in [0, 1], got {}", gamma));
+}
+
+Transitions NStepAccumulator::emit(size_t first, size_t count) const {
+  const size_t total = steps_.size();
+  std::vector<torch::Tensor> state, head, action;
+  std::vector<float> reward, discount;
+  for (size_t i = first; i < first + count; ++i) {
+    double r = 0, g = 1;
+    for (size_t k = i; k < total; ++k, g *= gamma_) r += g * steps_[k].reward;
+    state.push_back(steps_[i].state);
+    head.push_back(steps_[i].head);
+    action.push_back(steps_[i].action);
+    reward.push_back(static_cast<float>(r));
+    discount.push_back(static_cast<float>(std::pow(gamma_, static_cast<double>(total - i))));
+  }
+  const auto c = static_cast<int64_t>(count);
+  return {torch::cat(state, 0),
+          torch::cat(head, 0),
+          torch::cat(action, 0),
+          torch::tensor(reward),
+          next_state_.expand({c, -1}).clone(),
+          next_mask_.expand({c, -1}).clone(),
+          torch::full({c}, done_),
+          torch::tensor(discount)};
+}
+
+Transitions NStepAccumulator::push(const Transitions& steps) {
+  const int64_t rows = steps.size();
+  if (rows == 0) return {};
+  auto reward = steps.reward.to(torch::kDouble).contiguous();
+  auto done = steps.done.to(torch::kDouble).contiguous();
+  if (reward.numel() != rows || done.numel() != rows)
+    throw Error(fmt::format("n-step returns: reward and done need {} rows, got {} and {}", rows,
+                            reward.numel(), done.numel()));
+  std::vector<Transitions> out;
+  for (int64_t j = 0; j < rows; ++j) {
+    steps_.push_back({steps.state.narrow(0, j, 1).clone(), steps.head.narrow(0, j, 1).clone(),
+                      steps.action.narrow(0, j, 1).clone(), reward.data_ptr<double>()[j]});
+    next_state_ = steps.next_state.narrow(0, j, 1).clone();
+    next_mask_ = steps.next_mask.narrow(0, j, 1).to(torch::kBool).clone();
+    done_ = done.data_ptr<double>()[j] > 0.5 ? 1.0 : 0.0;
+    if (done_ > 0) {
+      out.push_back(flush());
+    } else if (pending() == n_) {
+      out.push_back(emit(0, 1));
+      steps_.pop_front();
+    }
+  }
+  return cat(out);
+}
+
+Transitions NStepAccumulator::flush() {
+  if (steps_.empty()) return {};
+  auto out = emit(0, steps_.size());
+  steps_.clear();
+  return out;
+}
+
+}  // namespace m2as::agents

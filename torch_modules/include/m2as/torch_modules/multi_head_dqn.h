@@ -1,0 +1,79 @@
+// The M-headed DQN of SPEC §6 (the meta-agent of the perceived environment): a shared trunk MLP
+// on the robot-specific policy state and one head per sensing modality, each giving the I + 1
+// Q-values of (a_1..a_I, NOP). A transition is evaluated through the head of the robot (the
+// modality) that made it.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <vector>
+
+namespace m2as {
+
+/// How forward(state, head) routes each row through its modality's head.
+enum class HeadDispatch {
+  /// Rows are sorted by head (one stable sort), every head runs on its contiguous slice only,
+  /// and the results are put back in the input order. Each head sees only its rows.
+  kSelect,
+  /// Every head runs on every row (forward_all) and each row's head is gathered. Costs M times
+  /// the head FLOPs but fewer operators.
+  kGather,
+};
+
+/// Options of MultiHeadDQN. Example (SPEC §9, I = 4, M = 3):
+/// `MultiHeadDQNOptions(12, 5, 3).trunk_hidden({128, 128}).head_hidden({64})`.
+struct MultiHeadDQNOptions {
+  MultiHeadDQNOptions(int64_t state_dim, int64_t num_actions, int64_t num_heads)
+      : state_dim_(state_dim), num_actions_(num_actions), num_heads_(num_heads) {}
+  /// Size S of the policy state (3·I for (μ ∈ R², D) per candidate).
+  TORCH_ARG(int64_t, state_dim);
+  /// Number of actions A = I + 1 (the candidates and NOP).
+  TORCH_ARG(int64_t, num_actions);
+  /// Number of heads M, one per modality.
+  TORCH_ARG(int64_t, num_heads);
+  /// Hidden sizes of the shared trunk S → … (ReLU after every layer).
+  TORCH_ARG(std::vector<int64_t>, trunk_hidden) = std::vector<int64_t>{128, 128};
+  /// Hidden sizes of each head trunk_out → … → A (ReLU between, linear output).
+  TORCH_ARG(std::vector<int64_t>, head_hidden) = std::vector<int64_t>{64};
+  /// Routing of rows to heads in forward(state, head); kSelect measured faster at the sizes
+  /// of SPEC §9 (see bench_dqn.cpp); both give the same values up to rounding.
+  TORCH_ARG(HeadDispatch, dispatch) = HeadDispatch::kSelect;
+};
+
+class MultiHeadDQNImpl : public torch::nn::Module {
+ public:
+  explicit MultiHeadDQNImpl(MultiHeadDQNOptions options);
+
+  /// Q-values of each row through the head of its modality: state float [B, S], head int64 [B]
+  /// with values in [0, M) → [B, A].
+  torch::Tensor forward(const torch::Tensor& state, const torch::Tensor& head);
+  /// Q-values of every head: [B, M, A].
+  torch::Tensor forward_all(const torch::Tensor& state);
+
+  /// Shared trunk features [B, trunk_out].
+  torch::Tensor features(const torch::Tensor& state);
+  /// Head m on trunk features: [B, A].
+  torch::Tensor head_forward(int64_t m, const torch::Tensor& features);
+
+  /// Redraws every parameter from LibTorch's default Linear initialisation
+  /// (U(±1/√fan_in) for weights and biases) with `gen`, so that a seed alone fixes the net.
+  void reset_parameters(at::Generator gen);
+
+  const MultiHeadDQNOptions& options() const { return options_; }
+
+  /// Layer access for the TorchScript export: the trunk and head m (Linear layers).
+  torch::nn::ModuleList trunk() const { return trunk_; }
+  torch::nn::ModuleList head(int64_t m) const { return heads_[m]; }
+
+ private:
+  MultiHeadDQNOptions options_;
+  torch::nn::ModuleList trunk_;
+  std::vector<torch::nn::ModuleList> heads_;
+};
+
+TORCH_MODULE(MultiHeadDQN);
+
+/// Copies every parameter and buffer of `from` into `to` (same options), without autograd.
+void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to);
+
+}  // namespace m2as

@@ -1,0 +1,106 @@
+// The M-headed DQN of SPEC §6: shared trunk, one head per modality.
+#include "m2as/torch_modules/multi_head_dqn.h"
+
+#include <cmath>
+#include <string>
+
+namespace m2as {
+namespace {
+
+torch::nn::ModuleList make_mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
+  torch::nn::ModuleList layers;
+  for (int64_t h : hidden) {
+    layers->push_back(torch::nn::Linear(in, h));
+    in = h;
+  }
+  if (out > 0) layers->push_back(torch::nn::Linear(in, out));
+  return layers;
+}
+
+// ReLU after every layer, or after all but the last when `activate_last` is false.
+torch::Tensor apply_mlp(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last) {
+  const size_t n = layers->size();
+  for (size_t i = 0; i < n; ++i) {
+    x = layers->ptr(i)->as<torch::nn::Linear>()->forward(x);
+    if (activate_last || i + 1 < n) x = torch::relu(x);
+  }
+  return x;
+}
+
+}  // namespace
+
+MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::move(options)) {
+  TORCH_CHECK(options_.state_dim() > 0, "MultiHeadDQN: state_dim must be positive");
+  TORCH_CHECK(options_.num_actions() > 0, "MultiHeadDQN: num_actions must be positive");
+  TORCH_CHECK(options_.num_heads() > 0, "MultiHeadDQN: num_heads must be positive");
+  for (int64_t h : options_.trunk_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: trunk_hidden sizes must be positive");
+  for (int64_t h : options_.head_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: head_hidden sizes must be positive");
+  trunk_ = register_module("trunk", make_mlp(options_.state_dim(), options_.trunk_hidden(), 0));
+  const int64_t trunk_out =
+      options_.trunk_hidden().empty() ? options_.state_dim() : options_.trunk_hidden().back();
+  for (int64_t m = 0; m < options_.num_heads(); ++m)
+    heads_.push_back(register_module("head" + std::to_string(m),
+                                     make_mlp(trunk_out, options_.head_hidden(), options_.num_actions())));
+}
+
+torch::Tensor MultiHeadDQNImpl::features(const torch::Tensor& state) {
+  return apply_mlp(trunk_, state, /*activate_last=*/true);
+}
+
+torch::Tensor MultiHeadDQNImpl::head_forward(int64_t m, const torch::Tensor& features) {
+  return apply_mlp(heads_[m], features, /*activate_last=*/false);
+}
+
+torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {
+  auto h = features(state);
+  std::vector<torch::Tensor> q;
+  for (int64_t m = 0; m < options_.num_heads(); ++m) q.push_back(head_forward(m, h));
+  return torch::stack(q, 1);
+}
+
+torch::Tensor MultiHeadDQNImpl::forward(const torch::Tensor& state, const torch::Tensor& head) {
+  const int64_t M = options_.num_heads(), A = options_.num_actions();
+  TORCH_CHECK(head.dim() == 1 && head.size(0) == state.size(0) && head.scalar_type() == torch::kLong,
+              "MultiHeadDQN: head must be int64 [B] with B = state.size(0) = ", state.size(0), ", got ",
+              head.scalar_type(), " ", head.sizes());
+  if (options_.dispatch() == HeadDispatch::kGather) {
+    auto all = forward_all(state);
+    return all.gather(1, head.view({-1, 1, 1}).expand({-1, 1, A})).squeeze(1);
+  }
+  // kSelect: sort the rows by head so every head's rows are one contiguous slice.
+  auto h = features(state);
+  auto order = std::get<1>(torch::sort(head, /*stable=*/c10::optional<bool>(true), /*dim=*/0, /*descending=*/false));
+  auto counts = torch::bincount(head, {}, M);
+  TORCH_CHECK(counts.size(0) == M, "MultiHeadDQN: a head index is >= num_heads = ", M);
+  const auto c = counts.accessor<int64_t, 1>();
+  auto sorted = h.index_select(0, order);
+  std::vector<torch::Tensor> parts;
+  for (int64_t m = 0, start = 0; m < M; start += c[m], ++m)
+    if (c[m] > 0) parts.push_back(head_forward(m, sorted.narrow(0, start, c[m])));
+  if (parts.empty()) return torch::zeros({0, options_.num_actions()}, h.options());
+  auto q = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
+  return torch::zeros_like(q).index_copy(0, order, q);
+}
+
+void MultiHeadDQNImpl::reset_parameters(at::Generator gen) {
+  torch::NoGradGuard no_grad;
+  auto redraw = [&](const torch::nn::ModuleList& layers) {
+    for (size_t i = 0; i < layers->size(); ++i) {
+      auto linear = layers->ptr(i)->as<torch::nn::Linear>();
+      const double bound = 1.0 / std::sqrt(static_cast<double>(linear->weight.size(1)));
+      linear->weight.uniform_(-bound, bound, gen);
+      linear->bias.uniform_(-bound, bound, gen);
+    }
+  };
+  redraw(trunk_);
+  for (const auto& head : heads_) redraw(head);
+}
+
+void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to) {
+  torch::NoGradGuard no_grad;
+  auto src = from->parameters(), dst = to->parameters();
+  TORCH_CHECK(src.size() == dst.size(), "copy_parameters: the networks differ in architecture");
+  for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+}
+
+}  // namespace m2as
