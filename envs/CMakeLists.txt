@@ -15,8 +15,8 @@ add_library(m2as_envs
   src/sensors.cpp
   src/world.cpp)
 target_include_directories(m2as_envs PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/envs/include>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/data/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/../data/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(m2as_envs PUBLIC Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)
 target_compile_options(m2as_envs PRIVATE -Wall -Wextra)

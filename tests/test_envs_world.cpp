@@ -203,6 +203,32 @@ TEST(WorldPaths, UnreachableIsReportedNotZero) {
   }
 }
 
+TEST(WorldPaths, EveryViewpointSeesItsObject) {
+  const World w = make_world(WorldOptions(), 8);
+  for (int n = 0; n < w.num_objects(); ++n) {
+    ASSERT_FALSE(w.viewpoints[n].empty());
+    for (int i : w.viewpoints[n]) {
+      const Eigen::Vector2d p = w.nav.cell_to_world(w.nav.cell_of_index(i));
+      const Eigen::Vector2d to = w.objects[n].position - p;
+      const RayHit hit = cast_ray(w.scene(), p, to.normalized(), to.norm());
+      ASSERT_EQ(hit.object, n);
+      EXPECT_EQ(w.components.labels[i], w.main_component);
+      EXPECT_EQ(w.fields[n].at(i), 0.0f);
+    }
+  }
+}
+
+TEST(Observe, ObservationPoseIsExactlyAtTheStandoffFacingTheObject) {
+  const World w = make_world(WorldOptions(), 8);
+  const auto stop = approach_pose(w, w.robots[2].pose.position, 1);
+  ASSERT_TRUE(stop.has_value());
+  const Pose2 pose = observation_pose(w, 1, stop->position);
+  EXPECT_NEAR((pose.position - w.objects[1].position).norm(), w.observation.standoff(), 1e-12);
+  EXPECT_LE((pose.position - stop->position).norm(), w.map.resolution() * std::sqrt(0.5) + 1e-12);
+  const Eigen::Vector2d to = w.objects[1].position - pose.position;
+  EXPECT_NEAR(pose.heading, std::atan2(to.y(), to.x()), 1e-12);
+}
+
 TEST(Observe, ReadingSizesAndPosesAtTheStandoff) {
   const World w = make_world(WorldOptions(), 6);
   Rng rng(1);

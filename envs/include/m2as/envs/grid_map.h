@@ -41,6 +41,7 @@ class GridMap {
   int index(const Cell& c) const { return c.y * width_ + c.x; }
   Cell cell_of_index(int i) const { return {i % width_, i / width_}; }
 
+  /// The state of a cell inside the map (precondition: contains(c); not checked).
   CellState at(const Cell& c) const { return static_cast<CellState>(cells_[index(c)]); }
   CellState at(int x, int y) const { return at(Cell{x, y}); }
   void set(const Cell& c, CellState s) { cells_[index(c)] = static_cast<uint8_t>(s); }

@@ -11,7 +11,8 @@
 // obstacle for driving; the robot stops on the ring, `standoff` metres from the centre, facing
 // the object. One Dijkstra sweep per object (from all its viewpoints) gives its distance from
 // every cell, so all robot–object distances of an episode are lookups. Unreachable pairs are
-// reported (std::nullopt, or +inf in the matrix), never 0.
+// reported (std::nullopt, or +inf in the matrix), never 0. Robots are not obstacles to each
+// other (they teleport along their paths, SPEC §4 "Motion").
 #pragma once
 
 #include <Eigen/Core>
