@@ -1,7 +1,7 @@
-# m2as_envs: the 2D world of SPEC §4 (maps, objects, distance fields, sensors). No LibTorch:
-# geometry in Eigen, images in OpenCV, map YAML with yaml-cpp; only the header-only error type
-# of data/ is used (include directory, no link to m2as_data).
-add_library(m2as_envs
+# m2as_envs: the 2D world of SPEC §4 (maps, objects, distance fields, sensors, rendering) and,
+# on top of it and the M²VAE, the perceived environment of SPEC §5. Geometry in Eigen, images
+# in OpenCV, map YAML with yaml-cpp; LibTorch only where embeddings are (perceived_env).
+m2as_library(m2as_envs envs
   src/geometry.cpp
   src/grid_map.cpp
   src/ros_map.cpp
@@ -13,10 +13,6 @@ add_library(m2as_envs
   src/placement.cpp
   src/ray_cast.cpp
   src/sensors.cpp
-  src/world.cpp)
-target_include_directories(m2as_envs PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/../data/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(m2as_envs PUBLIC Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)
-target_compile_options(m2as_envs PRIVATE -Wall -Wextra)
+  src/world.cpp
+  src/perceived_env.cpp)
+target_link_libraries(m2as_envs PUBLIC m2as_torch_modules m2as_data Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)

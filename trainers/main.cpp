@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
       return 0;
     }
   } catch (const Error& e) {
-    fmt::print(stderr, "m2as: {}\n", e.what());
+    const std::string msg = e.what();  // some messages carry the prefix already
+    fmt::print(stderr, "m2as: {}\n", msg.rfind("m2as: ", 0) == 0 ? msg.substr(6) : msg);
     return 1;
   } catch (const c10::Error& e) {
     fmt::print(stderr, "m2as: LibTorch error: {}\n", e.what_without_backtrace());

@@ -1,0 +1,172 @@
+// The perceived environment of the paper (SPEC §5): E worlds side by side, each with K robots
+// and N PoIs, whose observations are embedded by a pretrained, frozen M²VAE through in-place
+// fusion. Internal state S = (Z, V, T): per PoI its embedding (μ, log σ²) — the prior (0, 0)
+// before any observation — and visit bits, and the robot poses. Robot k's policy state holds
+// the I nearest PoIs its modality has not seen (quasi-myopic), (μ_1..μ_I, D_1..D_I), padded and
+// masked. Actions a_1..a_I (drive to candidate i, observe, fuse) and NOP (done). Reward: the KL
+// between a PoI's embedding before and after the observation. Every network call is batched
+// across the E worlds (one fuse per robot index and step, one encoder call per subset in it).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "m2as/envs/world.h"
+#include "m2as/torch_modules/m2vae.h"
+
+namespace m2as::envs {
+
+/// Direction of the reward KL: forward KL(z_t ‖ z_{t+1}) (the paper) or reverse KL(z_{t+1} ‖ z_t).
+enum class KlDirection { forward, reverse };
+/// How the robots' rewards make the team reward: their mean over K (the paper) or their sum.
+enum class TeamReward { mean, sum };
+
+/// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
+struct PerceivedEnvOptions {
+  /// The world of every episode (map, objects, robots, sensors); SPEC §4.
+  M2AS_ARG(WorldOptions, world);
+  /// I: PoIs in a robot's policy state (its actions a_1..a_I; action I is NOP).
+  M2AS_ARG(int, candidates) = 4;
+  /// Also put σ of each candidate into the state (off in the paper).
+  M2AS_ARG(bool, include_sigma) = false;
+  /// Also put each candidate's visit bits (one per modality) into the state (off in the paper).
+  M2AS_ARG(bool, include_visits) = false;
+  M2AS_ARG(KlDirection, kl_direction) = KlDirection::forward;
+  /// λ_d: an observation's reward is scale · KL − λ_d · D (D the normalised path distance).
+  M2AS_ARG(double, travel_cost) = 0.0;
+  /// Rewards are multiplied by this (the reward is only defined up to a factor, r ∝ KL).
+  M2AS_ARG(double, reward_scale) = 1.0;
+  M2AS_ARG(TeamReward, team_reward) = TeamReward::mean;
+  /// Joint steps before an episode is cut; 0: N + 1 (every robot can see every PoI once).
+  M2AS_ARG(int, max_steps) = 0;
+  /// Simulated observations per candidate for expected_gains() (the oracle and the
+  /// most-informative-action accuracy).
+  M2AS_ARG(int, oracle_samples) = 16;
+
+ public:
+  /// Size of a robot's policy state for a latent size and modality count.
+  int state_dim(int latent_dim, int num_modalities) const;
+};
+
+/// What the agent sees of every robot of every world at once; row r = env · K + robot.
+struct RobotBatch {
+  torch::Tensor state;               ///< float [E·K, S]
+  torch::Tensor head;                ///< int64 [E·K]: the robot's modality = its DQN head
+  torch::Tensor mask;                ///< bool [E·K, I + 1]: valid actions (NOP always, if active)
+  torch::Tensor active;              ///< bool [E·K]: the robot still decides
+  torch::Tensor candidate_object;    ///< int64 [E·K, I]: object index of each candidate, −1 padding
+  torch::Tensor candidate_visits;    ///< int64 [E·K, I]: visit bit masks of the candidates (0 padding)
+  torch::Tensor candidate_distance;  ///< float [E·K, I]: normalised path distances (0 padding)
+};
+
+/// The outcome of one joint action.
+struct StepResult {
+  torch::Tensor team_reward;   ///< float [E]; 0 for worlds that were already done
+  torch::Tensor robot_reward;  ///< float [E·K]: scale · KL − λ_d · D; 0 for NOP and idle robots
+  torch::Tensor kl;            ///< float [E·K]: the raw KL of each observation (0 if none)
+  torch::Tensor distance;      ///< float [E·K]: metres driven in this step
+  torch::Tensor robot_done;    ///< bool [E·K]: the robot is idle from now on (or the episode ended)
+  torch::Tensor done;          ///< bool [E]: the episode is over
+};
+
+/// What one robot did in the last step of a world (for rendering and logs).
+struct RobotEvent {
+  int robot = 0;
+  int object = -1;  ///< −1: NOP or idle
+  double distance = 0;
+  double kl = 0;
+  std::vector<Eigen::Vector2d> path;  ///< filled when path recording is on
+};
+
+/// Running totals of an episode.
+struct EpisodeStats {
+  int steps = 0;
+  int observations = 0;
+  double path_length = 0;  ///< metres, all robots
+  double team_return = 0;
+};
+
+class PerceivedEnv {
+ public:
+  /// `vae` is used frozen (eval mode, no gradients). Its modality names and sizes must be the
+  /// world's sensors' (m2as::Error naming both otherwise). With `map` given, every episode uses
+  /// that map (e.g. a loaded ROS map) instead of a procedural one from the seed.
+  PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
+               std::optional<GridMap> map = std::nullopt);
+
+  /// Starts a new episode in world `env` from `seed` (the same seed gives the same episode for
+  /// the same actions).
+  void reset(int env, uint64_t seed);
+  void reset_all(const std::vector<uint64_t>& seeds);
+
+  /// Current policy states, masks and candidate info of every robot.
+  const RobotBatch& batch() const { return batch_; }
+  /// Applies the joint action (int64 [E·K]; entries of idle robots and finished worlds are
+  /// ignored). m2as::Error for an action that the mask forbids.
+  StepResult step(const torch::Tensor& actions);
+
+  /// Expected information gain of every candidate of every active robot, float [E·K, I]
+  /// (−1 for padding and idle robots): the mean raw KL of `oracle_samples` simulated
+  /// observations of the real object (privileged: the simulator, its own random stream), fused
+  /// as the real step would. Does not change the worlds or their random streams.
+  torch::Tensor expected_gains();
+
+  /// Turns on recording of the driven paths in RobotEvent::path (for rendering).
+  void record_paths(bool on) { record_paths_ = on; }
+  const std::vector<RobotEvent>& last_events(int env) const { return envs_[env].events; }
+
+  int num_envs() const { return static_cast<int>(envs_.size()); }
+  int num_robots() const { return num_robots_; }
+  int num_objects() const { return options_.world().objects().count(); }
+  int num_candidates() const { return options_.candidates(); }
+  int num_actions() const { return options_.candidates() + 1; }
+  int state_dim() const { return state_dim_; }
+  int latent_dim() const { return latent_dim_; }
+  int max_steps() const { return max_steps_; }
+  /// The VAE modality index (= DQN head) of robot k.
+  int head_of(int robot) const { return heads_[robot]; }
+  const PerceivedEnvOptions& options() const { return options_; }
+  const M2VAE& vae() const { return vae_; }
+
+  const World& world(int env) const { return envs_[env].world; }
+  bool done(int env) const { return envs_[env].done; }
+  uint64_t seed(int env) const { return envs_[env].seed; }
+  const EpisodeStats& stats(int env) const { return envs_[env].stats; }
+  /// Embeddings of world `env`'s PoIs: means and log-variances [N, D_z], visit bits [N].
+  torch::Tensor mu(int env) const { return mu_[env]; }
+  torch::Tensor logvar(int env) const { return logvar_[env]; }
+  const std::vector<int64_t>& visits(int env) const { return envs_[env].visits; }
+
+ private:
+  struct EnvState {
+    World world;
+    Rng rng{0};
+    uint64_t seed = 0;
+    std::vector<int64_t> visits;                // per object, bit m: seen by modality m
+    std::vector<bool> active;                   // per robot
+    std::vector<std::vector<int>> candidates;   // per robot: object indices, nearest first
+    std::vector<std::vector<double>> distance;  // per robot: normalised path distances
+    bool done = true;
+    EpisodeStats stats;
+    std::vector<RobotEvent> events;
+  };
+
+  void update_candidates(int env);
+  void rebuild_batch();
+  torch::Tensor reward_kl(const Gaussian& before, const Gaussian& after) const;
+
+  PerceivedEnvOptions options_;
+  M2VAE vae_;
+  std::optional<GridMap> map_;
+  int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
+  std::vector<int> heads_;
+  std::vector<EnvState> envs_;
+  torch::Tensor mu_, logvar_;  // [E, N, D_z]
+  RobotBatch batch_;
+  bool record_paths_ = false;
+};
+
+}  // namespace m2as::envs

@@ -1,0 +1,331 @@
+// The perceived environment of SPEC §5: state construction, joint steps with in-place fusion and
+// the KL reward, and the privileged expected information gain of every candidate.
+#include "m2as/envs/perceived_env.h"
+
+#include <algorithm>
+#include <numeric>
+#include <sstream>
+
+#include "m2as/error.h"
+
+namespace m2as::envs {
+
+int PerceivedEnvOptions::state_dim(int latent_dim, int num_modalities) const {
+  const int I = candidates();
+  return I * latent_dim + I + (include_sigma() ? I * latent_dim : 0) +
+         (include_visits() ? I * num_modalities : 0);
+}
+
+PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
+                           std::optional<GridMap> map)
+    : options_(std::move(options)), vae_(std::move(vae)), map_(std::move(map)) {
+  options_.world().validate("perceived environment: world");
+  if (options_.candidates() < 1)
+    throw Error("perceived environment: key 'candidates': expected a positive integer, got " +
+                std::to_string(options_.candidates()));
+  if (num_envs < 1) throw Error("perceived environment: need at least one world, got " + std::to_string(num_envs));
+  if (options_.oracle_samples() < 1) throw Error("perceived environment: key 'oracle_samples' must be positive");
+  vae_->eval();
+  for (auto& p : vae_->parameters()) p.set_requires_grad(false);
+  latent_dim_ = static_cast<int>(vae_->options().latent_dim());
+  const auto& names = vae_->modality_names();
+  const auto& robots = options_.world().robots().modalities();
+  num_robots_ = static_cast<int>(robots.size());
+  for (Modality m : robots) {
+    const auto it = std::find(names.begin(), names.end(), modality_name(m));
+    if (it == names.end()) {
+      std::ostringstream msg;
+      msg << "perceived environment: a robot carries '" << modality_name(m)
+          << "' but the M2VAE's modalities are";
+      for (const auto& n : names) msg << " '" << n << "'";
+      throw Error(msg.str());
+    }
+    const int head = static_cast<int>(it - names.begin());
+    const int64_t vae_dim = vae_->options().modalities()[head].size;
+    const int sensor_dim = options_.world().sensors().dim(m);
+    if (vae_dim != sensor_dim)
+      throw Error("perceived environment: the M2VAE's '" + modality_name(m) + "' input has size " +
+                  std::to_string(vae_dim) + " but the world's " + modality_name(m) + " gives " +
+                  std::to_string(sensor_dim) + " values");
+    heads_.push_back(head);
+  }
+  state_dim_ = options_.state_dim(latent_dim_, static_cast<int>(names.size()));
+  const int N = options_.world().objects().count();
+  max_steps_ = options_.max_steps() > 0 ? options_.max_steps() : N + 1;
+  envs_.resize(num_envs);
+  mu_ = torch::zeros({num_envs, N, latent_dim_});
+  logvar_ = torch::zeros({num_envs, N, latent_dim_});
+  rebuild_batch();
+}
+
+void PerceivedEnv::reset(int env, uint64_t seed) {
+  auto& s = envs_.at(env);
+  s.world = map_ ? make_world(*map_, options_.world(), seed) : make_world(options_.world(), seed);
+  s.seed = seed;
+  s.rng = Rng(Rng::derive_seed(seed, 7));  // observation noise: a stream of its own
+  s.visits.assign(s.world.num_objects(), 0);
+  s.active.assign(num_robots_, true);
+  s.done = false;
+  s.stats = EpisodeStats{};
+  s.events.clear();
+  mu_[env].zero_();
+  logvar_[env].zero_();
+  update_candidates(env);
+  rebuild_batch();
+}
+
+void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
+  if (static_cast<int>(seeds.size()) != num_envs())
+    throw Error("perceived environment: reset_all needs " + std::to_string(num_envs()) + " seeds, got " +
+                std::to_string(seeds.size()));
+  for (int e = 0; e < num_envs(); ++e) {
+    auto& s = envs_[e];
+    s.world = map_ ? make_world(*map_, options_.world(), seeds[e]) : make_world(options_.world(), seeds[e]);
+    s.seed = seeds[e];
+    s.rng = Rng(Rng::derive_seed(seeds[e], 7));
+    s.visits.assign(s.world.num_objects(), 0);
+    s.active.assign(num_robots_, true);
+    s.done = false;
+    s.stats = EpisodeStats{};
+    s.events.clear();
+    update_candidates(e);
+  }
+  mu_.zero_();
+  logvar_.zero_();
+  rebuild_batch();
+}
+
+// The I nearest PoIs (by path distance) that robot k's modality has not seen; a robot without
+// any is idle; a world whose robots are all idle, or that ran max_steps, is done.
+void PerceivedEnv::update_candidates(int env) {
+  auto& s = envs_[env];
+  s.candidates.assign(num_robots_, {});
+  s.distance.assign(num_robots_, {});
+  bool any_active = false;
+  for (int k = 0; k < num_robots_; ++k) {
+    if (!s.active[k]) continue;
+    const int64_t bit = int64_t{1} << heads_[k];
+    std::vector<std::pair<double, int>> open;
+    for (int n = 0; n < s.world.num_objects(); ++n) {
+      if (s.visits[n] & bit) continue;
+      const auto d = normalised_path_distance(s.world, s.world.robots[k].pose.position, n);
+      if (d) open.emplace_back(*d, n);
+    }
+    std::sort(open.begin(), open.end());
+    for (int i = 0; i < std::min<int>(options_.candidates(), static_cast<int>(open.size())); ++i) {
+      s.candidates[k].push_back(open[i].second);
+      s.distance[k].push_back(open[i].first);
+    }
+    if (s.candidates[k].empty()) s.active[k] = false;
+    any_active = any_active || s.active[k];
+  }
+  if (!any_active || s.stats.steps >= max_steps_) {
+    s.done = true;
+    std::fill(s.active.begin(), s.active.end(), false);
+  }
+}
+
+void PerceivedEnv::rebuild_batch() {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates(), D = latent_dim_;
+  const int M = static_cast<int>(vae_->num_modalities());
+  const int B = E * K;
+  batch_.state = torch::zeros({B, state_dim_});
+  batch_.head = torch::empty({B}, torch::kLong);
+  batch_.mask = torch::zeros({B, I + 1}, torch::kBool);
+  batch_.active = torch::zeros({B}, torch::kBool);
+  batch_.candidate_object = torch::full({B, I}, -1, torch::kLong);
+  batch_.candidate_visits = torch::zeros({B, I}, torch::kLong);
+  batch_.candidate_distance = torch::zeros({B, I});
+  auto state = batch_.state.accessor<float, 2>();
+  auto head = batch_.head.accessor<int64_t, 1>();
+  auto mask = batch_.mask.accessor<bool, 2>();
+  auto active = batch_.active.accessor<bool, 1>();
+  auto object = batch_.candidate_object.accessor<int64_t, 2>();
+  auto visits = batch_.candidate_visits.accessor<int64_t, 2>();
+  auto distance = batch_.candidate_distance.accessor<float, 2>();
+  auto mu = mu_.accessor<float, 3>();
+  auto logvar = logvar_.accessor<float, 3>();
+  for (int e = 0; e < E; ++e) {
+    const auto& s = envs_[e];
+    for (int k = 0; k < K; ++k) {
+      const int r = e * K + k;
+      head[r] = heads_[k];
+      if (s.done || s.active.empty() || !s.active[k]) continue;
+      active[r] = true;
+      mask[r][I] = true;  // NOP
+      for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+        const int n = s.candidates[k][i];
+        mask[r][i] = true;
+        object[r][i] = n;
+        visits[r][i] = s.visits[n];
+        distance[r][i] = static_cast<float>(s.distance[k][i]);
+        // Layout: μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I].
+        for (int d = 0; d < D; ++d) state[r][i * D + d] = mu[e][n][d];
+        state[r][I * D + i] = static_cast<float>(s.distance[k][i]);
+        int offset = I * D + I;
+        if (options_.include_sigma()) {
+          for (int d = 0; d < D; ++d) state[r][offset + i * D + d] = std::exp(0.5f * logvar[e][n][d]);
+          offset += I * D;
+        }
+        if (options_.include_visits())
+          for (int m = 0; m < M; ++m) state[r][offset + i * M + m] = (s.visits[n] >> m) & 1 ? 1.f : 0.f;
+      }
+    }
+  }
+}
+
+torch::Tensor PerceivedEnv::reward_kl(const Gaussian& before, const Gaussian& after) const {
+  return options_.kl_direction() == KlDirection::forward ? kl_divergence(before, after)
+                                                          : kl_divergence(after, before);
+}
+
+StepResult PerceivedEnv::step(const torch::Tensor& actions) {
+  torch::NoGradGuard no_grad;
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  if (actions.dim() != 1 || actions.size(0) != E * K)
+    throw Error("perceived environment: step needs one action per robot and world, int64 [" +
+                std::to_string(E * K) + "]");
+  const auto act = actions.to(torch::kLong).contiguous();
+  const int64_t* a = act.data_ptr<int64_t>();
+  StepResult out;
+  out.team_reward = torch::zeros({E});
+  out.robot_reward = torch::zeros({E * K});
+  out.kl = torch::zeros({E * K});
+  out.distance = torch::zeros({E * K});
+  out.robot_done = torch::zeros({E * K}, torch::kBool);
+  out.done = torch::zeros({E}, torch::kBool);
+  auto reward = out.robot_reward.accessor<float, 1>();
+  auto kl_out = out.kl.accessor<float, 1>();
+  auto dist_out = out.distance.accessor<float, 1>();
+
+  std::vector<bool> was_done(E);
+  for (int e = 0; e < E; ++e) {
+    was_done[e] = envs_[e].done;
+    envs_[e].events.assign(K, RobotEvent{});
+    for (int k = 0; k < K; ++k) envs_[e].events[k].robot = k;
+  }
+  // Robots act in index order; within one robot index all worlds are fused in one batch.
+  for (int k = 0; k < K; ++k) {
+    const int64_t bit = int64_t{1} << heads_[k];
+    std::vector<int> rows_env, rows_obj;
+    std::vector<double> rows_dist;
+    std::vector<float> readings;
+    for (int e = 0; e < E; ++e) {
+      auto& s = envs_[e];
+      if (s.done || !s.active[k]) continue;
+      const int64_t choice = a[e * K + k];
+      const int available = static_cast<int>(s.candidates[k].size());
+      if (choice == I) {  // NOP: done; PoIs still open for this modality count as visited
+        s.active[k] = false;
+        for (auto& v : s.visits) v |= bit;
+        continue;
+      }
+      if (choice < 0 || choice >= available)
+        throw Error("perceived environment: world " + std::to_string(e) + ", robot " + std::to_string(k) +
+                    ": action " + std::to_string(choice) + " is masked (" + std::to_string(available) +
+                    " candidates, NOP = " + std::to_string(I) + ")");
+      const int n = s.candidates[k][choice];
+      auto& robot = s.world.robots[k];
+      const auto metres = path_distance(s.world, robot.pose.position, n);
+      const auto stop = approach_pose(s.world, robot.pose.position, n);
+      if (!metres || !stop) throw Error("perceived environment: object " + std::to_string(n) + " became unreachable");
+      if (record_paths_) s.events[k].path = path_to_object(s.world, robot.pose.position, n);
+      const auto obs = observe_by_robot(s.world, k, n, s.rng);
+      robot.pose = *stop;
+      readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
+      rows_env.push_back(e);
+      rows_obj.push_back(n);
+      rows_dist.push_back(s.distance[k][choice]);
+      s.events[k].object = n;
+      s.events[k].distance = *metres;
+      dist_out[e * K + k] = static_cast<float>(*metres);
+      s.stats.path_length += *metres;
+      s.stats.observations += 1;
+    }
+    if (rows_env.empty()) continue;
+    const int64_t R = static_cast<int64_t>(rows_env.size());
+    auto env_idx = torch::tensor(std::vector<int64_t>(rows_env.begin(), rows_env.end()));
+    auto obj_idx = torch::tensor(std::vector<int64_t>(rows_obj.begin(), rows_obj.end()));
+    Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
+    std::vector<int64_t> seen(R);
+    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].visits[rows_obj[j]];
+    auto x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
+    auto after = vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x);
+    auto kl = reward_kl(before, after).contiguous();
+    mu_.index_put_({env_idx, obj_idx}, after.mu);
+    logvar_.index_put_({env_idx, obj_idx}, after.logvar);
+    const float* klp = kl.data_ptr<float>();
+    for (int64_t j = 0; j < R; ++j) {
+      const int e = rows_env[j];
+      envs_[e].visits[rows_obj[j]] |= bit;
+      envs_[e].events[k].kl = klp[j];
+      kl_out[e * K + k] = klp[j];
+      reward[e * K + k] = static_cast<float>(options_.reward_scale() * klp[j] - options_.travel_cost() * rows_dist[j]);
+    }
+  }
+  auto team = out.team_reward.accessor<float, 1>();
+  auto robot_done = out.robot_done.accessor<bool, 1>();
+  auto done = out.done.accessor<bool, 1>();
+  for (int e = 0; e < E; ++e) {
+    auto& s = envs_[e];
+    if (was_done[e]) {
+      done[e] = true;
+      for (int k = 0; k < K; ++k) robot_done[e * K + k] = true;
+      continue;
+    }
+    double sum = 0;
+    for (int k = 0; k < K; ++k) sum += reward[e * K + k];
+    team[e] = static_cast<float>(options_.team_reward() == TeamReward::mean ? sum / K : sum);
+    s.stats.steps += 1;
+    s.stats.team_return += team[e];
+    update_candidates(e);
+    done[e] = s.done;
+    for (int k = 0; k < K; ++k) robot_done[e * K + k] = s.done || !s.active[k];
+  }
+  rebuild_batch();
+  return out;
+}
+
+torch::Tensor PerceivedEnv::expected_gains() {
+  torch::NoGradGuard no_grad;
+  const int E = num_envs(), K = num_robots_, I = options_.candidates(), S = options_.oracle_samples();
+  auto gains = torch::full({E * K, I}, -1.0f);
+  auto g = gains.accessor<float, 2>();
+  for (int k = 0; k < K; ++k) {
+    std::vector<int64_t> rows_env, rows_obj, rows_slot;
+    std::vector<float> readings;
+    for (int e = 0; e < E; ++e) {
+      const auto& s = envs_[e];
+      if (s.done || !s.active[k]) continue;
+      for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+        const int n = s.candidates[k][i];
+        // Its own stream per (episode, step, robot, candidate): the world's stream is untouched.
+        Rng sim(Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n));
+        for (int j = 0; j < S; ++j) {
+          const auto obs = observe_by_robot(s.world, k, n, sim);
+          readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
+          rows_env.push_back(e);
+          rows_obj.push_back(n);
+          rows_slot.push_back(static_cast<int64_t>(i));
+        }
+      }
+    }
+    if (rows_env.empty()) continue;
+    const int64_t R = static_cast<int64_t>(rows_env.size());
+    auto env_idx = torch::tensor(rows_env), obj_idx = torch::tensor(rows_obj);
+    Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
+    std::vector<int64_t> seen(R);
+    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].visits[rows_obj[j]];
+    auto x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
+    auto kl = reward_kl(before, vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x)).contiguous();
+    const float* klp = kl.data_ptr<float>();
+    for (int64_t j = 0; j < R; j += S) {
+      double mean = 0;
+      for (int t = 0; t < S; ++t) mean += klp[j + t];
+      g[rows_env[j] * K + k][rows_slot[j]] = static_cast<float>(mean / S);
+    }
+  }
+  return gains;
+}
+
+}  // namespace m2as::envs
