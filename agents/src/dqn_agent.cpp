@@ -53,10 +53,10 @@ void check_batch(const Transitions& b, int64_t S, int64_t A) {
 }  // namespace
 
 double EpsilonSchedule::value(int64_t t) const {
-  if (steps() <= 0) return end();
-  const double frac = std::min(1.0, static_cast<double>(std::max<int64_t>(t, 0)) / steps());
+  if (t >= steps()) return end();
+  const double frac = static_cast<double>(std::max<int64_t>(t, 0)) / steps();
   if (decay() == EpsilonDecay::kLinear) return start() + (end() - start()) * frac;
-  if (start() <= 0 || end() <= 0) return frac < 1 ? start() : end();
+  if (start() <= 0 || end() <= 0) return start();
   return start() * std::pow(end() / start(), frac);
 }
 

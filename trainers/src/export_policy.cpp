@@ -67,8 +67,7 @@ std::string policy_script_source(const MultiHeadDQN& net, const std::vector<std:
         "        h = self.features(state)\n"
         "        order = torch.sort(modality, dim=0, stable=True)[1]\n"
         "        counts = torch.bincount(modality, minlength={0})\n"
-        "        if counts.size(0) != {0}:\n"
-        "            raise RuntimeError(\"modality index >= num_heads = {0}\")\n"
+        "        assert counts.size(0) == {0}, \"a modality index is >= num_heads = {0}\"\n"
         "        rows = torch.index_select(h, 0, order)\n"
         "        parts: List[Tensor] = []\n"
         "        start = 0\n",

@@ -1,0 +1,596 @@
+// Tests of the M-headed DQN and its agent (SPEC §6): head routing, ε schedules, masks in acting
+// and in targets, Double-DQN targets and the Huber loss by hand, target updates, NaN, agent
+// checkpoints, the policies, the TorchScript export in C++ and Python, and a small bandit.
+#if __has_include("m2as/agents/dqn_agent.h")  // built where m2as_agents is linked
+#include <gtest/gtest.h>
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/policy.h"
+#include "m2as/agents/replay.h"
+#include "m2as/error.h"
+#include "m2as/torch_modules/multi_head_dqn.h"
+#include "m2as/trainers/export_policy.h"
+
+using namespace m2as;
+using namespace m2as::agents;
+namespace fs = std::filesystem;
+
+namespace {
+
+class OneThread : public ::testing::Test {
+ protected:
+  void SetUp() override { torch::set_num_threads(1); }
+};
+class MultiHeadDQNTest : public OneThread {};
+class EpsilonScheduleTest : public OneThread {};
+class DQNTargets : public OneThread {};
+class DQNAgentTest : public OneThread {};
+class Policies : public OneThread {};
+class PolicyExport : public OneThread {};
+class DQNConvergence : public OneThread {};
+
+at::Generator generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
+
+std::vector<torch::Tensor> snapshot(const MultiHeadDQN& net) {
+  std::vector<torch::Tensor> out;
+  for (const auto& p : net->parameters()) out.push_back(p.detach().clone());
+  return out;
+}
+
+bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (!torch::equal(a[i], b[i])) return false;
+  return true;
+}
+
+// Head m of a network without hidden layers is one Linear S → A: Q = W s + b.
+void set_head(const MultiHeadDQN& net, int64_t m, const std::vector<std::vector<float>>& w,
+              const std::vector<float>& b) {
+  torch::NoGradGuard no_grad;
+  auto linear = net->head(m)->ptr(0)->as<torch::nn::Linear>();
+  for (size_t i = 0; i < w.size(); ++i) linear->weight[i].copy_(torch::tensor(w[i]));
+  linear->bias.copy_(torch::tensor(b));
+}
+
+// A random batch of transitions of state size S with A actions and M heads.
+Transitions random_batch(int64_t B, int64_t S, int64_t A, int64_t M, uint64_t seed) {
+  auto gen = generator(seed);
+  auto mask = at::rand({B, A}, gen) < 0.7;
+  mask.select(1, A - 1).fill_(true);  // NOP is always valid
+  return {at::randn({B, S}, gen),           at::randint(M, {B}, gen, torch::kLong),
+          at::randint(A, {B}, gen, torch::kLong), at::randn({B}, gen),
+          at::randn({B, S}, gen),           mask,
+          (at::rand({B}, gen) < 0.2).to(torch::kFloat), torch::full({B}, 0.95)};
+}
+
+DQNAgentOptions small_agent(uint64_t seed = 0) {
+  return DQNAgentOptions(MultiHeadDQNOptions(6, 4, 3).trunk_hidden({16}).head_hidden({8})).seed(seed);
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+fs::path fresh_dir(const std::string& name) {
+  auto dir = fs::temp_directory_path() / ("m2as_test_dqn_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+}  // namespace
+
+// ---- MultiHeadDQN ----
+
+TEST_F(MultiHeadDQNTest, ShapesAndParameterCountOfTheBenchmarkNetwork) {
+  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  int64_t n = 0;
+  for (const auto& p : net->parameters()) n += p.numel();
+  // Trunk 12·128+128 + 128·128+128; three heads 128·64+64 + 64·5+5.
+  EXPECT_EQ(n, (12 * 128 + 128 + 128 * 128 + 128) + 3 * (128 * 64 + 64 + 64 * 5 + 5));
+  auto s = torch::randn({7, 12});
+  EXPECT_EQ(net->forward(s, torch::tensor({0, 1, 2, 0, 1, 2, 2}, torch::kLong)).sizes(), (std::vector<int64_t>{7, 5}));
+  EXPECT_EQ(net->forward_all(s).sizes(), (std::vector<int64_t>{7, 3, 5}));
+  EXPECT_EQ(net->forward(torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)).sizes(),
+            (std::vector<int64_t>{0, 5}));
+}
+
+TEST_F(MultiHeadDQNTest, EachRowGoesThroughTheHeadOfItsModality) {
+  for (auto dispatch : {HeadDispatch::kSelect, HeadDispatch::kGather}) {
+    torch::manual_seed(1);
+    MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9, 7}).head_hidden({6}).dispatch(dispatch));
+    auto s = torch::randn({10, 5});
+    auto head = torch::tensor({2, 0, 0, 1, 2, 2, 1, 0, 2, 1}, torch::kLong);
+    auto q = net->forward(s, head);
+    auto all = net->forward_all(s);
+    for (int64_t b = 0; b < 10; ++b) {
+      const int64_t m = head[b].item<int64_t>();
+      auto one = net->head_forward(m, net->features(s.narrow(0, b, 1)));
+      EXPECT_TRUE(torch::allclose(q[b], all[b][m], 1e-6, 1e-6)) << "row " << b;
+      EXPECT_TRUE(torch::allclose(q[b], one[0], 1e-6, 1e-6)) << "row " << b;
+    }
+  }
+  MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3));
+  EXPECT_THROW(net->forward(torch::randn({2, 5}), torch::tensor({0, 3}, torch::kLong)), c10::Error);
+}
+
+TEST_F(MultiHeadDQNTest, AHeadWithoutRowsGetsNoGradient) {
+  torch::manual_seed(2);
+  MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3).trunk_hidden({8}).head_hidden({6}));
+  net->forward(torch::randn({6, 5}), torch::tensor({0, 1, 0, 1, 1, 0}, torch::kLong)).sum().backward();
+  for (const auto& p : net->named_parameters()) {
+    const bool used = p.key().rfind("head2", 0) != 0;
+    const bool has = p.value().grad().defined() && p.value().grad().abs().sum().item<double>() > 0;
+    EXPECT_EQ(has, used) << p.key();
+  }
+}
+
+TEST_F(MultiHeadDQNTest, ResetParametersIsFixedByTheGeneratorAndUsesLinearsBounds) {
+  MultiHeadDQN a(MultiHeadDQNOptions(12, 5, 3)), b(MultiHeadDQNOptions(12, 5, 3));
+  a->reset_parameters(generator(42));
+  b->reset_parameters(generator(42));
+  EXPECT_TRUE(same(snapshot(a), snapshot(b)));
+  auto w = a->trunk()->ptr(0)->as<torch::nn::Linear>()->weight;
+  EXPECT_LE(w.abs().max().item<double>(), 1 / std::sqrt(12.0));
+  EXPECT_GT(w.abs().max().item<double>(), 0.9 / std::sqrt(12.0));
+}
+
+// ---- ε schedule ----
+
+TEST_F(EpsilonScheduleTest, LinearAndExponentialValues) {
+  auto linear = EpsilonSchedule().start(1.0).end(0.01).steps(100);
+  EXPECT_DOUBLE_EQ(linear.value(0), 1.0);
+  EXPECT_DOUBLE_EQ(linear.value(50), 0.505);
+  EXPECT_DOUBLE_EQ(linear.value(25), 1.0 - 0.99 * 0.25);
+  EXPECT_DOUBLE_EQ(linear.value(100), 0.01);
+  EXPECT_DOUBLE_EQ(linear.value(10000), 0.01);
+  auto geometric = EpsilonSchedule().start(1.0).end(0.01).steps(100).decay(EpsilonDecay::kExponential);
+  EXPECT_DOUBLE_EQ(geometric.value(0), 1.0);
+  EXPECT_NEAR(geometric.value(50), 0.1, 1e-12);
+  EXPECT_NEAR(geometric.value(25), std::pow(0.01, 0.25), 1e-12);
+  EXPECT_NEAR(geometric.value(100), 0.01, 1e-12);
+  EXPECT_NEAR(geometric.value(500), 0.01, 1e-12);
+}
+
+TEST_F(EpsilonScheduleTest, AgentAdvancesItsClockByTheRowsActedOn) {
+  DQNAgent agent(small_agent().epsilon(EpsilonSchedule().start(1.0).end(0.0).steps(100)));
+  PolicyInput in{torch::randn({10, 6}), torch::zeros({10}, torch::kLong), torch::ones({10, 4}, torch::kBool)};
+  EXPECT_DOUBLE_EQ(agent.epsilon(), 1.0);
+  agent.act(in);
+  agent.act(in);
+  EXPECT_EQ(agent.decisions(), 20);
+  EXPECT_DOUBLE_EQ(agent.epsilon(), 0.8);
+  agent.greedy(in);
+  agent.act(in, 0.5);
+  EXPECT_EQ(agent.decisions(), 20);  // an explicit ε does not advance the schedule
+}
+
+// ---- acting under masks ----
+
+TEST_F(DQNAgentTest, MaskedActionsAreNeverChosenGreedilyOrAtRandom) {
+  DQNAgent agent(small_agent(3));
+  // Make action 0 the best everywhere, then forbid it in most rows.
+  {
+    torch::NoGradGuard no_grad;
+    for (int64_t m = 0; m < 3; ++m) agent.online()->head(m)->ptr(1)->as<torch::nn::Linear>()->bias[0].fill_(100.0);
+  }
+  auto gen = generator(11);
+  const int64_t B = 2000;
+  for (double eps : {0.0, 0.3, 1.0}) {
+    for (int call = 0; call < 10; ++call) {
+      auto mask = at::rand({B, 4}, gen) < 0.4;
+      mask.select(1, 0).fill_(false);
+      mask.select(1, 3).logical_or_(mask.sum(1) == 0);  // at least one valid action
+      PolicyInput in{at::randn({B, 6}, gen), at::randint(3, {B}, gen, torch::kLong), mask};
+      auto a = agent.act(in, eps);
+      EXPECT_TRUE(mask.gather(1, a.unsqueeze(1)).all().item<bool>()) << "ε = " << eps;
+    }
+  }
+  // With ε = 1 the valid actions of a row are equally likely.
+  auto mask = torch::tensor({true, false, true, true}).expand({30000, 4}).clone();
+  PolicyInput in{torch::zeros({30000, 6}), torch::zeros({30000}, torch::kLong), mask};
+  auto counts = torch::bincount(agent.act(in, 1.0), {}, 4);
+  EXPECT_EQ(counts[1].item<int64_t>(), 0);
+  for (int a : {0, 2, 3}) EXPECT_NEAR(counts[a].item<int64_t>(), 10000, 400) << a;  // ~5 sd
+  // With ε = 0 the greedy action is the best valid one: action 0 where it is allowed.
+  EXPECT_TRUE(torch::equal(agent.act(in, 0.0), torch::zeros({30000}, torch::kLong)));
+}
+
+TEST_F(DQNAgentTest, ARowWithoutAValidActionIsAnError) {
+  DQNAgent agent(small_agent());
+  auto mask = torch::ones({3, 4}, torch::kBool);
+  mask[1].fill_(false);
+  PolicyInput in{torch::randn({3, 6}), torch::zeros({3}, torch::kLong), mask};
+  try {
+    agent.act(in, 0.1);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("row 1 has no valid action"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(agent.act(PolicyInput{torch::randn({3, 6}), torch::zeros({3}, torch::kLong),
+                                     torch::ones({3, 5}, torch::kBool)}, 0.1),
+               Error);
+}
+
+// ---- targets and loss by hand ----
+
+namespace {
+
+// S = 2, A = 3, M = 2, no hidden layers: every Q-value is set by hand.
+//   online head 0: Q = (s0, s1, s0 + s1)           target head 0: Q = (2 s0, 2 s1, 0.5)
+//   online head 1: Q = (−s0, −s1, 0.5)             target head 1: Q = (1, s0, s1)
+DQNAgent hand_agent(bool double_dqn) {
+  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({}))
+                     .double_dqn(double_dqn)
+                     .gamma(0.9));
+  set_head(agent.online(), 0, {{1, 0}, {0, 1}, {1, 1}}, {0, 0, 0});
+  set_head(agent.online(), 1, {{-1, 0}, {0, -1}, {0, 0}}, {0, 0, 0.5});
+  set_head(agent.target(), 0, {{2, 0}, {0, 2}, {0, 0}}, {0, 0, 0.5});
+  set_head(agent.target(), 1, {{0, 0}, {1, 0}, {0, 1}}, {1, 0, 0});
+  return agent;
+}
+
+Transitions hand_batch() {
+  Transitions b;
+  b.state = torch::tensor({{0.5f, 0.f}, {0.f, 2.f}, {1.f, 1.f}, {-1.f, 0.f}, {3.f, 0.f}, {0.f, 0.f}});
+  b.head = torch::tensor({0, 0, 1, 1, 0, 1}, torch::kLong);
+  b.action = torch::tensor({0, 1, 2, 0, 0, 1}, torch::kLong);
+  b.reward = torch::tensor({1.f, 0.f, 3.f, -1.f, 2.f, 0.5f});
+  b.next_state = torch::tensor({{1.f, 2.f}, {1.f, 2.f}, {1.f, 2.f}, {-3.f, 1.f}, {1.f, 2.f}, {-3.f, 1.f}});
+  b.next_mask = torch::tensor({{true, true, true},     // argmax_online = 2
+                               {true, true, false},    // the online best (2) is invalid → 1
+                               {true, true, true},     // terminal
+                               {true, false, true},    // head 1: online (3, −1, .5) → 0
+                               {false, false, false},  // no valid action: terminal
+                               {false, true, true}});  // head 1: online valid (−1, .5) → 2
+  b.done = torch::tensor({0.f, 0.f, 1.f, 0.f, 0.f, 0.f});
+  b.discount = torch::tensor({0.9f, 0.5f, 0.9f, 0.9f, 0.9f, 0.125f});
+  return b;
+}
+
+}  // namespace
+
+TEST_F(DQNTargets, DoubleDqnBootstrapsTheTargetAtTheOnlineValidArgmax) {
+  auto agent = hand_agent(true);
+  auto y = agent.targets(hand_batch());
+  ASSERT_EQ(y.sizes(), (std::vector<int64_t>{6}));
+  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 0.5f);   // target head 0 at a* = 2: 0.5
+  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);    // a* = 1 (2 masked): 2 · s1 = 4
+  EXPECT_FLOAT_EQ(y[2].item<float>(), 3.f);               // done
+  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);   // target head 1 at a* = 0: 1
+  EXPECT_FLOAT_EQ(y[4].item<float>(), 2.f);               // no valid next action
+  EXPECT_FLOAT_EQ(y[5].item<float>(), 0.5f + 0.125f * 1.f);  // a* = 2: s1 = 1
+}
+
+TEST_F(DQNTargets, WithoutDoubleDqnTheTargetsValidMaximumIsUsed) {
+  auto agent = hand_agent(false);
+  auto y = agent.targets(hand_batch());
+  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 4.f);     // max (2, 4, .5)
+  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);     // max over valid (2, 4)
+  EXPECT_FLOAT_EQ(y[2].item<float>(), 3.f);
+  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);    // max over valid (1, ·, 1)
+  EXPECT_FLOAT_EQ(y[4].item<float>(), 2.f);
+  EXPECT_FLOAT_EQ(y[5].item<float>(), 0.5f + 0.125f * 1.f);  // max over valid (·, −3, 1)
+}
+
+TEST_F(DQNTargets, MissingDiscountMeansOneStepGamma) {
+  auto agent = hand_agent(true);
+  auto b = hand_batch();
+  b.discount = torch::Tensor();
+  EXPECT_FLOAT_EQ(agent.targets(b)[1].item<float>(), 0.9f * 4.f);
+}
+
+TEST_F(DQNTargets, HuberLossWeightedByImportanceWeightsAndTdErrorsByHand) {
+  auto agent = hand_agent(true);
+  auto b = hand_batch();
+  // Q(s, a) by hand: head 0 (s0, s1, s0+s1), head 1 (−s0, −s1, .5).
+  const float q[] = {0.5f, 2.f, 0.5f, 1.f, 3.f, -0.f};
+  const float y[] = {1.45f, 2.f, 3.f, -0.1f, 2.f, 0.625f};
+  const float w[] = {1.f, 0.5f, 0.25f, 1.f, 0.8f, 0.1f};
+  double expected = 0;
+  for (int i = 0; i < 6; ++i) {
+    const double d = y[i] - q[i];
+    expected += w[i] * (std::abs(d) <= 1 ? 0.5 * d * d : std::abs(d) - 0.5);
+  }
+  expected /= 6;
+  auto result = agent.update(b, torch::tensor({1.f, 0.5f, 0.25f, 1.f, 0.8f, 0.1f}));
+  EXPECT_NEAR(result.loss, expected, 1e-6);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(result.td_errors[i].item<float>(), y[i] - q[i], 1e-6) << i;
+  double mean_abs = 0, mean_q = 0;
+  for (int i = 0; i < 6; ++i) mean_abs += std::abs(y[i] - q[i]) / 6, mean_q += q[i] / 6.0;
+  EXPECT_NEAR(result.mean_abs_td, mean_abs, 1e-6);
+  EXPECT_NEAR(result.mean_q, mean_q, 1e-6);
+  EXPECT_EQ(agent.updates(), 1);
+}
+
+// ---- training steps and the target network ----
+
+TEST_F(DQNAgentTest, ATrainingStepChangesTheOnlineNetButNotTheTarget) {
+  DQNAgent agent(small_agent(1).target_update_every(100));
+  auto online = snapshot(agent.online()), target = snapshot(agent.target());
+  EXPECT_TRUE(same(online, target));  // the target starts as a copy
+  agent.update(random_batch(32, 6, 4, 3, 5));
+  EXPECT_FALSE(same(snapshot(agent.online()), online));
+  EXPECT_TRUE(same(snapshot(agent.target()), target));
+  for (const auto& p : agent.target()->parameters()) EXPECT_FALSE(p.requires_grad());
+}
+
+TEST_F(DQNAgentTest, HardTargetCopyAfterEveryCUpdates) {
+  DQNAgent agent(small_agent(2).target_update_every(3));
+  const auto initial = snapshot(agent.target());
+  for (int k = 1; k <= 7; ++k) {
+    agent.update(random_batch(16, 6, 4, 3, 100 + k));
+    if (k % 3 == 0) {
+      EXPECT_TRUE(same(snapshot(agent.target()), snapshot(agent.online()))) << "after update " << k;
+    } else {
+      EXPECT_FALSE(same(snapshot(agent.target()), snapshot(agent.online()))) << "after update " << k;
+    }
+    if (k < 3) EXPECT_TRUE(same(snapshot(agent.target()), initial)) << "after update " << k;
+  }
+}
+
+TEST_F(DQNAgentTest, PolyakAveragingByHand) {
+  DQNAgent agent(small_agent(4).target_update(TargetUpdate::kPolyak).tau(0.1));
+  {
+    torch::NoGradGuard no_grad;  // make target and online differ first
+    for (auto& p : agent.target()->parameters()) p.add_(0.05);
+  }
+  const auto before = snapshot(agent.target());
+  agent.update(random_batch(16, 6, 4, 3, 8));
+  const auto online = snapshot(agent.online()), after = snapshot(agent.target());
+  for (size_t i = 0; i < before.size(); ++i)
+    EXPECT_TRUE(torch::allclose(after[i], 0.9 * before[i] + 0.1 * online[i], 1e-6, 1e-7)) << i;
+}
+
+TEST_F(DQNAgentTest, ANanLossRaisesWithoutStepping) {
+  DQNAgent agent(small_agent(5));
+  auto batch = random_batch(8, 6, 4, 3, 9);
+  batch.reward[3] = std::nanf("");
+  const auto online = snapshot(agent.online());
+  try {
+    agent.update(batch);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("loss is nan"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(same(snapshot(agent.online()), online));
+  EXPECT_EQ(agent.updates(), 0);
+  // The agent is still usable: the next good batch gives the same step as a fresh agent's.
+  DQNAgent fresh(small_agent(5));
+  auto good = random_batch(8, 6, 4, 3, 10);
+  EXPECT_EQ(agent.update(good).loss, fresh.update(good).loss);
+  EXPECT_TRUE(same(snapshot(agent.online()), snapshot(fresh.online())));
+}
+
+TEST_F(DQNAgentTest, GradientsAreClippedToTheConfiguredNorm) {
+  DQNAgent agent(small_agent(6).grad_clip_norm(1e-3));
+  auto batch = random_batch(32, 6, 4, 3, 12);
+  batch.reward.mul_(100);
+  auto result = agent.update(batch);
+  EXPECT_GT(result.grad_norm, 1e-3);
+  double norm = 0;
+  for (const auto& p : agent.online()->parameters()) norm += p.grad().pow(2).sum().item<double>();
+  EXPECT_NEAR(std::sqrt(norm), 1e-3, 1e-5);
+}
+
+TEST_F(DQNAgentTest, SaveLoadRoundTripIsExact) {
+  DQNAgent a(small_agent(7).target_update_every(2));
+  ReplayBuffer replay(ReplayOptions(64, 6, 4));
+  replay.add(random_batch(64, 6, 4, 3, 13));
+  PolicyInput in{torch::randn({20, 6}), torch::randint(3, {20}), torch::ones({20, 4}, torch::kBool)};
+  for (int k = 0; k < 5; ++k) {
+    a.train_step(replay);
+    a.act(in);
+  }
+  torch::serialize::OutputArchive out;
+  a.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  DQNAgent b(small_agent(99).target_update_every(2));
+  torch::serialize::InputArchive archive;
+  archive.load_from(stream);
+  b.load(archive);
+  EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
+  EXPECT_TRUE(same(snapshot(a.target()), snapshot(b.target())));
+  EXPECT_EQ(a.updates(), b.updates());
+  EXPECT_EQ(a.decisions(), b.decisions());
+  EXPECT_DOUBLE_EQ(a.epsilon(), b.epsilon());
+  // Same generator, Adam moments and counters: both continue identically.
+  ReplayBuffer replay_b(ReplayOptions(64, 6, 4));
+  replay_b.add(random_batch(64, 6, 4, 3, 13));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(torch::equal(a.act(in), b.act(in)));
+    EXPECT_EQ(a.train_step(replay).loss, b.train_step(replay_b).loss);
+  }
+  EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
+  EXPECT_TRUE(same(snapshot(a.target()), snapshot(b.target())));
+}
+
+TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {
+  DQNAgent a(small_agent());
+  torch::serialize::OutputArchive out;
+  a.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  DQNAgent b(DQNAgentOptions(MultiHeadDQNOptions(7, 4, 3).trunk_hidden({16}).head_hidden({8})));
+  torch::serialize::InputArchive archive;
+  archive.load_from(stream);
+  try {
+    b.load(archive);
+    FAIL();
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("state 6, actions 4, heads 3"), std::string::npos) << what;
+    EXPECT_NE(what.find("wants state 7"), std::string::npos) << what;
+  }
+}
+
+// ---- policies ----
+
+TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
+  RandomPolicy random(3);
+  std::unique_ptr<Policy> policy = std::make_unique<RandomPolicy>(3);
+  EXPECT_EQ(policy->name(), "random");
+  auto mask = torch::tensor({{false, true, true, false, true}, {true, false, false, false, false}});
+  mask = mask.repeat({6000, 1});
+  PolicyInput in{torch::zeros({12000, 12}), torch::zeros({12000}, torch::kLong), mask};
+  auto a = policy->act(in).view({6000, 2});
+  EXPECT_TRUE(torch::equal(a.select(1, 1), torch::zeros({6000}, torch::kLong)));
+  auto counts = torch::bincount(a.select(1, 0), {}, 5);
+  EXPECT_EQ(counts[0].item<int64_t>() + counts[3].item<int64_t>(), 0);
+  for (int k : {1, 2, 4}) EXPECT_NEAR(counts[k].item<int64_t>(), 2000, 200) << k;
+
+  torch::manual_seed(4);
+  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  DQNPolicy dqn(net);
+  EXPECT_EQ(dqn.name(), "dqn");
+  auto gen = generator(5);
+  auto m = at::rand({50, 5}, gen) < 0.5;
+  m.select(1, 4).fill_(true);
+  PolicyInput input{at::randn({50, 12}, gen), at::randint(3, {50}, gen, torch::kLong), m};
+  auto q = net->forward(input.state, input.head).detach();
+  auto chosen = dqn.act(input);
+  for (int64_t b = 0; b < 50; ++b) {
+    int64_t best = -1;
+    for (int64_t k = 0; k < 5; ++k)
+      if (m[b][k].item<bool>() && (best < 0 || q[b][k].item<float>() > q[b][best].item<float>())) best = k;
+    EXPECT_EQ(chosen[b].item<int64_t>(), best) << "row " << b;
+  }
+}
+
+// ---- TorchScript export ----
+
+TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatches) {
+  auto dir = fresh_dir("export");
+  for (auto dispatch : {HeadDispatch::kSelect, HeadDispatch::kGather}) {
+    torch::manual_seed(21);
+    MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3).dispatch(dispatch));
+    const auto path = (dir / "policy.pt").string();
+    trainers::export_policy(net, path, {"camera", "lidar", "proximity"});
+    auto loaded = torch::jit::load(path);
+    torch::NoGradGuard no_grad;
+    auto gen = generator(6);
+    for (int64_t B : {1, 7, 64}) {
+      auto state = at::randn({B, 12}, gen);
+      auto head = at::randint(3, {B}, gen, torch::kLong);
+      auto mask = at::rand({B, 5}, gen) < 0.5;
+      mask.select(1, 4).fill_(true);
+      auto q = loaded.forward({state, head}).toTensor();
+      EXPECT_TRUE(torch::equal(q, net->forward(state, head))) << B;
+      EXPECT_TRUE(torch::equal(loaded.get_method("act")({state, head, mask}).toTensor(),
+                               masked_argmax(net->forward(state, head), mask)))
+          << B;
+      EXPECT_TRUE(torch::equal(loaded.get_method("forward_all")({state}).toTensor(), net->forward_all(state)));
+    }
+    // All rows through one head, and an empty batch.
+    auto state = at::randn({5, 12}, gen);
+    auto head = torch::full({5}, 2, torch::kLong);
+    EXPECT_TRUE(torch::equal(loaded.forward({state, head}).toTensor(), net->forward(state, head)));
+    EXPECT_EQ(loaded.forward({torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)}).toTensor().sizes(),
+              (std::vector<int64_t>{0, 5}));
+    EXPECT_EQ(loaded.get_method("num_heads")({}).toInt(), 3);
+    EXPECT_EQ(loaded.get_method("state_dim")({}).toInt(), 12);
+    EXPECT_EQ(loaded.get_method("num_actions")({}).toInt(), 5);
+    EXPECT_EQ(loaded.get_method("modality_names")({}).toList().get(1).toStringRef(), "lidar");
+  }
+  EXPECT_THROW(trainers::export_policy(MultiHeadDQN(MultiHeadDQNOptions(4, 2, 2)), (dir / "x.pt").string(), {"a"}),
+               Error);
+  fs::remove_all(dir);
+}
+
+TEST_F(PolicyExport, PythonTorchJitLoadGivesTheSameQValuesAndActions) {
+  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Debian's python3-torch is not installed";
+  auto dir = fresh_dir("export_py");
+  torch::manual_seed(22);
+  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  const auto path = (dir / "policy.pt").string();
+  trainers::export_policy(net, path);
+  torch::NoGradGuard no_grad;
+  auto gen = generator(7);
+  auto state = at::randn({64, 12}, gen);
+  auto head = at::randint(3, {64}, gen, torch::kLong);
+  auto mask = at::rand({64, 5}, gen) < 0.5;
+  mask.select(1, 4).fill_(true);
+  auto q = net->forward(state, head);
+  c10::Dict<std::string, at::Tensor> ref;
+  ref.insert("state", state);
+  ref.insert("modality", head);
+  ref.insert("mask", mask);
+  ref.insert("q", q);
+  ref.insert("actions", masked_argmax(q, mask));
+  auto bytes = torch::pickle_save(c10::IValue(ref));
+  std::ofstream((dir / "ref.pt").string(), std::ios::binary).write(bytes.data(), bytes.size());
+  std::ofstream(dir / "check.py") << "import sys, torch\n"
+                                     "torch.set_num_threads(1)\n"
+                                     "m = torch.jit.load(sys.argv[1])\n"
+                                     "r = torch.load(sys.argv[2])\n"
+                                     "q = m(r['state'], r['modality'])\n"
+                                     "a = m.act(r['state'], r['modality'], r['mask'])\n"
+                                     "print('names', m.modality_names(), 'heads', m.num_heads())\n"
+                                     "ok = torch.equal(q, r['q']) and torch.equal(a, r['actions'])\n"
+                                     "print('OK' if ok else 'MISMATCH %g' % (q - r['q']).abs().max())\n";
+  const auto cmd = "/usr/bin/python3 " + (dir / "check.py").string() + " " + path + " " + (dir / "ref.pt").string() +
+                   " > " + (dir / "out.txt").string() + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "out.txt");
+  const auto out = read_text(dir / "out.txt");
+  EXPECT_NE(out.find("OK"), std::string::npos) << out;
+  EXPECT_NE(out.find("'head2'"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
+// ---- a contextual bandit ----
+
+// State: the one-hot of a context k ∈ {0..3} plus noise; robot modality m pays 1 for action
+// (k + m) mod 4 and 0 otherwise; one random other action is masked; every episode is one step.
+TEST_F(DQNConvergence, LearnsAMaskedContextualBanditAbove95PercentGreedyAccuracy) {
+  const auto start = std::chrono::steady_clock::now();
+  const int64_t S = 4, A = 4, M = 3, B = 16;
+  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(S, A, M).trunk_hidden({32}).head_hidden({32}))
+                     .lr(3e-3)
+                     .batch_size(64)
+                     .target_update_every(50)
+                     .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
+                     .seed(1));
+  ReplayBuffer replay(ReplayOptions(4000, S, A));
+  auto gen = generator(2);
+  auto draw = [&](int64_t n) {
+    auto k = at::randint(S, {n}, gen, torch::kLong);
+    auto m = at::randint(M, {n}, gen, torch::kLong);
+    auto pay = (k + m).remainder(A);
+    auto blocked = (pay + at::randint(1, A, {n}, gen, torch::kLong)).remainder(A);
+    auto mask = torch::ones({n, A}, torch::kBool).scatter_(1, blocked.unsqueeze(1), false);
+    auto state = torch::one_hot(k, S).to(torch::kFloat) + 0.1 * at::randn({n, S}, gen);
+    return std::make_tuple(PolicyInput{state, m, mask}, pay);
+  };
+  for (int it = 0; it < 1500; ++it) {
+    auto [in, pay] = draw(B);
+    auto a = agent.act(in);
+    ASSERT_TRUE(in.mask.gather(1, a.unsqueeze(1)).all().item<bool>());
+    replay.add({in.state, in.head, a, (a == pay).to(torch::kFloat), torch::zeros({B, S}),
+                torch::ones({B, A}, torch::kBool), torch::ones({B}), torch::Tensor()});
+    if (replay.size() >= 256) agent.train_step(replay);
+  }
+  auto [test, pay] = draw(3000);
+  const double accuracy = (agent.greedy(test) == pay).to(torch::kDouble).mean().item<double>();
+  EXPECT_GT(accuracy, 0.95);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 30.0);
+  std::cout << "bandit: greedy accuracy " << accuracy << " after " << agent.updates() << " updates in " << seconds
+            << " s\n";
+}
+
+#endif
