@@ -1,0 +1,72 @@
+// DQN update of SPEC §9: state 3·I = 12, trunk 12 → 128 → 128, M = 3 heads 128 → 64 → I + 1 = 5,
+// ReLU; Double-DQN targets with next-state masks, Huber (δ = 1), Adam lr 1e-3, γ 0.95, gradient
+// clipping at norm 10, hard target copy every 1000 updates; uniform replay of 100 000 random
+// transitions; batch 64 and 256. Items = transitions, so items/s = transitions per second.
+// bench/python/dqn_update.py is the same program in PyTorch.
+#if __has_include("m2as/agents/dqn_agent.h")  // built where m2as_agents is linked
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+
+namespace {
+
+using namespace m2as;
+using namespace m2as::agents;
+
+constexpr int64_t kState = 12, kActions = 5, kHeads = 3, kReplay = 100000;
+
+void fill(ReplayBuffer& replay, uint64_t seed) {
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
+  for (int64_t done = 0; done < kReplay; done += 10000) {
+    const int64_t n = 10000;
+    auto mask = at::rand({n, kActions}, gen) < 0.7;
+    mask.select(1, kActions - 1).fill_(true);  // NOP
+    replay.add({at::randn({n, kState}, gen), at::randint(kHeads, {n}, gen, torch::kLong),
+                at::randint(kActions, {n}, gen, torch::kLong), at::randn({n}, gen), at::randn({n, kState}, gen),
+                mask, (at::rand({n}, gen) < 0.1).to(torch::kFloat), torch::full({n}, 0.95)});
+  }
+}
+
+// Args: batch, threads, dispatch (0 = select, 1 = gather).
+void BM_DQNUpdate(benchmark::State& state) {
+  const int64_t batch = state.range(0);
+  const int threads_before = at::get_num_threads();
+  torch::set_num_threads(static_cast<int>(state.range(1)));
+  const auto dispatch = state.range(2) == 0 ? HeadDispatch::kSelect : HeadDispatch::kGather;
+  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(kState, kActions, kHeads).dispatch(dispatch))
+                     .gamma(0.95)
+                     .lr(1e-3)
+                     .batch_size(batch)
+                     .double_dqn(true)
+                     .huber_delta(1.0)
+                     .grad_clip_norm(10.0)
+                     .target_update_every(1000)
+                     .seed(0));
+  ReplayBuffer replay(ReplayOptions(kReplay, kState, kActions));
+  fill(replay, 1);
+  for (int k = 0; k < 20; ++k) agent.train_step(replay);  // warm-up: Adam state, allocator
+  for (auto _ : state) {
+    auto result = agent.train_step(replay);
+    benchmark::DoNotOptimize(result.loss);
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["threads"] = at::get_num_threads();
+  state.counters["updates/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  torch::set_num_threads(threads_before);
+}
+
+}  // namespace
+
+BENCHMARK(BM_DQNUpdate)
+    ->ArgNames({"batch", "threads", "gather"})
+    ->Args({64, 1, 0})
+    ->Args({256, 1, 0})
+    ->Args({64, 1, 1})
+    ->Args({256, 1, 1})
+    ->Args({64, 2, 0})
+    ->Args({256, 2, 0})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+#endif
