@@ -386,37 +386,46 @@ TEST_F(DQNAgentTest, GradientsAreClippedToTheConfiguredNorm) {
   EXPECT_NEAR(std::sqrt(norm), 1e-3, 1e-5);
 }
 
-TEST_F(DQNAgentTest, SaveLoadRoundTripIsExact) {
+TEST_F(DQNAgentTest, SaveLoadOfAgentAndReplayRoundTripsExactly) {
   DQNAgent a(small_agent(7).target_update_every(2));
-  ReplayBuffer replay(ReplayOptions(64, 6, 4));
+  auto replay_options = ReplayOptions(64, 6, 4).prioritized(true);
+  ReplayBuffer replay(replay_options);
   replay.add(random_batch(64, 6, 4, 3, 13));
   PolicyInput in{torch::randn({20, 6}), torch::randint(3, {20}), torch::ones({20, 4}, torch::kBool)};
   for (int k = 0; k < 5; ++k) {
     a.train_step(replay);
     a.act(in);
   }
-  torch::serialize::OutputArchive out;
-  a.save(out);
+  // One checkpoint archive holding both, as the trainer writes it.
+  torch::serialize::OutputArchive out, agent_out, replay_out;
+  a.save(agent_out);
+  replay.save(replay_out);
+  out.write("agent", agent_out);
+  out.write("replay", replay_out);
   std::stringstream stream;
   out.save_to(stream);
   DQNAgent b(small_agent(99).target_update_every(2));
-  torch::serialize::InputArchive archive;
+  ReplayBuffer replay_b(replay_options);
+  torch::serialize::InputArchive archive, agent_in, replay_in;
   archive.load_from(stream);
-  b.load(archive);
+  ASSERT_TRUE(archive.try_read("agent", agent_in));
+  ASSERT_TRUE(archive.try_read("replay", replay_in));
+  b.load(agent_in);
+  replay_b.load(replay_in);
   EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
   EXPECT_TRUE(same(snapshot(a.target()), snapshot(b.target())));
   EXPECT_EQ(a.updates(), b.updates());
   EXPECT_EQ(a.decisions(), b.decisions());
   EXPECT_DOUBLE_EQ(a.epsilon(), b.epsilon());
-  // Same generator, Adam moments and counters: both continue identically.
-  ReplayBuffer replay_b(ReplayOptions(64, 6, 4));
-  replay_b.add(random_batch(64, 6, 4, 3, 13));
+  // Same generator, Adam moments, counters, replay contents and priorities: both continue
+  // identically.
   for (int k = 0; k < 3; ++k) {
     EXPECT_TRUE(torch::equal(a.act(in), b.act(in)));
     EXPECT_EQ(a.train_step(replay).loss, b.train_step(replay_b).loss);
   }
   EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
   EXPECT_TRUE(same(snapshot(a.target()), snapshot(b.target())));
+  for (int i = 0; i < 64; ++i) EXPECT_EQ(replay.priority(i), replay_b.priority(i));
 }
 
 TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {

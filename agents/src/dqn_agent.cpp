@@ -123,6 +123,9 @@ torch::Tensor DQNAgent::targets(const Transitions& b) {
 DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weights) {
   const int64_t A = options_.network().num_actions();
   check_batch(batch, options_.network().state_dim(), A);
+  if (weights.defined() && weights.sizes() != c10::IntArrayRef({batch.size()}))
+    throw Error(fmt::format("DQN update: importance weights must be [{}], got [{}]", batch.size(),
+                            fmt::join(weights.sizes(), ", ")));
   auto y = targets(batch);
   auto q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
   auto per_sample = torch::huber_loss(q, y, at::Reduction::None, options_.huber_delta());
@@ -160,9 +163,10 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
     sync_target();
   }
   auto td = (y - q).detach();
-  auto stats = torch::stack({td.abs().mean(), q.detach().mean()});
-  out.mean_abs_td = stats[0].item<double>();
-  out.mean_q = stats[1].item<double>();
+  const auto stats = torch::stack({td.abs().mean(), q.detach().mean()});
+  const auto s = stats.accessor<float, 1>();
+  out.mean_abs_td = s[0];
+  out.mean_q = s[1];
   out.td_errors = td;
   return out;
 }

@@ -122,7 +122,8 @@ class DQNAgent {
 
   /// Everything needed to continue exactly: architecture, online and target networks, Adam
   /// state, counters and the generator state. load() refuses (m2as::Error naming the sizes) an
-  /// archive of another architecture.
+  /// archive of another architecture. The replay saves itself (ReplayBuffer::save); a checkpoint
+  /// holds both as sub-archives, e.g. `out.write("agent", a); out.write("replay", r)`.
   void save(torch::serialize::OutputArchive& archive) const;
   void load(torch::serialize::InputArchive& archive);
 
