@@ -14,5 +14,7 @@ m2as_library(m2as_envs envs
   src/ray_cast.cpp
   src/sensors.cpp
   src/world.cpp
+  src/env_data.cpp
+  src/render.cpp
   src/perceived_env.cpp)
 target_link_libraries(m2as_envs PUBLIC m2as_torch_modules m2as_data Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)

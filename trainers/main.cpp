@@ -4,18 +4,23 @@
 #include <fmt/format.h>
 #include <torch/torch.h>
 
+#include <chrono>
 #include <filesystem>
 #include <optional>
 
 #include "m2as/data/dataset.h"
 #include "m2as/data/mnist_fashion.h"
 #include "m2as/data/mog.h"
+#include "m2as/envs/env_data.h"
+#include "m2as/envs/render.h"
 #include "m2as/error.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/doctor.h"
+#include "m2as/trainers/env_config.h"
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/pretrain.h"
+#include "m2as/trainers/report.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
@@ -55,10 +60,26 @@ int main(int argc, char** argv) {
   double gen_test_fraction = 0.01;
   gen->add_option("--dataset", gen_dataset, "mog | mnist-fashion")->check(CLI::IsMember({"mog", "mnist-fashion"}));
   gen->add_option("--out", gen_out, "output folder")->required();
-  gen->add_option("--samples", gen_samples, "samples (mog)")->check(CLI::PositiveNumber);
+  gen->add_option("--samples", gen_samples, "samples (mog; env: overrides data.samples)")->check(CLI::PositiveNumber);
   gen->add_option("--test-fraction", gen_test_fraction, "fraction in test.pt")->check(CLI::Range(1e-4, 0.5));
   gen->add_option("--seed", gen_seed, "seed");
   gen->add_option("--cache", gen_cache, "mnist-fashion cache (scripts/get_mnist_fashion.sh)");
+  std::string gen_config;
+  std::vector<std::string> gen_sets;
+  gen->add_option("--config", gen_config, "the env data set from a YAML config (configs/env.yaml; world and data "
+                  "sections); --samples, --seed, --test-fraction override data.*")->check(CLI::ExistingFile);
+  gen->add_option("--set", gen_sets, "override a config key (with --config): --set world.objects.count=6");
+
+  auto* rw = app.add_subcommand("render-world", "draw a world of a config (map, objects, robots, sensor rays, paths) as PNG");
+  std::string rw_config, rw_out;
+  std::vector<std::string> rw_sets;
+  int64_t rw_seed = 1;
+  int rw_width = 1000;
+  rw->add_option("--config", rw_config, "YAML config with a world section (configs/env.yaml)")->required()->check(CLI::ExistingFile);
+  rw->add_option("--out", rw_out, "output PNG")->required();
+  rw->add_option("--seed", rw_seed, "the world's seed");
+  rw->add_option("--set", rw_sets, "override a config key: --set world.map=../shared/maps/turtlebot3_world.yaml");
+  rw->add_option("--width", rw_width, "image width in pixels")->check(CLI::Range(200, 20000));
 
   auto* pre = app.add_subcommand("pretrain", "train the M2VAE (SPEC §2) into a run folder");
   std::string pre_config, pre_out;
@@ -89,17 +110,53 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*gen) {
-      make_dir(gen_out);
       std::pair<data::Dataset, data::Dataset> splits;
-      if (gen_dataset == "mog")
+      std::string resolved;  // the env config as read
+      if (!gen_config.empty()) {
+        // The env data set (SPEC §3): everything is read and checked, and the data made, before
+        // the folder is created, so a bad config writes nothing.
+        if (gen->count("--dataset")) throw Error("generate-data: --config makes the env data set; drop --dataset");
+        Config c = load_config(gen_config, gen_sets, std::nullopt, std::nullopt);
+        if (gen->count("--samples")) c.apply_override(fmt::format("data.samples={}", gen_samples));
+        if (gen->count("--seed")) c.apply_override(fmt::format("data.seed={}", gen_seed));
+        if (gen->count("--test-fraction")) c.apply_override(fmt::format("data.test_fraction={}", gen_test_fraction));
+        const EnvDataConfig cfg = read_env_data_config(c);
+        resolved = cfg.resolved_yaml;
+        gen_dataset = "env";
+        Progress progress("generate-data", cfg.data.samples(), "samples", "samples");
+        auto last = std::chrono::steady_clock::now();
+        int64_t last_done = 0;
+        splits = envs::make_env_dataset(cfg.world, cfg.data, [&](int64_t done, int64_t total) {
+          const auto now = std::chrono::steady_clock::now();
+          if (done < total && now - last < std::chrono::seconds(2)) return;
+          progress.update(done, done - last_done, {});
+          last = now, last_done = done;
+        });
+      } else if (gen_dataset == "mog")
         splits = data::make_mog(data::MogOptions().samples(gen_samples).test_fraction(gen_test_fraction).seed(gen_seed));
       else
         splits = data::make_mnist_fashion(
             data::MnistFashionOptions().cache_dir(gen_cache).test_fraction(gen_test_fraction).seed(gen_seed));
+      make_dir(gen_out);
       data::save_dataset(splits.first, (fs::path(gen_out) / "train.pt").string());
       data::save_dataset(splits.second, (fs::path(gen_out) / "test.pt").string());
+      if (!resolved.empty()) write_file_atomic((fs::path(gen_out) / "generate.yaml").string(), resolved);
       fmt::print(stderr, "generate-data: {}: {} train / {} test samples in {}\n", gen_dataset,
                  splits.first.size(), splits.second.size(), gen_out);
+      return 0;
+    }
+    if (*rw) {
+      Config c = load_config(rw_config, rw_sets, std::nullopt, std::nullopt);
+      const auto options = read_world_section(c);
+      const envs::World world = envs::make_world(options, static_cast<uint64_t>(rw_seed));
+      const auto view = envs::approach_nearest_view(
+          world, envs::RenderOptions().width(rw_width).title(fmt::format("world, seed {}", rw_seed)));
+      const cv::Mat image = envs::render_world(world, view);
+      const auto parent = fs::path(rw_out).parent_path();
+      if (!parent.empty()) make_dir(parent.string());
+      envs::write_png(image, rw_out);
+      fmt::print(stderr, "render-world: {} ({} objects, {} robots, {}) -> {} ({}x{})\n", rw_config,
+                 world.num_objects(), world.num_robots(), world.map.source(), rw_out, image.cols, image.rows);
       return 0;
     }
     if (*pre) {

@@ -223,7 +223,21 @@ std::vector<std::string> Config::map_keys(const std::string& key) {
   return keys;
 }
 
-void Config::check_no_unknown_keys() const {
+YAML::Node Config::node(const std::string& key, const YAML::Node& fallback) {
+  auto n = lookup(key);
+  YAML::Node v = n.IsDefined() && !n.IsNull() ? n : fallback;
+  used_.insert(key);
+  if (v.IsDefined() && !v.IsNull()) record(key, v);
+  return v;
+}
+
+void Config::ignore(const std::vector<std::string>& keys) {
+  for (const auto& k : keys) used_.insert(k);
+}
+
+void Config::check_no_unknown_keys() const { check_no_unknown_keys(std::vector<std::string>{}); }
+
+void Config::check_no_unknown_keys(const std::vector<std::string>& sections) const {
   std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& node,
                                                                          const std::string& prefix) {
     for (const auto& kv : node) {
@@ -238,7 +252,15 @@ void Config::check_no_unknown_keys() const {
                               source_, key));
     }
   };
-  walk(root_, "");
+  if (sections.empty()) return walk(root_, "");
+  const YAML::Node& root = root_;
+  for (const auto& s : sections) {
+    const YAML::Node section = root[s];
+    if (!section.IsDefined() || used_.count(s)) continue;
+    if (section.IsMap()) walk(section, s);
+    else if (!section.IsNull())
+      throw Error(fmt::format("{}: key '{}': expected a map of settings, got {}", source_, s, describe(section)));
+  }
 }
 
 std::string Config::resolved_yaml() const {

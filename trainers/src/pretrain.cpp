@@ -49,6 +49,7 @@ PretrainConfig read_pretrain_config(Config& c) {
   p.max_seconds = c.get_double("train.max_seconds", 0.0, 0.0);
   p.checkpoint_every = c.get_int("train.checkpoint_every", 1, 1);
   p.elbo_samples = c.get_int("eval.elbo_samples", 4, 1, 1000);
+  c.ignore({"world", "data.generate"});  // read by generate-data / render-world (trainers/env_config.h)
   c.check_no_unknown_keys();
   p.resolved_yaml = c.resolved_yaml();
   return p;

@@ -41,10 +41,20 @@ class Config {
                                     int64_t max = std::numeric_limits<int64_t>::max());
   /// Keys of a map (e.g. per-modality settings); the map itself counts as read.
   std::vector<std::string> map_keys(const std::string& key);
+  /// The raw YAML at `key` (a copy), or `fallback` when the key is absent or null: for
+  /// structured values (lists of maps, lists of names) that the caller checks itself. The key
+  /// and everything under it count as read; the returned node is kept in the resolved config.
+  YAML::Node node(const std::string& key, const YAML::Node& fallback = YAML::Node());
+  /// Marks each key and everything under it as known without reading it: sections of a shared
+  /// file that another command reads (e.g. pretrain ignores `world`, read by generate-data).
+  void ignore(const std::vector<std::string>& keys);
 
   /// Throws m2as::Error naming the first key that no get_* call read (a typo, or a key of
   /// another command's config).
   void check_no_unknown_keys() const;
+  /// The same, limited to the keys under the given top-level sections (a command that reads
+  /// only some sections of a file shared with other commands).
+  void check_no_unknown_keys(const std::vector<std::string>& sections) const;
   /// The configuration as read, defaults included (written to the run folder as config.yaml).
   std::string resolved_yaml() const;
   const std::string& source() const { return source_; }
