@@ -69,7 +69,8 @@ torch::Tensor MultiHeadDQNImpl::forward(const torch::Tensor& state, const torch:
   }
   // kSelect: sort the rows by head so every head's rows are one contiguous slice.
   auto h = features(state);
-  auto order = std::get<1>(torch::sort(head, /*stable=*/c10::optional<bool>(true), /*dim=*/0, /*descending=*/false));
+  auto order = std::get<1>(torch::sort(head, /*stable=*/c10::optional<bool>(true), /*dim=*/0,
+                                       /*descending=*/false));
   auto counts = torch::bincount(head, {}, M);
   TORCH_CHECK(counts.size(0) == M, "MultiHeadDQN: a head index is >= num_heads = ", M);
   const auto c = counts.accessor<int64_t, 1>();
@@ -77,7 +78,7 @@ torch::Tensor MultiHeadDQNImpl::forward(const torch::Tensor& state, const torch:
   std::vector<torch::Tensor> parts;
   for (int64_t m = 0, start = 0; m < M; start += c[m], ++m)
     if (c[m] > 0) parts.push_back(head_forward(m, sorted.narrow(0, start, c[m])));
-  if (parts.empty()) return torch::zeros({0, options_.num_actions()}, h.options());
+  if (parts.empty()) return torch::zeros({0, A}, h.options());
   auto q = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
   return torch::zeros_like(q).index_copy(0, order, q);
 }
