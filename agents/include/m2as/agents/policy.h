@@ -12,11 +12,23 @@
 
 namespace m2as::agents {
 
-/// One batch of decisions: row b is one robot in one environment.
+/// One batch of decisions: row b is one robot in one environment. `state`, `head` and `mask`
+/// are always set (the DQN sees nothing else); the optional fields are what the perceived
+/// environment can tell baselines about the I candidates (undefined when not provided; a
+/// policy that needs one raises m2as::Error naming it).
 struct PolicyInput {
   torch::Tensor state;  ///< float [B, S]: the robot-specific policy state (SPEC §5)
   torch::Tensor head;   ///< int64 [B]: the robot's modality, in [0, M)
   torch::Tensor mask;   ///< bool [B, A]: valid actions (a_1..a_I, NOP); at least one per row
+
+  /// Optional, int64 [B, I]: visit bits of each candidate PoI (bit m set when modality m has
+  /// observed it; 0 = no robot has seen it yet).
+  torch::Tensor candidate_visits;
+  /// Optional, float [B, I]: each candidate's path distance D (as in the state).
+  torch::Tensor candidate_distance;
+  /// Optional, float [B, I]: privileged expected information gain of observing each candidate
+  /// (the oracle's look-ahead).
+  torch::Tensor expected_gain;
 };
 
 /// A decision maker. act() returns int64 [B] actions, each valid under its row's mask.
