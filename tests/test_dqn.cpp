@@ -338,7 +338,9 @@ TEST_F(DQNAgentTest, HardTargetCopyAfterEveryCUpdates) {
     } else {
       EXPECT_FALSE(same(snapshot(agent.target()), snapshot(agent.online()))) << "after update " << k;
     }
-    if (k < 3) EXPECT_TRUE(same(snapshot(agent.target()), initial)) << "after update " << k;
+    if (k < 3) {
+      EXPECT_TRUE(same(snapshot(agent.target()), initial)) << "after update " << k;
+    }
   }
 }
 

@@ -23,12 +23,12 @@ struct PolicyInput {
 
   /// Optional, int64 [B, I]: visit bits of each candidate PoI (bit m set when modality m has
   /// observed it; 0 = no robot has seen it yet).
-  torch::Tensor candidate_visits;
+  torch::Tensor candidate_visits = {};
   /// Optional, float [B, I]: each candidate's path distance D (as in the state).
-  torch::Tensor candidate_distance;
+  torch::Tensor candidate_distance = {};
   /// Optional, float [B, I]: privileged expected information gain of observing each candidate
   /// (the oracle's look-ahead).
-  torch::Tensor expected_gain;
+  torch::Tensor expected_gain = {};
 };
 
 /// A decision maker. act() returns int64 [B] actions, each valid under its row's mask.

@@ -19,7 +19,7 @@ struct Transitions {
   torch::Tensor done;        ///< float [B] (0 / 1; bool accepted): the episode ended within the n steps
   /// float [B]: the bootstrap discount γ^n (n = steps actually summed). Undefined means γ of
   /// a 1-step transition (ReplayOptions::gamma or DQNAgentOptions::gamma).
-  torch::Tensor discount;
+  torch::Tensor discount = {};
 
   /// Number of rows (0 for an empty, undefined batch).
   int64_t size() const { return state.defined() ? state.size(0) : 0; }
