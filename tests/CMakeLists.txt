@@ -1,7 +1,10 @@
 # One GoogleTest executable from every tests/test_*.cpp, registered test by test with CTest.
 find_package(GTest REQUIRED)
 include(GoogleTest)
-file(GLOB M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+# M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp).
+set(M2AS_TEST_GLOB "test_*.cpp" CACHE STRING "tests/ files built into m2as_tests")
+list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE M2AS_TEST_PATTERNS)
+file(GLOB M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
 target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv GTest::gtest GTest::gtest_main)
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <filesystem>
 #include <optional>
+#include <sstream>
 
 #include "m2as/data/dataset.h"
 #include "m2as/data/mnist_fashion.h"
@@ -20,6 +21,9 @@
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/pretrain.h"
+#include "m2as/trainers/active_sensing.h"
+#include "m2as/trainers/export_policy.h"
+#include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/report.h"
 
 namespace fs = std::filesystem;
@@ -101,6 +105,34 @@ int main(int argc, char** argv) {
   exp_vae->add_option("--checkpoint", exp_ckpt, "checkpoint.pt of `m2as pretrain`")->required();
   exp_vae->add_option("--out", exp_out, "output .pt")->required();
 
+  auto* exp_pol = exp->add_subcommand("policy", "export a trained multi-headed DQN (forward, act)");
+  std::string pol_ckpt, pol_out;
+  exp_pol->add_option("--checkpoint", pol_ckpt, "checkpoint.pt of `m2as train`")->required();
+  exp_pol->add_option("--out", pol_out, "output .pt")->required();
+
+  auto* tr = app.add_subcommand("train", "train the multi-headed DQN on the perceived environment (SPEC §5-§6)");
+  std::string tr_config, tr_vae, tr_out;
+  std::vector<std::string> tr_sets;
+  std::optional<int64_t> tr_seed;
+  std::optional<int> tr_threads;
+  bool tr_resume = false;
+  tr->add_option("--config", tr_config, "YAML config (configs/active_sensing.yaml)")->required()->check(CLI::ExistingFile);
+  tr->add_option("--vae", tr_vae, "checkpoint.pt of `m2as pretrain` on the env data set");
+  tr->add_option("--out", tr_out, "run folder")->required();
+  tr->add_option("--set", tr_sets, "override a config key: --set train.rounds=50");
+  tr->add_option("--seed", tr_seed, "seed (overrides the config's)");
+  tr->add_option("--threads", tr_threads, "LibTorch threads (overrides the config's)");
+  tr->add_flag("--resume", tr_resume, "continue from OUT/checkpoint.pt");
+
+  auto* ev = app.add_subcommand("evaluate", "compare the learnt policy with the baselines (SPEC §7)");
+  std::string ev_ckpt, ev_out, ev_policies = "dqn,random,nearest,sweep,oracle", ev_decisions;
+  int64_t ev_episodes = 0;
+  ev->add_option("--checkpoint", ev_ckpt, "checkpoint.pt of `m2as train`")->required();
+  ev->add_option("--policies", ev_policies, "comma-separated: dqn,random,nearest,sweep,oracle");
+  ev->add_option("--episodes", ev_episodes, "episodes per policy (default: the config's evaluate.episodes)");
+  ev->add_option("--out", ev_out, "folder for evaluation.json and evaluation.md")->required();
+  ev->add_option("--decisions-out", ev_decisions, "also write every DQN decision (stored data form)");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*doctor) {
@@ -162,6 +194,33 @@ int main(int argc, char** argv) {
     if (*pre) {
       Config c = load_config(pre_config, pre_sets, pre_seed, pre_threads);
       run_pretrain(read_pretrain_config(c), pre_out, pre_resume);
+      return 0;
+    }
+    if (*exp_pol) {
+      auto ck = RLCheckpoint::read(pol_ckpt);
+      Config c = Config::parse(ck.config_yaml(), pol_ckpt + " (its config)");
+      const auto cfg = read_rl_config(c);
+      auto vae = ck.make_vae();
+      const int I = cfg.env.candidates();
+      agents::DQNAgent agent(make_agent_options(cfg, cfg.env.state_dim(static_cast<int>(vae->options().latent_dim()),
+                                                                       static_cast<int>(vae->num_modalities())),
+                                                I + 1, vae->num_modalities()));
+      ck.restore_agent(agent);
+      export_policy(agent.online(), pol_out, vae->modality_names());
+      fmt::print(stderr, "export: {} (round {}) -> {}\n", pol_ckpt, ck.round(), pol_out);
+      return 0;
+    }
+    if (*tr) {
+      Config c = load_config(tr_config, tr_sets, tr_seed, tr_threads);
+      run_train(read_rl_config(c), tr_vae, tr_out, tr_resume);
+      return 0;
+    }
+    if (*ev) {
+      std::vector<std::string> names;
+      std::stringstream ss(ev_policies);
+      for (std::string p; std::getline(ss, p, ',');)
+        if (!p.empty()) names.push_back(p);
+      fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes, ev_out, ev_decisions));
       return 0;
     }
     if (*exp_vae) {

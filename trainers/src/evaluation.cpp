@@ -25,6 +25,15 @@ void GaussianNaiveBayes::fit(const torch::Tensor& X, const torch::Tensor& y, int
   vars_ = vars_.clamp_min(std::max(eps, 1e-300));
 }
 
+void GaussianNaiveBayes::set_state(torch::Tensor means, torch::Tensor variances, torch::Tensor log_prior) {
+  TORCH_CHECK(means.dim() == 2 && variances.sizes() == means.sizes() && log_prior.dim() == 1 &&
+                  log_prior.size(0) == means.size(0),
+              "GaussianNaiveBayes: state must be means [C, D], variances [C, D], log_prior [C]");
+  means_ = means.to(torch::kDouble);
+  vars_ = variances.to(torch::kDouble);
+  log_prior_ = log_prior.to(torch::kDouble);
+}
+
 torch::Tensor GaussianNaiveBayes::joint_log_likelihood(const torch::Tensor& X) const {
   TORCH_CHECK(means_.defined(), "GaussianNaiveBayes: fit first");
   auto Xd = X.to(torch::kDouble).unsqueeze(1);  // [N, 1, D]

@@ -28,6 +28,9 @@ class GaussianNaiveBayes {
   double accuracy(const torch::Tensor& X, const torch::Tensor& y) const;
   const torch::Tensor& means() const { return means_; }
   const torch::Tensor& variances() const { return vars_; }
+  const torch::Tensor& log_prior() const { return log_prior_; }
+  /// Restores a fitted classifier (what checkpoints store): [C, D], [C, D], [C].
+  void set_state(torch::Tensor means, torch::Tensor variances, torch::Tensor log_prior);
 
  private:
   double var_smoothing_;

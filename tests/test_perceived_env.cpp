@@ -1,0 +1,232 @@
+// Tests of the perceived environment (SPEC §5): state construction, masks, the KL reward,
+// NOP, termination, team reward, batching across worlds, determinism.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "m2as/envs/perceived_env.h"
+#include "m2as/error.h"
+
+using namespace m2as;
+using namespace m2as::envs;
+
+namespace {
+
+// An untrained M²VAE with the world's modalities: enough for structural tests.
+M2VAE env_vae() {
+  torch::manual_seed(0);
+  return M2VAE(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                   .trunk_hidden({16})
+                   .fusion_hidden({8})
+                   .decoder_hidden({16}));
+}
+
+PerceivedEnvOptions small_options(int objects = 5) {
+  return PerceivedEnvOptions()
+      .world(WorldOptions().objects(ObjectOptions().count(objects)).generator(MapGeneratorOptions().width(5).height(5)))
+      .candidates(4);
+}
+
+// Action index of `object` among robot row r's candidates (−1 if absent).
+int slot_of(const RobotBatch& b, int r, int object) {
+  for (int i = 0; i < b.candidate_object.size(1); ++i)
+    if (b.candidate_object[r][i].item<int64_t>() == object) return i;
+  return -1;
+}
+
+}  // namespace
+
+TEST(PerceivedEnv, StateHoldsTheNearestUnseenPoIsByPathDistance) {
+  PerceivedEnv env(small_options(6), env_vae(), 1);
+  env.reset(0, 11);
+  const auto& b = env.batch();
+  ASSERT_EQ(b.state.sizes(), (c10::IntArrayRef{3, 4 * 2 + 4}));
+  const auto d = robot_object_distances(env.world(0), /*normalised=*/true);
+  for (int k = 0; k < 3; ++k) {
+    std::vector<std::pair<double, int>> all;
+    for (int n = 0; n < 6; ++n) all.emplace_back(d(k, n), n);
+    std::sort(all.begin(), all.end());
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(b.candidate_object[k][i].item<int64_t>(), all[i].second) << "robot " << k << " slot " << i;
+      EXPECT_NEAR(b.state[k][8 + i].item<float>(), all[i].first, 1e-6);  // D_i
+      EXPECT_NEAR(b.candidate_distance[k][i].item<float>(), all[i].first, 1e-6);
+    }
+    // Before any observation every embedding is the prior: μ = 0.
+    EXPECT_EQ(b.state[k].slice(0, 0, 8).abs().sum().item<float>(), 0.f);
+    EXPECT_EQ(b.head[k].item<int64_t>(), k);  // camera, lidar, proximity heads
+  }
+  EXPECT_TRUE(b.mask.all().item<bool>());
+}
+
+TEST(PerceivedEnv, FewerPoIsThanSlotsArePaddedAndMasked) {
+  PerceivedEnv env(small_options(2), env_vae(), 1);
+  env.reset(0, 3);
+  const auto& b = env.batch();
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(b.mask[k][0].item<bool>() && b.mask[k][1].item<bool>());
+    EXPECT_FALSE(b.mask[k][2].item<bool>() || b.mask[k][3].item<bool>());
+    EXPECT_TRUE(b.mask[k][4].item<bool>());  // NOP
+    EXPECT_EQ(b.candidate_object[k][3].item<int64_t>(), -1);
+    EXPECT_EQ(b.state[k][8 + 3].item<float>(), 0.f);
+  }
+  // A masked action is refused, naming what is wrong.
+  try {
+    env.step(torch::tensor({3, 0, 0}, torch::kLong));
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is masked"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
+  PerceivedEnv env(small_options(5), env_vae(), 1);
+  env.reset(0, 5);
+  const auto b = env.batch();
+  const int target = static_cast<int>(b.candidate_object[0][0].item<int64_t>());
+  // Camera and lidar observe the same PoI in one step (camera first), proximity another.
+  const int lidar_slot = slot_of(b, 1, target);
+  ASSERT_GE(lidar_slot, 0);
+  auto r = env.step(torch::tensor({0, lidar_slot, 1}, torch::kLong));
+  // The camera's reward: KL(prior ‖ q(z | camera)) — recompute from the lidar's view.
+  const auto mu = env.mu(0), logvar = env.logvar(0);
+  EXPECT_EQ(env.visits(0)[target], 0b011);
+  // Reward of robot 1 (lidar) = KL(z_after_camera ‖ z_after_both); check it through a replay:
+  PerceivedEnv replay(small_options(5), env_vae(), 1);
+  replay.reset(0, 5);
+  auto r_cam = replay.step(torch::tensor({0, 4, 4}, torch::kLong));  // camera only; others NOP
+  Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
+  Gaussian after_cam{replay.mu(0)[target].unsqueeze(0), replay.logvar(0)[target].unsqueeze(0)};
+  EXPECT_NEAR(r_cam.robot_reward[0].item<float>(), kl_divergence(prior, after_cam).item<float>(), 1e-5);
+  EXPECT_NEAR(r.robot_reward[0].item<float>(), r_cam.robot_reward[0].item<float>(), 1e-5);
+  EXPECT_GT(r.robot_reward[0].item<float>(), 0.f);
+  EXPECT_GE(r.robot_reward[1].item<float>(), 0.f);
+  EXPECT_EQ(r_cam.robot_reward[1].item<float>(), 0.f);  // NOP gives 0
+  EXPECT_EQ(r_cam.robot_reward[2].item<float>(), 0.f);
+  // Team reward: the mean over the K robots.
+  EXPECT_NEAR(r.team_reward[0].item<float>(), r.robot_reward.sum().item<float>() / 3, 1e-6);
+  (void)mu;
+  (void)logvar;
+}
+
+TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
+  auto opts = small_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::sum);
+  PerceivedEnv a(small_options(5), env_vae(), 1), b(opts, env_vae(), 1);
+  a.reset(0, 8);
+  b.reset(0, 8);
+  const float D = b.batch().candidate_distance[0][1].item<float>();
+  auto ra = a.step(torch::tensor({1, 0, 2}, torch::kLong));
+  auto rb = b.step(torch::tensor({1, 0, 2}, torch::kLong));
+  EXPECT_NEAR(rb.robot_reward[0].item<float>(), 2.0f * ra.robot_reward[0].item<float>() - 0.5f * D, 1e-5);
+  EXPECT_NEAR(rb.team_reward[0].item<float>(), rb.robot_reward.sum().item<float>(), 1e-5);
+  EXPECT_NEAR(rb.kl[0].item<float>(), ra.kl[0].item<float>(), 1e-6);
+}
+
+TEST(PerceivedEnv, ReverseKlDirection) {
+  PerceivedEnv env(small_options(4).kl_direction(KlDirection::reverse), env_vae(), 1);
+  env.reset(0, 2);
+  const int n = static_cast<int>(env.batch().candidate_object[2][0].item<int64_t>());
+  auto r = env.step(torch::tensor({4, 4, 0}, torch::kLong));
+  Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
+  Gaussian after{env.mu(0)[n].unsqueeze(0), env.logvar(0)[n].unsqueeze(0)};
+  EXPECT_NEAR(r.robot_reward[2].item<float>(), kl_divergence(after, prior).item<float>(), 1e-5);
+}
+
+TEST(PerceivedEnv, QuasiMyopicSeenPoIsDropOutForThatModalityOnly) {
+  PerceivedEnv env(small_options(6), env_vae(), 1);
+  env.reset(0, 21);
+  const int target = static_cast<int>(env.batch().candidate_object[0][0].item<int64_t>());
+  env.step(torch::tensor({0, 4, 4}, torch::kLong));  // camera observes; lidar, proximity stop
+  const auto& b = env.batch();
+  EXPECT_EQ(slot_of(b, 0, target), -1);  // the camera's horizon moved on
+  EXPECT_TRUE(b.active[0].item<bool>());
+  EXPECT_FALSE(b.active[1].item<bool>());  // NOP: done
+  EXPECT_FALSE(b.active[2].item<bool>());
+  // NOP marked every PoI visited for lidar and proximity.
+  for (int n = 0; n < 6; ++n) EXPECT_EQ(env.visits(0)[n] & 0b110, 0b110);
+}
+
+TEST(PerceivedEnv, EpisodeEndsWhenNoRobotHasAPoILeftOrAtTheStepLimit) {
+  PerceivedEnv env(small_options(2), env_vae(), 1);
+  env.reset(0, 4);
+  auto r1 = env.step(torch::tensor({0, 0, 0}, torch::kLong));
+  EXPECT_FALSE(r1.done[0].item<bool>());
+  auto r2 = env.step(torch::tensor({0, 0, 0}, torch::kLong));
+  EXPECT_TRUE(r2.done[0].item<bool>());
+  EXPECT_TRUE(r2.robot_done.all().item<bool>());
+  EXPECT_FALSE(env.batch().active.any().item<bool>());
+  EXPECT_EQ(env.stats(0).observations, 6);
+  EXPECT_EQ(env.stats(0).steps, 2);
+  // A finished world ignores further actions and gives 0.
+  auto r3 = env.step(torch::tensor({0, 0, 0}, torch::kLong));
+  EXPECT_EQ(r3.team_reward[0].item<float>(), 0.f);
+
+  PerceivedEnv limited(small_options(5).max_steps(1), env_vae(), 1);
+  limited.reset(0, 4);
+  EXPECT_TRUE(limited.step(torch::tensor({0, 0, 0}, torch::kLong)).done[0].item<bool>());
+}
+
+TEST(PerceivedEnv, WorldsSideBySideEqualSeparateWorlds) {
+  PerceivedEnv both(small_options(5), env_vae(), 2);
+  both.reset_all({31, 32});
+  PerceivedEnv one(small_options(5), env_vae(), 1), two(small_options(5), env_vae(), 1);
+  one.reset(0, 31);
+  two.reset(0, 32);
+  EXPECT_TRUE(torch::equal(both.batch().state, torch::cat({one.batch().state, two.batch().state})));
+  auto r = both.step(torch::tensor({0, 1, 2, 2, 0, 1}, torch::kLong));
+  auto r1 = one.step(torch::tensor({0, 1, 2}, torch::kLong));
+  auto r2 = two.step(torch::tensor({2, 0, 1}, torch::kLong));
+  EXPECT_TRUE(torch::allclose(r.robot_reward, torch::cat({r1.robot_reward, r2.robot_reward}), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(both.batch().state, torch::cat({one.batch().state, two.batch().state}), 1e-5, 1e-6));
+}
+
+TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
+  PerceivedEnv a(small_options(5), env_vae(), 1), b(small_options(5), env_vae(), 1);
+  a.reset(0, 77);
+  b.reset(0, 77);
+  auto gains = b.expected_gains();  // must not touch b's random streams
+  EXPECT_EQ(gains.sizes(), (c10::IntArrayRef{3, 4}));
+  EXPECT_TRUE((gains >= 0).all().item<bool>());
+  for (int t = 0; t < 3; ++t) {
+    auto ra = a.step(torch::tensor({0, 0, 0}, torch::kLong));
+    auto rb = b.step(torch::tensor({0, 0, 0}, torch::kLong));
+    EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward)) << "step " << t;
+    if (ra.done[0].item<bool>()) break;
+  }
+  EXPECT_TRUE(torch::equal(a.mu(0), b.mu(0)));
+}
+
+TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
+  PerceivedEnv env(small_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
+  env.reset(0, 9);
+  EXPECT_EQ(env.state_dim(), 4 * 2 + 4 + 4 * 2 + 4 * 3);
+  const auto& s = env.batch().state;
+  EXPECT_FLOAT_EQ(s[0][12].item<float>(), 1.f);  // σ of the prior
+  EXPECT_FLOAT_EQ(s[0][20].item<float>(), 0.f);  // no visit bits yet
+  // An object that both the camera and the lidar have as candidates; the lidar observes it.
+  int n = -1, lidar_slot = -1;
+  for (int i = 0; i < 4 && n < 0; ++i) {
+    const int o = static_cast<int>(env.batch().candidate_object[1][i].item<int64_t>());
+    if (slot_of(env.batch(), 0, o) >= 0) n = o, lidar_slot = i;
+  }
+  ASSERT_GE(n, 0);
+  // The camera observes another object (with 5 objects its 4 remaining ones stay candidates).
+  const int camera_slot = slot_of(env.batch(), 0, n) == 0 ? 1 : 0;
+  env.step(torch::tensor({camera_slot, lidar_slot, 4}, torch::kLong));
+  const auto& b = env.batch();
+  const int slot = slot_of(b, 0, n);  // the camera still has n as a candidate
+  ASSERT_GE(slot, 0);
+  EXPECT_FLOAT_EQ(b.state[0][20 + slot * 3 + 1].item<float>(), 1.f);  // lidar bit
+  EXPECT_FLOAT_EQ(b.state[0][20 + slot * 3 + 0].item<float>(), 0.f);
+}
+
+TEST(PerceivedEnv, VaeWhoseModalitiesDifferFromTheWorldsIsRefused) {
+  torch::manual_seed(0);
+  M2VAE wrong(M2VAEOptions({{"camera", 90}, {"lidar", 64}, {"proximity", 64}}).trunk_hidden({8}));
+  try {
+    PerceivedEnv env(small_options(), wrong, 1);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'camera' input has size 90"), std::string::npos) << e.what();
+  }
+  M2VAE other(M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}));
+  EXPECT_THROW(PerceivedEnv(small_options(), other, 1), Error);
+}

@@ -1,0 +1,43 @@
+// What an active-sensing checkpoint holds, in one place: the resolved config (world,
+// environment, agent), the frozen M²VAE (options and weights) and the naive-Bayes classifier
+// fit on its pretraining data, so the file alone evaluates, exports and renders; the agent
+// (online and target networks, Adam, counters, generator), the replay contents, and the round.
+// Written to a temporary file and renamed.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+#include "m2as/torch_modules/m2vae.h"
+#include "m2as/trainers/evaluation.h"
+
+namespace m2as::trainers {
+
+void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
+                        const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
+                        const agents::ReplayBuffer* replay, int64_t round);
+
+/// A checkpoint read back; every failure is an m2as::Error naming the file.
+class RLCheckpoint {
+ public:
+  static RLCheckpoint read(const std::string& path);
+  const std::string& config_yaml() const { return config_yaml_; }
+  int64_t round() const { return round_; }
+  const std::string& path() const { return path_; }
+  M2VAE make_vae() const;
+  GaussianNaiveBayes classifier() const;
+  /// m2as::Error naming the sizes when the stored agent does not fit `agent`'s architecture.
+  void restore_agent(agents::DQNAgent& agent) const;
+  void restore_replay(agents::ReplayBuffer& replay) const;
+  bool has_replay() const { return has_replay_; }
+
+ private:
+  std::string path_, config_yaml_, vae_options_;
+  std::shared_ptr<torch::serialize::InputArchive> archive_;
+  int64_t round_ = 0;
+  bool has_replay_ = false;
+};
+
+}  // namespace m2as::trainers

@@ -1,0 +1,134 @@
+// Active-sensing checkpoints: the stored form and its validation.
+#include "m2as/trainers/rl_checkpoint.h"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+
+#include "m2as/error.h"
+#include "m2as/trainers/checkpoint.h"
+
+namespace m2as::trainers {
+namespace {
+
+const char* kFormat = "m2as-rl-checkpoint-1";
+
+std::string short_what(const std::exception& e) {
+  if (auto* c = dynamic_cast<const c10::Error*>(&e)) return std::string(c->what_without_backtrace()).substr(0, 240);
+  return std::string(e.what()).substr(0, 240);
+}
+
+}  // namespace
+
+void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
+                        const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
+                        const agents::ReplayBuffer* replay, int64_t round) {
+  torch::serialize::OutputArchive archive, vae_archive, agent_archive, replay_archive;
+  archive.write("format", c10::IValue(std::string(kFormat)));
+  archive.write("config", c10::IValue(config_yaml));
+  archive.write("round", c10::IValue(round));
+  archive.write("vae_options", c10::IValue(vae_options_to_yaml(vae->options())));
+  vae->save(vae_archive);
+  archive.write("vae", vae_archive);
+  archive.write("classifier_means", classifier.means());
+  archive.write("classifier_variances", classifier.variances());
+  archive.write("classifier_log_prior", classifier.log_prior());
+  agent.save(agent_archive);
+  archive.write("agent", agent_archive);
+  archive.write("has_replay", c10::IValue(replay != nullptr));
+  if (replay) {
+    replay->save(replay_archive);
+    archive.write("replay", replay_archive);
+  }
+  const std::string tmp = path + ".tmp";
+  try {
+    archive.save_to(tmp);
+  } catch (const std::exception& e) {
+    std::remove(tmp.c_str());
+    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, short_what(e)));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+}
+
+RLCheckpoint RLCheckpoint::read(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
+  RLCheckpoint ck;
+  ck.path_ = path;
+  ck.archive_ = std::make_shared<torch::serialize::InputArchive>();
+  try {
+    ck.archive_->load_from(path);
+    c10::IValue format, config, round, vae_options, has_replay;
+    if (!ck.archive_->try_read("format", format) || !format.isString() || format.toStringRef() != kFormat)
+      throw Error(fmt::format("{}: not an m2as active-sensing checkpoint (format tag missing or different; "
+                              "an M2VAE checkpoint of `m2as pretrain` goes to --vae)",
+                              path));
+    ck.archive_->read("config", config);
+    ck.archive_->read("round", round);
+    ck.archive_->read("vae_options", vae_options);
+    ck.archive_->read("has_replay", has_replay);
+    ck.config_yaml_ = config.toStringRef();
+    ck.round_ = round.toInt();
+    ck.vae_options_ = vae_options.toStringRef();
+    ck.has_replay_ = has_replay.toBool();
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path, short_what(e)));
+  }
+  return ck;
+}
+
+M2VAE RLCheckpoint::make_vae() const {
+  M2VAE vae(vae_options_from_yaml(vae_options_, path_));
+  try {
+    torch::serialize::InputArchive a;
+    archive_->read("vae", a);
+    vae->load(a);
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the stored M2VAE weights do not fit its options ({})", path_, short_what(e)));
+  }
+  return vae;
+}
+
+GaussianNaiveBayes RLCheckpoint::classifier() const {
+  torch::Tensor means, variances, log_prior;
+  try {
+    archive_->read("classifier_means", means);
+    archive_->read("classifier_variances", variances);
+    archive_->read("classifier_log_prior", log_prior);
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the classifier is missing ({})", path_, short_what(e)));
+  }
+  GaussianNaiveBayes gnb;
+  gnb.set_state(means, variances, log_prior);
+  return gnb;
+}
+
+void RLCheckpoint::restore_agent(agents::DQNAgent& agent) const {
+  try {
+    torch::serialize::InputArchive a;
+    archive_->read("agent", a);
+    agent.load(a);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", path_, e.what()));
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the agent does not fit the config ({})", path_, short_what(e)));
+  }
+}
+
+void RLCheckpoint::restore_replay(agents::ReplayBuffer& replay) const {
+  if (!has_replay_) throw Error(fmt::format("{}: holds no replay contents", path_));
+  try {
+    torch::serialize::InputArchive a;
+    archive_->read("replay", a);
+    replay.load(a);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", path_, e.what()));
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the replay does not fit the config ({})", path_, short_what(e)));
+  }
+}
+
+}  // namespace m2as::trainers
