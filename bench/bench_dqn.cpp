@@ -3,7 +3,6 @@
 // clipping at norm 10, hard target copy every 1000 updates; uniform replay of 100 000 random
 // transitions; batch 64 and 256. Items = transitions, so items/s = transitions per second.
 // bench/python/dqn_update.py is the same program in PyTorch.
-#if __has_include("m2as/agents/dqn_agent.h")  // built where m2as_agents is linked
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -69,4 +68,3 @@ BENCHMARK(BM_DQNUpdate)
     ->Args({256, 2, 0})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
-#endif

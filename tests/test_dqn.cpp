@@ -1,7 +1,6 @@
 // Tests of the M-headed DQN and its agent (SPEC §6): head routing, ε schedules, masks in acting
 // and in targets, Double-DQN targets and the Huber loss by hand, target updates, NaN, agent
 // checkpoints, the policies, the TorchScript export in C++ and Python, and a small bandit.
-#if __has_include("m2as/agents/dqn_agent.h")  // built where m2as_agents is linked
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
@@ -603,5 +602,3 @@ TEST_F(DQNConvergence, LearnsAMaskedContextualBanditAbove95PercentGreedyAccuracy
   std::cout << "bandit: greedy accuracy " << accuracy << " after " << agent.updates() << " updates in " << seconds
             << " s\n";
 }
-
-#endif

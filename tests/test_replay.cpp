@@ -1,6 +1,5 @@
 // Tests of the replay of SPEC §6: sum tree, uniform ring buffer, prioritised sampling and
 // importance weights, n-step returns, the memory check and checkpoints.
-#if __has_include("m2as/agents/replay.h")  // built where m2as_agents is linked
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -355,5 +354,3 @@ TEST_F(NStepReturns, ConsecutiveRowsAtOnceEqualRowByRow) {
   EXPECT_TRUE(torch::equal(c.next_state, steps.next_state));
   EXPECT_TRUE(torch::allclose(c.discount, torch::full({7}, 0.9)));
 }
-
-#endif
