@@ -286,7 +286,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   return out;
 }
 
-torch::Tensor PerceivedEnv::expected_gains() {
+torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
   torch::NoGradGuard no_grad;
   const int E = num_envs(), K = num_robots_, I = options_.candidates(), S = options_.oracle_samples();
   auto gains = torch::full({E * K, I}, -1.0f);
@@ -299,11 +299,15 @@ torch::Tensor PerceivedEnv::expected_gains() {
       if (s.done || !s.active[k]) continue;
       for (size_t i = 0; i < s.candidates[k].size(); ++i) {
         const int n = s.candidates[k][i];
-        // Its own stream per (episode, step, robot, candidate): the world's stream is untouched.
-        Rng sim(Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n));
+        if (estimate == GainEstimate::privileged) {
+          // Its own stream per (episode, step, robot, object): the world's stream is untouched.
+          Rng sim(Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n));
+          for (int j = 0; j < S; ++j) {
+            const auto obs = observe_by_robot(s.world, k, n, sim);
+            readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
+          }
+        }
         for (int j = 0; j < S; ++j) {
-          const auto obs = observe_by_robot(s.world, k, n, sim);
-          readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
           rows_env.push_back(e);
           rows_obj.push_back(n);
           rows_slot.push_back(static_cast<int64_t>(i));
@@ -316,7 +320,26 @@ torch::Tensor PerceivedEnv::expected_gains() {
     Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
     std::vector<int64_t> seen(R);
     for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].visits[rows_obj[j]];
-    auto x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
+    torch::Tensor x;
+    if (estimate == GainEstimate::privileged) {
+      x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
+    } else {
+      // Common random numbers: in a world, draw j is the same ε_j for every candidate of robot k.
+      std::vector<torch::Tensor> eps;
+      int last_env = -1;
+      torch::Tensor env_eps;
+      for (int64_t j = 0; j < R; j += S) {
+        const int e = static_cast<int>(rows_env[j]);
+        if (e != last_env) {
+          auto gen = at::make_generator<at::CPUGeneratorImpl>(
+              Rng::derive_seed(Rng::derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k));
+          env_eps = at::randn({S, latent_dim_}, gen);
+          last_env = e;
+        }
+        eps.push_back(env_eps);
+      }
+      x = vae_->decode(heads_[k], before.mu + (0.5 * before.logvar).exp() * torch::cat(eps));
+    }
     auto kl = reward_kl(before, vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x)).contiguous();
     const float* klp = kl.data_ptr<float>();
     for (int64_t j = 0; j < R; j += S) {

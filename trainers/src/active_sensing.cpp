@@ -135,7 +135,8 @@ double classification_accuracy(const envs::PerceivedEnv& env, int e, const Gauss
   return static_cast<double>(right) / static_cast<double>(objects.size());
 }
 
-// Is each decision most informative? gains [B, I] (−1 padding), actions [B] (I = NOP).
+}  // namespace
+
 torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& actions, int64_t I, double ratio,
                                double threshold) {
   auto best = gains.amax(1);
@@ -145,8 +146,6 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
   return torch::where(informative, nop.logical_not() & (chosen >= ratio * best), nop);
 }
 
-}  // namespace
-
 PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy, const GaussianNaiveBayes& gnb,
                                  const EvaluationOptions& o,
                                  std::map<std::string, std::vector<torch::Tensor>>* decisions) {
@@ -155,7 +154,7 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
   PolicyEvaluation out;
   out.policy = policy.name();
   std::vector<double> acc, path, obs, ret;
-  int64_t right = 0;
+  int64_t right = 0, right_privileged = 0;
   for (int64_t start = 0; start < o.episodes; start += E) {
     const int used = static_cast<int>(std::min<int64_t>(E, o.episodes - start));
     std::vector<uint64_t> seeds(E);
@@ -166,19 +165,27 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
       auto live = b.active & (torch::arange(E * K) < used * K);
       auto rows = live.nonzero().flatten();
       if (rows.numel() == 0) break;
-      torch::Tensor gains;
-      if (o.with_gains) gains = env.expected_gains();
+      torch::Tensor gains, belief;
+      if (o.with_gains) {
+        gains = env.expected_gains(envs::GainEstimate::privileged);
+        belief = env.expected_gains(envs::GainEstimate::belief).index_select(0, rows);
+      }
       auto input = policy_input(b, rows, gains);
       auto a = policy.act(input);
       if (gains.defined()) {
-        right += most_informative(input.expected_gain, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();
+        right += most_informative(belief, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();
+        right_privileged +=
+            most_informative(input.expected_gain, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();
         out.decisions += rows.numel();
       }
       if (decisions) {
         (*decisions)["state"].push_back(input.state);
         (*decisions)["modality"].push_back(input.head.to(torch::kFloat).unsqueeze(1));
         (*decisions)["mask"].push_back(input.mask.to(torch::kFloat));
-        if (gains.defined()) (*decisions)["expected_gain"].push_back(input.expected_gain);
+        if (gains.defined()) {
+          (*decisions)["expected_gain"].push_back(belief);
+          (*decisions)["expected_gain_privileged"].push_back(input.expected_gain);
+        }
         (*decisions)["label"].push_back(a);
       }
       auto actions = torch::full({E * K}, I, torch::kLong);
@@ -198,18 +205,20 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
   out.observations = stat_of(obs);
   out.team_return = stat_of(ret);
   out.mia_accuracy = out.decisions > 0 ? static_cast<double>(right) / static_cast<double>(out.decisions) : 0.0;
+  out.mia_privileged =
+      out.decisions > 0 ? static_cast<double>(right_privileged) / static_cast<double>(out.decisions) : 0.0;
   return out;
 }
 
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
   std::string t =
-      "| policy | PoI accuracy | path length (m) | observations | team return | most-informative actions |\n"
-      "|---|---|---|---|---|---|\n";
+      "| policy | PoI accuracy | path length (m) | observations | team return | most-informative actions | (privileged gains) | decisions |\n"
+      "|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : results)
-    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} ({} decisions) |\n",
+    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
                      r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd,
                      r.observations.mean, r.observations.sd, r.team_return.mean, r.team_return.sd,
-                     r.mia_accuracy, r.decisions);
+                     r.mia_accuracy, r.mia_privileged, r.decisions);
   return t;
 }
 
@@ -254,6 +263,7 @@ Json evaluation_json(const std::vector<PolicyEvaluation>& results, const RLConfi
     p["observations"] = stat_json(r.observations);
     p["team_return"] = stat_json(r.team_return);
     p["most_informative_action_accuracy"] = r.mia_accuracy;
+    p["most_informative_action_accuracy_privileged"] = r.mia_privileged;
     p["decisions"] = r.decisions;
     j["policies"][r.policy] = p;
   }
@@ -281,6 +291,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
 
   std::optional<RLCheckpoint> ck;
+  std::optional<VaeCheckpoint> vck;
   M2VAE vae(M2VAEOptions({{"x", 1}}));
   GaussianNaiveBayes gnb;
   if (resume) {
@@ -289,12 +300,12 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     gnb = ck->classifier();
   } else {
     if (vae_checkpoint.empty()) throw Error("train: no M2VAE given (--vae runs/env-vae/checkpoint.pt)");
-    auto vck = VaeCheckpoint::read(vae_checkpoint);
-    vae = vck.make_model();
-    gnb = fit_classifier(vae, vck);
+    vck = VaeCheckpoint::read(vae_checkpoint);
+    vae = vck->make_model();
   }
   torch::manual_seed(cfg.seed);
-  envs::PerceivedEnv env(cfg.env, vae, cfg.num_envs);
+  envs::PerceivedEnv env(cfg.env, vae, cfg.num_envs);  // checks the VAE against the world
+  if (vck) gnb = fit_classifier(vae, *vck);
   const int E = env.num_envs(), K = env.num_robots(), A = env.num_actions();
   agents::DQNAgent agent(make_agent_options(cfg, env.state_dim(), A, vae->num_modalities()));
   const auto replay_options = agents::ReplayOptions(cfg.replay_capacity, env.state_dim(), A)

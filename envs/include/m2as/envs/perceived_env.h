@@ -21,6 +21,12 @@ namespace m2as::envs {
 
 /// Direction of the reward KL: forward KL(z_t ‖ z_{t+1}) (the paper) or reverse KL(z_{t+1} ‖ z_t).
 enum class KlDirection { forward, reverse };
+/// How expected_gains() simulates the S observations of a candidate: `privileged` reads the
+/// real object with the simulator (the oracle's look-ahead: it knows what is there);
+/// `belief` draws them from the perceived environment's own generative model, z ~ q(z_n),
+/// x̂ = dec_m(z) (the epistemic value of active inference: what the agent can expect to learn,
+/// the same for every PoI it holds the same belief about).
+enum class GainEstimate { privileged, belief };
 /// How the robots' rewards make the team reward: their mean over K (the paper) or their sum.
 enum class TeamReward { mean, sum };
 
@@ -110,9 +116,10 @@ class PerceivedEnv {
 
   /// Expected information gain of every candidate of every active robot, float [E·K, I]
   /// (−1 for padding and idle robots): the mean raw KL of `oracle_samples` simulated
-  /// observations of the real object (privileged: the simulator, its own random stream), fused
-  /// as the real step would. Does not change the worlds or their random streams.
-  torch::Tensor expected_gains();
+  /// observations (see GainEstimate), fused as the real step would. Draws come from streams of
+  /// their own: the worlds and their random streams are not changed. `belief` uses the same
+  /// draws for every candidate (equal beliefs give equal estimates).
+  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::privileged);
 
   /// Turns on recording of the driven paths in RobotEvent::path (for rendering).
   void record_paths(bool on) { record_paths_ = on; }

@@ -70,8 +70,11 @@ struct PolicyEvaluation {
   std::string policy;
   int64_t episodes = 0;
   Stat accuracy, path_length, observations, team_return;
-  /// Fraction of decisions that were most informative, and how many decisions there were.
-  double mia_accuracy = 0;
+  /// Fraction of decisions that were most informative by the expected gains under the agent's
+  /// belief (GainEstimate::belief, the headline figure), and by the privileged gains (what the
+  /// oracle knows: an upper bound no policy that sees only its state can reach), and how many
+  /// decisions there were.
+  double mia_accuracy = 0, mia_privileged = 0;
   int64_t decisions = 0;
 };
 
@@ -90,6 +93,12 @@ struct EvaluationOptions {
 PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
                                  const GaussianNaiveBayes& classifier, const EvaluationOptions& options,
                                  std::map<std::string, std::vector<torch::Tensor>>* decisions = nullptr);
+
+/// Per decision (bool [B]): most informative? gains [B, I] (−1 padding), actions [B] (I =
+/// NOP). When the best gain exceeds `threshold`, right means a candidate whose gain is at
+/// least `ratio` × the best; otherwise only NOP is right.
+torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& actions, int64_t I, double ratio,
+                               double threshold);
 
 /// The input a policy gets from the environment's current batch for the rows `rows`.
 agents::PolicyInput policy_input(const envs::RobotBatch& batch, const torch::Tensor& rows,

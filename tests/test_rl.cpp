@@ -1,0 +1,236 @@
+// Tests of `m2as train` / `m2as evaluate` (SPEC §5–§7): the most-informative-action rule by
+// hand, belief gains, a small training run beating `random`, resume equality, evaluation
+// determinism, bad checkpoints.
+#include <gtest/gtest.h>
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "m2as/envs/env_data.h"
+#include "m2as/error.h"
+#include "m2as/trainers/active_sensing.h"
+#include "m2as/trainers/checkpoint.h"
+#include "m2as/trainers/rl_checkpoint.h"
+
+namespace fs = std::filesystem;
+using namespace m2as;
+using namespace m2as::trainers;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  auto dir = fs::temp_directory_path() / ("m2as_rl_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const char* kWorld = "world: {objects: {count: 4}, generator: {width: 5, height: 5}}\n";
+
+// A small env data set and an (untrained, tiny) M²VAE checkpoint whose config names it: what
+// `m2as train --vae` needs (the classifier is fit on that data).
+std::string make_vae_checkpoint(const fs::path& dir) {
+  static std::string cached;
+  static fs::path cached_dir;
+  if (!cached.empty() && fs::exists(cached)) return cached;
+  Config wc = Config::parse(kWorld, "world.yaml");
+  auto world = read_rl_config(wc).env.world();
+  auto [train, test] = envs::make_env_dataset(world, envs::EnvDataOptions().samples(400).worlds(10).seed(3));
+  fs::create_directories(dir / "data");
+  data::save_dataset(train, (dir / "data" / "train.pt").string());
+  data::save_dataset(test, (dir / "data" / "test.pt").string());
+  torch::manual_seed(4);
+  M2VAE vae(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                .trunk_hidden({16})
+                .fusion_hidden({8})
+                .decoder_hidden({16}));
+  torch::optim::Adam opt(vae->parameters());
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
+  const std::string path = (dir / "vae.pt").string();
+  save_vae_checkpoint(path, vae, opt, gen, 0, "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
+  cached = path;
+  return path;
+}
+
+Config small_rl(const std::string& extra = "") {
+  return Config::parse(std::string("seed: 2\nthreads: 1\n") + kWorld +
+                           "env: {num_envs: 8, oracle_samples: 4}\n"
+                           "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
+                           " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
+                           "replay: {capacity: 5000}\n"
+                           "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
+                           "evaluate: {episodes: 24, num_envs: 8}\n" +
+                           extra,
+                       "small_rl.yaml");
+}
+
+double json_number(const std::string& json, const std::string& policy, const std::string& key) {
+  auto at = json.find("\"" + policy + "\"");
+  if (at == std::string::npos) return NAN;
+  auto k = json.find("\"" + key + "\"", at);
+  std::smatch m;
+  std::string rest = json.substr(k);
+  if (!std::regex_search(rest, m, std::regex("\"mean\": ([-0-9.eE+]+)"))) return NAN;
+  return std::stod(m[1]);
+}
+
+}  // namespace
+
+TEST(MostInformative, RuleByHand) {
+  // Row 0: best 10, chosen 9.6 (>= 0.95 · 10): right. Row 1: chosen 9 < 9.5: wrong.
+  // Row 2: nothing above the threshold, NOP chosen: right. Row 3: same gains, a candidate
+  // chosen: wrong. Row 4: NOP although a candidate is informative: wrong. Row 5: padding (−1).
+  auto gains = torch::tensor({{10.f, 9.6f, -1.f}, {10.f, 9.f, 1.f}, {0.05f, 0.01f, -1.f},
+                              {0.05f, 0.01f, -1.f}, {2.f, 0.f, -1.f}, {3.f, -1.f, -1.f}});
+  auto actions = torch::tensor({1, 1, 3, 0, 3, 0}, torch::kLong);
+  auto right = most_informative(gains, actions, 3, 0.95, 0.1);
+  EXPECT_TRUE(torch::equal(right, torch::tensor({true, false, true, false, false, true})));
+}
+
+TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
+  auto dir = fresh_dir("gains");
+  auto ck = VaeCheckpoint::read(make_vae_checkpoint(dir));
+  auto c = small_rl();
+  auto cfg = read_rl_config(c);
+  envs::PerceivedEnv a(cfg.env, ck.make_model(), 2), b(cfg.env, ck.make_model(), 2);
+  a.reset_all({5, 6});
+  b.reset_all({5, 6});
+  auto g = a.expected_gains(envs::GainEstimate::belief);
+  // At the start every PoI holds the prior: each robot's candidates tie exactly.
+  for (int r = 0; r < 6; ++r) {
+    auto row = g[r];
+    auto valid = row.ge(0);
+    EXPECT_TRUE(torch::equal(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()})))
+        << "row " << r << ": " << row;
+  }
+  EXPECT_TRUE(torch::equal(g, a.expected_gains(envs::GainEstimate::belief)));  // deterministic
+  a.expected_gains(envs::GainEstimate::privileged);
+  auto actions = torch::zeros({6}, torch::kLong);
+  auto ra = a.step(actions), rb = b.step(actions);
+  EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward));
+}
+
+TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
+  auto dir = fresh_dir("train");
+  const auto vae = make_vae_checkpoint(dir);
+  auto c = small_rl();
+  c.apply_override("train.rounds=40");
+  c.apply_override("train.eval_every=20");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  for (const char* f : {"config.yaml", "metrics.csv", "checkpoint.pt", "policy.pt", "return.png", "loss.png",
+                        "evaluation.png"})
+    EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  const auto table = run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval").string(), (dir / "decisions.pt").string());
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  const double dqn = json_number(json, "dqn", "team_return"), random = json_number(json, "random", "team_return");
+  EXPECT_GT(dqn, random) << table;
+  // The same evaluation again gives the same file.
+  run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval2").string(), "");
+  EXPECT_EQ(json, read_text(dir / "eval2" / "evaluation.json"));
+  // Every DQN decision was written in the stored data form.
+  auto decisions = data::load_dataset((dir / "decisions.pt").string());
+  EXPECT_EQ(decisions.inputs.at("state").size(1), 12);
+  EXPECT_EQ(decisions.inputs.at("mask").size(1), 5);
+  EXPECT_LE(decisions.labels.max().item<int64_t>(), 4);
+  // The exported policy equals the agent's network.
+  auto module = torch::jit::load((dir / "run" / "policy.pt").string());
+  auto s = decisions.inputs.at("state").slice(0, 0, 16);
+  auto h = decisions.inputs.at("modality").slice(0, 0, 16).squeeze(1).to(torch::kLong);
+  auto ck = RLCheckpoint::read(ckpt);
+  Config cc = Config::parse(ck.config_yaml(), "ck");
+  auto cfg = read_rl_config(cc);
+  agents::DQNAgent agent(make_agent_options(cfg, 12, 5, 3));
+  ck.restore_agent(agent);
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(module.forward({s, h}).toTensor(), agent.online()->forward(s, h)));
+  fs::remove_all(dir / "run");
+}
+
+TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
+  auto dir = fresh_dir("resume");
+  const auto vae = make_vae_checkpoint(dir);
+  auto full = small_rl();
+  run_train(read_rl_config(full), vae, (dir / "full").string(), false);
+  auto half = small_rl();
+  half.apply_override("train.rounds=2");
+  run_train(read_rl_config(half), vae, (dir / "split").string(), false);
+  auto rest = small_rl();
+  run_train(read_rl_config(rest), vae, (dir / "split").string(), /*resume=*/true);
+  auto a = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string());
+  auto b = RLCheckpoint::read((dir / "split" / "checkpoint.pt").string());
+  EXPECT_EQ(a.round(), 4);
+  EXPECT_EQ(b.round(), 4);
+  Config cc = Config::parse(a.config_yaml(), "a");
+  auto cfg = read_rl_config(cc);
+  agents::DQNAgent x(make_agent_options(cfg, 12, 5, 3)), y(make_agent_options(cfg, 12, 5, 3));
+  a.restore_agent(x);
+  b.restore_agent(y);
+  EXPECT_GT(x.updates(), 0);
+  EXPECT_EQ(x.updates(), y.updates());
+  for (const auto& p : x.online()->named_parameters())
+    EXPECT_TRUE(torch::equal(p.value(), y.online()->named_parameters()[p.key()])) << p.key();
+  // Metrics agree except the timing columns (seconds, steps_per_second).
+  auto strip = [](const std::string& csv) {
+    std::stringstream in(csv), out;
+    std::string line;
+    while (std::getline(in, line)) {
+      std::stringstream fields(line);
+      std::string f;
+      for (int i = 0; std::getline(fields, f, ','); ++i)
+        if (i != 5 && i != 6) out << f << ',';
+      out << '\n';
+    }
+    return out.str();
+  };
+  EXPECT_EQ(strip(read_text(dir / "full" / "metrics.csv")), strip(read_text(dir / "split" / "metrics.csv")));
+  fs::remove_all(dir / "full");
+  fs::remove_all(dir / "split");
+}
+
+TEST(Train, CheckpointsThatDoNotFitAreRefused) {
+  auto dir = fresh_dir("bad");
+  const auto vae = make_vae_checkpoint(dir);
+  // An M²VAE checkpoint is not a policy checkpoint.
+  try {
+    RLCheckpoint::read(vae);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not an m2as active-sensing checkpoint"), std::string::npos) << e.what();
+  }
+  auto c = small_rl();
+  c.apply_override("train.rounds=1");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  auto ck = RLCheckpoint::read((dir / "run" / "checkpoint.pt").string());
+  // A config with another state size (I = 3) does not fit the stored agent.
+  auto other = small_rl("");
+  other.apply_override("env.candidates=3");
+  auto cfg = read_rl_config(other);
+  agents::DQNAgent agent(make_agent_options(cfg, 3 * 2 + 3, 4, 3));
+  EXPECT_THROW(ck.restore_agent(agent), Error);
+  // A VAE whose modalities differ from the world's.
+  torch::manual_seed(1);
+  M2VAE wrong(M2VAEOptions({{"camera", 96}, {"lidar", 32}, {"proximity", 64}}).trunk_hidden({8}));
+  torch::optim::Adam opt(wrong->parameters());
+  save_vae_checkpoint((dir / "wrong.pt").string(), wrong, opt, at::make_generator<at::CPUGeneratorImpl>(1), 0,
+                      "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
+  auto c2 = small_rl();
+  try {
+    run_train(read_rl_config(c2), (dir / "wrong.pt").string(), (dir / "run2").string(), false);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'lidar' input has size 32"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir / "run");
+}

@@ -1,0 +1,45 @@
+// `m2as render-episode`: one episode of the perceived environment (SPEC §5) played greedily by
+// a trained policy, drawn frame by frame as SPEC §4 "Rendering" asks — the robots travelling
+// their shortest paths, the rays of the robots that observed, which modalities have seen each
+// PoI and what each observation was worth (KL), and each PoI's class posterior under the
+// checkpoint's naive-Bayes classifier (SPEC §7) on its current embedding.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "m2as/envs/options.h"
+
+namespace m2as::trainers {
+
+/// Example: `RenderEpisodeOptions().policy("oracle").width(1200).video(false)`.
+struct RenderEpisodeOptions {
+  /// Who plays: `dqn` (the checkpoint's agent, greedy), or a baseline of SPEC §7: `nearest`,
+  /// `sweep`, `random` (seeded from the episode seed), `oracle` (privileged expected gains).
+  M2AS_ARG(std::string, policy) = "dqn";
+  /// Frame width in pixels, legend included (>= 200).
+  M2AS_ARG(int, width) = 1000;
+  /// Width of the legend panel (it holds the title: step, team return, path length).
+  M2AS_ARG(int, legend_width) = 300;
+  /// Also write DIR/episode.avi (MJPG) when OpenCV's videoio can; frames per second.
+  M2AS_ARG(bool, video) = true;
+  M2AS_ARG(double, fps) = 1.0;
+  /// One line per frame on stderr.
+  M2AS_ARG(bool, progress) = true;
+};
+
+/// Plays one episode of the checkpoint's world (its config's `world` and `env` sections; one
+/// world, reset with `seed`) and writes into `out_dir` (created if missing):
+///  - frame_000.png (the start), frame_001.png … frame_T.png (after each of the T joint steps);
+///  - episode.csv: `step,robot,modality,object,distance,kl,team_reward`, one row per
+///    observation (step from 1, distance in metres, kl the raw KL of the embedding before and
+///    after, team_reward that of the whole joint step);
+///  - episode.avi, the frames as an MJPG video, where OpenCV can write one (else a note on
+///    stderr and no video).
+/// Files are written to temporary names and renamed. m2as::Error naming the path for a missing
+/// or unreadable checkpoint or a folder that cannot be created or written, and naming the
+/// policy for an unknown one. The same checkpoint, seed and options give the same files.
+void render_episode(const std::string& checkpoint, uint64_t seed, const std::string& out_dir,
+                    const RenderEpisodeOptions& options = {});
+
+}  // namespace m2as::trainers

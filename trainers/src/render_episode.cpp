@@ -1,0 +1,238 @@
+// `m2as render-episode`: frames, a CSV log and a video of one greedy episode (SPEC §4
+// "Rendering", on the perceived environment of SPEC §5, with the classifier of SPEC §7).
+#include "m2as/trainers/render_episode.h"
+
+#include <fmt/format.h>
+#include <opencv2/videoio.hpp>
+
+#include <cctype>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <regex>
+
+#include "m2as/agents/baselines.h"
+#include "m2as/envs/render.h"
+#include "m2as/error.h"
+#include "m2as/trainers/active_sensing.h"
+#include "m2as/trainers/config.h"
+#include "m2as/trainers/report.h"
+#include "m2as/trainers/rl_checkpoint.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+namespace {
+
+const std::vector<std::string> kPolicies{"dqn", "nearest", "sweep", "random", "oracle"};
+
+std::string frame_name(int i) { return fmt::format("frame_{:03d}.png", i); }
+
+// What the frames accumulate over the episode: the paths driven, which modalities really
+// observed each PoI (the visit bits also count PoIs a NOP gave up on), the step's KL per PoI.
+struct EpisodeTrace {
+  std::vector<std::vector<Eigen::Vector2d>> paths;  // per robot
+  std::vector<int64_t> observed;                    // per PoI: bit m = modality m observed it
+  std::vector<double> kl_this_step;                 // per PoI
+  std::vector<std::optional<envs::Pose2>> sensor_poses;
+};
+
+// Class posteriors of the PoIs' current means, one vector per PoI sized as the class table
+// (classes the classifier never saw get 0); empty when the classifier has more classes.
+std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb) {
+  const auto p = gnb.predict_proba(env.mu(0)).to(torch::kDouble).contiguous();
+  const int N = static_cast<int>(p.size(0)), C = static_cast<int>(p.size(1));
+  const int classes = env.world(0).classes.size();
+  std::vector<std::vector<double>> out(N);
+  if (C > classes) return out;
+  const auto a = p.accessor<double, 2>();
+  for (int n = 0; n < N; ++n) {
+    out[n].assign(classes, 0.0);
+    for (int c = 0; c < C; ++c) out[n][c] = a[n][c];
+  }
+  return out;
+}
+
+cv::Mat draw_frame(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb, const EpisodeTrace& trace,
+                   const std::vector<std::string>& letters, int step, envs::RenderOptions base) {
+  const envs::World& w = env.world(0);
+  std::vector<std::string> labels(w.num_objects());
+  for (int n = 0; n < w.num_objects(); ++n) {
+    std::string s = std::to_string(n);
+    if (trace.observed[n] != 0) {
+      s += ":";
+      for (size_t m = 0; m < letters.size(); ++m)
+        if (trace.observed[n] & (int64_t{1} << m)) s += " " + letters[m];
+    }
+    if (trace.kl_this_step[n] > 0) s += fmt::format(" +{:.2f}", trace.kl_this_step[n]);
+    labels[n] = s;
+  }
+  std::vector<envs::Rgb> colours;
+  for (const auto& r : w.robots) colours.push_back(envs::modality_colour(r.modality));
+  const auto& stats = env.stats(0);
+  return envs::render_world(w, base.paths(trace.paths)
+                                   .path_colours(colours)
+                                   .sensor_poses(trace.sensor_poses)
+                                   .object_labels(labels)
+                                   .object_probabilities(class_probabilities(env, gnb))
+                                   .title(fmt::format("step {}  return {:.2f}  path {:.1f} m", step,
+                                                      stats.team_return, stats.path_length)));
+}
+
+std::unique_ptr<agents::Policy> make_policy(const std::string& name, const RLConfig& cfg, const RLCheckpoint& ck,
+                                            const envs::PerceivedEnv& env, uint64_t seed) {
+  if (name == "dqn") {
+    agents::DQNAgent agent(make_agent_options(cfg, env.state_dim(), env.num_actions(), env.vae()->num_modalities()));
+    ck.restore_agent(agent);
+    return std::make_unique<agents::DQNPolicy>(agent.online());
+  }
+  if (name == "nearest") return std::make_unique<agents::NearestPolicy>();
+  if (name == "sweep") return std::make_unique<agents::SweepPolicy>();
+  if (name == "random") return std::make_unique<agents::RandomPolicy>(envs::Rng::derive_seed(seed, 17));
+  return std::make_unique<agents::OraclePolicy>(cfg.mia_threshold, cfg.env.travel_cost());
+}
+
+// Removes frame_NNN.png files of an earlier, longer episode in the same folder.
+void remove_stale_frames(const std::string& out_dir, int last) {
+  static const std::regex pattern("frame_([0-9]{3,})\\.png");
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(out_dir, ec)) {
+    std::smatch m;
+    const std::string name = entry.path().filename().string();
+    if (std::regex_match(name, m, pattern) && std::stoll(m[1].str()) > last) fs::remove(entry.path(), ec);
+  }
+}
+
+// The frames as an MJPG .avi (OpenCV's built-in writer first, then any backend); written to a
+// temporary name and renamed. Returns false, with the reason, where no writer opens.
+bool write_video(const std::vector<cv::Mat>& frames, const std::string& path, double fps, std::string& why) {
+  if (frames.empty()) {
+    why = "no frames";
+    return false;
+  }
+  const std::string tmp = (fs::path(path).parent_path() / ("." + fs::path(path).stem().string() + ".tmp.avi")).string();
+  const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  cv::VideoWriter writer;
+  try {
+    if (!writer.open(tmp, cv::CAP_OPENCV_MJPEG, fourcc, fps, frames.front().size()))
+      writer.open(tmp, cv::CAP_ANY, fourcc, fps, frames.front().size());
+  } catch (const cv::Exception& e) {
+    why = e.what();
+  }
+  if (!writer.isOpened()) {
+    if (why.empty()) why = "OpenCV's videoio cannot open an MJPG writer for " + tmp;
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    return false;
+  }
+  for (const auto& f : frames) writer.write(f);
+  writer.release();
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+  return true;
+}
+
+}  // namespace
+
+void render_episode(const std::string& checkpoint, uint64_t seed, const std::string& out_dir,
+                    const RenderEpisodeOptions& o) {
+  if (std::find(kPolicies.begin(), kPolicies.end(), o.policy()) == kPolicies.end())
+    throw Error("render-episode: unknown policy '" + o.policy() + "' (known: dqn, nearest, sweep, random, oracle)");
+  if (!(o.fps() > 0.0)) throw Error(fmt::format("render-episode: fps: expected a positive number, got {}", o.fps()));
+  const auto ck = RLCheckpoint::read(checkpoint);
+  Config c = Config::parse(ck.config_yaml(), checkpoint + " (its config)");
+  const auto cfg = read_rl_config(c);
+  torch::set_num_threads(cfg.threads);
+  torch::NoGradGuard no_grad;
+  auto vae = ck.make_vae();
+  const auto gnb = ck.classifier();
+  envs::PerceivedEnv env(cfg.env, vae, 1);
+  auto policy = make_policy(o.policy(), cfg, ck, env, seed);
+  const bool needs_gains = o.policy() == "oracle";
+
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw Error(fmt::format("{}: cannot create the folder: {}", out_dir, ec ? ec.message() : "not a directory"));
+
+  env.record_paths(true);
+  env.reset(0, seed);
+  const int K = env.num_robots(), I = env.num_candidates(), N = env.num_objects();
+  std::vector<std::string> letters;
+  for (const auto& name : vae->modality_names())
+    letters.push_back(std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(name.at(0))))));
+  if (class_probabilities(env, gnb).front().empty())
+    fmt::print(stderr, "render-episode: the classifier has more classes than the world's table; no class bars\n");
+
+  EpisodeTrace trace;
+  trace.paths.resize(K);
+  for (int k = 0; k < K; ++k) trace.paths[k].push_back(env.world(0).robots[k].pose.position);
+  trace.observed.assign(N, 0);
+  trace.kl_this_step.assign(N, 0.0);
+  trace.sensor_poses.assign(K, std::nullopt);
+
+  auto base = envs::RenderOptions().width(o.width()).legend_width(o.legend_width());
+  std::vector<cv::Mat> frames;
+  auto emit = [&](int step, const std::string& what) {
+    cv::Mat f = draw_frame(env, gnb, trace, letters, step, base);
+    if (base.height() == 0) base.height(f.rows);  // every frame the same size (the video needs it)
+    const std::string path = (fs::path(out_dir) / frame_name(step)).string();
+    envs::write_png(f, path);
+    if (o.video()) frames.push_back(f);
+    if (o.progress()) fmt::print(stderr, "render-episode: {}: {}\n", path, what);
+  };
+  emit(0, fmt::format("start of seed {} ({} robots, {} PoIs, policy {})", seed, K, N, o.policy()));
+
+  std::string csv = "step,robot,modality,object,distance,kl,team_reward\n";
+  int step = 0;
+  while (!env.done(0)) {
+    const auto& b = env.batch();
+    const auto rows = b.active.nonzero().flatten();
+    if (rows.numel() == 0) break;
+    const torch::Tensor gains = needs_gains ? env.expected_gains() : torch::Tensor();
+    const auto input = policy_input(b, rows, gains);
+    const auto chosen = policy->act(input);
+    auto actions = torch::full({K}, I, torch::kLong);
+    actions.index_put_({rows}, chosen);
+    const auto result = env.step(actions);
+    ++step;
+    const double team = result.team_reward[0].item<double>();
+    std::fill(trace.kl_this_step.begin(), trace.kl_this_step.end(), 0.0);
+    std::fill(trace.sensor_poses.begin(), trace.sensor_poses.end(), std::nullopt);
+    std::string what;
+    const envs::World& w = env.world(0);
+    for (const auto& ev : env.last_events(0)) {
+      const auto modality = envs::modality_name(w.robots[ev.robot].modality);
+      if (ev.object < 0) continue;
+      auto& path = trace.paths[ev.robot];
+      for (const auto& p : ev.path)
+        if (path.empty() || (path.back() - p).norm() > 1e-9) path.push_back(p);
+      trace.observed[ev.object] |= int64_t{1} << env.head_of(ev.robot);
+      trace.kl_this_step[ev.object] += ev.kl;
+      // Where it sensed from: its new pose, moved onto the standoff circle facing the PoI.
+      trace.sensor_poses[ev.robot] = envs::observation_pose(w, ev.object, w.robots[ev.robot].pose.position);
+      csv += fmt::format("{},{},{},{},{},{},{}\n", step, ev.robot, modality, ev.object, ev.distance, ev.kl, team);
+      what += fmt::format("{}{} -> PoI {} ({:.2f} m, KL {:.3f})", what.empty() ? "" : "; ", modality, ev.object,
+                          ev.distance, ev.kl);
+    }
+    emit(step, fmt::format("step {}: {}; team reward {:.3f}", step, what.empty() ? "all NOP" : what, team));
+  }
+  write_file_atomic((fs::path(out_dir) / "episode.csv").string(), csv);
+  remove_stale_frames(out_dir, step);
+
+  std::string video = "no video";
+  if (o.video()) {
+    const std::string path = (fs::path(out_dir) / "episode.avi").string();
+    std::string why;
+    if (write_video(frames, path, o.fps(), why))
+      video = path;
+    else
+      fmt::print(stderr, "render-episode: no video ({}); the frames are the episode\n", why);
+  }
+  const auto& stats = env.stats(0);
+  fmt::print(stderr, "render-episode: {} steps, {} observations, path {:.2f} m, team return {:.4f}; {} frames, {}\n",
+             stats.steps, stats.observations, stats.path_length, stats.team_return, step + 1, video);
+}
+
+}  // namespace m2as::trainers
