@@ -1,15 +1,40 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds the `m2as` command and runs the default
-# pipeline into runs/default: check the machine, generate the `mog` data, pretrain the M²VAE,
-# evaluate it (summary.json, latent.png) and export it as TorchScript.
+# pipeline into runs/default (SPEC.md end to end, default configs, about 20 minutes on two cores):
+#   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
+#   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
+#   train the multi-headed DQN on the perceived environment -> evaluate it against the
+#   baselines on 200 unseen episodes -> export the policy -> render one episode.
+# It ends with the evaluation table (also in runs/default/evaluation/evaluation.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/default}
 bash scripts/setup.sh
 bash scripts/build.sh m2as_cli
 m2as=build/bin/m2as
+start=$(date +%s)
+stage() { echo; echo "== main: $* ($(( $(date +%s) - start )) s)"; }
+
+stage "machine"
 $m2as doctor
+
+stage "mog: the FUSION paper's data set"
 $m2as generate-data --dataset mog --out "$out/data/mog" --seed 1
 $m2as pretrain --config configs/mog.yaml --out "$out/vae-mog" --set data.dir="$out/data/mog"
 $m2as export vae --checkpoint "$out/vae-mog/checkpoint.pt" --out "$out/vae-mog/m2vae.pt"
-echo "main: done; results in $out (vae-mog/summary.json, latent.png, loss.png, m2vae.pt)"
+
+stage "env: the 2D world's tri-modal data and its M2VAE"
+$m2as render-world --config configs/env.yaml --seed 7 --out "$out/world.png"
+$m2as generate-data --config configs/env.yaml --out "$out/data/env"
+$m2as pretrain --config configs/env.yaml --set data.dir="$out/data/env" --out "$out/vae-env"
+$m2as export vae --checkpoint "$out/vae-env/checkpoint.pt" --out "$out/vae-env/m2vae.pt"
+
+stage "active sensing: the multi-headed DQN on the perceived environment"
+$m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl"
+$m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.pt"
+$m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
+
+stage "evaluation on 200 episodes never used in training"
+$m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,oracle \
+  --episodes 200 --out "$out/evaluation"
+stage "done: results in $out"

@@ -155,7 +155,7 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   ck.restore_agent(agent);
   torch::NoGradGuard no_grad;
   EXPECT_TRUE(torch::equal(module.forward({s, h}).toTensor(), agent.online()->forward(s, h)));
-  fs::remove_all(dir / "run");
+  for (const char* f : {"run", "eval", "eval2", "decisions.pt"}) fs::remove_all(dir / f);
 }
 
 TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
