@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <opencv2/videoio.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <memory>
@@ -172,7 +173,7 @@ void render_episode(const std::string& checkpoint, uint64_t seed, const std::str
   trace.kl_this_step.assign(N, 0.0);
   trace.sensor_poses.assign(K, std::nullopt);
 
-  auto base = envs::RenderOptions().width(o.width()).legend_width(o.legend_width());
+  auto base = envs::RenderOptions().width(o.width()).legend_width(std::min(o.legend_width(), o.width() / 2));
   std::vector<cv::Mat> frames;
   auto emit = [&](int step, const std::string& what) {
     cv::Mat f = draw_frame(env, gnb, trace, letters, step, base);

@@ -19,8 +19,9 @@ struct RenderEpisodeOptions {
   M2AS_ARG(std::string, policy) = "dqn";
   /// Frame width in pixels, legend included (>= 200).
   M2AS_ARG(int, width) = 1000;
-  /// Width of the legend panel (it holds the title: step, team return, path length).
-  M2AS_ARG(int, legend_width) = 300;
+  /// Width of the legend panel (it holds the title: step, team return, path length); at most
+  /// half the width.
+  M2AS_ARG(int, legend_width) = 320;
   /// Also write DIR/episode.avi (MJPG) when OpenCV's videoio can; frames per second.
   M2AS_ARG(bool, video) = true;
   M2AS_ARG(double, fps) = 1.0;

@@ -1,0 +1,213 @@
+// Tests of `m2as render-episode` (SPEC §4 "Rendering" on the perceived environment of SPEC §5):
+// the frames and the CSV log of one greedy episode of a tiny checkpoint built here, its errors,
+// and determinism.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "m2as/agents/policy.h"
+#include "m2as/error.h"
+#include "m2as/trainers/active_sensing.h"
+#include "m2as/trainers/config.h"
+#include "m2as/trainers/render_episode.h"
+#include "m2as/trainers/rl_checkpoint.h"
+
+namespace fs = std::filesystem;
+using namespace m2as;
+using namespace m2as::trainers;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  auto dir = fs::temp_directory_path() / ("m2as_test_render_episode_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream s(text);
+  for (std::string line; std::getline(s, line);) out.push_back(line);
+  return out;
+}
+
+const char* kConfig =
+    "seed: 3\n"
+    "threads: 1\n"
+    "world:\n"
+    "  objects: {count: 3}\n"
+    "  generator: {width: 5, height: 5}\n"
+    "env: {num_envs: 1, candidates: 4, oracle_samples: 4}\n"
+    "agent: {trunk_hidden: [16], head_hidden: [8]}\n";
+
+RLConfig tiny_config() {
+  Config c = Config::parse(kConfig, "tiny.yaml");
+  return read_rl_config(c);
+}
+
+M2VAE tiny_vae() {
+  torch::manual_seed(0);
+  return M2VAE(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                   .trunk_hidden({16})
+                   .fusion_hidden({8})
+                   .decoder_hidden({16}));
+}
+
+// A checkpoint with an untrained VAE and agent and a classifier fit on random 2-D points of 4
+// classes: everything render-episode reads.
+struct TinyCheckpoint {
+  std::string path;
+  RLConfig config = tiny_config();
+  M2VAE vae = tiny_vae();
+  std::unique_ptr<agents::DQNAgent> agent;
+
+  explicit TinyCheckpoint(const fs::path& dir) : path((dir / "checkpoint.pt").string()) {
+    const int64_t S = config.env.state_dim(2, 3), A = config.env.candidates() + 1;
+    agent = std::make_unique<agents::DQNAgent>(make_agent_options(config, S, A, 3));
+    torch::manual_seed(1);
+    GaussianNaiveBayes gnb;
+    gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
+    save_rl_checkpoint(path, config.resolved_yaml, vae, gnb, *agent, nullptr, 0);
+  }
+};
+
+// The same episode played without rendering: its steps and observations.
+envs::EpisodeStats replay_greedy(const TinyCheckpoint& ck, uint64_t seed) {
+  torch::NoGradGuard no_grad;
+  envs::PerceivedEnv env(ck.config.env, RLCheckpoint::read(ck.path).make_vae(), 1);
+  agents::DQNPolicy policy(ck.agent->online());
+  env.reset(0, seed);
+  while (!env.done(0)) {
+    const auto& b = env.batch();
+    auto rows = b.active.nonzero().flatten();
+    if (rows.numel() == 0) break;
+    auto actions = torch::full({env.num_robots()}, env.num_candidates(), torch::kLong);
+    actions.index_put_({rows}, policy.act(policy_input(b, rows)));
+    env.step(actions);
+  }
+  return env.stats(0);
+}
+
+constexpr uint64_t kSeed = 5;
+
+}  // namespace
+
+TEST(RenderEpisode, WritesOneFramePerStepAndOneCsvRowPerObservation) {
+  const auto dir = fresh_dir("frames");
+  TinyCheckpoint ck(dir);
+  const auto out = dir / "episode";
+  render_episode(ck.path, kSeed, out.string(), RenderEpisodeOptions().width(600).progress(false));
+
+  const auto expected = replay_greedy(ck, kSeed);
+  const int T = expected.steps;
+  ASSERT_GE(T, 1);
+  ASSERT_GE(expected.observations, 1) << "pick a seed whose greedy episode observes something";
+  cv::Size size;
+  for (int t = 0; t <= T; ++t) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%03d.png", t);
+    const auto p = out / name;
+    ASSERT_TRUE(fs::exists(p)) << p;
+    EXPECT_GT(fs::file_size(p), 0u);
+    const cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(img.empty()) << p << " is not a readable PNG";
+    EXPECT_EQ(img.cols, 600);
+    if (t == 0) size = img.size();
+    EXPECT_EQ(img.size(), size) << "every frame has the first one's size";
+  }
+  char after[32];
+  std::snprintf(after, sizeof after, "frame_%03d.png", T + 1);
+  EXPECT_FALSE(fs::exists(out / after));
+  EXPECT_FALSE(fs::exists(out / "episode.csv.tmp"));
+
+  const auto rows = lines_of(read_text(out / "episode.csv"));
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows[0], "step,robot,modality,object,distance,kl,team_reward");
+  EXPECT_EQ(static_cast<int>(rows.size()) - 1, expected.observations);
+  double path = 0;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    std::stringstream s(rows[i]);
+    std::string step, robot, modality, object, distance, kl, team;
+    std::getline(s, step, ',');
+    std::getline(s, robot, ',');
+    std::getline(s, modality, ',');
+    std::getline(s, object, ',');
+    std::getline(s, distance, ',');
+    std::getline(s, kl, ',');
+    std::getline(s, team, ',');
+    EXPECT_GE(std::stoi(step), 1);
+    EXPECT_LE(std::stoi(step), T);
+    const int k = std::stoi(robot);
+    EXPECT_EQ(modality, std::vector<std::string>({"camera", "lidar", "proximity"})[k]) << rows[i];
+    EXPECT_GE(std::stoi(object), 0);
+    EXPECT_LT(std::stoi(object), 3);
+    EXPECT_GE(std::stod(kl), 0.0);
+    path += std::stod(distance);
+  }
+  EXPECT_NEAR(path, expected.path_length, 1e-6);
+  if (fs::exists(out / "episode.avi")) EXPECT_GT(fs::file_size(out / "episode.avi"), 0u);
+}
+
+TEST(RenderEpisode, SameSeedGivesTheSameEpisode) {
+  const auto dir = fresh_dir("determinism");
+  TinyCheckpoint ck(dir);
+  const auto opts = RenderEpisodeOptions().width(400).video(false).progress(false);
+  render_episode(ck.path, kSeed, (dir / "a").string(), opts);
+  render_episode(ck.path, kSeed, (dir / "b").string(), opts);
+  EXPECT_EQ(read_text(dir / "a" / "episode.csv"), read_text(dir / "b" / "episode.csv"));
+  EXPECT_EQ(read_text(dir / "a" / "frame_001.png"), read_text(dir / "b" / "frame_001.png"));
+  EXPECT_FALSE(fs::exists(dir / "a" / "episode.avi"));
+}
+
+TEST(RenderEpisode, EveryBaselinePlays) {
+  const auto dir = fresh_dir("baselines");
+  TinyCheckpoint ck(dir);
+  for (const std::string policy : {"nearest", "sweep", "random", "oracle"}) {
+    const auto out = dir / policy;
+    render_episode(ck.path, kSeed, out.string(),
+                   RenderEpisodeOptions().policy(policy).width(400).video(false).progress(false));
+    EXPECT_TRUE(fs::exists(out / "frame_000.png")) << policy;
+    EXPECT_TRUE(fs::exists(out / "frame_001.png")) << policy;
+    // sweep: every robot sees every PoI, so 3 × 3 observations.
+    if (policy == "sweep") EXPECT_EQ(lines_of(read_text(out / "episode.csv")).size(), 1u + 9u);
+  }
+}
+
+TEST(RenderEpisode, ErrorsNameThePathOrThePolicy) {
+  const auto dir = fresh_dir("errors");
+  const auto missing = (dir / "no_such_checkpoint.pt").string();
+  auto msg = error_of([&] { render_episode(missing, 1, (dir / "out").string()); });
+  EXPECT_NE(msg.find(missing), std::string::npos) << msg;
+
+  TinyCheckpoint ck(dir);
+  const auto file = dir / "a_file";
+  std::ofstream(file) << "x";
+  msg = error_of([&] { render_episode(ck.path, 1, file.string()); });
+  EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
+
+  msg = error_of([&] { render_episode(ck.path, 1, (dir / "out").string(), RenderEpisodeOptions().policy("greedy")); });
+  EXPECT_NE(msg.find("'greedy'"), std::string::npos) << msg;
+}
