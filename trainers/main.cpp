@@ -23,6 +23,7 @@
 #include "m2as/trainers/pretrain.h"
 #include "m2as/trainers/active_sensing.h"
 #include "m2as/trainers/export_policy.h"
+#include "m2as/trainers/render_episode.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/report.h"
 
@@ -133,6 +134,21 @@ int main(int argc, char** argv) {
   ev->add_option("--out", ev_out, "folder for evaluation.json and evaluation.md")->required();
   ev->add_option("--decisions-out", ev_decisions, "also write every DQN decision (stored data form)");
 
+  auto* re = app.add_subcommand("render-episode", "frames, episode.csv and a video of one greedy episode of a trained policy");
+  std::string re_ckpt, re_out, re_policy = "dqn";
+  int64_t re_seed = 1000000000;
+  int re_width = 1000;
+  double re_fps = 1.0;
+  bool re_no_video = false;
+  re->add_option("--checkpoint", re_ckpt, "checkpoint.pt of `m2as train`")->required();
+  re->add_option("--seed", re_seed, "the episode's seed (evaluation seeds start at 1000000000)")->check(CLI::NonNegativeNumber);
+  re->add_option("--out", re_out, "folder for frame_NNN.png, episode.csv and episode.avi")->required();
+  re->add_option("--policy", re_policy, "dqn | nearest | sweep | random | oracle")
+      ->check(CLI::IsMember({"dqn", "nearest", "sweep", "random", "oracle"}));
+  re->add_option("--width", re_width, "frame width in pixels")->check(CLI::Range(200, 20000));
+  re->add_option("--fps", re_fps, "frames per second of episode.avi")->check(CLI::PositiveNumber);
+  re->add_flag("--no-video", re_no_video, "write only the frames and episode.csv");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*doctor) {
@@ -221,6 +237,11 @@ int main(int argc, char** argv) {
       for (std::string p; std::getline(ss, p, ',');)
         if (!p.empty()) names.push_back(p);
       fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes, ev_out, ev_decisions));
+      return 0;
+    }
+    if (*re) {
+      render_episode(re_ckpt, static_cast<uint64_t>(re_seed), re_out,
+                     RenderEpisodeOptions().policy(re_policy).width(re_width).fps(re_fps).video(!re_no_video));
       return 0;
     }
     if (*exp_vae) {
