@@ -5,8 +5,12 @@
 #   m2as pretrain      --config configs/env.yaml --set data.dir=data/env --out runs/env
 #                                                  (seed, threads, data, model, train, eval;
 #                                                   it ignores world and data.generate)
-# Every world key is written out with its default (envs::WorldOptions); angles in radians,
-# lengths in metres.
+# Every world key is written out; angles in radians, lengths in metres. Values marked
+# "tuned" differ from envs::WorldOptions' defaults: they make SPEC §4's identifiability show in
+# a 2-D latent space (README, "Environment"): every sensor looks at the object only (no
+# background to model), and the three attributes differ by similar amounts in squared error
+# (the Gaussian likelihood sums squared errors, so a colour contrast 100x the lidar's shape
+# contrast would leave shape out of the latent space).
 seed: 1
 threads: 1              # small MLPs: one thread is fastest here
 
@@ -26,8 +30,8 @@ world:
     robot_radius: 0.1   # free space is kept connected for this robot
   objects:
     count: 8            # N
-    size_min: 0.12      # radius of a round object; an edgy one's half side is that x edgy_size_scale
-    size_max: 0.16
+    size_min: 0.14      # tuned (0.12): one size, so the lidar reads shape, not size
+    size_max: 0.14      # tuned (0.16); a round object's radius, an edgy one's half side is that x edgy_size_scale
     edgy_size_scale: 0.7853981633974483   # pi/4: same mean silhouette width as the circle
     object_clearance: 0.3
     wall_clearance: 0.2
@@ -40,13 +44,13 @@ world:
     robot_clearance: 0.1
     max_attempts: 2000
   observation:          # where a robot senses from: standoff from the object, facing it
-    standoff: 0.6
-    position_noise: 0.01
-    heading_noise: 0.01
+    standoff: 0.35      # tuned (0.6): closer, the lidar's range profile shows the shape better
+    position_noise: 0.005   # tuned (0.01)
+    heading_noise: 0.005    # tuned (0.01)
   sensors:
     camera:             # 1D pinhole, width px x RGB = 96 values
       width: 32
-      fov: 1.0471975511965976   # pi/3
+      fov: 0.5          # tuned (pi/3): every pixel on the object at the standoff
       max_range: 5.0
       shading: surface_distance # flat | surface_distance | lambert (lambert shows shape)
       attenuation: 0.15
@@ -56,12 +60,12 @@ world:
       noise: 0.02
     lidar:              # 64 ranges / max_range
       beams: 64
-      fov: 0.5
-      max_range: 1.0
-      noise: 0.01
+      fov: 0.7          # tuned (0.5): the whole silhouette, beams beside it read 1
+      max_range: 0.3    # tuned (1.0): the object's profile spans the range; walls are never in reach
+      noise: 0.005      # tuned (0.01)
     proximity:          # 64 reflectivities
       beams: 64
-      fov: 1.0471975511965976
+      fov: 0.5          # tuned (pi/3): every beam on the object
       max_range: 1.5
       wall_reflectivity: 0.5
       no_hit: 0.0
@@ -70,14 +74,14 @@ world:
   # The class table of SPEC §4 (each of colours / materials / classes replaces the default
   # when given): each attribute is seen by exactly one modality.
   colours:
-    red: [0.85, 0.1, 0.1]
-    green: [0.1, 0.75, 0.1]
+    red: [0.6, 0.4, 0.35]     # tuned ([0.85, 0.1, 0.1]): a muted red and green still 8 camera
+    green: [0.45, 0.55, 0.35] # noise sd apart per channel; squared difference ~ the lidar's cube/cylinder one
     blue: [0.1, 0.2, 0.85]
     yellow: [0.9, 0.85, 0.1]
     white: [0.95, 0.95, 0.95]
   materials:
-    matte: 0.2
-    shiny: 0.9
+    matte: 0.45         # tuned (0.2), likewise
+    shiny: 0.6          # tuned (0.9)
   classes:
     - {name: green matte cylinder, colour: green, shape: round, material: matte}  # camera alone
     - {name: red matte cube, colour: red, shape: edgy, material: matte}           # lidar alone
@@ -101,7 +105,7 @@ model:                  # SPEC §2 architecture
   fusion: m2vae
   weighting: derived
   alpha: 0.01
-  beta_norm: 0.01
+  beta_norm: 0.001     # lower than mog's 0.01: the shape contrast is small, encoding it must stay cheap
   reencode_weight: 0.0
   likelihood: {camera: gaussian, lidar: gaussian, proximity: gaussian}
 train:

@@ -27,6 +27,7 @@ using namespace m2as;
 using namespace m2as::envs;
 using m2as::trainers::Config;
 
+
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
@@ -56,34 +57,41 @@ EnvDataOptions small_data(uint64_t seed = 5) { return EnvDataOptions().samples(4
 
 std::string config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml"; }
 
-/// Per subset encoder, per class: the accuracy of the Gaussian naive-Bayes classifier fit on
-/// the joint encoder's training means (SPEC §2 coherence), split by true class.
-std::map<std::string, std::vector<double>> per_class_coherence(M2VAE& model, const data::Dataset& train,
-                                                               const data::Dataset& test, int64_t classes) {
+/// Per subset encoder, the confusion matrix [C, C] (row: true class, column: predicted class,
+/// each row sums to 1) of the Gaussian naive-Bayes classifier fit on the joint encoder's training
+/// means (SPEC §2 coherence), on the test means; `own`: fit on each encoder's own training means
+/// instead (what the encoder separates at all, aligned or not).
+std::map<std::string, torch::Tensor> confusions(M2VAE& model, const data::Dataset& train, const data::Dataset& test,
+                                                int64_t classes, bool own = false) {
   torch::NoGradGuard no_grad;
   model->eval();
-  const auto x_train = trainers::model_inputs(model, train), x_test = trainers::model_inputs(model, test);
-  const auto q_train = model->encode_all(x_train), q_test = model->encode_all(x_test);
-  trainers::GaussianNaiveBayes gnb;
-  gnb.fit(q_train.back().mu, train.labels, classes);
-  std::map<std::string, std::vector<double>> out;
+  const auto q_train = model->encode_all(trainers::model_inputs(model, train));
+  const auto q_test = model->encode_all(trainers::model_inputs(model, test));
+  std::map<std::string, torch::Tensor> out;
   for (size_t s = 0; s < q_test.size(); ++s) {
+    trainers::GaussianNaiveBayes gnb;
+    gnb.fit((own ? q_train[s] : q_train.back()).mu, train.labels, classes);
     const auto pred = gnb.predict(q_test[s].mu);
+    auto m = torch::zeros({classes, classes}, torch::kDouble);
     for (int64_t c = 0; c < classes; ++c) {
-      const auto mask = test.labels == c;
-      out[model->subset_names()[s]].push_back(
-          (pred.masked_select(mask) == c).to(torch::kDouble).mean().item<double>());
+      const auto p = pred.masked_select(test.labels == c);
+      m[c] = torch::bincount(p, {}, classes).to(torch::kDouble) / std::max<int64_t>(1, p.size(0));
     }
+    out[model->subset_names()[s]] = m;
   }
   return out;
 }
 
-std::string format_table(const std::map<std::string, std::vector<double>>& t) {
+std::string format_confusions(const std::map<std::string, torch::Tensor>& t) {
   std::ostringstream s;
-  for (const auto& [subset, acc] : t) {
-    s << subset << ":";
-    for (double a : acc) s << " " << a;
-    s << "\n";
+  s.precision(3);
+  for (const auto& [subset, m] : t) {
+    s << subset << " (rows: true class, columns: predicted; accuracy " << m.diagonal().mean().item<double>() << "):\n";
+    for (int64_t c = 0; c < m.size(0); ++c) {
+      s << "  " << c << ":";
+      for (int64_t d = 0; d < m.size(1); ++d) s << " " << std::fixed << m[c][d].item<double>();
+      s << "\n";
+    }
   }
   return s.str();
 }
@@ -168,35 +176,42 @@ TEST(EnvData, BadOptionsNameTheKey) {
   EXPECT_NE(msg.find("world 0 failed 2 times"), std::string::npos) << msg;
 }
 
-TEST(EnvConfig, TheConfigFileSpellsOutTheDefaults) {
+TEST(EnvConfig, TheConfigFileWritesOutEveryWorldKey) {
   auto c = Config::load(config_path());
   const auto cfg = trainers::read_env_data_config(c);
-  const WorldOptions d;
-  const auto& w = cfg.world;
-  EXPECT_EQ(w.map_yaml(), "");
-  EXPECT_EQ(w.generator().width(), d.generator().width());
-  EXPECT_EQ(w.generator().obstacles(), d.generator().obstacles());
-  EXPECT_EQ(w.objects().count(), d.objects().count());
-  EXPECT_DOUBLE_EQ(w.objects().edgy_size_scale(), d.objects().edgy_size_scale());
-  EXPECT_EQ(w.robots().modalities(), d.robots().modalities());
-  EXPECT_EQ(w.observation().standoff(), d.observation().standoff());
-  EXPECT_DOUBLE_EQ(w.sensors().camera().fov(), d.sensors().camera().fov());
-  EXPECT_EQ(w.sensors().camera().shading(), d.sensors().camera().shading());
-  EXPECT_EQ(w.sensors().camera().wall_colour(), d.sensors().camera().wall_colour());
-  EXPECT_EQ(w.sensors().lidar().beams(), d.sensors().lidar().beams());
-  EXPECT_EQ(w.sensors().lidar().fov(), d.sensors().lidar().fov());
-  EXPECT_EQ(w.sensors().proximity().max_range(), d.sensors().proximity().max_range());
-  ASSERT_EQ(w.classes().size(), 4);
+  // Every key the reader knows (the resolved config) is spelled out in the file.
+  auto file = Config::load(config_path());
+  const YAML::Node resolved = YAML::Load(cfg.resolved_yaml);
+  std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& n, const std::string& key) {
+    if (n.IsMap() && key != "world.colours" && key != "world.materials") {
+      for (const auto& kv : n) walk(kv.second, (key.empty() ? "" : key + ".") + kv.first.as<std::string>());
+      return;
+    }
+    EXPECT_TRUE(file.has(key) || key == "world.objects.class_ids") << key << " is not in " << config_path();
+  };
+  walk(resolved["world"], "world");
+  // SPEC §4's table: 4 classes, colour / shape / material as in the spec.
+  const auto& t = cfg.world.classes();
+  ASSERT_EQ(t.size(), 4);
+  const std::vector<std::tuple<std::string, Shape, std::string>> spec = {
+      {"green", Shape::round, "matte"}, {"red", Shape::edgy, "matte"}, {"red", Shape::round, "matte"}, {"red", Shape::round, "shiny"}};
   for (int k = 0; k < 4; ++k) {
-    EXPECT_EQ(w.classes().classes[k].name, d.classes().classes[k].name);
-    EXPECT_EQ(w.classes().rgb(k), d.classes().rgb(k));
-    EXPECT_EQ(w.classes().shape(k), d.classes().shape(k));
-    EXPECT_EQ(w.classes().reflectivity(k), d.classes().reflectivity(k));
+    EXPECT_EQ(t.classes[k].colour, std::get<0>(spec[k]));
+    EXPECT_EQ(t.shape(k), std::get<1>(spec[k]));
+    EXPECT_EQ(t.classes[k].material, std::get<2>(spec[k]));
   }
+  EXPECT_EQ(cfg.world.robots().modalities(), WorldOptions().robots().modalities());
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::camera), 96);
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::lidar), 64);
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::proximity), 64);
   EXPECT_EQ(cfg.data.samples(), 30000);
   EXPECT_TRUE(cfg.data.balanced());
-  // The resolved config shows the whole class table.
   EXPECT_NE(cfg.resolved_yaml.find("red shiny cylinder"), std::string::npos) << cfg.resolved_yaml;
+  // The struct defaults come out when the file leaves a key out.
+  auto empty = Config::parse("{}", "empty.yaml");
+  const auto d = trainers::read_env_data_config(empty).world;
+  EXPECT_EQ(d.observation().standoff(), WorldOptions().observation().standoff());
+  EXPECT_EQ(d.classes().rgb(0), WorldOptions().classes().rgb(0));
 }
 
 TEST(EnvConfig, PretrainReadsTheSameFileAndIgnoresTheWorld) {
@@ -325,34 +340,57 @@ TEST(EnvCli, GenerateDataWritesBothSplitsAndABadConfigWritesNothing) {
   fs::remove_all(dir);
 }
 
-// SPEC §4's identifiability on a short run (configs/env.yaml's model, fewer samples and
-// epochs): the joint encoder separates all four classes; each unimodal encoder recognises the
-// class its attribute identifies and confuses the other three.
+/// The identifiability checks of SPEC §4 on confusion matrices (see confusions): the joint
+/// encoder separates all four classes; each unimodal encoder recognises the class its attribute
+/// identifies, and overall stays far below the joint. `false_positives`: the largest share of
+/// the other classes a unimodal encoder may call its own class.
+void expect_identifiability(const std::map<std::string, torch::Tensor>& t, double joint, double false_positives) {
+  const std::string table = format_confusions(t);
+  EXPECT_GE(t.at("camera_lidar_proximity").diagonal().mean().item<double>(), joint) << table;
+  for (const auto& [subset, c] : {std::pair{"camera", 0}, {"lidar", 1}, {"proximity", 3}}) {
+    const auto& m = t.at(subset);
+    EXPECT_GE(m[c][c].item<double>(), 0.8) << subset << "\n" << table;
+    EXPECT_LE((m.select(1, c).sum() - m[c][c]).item<double>() / 3.0, false_positives) << subset << "\n" << table;
+    EXPECT_LE(m.diagonal().mean().item<double>(), 0.7) << subset << "\n" << table;
+  }
+}
+
+// SPEC §4's identifiability on a short run of configs/env.yaml (its world and model; fewer
+// epochs with larger batches, about a minute). The camera and proximity encoders settle fast;
+// the lidar's cylinders take longer to settle in one cluster (here up to about half of them
+// still sit on the cube's side), so the short run bounds its false positives loosely and the
+// full run (PerClassCoherenceOfARun) strictly.
 TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   auto dir = fresh_dir("env_pretrain");
-  const auto [train, test] = make_env_dataset(WorldOptions(), EnvDataOptions().samples(8000).worlds(80).seed(2));
+  auto c = Config::load(config_path());
+  c.apply_override("data.samples=27000");
+  c.apply_override("data.dir=" + dir.string());
+  c.apply_override("train.epochs=20");
+  c.apply_override("train.batch_size=256");
+  c.apply_override("train.lr=0.002");
+  c.apply_override("train.checkpoint_every=20");
+  c.apply_override("eval.elbo_samples=1");
+  const auto gen = trainers::read_env_data_config(c);
+  const auto [train, test] = make_env_dataset(gen.world, gen.data);
   data::save_dataset(train, (dir / "train.pt").string());
   data::save_dataset(test, (dir / "test.pt").string());
-  auto c = Config::load(config_path());
-  c.apply_override("data.dir=" + dir.string());
-  c.apply_override("train.epochs=12");
-  c.apply_override("eval.elbo_samples=1");
-  trainers::run_pretrain(trainers::read_pretrain_config(c), (dir / "run").string(), false);
+  auto p = Config::load(config_path());
+  for (const char* s : {"data.samples=27000", "train.epochs=20", "train.batch_size=256", "train.lr=0.002",
+                        "train.checkpoint_every=20", "eval.elbo_samples=1"})
+    p.apply_override(s);
+  p.apply_override("data.dir=" + dir.string());
+  trainers::run_pretrain(trainers::read_pretrain_config(p), (dir / "run").string(), false);
   auto model = trainers::VaeCheckpoint::read((dir / "run" / "checkpoint.pt").string()).make_model();
-  const auto t = per_class_coherence(model, train, test, 4);
-  const auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
-  const std::string table = format_table(t);
-  EXPECT_GE(mean(t.at("camera_lidar_proximity")), 0.9) << table;
-  // The class each unimodal encoder identifies, and that it does not identify the others.
-  for (const auto& [subset, own] : {std::pair{"camera", 0}, {"lidar", 1}, {"proximity", 3}}) {
-    EXPECT_GE(t.at(subset)[own], 0.8) << subset << "\n" << table;
-    EXPECT_LE(mean(t.at(subset)), 0.7) << subset << "\n" << table;
-  }
+  const auto t = confusions(model, train, test, 4);
+  expect_identifiability(t, 0.9, 0.6);
+  for (const auto& [subset, c] : {std::pair{"camera", 0}, {"proximity", 3}})
+    EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2) << subset;
   fs::remove_all(dir);
 }
 
-// Not a check: prints the per-class coherence of a finished run, for the README
-// (M2AS_ENV_RUN=runs/env M2AS_ENV_DATA=data/env build/bin/m2as_tests --gtest_filter=EnvPretrain.PerClass*).
+// The full run of configs/env.yaml (README, "Environment"), when given: prints its confusion
+// matrices and checks the identifiability strictly (M2AS_ENV_RUN=runs/env M2AS_ENV_DATA=data/env
+// build/bin/m2as_tests --gtest_filter=EnvPretrain.PerClass*); skipped otherwise.
 TEST(EnvPretrain, PerClassCoherenceOfARun) {
   const char* run = std::getenv("M2AS_ENV_RUN");
   const char* data_dir = std::getenv("M2AS_ENV_DATA");
@@ -360,5 +398,9 @@ TEST(EnvPretrain, PerClassCoherenceOfARun) {
   const auto train = data::load_dataset((fs::path(data_dir) / "train.pt").string());
   const auto test = data::load_dataset((fs::path(data_dir) / "test.pt").string());
   auto model = trainers::VaeCheckpoint::read((fs::path(run) / "checkpoint.pt").string()).make_model();
-  std::cout << format_table(per_class_coherence(model, train, test, 4));
+  std::cout << "coherence: classifier fit on the joint encoder's train means\n"
+            << format_confusions(confusions(model, train, test, 4))
+            << "for comparison, classifiers fit on each encoder's own train means\n"
+            << format_confusions(confusions(model, train, test, 4, true));
+  expect_identifiability(confusions(model, train, test, 4), 0.97, 0.1);
 }
