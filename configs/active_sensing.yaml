@@ -2,14 +2,84 @@
 # meta-agent on the M²VAE pretrained with configs/env.yaml.
 #   m2as train    --config configs/active_sensing.yaml --vae runs/env-vae/checkpoint.pt --out runs/rl
 #   m2as evaluate --checkpoint runs/rl/checkpoint.pt --policies dqn,random,nearest,sweep,oracle --out runs/rl/eval
-# The world must be the one the M²VAE was pretrained on: the keys below are those of
-# configs/env.yaml's world section (unset keys take the same defaults).
+# The world must be the one the M²VAE was pretrained on: the section below is a copy of
+# configs/env.yaml's (the test Configs.ActiveSensingWorldEqualsTheEnvWorld keeps them equal).
 seed: 1
 threads: 1
 
 world:
-  objects: {count: 8}                        # N
-  robots: {modalities: [camera, lidar, proximity]}   # K = 3
+  map: ""               # ROS map_server YAML (relative paths: to the working directory); "" = procedural
+  generator:            # the procedural map (used when map is "")
+    width: 8.0
+    height: 8.0
+    resolution: 0.05
+    wall_thickness: 0.1
+    min_room_size: 2.5
+    door_width: 0.8
+    obstacles: 6
+    obstacle_min_size: 0.2
+    obstacle_max_size: 0.6
+    round_obstacle_fraction: 0.5
+    robot_radius: 0.1   # free space is kept connected for this robot
+  objects:
+    count: 8            # N
+    size_min: 0.14      # tuned (0.12): one size, so the lidar reads shape, not size
+    size_max: 0.14      # tuned (0.16); a round object's radius, an edgy one's half side is that x edgy_size_scale
+    edgy_size_scale: 0.7853981633974483   # pi/4: same mean silhouette width as the circle
+    object_clearance: 0.3
+    wall_clearance: 0.2
+    class_ids: []       # fixed class per object; [] = drawn uniformly (generate-data balances them)
+    max_attempts: 2000
+  robots:
+    modalities: [camera, lidar, proximity]   # K = 3, one modality each
+    radius: 0.1
+    object_clearance: 0.2
+    robot_clearance: 0.1
+    max_attempts: 2000
+  observation:          # where a robot senses from: standoff from the object, facing it
+    standoff: 0.35      # tuned (0.6): closer, the lidar's range profile shows the shape better
+    position_noise: 0.005   # tuned (0.01)
+    heading_noise: 0.005    # tuned (0.01)
+  sensors:
+    camera:             # 1D pinhole, width px x RGB = 96 values
+      width: 32
+      fov: 0.5          # tuned (pi/3): every pixel on the object at the standoff
+      max_range: 5.0
+      shading: surface_distance # flat | surface_distance | lambert (lambert shows shape)
+      attenuation: 0.15
+      ambient: 0.3
+      wall_colour: [0.5, 0.5, 0.5]
+      background: [0.0, 0.0, 0.0]
+      noise: 0.02
+    lidar:              # 64 ranges / max_range
+      beams: 64
+      fov: 0.7          # tuned (0.5): the whole silhouette, beams beside it read 1
+      max_range: 0.3    # tuned (1.0): the object's profile spans the range; walls are never in reach
+      noise: 0.005      # tuned (0.01)
+    proximity:          # 64 reflectivities
+      beams: 64
+      fov: 0.5          # tuned (pi/3): every beam on the object
+      max_range: 1.5
+      wall_reflectivity: 0.5
+      no_hit: 0.0
+      noise: 0.02
+  distance_scale: 0     # path distances are divided by this (0: the map's diagonal)
+  # The class table of SPEC §4 (each of colours / materials / classes replaces the default
+  # when given): each attribute is seen by exactly one modality.
+  colours:
+    red: [0.6, 0.4, 0.35]     # tuned ([0.85, 0.1, 0.1]): a muted red and green still 8 camera
+    green: [0.45, 0.55, 0.35] # noise sd apart per channel; squared difference ~ the lidar's cube/cylinder one
+    blue: [0.1, 0.2, 0.85]
+    yellow: [0.9, 0.85, 0.1]
+    white: [0.95, 0.95, 0.95]
+  materials:
+    matte: 0.45         # tuned (0.2), likewise
+    shiny: 0.6          # tuned (0.9)
+  classes:
+    - {name: green matte cylinder, colour: green, shape: round, material: matte}  # camera alone
+    - {name: red matte cube, colour: red, shape: edgy, material: matte}           # lidar alone
+    - {name: red matte cylinder, colour: red, shape: round, material: matte}      # all three together
+    - {name: red shiny cylinder, colour: red, shape: round, material: shiny}      # proximity alone
 
 env:                    # the perceived environment (SPEC §5)
   num_envs: 16          # worlds stepped side by side in training

@@ -14,6 +14,7 @@
 #include "m2as/error.h"
 #include "m2as/trainers/active_sensing.h"
 #include "m2as/trainers/checkpoint.h"
+#include "m2as/trainers/env_config.h"
 #include "m2as/trainers/rl_checkpoint.h"
 
 namespace fs = std::filesystem;
@@ -233,4 +234,17 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
     EXPECT_NE(std::string(e.what()).find("'lidar' input has size 32"), std::string::npos) << e.what();
   }
   fs::remove_all(dir / "run");
+}
+
+TEST(Configs, ActiveSensingWorldEqualsTheEnvWorld) {
+  // The DQN's world must be the one its M²VAE was pretrained on.
+  auto env = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml");
+  auto rl = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
+  read_world_options(env, "world");
+  read_world_options(rl, "world");
+  EXPECT_EQ(env.resolved_yaml(), rl.resolved_yaml());
+  EXPECT_NE(env.resolved_yaml().find("standoff"), std::string::npos);
+  // And the shipped config reads without unknown keys.
+  auto full = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
+  EXPECT_NO_THROW(read_rl_config(full));
 }
