@@ -87,9 +87,8 @@ env:                    # the perceived environment (SPEC §5)
   include_sigma: false  # the paper's state: (mu_1..mu_I, D_1..D_I)
   include_visits: false
   kl_direction: forward # reward KL(z_t || z_t+1)
-  travel_cost: 5.0      # lambda_d (the library default is the paper's 0; without it every
-                        # observation pays, so the learnt team sweeps everything)
-  reward_scale: 0.2     # r = 0.2 KL - 5 D
+  travel_cost: 1.0      # lambda_d (the library default is the paper's 0)
+  reward_scale: 1.0     # r = KL - 1 D
   team_reward: mean
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
