@@ -64,11 +64,12 @@ static void BM_RobotObjectDistances(benchmark::State& state) {
 }
 BENCHMARK(BM_RobotObjectDistances)->Unit(benchmark::kMicrosecond);
 
-// 1 000 samples of the env data set from 10 worlds (the default ratio of configs/env.yaml).
+// 1 000 samples of the env data set from 2 worlds (500 samples per world; configs/env.yaml
+// draws 600 per world), world building included.
 static void BM_EnvDataset(benchmark::State& state) {
   const int64_t samples = state.range(0);
   for (auto _ : state) {
-    auto ds = make_env_dataset(WorldOptions(), EnvDataOptions().samples(samples).worlds(samples / 100));
+    auto ds = make_env_dataset(WorldOptions(), EnvDataOptions().samples(samples).worlds(2));
     benchmark::DoNotOptimize(ds.first.labels.data_ptr());
   }
   state.SetItemsProcessed(state.iterations() * samples);

@@ -93,7 +93,8 @@ data:
   samples: 30000        # generate-data: train + test
   test_fraction: 0.1    # test readings come from worlds train does not see
   generate:             # read by generate-data only
-    worlds: 300         # random worlds the samples are drawn from
+    worlds: 50          # random worlds the samples are drawn from (600 samples each: building
+                        # a world costs about as much as 500 samples)
     balanced: true      # equal class shares (class ids round-robin over each world's objects)
     max_world_failures: 20
 
@@ -104,7 +105,8 @@ model:                  # SPEC §2 architecture
   decoder_hidden: [128, 256]
   fusion: m2vae
   weighting: derived
-  alpha: 0.01
+  alpha: 0.03          # mog's 0.01 left the lidar encoder's cylinders between the cube and
+                        # cylinder clusters on some data draws; 0.03 aligned them on every draw tried
   beta_norm: 0.001     # lower than mog's 0.01: the shape contrast is small, encoding it must stay cheap
   reencode_weight: 0.0
   likelihood: {camera: gaussian, lidar: gaussian, proximity: gaussian}

@@ -38,10 +38,11 @@ struct EnvDataOptions {
   /// Share of the samples (and of the worlds) in the test split, in (0, 0.5].
   M2AS_ARG(double, test_fraction) = 0.1;
   M2AS_ARG(uint64_t, seed) = 1;
-  /// Number of random worlds the samples are drawn from (>= 1, >= 2 with a test split). More
-  /// worlds give more varied backgrounds; building a default world costs about as much as
-  /// 50–100 samples, so a few hundred worlds do not dominate.
-  M2AS_ARG(int64_t, worlds) = 300;
+  /// Number of random worlds the samples are drawn from (>= 2: train and test worlds differ).
+  /// More worlds give more varied objects and backgrounds; building a default world (18 ms)
+  /// costs about as much as 500 samples (three readings each), so with the default 600 samples
+  /// per world building worlds does not dominate.
+  M2AS_ARG(int64_t, worlds) = 50;
   /// Equal class shares (see the file comment).
   M2AS_ARG(bool, balanced) = true;
   /// Attempts per world (a world that fails to build, e.g. no room for the objects, is redrawn).
