@@ -16,6 +16,7 @@
 #include "m2as/trainers/evaluation.h"
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/pretrain.h"
+#include "m2as/trainers/report.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
@@ -407,5 +408,16 @@ TEST(Cli, CorruptCheckpointExportFailsCleanly) {
   EXPECT_NE(read_text(dir / "log.txt").find("checkpoint.pt: not a readable m2as checkpoint"), std::string::npos)
       << read_text(dir / "log.txt");
   EXPECT_FALSE(fs::exists(dir / "m.pt"));
+  fs::remove_all(dir);
+}
+
+TEST(Resume, MetricsRowsAfterTheCheckpointAreDropped) {
+  auto dir = fresh_dir("csv_rows");
+  const auto path = (dir / "metrics.csv").string();
+  std::ofstream(path) << "epoch,loss\n1,0.5\n2,0.4\n3,0.3\n4,0.2";  // 4: cut off by a crash
+  keep_csv_rows_up_to(path, 2);
+  EXPECT_EQ(read_text(path), "epoch,loss\n1,0.5\n2,0.4\n");
+  keep_csv_rows_up_to((dir / "missing.csv").string(), 2);  // nothing to do
+  EXPECT_FALSE(fs::exists(dir / "missing.csv"));
   fs::remove_all(dir);
 }

@@ -331,14 +331,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       "seconds",       "steps_per_second",  "train_return",     "train_observations", "train_path_length",
       "loss",          "mean_q",            "mean_abs_td",      "eval_return",     "eval_accuracy",
       "eval_path_length", "eval_observations", "eval_mia_accuracy"};
-  if (resume && fs::exists(metrics_path)) {
-    // Keep the rows the checkpoint has seen (a crash may have written later ones).
-    std::ifstream in(metrics_path);
-    std::string line, text;
-    for (bool header = true; std::getline(in, line); header = false)
-      if (header || (!line.empty() && std::stoll(line.substr(0, line.find(','))) <= start_round)) text += line + "\n";
-    write_file_atomic(metrics_path, text);
-  }
+  if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 
   envs::PerceivedEnv eval_env(cfg.env, vae, static_cast<int>(std::min<int64_t>(cfg.evaluate_envs, cfg.eval_episodes)));

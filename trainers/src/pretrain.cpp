@@ -125,20 +125,6 @@ std::map<std::string, double> split_loss(M2VAE& model, const std::vector<torch::
   return sums;
 }
 
-// Keeps the header and the rows with epoch <= last_epoch (what the checkpoint has seen).
-void truncate_metrics(const std::string& path, int64_t last_epoch) {
-  std::ifstream in(path);
-  if (!in) return;
-  std::string line, text;
-  bool header = true;
-  while (std::getline(in, line)) {
-    if (header || (!line.empty() && std::stoll(line.substr(0, line.find(','))) <= last_epoch))
-      text += line + "\n";
-    header = false;
-  }
-  write_file_atomic(path, text);
-}
-
 Json to_json(const std::map<std::string, double>& m) {
   Json j{Json::Object{}};
   for (const auto& [k, v] : m) j[k] = v;
@@ -187,7 +173,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   std::vector<std::string> columns{"epoch", "seconds", "samples_per_second"};
   for (const auto& split : {"train", "test"})
     for (const auto& t : terms) columns.push_back(std::string(split) + "/" + t);
-  if (resume) truncate_metrics(metrics_path, start_epoch);
+  if (resume) keep_csv_rows_up_to(metrics_path, start_epoch);
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 
   fmt::print(stderr, "pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads\n",

@@ -316,4 +316,23 @@ std::string format_duration(double seconds) {
   return fmt::format("{}:{:02}:{:02}", total / 3600, (total / 60) % 60, total % 60);
 }
 
+void keep_csv_rows_up_to(const std::string& path, int64_t last) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::string line, text;
+  for (bool header = true; std::getline(in, line); header = false) {
+    if (header) {
+      text += line + "\n";
+      continue;
+    }
+    if (line.empty()) continue;
+    try {
+      if (std::stoll(line.substr(0, line.find(','))) <= last) text += line + "\n";
+    } catch (const std::exception&) {  // a cut-off row: drop it
+    }
+  }
+  in.close();
+  write_file_atomic(path, text);
+}
+
 }  // namespace m2as::trainers

@@ -75,6 +75,11 @@ class Progress {
   std::chrono::steady_clock::time_point first_;  // time of the first update: the ETA baseline
 };
 
+/// For --resume: keeps the header of the CSV file `path` and the rows whose first column (an
+/// epoch or round number) is <= `last`, dropping rows a crashed run wrote after its checkpoint.
+/// Does nothing when the file does not exist.
+void keep_csv_rows_up_to(const std::string& path, int64_t last);
+
 /// `h:mm:ss`.
 std::string format_duration(double seconds);
 
