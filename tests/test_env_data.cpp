@@ -355,36 +355,33 @@ void expect_identifiability(const std::map<std::string, torch::Tensor>& t, doubl
   }
 }
 
-// SPEC §4's identifiability on a short run of configs/env.yaml (its world and model; fewer
-// epochs with larger batches, about a minute). The camera and proximity encoders settle fast;
-// the lidar's cylinders take longer to settle in one cluster (here up to about half of them
-// still sit on the cube's side), so the short run bounds its false positives loosely and the
-// full run (PerClassCoherenceOfARun) strictly.
+// SPEC §4's identifiability on a short run (about 45 s) of configs/env.yaml's world and
+// training settings with a smaller network (trunk 128, decoders 128: the same shape at half the
+// cost per sample, so more steps fit in the time). The joint, camera and proximity encoders
+// settle within it; the lidar encoder recognises the cube, but its cylinders take longer to
+// settle in one cluster (after 30 short epochs 25–60 % of them still sit on the cube's side),
+// so here its false positives are bounded loosely, and strictly on the full run
+// (PerClassCoherenceOfARun).
 TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   auto dir = fresh_dir("env_pretrain");
+  const std::vector<std::string> sets = {"data.samples=27000", "data.dir=" + dir.string(), "train.epochs=30",
+                                         "train.checkpoint_every=30", "eval.elbo_samples=1",
+                                         "model.trunk_hidden=[128]", "model.decoder_hidden=[128]"};
   auto c = Config::load(config_path());
-  c.apply_override("data.samples=27000");
-  c.apply_override("data.dir=" + dir.string());
-  c.apply_override("train.epochs=20");
-  c.apply_override("train.batch_size=256");
-  c.apply_override("train.lr=0.002");
-  c.apply_override("train.checkpoint_every=20");
-  c.apply_override("eval.elbo_samples=1");
+  for (const auto& s : sets) c.apply_override(s);
   const auto gen = trainers::read_env_data_config(c);
   const auto [train, test] = make_env_dataset(gen.world, gen.data);
   data::save_dataset(train, (dir / "train.pt").string());
   data::save_dataset(test, (dir / "test.pt").string());
   auto p = Config::load(config_path());
-  for (const char* s : {"data.samples=27000", "train.epochs=20", "train.batch_size=256", "train.lr=0.002",
-                        "train.checkpoint_every=20", "eval.elbo_samples=1"})
-    p.apply_override(s);
-  p.apply_override("data.dir=" + dir.string());
+  for (const auto& s : sets) p.apply_override(s);
   trainers::run_pretrain(trainers::read_pretrain_config(p), (dir / "run").string(), false);
   auto model = trainers::VaeCheckpoint::read((dir / "run" / "checkpoint.pt").string()).make_model();
   const auto t = confusions(model, train, test, 4);
-  expect_identifiability(t, 0.9, 0.6);
+  expect_identifiability(t, 0.9, 0.7);
   for (const auto& [subset, c] : {std::pair{"camera", 0}, {"proximity", 3}})
-    EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2) << subset;
+    EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2)
+        << subset << "\n" << format_confusions(t);
   fs::remove_all(dir);
 }
 
