@@ -22,5 +22,6 @@ gtest_discover_tests(m2as_tests
 # `ctest -LE slow` leaves it out.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/m2as_test_labels.cmake
   "set_tests_properties(Package.ConsumerBuildsAgainstInstalledPrefix PROPERTIES LABELS slow)\n"
-  "set_tests_properties(Pretrain.MogCrossesTheCoherenceFigures PROPERTIES LABELS slow)\n")
+  "set_tests_properties(Pretrain.MogCrossesTheCoherenceFigures PROPERTIES LABELS slow)\n"
+  "set_tests_properties(EnvPretrain.EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify PROPERTIES LABELS slow)\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/m2as_test_labels.cmake)
