@@ -78,21 +78,7 @@ void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
   if (static_cast<int>(seeds.size()) != num_envs())
     throw Error("perceived environment: reset_all needs " + std::to_string(num_envs()) + " seeds, got " +
                 std::to_string(seeds.size()));
-  for (int e = 0; e < num_envs(); ++e) {
-    auto& s = envs_[e];
-    s.world = map_ ? make_world(*map_, options_.world(), seeds[e]) : make_world(options_.world(), seeds[e]);
-    s.seed = seeds[e];
-    s.rng = Rng(Rng::derive_seed(seeds[e], 7));
-    s.visits.assign(s.world.num_objects(), 0);
-    s.active.assign(num_robots_, true);
-    s.done = false;
-    s.stats = EpisodeStats{};
-    s.events.clear();
-    update_candidates(e);
-  }
-  mu_.zero_();
-  logvar_.zero_();
-  rebuild_batch();
+  for (int e = 0; e < num_envs(); ++e) reset(e, seeds[e]);
 }
 
 // The I nearest PoIs (by path distance) that robot k's modality has not seen; a robot without
