@@ -21,6 +21,7 @@
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/evaluation.h"
 #include "m2as/trainers/pretrain.h"
+#include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
@@ -28,30 +29,11 @@ using namespace m2as::envs;
 using m2as::trainers::Config;
 
 
+using m2as::testing::fresh_dir;
+using m2as::testing::read_text;
+using m2as::testing::error_of;
+
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("m2as_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 EnvDataOptions small_data(uint64_t seed = 5) { return EnvDataOptions().samples(400).worlds(8).seed(seed); }
 

@@ -13,27 +13,15 @@
 
 #include "m2as/envs/render.h"
 #include "m2as/error.h"
+#include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as::envs;
 
+using m2as::testing::fresh_dir;
+using m2as::testing::error_of;
+
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("m2as_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const m2as::Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 /// Pixels of exactly `colour` (RGB) within `radius` pixels of `at`.
 int count_colour(const cv::Mat& img, const cv::Point2d& at, int radius, const Rgb& colour) {

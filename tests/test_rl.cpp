@@ -16,26 +16,16 @@
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/rl_checkpoint.h"
+#include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
 
+using m2as::testing::fresh_dir;
+using m2as::testing::read_text;
+
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("m2as_rl_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 const char* kWorld = "world: {objects: {count: 4}, generator: {width: 5, height: 5}}\n";
 

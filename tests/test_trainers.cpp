@@ -17,35 +17,17 @@
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/pretrain.h"
 #include "m2as/trainers/report.h"
+#include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
 
+using m2as::testing::fresh_dir;
+using m2as::testing::read_text;
+using m2as::testing::error_of;
+
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("m2as_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 // A small, fast mog pretraining config.
 Config small_mog(const std::string& extra = "") {
