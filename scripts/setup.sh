@@ -14,6 +14,7 @@ PACKAGES=(
   zlib1g-dev              # reads the gzipped IDX files of fashion-MNIST
   libgloo-dev             # c10d Gloo backend for multi-process training
   python3-torch           # only to check that Python's torch.load / torch.jit.load read our files
+  "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)
 )
 
 missing=()
