@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "m2as/agents/baselines.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/policy.h"
 #include "m2as/agents/replay.h"
@@ -479,6 +480,39 @@ TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
       if (m[b][k].item<bool>() && (best < 0 || q[b][k].item<float>() > q[b][best].item<float>())) best = k;
     EXPECT_EQ(chosen[b].item<int64_t>(), best) << "row " << b;
   }
+}
+
+TEST_F(Policies, BaselinesDecideByHand) {
+  // Three robots, I = 3 candidates (+ NOP); row 1 has only two candidates.
+  auto mask = torch::tensor({{true, true, true, true}, {true, true, false, true}, {true, true, true, true}});
+  PolicyInput in{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask};
+  in.candidate_visits = torch::tensor({{1, 0, 0}, {3, 3, 0}, {0, 2, 0}}, torch::kLong);
+  in.candidate_distance = torch::tensor({{0.1f, 0.2f, 0.3f}, {0.1f, 0.4f, 0.f}, {0.1f, 0.2f, 0.5f}});
+  in.expected_gain = torch::tensor({{0.5f, 0.6f, 0.85f}, {0.05f, 0.02f, -1.f}, {0.3f, 0.25f, 0.2f}});
+  in.belief_gain = torch::tensor({{0.9f, 0.1f, 0.1f}, {0.5f, 0.6f, -1.f}, {0.01f, 0.02f, 0.0f}});
+  // sweep: always the nearest; nearest: the nearest no robot has seen, NOP when none.
+  EXPECT_TRUE(torch::equal(SweepPolicy().act(in), torch::tensor({0, 0, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(NearestPolicy().act(in), torch::tensor({1, 3, 0}, torch::kLong)));
+  // oracle on the privileged gains: argmax; NOP where no gain exceeds the threshold 0.1.
+  EXPECT_TRUE(torch::equal(OraclePolicy(0.1).act(in), torch::tensor({2, 3, 0}, torch::kLong)));
+  // With λ_d = 2: 0.5 − 0.2 = 0.3 beats 0.6 − 0.4 = 0.2 and 0.85 − 0.6 = 0.25.
+  EXPECT_TRUE(torch::equal(OraclePolicy(0.1, 2.0).act(in), torch::tensor({0, 3, 0}, torch::kLong)));
+  // greedy: the same rule on the belief gains, and a policy of its own name.
+  GreedyPolicy greedy(0.1);
+  EXPECT_EQ(greedy.name(), "greedy");
+  EXPECT_TRUE(torch::equal(greedy.act(in), torch::tensor({0, 1, 3}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(GreedyPolicy(0.1, 1.0).act(in), torch::tensor({0, 0, 3}, torch::kLong)));
+  // clairvoyant: the nearest candidate its modality is needed for; NOP when none.
+  in.candidate_needed = torch::tensor({{false, true, true}, {false, false, true}, {true, false, false}});
+  ClairvoyantPolicy clairvoyant;
+  EXPECT_EQ(clairvoyant.name(), "clairvoyant");
+  EXPECT_TRUE(torch::equal(clairvoyant.act(in), torch::tensor({1, 3, 0}, torch::kLong)));  // row 1: slot 2 masked
+  // Each needs its own field.
+  PolicyInput bare{in.state, in.head, in.mask};
+  EXPECT_THROW(GreedyPolicy(0.1).act(bare), Error);
+  EXPECT_THROW(OraclePolicy(0.1).act(bare), Error);
+  EXPECT_THROW(NearestPolicy().act(bare), Error);
+  EXPECT_THROW(ClairvoyantPolicy().act(bare), Error);
 }
 
 // ---- TorchScript export ----

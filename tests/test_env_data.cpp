@@ -51,7 +51,7 @@ std::map<std::string, torch::Tensor> confusions(M2VAE& model, const data::Datase
   const auto q_test = model->encode_all(trainers::model_inputs(model, test));
   std::map<std::string, torch::Tensor> out;
   for (size_t s = 0; s < q_test.size(); ++s) {
-    trainers::GaussianNaiveBayes gnb;
+    GaussianNaiveBayes gnb;
     gnb.fit((own ? q_train[s] : q_train.back()).mu, train.labels, classes);
     const auto pred = gnb.predict(q_test[s].mu);
     auto m = torch::zeros({classes, classes}, torch::kDouble);

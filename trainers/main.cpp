@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
   std::string ev_ckpt, ev_out, ev_policies = "dqn,random,nearest,sweep,oracle", ev_decisions;
   int64_t ev_episodes = 0;
   ev->add_option("--checkpoint", ev_ckpt, "checkpoint.pt of `m2as train`")->required();
-  ev->add_option("--policies", ev_policies, "comma-separated: dqn,random,nearest,sweep,oracle");
+  ev->add_option("--policies", ev_policies, "comma-separated: dqn,random,nearest,sweep,oracle,greedy,clairvoyant");
   ev->add_option("--episodes", ev_episodes, "episodes per policy (default: the config's evaluate.episodes)");
   ev->add_option("--out", ev_out, "folder for evaluation.json and evaluation.md")->required();
   ev->add_option("--decisions-out", ev_decisions, "also write every DQN decision (stored data form)");

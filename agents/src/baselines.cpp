@@ -36,12 +36,20 @@ torch::Tensor SweepPolicy::act(const PolicyInput& input) {
   return first_true_or(input.mask.slice(1, 0, I), I);
 }
 
+torch::Tensor ClairvoyantPolicy::act(const PolicyInput& input) {
+  check_policy_input(input);
+  need(input.candidate_needed, "candidate_needed", name());
+  const int64_t I = input.mask.size(1) - 1;
+  return first_true_or(input.mask.slice(1, 0, I) & input.candidate_needed, I);
+}
+
 torch::Tensor OraclePolicy::act(const PolicyInput& input) {
   check_policy_input(input);
-  need(input.expected_gain, "expected_gain", name());
+  const auto& expected = on_belief_ ? input.belief_gain : input.expected_gain;
+  need(expected, on_belief_ ? "belief_gain" : "expected_gain", name());
   const int64_t I = input.mask.size(1) - 1;
   auto valid = input.mask.slice(1, 0, I);
-  auto gain = input.expected_gain.to(torch::kFloat);
+  auto gain = expected.to(torch::kFloat);
   auto score = gain;
   if (travel_cost_ > 0) {
     need(input.candidate_distance, "candidate_distance", name());

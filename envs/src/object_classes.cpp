@@ -94,4 +94,25 @@ ClassTable default_class_table() {
   return t;
 }
 
+unsigned identifying_modalities(const ClassTable& table, int id) {
+  const auto& me = table.at(id);
+  auto tells_apart = [&](unsigned set) {
+    for (int other = 0; other < table.size(); ++other) {
+      if (other == id) continue;
+      const auto& o = table.classes[other];
+      const bool differs = ((set & 1u) && o.colour != me.colour) || ((set & 2u) && o.shape != me.shape) ||
+                           ((set & 4u) && o.material != me.material);
+      if (!differs) return false;
+    }
+    return true;
+  };
+  unsigned best = 0;
+  int best_size = 4;
+  for (unsigned set = 1; set < 8; ++set) {
+    const int size = __builtin_popcount(set);
+    if (size < best_size && tells_apart(set)) best = set, best_size = size;
+  }
+  return best;
+}
+
 }  // namespace m2as::envs

@@ -3,6 +3,7 @@
 #include "m2as/envs/perceived_env.h"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -50,6 +51,8 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
     heads_.push_back(head);
   }
   state_dim_ = options_.state_dim(latent_dim_, static_cast<int>(names.size()));
+  for (int c = 0; c < options_.world().classes().size(); ++c)
+    identifying_.push_back(identifying_modalities(options_.world().classes(), c));
   const int N = options_.world().objects().count();
   max_steps_ = options_.max_steps() > 0 ? options_.max_steps() : N + 1;
   envs_.resize(num_envs);
@@ -64,6 +67,7 @@ void PerceivedEnv::reset(int env, uint64_t seed) {
   s.seed = seed;
   s.rng = Rng(Rng::derive_seed(seed, 7));  // observation noise: a stream of its own
   s.visits.assign(s.world.num_objects(), 0);
+  s.observed.assign(s.world.num_objects(), 0);
   s.active.assign(num_robots_, true);
   s.done = false;
   s.stats = EpisodeStats{};
@@ -122,6 +126,7 @@ void PerceivedEnv::rebuild_batch() {
   batch_.candidate_object = torch::full({B, I}, -1, torch::kLong);
   batch_.candidate_visits = torch::zeros({B, I}, torch::kLong);
   batch_.candidate_distance = torch::zeros({B, I});
+  batch_.candidate_needed = torch::zeros({B, I}, torch::kBool);
   auto state = batch_.state.accessor<float, 2>();
   auto head = batch_.head.accessor<int64_t, 1>();
   auto mask = batch_.mask.accessor<bool, 2>();
@@ -129,6 +134,7 @@ void PerceivedEnv::rebuild_batch() {
   auto object = batch_.candidate_object.accessor<int64_t, 2>();
   auto visits = batch_.candidate_visits.accessor<int64_t, 2>();
   auto distance = batch_.candidate_distance.accessor<float, 2>();
+  auto needed = batch_.candidate_needed.accessor<bool, 2>();
   auto mu = mu_.accessor<float, 3>();
   auto logvar = logvar_.accessor<float, 3>();
   for (int e = 0; e < E; ++e) {
@@ -143,8 +149,10 @@ void PerceivedEnv::rebuild_batch() {
         const int n = s.candidates[k][i];
         mask[r][i] = true;
         object[r][i] = n;
-        visits[r][i] = s.visits[n];
+        visits[r][i] = s.observed[n];
         distance[r][i] = static_cast<float>(s.distance[k][i]);
+        const unsigned robot_bit = 1u << static_cast<int>(options_.world().robots().modalities()[k]);
+        needed[r][i] = (identifying_[s.world.objects[n].class_id] & robot_bit) != 0;
         // Layout: μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I].
         for (int d = 0; d < D; ++d) state[r][i * D + d] = mu[e][n][d];
         state[r][I * D + i] = static_cast<float>(s.distance[k][i]);
@@ -154,13 +162,81 @@ void PerceivedEnv::rebuild_batch() {
           offset += I * D;
         }
         if (options_.include_visits())
-          for (int m = 0; m < M; ++m) state[r][offset + i * M + m] = (s.visits[n] >> m) & 1 ? 1.f : 0.f;
+          for (int m = 0; m < M; ++m) state[r][offset + i * M + m] = (s.observed[n] >> m) & 1 ? 1.f : 0.f;
       }
     }
   }
 }
 
-torch::Tensor PerceivedEnv::reward_kl(const Gaussian& before, const Gaussian& after) const {
+ClassBelief::ClassBelief(std::vector<GaussianNaiveBayes> by_subset, torch::Tensor log_prior, double smoothing)
+    : by_subset_(std::move(by_subset)), log_prior_(log_prior.to(torch::kDouble)), smoothing_(smoothing) {
+  if (!(smoothing >= 0.0 && smoothing < 1.0))
+    throw Error("class belief: smoothing must be in [0, 1), got " + std::to_string(smoothing));
+  const size_t S = by_subset_.size();
+  if (S < 2 || (S & (S - 1)) != 0)
+    throw Error("class belief: need one classifier per subset mask 0 .. 2^M - 1, got " + std::to_string(S));
+  if (log_prior_.dim() != 1) throw Error("class belief: the log prior must be [C]");
+  for (size_t s = 1; s < S; ++s)
+    if (!by_subset_[s].means().defined() || by_subset_[s].means().size(0) != log_prior_.size(0))
+      throw Error("class belief: the classifier of subset " + std::to_string(s) + " is missing or has " +
+                  "another class count than the prior's " + std::to_string(log_prior_.size(0)));
+}
+
+int ClassBelief::num_modalities() const {
+  int m = 0;
+  while ((size_t{1} << m) < by_subset_.size()) ++m;
+  return m;
+}
+
+torch::Tensor ClassBelief::log_posterior(const torch::Tensor& mu, const std::vector<int64_t>& visits) const {
+  if (!defined()) throw Error("class belief: not set");
+  const int64_t R = mu.size(0);
+  auto out = log_prior_.unsqueeze(0).expand({R, num_classes()}).clone();
+  std::vector<std::vector<int64_t>> rows(by_subset_.size());
+  for (int64_t r = 0; r < R; ++r) {
+    const auto v = static_cast<size_t>(visits[r]);
+    if (v >= by_subset_.size()) throw Error("class belief: visit mask " + std::to_string(v) + " out of range");
+    if (v != 0) rows[v].push_back(r);
+  }
+  for (size_t s = 1; s < rows.size(); ++s) {
+    if (rows[s].empty()) continue;
+    auto idx = torch::tensor(rows[s]);
+    auto p = torch::softmax(by_subset_[s].joint_log_likelihood(mu.index_select(0, idx)), 1);
+    out.index_put_({idx}, ((1.0 - smoothing_) * p + smoothing_ * log_prior_.exp()).log());
+  }
+  return out;
+}
+
+torch::Tensor ClassBelief::information(const torch::Tensor& mu_before, const std::vector<int64_t>& visits_before,
+                                       const torch::Tensor& mu_after, const std::vector<int64_t>& visits_after) const {
+  auto lb = log_posterior(mu_before, visits_before), la = log_posterior(mu_after, visits_after);
+  // Σ_c p_a (log p_a − log p_b); classes impossible after (p_a = 0) add nothing.
+  auto term = torch::where(la > -std::numeric_limits<double>::infinity(), la.exp() * (la - lb),
+                           torch::zeros_like(la));
+  return term.sum(1).clamp_min(0.0).to(torch::kFloat);
+}
+
+void PerceivedEnv::set_class_belief(ClassBelief belief) {
+  if (!belief.defined()) throw Error("perceived environment: the class belief is empty");
+  if (belief.num_modalities() != vae_->num_modalities())
+    throw Error("perceived environment: the class belief covers " + std::to_string(belief.num_modalities()) +
+                " modalities, the M2VAE has " + std::to_string(vae_->num_modalities()));
+  const auto D = belief.by_subset()[1].means().size(1);
+  if (D != latent_dim_)
+    throw Error("perceived environment: the class belief is for embeddings of size " + std::to_string(D) +
+                ", the M2VAE's latent size is " + std::to_string(latent_dim_));
+  belief_ = std::move(belief);
+}
+
+torch::Tensor PerceivedEnv::information_gain(const Gaussian& before, const Gaussian& after,
+                                             const std::vector<int64_t>& seen, int head) const {
+  if (options_.reward_measure() == RewardMeasure::class_kl) {
+    if (!belief_.defined())
+      throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
+    std::vector<int64_t> now(seen);
+    for (auto& v : now) v |= int64_t{1} << head;
+    return belief_.information(before.mu, seen, after.mu, now);
+  }
   return options_.kl_direction() == KlDirection::forward ? kl_divergence(before, after)
                                                           : kl_divergence(after, before);
 }
@@ -234,16 +310,17 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     auto obj_idx = torch::tensor(std::vector<int64_t>(rows_obj.begin(), rows_obj.end()));
     Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
     std::vector<int64_t> seen(R);
-    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].visits[rows_obj[j]];
+    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].observed[rows_obj[j]];
     auto x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
     auto after = vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x);
-    auto kl = reward_kl(before, after).contiguous();
+    auto kl = information_gain(before, after, seen, heads_[k]).contiguous();
     mu_.index_put_({env_idx, obj_idx}, after.mu);
     logvar_.index_put_({env_idx, obj_idx}, after.logvar);
     const float* klp = kl.data_ptr<float>();
     for (int64_t j = 0; j < R; ++j) {
       const int e = rows_env[j];
       envs_[e].visits[rows_obj[j]] |= bit;
+      envs_[e].observed[rows_obj[j]] |= bit;
       envs_[e].events[k].kl = klp[j];
       kl_out[e * K + k] = klp[j];
       reward[e * K + k] = static_cast<float>(options_.reward_scale() * klp[j] - options_.travel_cost() * rows_dist[j]);
@@ -305,7 +382,7 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
     auto env_idx = torch::tensor(rows_env), obj_idx = torch::tensor(rows_obj);
     Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
     std::vector<int64_t> seen(R);
-    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].visits[rows_obj[j]];
+    for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].observed[rows_obj[j]];
     torch::Tensor x;
     if (estimate == GainEstimate::privileged) {
       x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
@@ -326,7 +403,8 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
       }
       x = vae_->decode(heads_[k], before.mu + (0.5 * before.logvar).exp() * torch::cat(eps));
     }
-    auto kl = reward_kl(before, vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x)).contiguous();
+    auto kl = information_gain(before, vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x), seen, heads_[k])
+                  .contiguous();
     const float* klp = kl.data_ptr<float>();
     for (int64_t j = 0; j < R; j += S) {
       double mean = 0;

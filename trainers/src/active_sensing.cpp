@@ -37,6 +37,9 @@ RLConfig read_rl_config(Config& c) {
   e.kl_direction(c.get_choice("env.kl_direction", "forward", {"forward", "reverse"}) == "forward"
                      ? envs::KlDirection::forward
                      : envs::KlDirection::reverse);
+  e.reward_measure(c.get_choice("env.reward_measure", "latent_kl", {"latent_kl", "class_kl"}) == "latent_kl"
+                       ? envs::RewardMeasure::latent_kl
+                       : envs::RewardMeasure::class_kl);
   e.travel_cost(c.get_double("env.travel_cost", 0.0, 0.0));
   e.reward_scale(c.get_double("env.reward_scale", 1.0, 0.0));
   e.team_reward(c.get_choice("env.team_reward", "mean", {"mean", "sum"}) == "mean" ? envs::TeamReward::mean
@@ -103,14 +106,17 @@ agents::DQNAgentOptions make_agent_options(const RLConfig& c, int64_t state_dim,
       .seed(c.seed);
 }
 
-agents::PolicyInput policy_input(const envs::RobotBatch& b, const torch::Tensor& rows, const torch::Tensor& gains) {
+agents::PolicyInput policy_input(const envs::RobotBatch& b, const torch::Tensor& rows, const torch::Tensor& gains,
+                                 const torch::Tensor& belief_gains) {
   agents::PolicyInput in;
   in.state = b.state.index_select(0, rows);
   in.head = b.head.index_select(0, rows);
   in.mask = b.mask.index_select(0, rows);
   in.candidate_visits = b.candidate_visits.index_select(0, rows);
   in.candidate_distance = b.candidate_distance.index_select(0, rows);
+  in.candidate_needed = b.candidate_needed.index_select(0, rows);
   if (gains.defined()) in.expected_gain = gains.index_select(0, rows);
+  if (belief_gains.defined()) in.belief_gain = belief_gains.index_select(0, rows);
   return in;
 }
 
@@ -165,12 +171,13 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
       auto live = b.active & (torch::arange(E * K) < used * K);
       auto rows = live.nonzero().flatten();
       if (rows.numel() == 0) break;
-      torch::Tensor gains, belief;
+      torch::Tensor gains, belief_all;
       if (o.with_gains) {
         gains = env.expected_gains(envs::GainEstimate::privileged);
-        belief = env.expected_gains(envs::GainEstimate::belief).index_select(0, rows);
+        belief_all = env.expected_gains(envs::GainEstimate::belief);
       }
-      auto input = policy_input(b, rows, gains);
+      auto input = policy_input(b, rows, gains, belief_all);
+      const auto& belief = input.belief_gain;
       auto a = policy.act(input);
       if (gains.defined()) {
         right += most_informative(belief, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();
@@ -224,26 +231,30 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 
 namespace {
 
-// The classifier of SPEC §7: Gaussian naive Bayes on the joint encoder's means of the VAE's
-// pretraining (train) split, read from the folder its config names.
-GaussianNaiveBayes fit_classifier(M2VAE& vae, const VaeCheckpoint& ck) {
+// The classifiers of SPEC §7 on the VAE's pretraining (train) split, read from the folder its
+// config names: one Gaussian naive Bayes per subset encoder's means (the class belief); the
+// joint one is the evaluation's classifier.
+envs::ClassBelief fit_class_belief(M2VAE& vae, const VaeCheckpoint& ck) {
   Config c = Config::parse(ck.config_yaml(), ck.path() + " (its config)");
   auto pc = read_pretrain_config(c);
   auto [train, test] = load_pretrain_data(pc.data);
   (void)test;
   torch::NoGradGuard no_grad;
   auto x = model_inputs(vae, train);
-  const SubsetMask joint = vae->subsets().back();
-  std::vector<torch::Tensor> means;
+  const auto& subsets = vae->subsets();
+  std::vector<std::vector<torch::Tensor>> means(subsets.size());
   const int64_t N = train.size(), chunk = 4096;
   for (int64_t b = 0; b < N; b += chunk) {
     std::vector<torch::Tensor> xb;
     for (const auto& t : x) xb.push_back(t.slice(0, b, std::min(N, b + chunk)));
-    means.push_back(vae->encode(joint, xb).mu);
+    auto q = vae->encode_all(xb);
+    for (size_t i = 0; i < q.size(); ++i) means[i].push_back(q[i].mu);
   }
-  GaussianNaiveBayes gnb;
-  gnb.fit(torch::cat(means), train.labels, train.labels.max().item<int64_t>() + 1);
-  return gnb;
+  const int64_t C = train.labels.max().item<int64_t>() + 1;
+  std::vector<GaussianNaiveBayes> by(size_t{1} << vae->num_modalities());
+  for (size_t i = 0; i < subsets.size(); ++i) by[subsets[i]].fit(torch::cat(means[i]), train.labels, C);
+  auto log_prior = by.back().log_prior().clone();
+  return envs::ClassBelief(std::move(by), log_prior);
 }
 
 Json stat_json(const Stat& s) {
@@ -294,10 +305,12 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   std::optional<VaeCheckpoint> vck;
   M2VAE vae(M2VAEOptions({{"x", 1}}));
   GaussianNaiveBayes gnb;
+  envs::ClassBelief belief;
   if (resume) {
     ck = RLCheckpoint::read(ckpt_path);
     vae = ck->make_vae();
     gnb = ck->classifier();
+    belief = ck->class_belief();
   } else {
     if (vae_checkpoint.empty()) throw Error("train: no M2VAE given (--vae runs/env-vae/checkpoint.pt)");
     vck = VaeCheckpoint::read(vae_checkpoint);
@@ -305,7 +318,11 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   }
   torch::manual_seed(cfg.seed);
   envs::PerceivedEnv env(cfg.env, vae, cfg.num_envs);  // checks the VAE against the world
-  if (vck) gnb = fit_classifier(vae, *vck);
+  if (vck) {
+    belief = fit_class_belief(vae, *vck);
+    gnb = belief.by_subset().back();
+  }
+  if (belief.defined()) env.set_class_belief(belief);
   const int E = env.num_envs(), K = env.num_robots(), A = env.num_actions();
   agents::DQNAgent agent(make_agent_options(cfg, env.state_dim(), A, vae->num_modalities()));
   const auto replay_options = agents::ReplayOptions(cfg.replay_capacity, env.state_dim(), A)
@@ -335,6 +352,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 
   envs::PerceivedEnv eval_env(cfg.env, vae, static_cast<int>(std::min<int64_t>(cfg.evaluate_envs, cfg.eval_episodes)));
+  if (belief.defined()) eval_env.set_class_belief(belief);
   std::vector<agents::NStepAccumulator> accumulators;
   for (int r = 0; r < E * K; ++r) accumulators.emplace_back(replay_options);
 
@@ -460,7 +478,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     csv.write_row(row);
     progress.update(round + 1, steps * E, fields);
     if ((round + 1) % cfg.checkpoint_every == 0 || round + 1 == cfg.rounds)
-      save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1);
+      save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief);
   }
   export_policy(agent.online(), (fs::path(out_dir) / "policy.pt").string(), vae->modality_names());
   fmt::print(stderr, "train: done in {}; {}\n",
@@ -474,11 +492,14 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   auto cfg = read_rl_config(c);
   torch::set_num_threads(cfg.threads);
   for (const auto& p : policies)
-    if (p != "dqn" && p != "random" && p != "nearest" && p != "sweep" && p != "oracle")
-      throw Error("evaluate: unknown policy '" + p + "' (known: dqn, random, nearest, sweep, oracle)");
+    if (p != "dqn" && p != "random" && p != "nearest" && p != "sweep" && p != "oracle" && p != "greedy" &&
+        p != "clairvoyant")
+      throw Error("evaluate: unknown policy '" + p +
+                  "' (known: dqn, random, nearest, sweep, oracle, greedy, clairvoyant)");
   auto vae = ck.make_vae();
   auto gnb = ck.classifier();
   envs::PerceivedEnv env(cfg.env, vae, cfg.evaluate_envs);
+  if (auto belief = ck.class_belief(); belief.defined()) env.set_class_belief(belief);
   agents::DQNAgent agent(make_agent_options(cfg, env.state_dim(), env.num_actions(), vae->num_modalities()));
   ck.restore_agent(agent);
   std::error_code ec;
@@ -497,6 +518,8 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
     if (name == "nearest") policy = std::make_unique<agents::NearestPolicy>();
     if (name == "sweep") policy = std::make_unique<agents::SweepPolicy>();
     if (name == "oracle") policy = std::make_unique<agents::OraclePolicy>(cfg.mia_threshold, cfg.env.travel_cost());
+    if (name == "clairvoyant") policy = std::make_unique<agents::ClairvoyantPolicy>();
+    if (name == "greedy") policy = std::make_unique<agents::GreedyPolicy>(cfg.mia_threshold, cfg.env.travel_cost());
     const auto t0 = std::chrono::steady_clock::now();
     std::map<std::string, std::vector<torch::Tensor>> decisions;
     const bool record = name == "dqn" && !decisions_out.empty();

@@ -149,6 +149,7 @@ void render_episode(const std::string& checkpoint, uint64_t seed, const std::str
   auto vae = ck.make_vae();
   const auto gnb = ck.classifier();
   envs::PerceivedEnv env(cfg.env, vae, 1);
+  if (auto belief = ck.class_belief(); belief.defined()) env.set_class_belief(belief);
   auto policy = make_policy(o.policy(), cfg, ck, env, seed);
   const bool needs_gains = o.policy() == "oracle";
 

@@ -22,7 +22,7 @@ std::string short_what(const std::exception& e) {
 
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
                         const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
-                        const agents::ReplayBuffer* replay, int64_t round) {
+                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief) {
   torch::serialize::OutputArchive archive, vae_archive, agent_archive, replay_archive;
   archive.write("format", c10::IValue(std::string(kFormat)));
   archive.write("config", c10::IValue(config_yaml));
@@ -33,6 +33,21 @@ void save_rl_checkpoint(const std::string& path, const std::string& config_yaml,
   archive.write("classifier_means", classifier.means());
   archive.write("classifier_variances", classifier.variances());
   archive.write("classifier_log_prior", classifier.log_prior());
+  if (belief && belief->defined()) {
+    // [2^M, C, D]: entry s is the classifier of subset mask s (entry 0, no observation, unused).
+    const auto& by = belief->by_subset();
+    const auto shape = by[1].means().sizes();
+    std::vector<torch::Tensor> means{torch::zeros(shape, torch::kDouble)}, vars{torch::ones(shape, torch::kDouble)},
+        priors{belief->log_prior()};
+    for (size_t s = 1; s < by.size(); ++s) {
+      means.push_back(by[s].means());
+      vars.push_back(by[s].variances());
+      priors.push_back(by[s].log_prior());
+    }
+    archive.write("belief_means", torch::stack(means));
+    archive.write("belief_variances", torch::stack(vars));
+    archive.write("belief_log_priors", torch::stack(priors));
+  }
   agent.save(agent_archive);
   archive.write("agent", agent_archive);
   archive.write("has_replay", c10::IValue(replay != nullptr));
@@ -104,6 +119,23 @@ GaussianNaiveBayes RLCheckpoint::classifier() const {
   GaussianNaiveBayes gnb;
   gnb.set_state(means, variances, log_prior);
   return gnb;
+}
+
+envs::ClassBelief RLCheckpoint::class_belief() const {
+  torch::Tensor means, variances, priors;
+  if (!archive_->try_read("belief_means", means)) return {};
+  try {
+    archive_->read("belief_variances", variances);
+    archive_->read("belief_log_priors", priors);
+    if (means.dim() != 3 || variances.sizes() != means.sizes() || priors.dim() != 2 ||
+        priors.size(0) != means.size(0) || priors.size(1) != means.size(1))
+      throw Error("the shapes do not match");
+    std::vector<GaussianNaiveBayes> by(static_cast<size_t>(means.size(0)));
+    for (int64_t s = 1; s < means.size(0); ++s) by[s].set_state(means[s], variances[s], priors[s]);
+    return envs::ClassBelief(std::move(by), priors[0]);
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the class belief is damaged ({})", path_, short_what(e)));
+  }
 }
 
 void RLCheckpoint::restore_agent(agents::DQNAgent& agent) const {

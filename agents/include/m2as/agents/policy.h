@@ -29,6 +29,12 @@ struct PolicyInput {
   /// Optional, float [B, I]: privileged expected information gain of observing each candidate
   /// (the oracle's look-ahead).
   torch::Tensor expected_gain = {};
+  /// Optional, float [B, I]: the expected information gain under the agent's belief
+  /// (GainEstimate::belief: simulated from the M²VAE's generative model, no privileged look).
+  torch::Tensor belief_gain = {};
+  /// Optional, privileged, bool [B, I]: the robot's modality is needed to identify the
+  /// candidate's true class (RobotBatch::candidate_needed).
+  torch::Tensor candidate_needed = {};
 };
 
 /// A decision maker. act() returns int64 [B] actions, each valid under its row's mask.

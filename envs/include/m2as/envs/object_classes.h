@@ -52,6 +52,12 @@ struct ClassTable {
   void validate(const std::string& where) const;
 };
 
+/// The smallest set of modalities whose attributes (camera: colour, lidar: shape, proximity:
+/// material) tell class `id` apart from every other class of the table, as bits 1 << Modality
+/// (the first such set by size, then by bits); 0 when no set does (a twin class). SPEC §4's
+/// table gives camera, lidar, all three, proximity.
+unsigned identifying_modalities(const ClassTable& table, int id);
+
 /// SPEC §4's table: 0 green matte cylinder, 1 red matte cube, 2 red matte cylinder, 3 red shiny
 /// cylinder. Colours red (0.85, 0.1, 0.1), green (0.1, 0.75, 0.1) (plus blue, yellow, white for
 /// configs to use); materials matte 0.2, shiny 0.9.

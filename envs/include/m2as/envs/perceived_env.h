@@ -16,6 +16,7 @@
 
 #include "m2as/envs/world.h"
 #include "m2as/torch_modules/m2vae.h"
+#include "m2as/torch_modules/naive_bayes.h"
 
 namespace m2as::envs {
 
@@ -27,6 +28,13 @@ enum class KlDirection { forward, reverse };
 /// x̂ = dec_m(z) (the epistemic value of active inference: what the agent can expect to learn,
 /// the same for every PoI it holds the same belief about).
 enum class GainEstimate { privileged, belief };
+/// What an observation's information gain (its reward, before travel cost) measures.
+/// `latent_kl` (the paper, §5): the KL between the PoI's embedding before and after, in the
+/// direction of KlDirection. `class_kl`: the KL(p_{t+1} ‖ p_t) between the PoI's class
+/// beliefs after and before (ClassBelief); its expectation over the observation is the mutual
+/// information between class and observation, so it is 0 for an observation that cannot
+/// change what the PoI is (e.g. a second modality on an object the first one identified).
+enum class RewardMeasure { latent_kl, class_kl };
 /// How the robots' rewards make the team reward: their mean over K (the paper) or their sum.
 enum class TeamReward { mean, sum };
 
@@ -41,6 +49,8 @@ struct PerceivedEnvOptions {
   /// Also put each candidate's visit bits (one per modality) into the state (off in the paper).
   M2AS_ARG(bool, include_visits) = false;
   M2AS_ARG(KlDirection, kl_direction) = KlDirection::forward;
+  /// What the reward measures (the paper: the latent KL; class_kl needs a ClassBelief).
+  M2AS_ARG(RewardMeasure, reward_measure) = RewardMeasure::latent_kl;
   /// λ_d: an observation's reward is scale · KL − λ_d · D (D the normalised path distance).
   M2AS_ARG(double, travel_cost) = 0.0;
   /// Rewards are multiplied by this (the reward is only defined up to a factor, r ∝ KL).
@@ -57,6 +67,36 @@ struct PerceivedEnvOptions {
   int state_dim(int latent_dim, int num_modalities) const;
 };
 
+/// The perceived environment's belief about a PoI's class, p(c | μ_n, V_n): the class prior
+/// before any observation, afterwards a Gaussian naive Bayes for the subset of modalities that
+/// have observed the PoI, fit on that subset encoder's means of the pretraining data (so a
+/// camera-only embedding of a red object is read as "red: class 1, 2 or 3", not as the joint
+/// classifier's single guess). A naive Bayes on near-deterministic embeddings is
+/// overconfident, so its posterior is mixed with the prior: (1 − ε) p + ε p(c), which bounds
+/// the information of one observation by log(1 / (ε min p(c))).
+class ClassBelief {
+ public:
+  ClassBelief() = default;
+  /// `by_subset[s]` is the classifier of subset mask s (bit m: VAE modality m) for
+  /// s = 1 .. 2^M − 1; entry 0 is unused. `log_prior` [C]: log p(c) before any observation.
+  ClassBelief(std::vector<GaussianNaiveBayes> by_subset, torch::Tensor log_prior, double smoothing = 0.01);
+  bool defined() const { return log_prior_.defined(); }
+  int64_t num_classes() const { return log_prior_.size(0); }
+  int num_modalities() const;
+  /// log p(c | μ, v), double [R, C], for means μ [R, D] and visit masks v (one per row).
+  torch::Tensor log_posterior(const torch::Tensor& mu, const std::vector<int64_t>& visits) const;
+  /// KL(after ‖ before) per row, float [R]: the class information an observation added.
+  torch::Tensor information(const torch::Tensor& mu_before, const std::vector<int64_t>& visits_before,
+                            const torch::Tensor& mu_after, const std::vector<int64_t>& visits_after) const;
+  const std::vector<GaussianNaiveBayes>& by_subset() const { return by_subset_; }
+  const torch::Tensor& log_prior() const { return log_prior_; }
+
+ private:
+  std::vector<GaussianNaiveBayes> by_subset_;
+  torch::Tensor log_prior_;
+  double smoothing_ = 0.01;
+};
+
 /// What the agent sees of every robot of every world at once; row r = env · K + robot.
 struct RobotBatch {
   torch::Tensor state;               ///< float [E·K, S]
@@ -64,15 +104,18 @@ struct RobotBatch {
   torch::Tensor mask;                ///< bool [E·K, I + 1]: valid actions (NOP always, if active)
   torch::Tensor active;              ///< bool [E·K]: the robot still decides
   torch::Tensor candidate_object;    ///< int64 [E·K, I]: object index of each candidate, −1 padding
-  torch::Tensor candidate_visits;    ///< int64 [E·K, I]: visit bit masks of the candidates (0 padding)
+  torch::Tensor candidate_visits;    ///< int64 [E·K, I]: which modalities observed each candidate (bits; 0 padding)
   torch::Tensor candidate_distance;  ///< float [E·K, I]: normalised path distances (0 padding)
+  /// Privileged, bool [E·K, I]: the robot's modality is in the identifying set of the
+  /// candidate's true class (identifying_modalities), i.e. a clairvoyant would look.
+  torch::Tensor candidate_needed;
 };
 
 /// The outcome of one joint action.
 struct StepResult {
   torch::Tensor team_reward;   ///< float [E]; 0 for worlds that were already done
   torch::Tensor robot_reward;  ///< float [E·K]: scale · KL − λ_d · D; 0 for NOP and idle robots
-  torch::Tensor kl;            ///< float [E·K]: the raw KL of each observation (0 if none)
+  torch::Tensor kl;            ///< float [E·K]: each observation's information gain (RewardMeasure; 0 if none)
   torch::Tensor distance;      ///< float [E·K]: metres driven in this step
   torch::Tensor robot_done;    ///< bool [E·K]: the robot is idle from now on (or the episode ended)
   torch::Tensor done;          ///< bool [E]: the episode is over
@@ -103,6 +146,11 @@ class PerceivedEnv {
   PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
                std::optional<GridMap> map = std::nullopt);
 
+  /// The class belief RewardMeasure::class_kl needs (m2as::Error when its modality count or
+  /// latent size differ from the M²VAE's).
+  void set_class_belief(ClassBelief belief);
+  const ClassBelief& class_belief() const { return belief_; }
+
   /// Starts a new episode in world `env` from `seed` (the same seed gives the same episode for
   /// the same actions).
   void reset(int env, uint64_t seed);
@@ -115,7 +163,7 @@ class PerceivedEnv {
   StepResult step(const torch::Tensor& actions);
 
   /// Expected information gain of every candidate of every active robot, float [E·K, I]
-  /// (−1 for padding and idle robots): the mean raw KL of `oracle_samples` simulated
+  /// (−1 for padding and idle robots): the mean information gain (RewardMeasure) of `oracle_samples` simulated
   /// observations (see GainEstimate), fused as the real step would. Draws come from streams of
   /// their own: the worlds and their random streams are not changed. `belief` uses the same
   /// draws for every candidate (equal beliefs give equal estimates).
@@ -146,13 +194,17 @@ class PerceivedEnv {
   torch::Tensor mu(int env) const { return mu_[env]; }
   torch::Tensor logvar(int env) const { return logvar_[env]; }
   const std::vector<int64_t>& visits(int env) const { return envs_[env].visits; }
+  /// Per PoI, bit m: modality m has really observed it (visits also holds the NOPs). Fusion,
+  /// the class belief, the state's visit bits and RobotBatch::candidate_visits use these.
+  const std::vector<int64_t>& observed(int env) const { return envs_[env].observed; }
 
  private:
   struct EnvState {
     World world;
     Rng rng{0};
     uint64_t seed = 0;
-    std::vector<int64_t> visits;                // per object, bit m: seen by modality m
+    std::vector<int64_t> visits;                // per object, bit m: modality m is done with it (seen or NOP)
+    std::vector<int64_t> observed;              // per object, bit m: modality m has observed it
     std::vector<bool> active;                   // per robot
     std::vector<std::vector<int>> candidates;   // per robot: object indices, nearest first
     std::vector<std::vector<double>> distance;  // per robot: normalised path distances
@@ -163,16 +215,21 @@ class PerceivedEnv {
 
   void update_candidates(int env);
   void rebuild_batch();
-  torch::Tensor reward_kl(const Gaussian& before, const Gaussian& after) const;
+  /// Information gain (RewardMeasure) of fusing rows whose visit masks were `seen` with one
+  /// observation of modality `head`: before → after.
+  torch::Tensor information_gain(const Gaussian& before, const Gaussian& after, const std::vector<int64_t>& seen,
+                                 int head) const;
 
   PerceivedEnvOptions options_;
   M2VAE vae_;
   std::optional<GridMap> map_;
   int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
   std::vector<int> heads_;
+  std::vector<unsigned> identifying_;  // per class: identifying_modalities
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
   RobotBatch batch_;
+  ClassBelief belief_;
   bool record_paths_ = false;
 };
 

@@ -102,7 +102,7 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
 
 /// The input a policy gets from the environment's current batch for the rows `rows`.
 agents::PolicyInput policy_input(const envs::RobotBatch& batch, const torch::Tensor& rows,
-                                 const torch::Tensor& gains = {});
+                                 const torch::Tensor& gains = {}, const torch::Tensor& belief_gains = {});
 
 /// Trains into `out_dir`: metrics.csv, plots, checkpoint.pt (agent, replay, VAE, classifier,
 /// round, config; tmp + rename), policy.pt (TorchScript), evaluation.json/.md at the end.
@@ -110,7 +110,7 @@ agents::PolicyInput policy_input(const envs::RobotBatch& batch, const torch::Ten
 void run_train(const RLConfig& config, const std::string& vae_checkpoint, const std::string& out_dir,
                bool resume);
 
-/// `m2as evaluate`: the named policies (dqn, random, nearest, sweep, oracle) on the checkpoint's
+/// `m2as evaluate`: the named policies (dqn, random, nearest, sweep, oracle, greedy) on the checkpoint's
 /// evaluation seeds; writes DIR/evaluation.json and DIR/evaluation.md and returns the table.
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies,
                          int64_t episodes, const std::string& out_dir, const std::string& decisions_out);

@@ -10,32 +10,9 @@
 
 #include "m2as/data/dataset.h"
 #include "m2as/torch_modules/m2vae.h"
+#include "m2as/torch_modules/naive_bayes.h"
 
 namespace m2as::trainers {
-
-/// Gaussian naive Bayes: per class a prior and an axis-aligned Gaussian; variances get
-/// `var_smoothing` × the largest feature variance added (as scikit-learn does).
-class GaussianNaiveBayes {
- public:
-  explicit GaussianNaiveBayes(double var_smoothing = 1e-9) : var_smoothing_(var_smoothing) {}
-  /// X float [N, D], y int64 [N] with classes in [0, num_classes).
-  void fit(const torch::Tensor& X, const torch::Tensor& y, int64_t num_classes);
-  /// log p(c) + log p(x | c), [N, C]; classes absent in training get -inf.
-  torch::Tensor joint_log_likelihood(const torch::Tensor& X) const;
-  /// Class posteriors p(c | x), [N, C].
-  torch::Tensor predict_proba(const torch::Tensor& X) const;
-  torch::Tensor predict(const torch::Tensor& X) const;
-  double accuracy(const torch::Tensor& X, const torch::Tensor& y) const;
-  const torch::Tensor& means() const { return means_; }
-  const torch::Tensor& variances() const { return vars_; }
-  const torch::Tensor& log_prior() const { return log_prior_; }
-  /// Restores a fitted classifier (what checkpoints store): [C, D], [C, D], [C].
-  void set_state(torch::Tensor means, torch::Tensor variances, torch::Tensor log_prior);
-
- private:
-  double var_smoothing_;
-  torch::Tensor means_, vars_, log_prior_;
-};
 
 /// Inputs of `ds` in the model's modality order (m2as::Error if one is missing).
 std::vector<torch::Tensor> model_inputs(const M2VAE& model, const data::Dataset& ds);

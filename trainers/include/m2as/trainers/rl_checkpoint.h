@@ -1,6 +1,6 @@
 // What an active-sensing checkpoint holds, in one place: the resolved config (world,
-// environment, agent), the frozen M²VAE (options and weights) and the naive-Bayes classifier
-// fit on its pretraining data, so the file alone evaluates, exports and renders; the agent
+// environment, agent), the frozen M²VAE (options and weights) and the naive-Bayes classifiers
+// fit on its pretraining data (the joint one and one per subset, the class belief), so the file alone evaluates, exports and renders; the agent
 // (online and target networks, Adam, counters, generator), the replay contents, and the round.
 // Written to a temporary file and renamed.
 #pragma once
@@ -10,6 +10,7 @@
 
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
+#include "m2as/envs/perceived_env.h"
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/evaluation.h"
 
@@ -17,7 +18,8 @@ namespace m2as::trainers {
 
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
                         const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
-                        const agents::ReplayBuffer* replay, int64_t round);
+                        const agents::ReplayBuffer* replay, int64_t round,
+                        const envs::ClassBelief* belief = nullptr);
 
 /// A checkpoint read back; every failure is an m2as::Error naming the file.
 class RLCheckpoint {
@@ -28,6 +30,8 @@ class RLCheckpoint {
   const std::string& path() const { return path_; }
   M2VAE make_vae() const;
   GaussianNaiveBayes classifier() const;
+  /// The per-subset class belief (envs::ClassBelief); undefined for checkpoints without one.
+  envs::ClassBelief class_belief() const;
   /// m2as::Error naming the sizes when the stored agent does not fit `agent`'s architecture.
   void restore_agent(agents::DQNAgent& agent) const;
   void restore_replay(agents::ReplayBuffer& replay) const;
