@@ -87,6 +87,7 @@ env:                    # the perceived environment (SPEC §5)
   include_sigma: false  # the paper's state: (mu_1..mu_I, D_1..D_I)
   include_visits: false
   kl_direction: forward # reward KL(z_t || z_t+1)
+  reward_measure: latent_kl  # the paper; class_kl: the KL of the PoI's class beliefs (README)
   travel_cost: 1.0      # lambda_d (the library default is the paper's 0)
   reward_scale: 1.0     # r = KL - 1 D
   team_reward: mean

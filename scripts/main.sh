@@ -35,6 +35,6 @@ $m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.p
 $m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
 
 stage "evaluation on 200 episodes never used in training"
-$m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,oracle \
+$m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,oracle,greedy,clairvoyant \
   --episodes 200 --out "$out/evaluation"
 stage "done: results in $out"

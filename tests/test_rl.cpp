@@ -98,14 +98,21 @@ TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
   a.reset_all({5, 6});
   b.reset_all({5, 6});
   auto g = a.expected_gains(envs::GainEstimate::belief);
-  // At the start every PoI holds the prior: each robot's candidates tie exactly.
+  // At the start every PoI holds the prior: each robot's candidates tie (up to the float
+  // rounding of rows at different places of one batched GEMM).
   for (int r = 0; r < 6; ++r) {
     auto row = g[r];
     auto valid = row.ge(0);
-    EXPECT_TRUE(torch::equal(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()})))
+    EXPECT_TRUE(torch::allclose(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()}),
+                                1e-5, 1e-7))
         << "row " << r << ": " << row;
   }
   EXPECT_TRUE(torch::equal(g, a.expected_gains(envs::GainEstimate::belief)));  // deterministic
+  // Other draws: another estimate of the same gains, deterministic too.
+  auto g1 = a.expected_gains(envs::GainEstimate::belief, 1);
+  EXPECT_FALSE(torch::equal(g, g1));
+  EXPECT_TRUE(torch::equal(g1, a.expected_gains(envs::GainEstimate::belief, 1)));
+  EXPECT_TRUE(torch::equal(g.ge(0), g1.ge(0)));
   a.expected_gains(envs::GainEstimate::privileged);
   auto actions = torch::zeros({6}, torch::kLong);
   auto ra = a.step(actions), rb = b.step(actions);
@@ -147,6 +154,31 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   torch::NoGradGuard no_grad;
   EXPECT_TRUE(torch::equal(module.forward({s, h}).toTensor(), agent.online()->forward(s, h)));
   for (const char* f : {"run", "eval", "eval2", "decisions.pt"}) fs::remove_all(dir / f);
+}
+
+TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformation) {
+  auto dir = fresh_dir("class_kl");
+  const auto vae = make_vae_checkpoint(dir);
+  auto c = small_rl("");
+  c.apply_override("env.reward_measure=class_kl");
+  c.apply_override("env.candidates=4");
+  c.apply_override("train.rounds=2");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  auto ck = RLCheckpoint::read(ckpt);
+  const auto belief = ck.class_belief();
+  ASSERT_TRUE(belief.defined());
+  EXPECT_EQ(belief.by_subset().size(), 8u);
+  // The joint entry is the evaluation's classifier.
+  EXPECT_TRUE(torch::equal(belief.by_subset()[7].means(), ck.classifier().means()));
+  run_evaluate(ckpt, {"sweep", "clairvoyant", "greedy"}, 16, (dir / "eval").string(), "");
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  // 4 PoIs, 3 robots: sweep observes all 12; the clairvoyant only what identifies each class.
+  EXPECT_EQ(json_number(json, "sweep", "observations"), 12.0);
+  EXPECT_LT(json_number(json, "clairvoyant", "observations"), 12.0);
+  EXPECT_LT(json_number(json, "clairvoyant", "path_length"), json_number(json, "sweep", "path_length"));
+  fs::remove_all(dir / "run");
+  fs::remove_all(dir / "eval");
 }
 
 TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {

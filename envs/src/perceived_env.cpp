@@ -349,7 +349,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   return out;
 }
 
-torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
+torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws) {
   torch::NoGradGuard no_grad;
   const int E = num_envs(), K = num_robots_, I = options_.candidates(), S = options_.oracle_samples();
   auto gains = torch::full({E * K, I}, -1.0f);
@@ -364,7 +364,9 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
         const int n = s.candidates[k][i];
         if (estimate == GainEstimate::privileged) {
           // Its own stream per (episode, step, robot, object): the world's stream is untouched.
-          Rng sim(Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n));
+          uint64_t stream = Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n);
+          if (draws != 0) stream = Rng::derive_seed(stream, draws);
+          Rng sim(stream);
           for (int j = 0; j < S; ++j) {
             const auto obs = observe_by_robot(s.world, k, n, sim);
             readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
@@ -394,8 +396,9 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate) {
       for (int64_t j = 0; j < R; j += S) {
         const int e = static_cast<int>(rows_env[j]);
         if (e != last_env) {
-          auto gen = at::make_generator<at::CPUGeneratorImpl>(
-              Rng::derive_seed(Rng::derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k));
+          uint64_t stream = Rng::derive_seed(Rng::derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k);
+          if (draws != 0) stream = Rng::derive_seed(stream, draws);
+          auto gen = at::make_generator<at::CPUGeneratorImpl>(stream);
           env_eps = at::randn({S, latent_dim_}, gen);
           last_env = e;
         }

@@ -176,8 +176,10 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
         gains = env.expected_gains(envs::GainEstimate::privileged);
         belief_all = env.expected_gains(envs::GainEstimate::belief);
       }
-      auto input = policy_input(b, rows, gains, belief_all);
-      const auto& belief = input.belief_gain;
+      // greedy acts on an independent estimate of the belief gains, not the evaluator's draws.
+      auto own = policy.name() == "greedy" ? env.expected_gains(envs::GainEstimate::belief, 1) : belief_all;
+      auto input = policy_input(b, rows, gains, own);
+      const auto belief = belief_all.defined() ? belief_all.index_select(0, rows) : torch::Tensor();
       auto a = policy.act(input);
       if (gains.defined()) {
         right += most_informative(belief, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();

@@ -57,7 +57,8 @@ class OraclePolicy : public Policy {
 
 /// `greedy`: the oracle's one-step look-ahead on the agent's own belief instead of the
 /// simulator (PolicyInput::belief_gain): the best myopic policy that sees only the perceived
-/// environment, and by construction right at every decision of the most-informative measure.
+/// environment. The evaluation gives it its own draws of the estimate, so its
+/// most-informative-action accuracy is what a 16-draw estimate of the gains scores against another.
 class GreedyPolicy : public OraclePolicy {
  public:
   explicit GreedyPolicy(double threshold, double travel_cost = 0.0) : OraclePolicy(threshold, travel_cost, true) {}

@@ -167,7 +167,10 @@ class PerceivedEnv {
   /// observations (see GainEstimate), fused as the real step would. Draws come from streams of
   /// their own: the worlds and their random streams are not changed. `belief` uses the same
   /// draws for every candidate (equal beliefs give equal estimates).
-  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::privileged);
+  /// `draws` picks the set of simulated draws: 0 is the evaluation's; another value gives an
+  /// independent estimate of the same gains (what the `greedy` baseline acts on, so that it does
+  /// not see the evaluator's exact draws).
+  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::privileged, uint64_t draws = 0);
 
   /// Turns on recording of the driven paths in RobotEvent::path (for rendering).
   void record_paths(bool on) { record_paths_ = on; }
