@@ -341,9 +341,11 @@ void expect_identifiability(const std::map<std::string, torch::Tensor>& t, doubl
 // training settings with a smaller network (trunk 128, decoders 128: the same shape at half the
 // cost per sample, so more steps fit in the time). The joint, camera and proximity encoders
 // settle within it; the lidar encoder recognises the cube, but its cylinders take longer to
-// settle in one cluster (after 30 short epochs 25–60 % of them still sit on the cube's side),
-// so here its false positives are bounded loosely, and strictly on the full run
-// (PerClassCoherenceOfARun).
+// settle in the joint encoder's clusters (after 30 short epochs 25–80 % of them, depending on
+// the machine's floating point, still sit on the cube's side of the joint classifier). So the
+// pattern is checked strictly with each encoder's own classifier (what the perceived
+// environment's class belief uses), the joint classifier's view only for camera and proximity,
+// and the lidar's against the joint classifier strictly on the full run (PerClassCoherenceOfARun).
 TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   auto dir = fresh_dir("env_pretrain");
   const std::vector<std::string> sets = {"data.samples=27000", "data.dir=" + dir.string(), "train.epochs=30",
@@ -360,7 +362,8 @@ TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   trainers::run_pretrain(trainers::read_pretrain_config(p), (dir / "run").string(), false);
   auto model = trainers::VaeCheckpoint::read((dir / "run" / "checkpoint.pt").string()).make_model();
   const auto t = confusions(model, train, test, 4);
-  expect_identifiability(t, 0.9, 0.7);
+  expect_identifiability(confusions(model, train, test, 4, /*own classifiers*/ true), 0.9, 0.1);
+  EXPECT_GE(t.at("camera_lidar_proximity").diagonal().mean().item<double>(), 0.9) << format_confusions(t);
   for (const auto& [subset, c] : {std::pair{"camera", 0}, {"proximity", 3}})
     EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2)
         << subset << "\n" << format_confusions(t);

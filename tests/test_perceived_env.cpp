@@ -220,6 +220,12 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
   EXPECT_NEAR(rb.robot_reward[0].item<float>(), 2.0f * ra.robot_reward[0].item<float>() - 0.5f * D, 1e-5);
   EXPECT_NEAR(rb.team_reward[0].item<float>(), rb.robot_reward.sum().item<float>(), 1e-5);
   EXPECT_NEAR(rb.kl[0].item<float>(), ra.kl[0].item<float>(), 1e-6);
+  // individual: each robot keeps its own reward; the team's is reported as the mean.
+  PerceivedEnv ind(small_options(5).team_reward(TeamReward::individual), env_vae(), 1);
+  ind.reset(0, 8);
+  auto ri = ind.step(torch::tensor({1, 0, 2}, torch::kLong));
+  EXPECT_TRUE(torch::equal(ri.robot_reward, ra.robot_reward));
+  EXPECT_NEAR(ri.team_reward[0].item<float>(), ri.robot_reward.sum().item<float>() / 3, 1e-6);
 }
 
 TEST(PerceivedEnv, ReverseKlDirection) {
@@ -318,6 +324,27 @@ TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
   ASSERT_GE(slot, 0);
   EXPECT_FLOAT_EQ(b.state[0][20 + slot * 3 + 1].item<float>(), 1.f);  // lidar bit
   EXPECT_FLOAT_EQ(b.state[0][20 + slot * 3 + 0].item<float>(), 0.f);
+}
+
+TEST(PerceivedEnv, PermutingCandidatesMovesEveryBlockOfASlotTogether) {
+  PerceivedEnv env(small_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
+  // I = 4, D = 2, M = 3: S = 8 + 4 + 8 + 12 = 32; column c holds c.
+  auto state = torch::arange(32, torch::kFloat).unsqueeze(0).repeat({2, 1});
+  auto perm = torch::tensor({{3, 2, 1, 0}, {1, 0, 2, 3}}, torch::kLong);
+  auto p = env.permute_candidates(state, perm);
+  // Row 0, new slot 0 = old slot 3: μ (6, 7), D 11, σ (18, 19), visits (29, 30, 31).
+  EXPECT_TRUE(torch::equal(p[0].slice(0, 0, 2), torch::tensor({6.f, 7.f})));
+  EXPECT_EQ(p[0][8].item<float>(), 11.f);
+  EXPECT_TRUE(torch::equal(p[0].slice(0, 12, 14), torch::tensor({18.f, 19.f})));
+  EXPECT_TRUE(torch::equal(p[0].slice(0, 20, 23), torch::tensor({29.f, 30.f, 31.f})));
+  // Row 1 swaps slots 0 and 1 and leaves 2, 3.
+  EXPECT_EQ(p[1][0].item<float>(), 2.f);
+  EXPECT_EQ(p[1][9].item<float>(), 8.f);
+  EXPECT_TRUE(torch::equal(p[1].slice(0, 4, 8), state[1].slice(0, 4, 8)));
+  EXPECT_TRUE(torch::equal(p[1].slice(0, 10, 12), state[1].slice(0, 10, 12)));
+  // The inverse permutation restores the state.
+  EXPECT_TRUE(torch::equal(env.permute_candidates(p, perm.argsort(/*dim=*/int64_t{1}, false)), state));
+  EXPECT_THROW(env.permute_candidates(state, perm.slice(1, 0, 3)), Error);
 }
 
 TEST(PerceivedEnv, VaeWhoseModalitiesDifferFromTheWorldsIsRefused) {

@@ -181,6 +181,34 @@ TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformati
   fs::remove_all(dir / "eval");
 }
 
+TEST(Train, SlotPermutationsAugmentTheReplayAndNeedOneStepReturns) {
+  auto dir = fresh_dir("slot_perm");
+  const auto vae = make_vae_checkpoint(dir);
+  auto c = small_rl();
+  c.apply_override("train.slot_permutations=2");
+  c.apply_override("train.rounds=2");
+  c.apply_override("env.team_reward=individual");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  // Every real transition went in with two reordered copies.
+  auto ck = RLCheckpoint::read((dir / "run" / "checkpoint.pt").string());
+  Config cc = Config::parse(ck.config_yaml(), "ck");
+  auto cfg = read_rl_config(cc);
+  agents::ReplayBuffer replay(agents::ReplayOptions(cfg.replay_capacity, 12, 5));
+  ck.restore_replay(replay);
+  const auto csv = read_text(dir / "run" / "metrics.csv");
+  std::istringstream lines(csv);
+  std::string header, row, last;
+  std::getline(lines, header);
+  while (std::getline(lines, row)) last = row;
+  const auto transitions = std::stod(last.substr(last.find(',', last.find(',') + 1) + 1));
+  EXPECT_EQ(static_cast<double>(replay.size()), 3 * transitions) << last;
+  auto bad = small_rl();
+  bad.apply_override("train.slot_permutations=1");
+  bad.apply_override("replay.n_step=3");
+  EXPECT_THROW(read_rl_config(bad), Error);
+  fs::remove_all(dir / "run");
+}
+
 TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   auto dir = fresh_dir("resume");
   const auto vae = make_vae_checkpoint(dir);

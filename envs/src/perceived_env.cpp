@@ -338,7 +338,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     }
     double sum = 0;
     for (int k = 0; k < K; ++k) sum += reward[e * K + k];
-    team[e] = static_cast<float>(options_.team_reward() == TeamReward::mean ? sum / K : sum);
+    team[e] = static_cast<float>(options_.team_reward() == TeamReward::sum ? sum : sum / K);
     s.stats.steps += 1;
     s.stats.team_return += team[e];
     update_candidates(e);
@@ -347,6 +347,29 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   }
   rebuild_batch();
   return out;
+}
+
+torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const torch::Tensor& perm) const {
+  const int64_t I = options_.candidates(), D = latent_dim_, M = vae_->num_modalities();
+  if (state.dim() != 2 || state.size(1) != state_dim_ || perm.dim() != 2 || perm.size(0) != state.size(0) ||
+      perm.size(1) != I)
+    throw Error("perceived environment: permute_candidates needs states [B, " + std::to_string(state_dim_) +
+                "] and permutations [B, " + std::to_string(I) + "]");
+  // Column c of the layout (μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I]) is base + stride · slot + off.
+  std::vector<int64_t> slot, base, stride, off;
+  auto block = [&](int64_t start, int64_t width) {
+    for (int64_t i = 0; i < I; ++i)
+      for (int64_t o = 0; o < width; ++o) slot.push_back(i), base.push_back(start), stride.push_back(width), off.push_back(o);
+  };
+  block(0, D);
+  block(I * D, 1);
+  int64_t next = I * D + I;
+  if (options_.include_sigma()) block(next, D), next += I * D;
+  if (options_.include_visits()) block(next, M);
+  const int64_t B = state.size(0);
+  auto to = [&](const std::vector<int64_t>& v) { return torch::tensor(v).unsqueeze(0).expand({B, state_dim_}); };
+  auto columns = to(base) + to(stride) * perm.to(torch::kLong).gather(1, to(slot)) + to(off);
+  return state.gather(1, columns);
 }
 
 torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws) {

@@ -42,8 +42,10 @@ RLConfig read_rl_config(Config& c) {
                        : envs::RewardMeasure::class_kl);
   e.travel_cost(c.get_double("env.travel_cost", 0.0, 0.0));
   e.reward_scale(c.get_double("env.reward_scale", 1.0, 0.0));
-  e.team_reward(c.get_choice("env.team_reward", "mean", {"mean", "sum"}) == "mean" ? envs::TeamReward::mean
-                                                                                 : envs::TeamReward::sum);
+  const auto team = c.get_choice("env.team_reward", "mean", {"mean", "sum", "individual"});
+  e.team_reward(team == "mean"  ? envs::TeamReward::mean
+                : team == "sum" ? envs::TeamReward::sum
+                                : envs::TeamReward::individual);
   e.max_steps(static_cast<int>(c.get_int("env.max_steps", 0, 0)));
   e.oracle_samples(static_cast<int>(c.get_int("env.oracle_samples", 16, 1, 4096)));
   r.trunk_hidden = c.get_int_list("agent.trunk_hidden", {128, 128}, 1, 65536);
@@ -70,6 +72,10 @@ RLConfig read_rl_config(Config& c) {
   r.rounds = c.get_int("train.rounds", 200, 1);
   r.learning_starts = c.get_int("train.learning_starts", 1000, 0);
   r.updates_per_step = c.get_int("train.updates_per_step", 1, 0, 1000);
+  r.slot_permutations = c.get_int("train.slot_permutations", 0, 0, 64);
+  if (r.slot_permutations > 0 && r.n_step > 1)
+    throw Error(c.source() + ": key 'train.slot_permutations': only for 1-step replay (replay.n_step is " +
+                std::to_string(r.n_step) + ")");
   r.eval_every = c.get_int("train.eval_every", 20, 1);
   r.eval_episodes = c.get_int("train.eval_episodes", 32, 1);
   r.checkpoint_every = c.get_int("train.checkpoint_every", 10, 1);
@@ -287,6 +293,26 @@ Json evaluation_json(const std::vector<PolicyEvaluation>& results, const RLConfi
   return j;
 }
 
+// `copies` reorderings of the candidate slots of every transition of `t` (the decision problem
+// is symmetric under them): state and next state get a random permutation per row each, the
+// action and the next mask follow. Drawn from `seed` alone, so a resumed run makes the same ones.
+agents::Transitions permuted_copies(const envs::PerceivedEnv& env, const agents::Transitions& t, int64_t copies,
+                                    uint64_t seed) {
+  const int64_t B = t.size(), I = env.num_candidates();
+  auto rep = t.index_select(torch::arange(B).repeat({copies}));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
+  auto p1 = at::rand({B * copies, I}, gen).argsort(/*dim=*/int64_t{1}, /*descending=*/false);
+  auto p2 = at::rand({B * copies, I}, gen).argsort(/*dim=*/int64_t{1}, /*descending=*/false);
+  rep.state = env.permute_candidates(rep.state, p1);
+  // The old slot a now sits where p1 holds a; NOP (I) stays.
+  auto where = p1.argsort(/*dim=*/int64_t{1}, /*descending=*/false);
+  auto is_slot = rep.action < I;
+  rep.action = torch::where(is_slot, where.gather(1, rep.action.clamp_max(I - 1).unsqueeze(1)).squeeze(1), rep.action);
+  rep.next_state = env.permute_candidates(rep.next_state, p2);
+  rep.next_mask = torch::cat({rep.next_mask.slice(1, 0, I).gather(1, p2), rep.next_mask.slice(1, I)}, 1);
+  return rep;
+}
+
 uint64_t train_seed(uint64_t seed, int64_t round, int e, int E) {
   // Below 10^9: evaluation seeds start there and are never used in training.
   return envs::Rng::derive_seed(seed, static_cast<uint64_t>(round * E + e)) % 1000000000ull;
@@ -387,11 +413,16 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       t.state = input.state;
       t.head = input.head;
       t.action = a;
-      t.reward = res.team_reward.index_select(0, torch::div(rows, K, "floor"));
+      t.reward = cfg.env.team_reward() == envs::TeamReward::individual
+                     ? res.robot_reward.index_select(0, rows)
+                     : res.team_reward.index_select(0, torch::div(rows, K, "floor"));
       auto done = res.robot_done.index_select(0, rows);
       t.next_state = nb.state.index_select(0, rows);
       t.next_mask = nb.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
       t.done = done.to(torch::kFloat);
+      if (cfg.slot_permutations > 0)  // augmented copies go to the replay, not into the counts
+        replay.add(permuted_copies(env, t, cfg.slot_permutations,
+                                   envs::Rng::derive_seed(cfg.seed, static_cast<uint64_t>(round * 4096 + steps))));
       if (cfg.n_step == 1) {
         replay.add(t);
         transitions += rows.numel();

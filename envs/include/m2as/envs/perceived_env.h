@@ -35,8 +35,12 @@ enum class GainEstimate { privileged, belief };
 /// information between class and observation, so it is 0 for an observation that cannot
 /// change what the PoI is (e.g. a second modality on an object the first one identified).
 enum class RewardMeasure { latent_kl, class_kl };
-/// How the robots' rewards make the team reward: their mean over K (the paper) or their sum.
-enum class TeamReward { mean, sum };
+/// What reward a robot's transition carries: the team reward as the mean of the K robots'
+/// rewards (the paper) or their sum, or `individual`: the robot's own reward (its own
+/// information gain minus its travel; the team's return is still reported as the mean). With
+/// a shared belief the robots' own gains add up to the team's, and a robot's own reward is
+/// not blurred by what the others happened to find in the same step.
+enum class TeamReward { mean, sum, individual };
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
@@ -171,6 +175,12 @@ class PerceivedEnv {
   /// independent estimate of the same gains (what the `greedy` baseline acts on, so that it does
   /// not see the evaluator's exact draws).
   torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::privileged, uint64_t draws = 0);
+
+  /// The policy states `state` [B, S] with their candidate slots reordered: slot i of row b
+  /// takes what slot perm[b][i] held (perm int64 [B, I], one permutation per row). The decision
+  /// problem is symmetric under such reorderings (each candidate's distance is in the state), so
+  /// training can use them to augment its data.
+  torch::Tensor permute_candidates(const torch::Tensor& state, const torch::Tensor& perm) const;
 
   /// Turns on recording of the driven paths in RobotEvent::path (for rendering).
   void record_paths(bool on) { record_paths_ = on; }

@@ -41,6 +41,9 @@ struct RLConfig {
   int64_t rounds = 200;
   int64_t learning_starts = 1000;
   int64_t updates_per_step = 1;
+  /// Extra copies of every 1-step transition with its candidate slots reordered (augmentation;
+  /// 0: none). Not combined with n-step returns.
+  int64_t slot_permutations = 0;
   /// Quick greedy evaluation every so many rounds (on `eval_episodes` fixed seeds).
   int64_t eval_every = 20, eval_episodes = 32;
   int64_t checkpoint_every = 10;
