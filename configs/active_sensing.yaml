@@ -88,9 +88,9 @@ env:                    # the perceived environment (SPEC §5)
   include_visits: false
   kl_direction: forward # reward KL(z_t || z_t+1)
   reward_measure: latent_kl  # the paper; class_kl: the KL of the PoI's class beliefs (README)
-  travel_cost: 1.0      # lambda_d (the library default is the paper's 0)
-  reward_scale: 1.0     # r = KL - 1 D
-  team_reward: mean
+  travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in the README
+  reward_scale: 1.0     # r = KL - 0.7 D
+  team_reward: individual  # each robot learns from its own reward (the paper: mean; README, 'Active sensing')
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
 
