@@ -38,10 +38,16 @@ struct EpisodeTrace {
   std::vector<std::optional<envs::Pose2>> sensor_poses;
 };
 
-// Class posteriors of the PoIs' current means, one vector per PoI sized as the class table
-// (classes the classifier never saw get 0); empty when the classifier has more classes.
+// Class posteriors of the PoIs, one vector per PoI sized as the class table (classes the
+// classifier never saw get 0); empty when the classifier has more classes. The environment's
+// class belief when it has one (prior before any observation, the observing subset's classifier
+// after), else the joint classifier on the current means.
 std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb) {
-  const auto p = gnb.predict_proba(env.mu(0)).to(torch::kDouble).contiguous();
+  const auto& belief = env.class_belief();
+  const auto p = (belief.defined() ? belief.log_posterior(env.mu(0), env.observed(0)).exp()
+                                   : gnb.predict_proba(env.mu(0)))
+                     .to(torch::kDouble)
+                     .contiguous();
   const int N = static_cast<int>(p.size(0)), C = static_cast<int>(p.size(1));
   const int classes = env.world(0).classes.size();
   std::vector<std::vector<double>> out(N);
