@@ -53,6 +53,21 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
   state_dim_ = options_.state_dim(latent_dim_, static_cast<int>(names.size()));
   for (int c = 0; c < options_.world().classes().size(); ++c)
     identifying_.push_back(identifying_modalities(options_.world().classes(), c));
+  {  // State column c of the layout (μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I]) = base + stride · slot + off.
+    const int64_t I = options_.candidates(), D = latent_dim_, M = static_cast<int64_t>(names.size());
+    std::vector<int64_t> slot, base, stride, off;
+    auto block = [&](int64_t start, int64_t width) {
+      for (int64_t i = 0; i < I; ++i)
+        for (int64_t o = 0; o < width; ++o) slot.push_back(i), base.push_back(start), stride.push_back(width), off.push_back(o);
+    };
+    block(0, D);
+    block(I * D, 1);
+    int64_t next = I * D + I;
+    if (options_.include_sigma()) block(next, D), next += I * D;
+    if (options_.include_visits()) block(next, M);
+    layout_slot_ = torch::tensor(slot), layout_base_ = torch::tensor(base);
+    layout_stride_ = torch::tensor(stride), layout_off_ = torch::tensor(off);
+  }
   const int N = options_.world().objects().count();
   max_steps_ = options_.max_steps() > 0 ? options_.max_steps() : N + 1;
   envs_.resize(num_envs);
@@ -350,25 +365,15 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
 }
 
 torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const torch::Tensor& perm) const {
-  const int64_t I = options_.candidates(), D = latent_dim_, M = vae_->num_modalities();
+  const int64_t I = options_.candidates();
   if (state.dim() != 2 || state.size(1) != state_dim_ || perm.dim() != 2 || perm.size(0) != state.size(0) ||
       perm.size(1) != I)
     throw Error("perceived environment: permute_candidates needs states [B, " + std::to_string(state_dim_) +
                 "] and permutations [B, " + std::to_string(I) + "]");
-  // Column c of the layout (μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I]) is base + stride · slot + off.
-  std::vector<int64_t> slot, base, stride, off;
-  auto block = [&](int64_t start, int64_t width) {
-    for (int64_t i = 0; i < I; ++i)
-      for (int64_t o = 0; o < width; ++o) slot.push_back(i), base.push_back(start), stride.push_back(width), off.push_back(o);
-  };
-  block(0, D);
-  block(I * D, 1);
-  int64_t next = I * D + I;
-  if (options_.include_sigma()) block(next, D), next += I * D;
-  if (options_.include_visits()) block(next, M);
   const int64_t B = state.size(0);
-  auto to = [&](const std::vector<int64_t>& v) { return torch::tensor(v).unsqueeze(0).expand({B, state_dim_}); };
-  auto columns = to(base) + to(stride) * perm.to(torch::kLong).gather(1, to(slot)) + to(off);
+  auto expand = [&](const torch::Tensor& row) { return row.unsqueeze(0).expand({B, state_dim_}); };
+  auto columns = expand(layout_base_) + expand(layout_stride_) * perm.to(torch::kLong).gather(1, expand(layout_slot_)) +
+                 expand(layout_off_);
   return state.gather(1, columns);
 }
 

@@ -183,9 +183,9 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
         belief_all = env.expected_gains(envs::GainEstimate::belief);
       }
       // greedy acts on an independent estimate of the belief gains, not the evaluator's draws.
-      auto own = policy.name() == "greedy" ? env.expected_gains(envs::GainEstimate::belief, 1) : belief_all;
-      auto input = policy_input(b, rows, gains, own);
-      const auto belief = belief_all.defined() ? belief_all.index_select(0, rows) : torch::Tensor();
+      const bool own_draws = o.with_gains && policy.name() == "greedy";
+      auto input = policy_input(b, rows, gains, own_draws ? env.expected_gains(envs::GainEstimate::belief, 1) : belief_all);
+      const auto belief = own_draws ? belief_all.index_select(0, rows) : input.belief_gain;
       auto a = policy.act(input);
       if (gains.defined()) {
         right += most_informative(belief, a, I, o.mia_ratio, o.mia_threshold).sum().item<int64_t>();

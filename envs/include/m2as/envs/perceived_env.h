@@ -239,6 +239,7 @@ class PerceivedEnv {
   int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
   std::vector<int> heads_;
   std::vector<unsigned> identifying_;  // per class: identifying_modalities
+  torch::Tensor layout_slot_, layout_base_, layout_stride_, layout_off_;  // [S]: permute_candidates' column map
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
   RobotBatch batch_;
