@@ -36,6 +36,7 @@ function(m2as_library name folder)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
 endfunction()
 
+add_subdirectory(core)
 add_subdirectory(data)
 add_subdirectory(torch_modules)
 add_subdirectory(envs)
@@ -44,7 +45,7 @@ add_subdirectory(trainers)
 
 # m2as::m2as: everything a LibTorch user links.
 add_library(m2as INTERFACE)
-target_link_libraries(m2as INTERFACE m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers)
+target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers)
 add_library(m2as::m2as ALIAS m2as)
 
 if(M2AS_BUILD_TESTS)
@@ -56,13 +57,13 @@ if(M2AS_BUILD_BENCH)
 endif()
 
 # ---- install rules and the exported CMake package ----
-install(TARGETS m2as m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers
+install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers
   EXPORT m2asTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS m2as_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder data torch_modules envs agents trainers)
+foreach(folder core data torch_modules envs agents trainers)
   install(DIRECTORY ${folder}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endforeach()
 install(EXPORT m2asTargets NAMESPACE m2as:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)

@@ -23,8 +23,8 @@ void fill(ReplayBuffer& replay, uint64_t seed) {
     auto mask = at::rand({n, kActions}, gen) < 0.7;
     mask.select(1, kActions - 1).fill_(true);  // NOP
     replay.add({at::randn({n, kState}, gen), at::randint(kHeads, {n}, gen, torch::kLong),
-                at::randint(kActions, {n}, gen, torch::kLong), at::randn({n}, gen), at::randn({n, kState}, gen),
-                mask, (at::rand({n}, gen) < 0.1).to(torch::kFloat), torch::full({n}, 0.95)});
+                at::randint(kActions, {n}, gen, torch::kLong), at::randn({n}, gen), at::randn({n, kState}, gen), mask,
+                (at::rand({n}, gen) < 0.1).to(torch::kFloat), torch::full({n}, 0.95)});
   }
 }
 
@@ -52,7 +52,8 @@ void BM_DQNUpdate(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * batch);
   state.counters["threads"] = at::get_num_threads();
-  state.counters["updates/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["updates/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   torch::set_num_threads(threads_before);
 }
 

@@ -4,4 +4,4 @@ m2as_library(m2as_data data
   src/mog.cpp
   src/mnist_fashion.cpp)
 find_package(ZLIB REQUIRED)
-target_link_libraries(m2as_data PUBLIC torch fmt::fmt PRIVATE ZLIB::ZLIB)
+target_link_libraries(m2as_data PUBLIC m2as_core torch fmt::fmt PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)

@@ -13,6 +13,8 @@ PACKAGES=(
   libfmt-dev libyaml-cpp-dev libcli11-dev
   zlib1g-dev              # reads the gzipped IDX files of fashion-MNIST
   libgloo-dev             # c10d Gloo backend for multi-process training
+  clang-format            # the formatting check of the test command (scripts/format.sh)
+  nlohmann-json3-dev      # JSON summaries, reports and the digits files of mnist-fashion
   python3-torch           # only to check that Python's torch.load / torch.jit.load read our files
   "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)
 )

@@ -1,10 +1,11 @@
-# One GoogleTest executable from every tests/test_*.cpp, registered test by test with CTest.
+# One GoogleTest executable from every tests/test_*.cpp, registered with CTest one test per
+# GoogleTest *suite*: LibTorch takes about a second to load, so one process per suite (not per
+# test) keeps the suite's wall time down and lets a suite's fixtures be built once.
 find_package(GTest REQUIRED)
-include(GoogleTest)
 # M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp).
 set(M2AS_TEST_GLOB "test_*.cpp" CACHE STRING "tests/ files built into m2as_tests")
 list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE M2AS_TEST_PATTERNS)
-file(GLOB M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
+file(GLOB_RECURSE M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
 target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv GTest::gtest GTest::gtest_main)
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)
@@ -14,14 +15,35 @@ target_compile_definitions(m2as_tests PRIVATE
   M2AS_CLI="$<TARGET_FILE:m2as_cli>"
   M2AS_CMAKE_COMMAND="${CMAKE_COMMAND}")
 add_dependencies(m2as_tests m2as_cli)
-gtest_discover_tests(m2as_tests
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  DISCOVERY_TIMEOUT 60
-  PROPERTIES TIMEOUT 300)
-# Label the slow package test (a discovered test exists only at ctest time, so set it there):
-# `ctest -LE slow` leaves it out.
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/m2as_test_labels.cmake
-  "set_tests_properties(Package.ConsumerBuildsAgainstInstalledPrefix PROPERTIES LABELS slow)\n"
-  "set_tests_properties(Pretrain.MogCrossesTheCoherenceFigures PROPERTIES LABELS slow)\n"
-  "set_tests_properties(EnvPretrain.EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify PROPERTIES LABELS slow)\n")
-set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/m2as_test_labels.cmake)
+
+# Suites whose tests train to convergence or build a package: label `slow` (`ctest -LE slow`
+# leaves them out) and start them first (COST), so that two jobs finish together.
+set(M2AS_SLOW_SUITES Package PretrainConvergence EnvPretrain)
+
+# The suites, read from the sources at configure time (a new suite needs a re-configure, which
+# the CONFIGURE_DEPENDS glob above triggers for new files; `cmake build` for a new suite in an
+# existing file).
+set(M2AS_SUITES "")
+foreach(source ${M2AS_TEST_SOURCES})
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${source})
+  file(STRINGS ${source} lines REGEX "^TEST(_F)?\\([A-Za-z0-9_]+,")
+  foreach(line ${lines})
+    string(REGEX REPLACE "^TEST(_F)?\\(([A-Za-z0-9_]+),.*" "\\2" suite "${line}")
+    list(APPEND M2AS_SUITES ${suite})
+  endforeach()
+endforeach()
+list(REMOVE_DUPLICATES M2AS_SUITES)
+foreach(suite ${M2AS_SUITES})
+  add_test(NAME ${suite} COMMAND m2as_tests --gtest_filter=${suite}.* --gtest_brief=1
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(${suite} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+  if(suite IN_LIST M2AS_SLOW_SUITES)
+    set_tests_properties(${suite} PROPERTIES LABELS slow COST 1000)
+  endif()
+endforeach()
+
+# The formatting check (clang-format, .clang-format): part of the test command.
+find_program(M2AS_CLANG_FORMAT clang-format)
+if(M2AS_CLANG_FORMAT)
+  add_test(NAME Format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+endif()

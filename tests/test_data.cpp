@@ -19,10 +19,10 @@
 #include <string>
 #include <vector>
 
+#include "m2as/core/error.h"
 #include "m2as/data/dataset.h"
 #include "m2as/data/mnist_fashion.h"
 #include "m2as/data/mog.h"
-#include "m2as/error.h"
 
 namespace fs = std::filesystem;
 using m2as::data::Dataset;
@@ -35,8 +35,8 @@ struct TempDir {
   fs::path path;
   TempDir() {
     static std::atomic<int> counter{0};
-    path = fs::temp_directory_path() /
-           ("m2as_test_data_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    path =
+        fs::temp_directory_path() / ("m2as_test_data_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -59,13 +59,13 @@ std::string error_of(const std::function<void()>& f) {
   return "<no error>";
 }
 
-#define EXPECT_ERROR_CONTAINS(statement, ...)                                                 \
-  do {                                                                                        \
-    const std::string msg_ = error_of([&] { statement; });                                    \
-    EXPECT_EQ(msg_.rfind("m2as: ", 0), 0u) << msg_;                                           \
-    for (const std::string& part_ : std::vector<std::string>{__VA_ARGS__}) {                  \
-      EXPECT_NE(msg_.find(part_), std::string::npos) << "'" << part_ << "' not in: " << msg_; \
-    }                                                                                         \
+#define EXPECT_ERROR_CONTAINS(statement, ...)                                                  \
+  do {                                                                                         \
+    const std::string msg_ = error_of([&] { statement; });                                     \
+    EXPECT_NE(msg_.rfind("m2as: ", 0), 0u) << "the program name is main's to print: " << msg_; \
+    for (const std::string& part_ : std::vector<std::string>{__VA_ARGS__}) {                   \
+      EXPECT_NE(msg_.find(part_), std::string::npos) << "'" << part_ << "' not in: " << msg_;  \
+    }                                                                                          \
   } while (0)
 
 // 6 rows, modalities `b` (3) then `a` (2) — deliberately not in sorted order.
@@ -138,8 +138,7 @@ TEST(StoredForm, SchemaGivesTheModalityOrder) {
   m2as::data::save_dataset(small_dataset(), path);
   DatasetSchema schema;
   schema.modalities = {{"a", 2}, {"b", 3}};
-  EXPECT_EQ(m2as::data::load_dataset(path, schema).modalities,
-            (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(m2as::data::load_dataset(path, schema).modalities, (std::vector<std::string>{"a", "b"}));
 }
 
 TEST(StoredForm, SavedViewsStoreOnlyTheirRows) {
@@ -170,8 +169,7 @@ TEST(StoredForm, LabelNotInt64NamesFileAndKey) {
   auto d = good_dict();
   d.insert_or_assign("label", torch::arange(5, torch::kInt));
   save_dict(path, d);
-  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'label'", "expected int64 [N]",
-                        "got int32 [5]");
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'label'", "expected int64 [N]", "got int32 [5]");
 }
 
 TEST(StoredForm, LabelOfWrongRankNamesFileAndKey) {
@@ -189,8 +187,7 @@ TEST(StoredForm, ModalityNotFloat32NamesFileAndKey) {
   auto d = good_dict();
   d.insert_or_assign("a", torch::rand({5, 2}, torch::kDouble));
   save_dict(path, d);
-  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'a'", "float32 [N, D]",
-                        "got float64 [5, 2]");
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'a'", "float32 [N, D]", "got float64 [5, 2]");
 }
 
 TEST(StoredForm, ModalityOfWrongRankNamesFileAndKey) {
@@ -303,8 +300,8 @@ TEST(StoredForm, SchemaNameMismatchNamesFileAndKey) {
   m2as::data::save_dataset(small_dataset(), path);
   DatasetSchema schema;
   schema.modalities = {{"a", 2}, {"c", 3}};
-  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path, schema), path, "'c'", "float32 [N, 3]",
-                        "no such key", "keys: b, a, label");
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path, schema), path, "'c'", "float32 [N, 3]", "no such key",
+                        "keys: b, a, label");
 }
 
 TEST(StoredForm, SchemaSizeMismatchNamesFileAndKey) {
@@ -313,8 +310,8 @@ TEST(StoredForm, SchemaSizeMismatchNamesFileAndKey) {
   m2as::data::save_dataset(small_dataset(), path);
   DatasetSchema schema;
   schema.modalities = {{"b", 4}, {"a", 2}};
-  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path, schema), path, "'b'",
-                        "expected float32 [N, 4]", "got float32 [6, 3]");
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path, schema), path, "'b'", "expected float32 [N, 4]",
+                        "got float32 [6, 3]");
 }
 
 TEST(StoredForm, ModalityNotInSchemaNamesFileAndKey) {
@@ -350,21 +347,21 @@ TEST(StoredForm, FailedSaveLeavesTheGoodFileUntouched) {
   EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(bad, path), path, "'a'", "NaN");
   Dataset empty = small_dataset(0);
   EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(empty, path), path, "0 rows");
-  // The temporary cannot be created: a folder of that name is in the way.
-  fs::create_directories(path + ".tmp");
-  EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(small_dataset(9), path), path + ".tmp",
-                        "writable");
-  fs::remove(path + ".tmp");
+  // The written file cannot replace its target: a folder of that name is in the way. Its
+  // temporary file is removed again.
+  const std::string blocked = tmp.file("blocked.pt");
+  fs::create_directories(blocked);
+  EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(small_dataset(9), blocked), blocked, "cannot replace");
 
   EXPECT_EQ(read_bytes(path), before);
-  EXPECT_EQ(std::distance(fs::directory_iterator(tmp.path), fs::directory_iterator()), 1);
+  EXPECT_EQ(std::distance(fs::directory_iterator(tmp.path), fs::directory_iterator()), 2);
 }
 
 TEST(StoredForm, SaveIntoMissingFolderNamesTheFolder) {
   TempDir tmp;
   const std::string path = tmp.file("no/such/folder/train.pt");
-  EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(small_dataset(), path), path,
-                        tmp.file("no/such/folder"), "no such folder");
+  EXPECT_ERROR_CONTAINS(m2as::data::save_dataset(small_dataset(), path), path, tmp.file("no/such/folder"),
+                        "no such folder");
   EXPECT_FALSE(fs::exists(tmp.file("no")));
 }
 
@@ -437,8 +434,7 @@ TEST(StoredForm, PythonTorchLoadReadsItAndCxxReadsTorchSave) {
     const auto close = rest.rfind(']');
     ASSERT_NE(close, std::string::npos) << out;
     EXPECT_EQ(rest.substr(1, close), shape) << out;
-    EXPECT_NEAR(std::stod(rest.substr(close + 1)), checksum, 1e-9 * (1 + std::abs(checksum)))
-        << out;
+    EXPECT_NEAR(std::stod(rest.substr(close + 1)), checksum, 1e-9 * (1 + std::abs(checksum))) << out;
   }
   const Dataset back = m2as::data::load_dataset(theirs);
   EXPECT_EQ(back.modalities, std::vector<std::string>{"x"});
@@ -460,8 +456,7 @@ TEST(DatasetRows, SelectTakesRowsInIndexOrder) {
 
 TEST(DatasetRows, SelectOutOfRangeSaysTheRange) {
   const Dataset ds = small_dataset();
-  EXPECT_ERROR_CONTAINS(ds.select(torch::tensor({0, 6}, torch::kLong)), "'index'", "[0, 6)",
-                        "[0, 6]");
+  EXPECT_ERROR_CONTAINS(ds.select(torch::tensor({0, 6}, torch::kLong)), "'index'", "[0, 6)", "[0, 6]");
   EXPECT_ERROR_CONTAINS(ds.select(torch::tensor({0.5})), "'index'", "got float32 [1]");
 }
 
@@ -507,8 +502,7 @@ TEST(Split, SameSeedSameSplitOtherSeedOther) {
 }
 
 TEST(Split, FractionOutsideUnitIntervalIsRefused) {
-  EXPECT_ERROR_CONTAINS(m2as::data::split_dataset(small_dataset(), 1.5, 1), "test_fraction",
-                        "[0, 1]", "1.5");
+  EXPECT_ERROR_CONTAINS(m2as::data::split_dataset(small_dataset(), 1.5, 1), "test_fraction", "[0, 1]", "1.5");
   EXPECT_ERROR_CONTAINS(m2as::data::split_dataset(small_dataset(), -0.1, 1), "test_fraction");
 }
 
@@ -595,9 +589,7 @@ TEST(Mog, EveryDimensionIsMinMaxNormalisedOverTheWholeSet) {
 
 TEST(Mog, CoincidingClassesShareTheirMeansOnlyInTheirModality) {
   const auto& s = default_stats();
-  auto dist = [](const torch::Tensor& m, int i, int j) {
-    return (m[i] - m[j]).norm().item<double>();
-  };
+  auto dist = [](const torch::Tensor& m, int i, int j) { return (m[i] - m[j]).norm().item<double>(); };
   EXPECT_LT(dist(s.mean_a, 0, 9), 0.01);  // θ_0 = 0 and θ_9 = 2π
   EXPECT_GT(dist(s.mean_b, 0, 9), 0.2);
   EXPECT_LT(dist(s.mean_b, 0, 8), 0.01);
@@ -622,8 +614,7 @@ TEST(Mog, ClassMeansAreTheSpecCentresUpToThePerDimensionNormalisation) {
 
 TEST(Mog, ClassSpreadIsTheNoiseSdScaledByTheNormalisation) {
   const auto& s = default_stats();
-  const double noise_a = m2as::data::MogOptions().noise_a(),
-               noise_b = m2as::data::MogOptions().noise_b();
+  const double noise_a = m2as::data::MogOptions().noise_a(), noise_b = m2as::data::MogOptions().noise_b();
   for (int64_t d = 0; d < 2; ++d) {
     const double slope_a = affine_fit(raw_centres_a().select(1, d), s.mean_a.select(1, d)).first;
     const double slope_b = affine_fit(raw_centres_b().select(1, d), s.mean_b.select(1, d)).first;
@@ -676,8 +667,7 @@ void write_gz(const std::string& path, const std::vector<unsigned char>& bytes) 
   gzFile f = gzopen(path.c_str(), "wb");
   ASSERT_NE(f, nullptr) << path;
   if (!bytes.empty()) {
-    ASSERT_EQ(gzwrite(f, bytes.data(), static_cast<unsigned>(bytes.size())),
-              static_cast<int>(bytes.size()));
+    ASSERT_EQ(gzwrite(f, bytes.data(), static_cast<unsigned>(bytes.size())), static_cast<int>(bytes.size()));
   }
   gzclose(f);
 }
@@ -687,9 +677,8 @@ void put_be32(std::vector<unsigned char>& out, uint32_t v) {
 }
 
 // A fake fashion-MNIST split: item i has pixel 0 = i, pixel 1 = 10·label, label = (7i + 3) % 10.
-void write_fake_fashion(const fs::path& dir, const std::string& split, int items,
-                        uint32_t image_magic = 2051, int pixel_bytes_short = 0,
-                        int label_count_delta = 0) {
+void write_fake_fashion(const fs::path& dir, const std::string& split, int items, uint32_t image_magic = 2051,
+                        int pixel_bytes_short = 0, int label_count_delta = 0) {
   std::vector<unsigned char> img, lab;
   put_be32(img, image_magic);
   put_be32(img, items);
@@ -743,9 +732,7 @@ struct FakeSources {
     write_fake_fashion(tmp.path, "train", fashion_items);
   }
   m2as::data::MnistFashionOptions options() const {
-    return m2as::data::MnistFashionOptions()
-        .cache_dir(tmp.path.string())
-        .fashion_dir(tmp.path.string());
+    return m2as::data::MnistFashionOptions().cache_dir(tmp.path.string()).fashion_dir(tmp.path.string());
   }
 };
 
@@ -787,22 +774,21 @@ TEST(MnistFashion, SameSeedSamePairsOtherSeedOtherPairs) {
   EXPECT_TRUE(bit_equal(x.second.labels, y.second.labels));
   // Different seed: with 6 fashion items per class for at most 3 digits, the pairs differ.
   auto sorted_fashion = [](const std::pair<Dataset, Dataset>& s) {
-    return std::get<0>(torch::sort(torch::cat(
-        {s.first.inputs.at("fashion").select(1, 0), s.second.inputs.at("fashion").select(1, 0)})));
+    return std::get<0>(torch::sort(
+        torch::cat({s.first.inputs.at("fashion").select(1, 0), s.second.inputs.at("fashion").select(1, 0)})));
   };
   EXPECT_FALSE(torch::equal(sorted_fashion(x), sorted_fashion(z)));
 }
 
 TEST(MnistFashion, TooFewFashionItemsNamesTheClass) {
   FakeSources src(/*fashion_items=*/15);  // classes 3..9 get 1 or 2 items; class 2 needs 3
-  EXPECT_ERROR_CONTAINS(m2as::data::make_mnist_fashion(src.options()), "mnist-fashion", "class 2",
-                        "at least 3", "got 1");
+  EXPECT_ERROR_CONTAINS(m2as::data::make_mnist_fashion(src.options()), "mnist-fashion", "class 2", "at least 3",
+                        "got 1");
 }
 
 TEST(MnistFashion, MissingDigitsFileNamesPathAndScript) {
   FakeSources src;
-  const std::string missing =
-      (fs::path(m2as::data::mnist_digits_dir(src.tmp.path.string())) / "3.json").string();
+  const std::string missing = (fs::path(m2as::data::mnist_digits_dir(src.tmp.path.string())) / "3.json").string();
   fs::remove(missing);
   EXPECT_ERROR_CONTAINS(m2as::data::make_mnist_fashion(src.options()), missing,
                         "run scripts/get_mnist_fashion.sh " + src.tmp.path.string());
@@ -819,8 +805,7 @@ TEST(MnistFashion, MissingFashionFileNamesPathAndScript) {
 TEST(MnistFashion, DefaultFolderHintsAtTheScript) {
   TempDir tmp;
   const auto o = m2as::data::MnistFashionOptions().cache_dir(tmp.file("cache"));
-  EXPECT_ERROR_CONTAINS(m2as::data::make_mnist_fashion(o), tmp.file("cache"), "0.json",
-                        "scripts/get_mnist_fashion.sh");
+  EXPECT_ERROR_CONTAINS(m2as::data::make_mnist_fashion(o), tmp.file("cache"), "0.json", "scripts/get_mnist_fashion.sh");
 }
 
 TEST(IdxFiles, ReadsPixelsOver255AndLabels) {
@@ -837,31 +822,30 @@ TEST(IdxFiles, ReadsPixelsOver255AndLabels) {
 TEST(IdxFiles, WrongMagicNamesFileAndNumbers) {
   TempDir tmp;
   write_fake_fashion(tmp.path, "train", 4, /*image_magic=*/2049);
-  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()),
-                        tmp.file("train-images-idx3-ubyte.gz"), "magic number 2051", "got 2049");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()), tmp.file("train-images-idx3-ubyte.gz"),
+                        "magic number 2051", "got 2049");
 }
 
 TEST(IdxFiles, TruncatedPixelsNameFileAndSizes) {
   TempDir tmp;
   write_fake_fashion(tmp.path, "train", 4, 2051, /*pixel_bytes_short=*/10);
-  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()),
-                        tmp.file("train-images-idx3-ubyte.gz"), "4 images of 28 × 28",
-                        std::to_string(4 * 784), "got " + std::to_string(4 * 784 - 10));
+  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()), tmp.file("train-images-idx3-ubyte.gz"),
+                        "4 images of 28 × 28", std::to_string(4 * 784), "got " + std::to_string(4 * 784 - 10));
 }
 
 TEST(IdxFiles, LabelCountMismatchNamesBothFiles) {
   TempDir tmp;
   write_fake_fashion(tmp.path, "train", 4, 2051, 0, /*label_count_delta=*/1);
-  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()),
-                        tmp.file("train-labels-idx1-ubyte.gz"), "expected 4 labels", "got 5");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()), tmp.file("train-labels-idx1-ubyte.gz"),
+                        "expected 4 labels", "got 5");
 }
 
 TEST(IdxFiles, NotGzipDataOrEmptyFileIsAnError) {
   TempDir tmp;
   write_fake_fashion(tmp.path, "train", 4);
   write_gz(tmp.file("train-images-idx3-ubyte.gz"), {});
-  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()),
-                        tmp.file("train-images-idx3-ubyte.gz"), "header", "got 0 bytes");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_fashion_mnist(tmp.path.string()), tmp.file("train-images-idx3-ubyte.gz"),
+                        "header", "got 0 bytes");
 }
 
 namespace {
@@ -893,24 +877,24 @@ TEST(DigitsJson, ReadsObjectBareAndNestedArrays) {
   EXPECT_TRUE(torch::equal(d.labels.slice(0, 0, 4), torch::tensor({0, 0, 1, 2}, torch::kLong)));
 }
 
-TEST(DigitsJson, ErrorsNameFileOffsetAndWhatWasFound) {
+TEST(DigitsJson, ErrorsNameFilePositionAndWhatWasFound) {
   const std::string bad_token = digits_error("{\"data\": [0, 0.5, x]}");
   EXPECT_NE(bad_token.find("0.json"), std::string::npos) << bad_token;
-  EXPECT_NE(bad_token.find("offset 18: expected a number, got 'x]}'"), std::string::npos)
-      << bad_token;
+  EXPECT_NE(bad_token.find("line 1, column 19"), std::string::npos) << bad_token;
+  EXPECT_NE(bad_token.find("last read: '0.5, x'"), std::string::npos) << bad_token;
   const std::string out_of_range = digits_error("{\"data\": [" + zeros(783) + ",1.5]}");
-  EXPECT_NE(out_of_range.find("expected a pixel value in [0, 1], got 1.5"), std::string::npos)
-      << out_of_range;
+  EXPECT_NE(out_of_range.find("expected a pixel value in [0, 1], got 1.5"), std::string::npos) << out_of_range;
   const std::string count = digits_error("{\"data\": [" + zeros(785) + "]}");
   EXPECT_NE(count.find("multiple of 784 numbers"), std::string::npos) << count;
   EXPECT_NE(count.find("got 785"), std::string::npos) << count;
   const std::string cut = digits_error("{\"data\": [0, 0");
-  EXPECT_NE(cut.find("got end of file"), std::string::npos) << cut;
+  EXPECT_NE(cut.find("unexpected end of input"), std::string::npos) << cut;
   const std::string no_key = digits_error("{\"pixels\": [0]}");
   EXPECT_NE(no_key.find("key 'data'"), std::string::npos) << no_key;
   const std::string trailing = digits_error("[" + zeros(784) + "] x");
-  EXPECT_NE(trailing.find("expected end of file"), std::string::npos) << trailing;
-  EXPECT_NE(digits_error("{\"data\": [nan]}").find("expected a number"), std::string::npos);
+  EXPECT_NE(trailing.find("expected end of input"), std::string::npos) << trailing;
+  EXPECT_NE(digits_error("{\"data\": [nan]}").find("invalid literal"), std::string::npos);
+  EXPECT_NE(digits_error("{\"data\": [0, \"a\"]}").find("expected a number, got \"a\""), std::string::npos);
 }
 
 // ---------------------------------------------------------------- the real files, when present

@@ -15,10 +15,12 @@
 #include "m2as/agents/baselines.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/policy.h"
+#include "m2as/agents/policy_registry.h"
 #include "m2as/agents/replay.h"
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 #include "m2as/torch_modules/multi_head_dqn.h"
 #include "m2as/trainers/export_policy.h"
+#include "test_util.h"
 
 using namespace m2as;
 using namespace m2as::agents;
@@ -67,10 +69,14 @@ Transitions random_batch(int64_t B, int64_t S, int64_t A, int64_t M, uint64_t se
   auto gen = generator(seed);
   auto mask = at::rand({B, A}, gen) < 0.7;
   mask.select(1, A - 1).fill_(true);  // NOP is always valid
-  return {at::randn({B, S}, gen),           at::randint(M, {B}, gen, torch::kLong),
-          at::randint(A, {B}, gen, torch::kLong), at::randn({B}, gen),
-          at::randn({B, S}, gen),           mask,
-          (at::rand({B}, gen) < 0.2).to(torch::kFloat), torch::full({B}, 0.95)};
+  return {at::randn({B, S}, gen),
+          at::randint(M, {B}, gen, torch::kLong),
+          at::randint(A, {B}, gen, torch::kLong),
+          at::randn({B}, gen),
+          at::randn({B, S}, gen),
+          mask,
+          (at::rand({B}, gen) < 0.2).to(torch::kFloat),
+          torch::full({B}, 0.95)};
 }
 
 DQNAgentOptions small_agent(uint64_t seed = 0) {
@@ -104,8 +110,7 @@ TEST_F(MultiHeadDQNTest, ShapesAndParameterCountOfTheBenchmarkNetwork) {
   auto s = torch::randn({7, 12});
   EXPECT_EQ(net->forward(s, torch::tensor({0, 1, 2, 0, 1, 2, 2}, torch::kLong)).sizes(), (std::vector<int64_t>{7, 5}));
   EXPECT_EQ(net->forward_all(s).sizes(), (std::vector<int64_t>{7, 3, 5}));
-  EXPECT_EQ(net->forward(torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)).sizes(),
-            (std::vector<int64_t>{0, 5}));
+  EXPECT_EQ(net->forward(torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)).sizes(), (std::vector<int64_t>{0, 5}));
 }
 
 TEST_F(MultiHeadDQNTest, EachRowGoesThroughTheHeadOfItsModality) {
@@ -220,9 +225,10 @@ TEST_F(DQNAgentTest, ARowWithoutAValidActionIsAnError) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("row 1 has no valid action"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(agent.act(PolicyInput{torch::randn({3, 6}), torch::zeros({3}, torch::kLong),
-                                     torch::ones({3, 5}, torch::kBool)}, 0.1),
-               Error);
+  EXPECT_THROW(
+      agent.act(PolicyInput{torch::randn({3, 6}), torch::zeros({3}, torch::kLong), torch::ones({3, 5}, torch::kBool)},
+                0.1),
+      Error);
 }
 
 // ---- targets and loss by hand ----
@@ -233,9 +239,8 @@ namespace {
 //   online head 0: Q = (s0, s1, s0 + s1)           target head 0: Q = (2 s0, 2 s1, 0.5)
 //   online head 1: Q = (−s0, −s1, 0.5)             target head 1: Q = (1, s0, s1)
 DQNAgent hand_agent(bool double_dqn) {
-  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({}))
-                     .double_dqn(double_dqn)
-                     .gamma(0.9));
+  DQNAgent agent(
+      DQNAgentOptions(MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({})).double_dqn(double_dqn).gamma(0.9));
   set_head(agent.online(), 0, {{1, 0}, {0, 1}, {1, 1}}, {0, 0, 0});
   set_head(agent.online(), 1, {{-1, 0}, {0, -1}, {0, 0}}, {0, 0, 0.5});
   set_head(agent.target(), 0, {{2, 0}, {0, 2}, {0, 0}}, {0, 0, 0.5});
@@ -267,21 +272,21 @@ TEST_F(DQNTargets, DoubleDqnBootstrapsTheTargetAtTheOnlineValidArgmax) {
   auto agent = hand_agent(true);
   auto y = agent.targets(hand_batch());
   ASSERT_EQ(y.sizes(), (std::vector<int64_t>{6}));
-  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 0.5f);   // target head 0 at a* = 2: 0.5
-  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);    // a* = 1 (2 masked): 2 · s1 = 4
-  EXPECT_FLOAT_EQ(y[2].item<float>(), 3.f);               // done
-  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);   // target head 1 at a* = 0: 1
-  EXPECT_FLOAT_EQ(y[4].item<float>(), 2.f);               // no valid next action
+  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 0.5f);      // target head 0 at a* = 2: 0.5
+  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);       // a* = 1 (2 masked): 2 · s1 = 4
+  EXPECT_FLOAT_EQ(y[2].item<float>(), 3.f);                  // done
+  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);      // target head 1 at a* = 0: 1
+  EXPECT_FLOAT_EQ(y[4].item<float>(), 2.f);                  // no valid next action
   EXPECT_FLOAT_EQ(y[5].item<float>(), 0.5f + 0.125f * 1.f);  // a* = 2: s1 = 1
 }
 
 TEST_F(DQNTargets, WithoutDoubleDqnTheTargetsValidMaximumIsUsed) {
   auto agent = hand_agent(false);
   auto y = agent.targets(hand_batch());
-  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 4.f);     // max (2, 4, .5)
-  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);     // max over valid (2, 4)
+  EXPECT_FLOAT_EQ(y[0].item<float>(), 1 + 0.9f * 4.f);  // max (2, 4, .5)
+  EXPECT_FLOAT_EQ(y[1].item<float>(), 0 + 0.5f * 4.f);  // max over valid (2, 4)
   EXPECT_FLOAT_EQ(y[2].item<float>(), 3.f);
-  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);    // max over valid (1, ·, 1)
+  EXPECT_FLOAT_EQ(y[3].item<float>(), -1 + 0.9f * 1.f);  // max over valid (1, ·, 1)
   EXPECT_FLOAT_EQ(y[4].item<float>(), 2.f);
   EXPECT_FLOAT_EQ(y[5].item<float>(), 0.5f + 0.125f * 1.f);  // max over valid (·, −3, 1)
 }
@@ -458,7 +463,7 @@ TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
   auto mask = torch::tensor({{false, true, true, false, true}, {true, false, false, false, false}});
   mask = mask.repeat({6000, 1});
   PolicyInput in{torch::zeros({12000, 12}), torch::zeros({12000}, torch::kLong), mask};
-  auto a = policy->act(in).view({6000, 2});
+  auto a = policy->act(Decision{in}).view({6000, 2});
   EXPECT_TRUE(torch::equal(a.select(1, 1), torch::zeros({6000}, torch::kLong)));
   auto counts = torch::bincount(a.select(1, 0), {}, 5);
   EXPECT_EQ(counts[0].item<int64_t>() + counts[3].item<int64_t>(), 0);
@@ -485,34 +490,71 @@ TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
 TEST_F(Policies, BaselinesDecideByHand) {
   // Three robots, I = 3 candidates (+ NOP); row 1 has only two candidates.
   auto mask = torch::tensor({{true, true, true, true}, {true, true, false, true}, {true, true, true, true}});
-  PolicyInput in{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask};
-  in.candidate_visits = torch::tensor({{1, 0, 0}, {3, 3, 0}, {0, 2, 0}}, torch::kLong);
-  in.candidate_distance = torch::tensor({{0.1f, 0.2f, 0.3f}, {0.1f, 0.4f, 0.f}, {0.1f, 0.2f, 0.5f}});
-  in.expected_gain = torch::tensor({{0.5f, 0.6f, 0.85f}, {0.05f, 0.02f, -1.f}, {0.3f, 0.25f, 0.2f}});
-  in.belief_gain = torch::tensor({{0.9f, 0.1f, 0.1f}, {0.5f, 0.6f, -1.f}, {0.01f, 0.02f, 0.0f}});
+  Decision d{PolicyInput{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask}};
+  d.candidates.visits = torch::tensor({{1, 0, 0}, {3, 3, 0}, {0, 2, 0}}, torch::kLong);
+  d.candidates.distance = torch::tensor({{0.1f, 0.2f, 0.3f}, {0.1f, 0.4f, 0.f}, {0.1f, 0.2f, 0.5f}});
+  d.candidates.belief_gain = torch::tensor({{0.9f, 0.1f, 0.1f}, {0.5f, 0.6f, -1.f}, {0.01f, 0.02f, 0.0f}});
+  PrivilegedInfo privileged;
+  privileged.expected_gain = torch::tensor({{0.5f, 0.6f, 0.85f}, {0.05f, 0.02f, -1.f}, {0.3f, 0.25f, 0.2f}});
+  privileged.needed = torch::tensor({{false, true, true}, {false, false, true}, {true, false, false}});
+  d.privileged = &privileged;
   // sweep: always the nearest; nearest: the nearest no robot has seen, NOP when none.
-  EXPECT_TRUE(torch::equal(SweepPolicy().act(in), torch::tensor({0, 0, 0}, torch::kLong)));
-  EXPECT_TRUE(torch::equal(NearestPolicy().act(in), torch::tensor({1, 3, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(SweepPolicy().act(d), torch::tensor({0, 0, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(NearestPolicy().act(d), torch::tensor({1, 3, 0}, torch::kLong)));
   // oracle on the privileged gains: argmax; NOP where no gain exceeds the threshold 0.1.
-  EXPECT_TRUE(torch::equal(OraclePolicy(0.1).act(in), torch::tensor({2, 3, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(OraclePolicy(0.1).act(d), torch::tensor({2, 3, 0}, torch::kLong)));
   // With λ_d = 2: 0.5 − 0.2 = 0.3 beats 0.6 − 0.4 = 0.2 and 0.85 − 0.6 = 0.25.
-  EXPECT_TRUE(torch::equal(OraclePolicy(0.1, 2.0).act(in), torch::tensor({0, 3, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(OraclePolicy(0.1, 2.0).act(d), torch::tensor({0, 3, 0}, torch::kLong)));
   // greedy: the same rule on the belief gains, and a policy of its own name.
   GreedyPolicy greedy(0.1);
   EXPECT_EQ(greedy.name(), "greedy");
-  EXPECT_TRUE(torch::equal(greedy.act(in), torch::tensor({0, 1, 3}, torch::kLong)));
-  EXPECT_TRUE(torch::equal(GreedyPolicy(0.1, 1.0).act(in), torch::tensor({0, 0, 3}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(greedy.act(d), torch::tensor({0, 1, 3}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(GreedyPolicy(0.1, 1.0).act(d), torch::tensor({0, 0, 3}, torch::kLong)));
   // clairvoyant: the nearest candidate its modality is needed for; NOP when none.
-  in.candidate_needed = torch::tensor({{false, true, true}, {false, false, true}, {true, false, false}});
   ClairvoyantPolicy clairvoyant;
   EXPECT_EQ(clairvoyant.name(), "clairvoyant");
-  EXPECT_TRUE(torch::equal(clairvoyant.act(in), torch::tensor({1, 3, 0}, torch::kLong)));  // row 1: slot 2 masked
-  // Each needs its own field.
-  PolicyInput bare{in.state, in.head, in.mask};
+  EXPECT_TRUE(torch::equal(clairvoyant.act(d), torch::tensor({1, 3, 0}, torch::kLong)));  // row 1: slot 2 masked
+  // Each needs its own field, and says so in needs().
+  Decision bare{d.input};
   EXPECT_THROW(GreedyPolicy(0.1).act(bare), Error);
   EXPECT_THROW(OraclePolicy(0.1).act(bare), Error);
   EXPECT_THROW(NearestPolicy().act(bare), Error);
   EXPECT_THROW(ClairvoyantPolicy().act(bare), Error);
+  EXPECT_TRUE(GreedyPolicy(0.1).needs().belief_gain);
+  EXPECT_FALSE(GreedyPolicy(0.1).needs().privileged);
+  EXPECT_FALSE(GreedyPolicy(0.1).needs().candidates);
+  EXPECT_TRUE(GreedyPolicy(0.1, 1.0).needs().candidates);  // the travel cost reads the distances
+  EXPECT_TRUE(OraclePolicy(0.1).needs().privileged);
+  EXPECT_TRUE(ClairvoyantPolicy().needs().privileged);
+  EXPECT_TRUE(NearestPolicy().needs().candidates);
+  EXPECT_FALSE(SweepPolicy().needs().privileged || SweepPolicy().needs().candidates ||
+               SweepPolicy().needs().belief_gain);
+}
+
+TEST_F(Policies, RegistryMakesEveryNameAndOnlyPrivilegedBaselinesAskForPrivilegedData) {
+  const std::vector<std::string> expected{"dqn", "random", "nearest", "sweep", "oracle", "greedy", "clairvoyant"};
+  EXPECT_EQ(policy_names(), expected);
+  EXPECT_EQ(policy_names_text(), "dqn, random, nearest, sweep, oracle, greedy, clairvoyant");
+  torch::manual_seed(3);
+  const auto context = PolicyContext().network(MultiHeadDQN(MultiHeadDQNOptions(6, 4, 1))).seed(5).threshold(0.2);
+  for (const auto& name : expected) {
+    auto p = make_policy(name, context);
+    EXPECT_EQ(p->name(), name);
+    EXPECT_EQ(p->needs().privileged, name == "oracle" || name == "clairvoyant") << name;
+  }
+  // The learnt policy asks for nothing beyond its PolicyInput.
+  const auto needs = make_policy("dqn", context)->needs();
+  EXPECT_FALSE(needs.candidates || needs.belief_gain || needs.privileged);
+  // `random` is seeded from the context: the same seed, the same actions.
+  Decision d{PolicyInput{torch::zeros({64, 6}), torch::zeros({64}, torch::kLong), torch::ones({64, 4}, torch::kBool)}};
+  EXPECT_TRUE(torch::equal(make_policy("random", context)->act(d), make_policy("random", context)->act(d)));
+  EXPECT_FALSE(
+      torch::equal(make_policy("random", context)->act(d), make_policy("random", PolicyContext().seed(6))->act(d)));
+  const auto unknown = m2as::testing::error_of([&] { make_policy("greedyy", context); });
+  EXPECT_NE(unknown.find("unknown policy 'greedyy'"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("clairvoyant"), std::string::npos) << unknown;
+  EXPECT_NE(m2as::testing::error_of([] { make_policy("dqn", PolicyContext()); }).find("needs a trained network"),
+            std::string::npos);
 }
 
 // ---- TorchScript export ----

@@ -14,13 +14,13 @@
 #include <numeric>
 #include <sstream>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/env_data.h"
-#include "m2as/error.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/env_config.h"
-#include "m2as/trainers/evaluation.h"
 #include "m2as/trainers/pretrain.h"
+#include "m2as/trainers/vae_evaluation.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -28,10 +28,9 @@ using namespace m2as;
 using namespace m2as::envs;
 using m2as::trainers::Config;
 
-
+using m2as::testing::error_of;
 using m2as::testing::fresh_dir;
 using m2as::testing::read_text;
-using m2as::testing::error_of;
 
 namespace {
 
@@ -146,8 +145,9 @@ TEST(EnvData, BadOptionsNameTheKey) {
             std::string::npos);
   EXPECT_NE(error_of([] { make_env_dataset(WorldOptions(), small_data().test_fraction(0.0)); }).find("'test_fraction'"),
             std::string::npos);
-  EXPECT_NE(error_of([] { make_env_dataset(WorldOptions().objects(ObjectOptions().count(0)), small_data()); })
-                .find("'objects.count'"),
+  EXPECT_NE(error_of([] {
+              make_env_dataset(WorldOptions().objects(ObjectOptions().count(0)), small_data());
+            }).find("'objects.count'"),
             std::string::npos);
   // No room: 300 objects in an 8 m x 8 m map; the error says which world gave up.
   const auto msg = error_of([] {
@@ -175,17 +175,19 @@ TEST(EnvConfig, TheConfigFileWritesOutEveryWorldKey) {
   // SPEC §4's table: 4 classes, colour / shape / material as in the spec.
   const auto& t = cfg.world.classes();
   ASSERT_EQ(t.size(), 4);
-  const std::vector<std::tuple<std::string, Shape, std::string>> spec = {
-      {"green", Shape::round, "matte"}, {"red", Shape::edgy, "matte"}, {"red", Shape::round, "matte"}, {"red", Shape::round, "shiny"}};
+  const std::vector<std::tuple<std::string, Shape, std::string>> spec = {{"green", Shape::kRound, "matte"},
+                                                                         {"red", Shape::kEdgy, "matte"},
+                                                                         {"red", Shape::kRound, "matte"},
+                                                                         {"red", Shape::kRound, "shiny"}};
   for (int k = 0; k < 4; ++k) {
     EXPECT_EQ(t.classes[k].colour, std::get<0>(spec[k]));
     EXPECT_EQ(t.shape(k), std::get<1>(spec[k]));
     EXPECT_EQ(t.classes[k].material, std::get<2>(spec[k]));
   }
   EXPECT_EQ(cfg.world.robots().modalities(), WorldOptions().robots().modalities());
-  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::camera), 96);
-  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::lidar), 64);
-  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::proximity), 64);
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::kCamera), 96);
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::kLidar), 64);
+  EXPECT_EQ(cfg.world.sensors().dim(envs::Modality::kProximity), 64);
   EXPECT_EQ(cfg.data.samples(), 30000);
   EXPECT_TRUE(cfg.data.balanced());
   EXPECT_NE(cfg.resolved_yaml.find("red shiny cylinder"), std::string::npos) << cfg.resolved_yaml;
@@ -201,8 +203,8 @@ TEST(EnvConfig, PretrainReadsTheSameFileAndIgnoresTheWorld) {
   c.apply_override("data.dir=/tmp/env");
   const auto p = trainers::read_pretrain_config(c);
   EXPECT_EQ(p.data.dataset, "env");
-  EXPECT_EQ(p.trunk_hidden, (std::vector<int64_t>{256, 128}));
-  EXPECT_EQ(p.likelihood.at("proximity"), "gaussian");
+  EXPECT_EQ(p.model.trunk_hidden(), (std::vector<int64_t>{256, 128}));
+  EXPECT_EQ(p.likelihood.at("proximity"), Likelihood::kGaussian);
   // ...but still rejects a typo outside the world.
   auto bad = Config::load(config_path());
   bad.apply_override("model.latnt_dim=3");
@@ -223,11 +225,11 @@ TEST(EnvConfig, OverridesAndCustomClassTablesReachTheOptions) {
       "custom.yaml");
   const auto w = trainers::read_world_section(c);
   EXPECT_EQ(w.sensors().lidar().beams(), 32);
-  EXPECT_EQ(w.sensors().camera().shading(), CameraShading::flat);
+  EXPECT_EQ(w.sensors().camera().shading(), CameraShading::kFlat);
   EXPECT_EQ(w.sensors().camera().wall_colour(), Eigen::Vector3d(0.1, 0.2, 0.3));
-  EXPECT_EQ(w.robots().modalities(), (std::vector<envs::Modality>{envs::Modality::lidar, envs::Modality::lidar}));
+  EXPECT_EQ(w.robots().modalities(), (std::vector<envs::Modality>{envs::Modality::kLidar, envs::Modality::kLidar}));
   ASSERT_EQ(w.classes().size(), 2);
-  EXPECT_EQ(w.classes().shape(0), Shape::edgy);
+  EXPECT_EQ(w.classes().shape(0), Shape::kEdgy);
   EXPECT_EQ(w.classes().reflectivity(1), 0.4);
   EXPECT_EQ(w.objects().class_ids(), (std::vector<int>{0, 1, 1, 0}));
   const World world = make_world(w, 3);
@@ -348,9 +350,9 @@ void expect_identifiability(const std::map<std::string, torch::Tensor>& t, doubl
 // and the lidar's against the joint classifier strictly on the full run (PerClassCoherenceOfARun).
 TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   auto dir = fresh_dir("env_pretrain");
-  const std::vector<std::string> sets = {"data.samples=27000", "data.dir=" + dir.string(), "train.epochs=30",
-                                         "train.checkpoint_every=30", "eval.elbo_samples=1",
-                                         "model.trunk_hidden=[128]", "model.decoder_hidden=[128]"};
+  const std::vector<std::string> sets = {
+      "data.samples=27000",  "data.dir=" + dir.string(), "train.epochs=30",           "train.checkpoint_every=30",
+      "eval.elbo_samples=1", "model.trunk_hidden=[128]", "model.decoder_hidden=[128]"};
   auto c = Config::load(config_path());
   for (const auto& s : sets) c.apply_override(s);
   const auto gen = trainers::read_env_data_config(c);
@@ -365,8 +367,8 @@ TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   expect_identifiability(confusions(model, train, test, 4, /*own classifiers*/ true), 0.9, 0.1);
   EXPECT_GE(t.at("camera_lidar_proximity").diagonal().mean().item<double>(), 0.9) << format_confusions(t);
   for (const auto& [subset, c] : {std::pair{"camera", 0}, {"proximity", 3}})
-    EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2)
-        << subset << "\n" << format_confusions(t);
+    EXPECT_LE((t.at(subset).select(1, c).sum() - t.at(subset)[c][c]).item<double>() / 3.0, 0.2) << subset << "\n"
+                                                                                                << format_confusions(t);
   fs::remove_all(dir);
 }
 

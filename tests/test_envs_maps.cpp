@@ -8,10 +8,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/map_generator.h"
 #include "m2as/envs/nav_grid.h"
 #include "m2as/envs/ros_map.h"
-#include "m2as/error.h"
 
 using namespace m2as::envs;
 namespace fs = std::filesystem;
@@ -24,17 +24,15 @@ namespace {
 
 fs::path maps_dir() { return fs::path(M2AS_SOURCE_DIR) / ".." / "shared" / "maps"; }
 
-#define REQUIRE_SHARED_MAPS()                                                     \
-  if (!fs::exists(maps_dir() / "turtlebot3_world.yaml"))                          \
-  GTEST_SKIP() << "no shared maps at " << maps_dir()
+#define REQUIRE_SHARED_MAPS() \
+  if (!fs::exists(maps_dir() / "turtlebot3_world.yaml")) GTEST_SKIP() << "no shared maps at " << maps_dir()
 
 /// A fresh temporary folder, removed at the end of the test.
 struct TempDir {
   fs::path path;
   TempDir() {
-    path = fs::temp_directory_path() /
-           ("m2as_envs_maps_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    path = fs::temp_directory_path() / ("m2as_envs_maps_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -71,7 +69,7 @@ std::string replace(std::string s, const std::string& from, const std::string& t
 
 int free_components(const GridMap& map) {
   std::vector<uint8_t> mask(map.cells().size());
-  for (size_t i = 0; i < mask.size(); ++i) mask[i] = map.cells()[i] == static_cast<uint8_t>(CellState::free);
+  for (size_t i = 0; i < mask.size(); ++i) mask[i] = map.cells()[i] == static_cast<uint8_t>(CellState::kFree);
   return connected_components(mask, map.width(), map.height()).count();
 }
 
@@ -85,10 +83,10 @@ TEST(RosMap, LoadsTurtlebot3World) {
   EXPECT_DOUBLE_EQ(map.resolution(), 0.05);
   EXPECT_DOUBLE_EQ(map.origin().x(), -10.0);
   EXPECT_DOUBLE_EQ(map.origin().y(), -10.0);
-  EXPECT_GT(map.count(CellState::free), 1000);
-  EXPECT_GT(map.count(CellState::unknown), 1000);  // SLAM map: grey 205 is unknown
-  EXPECT_GT(map.count(CellState::occupied), 100);
-  EXPECT_EQ(map.count(CellState::free) + map.count(CellState::unknown) + map.count(CellState::occupied), 384 * 384);
+  EXPECT_GT(map.count(CellState::kFree), 1000);
+  EXPECT_GT(map.count(CellState::kUnknown), 1000);  // SLAM map: grey 205 is unknown
+  EXPECT_GT(map.count(CellState::kOccupied), 100);
+  EXPECT_EQ(map.count(CellState::kFree) + map.count(CellState::kUnknown) + map.count(CellState::kOccupied), 384 * 384);
   // World <-> cell: the origin is the lower left corner of cell (0, 0).
   EXPECT_EQ(map.world_to_cell({-10.0 + 1e-9, -10.0 + 1e-9}), (Cell{0, 0}));
   EXPECT_EQ(map.world_to_cell({-10.0 + 0.05 * 3.5, -10.0 + 0.05 * 7.5}), (Cell{3, 7}));
@@ -103,8 +101,8 @@ TEST(RosMap, LoadsTheOfficePlan) {
   EXPECT_EQ(map.height(), 1337);
   EXPECT_NEAR(map.resolution(), 0.011611161, 1e-12);
   EXPECT_DOUBLE_EQ(map.origin().x(), 0.0);
-  EXPECT_GT(map.count(CellState::free), 100000);
-  EXPECT_GT(map.count(CellState::occupied), 1000);
+  EXPECT_GT(map.count(CellState::kFree), 100000);
+  EXPECT_GT(map.count(CellState::kOccupied), 1000);
 }
 
 TEST(RosMap, TrinaryThresholdsAndNegateOnAPng) {
@@ -118,17 +116,17 @@ TEST(RosMap, TrinaryThresholdsAndNegateOnAPng) {
       "image: row.png\nresolution: 0.5\norigin: [1, 2, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
   const GridMap map = load_ros_map(dir.write("row.yaml", yaml));
   // p = (255 - v) / 255 = 1, .498, .196 (just above free_thresh), .0039, 0.
-  EXPECT_EQ(map.at(0, 0), CellState::occupied);
-  EXPECT_EQ(map.at(1, 0), CellState::unknown);
-  EXPECT_EQ(map.at(2, 0), CellState::unknown);
-  EXPECT_EQ(map.at(3, 0), CellState::free);
-  EXPECT_EQ(map.at(4, 0), CellState::free);
+  EXPECT_EQ(map.at(0, 0), CellState::kOccupied);
+  EXPECT_EQ(map.at(1, 0), CellState::kUnknown);
+  EXPECT_EQ(map.at(2, 0), CellState::kUnknown);
+  EXPECT_EQ(map.at(3, 0), CellState::kFree);
+  EXPECT_EQ(map.at(4, 0), CellState::kFree);
   EXPECT_DOUBLE_EQ(map.origin().y(), 2.0);
   // negate: p = v / 255.
   const GridMap neg = load_ros_map(dir.write("neg.yaml", replace(yaml, "negate: 0", "negate: 1")));
-  EXPECT_EQ(neg.at(0, 0), CellState::free);
-  EXPECT_EQ(neg.at(1, 0), CellState::unknown);
-  EXPECT_EQ(neg.at(4, 0), CellState::occupied);
+  EXPECT_EQ(neg.at(0, 0), CellState::kFree);
+  EXPECT_EQ(neg.at(1, 0), CellState::kUnknown);
+  EXPECT_EQ(neg.at(4, 0), CellState::kOccupied);
 }
 
 TEST(RosMap, ImageRowsAreFlippedSoTheTopRowIsTheMapsTop) {
@@ -138,9 +136,10 @@ TEST(RosMap, ImageRowsAreFlippedSoTheTopRowIsTheMapsTop) {
   img.at<uint8_t>(1, 0) = 254;  // bottom: free
   cv::imwrite((dir.path / "col.pgm").string(), img);
   const GridMap map = load_ros_map(dir.write(
-      "col.yaml", "image: col.pgm\nresolution: 1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"));
-  EXPECT_EQ(map.at(0, 1), CellState::occupied);
-  EXPECT_EQ(map.at(0, 0), CellState::free);
+      "col.yaml",
+      "image: col.pgm\nresolution: 1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"));
+  EXPECT_EQ(map.at(0, 1), CellState::kOccupied);
+  EXPECT_EQ(map.at(0, 0), CellState::kFree);
 }
 
 TEST(RosMap, BrokenCopiesGiveErrorsNamingFileAndKey) {
@@ -186,8 +185,8 @@ TEST(ProceduralMap, FreeSpaceIsConnectedAndTraversableForTheRobot) {
     const GridMap map = generate_map(o, seed);
     EXPECT_EQ(map.width(), 160);
     EXPECT_EQ(map.height(), 160);
-    EXPECT_EQ(map.count(CellState::unknown), 0);
-    EXPECT_GT(map.count(CellState::free), 160 * 160 / 2) << "seed " << seed;
+    EXPECT_EQ(map.count(CellState::kUnknown), 0);
+    EXPECT_GT(map.count(CellState::kFree), 160 * 160 / 2) << "seed " << seed;
     EXPECT_EQ(free_components(map), 1) << "seed " << seed;
     const NavGrid nav = make_nav_grid(map, o.robot_radius());
     EXPECT_EQ(connected_components(nav.traversable, nav.width, nav.height).count(), 1) << "seed " << seed;
@@ -197,9 +196,9 @@ TEST(ProceduralMap, FreeSpaceIsConnectedAndTraversableForTheRobot) {
 TEST(ProceduralMap, HasInnerWallsAndObstacles) {
   const GridMap map = generate_map(MapGeneratorOptions(), 1);
   // More occupied cells than the 2-cell border alone (4 · 2 · 160 − 16 = 1264).
-  EXPECT_GT(map.count(CellState::occupied), 1264 + 300);
+  EXPECT_GT(map.count(CellState::kOccupied), 1264 + 300);
   const GridMap empty = generate_map(MapGeneratorOptions().min_room_size(0).obstacles(0), 1);
-  EXPECT_EQ(empty.count(CellState::occupied), 4 * 2 * 160 - 16);
+  EXPECT_EQ(empty.count(CellState::kOccupied), 4 * 2 * 160 - 16);
 }
 
 TEST(ProceduralMap, SameSeedSameMapOtherSeedOtherMap) {

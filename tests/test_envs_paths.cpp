@@ -18,13 +18,7 @@ DistanceField field_from(const GridMap& map, double radius, Cell source) {
 }
 
 // 5 × 5, a wall across y = 2 with a gap at x = 4 (top row first).
-GridMap wall_map() {
-  return grid_map_from_ascii({".....",
-                              ".....",
-                              "####.",
-                              ".....",
-                              "....."});
-}
+GridMap wall_map() { return grid_map_from_ascii({".....", ".....", "####.", ".....", "....."}); }
 
 }  // namespace
 
@@ -44,7 +38,7 @@ TEST(DistanceField, GoesAroundTheWallThroughTheGapWithoutCuttingCorners) {
   EXPECT_NEAR(f.at({4, 3}), 5.0 + kS2, 1e-6);
   // (4, 3) -> (3, 4) diagonal, then 3 steps left.
   EXPECT_NEAR(f.at({0, 4}), 8.0 + 2.0 * kS2, 1e-5);
-  EXPECT_NEAR(f.at({3, 3}), 6.0 + kS2, 1e-6);  // (4,3) -> (3,3); the diagonal from (4,2) is a corner cut
+  EXPECT_NEAR(f.at({3, 3}), 6.0 + kS2, 1e-6);            // (4,3) -> (3,3); the diagonal from (4,2) is a corner cut
   EXPECT_EQ(f.at({0, 2}), DistanceField::kUnreachable);  // a wall cell
 }
 
@@ -68,8 +62,7 @@ TEST(DistanceField, DescendingGivesAShortestPathToTheSource) {
 }
 
 TEST(DistanceField, NoDiagonalSqueezeBetweenTwoWallCorners) {
-  const GridMap map = grid_map_from_ascii({".#",
-                                           "#."});
+  const GridMap map = grid_map_from_ascii({".#", "#."});
   const DistanceField f = field_from(map, 0.0, {0, 1});
   EXPECT_EQ(f.at({1, 0}), DistanceField::kUnreachable);
   EXPECT_TRUE(f.descend({1, 0}).empty());
@@ -77,13 +70,8 @@ TEST(DistanceField, NoDiagonalSqueezeBetweenTwoWallCorners) {
 
 TEST(DistanceField, InflationByTheRobotRadiusClosesAOneCellGap) {
   // 9 × 7 with a wall across y = 3 and a one-cell gap at x = 4.
-  const GridMap map = grid_map_from_ascii({".........",
-                                           ".........",
-                                           ".........",
-                                           "####.####",
-                                           ".........",
-                                           ".........",
-                                           "........."});
+  const GridMap map =
+      grid_map_from_ascii({".........", ".........", ".........", "####.####", ".........", ".........", "........."});
   const DistanceField thin = field_from(map, 0.4, {4, 1});  // radius below half a cell: fits
   EXPECT_NEAR(thin.at({4, 5}), 4.0, 1e-6);
   const NavGrid wide_nav = make_nav_grid(map, 0.6);
@@ -96,11 +84,7 @@ TEST(DistanceField, InflationByTheRobotRadiusClosesAOneCellGap) {
 }
 
 TEST(DistanceField, UnreachableGoalInAClosedRoomIsInfiniteNotZero) {
-  const GridMap map = grid_map_from_ascii({".......",
-                                           ".###...",
-                                           ".#.#...",
-                                           ".###...",
-                                           "......."});
+  const GridMap map = grid_map_from_ascii({".......", ".###...", ".#.#...", ".###...", "......."});
   const DistanceField f = field_from(map, 0.0, {6, 0});
   EXPECT_EQ(f.at({2, 2}), DistanceField::kUnreachable);
   EXPECT_GT(f.at({0, 4}), 0.0f);
@@ -120,7 +104,7 @@ TEST(DistanceField, SeveralSourcesGiveTheDistanceToTheNearest) {
 
 TEST(NavGrid, ObjectsBlockCellsWithinTheRobotRadius) {
   NavGrid nav = make_nav_grid(GridMap(20, 20, 0.1), 0.1);
-  block_object(nav, Object{{1.0, 1.0}, 0.2, 0.0, 0}, Shape::round);
+  block_object(nav, Object{{1.0, 1.0}, 0.2, 0.0, 0}, Shape::kRound);
   EXPECT_FALSE(nav.is_traversable(nav.world_to_cell({1.0, 1.0})));
   // Cell centre (1.25, 1.05): 0.255 from the centre, 0.055 from the boundary: < 0.1 + 0.05.
   EXPECT_FALSE(nav.is_traversable({12, 10}));
@@ -133,7 +117,8 @@ TEST(NavGrid, StandoffRingIsTheCellsAtTheStandoffDistance) {
   const Eigen::Vector2d centre(1.0, 1.0);
   const auto ring = standoff_ring(nav, centre, 0.5);
   ASSERT_FALSE(ring.empty());
-  for (int i : ring) EXPECT_NEAR((nav.cell_to_world(nav.cell_of_index(i)) - centre).norm(), 0.5, 0.05 * std::sqrt(0.5) + 1e-9);
+  for (int i : ring)
+    EXPECT_NEAR((nav.cell_to_world(nav.cell_of_index(i)) - centre).norm(), 0.5, 0.05 * std::sqrt(0.5) + 1e-9);
   // About 2π · 10 cells of perimeter, the band ~1.4 cells wide.
   EXPECT_GT(ring.size(), 60u);
   EXPECT_LT(ring.size(), 120u);

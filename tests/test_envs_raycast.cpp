@@ -16,7 +16,7 @@ GridMap open_map() { return GridMap(40, 40, 0.05); }
 /// open_map with an occupied column at x in [1.5, 1.55) (cell column 30).
 GridMap map_with_wall() {
   GridMap map = open_map();
-  for (int y = 0; y < map.height(); ++y) map.set(30, y, CellState::occupied);
+  for (int y = 0; y < map.height(); ++y) map.set(30, y, CellState::kOccupied);
   return map;
 }
 
@@ -52,7 +52,7 @@ TEST(RayCastGrid, WallBeyondMaxRangeAndLeavingTheMapHitNothing) {
 
 TEST(RayCastGrid, UnknownCellsAreOpaque) {
   GridMap map = open_map();
-  for (int y = 0; y < map.height(); ++y) map.set(10, y, CellState::unknown);  // x in [0.5, 0.55)
+  for (int y = 0; y < map.height(); ++y) map.set(10, y, CellState::kUnknown);  // x in [0.5, 0.55)
   const auto hit = cast_ray_grid(map, {1.0, 1.0}, {-1.0, 0.0}, 5.0);
   ASSERT_TRUE(hit.has_value());
   EXPECT_NEAR(hit->distance, 0.45, 1e-9);  // enters through the cell's right face x = 0.55
@@ -65,7 +65,7 @@ TEST(RayCastObjects, CircleHeadOn) {
   const ClassTable classes = table();
   const Scene scene{map, objects, classes};
   const RayHit hit = cast_ray(scene, {0.5, 1.0}, {1.0, 0.0}, 5.0);
-  EXPECT_EQ(hit.kind, HitKind::object);
+  EXPECT_EQ(hit.kind, HitKind::kObject);
   EXPECT_EQ(hit.object, 0);
   EXPECT_NEAR(hit.distance, 0.75, 1e-12);
   EXPECT_NEAR(hit.normal.x(), -1.0, 1e-12);
@@ -87,7 +87,7 @@ TEST(RayCastObjects, SquareHeadOnAndRotated) {
   {
     const std::vector<Object> objects{square(1.5, 1.0, 0.2, 0.0)};
     const RayHit hit = cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 5.0);
-    EXPECT_EQ(hit.kind, HitKind::object);
+    EXPECT_EQ(hit.kind, HitKind::kObject);
     EXPECT_NEAR(hit.distance, 0.8, 1e-12);
     EXPECT_NEAR(hit.normal.x(), -1.0, 1e-12);
     // Off axis onto the same face: x = 1.3 reached at 0.8 / cos θ.
@@ -123,7 +123,7 @@ TEST(Occlusion, WallHidesAnObjectBehindIt) {
   const ClassTable classes = table();
   const std::vector<Object> objects{circle(1.8, 1.0, 0.1)};
   const RayHit hit = cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 5.0);
-  EXPECT_EQ(hit.kind, HitKind::wall);
+  EXPECT_EQ(hit.kind, HitKind::kWall);
   EXPECT_EQ(hit.object, -1);
   EXPECT_NEAR(hit.distance, 1.0, 1e-9);
 }
@@ -133,8 +133,8 @@ TEST(Occlusion, ObjectInFrontOfAWallIsSeen) {
   const ClassTable classes = table();
   const std::vector<Object> objects{circle(1.2, 1.0, 0.1)};
   const RayHit hit = cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 5.0);
-  EXPECT_EQ(hit.kind, HitKind::object);
+  EXPECT_EQ(hit.kind, HitKind::kObject);
   EXPECT_NEAR(hit.distance, 0.6, 1e-12);
   // Max range shorter than the object: nothing.
-  EXPECT_EQ(cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 0.5).kind, HitKind::none);
+  EXPECT_EQ(cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 0.5).kind, HitKind::kNone);
 }

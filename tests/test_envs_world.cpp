@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <functional>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/world.h"
-#include "m2as/error.h"
 
 using namespace m2as::envs;
 
@@ -34,9 +34,9 @@ TEST(World, DefaultWorldHasSpecSizes) {
   const World w = make_world(WorldOptions(), 1);
   EXPECT_EQ(w.num_objects(), 8);
   ASSERT_EQ(w.num_robots(), 3);
-  EXPECT_EQ(w.robots[0].modality, Modality::camera);
-  EXPECT_EQ(w.robots[1].modality, Modality::lidar);
-  EXPECT_EQ(w.robots[2].modality, Modality::proximity);
+  EXPECT_EQ(w.robots[0].modality, Modality::kCamera);
+  EXPECT_EQ(w.robots[1].modality, Modality::kLidar);
+  EXPECT_EQ(w.robots[2].modality, Modality::kProximity);
   EXPECT_EQ(w.fields.size(), 8u);
   EXPECT_NEAR(w.distance_scale, w.map.diagonal(), 1e-12);
 }
@@ -53,7 +53,7 @@ TEST(Placement, ObjectsKeepTheirClearances) {
       // No non-free cell centre within bound + wall clearance (less the half-cell convention).
       const double need = bound(w, a) + o.objects().wall_clearance();
       for (int i = 0; i < w.map.width() * w.map.height(); ++i) {
-        if (w.map.cells()[i] == static_cast<uint8_t>(CellState::free)) continue;
+        if (w.map.cells()[i] == static_cast<uint8_t>(CellState::kFree)) continue;
         const Eigen::Vector2d c = w.map.cell_to_world(w.map.cell_of_index(i));
         ASSERT_GE((c - w.objects[a].position).norm(), need + 0.5 * res - 1e-9) << "seed " << seed << " object " << a;
       }
@@ -66,13 +66,15 @@ TEST(Placement, ObjectsKeepTheirClearances) {
         EXPECT_GE((p - w.objects[n].position).norm() - bound(w, n),
                   o.robots().radius() + o.robots().object_clearance() - 1e-9);
       for (int j = k + 1; j < w.num_robots(); ++j)
-        EXPECT_GE((p - w.robots[j].pose.position).norm(), 2 * o.robots().radius() + o.robots().robot_clearance() - 1e-9);
+        EXPECT_GE((p - w.robots[j].pose.position).norm(),
+                  2 * o.robots().radius() + o.robots().robot_clearance() - 1e-9);
     }
   }
 }
 
 TEST(Placement, SameSeedSameWorldOtherSeedOtherWorld) {
-  const World a = make_world(WorldOptions(), 11), b = make_world(WorldOptions(), 11), c = make_world(WorldOptions(), 12);
+  const World a = make_world(WorldOptions(), 11), b = make_world(WorldOptions(), 11),
+              c = make_world(WorldOptions(), 12);
   EXPECT_EQ(a.map.cells(), b.map.cells());
   ASSERT_EQ(a.num_objects(), b.num_objects());
   for (int n = 0; n < a.num_objects(); ++n) {
@@ -109,7 +111,7 @@ TEST(Placement, TooManyObjectsIsAnErrorNamingTheKey) {
 }
 
 TEST(Placement, TooManyRobotsIsAnErrorNamingTheKey) {
-  std::vector<Modality> many(60, Modality::lidar);
+  std::vector<Modality> many(60, Modality::kLidar);
   const WorldOptions o = WorldOptions()
                              .generator(MapGeneratorOptions().width(3).height(3).obstacles(0).min_room_size(0))
                              .objects(ObjectOptions().count(1))
@@ -119,11 +121,13 @@ TEST(Placement, TooManyRobotsIsAnErrorNamingTheKey) {
 }
 
 TEST(WorldOptions, BadValuesNameTheKey) {
-  EXPECT_NE(error_of([] { WorldOptions().objects(ObjectOptions().count(0)).validate("env.yaml"); })
-                .find("env.yaml: key 'objects.count'"),
+  EXPECT_NE(error_of([] {
+              WorldOptions().objects(ObjectOptions().count(0)).validate("env.yaml");
+            }).find("env.yaml: key 'objects.count'"),
             std::string::npos);
-  EXPECT_NE(error_of([] { WorldOptions().observation(ObservationOptions().standoff(0.2)).validate(); })
-                .find("key 'observation.standoff'"),
+  EXPECT_NE(error_of([] {
+              WorldOptions().observation(ObservationOptions().standoff(0.2)).validate();
+            }).find("key 'observation.standoff'"),
             std::string::npos);
   ClassTable t = default_class_table();
   t.classes[2].colour = "purple";
@@ -186,7 +190,8 @@ TEST(WorldPaths, UnreachableIsReportedNotZero) {
   for (int y = 0; y < w.map.height(); ++y)
     for (int x = 0; x < w.map.width(); ++x) {
       const double r = (w.map.cell_to_world({x, y}) - o.position).norm();
-      if (r > w.observation.standoff() + 0.15 && r < w.observation.standoff() + 0.3) w.map.set(x, y, CellState::occupied);
+      if (r > w.observation.standoff() + 0.15 && r < w.observation.standoff() + 0.3)
+        w.map.set(x, y, CellState::kOccupied);
     }
   update_navigation(w);
   const Eigen::MatrixXd d = robot_object_distances(w);
@@ -248,10 +253,10 @@ TEST(Observe, TheObservedObjectIsInTheMiddleOfTheView) {
   for (int n = 0; n < w.num_objects(); ++n) {
     const auto pose = approach_pose(w, w.robots[1].pose.position, n);
     ASSERT_TRUE(pose.has_value());
-    const auto hits = cast_beams(w.sensors, Modality::lidar, w.scene(), *pose);
+    const auto hits = cast_beams(w.sensors, Modality::kLidar, w.scene(), *pose);
     const RayHit& mid = hits[hits.size() / 2];
     // The central beam hits this object unless another one stands in between.
-    if (mid.kind == HitKind::object && mid.object != n) continue;
+    if (mid.kind == HitKind::kObject && mid.object != n) continue;
     EXPECT_EQ(mid.object, n);
     EXPECT_LT(mid.distance, w.observation.standoff());
   }
@@ -263,7 +268,7 @@ TEST(Observe, ByRobotUsesItsModalityAndIsDeterministic) {
   const Observation oa = observe_by_robot(w, 0, 2, a), ob = observe_by_robot(w, 0, 2, b);
   EXPECT_EQ(oa.reading, ob.reading);
   EXPECT_EQ(static_cast<int>(oa.reading.size()), w.sensors.dim(w.robots[0].modality));
-  EXPECT_EQ(static_cast<int>(observe_by_robot(w, 1, 2, a).reading.size()), w.sensors.dim(Modality::lidar));
+  EXPECT_EQ(static_cast<int>(observe_by_robot(w, 1, 2, a).reading.size()), w.sensors.dim(Modality::kLidar));
 }
 
 TEST(World, PlacesObjectsOnTheTurtlebot3Map) {
@@ -281,15 +286,15 @@ TEST(World, PlacesObjectsOnTheTurtlebot3Map) {
 
 TEST(ObjectClasses, IdentifyingModalitiesOfTheSpecTableAndOfATwin) {
   const auto t = default_class_table();
-  EXPECT_EQ(identifying_modalities(t, 0), 1u);        // green: the camera alone
-  EXPECT_EQ(identifying_modalities(t, 1), 2u);        // edgy: the lidar alone
-  EXPECT_EQ(identifying_modalities(t, 2), 7u);        // red matte cylinder: all three
-  EXPECT_EQ(identifying_modalities(t, 3), 4u);        // shiny: the proximity sensor alone
+  EXPECT_EQ(identifying_modalities(t, 0), 1u);  // green: the camera alone
+  EXPECT_EQ(identifying_modalities(t, 1), 2u);  // edgy: the lidar alone
+  EXPECT_EQ(identifying_modalities(t, 2), 7u);  // red matte cylinder: all three
+  EXPECT_EQ(identifying_modalities(t, 3), 4u);  // shiny: the proximity sensor alone
   auto twin = t;
   twin.classes.push_back(twin.classes[2]);
   twin.classes.back().name = "twin";
-  EXPECT_EQ(identifying_modalities(twin, 2), 0u);     // nothing tells it from its twin
+  EXPECT_EQ(identifying_modalities(twin, 2), 0u);  // nothing tells it from its twin
   auto pair = t;
-  pair.classes.resize(2);                             // green matte cylinder, red matte cube
-  EXPECT_EQ(identifying_modalities(pair, 0), 1u);     // colour or shape: the first, smaller bits
+  pair.classes.resize(2);                          // green matte cylinder, red matte cube
+  EXPECT_EQ(identifying_modalities(pair, 0), 1u);  // colour or shape: the first, smaller bits
 }

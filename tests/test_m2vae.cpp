@@ -64,9 +64,9 @@ TEST(Gaussian, KlToStandardNormalEqualsGeneralFormAndIsZeroAtPrior) {
 }
 
 TEST(Gaussian, ProductOfExpertsIsPrecisionWeighted) {
-  Gaussian a{torch::tensor({{1.0}}), torch::tensor({{std::log(0.5)}})};   // precision 2
+  Gaussian a{torch::tensor({{1.0}}), torch::tensor({{std::log(0.5)}})};    // precision 2
   Gaussian b{torch::tensor({{-2.0}}), torch::tensor({{std::log(0.25)}})};  // precision 4
-  auto poe = product_of_experts({a, b}, /*with_prior=*/true);               // + precision 1
+  auto poe = product_of_experts({a, b}, /*with_prior=*/true);              // + precision 1
   EXPECT_NEAR(poe.mu.item<double>(), (2 * 1.0 + 4 * -2.0) / 7.0, 1e-6);
   EXPECT_NEAR(poe.logvar.item<double>(), std::log(1.0 / 7.0), 1e-6);
 }
@@ -75,9 +75,8 @@ TEST(Subsets, EnumerationNamesAndOrderForThreeModalities) {
   std::vector<std::string> names{"camera", "lidar", "proximity"};
   std::vector<std::string> got;
   for (auto s : enumerate_subsets(3)) got.push_back(subset_name(s, names));
-  EXPECT_EQ(got, (std::vector<std::string>{"camera", "lidar", "proximity", "camera_lidar",
-                                           "camera_proximity", "lidar_proximity",
-                                           "camera_lidar_proximity"}));
+  EXPECT_EQ(got, (std::vector<std::string>{"camera", "lidar", "proximity", "camera_lidar", "camera_proximity",
+                                           "lidar_proximity", "camera_lidar_proximity"}));
 }
 
 TEST(Subsets, DerivedWeightsByHand) {
@@ -101,8 +100,8 @@ TEST(Subsets, MutualPairsDifferByOneModality) {
   std::vector<std::string> names{"a", "b", "c"};
   std::vector<std::string> got;
   for (auto [b, a] : mutual_pairs(3)) got.push_back(subset_name(b, names) + "|" + subset_name(a, names));
-  EXPECT_EQ(got, (std::vector<std::string>{"a_b|a", "a_b|b", "a_c|a", "a_c|c", "b_c|b", "b_c|c",
-                                           "a_b_c|a_b", "a_b_c|a_c", "a_b_c|b_c"}));
+  EXPECT_EQ(got, (std::vector<std::string>{"a_b|a", "a_b|b", "a_c|a", "a_c|c", "b_c|b", "b_c|c", "a_b_c|a_b",
+                                           "a_b_c|a_c", "a_b_c|b_c"}));
   EXPECT_EQ(mutual_pairs(2).size(), 2u);
   EXPECT_TRUE(mutual_pairs(1).empty());
 }
@@ -111,9 +110,9 @@ TEST(M2VAE, HasOneHeadPerSubsetAndSharedTrunksAndDecoders) {
   M2VAE vae(small_options(3));
   std::set<std::string> modules;
   for (const auto& c : vae->named_children()) modules.insert(c.key());
-  EXPECT_EQ(modules, (std::set<std::string>{"trunk_a", "trunk_b", "trunk_c", "head_a", "head_b",
-                                            "head_c", "head_a_b", "head_a_c", "head_b_c",
-                                            "head_a_b_c", "decoder_a", "decoder_b", "decoder_c"}));
+  EXPECT_EQ(modules,
+            (std::set<std::string>{"trunk_a", "trunk_b", "trunk_c", "head_a", "head_b", "head_c", "head_a_b",
+                                   "head_a_c", "head_b_c", "head_a_b_c", "decoder_a", "decoder_b", "decoder_c"}));
   // Head of a_b_c takes the three trunk outputs (3 x 8) and gives mu, logvar (2 x 2).
   auto first = vae->head(vae->subset_index(0b111))[0]->as<torch::nn::Linear>();
   EXPECT_EQ(first->weight.sizes(), (c10::IntArrayRef{6, 24}));
@@ -142,8 +141,7 @@ TEST(M2VAE, LossIsWeightedSumOfItsTerms) {
     double hand = 0;
     for (size_t i = 0; i < vae->subsets().size(); ++i) {
       const auto& n = vae->subset_names()[i];
-      double block = -loss.terms.at("elbo/" + n).item<double>() +
-                     0.2 * loss.terms.at("reencode/" + n).item<double>();
+      double block = -loss.terms.at("elbo/" + n).item<double>() + 0.2 * loss.terms.at("reencode/" + n).item<double>();
       for (auto [b, a] : mutual_pairs(3))
         if (vae->subset_name(b) == n)
           block += 0.3 * loss.terms.at("mutual/" + n + "|" + vae->subset_name(a)).item<double>();
@@ -153,8 +151,7 @@ TEST(M2VAE, LossIsWeightedSumOfItsTerms) {
     // ELBO_S = −recon_S − β_S KL_S.
     const double beta_ab = vae->beta(0b011);
     EXPECT_NEAR(loss.terms.at("elbo/a_b").item<double>(),
-                -loss.terms.at("recon/a_b").item<double>() - beta_ab * loss.terms.at("kl/a_b").item<double>(),
-                1e-5);
+                -loss.terms.at("recon/a_b").item<double>() - beta_ab * loss.terms.at("kl/a_b").item<double>(), 1e-5);
   }
 }
 
@@ -278,8 +275,7 @@ TEST(InPlaceFusion, UsesUnionEncoder) {
 TEST(InPlaceFusion, RejectsMasksOutsideTheModalities) {
   M2VAE vae(small_options(2));
   torch::NoGradGuard no_grad;
-  EXPECT_THROW(vae->fuse(torch::zeros({1, 2}), torch::tensor({0b100}, torch::kLong), 0,
-                         torch::zeros({1, 3})),
+  EXPECT_THROW(vae->fuse(torch::zeros({1, 2}), torch::tensor({0b100}, torch::kLong), 0, torch::zeros({1, 3})),
                c10::Error);
 }
 

@@ -31,9 +31,7 @@ std::string read_file(const fs::path& path) {
   return ss.str();
 }
 
-void append(const fs::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::app) << text;
-}
+void append(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::app) << text; }
 
 /// Runs `command` through the shell with stdout and stderr appended to `output` (after a line
 /// `$ command` in `log`, which may be the same file); returns its exit code (-1 if it did not
@@ -84,8 +82,7 @@ TEST(Package, ConsumerBuildsAgainstInstalledPrefix) {
 
   bool ok = false;
   [&] {
-    ASSERT_EQ(run(quote(cmake) + " --install " + quote(binary_dir.string()) + " --prefix " +
-                      quote(prefix.string()),
+    ASSERT_EQ(run(quote(cmake) + " --install " + quote(binary_dir.string()) + " --prefix " + quote(prefix.string()),
                   log, log),
               0)
         << "install failed";
@@ -100,16 +97,13 @@ TEST(Package, ConsumerBuildsAgainstInstalledPrefix) {
 
     // The consumer uses this build's compiler; it finds m2as (and, through the package, its
     // dependencies) from the prefix only.
-    std::string configure = quote(cmake) + " -S " + quote(consumer_src.string()) + " -B " +
-                            quote(build.string()) + " -DCMAKE_PREFIX_PATH=" +
-                            quote(prefix.string()) + " -DCMAKE_BUILD_TYPE=Release";
-    const std::string compiler =
-        cache_value(binary_dir / "CMakeCache.txt", "CMAKE_CXX_COMPILER");
+    std::string configure = quote(cmake) + " -S " + quote(consumer_src.string()) + " -B " + quote(build.string()) +
+                            " -DCMAKE_PREFIX_PATH=" + quote(prefix.string()) + " -DCMAKE_BUILD_TYPE=Release";
+    const std::string compiler = cache_value(binary_dir / "CMakeCache.txt", "CMAKE_CXX_COMPILER");
     if (!compiler.empty()) configure += " -DCMAKE_CXX_COMPILER=" + quote(compiler);
     ASSERT_EQ(run(configure, log, log), 0) << "configuring the consumer failed";
     const std::string m2as_dir = cache_value(build / "CMakeCache.txt", "m2as_DIR");
-    ASSERT_EQ(m2as_dir.rfind(prefix.string(), 0), 0u)
-        << "m2as was found outside the install prefix: " << m2as_dir;
+    ASSERT_EQ(m2as_dir.rfind(prefix.string(), 0), 0u) << "m2as was found outside the install prefix: " << m2as_dir;
 
     ASSERT_EQ(run(quote(cmake) + " --build " + quote(build.string()) + " -j2", log, log), 0)
         << "building the consumer failed";

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/perceived_env.h"
-#include "m2as/error.h"
 
 using namespace m2as;
 using namespace m2as::envs;
@@ -78,7 +78,7 @@ TEST(ClassBelief, InformationIsTheKlOfTheClassBeliefsAfterAndBefore) {
 }
 
 TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
-  auto opts = small_options(5).reward_measure(RewardMeasure::class_kl);
+  auto opts = small_options(5).reward_measure(RewardMeasure::kClassKl);
   PerceivedEnv env(opts, env_vae(), 1);
   env.reset(0, 5);
   EXPECT_THROW(env.step(torch::tensor({0, 4, 4}, torch::kLong)), Error);  // no belief yet
@@ -95,7 +95,7 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
               belief.information(torch::zeros({1, 2}), {0}, mu_cam, {1})[0].item<float>(), 1e-6);
   EXPECT_EQ(r.robot_reward[1].item<float>(), 0.f);  // NOP
   // And the gains of the remaining candidates use the same measure (non-negative, padding −1).
-  auto g = env.expected_gains(GainEstimate::belief);
+  auto g = env.expected_gains(GainEstimate::kBelief);
   EXPECT_TRUE((g.select(0, 0).slice(0, 0, 4) >= 0).all().item<bool>());
   // A belief for another latent size or modality count is refused.
   std::vector<GaussianNaiveBayes> by(4);
@@ -106,7 +106,7 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
 }
 
 TEST(ClassBelief, ANopMarksPoIsDoneButOnlyRealObservationsCountAsObserved) {
-  auto opts = small_options(5).reward_measure(RewardMeasure::class_kl);
+  auto opts = small_options(5).reward_measure(RewardMeasure::kClassKl);
   PerceivedEnv env(opts, env_vae(), 1);
   env.set_class_belief(hand_belief());
   env.reset(0, 5);
@@ -210,7 +210,7 @@ TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
 }
 
 TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
-  auto opts = small_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::sum);
+  auto opts = small_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::kSum);
   PerceivedEnv a(small_options(5), env_vae(), 1), b(opts, env_vae(), 1);
   a.reset(0, 8);
   b.reset(0, 8);
@@ -221,7 +221,7 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
   EXPECT_NEAR(rb.team_reward[0].item<float>(), rb.robot_reward.sum().item<float>(), 1e-5);
   EXPECT_NEAR(rb.kl[0].item<float>(), ra.kl[0].item<float>(), 1e-6);
   // individual: each robot keeps its own reward; the team's is reported as the mean.
-  PerceivedEnv ind(small_options(5).team_reward(TeamReward::individual), env_vae(), 1);
+  PerceivedEnv ind(small_options(5).team_reward(TeamReward::kIndividual), env_vae(), 1);
   ind.reset(0, 8);
   auto ri = ind.step(torch::tensor({1, 0, 2}, torch::kLong));
   EXPECT_TRUE(torch::equal(ri.robot_reward, ra.robot_reward));
@@ -229,7 +229,7 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
 }
 
 TEST(PerceivedEnv, ReverseKlDirection) {
-  PerceivedEnv env(small_options(4).kl_direction(KlDirection::reverse), env_vae(), 1);
+  PerceivedEnv env(small_options(4).kl_direction(KlDirection::kReverse), env_vae(), 1);
   env.reset(0, 2);
   const int n = static_cast<int>(env.batch().candidate_object[2][0].item<int64_t>());
   auto r = env.step(torch::tensor({4, 4, 0}, torch::kLong));

@@ -11,15 +11,15 @@
 #include <functional>
 #include <sstream>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/render.h"
-#include "m2as/error.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as::envs;
 
-using m2as::testing::fresh_dir;
 using m2as::testing::error_of;
+using m2as::testing::fresh_dir;
 
 namespace {
 
@@ -79,8 +79,10 @@ TEST(Render, ShinyObjectsAreHatchedAndMatteOnesAreNot) {
   for (int n = 0; n < 4; ++n) {
     const int inside = static_cast<int>(0.6 * w.objects[n].size * t.scale);
     const int hatch = count_colour(img, t.to_pixel(w.objects[n].position), inside, white);
-    if (w.objects[n].class_id == 3) EXPECT_GT(hatch, 10) << "object " << n;
-    else EXPECT_EQ(hatch, 0) << "object " << n;
+    if (w.objects[n].class_id == 3)
+      EXPECT_GT(hatch, 10) << "object " << n;
+    else
+      EXPECT_EQ(hatch, 0) << "object " << n;
   }
 }
 
@@ -105,14 +107,16 @@ TEST(Render, RaysPathsLabelsAndBeliefsAreDrawn) {
   const cv::Mat with_beliefs = render_world(w, RenderOptions(base).object_probabilities(beliefs));
   const RenderTransform t = render_transform(w, base);
   const auto at = t.to_pixel(w.objects[0].position);
-  const int reach = static_cast<int>(bounding_radius(w.objects[0], w.classes.shape(w.objects[0].class_id)) * t.scale) + 30;
+  const int reach =
+      static_cast<int>(bounding_radius(w.objects[0], w.classes.shape(w.objects[0].class_id)) * t.scale) + 30;
   EXPECT_GT(count_colour(with_beliefs, at, reach, class_colour(w.classes, 1)) -
                 count_colour(plain, at, reach, class_colour(w.classes, 1)),
             20);
   // Wrong sizes are refused with the option's name.
   beliefs[1] = {0.5, 0.5};
-  EXPECT_NE(error_of([&] { render_world(w, RenderOptions(base).object_probabilities(beliefs)); })
-                .find("object_probabilities[1]"),
+  EXPECT_NE(error_of([&] {
+              render_world(w, RenderOptions(base).object_probabilities(beliefs));
+            }).find("object_probabilities[1]"),
             std::string::npos);
   EXPECT_NE(error_of([&] { render_world(w, RenderOptions().width(50)); }).find("width"), std::string::npos);
 }
@@ -122,22 +126,23 @@ TEST(Render, WritePngIsAtomicAndNamesThePath) {
   const World w = make_world(WorldOptions(), 7);
   const cv::Mat img = render_world(w, RenderOptions().width(500));
   const auto path = (dir / "world.png").string();
-  write_png(img, path);
+  m2as::write_image(img, path);
   const cv::Mat back = cv::imread(path, cv::IMREAD_COLOR);
   ASSERT_FALSE(back.empty());
   EXPECT_EQ(back.cols, img.cols);
   EXPECT_EQ(back.rows, img.rows);
   EXPECT_FALSE(fs::exists(path + ".tmp"));
   const auto bad = (dir / "no" / "such" / "folder" / "x.png").string();
-  EXPECT_NE(error_of([&] { write_png(img, bad); }).find(bad), std::string::npos);
+  EXPECT_NE(error_of([&] { m2as::write_image(img, bad); }).find(bad), std::string::npos);
   fs::remove_all(dir);
 }
 
 TEST(Render, RenderWorldCommandWritesThePng) {
   auto dir = fresh_dir("render_cli");
   const auto out = dir / "world.png";
-  const auto cmd = std::string(M2AS_CLI) + " render-world --config " + M2AS_SOURCE_DIR + "/configs/env.yaml --seed 3 --width 700 --out " +
-                   out.string() + " > " + (dir / "log.txt").string() + " 2>&1";
+  const auto cmd = std::string(M2AS_CLI) + " render-world --config " + M2AS_SOURCE_DIR +
+                   "/configs/env.yaml --seed 3 --width 700 --out " + out.string() + " > " + (dir / "log.txt").string() +
+                   " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const cv::Mat img = cv::imread(out.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty());

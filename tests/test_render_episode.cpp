@@ -12,20 +12,21 @@
 #include <sstream>
 
 #include "m2as/agents/policy.h"
-#include "m2as/error.h"
-#include "m2as/trainers/active_sensing.h"
+#include "m2as/core/error.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/render_episode.h"
 #include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/rl_config.h"
+#include "m2as/trainers/rollout.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
 
+using m2as::testing::error_of;
 using m2as::testing::fresh_dir;
 using m2as::testing::read_text;
-using m2as::testing::error_of;
 
 namespace {
 
@@ -67,8 +68,7 @@ struct TinyCheckpoint {
   std::unique_ptr<agents::DQNAgent> agent;
 
   explicit TinyCheckpoint(const fs::path& dir) : path((dir / "checkpoint.pt").string()) {
-    const int64_t S = config.env.state_dim(2, 3), A = config.env.candidates() + 1;
-    agent = std::make_unique<agents::DQNAgent>(make_agent_options(config, S, A, 3));
+    agent = std::make_unique<agents::DQNAgent>(config.agent_options(vae));
     torch::manual_seed(1);
     GaussianNaiveBayes gnb;
     gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
@@ -87,7 +87,9 @@ envs::EpisodeStats replay_greedy(const TinyCheckpoint& ck, uint64_t seed) {
     auto rows = b.active.nonzero().flatten();
     if (rows.numel() == 0) break;
     auto actions = torch::full({env.num_robots()}, env.num_candidates(), torch::kLong);
-    actions.index_put_({rows}, policy.act(policy_input(b, rows)));
+    actions.index_put_({rows},
+                       policy.act(agents::PolicyInput{b.state.index_select(0, rows), b.head.index_select(0, rows),
+                                                      b.mask.index_select(0, rows)}));
     env.step(actions);
   }
   return env.stats(0);
@@ -167,7 +169,7 @@ TEST(RenderEpisode, SameSeedGivesTheSameEpisode) {
 TEST(RenderEpisode, EveryBaselinePlays) {
   const auto dir = fresh_dir("baselines");
   TinyCheckpoint ck(dir);
-  for (const std::string policy : {"nearest", "sweep", "random", "oracle"}) {
+  for (const std::string policy : {"nearest", "sweep", "random", "oracle", "greedy", "clairvoyant"}) {
     const auto out = dir / policy;
     render_episode(ck.path, kSeed, out.string(),
                    RenderEpisodeOptions().policy(policy).width(400).video(false).progress(false));
@@ -190,6 +192,6 @@ TEST(RenderEpisode, ErrorsNameThePathOrThePolicy) {
   msg = error_of([&] { render_episode(ck.path, 1, file.string()); });
   EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
 
-  msg = error_of([&] { render_episode(ck.path, 1, (dir / "out").string(), RenderEpisodeOptions().policy("greedy")); });
-  EXPECT_NE(msg.find("'greedy'"), std::string::npos) << msg;
+  msg = error_of([&] { render_episode(ck.path, 1, (dir / "out").string(), RenderEpisodeOptions().policy("greedyy")); });
+  EXPECT_NE(msg.find("'greedyy'"), std::string::npos) << msg;
 }

@@ -9,7 +9,7 @@
 #include "m2as/agents/n_step.h"
 #include "m2as/agents/replay.h"
 #include "m2as/agents/sum_tree.h"
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 using namespace m2as;
 using namespace m2as::agents;
@@ -78,7 +78,7 @@ TEST_F(SumTreeTest, TotalsAndPrefixSearch) {
   EXPECT_EQ(tree.find(5.999), 2);
   EXPECT_EQ(tree.find(6.0), 3);
   EXPECT_EQ(tree.find(9.999), 3);
-  EXPECT_EQ(tree.find(10.0), 3);   // clamped below the total: never the empty leaf 4
+  EXPECT_EQ(tree.find(10.0), 3);  // clamped below the total: never the empty leaf 4
   EXPECT_EQ(tree.find(-1.0), 0);
   tree.set(1, 0.5);
   EXPECT_DOUBLE_EQ(tree.total(), 8.5);
@@ -182,7 +182,8 @@ TEST_F(PrioritizedReplay, SamplingFrequenciesAreProportionalToPriorities) {
 }
 
 TEST_F(PrioritizedReplay, ImportanceWeightsByHandWithLinearBetaAnnealing) {
-  auto opts = ReplayOptions(8, kS, kA).prioritized(true).alpha(0.5).eps(0.01).beta_start(0.4).beta_end(1.0).beta_steps(10);
+  auto opts =
+      ReplayOptions(8, kS, kA).prioritized(true).alpha(0.5).eps(0.01).beta_start(0.4).beta_end(1.0).beta_steps(10);
   ReplayBuffer replay(opts);
   replay.add(numbered(0, 6));
   const std::vector<float> td{0.5f, 1.f, 2.f, 4.f, 0.1f, 3.f};
@@ -307,7 +308,7 @@ TEST_F(NStepReturns, ThreeStepByHandWithAnEpisodeEndingMidway) {
   EXPECT_EQ(r2.state[0][0].item<float>(), 0.f);
   EXPECT_EQ(r2.action.item<int64_t>(), 0);
   EXPECT_EQ(r2.next_state[0][0].item<float>(), 2.5f);  // s_3 = next state of t = 2
-  auto r3 = step(3, false);  // completes t = 1
+  auto r3 = step(3, false);                            // completes t = 1
   ASSERT_EQ(r3.size(), 1);
   EXPECT_FLOAT_EQ(r3.reward.item<float>(), 2 + g * 3 + g * g * 4);
   EXPECT_EQ(r3.next_state[0][0].item<float>(), 3.5f);

@@ -15,12 +15,14 @@
 #include <regex>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 #include "m2as/trainers/doctor.h"
 #include "m2as/trainers/plot.h"
 #include "m2as/trainers/report.h"
 
 namespace fs = std::filesystem;
+using namespace m2as;
 using namespace m2as::trainers;
 
 namespace {
@@ -33,8 +35,8 @@ struct TempDir {
   fs::path path;
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path = fs::temp_directory_path() / ("m2as_test_report_" + std::to_string(getpid()) + "_" +
-                                        info->test_suite_name() + "_" + info->name());
+    path = fs::temp_directory_path() /
+           ("m2as_test_report_" + std::to_string(getpid()) + "_" + info->test_suite_name() + "_" + info->name());
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -73,14 +75,12 @@ cv::Vec3b bgr_of(int64_t label) {
 int count_colour(const cv::Mat& img, cv::Vec3b colour, int x0, int y0, int x1, int y1) {
   int n = 0;
   for (int y = std::max(0, y0); y < std::min(img.rows, y1); ++y)
-    for (int x = std::max(0, x0); x < std::min(img.cols, x1); ++x)
-      n += img.at<cv::Vec3b>(y, x) == colour;
+    for (int x = std::max(0, x0); x < std::min(img.cols, x1); ++x) n += img.at<cv::Vec3b>(y, x) == colour;
   return n;
 }
 
 int count_non_white(const cv::Mat& img) {
-  return img.cols * img.rows -
-         count_colour(img, cv::Vec3b(255, 255, 255), 0, 0, img.cols, img.rows);
+  return img.cols * img.rows - count_colour(img, cv::Vec3b(255, 255, 255), 0, 0, img.cols, img.rows);
 }
 
 }  // namespace
@@ -176,70 +176,6 @@ TEST(Csv, BadColumnNamesThrow) {
 }
 
 // ---------------------------------------------------------------------------------------------
-TEST(Json, EscapesStrings) {
-  EXPECT_EQ(Json("plain").dump(), "\"plain\"");
-  EXPECT_EQ(Json(std::string("q\"b\\s/n\nt\tr\rb\bf\f\x01\x1f")).dump(),
-            R"("q\"b\\s/n\nt\tr\rb\bf\f\u0001\u001f")");
-  EXPECT_EQ(Json("μ²").dump(), "\"μ²\"");  // UTF-8 passes through
-}
-
-TEST(Json, FormatsNumbers) {
-  EXPECT_EQ(Json(3.0).dump(), "3");
-  EXPECT_EQ(Json(-2).dump(), "-2");
-  EXPECT_EQ(Json(int64_t{123456789012345}).dump(), "123456789012345");
-  EXPECT_EQ(Json(-0.0).dump(), "0");
-  EXPECT_EQ(Json(0.5).dump(), "0.5");
-  EXPECT_EQ(Json(0.1).dump(), "0.1");
-  EXPECT_EQ(Json(1.0 / 3.0).dump(), "0.333333333");
-  EXPECT_EQ(Json(1e15).dump(), "1e+15");
-  EXPECT_EQ(Json(-2.5e-8).dump(), "-2.5e-08");
-  EXPECT_EQ(Json(true).dump(), "true");
-  EXPECT_EQ(Json(false).dump(), "false");
-  EXPECT_EQ(Json().dump(), "null");
-}
-
-TEST(Json, NonFiniteIsNull) {
-  EXPECT_EQ(Json(kNaN).dump(), "null");
-  EXPECT_EQ(Json(kInf).dump(), "null");
-  EXPECT_EQ(Json(-kInf).dump(), "null");
-  EXPECT_EQ(Json(Json::Array{1, kNaN}).dump(0), "[1,null]");
-}
-
-TEST(Json, SortsKeysAndNestsObjects) {
-  Json j;
-  j["zeta"] = 1;
-  j["alpha"]["y"] = true;
-  j["alpha"]["x"] = Json::Array{1.5, "s", Json(), Json::Object{}};
-  j["empty"] = Json::Array{};
-  EXPECT_EQ(j.dump(),
-            "{\n"
-            "  \"alpha\": {\n"
-            "    \"x\": [\n"
-            "      1.5,\n"
-            "      \"s\",\n"
-            "      null,\n"
-            "      {}\n"
-            "    ],\n"
-            "    \"y\": true\n"
-            "  },\n"
-            "  \"empty\": [],\n"
-            "  \"zeta\": 1\n"
-            "}");
-  EXPECT_EQ(j.dump(0), R"({"alpha":{"x":[1.5,"s",null,{}],"y":true},"empty":[],"zeta":1})");
-}
-
-TEST(Json, KeysAreEscapedToo) {
-  Json j;
-  j["a\"b"] = "c";
-  EXPECT_EQ(j.dump(0), R"({"a\"b":"c"})");
-}
-
-TEST(Json, MemberOfANonObjectThrows) {
-  Json j(2.0);
-  EXPECT_THROW(j["x"], m2as::Error);
-}
-
-// ---------------------------------------------------------------------------------------------
 TEST(FormatDuration, HoursMinutesSeconds) {
   EXPECT_EQ(format_duration(0), "0:00:00");
   EXPECT_EQ(format_duration(59.4), "0:00:59");
@@ -265,8 +201,7 @@ TEST(Progress, PrintsOneLinePerUpdate) {
   EXPECT_EQ(first.rfind("pretrain  epoch 1/3  loss 1.2346  test 0.5000  ", 0), 0u) << first;
   EXPECT_NE(first.find(" items/s  elapsed 0:00:00  eta -\n"), std::string::npos) << first;
   EXPECT_EQ(second.rfind("pretrain  epoch 2/3  ", 0), 0u) << second;
-  EXPECT_TRUE(std::regex_search(second, std::regex("elapsed 0:00:00  eta 0:00:0[0-9]\n$")))
-      << second;
+  EXPECT_TRUE(std::regex_search(second, std::regex("elapsed 0:00:00  eta 0:00:0[0-9]\n$"))) << second;
   EXPECT_NE(third.find("  eta 0:00:00\n"), std::string::npos) << third;
   for (const auto& line : {first, second, third}) {
     EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << line;
@@ -295,12 +230,10 @@ TEST(Plot, ScatterDrawsPointsInClassColours) {
   TempDir dir;
   const auto path = dir.file("latent.png");
   std::vector<ScatterPanel> panels;
-  panels.push_back({"subset {a}", torch::tensor({0.f, 0.f, 1.f, 1.f}).view({2, 2}),
-                    torch::tensor({int64_t{0}, int64_t{1}})});
   panels.push_back(
-      {"subset {a, b}", torch::tensor({0.5f, 0.5f}).view({1, 2}), torch::tensor({int64_t{2}})});
-  panels.push_back(
-      {"subset {b}", torch::tensor({0.25f, 0.75f}).view({1, 2}), torch::tensor({int64_t{3}})});
+      {"subset {a}", torch::tensor({0.f, 0.f, 1.f, 1.f}).view({2, 2}), torch::tensor({int64_t{0}, int64_t{1}})});
+  panels.push_back({"subset {a, b}", torch::tensor({0.5f, 0.5f}).view({1, 2}), torch::tensor({int64_t{2}})});
+  panels.push_back({"subset {b}", torch::tensor({0.25f, 0.75f}).view({1, 2}), torch::tensor({int64_t{3}})});
   plot_scatter_panels(panels, path, 200);
 
   const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
@@ -317,8 +250,7 @@ TEST(Plot, ScatterDrawsPointsInClassColours) {
   EXPECT_EQ(count_colour(img, bgr_of(2), 0, 0, 200, 200), 0);
   EXPECT_GT(count_colour(img, bgr_of(3), 0, 200, 200, 400), 4);
   // The legend (below the grid) shows every class present, and no other.
-  for (int64_t c = 0; c < 4; ++c)
-    EXPECT_GT(count_colour(img, bgr_of(c), 0, 400, img.cols, img.rows), 4) << c;
+  for (int64_t c = 0; c < 4; ++c) EXPECT_GT(count_colour(img, bgr_of(c), 0, 400, img.cols, img.rows), 4) << c;
   EXPECT_EQ(count_colour(img, bgr_of(4), 0, 0, img.cols, img.rows), 0);
 }
 
@@ -327,10 +259,8 @@ TEST(Plot, ScatterEdgeCasesDoNotCrash) {
   const auto nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<ScatterPanel> panels;
   panels.push_back({"constant", torch::full({5, 2}, 3.f), torch::zeros({5}, torch::kInt64)});
-  panels.push_back(
-      {"single", torch::tensor({1.f, -1.f}).view({1, 2}), torch::tensor({int64_t{7}})});
-  panels.push_back({"nan", torch::tensor({nan, 0.f, 1.f, nan}).view({2, 2}),
-                    torch::tensor({int64_t{1}, int64_t{2}})});
+  panels.push_back({"single", torch::tensor({1.f, -1.f}).view({1, 2}), torch::tensor({int64_t{7}})});
+  panels.push_back({"nan", torch::tensor({nan, 0.f, 1.f, nan}).view({2, 2}), torch::tensor({int64_t{1}, int64_t{2}})});
   panels.push_back({"empty", torch::zeros({0, 2}), torch::zeros({0}, torch::kInt64)});
   panels.push_back({"a title far too long to fit in a panel of this size, so it is shortened",
                     torch::randn({300, 2}) * 1e6, torch::randint(0, 30, {300})});
@@ -358,9 +288,7 @@ TEST(Plot, ScatterBadShapesThrow) {
   });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
   EXPECT_NE(msg.find("[4, 3]"), std::string::npos) << msg;
-  EXPECT_THROW(
-      plot_scatter_panels({{"p", torch::zeros({4, 2}), torch::zeros({3}, torch::kInt64)}}, path),
-      m2as::Error);
+  EXPECT_THROW(plot_scatter_panels({{"p", torch::zeros({4, 2}), torch::zeros({3}, torch::kInt64)}}, path), m2as::Error);
 }
 
 TEST(Plot, LinesDrawSeriesInTheirColours) {
@@ -388,13 +316,12 @@ TEST(Plot, LinesDrawSeriesInTheirColours) {
 
 TEST(Plot, LinesEdgeCasesDoNotCrash) {
   TempDir dir;
-  const std::vector<std::vector<Series>> cases = {
-      {},
-      {{"empty", {}, {}}},
-      {{"single", {3}, {0.25}}},
-      {{"constant", {0, 1, 2}, {5, 5, 5}}, {"same x", {1, 1}, {0, 1}}},
-      {{"all nan", {0, 1}, {kNaN, kNaN}}, {"inf", {kInf, 1}, {1, 2}}},
-      {{"huge", {0, 1e12}, {-1e30, 1e30}}}};
+  const std::vector<std::vector<Series>> cases = {{},
+                                                  {{"empty", {}, {}}},
+                                                  {{"single", {3}, {0.25}}},
+                                                  {{"constant", {0, 1, 2}, {5, 5, 5}}, {"same x", {1, 1}, {0, 1}}},
+                                                  {{"all nan", {0, 1}, {kNaN, kNaN}}, {"inf", {kInf, 1}, {1, 2}}},
+                                                  {{"huge", {0, 1e12}, {-1e30, 1e30}}}};
   for (size_t k = 0; k < cases.size(); ++k) {
     const auto path = dir.file("case_" + std::to_string(k) + ".png");
     plot_lines(cases[k], "case", "x", path, 320, 200);
@@ -410,9 +337,7 @@ TEST(Plot, LinesEdgeCasesDoNotCrash) {
 
 TEST(Plot, LinesMismatchedSeriesThrows) {
   TempDir dir;
-  const auto msg = error_of([&] {
-    plot_lines({{"bad", {1, 2, 3}, {1}}}, "t", "x", dir.file("x.png"));
-  });
+  const auto msg = error_of([&] { plot_lines({{"bad", {1, 2, 3}, {1}}}, "t", "x", dir.file("x.png")); });
   EXPECT_NE(msg.find("'bad'"), std::string::npos) << msg;
 }
 
@@ -421,9 +346,7 @@ TEST(Plot, MissingFolderErrorNamesThePath) {
   const auto path = dir.file("no_such_folder/plot.png");
   auto msg = error_of([&] { plot_lines({{"a", {0, 1}, {0, 1}}}, "t", "x", path); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
-  msg = error_of([&] {
-    plot_scatter_panels({{"p", torch::zeros({1, 2}), torch::zeros({1}, torch::kInt64)}}, path);
-  });
+  msg = error_of([&] { plot_scatter_panels({{"p", torch::zeros({1, 2}), torch::zeros({1}, torch::kInt64)}}, path); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
 }
 
@@ -437,8 +360,7 @@ const DoctorReport& doctor_report() {
 
 TEST(Doctor, ReportsWhatTheProcessRunsOn) {
   const DoctorReport& r = doctor_report();
-  EXPECT_TRUE(std::regex_match(r.torch_version, std::regex(R"([0-9]+\.[0-9]+\.[0-9]+.*)")))
-      << r.torch_version;
+  EXPECT_TRUE(std::regex_match(r.torch_version, std::regex(R"([0-9]+\.[0-9]+\.[0-9]+.*)"))) << r.torch_version;
   EXPECT_EQ(r.threads, at::get_num_threads());
   ASSERT_FALSE(r.blas_library.empty());
   EXPECT_TRUE(fs::exists(r.blas_library)) << r.blas_library;
@@ -462,8 +384,8 @@ TEST(Doctor, KindFollowsThePath) {
   } else if (p.find("/blas/") != std::string::npos) {
     EXPECT_EQ(r.blas_kind, "reference");
   } else {
-    EXPECT_TRUE(r.blas_kind == "openblas-openmp" || r.blas_kind == "openblas-pthread" ||
-                r.blas_kind == "reference" || r.blas_kind == "unknown")
+    EXPECT_TRUE(r.blas_kind == "openblas-openmp" || r.blas_kind == "openblas-pthread" || r.blas_kind == "reference" ||
+                r.blas_kind == "unknown")
         << r.blas_kind;
   }
   EXPECT_EQ(r.slow_blas, r.blas_kind != "openblas-openmp");
@@ -492,8 +414,6 @@ TEST(Doctor, FormatShowsLinesAndWarnsOnSlowBlas) {
   const std::string text = format_doctor(r);
   EXPECT_NE(text.find("gemm 4.9 GFLOP/s (float32 1024^3, 1 thread)\n"), std::string::npos);
   EXPECT_NE(text.find("WARNING: "), std::string::npos) << text;
-  EXPECT_NE(text.find("apt-get install libopenblas0-openmp; scripts/setup.sh does it"),
-            std::string::npos)
-      << text;
+  EXPECT_NE(text.find("apt-get install libopenblas0-openmp; scripts/setup.sh does it"), std::string::npos) << text;
   EXPECT_NE(text.find("~20x slower with the reference BLAS"), std::string::npos) << text;
 }

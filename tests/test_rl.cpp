@@ -7,15 +7,19 @@
 
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+#include "m2as/core/error.h"
 #include "m2as/envs/env_data.h"
-#include "m2as/error.h"
-#include "m2as/trainers/active_sensing.h"
+
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/env_config.h"
+#include "m2as/trainers/evaluate.h"
+#include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/rl_config.h"
+#include "m2as/trainers/train.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -55,25 +59,21 @@ std::string make_vae_checkpoint(const fs::path& dir) {
 }
 
 Config small_rl(const std::string& extra = "") {
-  return Config::parse(std::string("seed: 2\nthreads: 1\n") + kWorld +
-                           "env: {num_envs: 8, oracle_samples: 4}\n"
-                           "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
-                           " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
-                           "replay: {capacity: 5000}\n"
-                           "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
-                           "evaluate: {episodes: 24, num_envs: 8}\n" +
-                           extra,
-                       "small_rl.yaml");
+  return Config::parse(
+      std::string("seed: 2\nthreads: 1\n") + kWorld +
+          "env: {num_envs: 8, oracle_samples: 4}\n"
+          "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
+          " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
+          "replay: {capacity: 5000}\n"
+          "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
+          "evaluate: {episodes: 24, num_envs: 8}\n" +
+          extra,
+      "small_rl.yaml");
 }
 
+// The mean of `key` for `policy` in an evaluation.json.
 double json_number(const std::string& json, const std::string& policy, const std::string& key) {
-  auto at = json.find("\"" + policy + "\"");
-  if (at == std::string::npos) return NAN;
-  auto k = json.find("\"" + key + "\"", at);
-  std::smatch m;
-  std::string rest = json.substr(k);
-  if (!std::regex_search(rest, m, std::regex("\"mean\": ([-0-9.eE+]+)"))) return NAN;
-  return std::stod(m[1]);
+  return nlohmann::json::parse(json).at("policies").at(policy).at(key).at("mean").get<double>();
 }
 
 }  // namespace
@@ -82,8 +82,12 @@ TEST(MostInformative, RuleByHand) {
   // Row 0: best 10, chosen 9.6 (>= 0.95 · 10): right. Row 1: chosen 9 < 9.5: wrong.
   // Row 2: nothing above the threshold, NOP chosen: right. Row 3: same gains, a candidate
   // chosen: wrong. Row 4: NOP although a candidate is informative: wrong. Row 5: padding (−1).
-  auto gains = torch::tensor({{10.f, 9.6f, -1.f}, {10.f, 9.f, 1.f}, {0.05f, 0.01f, -1.f},
-                              {0.05f, 0.01f, -1.f}, {2.f, 0.f, -1.f}, {3.f, -1.f, -1.f}});
+  auto gains = torch::tensor({{10.f, 9.6f, -1.f},
+                              {10.f, 9.f, 1.f},
+                              {0.05f, 0.01f, -1.f},
+                              {0.05f, 0.01f, -1.f},
+                              {2.f, 0.f, -1.f},
+                              {3.f, -1.f, -1.f}});
   auto actions = torch::tensor({1, 1, 3, 0, 3, 0}, torch::kLong);
   auto right = most_informative(gains, actions, 3, 0.95, 0.1);
   EXPECT_TRUE(torch::equal(right, torch::tensor({true, false, true, false, false, true})));
@@ -97,23 +101,23 @@ TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
   envs::PerceivedEnv a(cfg.env, ck.make_model(), 2), b(cfg.env, ck.make_model(), 2);
   a.reset_all({5, 6});
   b.reset_all({5, 6});
-  auto g = a.expected_gains(envs::GainEstimate::belief);
+  auto g = a.expected_gains(envs::GainEstimate::kBelief);
   // At the start every PoI holds the prior: each robot's candidates tie (up to the float
   // rounding of rows at different places of one batched GEMM).
   for (int r = 0; r < 6; ++r) {
     auto row = g[r];
     auto valid = row.ge(0);
-    EXPECT_TRUE(torch::allclose(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()}),
-                                1e-5, 1e-7))
+    EXPECT_TRUE(
+        torch::allclose(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()}), 1e-5, 1e-7))
         << "row " << r << ": " << row;
   }
-  EXPECT_TRUE(torch::equal(g, a.expected_gains(envs::GainEstimate::belief)));  // deterministic
+  EXPECT_TRUE(torch::equal(g, a.expected_gains(envs::GainEstimate::kBelief)));  // deterministic
   // Other draws: another estimate of the same gains, deterministic too.
-  auto g1 = a.expected_gains(envs::GainEstimate::belief, 1);
+  auto g1 = a.expected_gains(envs::GainEstimate::kBelief, 1);
   EXPECT_FALSE(torch::equal(g, g1));
-  EXPECT_TRUE(torch::equal(g1, a.expected_gains(envs::GainEstimate::belief, 1)));
+  EXPECT_TRUE(torch::equal(g1, a.expected_gains(envs::GainEstimate::kBelief, 1)));
   EXPECT_TRUE(torch::equal(g.ge(0), g1.ge(0)));
-  a.expected_gains(envs::GainEstimate::privileged);
+  a.expected_gains(envs::GainEstimate::kPrivileged);
   auto actions = torch::zeros({6}, torch::kLong);
   auto ra = a.step(actions), rb = b.step(actions);
   EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward));
@@ -126,11 +130,12 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   c.apply_override("train.rounds=40");
   c.apply_override("train.eval_every=20");
   run_train(read_rl_config(c), vae, (dir / "run").string(), false);
-  for (const char* f : {"config.yaml", "metrics.csv", "checkpoint.pt", "policy.pt", "return.png", "loss.png",
-                        "evaluation.png"})
+  for (const char* f :
+       {"config.yaml", "metrics.csv", "checkpoint.pt", "policy.pt", "return.png", "loss.png", "evaluation.png"})
     EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
   const auto ckpt = (dir / "run" / "checkpoint.pt").string();
-  const auto table = run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval").string(), (dir / "decisions.pt").string());
+  const auto table =
+      run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval").string(), (dir / "decisions.pt").string());
   const auto json = read_text(dir / "eval" / "evaluation.json");
   const double dqn = json_number(json, "dqn", "team_return"), random = json_number(json, "random", "team_return");
   EXPECT_GT(dqn, random) << table;
@@ -149,7 +154,7 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   auto ck = RLCheckpoint::read(ckpt);
   Config cc = Config::parse(ck.config_yaml(), "ck");
   auto cfg = read_rl_config(cc);
-  agents::DQNAgent agent(make_agent_options(cfg, 12, 5, 3));
+  agents::DQNAgent agent(cfg.agent_options(12, 5, 3));
   ck.restore_agent(agent);
   torch::NoGradGuard no_grad;
   EXPECT_TRUE(torch::equal(module.forward({s, h}).toTensor(), agent.online()->forward(s, h)));
@@ -193,7 +198,7 @@ TEST(Train, SlotPermutationsAugmentTheReplayAndNeedOneStepReturns) {
   auto ck = RLCheckpoint::read((dir / "run" / "checkpoint.pt").string());
   Config cc = Config::parse(ck.config_yaml(), "ck");
   auto cfg = read_rl_config(cc);
-  agents::ReplayBuffer replay(agents::ReplayOptions(cfg.replay_capacity, 12, 5));
+  agents::ReplayBuffer replay(agents::ReplayOptions(cfg.replay.capacity(), 12, 5));
   ck.restore_replay(replay);
   const auto csv = read_text(dir / "run" / "metrics.csv");
   std::istringstream lines(csv);
@@ -225,7 +230,7 @@ TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   EXPECT_EQ(b.round(), 4);
   Config cc = Config::parse(a.config_yaml(), "a");
   auto cfg = read_rl_config(cc);
-  agents::DQNAgent x(make_agent_options(cfg, 12, 5, 3)), y(make_agent_options(cfg, 12, 5, 3));
+  agents::DQNAgent x(cfg.agent_options(12, 5, 3)), y(cfg.agent_options(12, 5, 3));
   a.restore_agent(x);
   b.restore_agent(y);
   EXPECT_GT(x.updates(), 0);
@@ -268,7 +273,7 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
   auto other = small_rl("");
   other.apply_override("env.candidates=3");
   auto cfg = read_rl_config(other);
-  agents::DQNAgent agent(make_agent_options(cfg, 3 * 2 + 3, 4, 3));
+  agents::DQNAgent agent(cfg.agent_options(3 * 2 + 3, 4, 3));
   EXPECT_THROW(ck.restore_agent(agent), Error);
   // A VAE whose modalities differ from the world's.
   torch::manual_seed(1);

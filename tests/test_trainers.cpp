@@ -6,26 +6,26 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "m2as/core/error.h"
 #include "m2as/data/mog.h"
-#include "m2as/error.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
-#include "m2as/trainers/evaluation.h"
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/pretrain.h"
 #include "m2as/trainers/report.h"
+#include "m2as/trainers/vae_evaluation.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
 
+using m2as::testing::error_of;
 using m2as::testing::fresh_dir;
 using m2as::testing::read_text;
-using m2as::testing::error_of;
 
 namespace {
 
@@ -36,18 +36,15 @@ Config small_mog(const std::string& extra = "") {
       "data: {dataset: mog, samples: 6000, test_fraction: 0.05}\n"
       "model: {trunk_hidden: [64], fusion_hidden: [32], decoder_hidden: [64]}\n"
       "train: {epochs: 2, batch_size: 128}\n"
-      "eval: {elbo_samples: 1}\n" + extra,
+      "eval: {elbo_samples: 1}\n" +
+          extra,
       "small_mog.yaml");
 }
 
+// summary.json's number at section.key (NaN when it is null).
 double json_number(const std::string& json, const std::string& section, const std::string& key) {
-  // Finds "section": { ... "key": number ... } in the pretty-printed summary.
-  auto start = json.find("\"" + section + "\"");
-  if (start == std::string::npos) return NAN;
-  std::smatch m;
-  std::string rest = json.substr(start, json.find('}', start) - start);
-  if (!std::regex_search(rest, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) return NAN;
-  return std::stod(m[1]);
+  const auto v = nlohmann::json::parse(json).at(section).at(key);
+  return v.is_null() ? NAN : v.get<double>();
 }
 
 }  // namespace
@@ -80,8 +77,8 @@ TEST(Config, OverridesSetNestedKeysAndAreChecked) {
   c.apply_override("train.epochs=7");
   c.apply_override("model.likelihood.a=bernoulli");
   auto p = read_pretrain_config(c);
-  EXPECT_EQ(p.epochs, 7);
-  EXPECT_EQ(p.likelihood.at("a"), "bernoulli");
+  EXPECT_EQ(p.train.epochs(), 7);
+  EXPECT_EQ(p.likelihood.at("a"), Likelihood::kBernoulli);
   EXPECT_NE(p.resolved_yaml.find("epochs: 7"), std::string::npos);
   EXPECT_NE(p.resolved_yaml.find("alpha: 0.01"), std::string::npos);  // defaults filled in
   auto bad = small_mog();
@@ -92,8 +89,7 @@ TEST(Config, OverridesSetNestedKeysAndAreChecked) {
 }
 
 TEST(Config, MissingOrBrokenFileIsNamed) {
-  EXPECT_NE(error_of([] { Config::load("/nonexistent/m2as.yaml"); }).find("/nonexistent/m2as.yaml"),
-            std::string::npos);
+  EXPECT_NE(error_of([] { Config::load("/nonexistent/m2as.yaml"); }).find("/nonexistent/m2as.yaml"), std::string::npos);
   auto dir = fresh_dir("cfg");
   std::ofstream(dir / "bad.yaml") << "train: [1, 2\n";
   auto msg = error_of([&] { Config::load((dir / "bad.yaml").string()); });
@@ -251,7 +247,7 @@ TEST(Pretrain, NonFiniteLossStopsAndKeepsTheLastGoodCheckpoint) {
 }
 
 // The acceptance figures of the `mog` default (issue 2) on a smaller, faster config.
-TEST(Pretrain, MogCrossesTheCoherenceFigures) {
+TEST(PretrainConvergence, MogCrossesTheCoherenceFigures) {
   auto dir = fresh_dir("mog");
   auto c = Config::parse(
       "seed: 1\nthreads: 1\n"
@@ -349,16 +345,17 @@ TEST(Export, PythonTorchJitLoadGivesTheSameOutputs) {
   ref.insert("decoded_b", model->decode(1, z));
   auto bytes = torch::pickle_save(c10::IValue(ref));
   std::ofstream((dir / "ref.pt").string(), std::ios::binary).write(bytes.data(), bytes.size());
-  std::ofstream(dir / "check.py") << "import sys, torch\n"
-                                     "m = torch.jit.load(sys.argv[1])\n"
-                                     "r = torch.load(sys.argv[2])\n"
-                                     "mu, logvar = m.encode_a_c(r['a'], r['c'])\n"
-                                     "ok = torch.allclose(mu, r['mu'], atol=1e-6) and torch.allclose(logvar, r['logvar'], atol=1e-6)\n"
-                                     "ok = ok and torch.allclose(m.decode_b(r['z']), r['decoded_b'], atol=1e-6)\n"
-                                     "print('subsets', m.subset_names())\n"
-                                     "print('OK' if ok else 'MISMATCH')\n";
-  const auto cmd = "/usr/bin/python3 " + (dir / "check.py").string() + " " + path + " " +
-                   (dir / "ref.pt").string() + " > " + (dir / "out.txt").string() + " 2>&1";
+  std::ofstream(dir / "check.py")
+      << "import sys, torch\n"
+         "m = torch.jit.load(sys.argv[1])\n"
+         "r = torch.load(sys.argv[2])\n"
+         "mu, logvar = m.encode_a_c(r['a'], r['c'])\n"
+         "ok = torch.allclose(mu, r['mu'], atol=1e-6) and torch.allclose(logvar, r['logvar'], atol=1e-6)\n"
+         "ok = ok and torch.allclose(m.decode_b(r['z']), r['decoded_b'], atol=1e-6)\n"
+         "print('subsets', m.subset_names())\n"
+         "print('OK' if ok else 'MISMATCH')\n";
+  const auto cmd = "/usr/bin/python3 " + (dir / "check.py").string() + " " + path + " " + (dir / "ref.pt").string() +
+                   " > " + (dir / "out.txt").string() + " 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "out.txt");
   const auto out = read_text(dir / "out.txt");
   EXPECT_NE(out.find("OK"), std::string::npos) << out;
@@ -384,8 +381,8 @@ TEST(Cli, BadConfigKeyExitsNonZeroNamingTheKeyAndWritesNothing) {
 TEST(Cli, CorruptCheckpointExportFailsCleanly) {
   auto dir = fresh_dir("cli_export");
   std::ofstream(dir / "checkpoint.pt") << "garbage";
-  const auto cmd = std::string(M2AS_CLI) + " export vae --checkpoint " + (dir / "checkpoint.pt").string() +
-                   " --out " + (dir / "m.pt").string() + " > " + (dir / "log.txt").string() + " 2>&1";
+  const auto cmd = std::string(M2AS_CLI) + " export vae --checkpoint " + (dir / "checkpoint.pt").string() + " --out " +
+                   (dir / "m.pt").string() + " > " + (dir / "log.txt").string() + " 2>&1";
   EXPECT_NE(std::system(cmd.c_str()), 0);
   EXPECT_NE(read_text(dir / "log.txt").find("checkpoint.pt: not a readable m2as checkpoint"), std::string::npos)
       << read_text(dir / "log.txt");

@@ -10,7 +10,7 @@
 #include <sstream>
 #include <string>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::testing {
 

@@ -4,4 +4,4 @@ m2as_library(m2as_torch_modules torch_modules
   src/m2vae.cpp
   src/multi_head_dqn.cpp
   src/naive_bayes.cpp)
-target_link_libraries(m2as_torch_modules PUBLIC torch)
+target_link_libraries(m2as_torch_modules PUBLIC m2as_core torch)

@@ -1,7 +1,9 @@
-// Baselines of SPEC §7.
+// Baselines of docs/design.md#baselines.
 #include "m2as/agents/baselines.h"
 
-#include "m2as/error.h"
+#include <limits>
+
+#include "m2as/core/error.h"
 
 namespace m2as::agents {
 namespace {
@@ -15,50 +17,62 @@ torch::Tensor first_true_or(const torch::Tensor& ok, int64_t fallback) {
   return torch::where(first == I, torch::full_like(first, fallback), first);
 }
 
-void need(const torch::Tensor& t, const char* field, const std::string& policy) {
+const torch::Tensor& need(const torch::Tensor& t, const char* field, const std::string& policy) {
   if (!t.defined())
-    throw Error("policy '" + policy + "' needs PolicyInput::" + field + " (the perceived environment fills it)");
+    throw Error("policy '" + policy + "' needs " + field + " (the rollout fills what needs() asks for)");
+  return t;
 }
+
+const PrivilegedInfo& privileged(const Decision& d, const std::string& policy) {
+  if (!d.privileged) throw Error("policy '" + policy + "' needs the privileged information (PrivilegedInfo)");
+  return *d.privileged;
+}
+
+int64_t num_candidates(const PolicyInput& in) { return in.mask.size(1) - 1; }
 
 }  // namespace
 
-torch::Tensor NearestPolicy::act(const PolicyInput& input) {
-  check_policy_input(input);
-  need(input.candidate_visits, "candidate_visits", name());
-  const int64_t I = input.mask.size(1) - 1;
-  auto open = input.mask.slice(1, 0, I) & input.candidate_visits.eq(0);
-  return first_true_or(open, I);
+torch::Tensor NearestPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const auto& visits = need(d.candidates.visits, "CandidateInfo::visits", name());
+  const int64_t I = num_candidates(d.input);
+  return first_true_or(d.input.mask.slice(1, 0, I) & visits.eq(0), I);
 }
 
-torch::Tensor SweepPolicy::act(const PolicyInput& input) {
-  check_policy_input(input);
-  const int64_t I = input.mask.size(1) - 1;
-  return first_true_or(input.mask.slice(1, 0, I), I);
+torch::Tensor SweepPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const int64_t I = num_candidates(d.input);
+  return first_true_or(d.input.mask.slice(1, 0, I), I);
 }
 
-torch::Tensor ClairvoyantPolicy::act(const PolicyInput& input) {
-  check_policy_input(input);
-  need(input.candidate_needed, "candidate_needed", name());
-  const int64_t I = input.mask.size(1) - 1;
-  return first_true_or(input.mask.slice(1, 0, I) & input.candidate_needed, I);
+torch::Tensor ClairvoyantPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const auto& needed = need(privileged(d, name()).needed, "PrivilegedInfo::needed", name());
+  const int64_t I = num_candidates(d.input);
+  return first_true_or(d.input.mask.slice(1, 0, I) & needed, I);
 }
 
-torch::Tensor OraclePolicy::act(const PolicyInput& input) {
-  check_policy_input(input);
-  const auto& expected = on_belief_ ? input.belief_gain : input.expected_gain;
-  need(expected, on_belief_ ? "belief_gain" : "expected_gain", name());
-  const int64_t I = input.mask.size(1) - 1;
-  auto valid = input.mask.slice(1, 0, I);
+torch::Tensor OraclePolicy::choose(const Decision& d, const torch::Tensor& expected) const {
+  const int64_t I = num_candidates(d.input);
+  auto valid = d.input.mask.slice(1, 0, I);
   auto gain = expected.to(torch::kFloat);
   auto score = gain;
-  if (travel_cost_ > 0) {
-    need(input.candidate_distance, "candidate_distance", name());
-    score = gain - travel_cost_ * input.candidate_distance.to(torch::kFloat);
-  }
+  if (travel_cost_ > 0)
+    score = gain - travel_cost_ * need(d.candidates.distance, "CandidateInfo::distance", name()).to(torch::kFloat);
   const float neg = -std::numeric_limits<float>::infinity();
   auto best = std::get<1>(torch::where(valid, score, torch::full_like(score, neg)).max(1));
   auto best_gain = torch::where(valid, gain, torch::full_like(gain, neg)).amax(1);
   return torch::where(best_gain > threshold_, best, torch::full_like(best, I));
+}
+
+torch::Tensor OraclePolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  return choose(d, need(privileged(d, name()).expected_gain, "PrivilegedInfo::expected_gain", name()));
+}
+
+torch::Tensor GreedyPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  return choose(d, need(d.candidates.belief_gain, "CandidateInfo::belief_gain", name()));
 }
 
 }  // namespace m2as::agents

@@ -6,15 +6,29 @@
 #include <cmath>
 #include <limits>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+
+namespace m2as {
+template <>
+const EnumNames<agents::EpsilonDecay>& enum_names<agents::EpsilonDecay>() {
+  static const EnumNames<agents::EpsilonDecay> n{{agents::EpsilonDecay::kLinear, "linear"},
+                                                 {agents::EpsilonDecay::kExponential, "exponential"}};
+  return n;
+}
+template <>
+const EnumNames<agents::TargetUpdate>& enum_names<agents::TargetUpdate>() {
+  static const EnumNames<agents::TargetUpdate> n{{agents::TargetUpdate::kHard, "hard"},
+                                                 {agents::TargetUpdate::kPolyak, "polyak"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::agents {
 namespace {
 
 // Architecture as a tensor, compared by load(): S, A, M, |trunk|, trunk…, head….
 torch::Tensor architecture(const MultiHeadDQNOptions& o) {
-  std::vector<int64_t> v{o.state_dim(), o.num_actions(), o.num_heads(),
-                         static_cast<int64_t>(o.trunk_hidden().size())};
+  std::vector<int64_t> v{o.state_dim(), o.num_actions(), o.num_heads(), static_cast<int64_t>(o.trunk_hidden().size())};
   v.insert(v.end(), o.trunk_hidden().begin(), o.trunk_hidden().end());
   v.insert(v.end(), o.head_hidden().begin(), o.head_hidden().end());
   return torch::tensor(v, torch::kLong);
@@ -26,8 +40,8 @@ std::string describe_architecture(const torch::Tensor& a) {
   const int64_t n = v.numel();
   if (n < 4 || n < 4 + p[3]) return "an unreadable architecture";
   std::vector<int64_t> trunk(p + 4, p + 4 + p[3]), head(p + 4 + p[3], p + n);
-  return fmt::format("state {}, actions {}, heads {}, trunk [{}], head [{}]", p[0], p[1], p[2],
-                     fmt::join(trunk, ", "), fmt::join(head, ", "));
+  return fmt::format("state {}, actions {}, heads {}, trunk [{}], head [{}]", p[0], p[1], p[2], fmt::join(trunk, ", "),
+                     fmt::join(head, ", "));
 }
 
 torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& key) {
@@ -45,9 +59,10 @@ void check_batch(const Transitions& b, int64_t S, int64_t A) {
       !ok(b.next_mask, {B, A}) || !ok(b.done, {B}) || !ok(b.state, {B, S}) ||
       (b.discount.defined() && !ok(b.discount, {B})) || b.head.scalar_type() != torch::kLong ||
       b.action.scalar_type() != torch::kLong || b.next_mask.scalar_type() != torch::kBool)
-    throw Error(fmt::format("DQN update: the batch does not have the shapes of state {} and {} actions "
-                            "(state [B, S], head / action int64 [B], next_mask bool [B, A], rest [B])",
-                            S, A));
+    throw Error(
+        fmt::format("DQN update: the batch does not have the shapes of state {} and {} actions "
+                    "(state [B, S], head / action int64 [B], next_mask bool [B, A], rest [B])",
+                    S, A));
 }
 
 }  // namespace
@@ -110,8 +125,7 @@ torch::Tensor DQNAgent::targets(const Transitions& b) {
     auto best = masked_argmax(online_->forward(b.next_state, b.head), b.next_mask);
     next_value = q_target.gather(1, best.unsqueeze(1)).squeeze(1);
   } else {
-    next_value = q_target.masked_fill(b.next_mask.logical_not(), -std::numeric_limits<float>::infinity())
-                     .amax(1);
+    next_value = q_target.masked_fill(b.next_mask.logical_not(), -std::numeric_limits<float>::infinity()).amax(1);
   }
   // A next state without a valid action is terminal: nothing to bootstrap from.
   auto live = b.next_mask.any(1).logical_and(b.done.to(torch::kBool).logical_not());
@@ -133,9 +147,10 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
   DQNUpdate out;
   out.loss = loss.item<double>();
   if (!std::isfinite(out.loss))
-    throw Error(fmt::format("DQN update {}: the loss is {} (check rewards and states for NaN or inf); "
-                            "no step was taken",
-                            updates_ + 1, out.loss));
+    throw Error(
+        fmt::format("DQN update {}: the loss is {} (check rewards and states for NaN or inf); "
+                    "no step was taken",
+                    updates_ + 1, out.loss));
   optimizer_->zero_grad();
   loss.backward();
   const auto params = online_->parameters();
@@ -149,8 +164,7 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
   }
   if (!std::isfinite(out.grad_norm)) {
     optimizer_->zero_grad();
-    throw Error(fmt::format("DQN update {}: the gradient norm is {}; no step was taken", updates_ + 1,
-                            out.grad_norm));
+    throw Error(fmt::format("DQN update {}: the gradient norm is {}; no step was taken", updates_ + 1, out.grad_norm));
   }
   optimizer_->step();
   ++updates_;

@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::agents {
 
@@ -44,8 +44,8 @@ Transitions NStepAccumulator::push(const Transitions& steps) {
   auto reward = steps.reward.to(torch::kDouble).contiguous();
   auto done = steps.done.to(torch::kDouble).contiguous();
   if (reward.numel() != rows || done.numel() != rows)
-    throw Error(fmt::format("n-step returns: reward and done need {} rows, got {} and {}", rows,
-                            reward.numel(), done.numel()));
+    throw Error(
+        fmt::format("n-step returns: reward and done need {} rows, got {} and {}", rows, reward.numel(), done.numel()));
   std::vector<Transitions> out;
   for (int64_t j = 0; j < rows; ++j) {
     steps_.push_back({steps.state.narrow(0, j, 1).clone(), steps.head.narrow(0, j, 1).clone(),

@@ -1,11 +1,11 @@
-// Policy interface helpers, `random` and greedy `dqn` policies (SPEC §6, §7).
+// Policy interface helpers, the `random` and greedy `dqn` policies (docs/design.md#baselines).
 #include "m2as/agents/policy.h"
 
 #include <fmt/format.h>
 
 #include <limits>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::agents {
 namespace {
@@ -19,15 +19,15 @@ std::string describe(const torch::Tensor& t) {
 
 void check_policy_input(const PolicyInput& in, int64_t num_actions) {
   const bool shapes = in.state.defined() && in.head.defined() && in.mask.defined() && in.state.dim() == 2 &&
-                      in.state.is_floating_point() && in.head.dim() == 1 &&
-                      in.head.scalar_type() == torch::kLong && in.mask.dim() == 2 &&
-                      in.mask.scalar_type() == torch::kBool && in.head.size(0) == in.state.size(0) &&
-                      in.mask.size(0) == in.state.size(0) && (num_actions <= 0 || in.mask.size(1) == num_actions);
+                      in.state.is_floating_point() && in.head.dim() == 1 && in.head.scalar_type() == torch::kLong &&
+                      in.mask.dim() == 2 && in.mask.scalar_type() == torch::kBool &&
+                      in.head.size(0) == in.state.size(0) && in.mask.size(0) == in.state.size(0) &&
+                      (num_actions <= 0 || in.mask.size(1) == num_actions);
   if (!shapes)
-    throw Error(fmt::format("policy input: expected state float [B, S], head int64 [B], mask bool [B, {}]; got "
-                            "state {}, head {}, mask {}",
-                            num_actions > 0 ? std::to_string(num_actions) : "A", describe(in.state),
-                            describe(in.head), describe(in.mask)));
+    throw Error(fmt::format(
+        "policy input: expected state float [B, S], head int64 [B], mask bool [B, {}]; got "
+        "state {}, head {}, mask {}",
+        num_actions > 0 ? std::to_string(num_actions) : "A", describe(in.state), describe(in.head), describe(in.mask)));
   if (in.state.size(0) == 0) return;
   auto none = in.mask.any(1).logical_not();
   if (none.any().item<bool>())
@@ -48,9 +48,9 @@ torch::Tensor uniform_valid_actions(const torch::Tensor& mask, at::Generator gen
 
 RandomPolicy::RandomPolicy(uint64_t seed) : gen_(at::make_generator<at::CPUGeneratorImpl>(seed)) {}
 
-torch::Tensor RandomPolicy::act(const PolicyInput& input) {
-  check_policy_input(input);
-  return uniform_valid_actions(input.mask, gen_);
+torch::Tensor RandomPolicy::act(const Decision& decision) {
+  check_policy_input(decision.input);
+  return uniform_valid_actions(decision.input.mask, gen_);
 }
 
 DQNPolicy::DQNPolicy(MultiHeadDQN network) : network_(std::move(network)) {}

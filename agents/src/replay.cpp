@@ -9,7 +9,7 @@
 #include <cmath>
 #include <string>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::agents {
 namespace {
@@ -24,12 +24,12 @@ std::string shape(const torch::Tensor& t) {
 }
 
 // `t` as dtype [n, width...] or m2as::Error naming the field.
-torch::Tensor field(const torch::Tensor& t, const char* name, std::vector<int64_t> sizes,
-                    torch::ScalarType dtype, bool floating) {
+torch::Tensor field(const torch::Tensor& t, const char* name, std::vector<int64_t> sizes, torch::ScalarType dtype,
+                    bool floating) {
   bool ok = t.defined() && t.sizes() == c10::IntArrayRef(sizes);
   if (ok) ok = floating ? (t.is_floating_point() || t.scalar_type() == torch::kBool) : t.scalar_type() == dtype;
-  require(ok, fmt::format("field '{}': expected {} [{}], got {}", name, c10::toString(dtype),
-                          fmt::join(sizes, ", "), shape(t)));
+  require(ok, fmt::format("field '{}': expected {} [{}], got {}", name, c10::toString(dtype), fmt::join(sizes, ", "),
+                          shape(t)));
   return t.to(dtype);
 }
 
@@ -69,15 +69,20 @@ ReplayBuffer::ReplayBuffer(ReplayOptions options) : options_(std::move(options))
           fmt::format("max_memory_fraction must be positive, got {}", o.max_memory_fraction()));
   const double need = static_cast<double>(bytes_needed(o)), ram = static_cast<double>(physical_memory());
   if (need > o.max_memory_fraction() * ram)
-    throw Error(fmt::format(
-        "replay: capacity {} (state {}, actions {}) needs {:.1f} MiB, more than {:.0f}% of the physical "
-        "memory ({:.1f} MiB); lower the replay capacity",
-        o.capacity(), o.state_dim(), o.num_actions(), need / (1 << 20), 100 * o.max_memory_fraction(),
-        ram / (1 << 20)));
+    throw Error(
+        fmt::format("replay: capacity {} (state {}, actions {}) needs {:.1f} MiB, more than {:.0f}% of the physical "
+                    "memory ({:.1f} MiB); lower the replay capacity",
+                    o.capacity(), o.state_dim(), o.num_actions(), need / (1 << 20), 100 * o.max_memory_fraction(),
+                    ram / (1 << 20)));
   const int64_t C = o.capacity(), S = o.state_dim(), A = o.num_actions();
-  data_ = {torch::zeros({C, S}),           torch::zeros({C}, torch::kLong), torch::zeros({C}, torch::kLong),
-           torch::zeros({C}),              torch::zeros({C, S}),            torch::zeros({C, A}, torch::kBool),
-           torch::zeros({C}),              torch::zeros({C})};
+  data_ = {torch::zeros({C, S}),
+           torch::zeros({C}, torch::kLong),
+           torch::zeros({C}, torch::kLong),
+           torch::zeros({C}),
+           torch::zeros({C, S}),
+           torch::zeros({C, A}, torch::kBool),
+           torch::zeros({C}),
+           torch::zeros({C})};
   if (o.prioritized()) tree_ = std::make_unique<SumTree>(C);
 }
 
@@ -199,16 +204,15 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
   auto scalar = [&](const char* key) { return read(archive, key).item<int64_t>(); };
   auto match = [&](const char* key, int64_t want) {
     const int64_t got = scalar(key);
-    if (got != want)
-      throw Error(fmt::format("replay checkpoint: {} is {}, the replay options say {}", key, got, want));
+    if (got != want) throw Error(fmt::format("replay checkpoint: {} is {}, the replay options say {}", key, got, want));
   };
   match("capacity", options_.capacity());
   match("state_dim", options_.state_dim());
   match("num_actions", options_.num_actions());
   const int64_t size = scalar("size"), next = scalar("next");
-  require(size >= 0 && size <= options_.capacity() && next >= 0 && next < options_.capacity(),
-          fmt::format("replay checkpoint: size {} / next slot {} do not fit capacity {}", size, next,
-                      options_.capacity()));
+  require(
+      size >= 0 && size <= options_.capacity() && next >= 0 && next < options_.capacity(),
+      fmt::format("replay checkpoint: size {} / next slot {} do not fit capacity {}", size, next, options_.capacity()));
   torch::NoGradGuard no_grad;
   auto fill = [&](torch::Tensor& dst, const char* key) {
     auto src = read(archive, key);

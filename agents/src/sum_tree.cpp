@@ -6,7 +6,7 @@
 #include <limits>
 #include <string>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::agents {
 

@@ -22,9 +22,9 @@ Transitions cat(const std::vector<Transitions>& parts) {
     }
     return torch::cat(ts, 0);
   };
-  return {join(&Transitions::state),      join(&Transitions::head),      join(&Transitions::action),
-          join(&Transitions::reward),     join(&Transitions::next_state), join(&Transitions::next_mask),
-          join(&Transitions::done),       join(&Transitions::discount)};
+  return {join(&Transitions::state),  join(&Transitions::head),       join(&Transitions::action),
+          join(&Transitions::reward), join(&Transitions::next_state), join(&Transitions::next_mask),
+          join(&Transitions::done),   join(&Transitions::discount)};
 }
 
 }  // namespace m2as::agents

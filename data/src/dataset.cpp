@@ -16,7 +16,8 @@
 #include <iterator>
 #include <set>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 
 namespace m2as::data {
 
@@ -25,7 +26,7 @@ namespace {
 constexpr const char* kLabelKey = "label";
 
 [[noreturn]] void fail(const std::string& where, const std::string& what) {
-  throw Error(fmt::format("m2as: {}: {}", where, what));
+  throw Error(fmt::format("{}: {}", where, what));
 }
 
 std::string join(const std::vector<std::string>& names) {
@@ -73,10 +74,9 @@ std::string describe_tensor(const torch::Tensor& t) {
 int64_t Dataset::dim(const std::string& modality) const {
   auto it = inputs.find(modality);
   if (it == inputs.end() || !it->second.defined() || it->second.dim() != 2) {
-    fail("data set",
-         fmt::format("modality '{}': expected one of the data set's modalities ({}), got "
-                     "no such [N, D] tensor",
-                     modality, join(modalities)));
+    fail("data set", fmt::format("modality '{}': expected one of the data set's modalities ({}), got "
+                                 "no such [N, D] tensor",
+                                 modality, join(modalities)));
   }
   return it->second.size(1);
 }
@@ -85,8 +85,7 @@ Dataset Dataset::select(const torch::Tensor& index) const {
   const int64_t n = size();
   if (!index.defined() || index.dim() != 1 ||
       (index.scalar_type() != torch::kLong && index.scalar_type() != torch::kInt)) {
-    fail("Dataset::select",
-         fmt::format("tensor 'index': expected int64 [B], got {}", describe_tensor(index)));
+    fail("Dataset::select", fmt::format("tensor 'index': expected int64 [B], got {}", describe_tensor(index)));
   }
   torch::Tensor idx = index.to(torch::kLong).contiguous();
   if (idx.numel() > 0) {
@@ -106,12 +105,10 @@ Dataset Dataset::select(const torch::Tensor& index) const {
 
 void Dataset::validate(const std::string& where) const {
   if (!labels.defined()) {
-    fail(where, fmt::format("key '{}': expected an int64 [N] tensor of class labels, got none",
-                            kLabelKey));
+    fail(where, fmt::format("key '{}': expected an int64 [N] tensor of class labels, got none", kLabelKey));
   }
   if (labels.scalar_type() != torch::kLong || labels.dim() != 1) {
-    fail(where, fmt::format("tensor '{}': expected int64 [N], got {}", kLabelKey,
-                            describe_tensor(labels)));
+    fail(where, fmt::format("tensor '{}': expected int64 [N], got {}", kLabelKey, describe_tensor(labels)));
   }
   const int64_t n = labels.size(0);
   std::set<std::string> seen;
@@ -154,8 +151,8 @@ void Dataset::validate(const std::string& where) const {
   if (n > 0) {
     if (labels.min().item<int64_t>() < 0) {
       const int64_t row = (labels < 0).nonzero()[0][0].item<int64_t>();
-      fail(where, fmt::format("tensor '{}': expected class labels >= 0, got {} in row {}",
-                              kLabelKey, labels[row].item<int64_t>(), row));
+      fail(where, fmt::format("tensor '{}': expected class labels >= 0, got {} in row {}", kLabelKey,
+                              labels[row].item<int64_t>(), row));
     }
   }
 }
@@ -169,8 +166,8 @@ void save_dataset(const Dataset& ds, const std::string& path) {
   const fs::path parent = fs::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
-    fail(path, fmt::format("expected an existing folder '{}' to write the data set into, got {}",
-                           parent.string(), fs::exists(parent, ec) ? "a file" : "no such folder"));
+    fail(path, fmt::format("expected an existing folder '{}' to write the data set into, got {}", parent.string(),
+                           fs::exists(parent, ec) ? "a file" : "no such folder"));
   }
 
   c10::Dict<std::string, at::Tensor> dict;
@@ -187,23 +184,7 @@ void save_dataset(const Dataset& ds, const std::string& path) {
   dict.insert(kLabelKey, labels);
   const std::vector<char> bytes = torch::pickle_save(c10::IValue(dict));
 
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) fail(tmp, fmt::format("expected a writable file, got: {}", std::strerror(errno)));
-  const size_t written = std::fwrite(bytes.data(), 1, bytes.size(), f);
-  bool ok = written == bytes.size() && std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
-  const int err = errno;
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    std::remove(tmp.c_str());
-    fail(tmp, fmt::format("expected to write {} bytes, got an error after {}: {}", bytes.size(),
-                          written, std::strerror(err)));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int rerr = errno;
-    std::remove(tmp.c_str());
-    fail(path, fmt::format("expected to replace it with '{}', got: {}", tmp, std::strerror(rerr)));
-  }
+  write_file_atomic(path, std::string(bytes.begin(), bytes.end()));
 }
 
 Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
@@ -225,8 +206,7 @@ Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
                            bytes.size(), why));
   }
   if (!value.isGenericDict()) {
-    fail(path, fmt::format("expected a dict of string -> tensor, got a value of type {}",
-                           value.tagKind()));
+    fail(path, fmt::format("expected a dict of string -> tensor, got a value of type {}", value.tagKind()));
   }
 
   Dataset ds;
@@ -235,13 +215,11 @@ Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
   int64_t position = 0;
   for (const auto& entry : value.toGenericDict()) {
     if (!entry.key().isString()) {
-      fail(path, fmt::format("key #{}: expected a string, got a value of type {}", position,
-                             entry.key().tagKind()));
+      fail(path, fmt::format("key #{}: expected a string, got a value of type {}", position, entry.key().tagKind()));
     }
     const std::string key = entry.key().toStringRef();
     if (!entry.value().isTensor()) {
-      fail(path, fmt::format("key '{}': expected a tensor, got a value of type {}", key,
-                             entry.value().tagKind()));
+      fail(path, fmt::format("key '{}': expected a tensor, got a value of type {}", key, entry.value().tagKind()));
     }
     keys.push_back(key);
     tensors[key] = entry.value().toTensor();
@@ -287,8 +265,8 @@ Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
   }
   for (const auto& [name, size] : schema.modalities) {
     if (ds.inputs.at(name).size(1) != size) {
-      fail(path, fmt::format("tensor '{}': expected float32 [N, {}] (the schema), got {}", name,
-                             size, describe_tensor(ds.inputs.at(name))));
+      fail(path, fmt::format("tensor '{}': expected float32 [N, {}] (the schema), got {}", name, size,
+                             describe_tensor(ds.inputs.at(name))));
     }
   }
   return ds;
@@ -296,8 +274,7 @@ Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
 
 std::pair<Dataset, Dataset> split_dataset(const Dataset& ds, double test_fraction, uint64_t seed) {
   if (!(test_fraction >= 0.0 && test_fraction <= 1.0)) {
-    fail("split_dataset",
-         fmt::format("test_fraction: expected a number in [0, 1], got {}", test_fraction));
+    fail("split_dataset", fmt::format("test_fraction: expected a number in [0, 1], got {}", test_fraction));
   }
   ds.validate("split_dataset");
   const int64_t n = ds.size();

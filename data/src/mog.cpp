@@ -9,7 +9,7 @@
 #include <cmath>
 #include <limits>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::data {
 
@@ -43,20 +43,16 @@ torch::Tensor min_max(const torch::Tensor& x) {
 std::pair<Dataset, Dataset> make_mog(const MogOptions& o) {
   const std::string where = "mog options";
   if (o.samples() <= 0) {
-    throw Error(fmt::format("m2as: {}: 'samples': expected a positive integer, got {}", where,
-                            o.samples()));
+    throw Error(fmt::format("{}: 'samples': expected a positive integer, got {}", where, o.samples()));
   }
   if (!(o.noise_a() >= 0.0) || !std::isfinite(o.noise_a())) {
-    throw Error(
-        fmt::format("m2as: {}: 'noise_a': expected a finite sd >= 0, got {}", where, o.noise_a()));
+    throw Error(fmt::format("{}: 'noise_a': expected a finite sd >= 0, got {}", where, o.noise_a()));
   }
   if (!(o.noise_b() >= 0.0) || !std::isfinite(o.noise_b())) {
-    throw Error(
-        fmt::format("m2as: {}: 'noise_b': expected a finite sd >= 0, got {}", where, o.noise_b()));
+    throw Error(fmt::format("{}: 'noise_b': expected a finite sd >= 0, got {}", where, o.noise_b()));
   }
   if (!(o.test_fraction() >= 0.0 && o.test_fraction() <= 1.0)) {
-    throw Error(fmt::format("m2as: {}: 'test_fraction': expected a number in [0, 1], got {}", where,
-                            o.test_fraction()));
+    throw Error(fmt::format("{}: 'test_fraction': expected a number in [0, 1], got {}", where, o.test_fraction()));
   }
 
   // Everything below is drawn from this one generator, in this order: labels, noise of `a`,
@@ -68,13 +64,10 @@ std::pair<Dataset, Dataset> make_mog(const MogOptions& o) {
 
   const torch::Tensor theta = torch::linspace(0.0, 2.0 * M_PI, kClasses, f64);
   const torch::Tensor centres_a = torch::stack({theta.cos(), theta.sin()}, 1);  // [10, 2]
-  const torch::Tensor centres_b =
-      torch::from_blob(const_cast<double*>(&kCentresB[0][0]), {kClasses, 2}, f64).clone();
+  const torch::Tensor centres_b = torch::from_blob(const_cast<double*>(&kCentresB[0][0]), {kClasses, 2}, f64).clone();
 
-  torch::Tensor a =
-      centres_a.index_select(0, labels) + torch::randn({n, 2}, gen, f64) * o.noise_a();
-  torch::Tensor b =
-      centres_b.index_select(0, labels) + torch::randn({n, 2}, gen, f64) * o.noise_b();
+  torch::Tensor a = centres_a.index_select(0, labels) + torch::randn({n, 2}, gen, f64) * o.noise_a();
+  torch::Tensor b = centres_b.index_select(0, labels) + torch::randn({n, 2}, gen, f64) * o.noise_b();
 
   Dataset all;
   all.modalities = {"a", "b"};

@@ -6,15 +6,15 @@
 #include <optional>
 #include <sstream>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/ros_map.h"
-#include "m2as/error.h"
 
 namespace m2as::envs {
 namespace {
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
   std::ostringstream msg;
-  msg << "m2as: " << where << ": key '" << key << "': expected " << expected << ", got " << got;
+  msg << "" << where << ": key '" << key << "': expected " << expected << ", got " << got;
   throw Error(msg.str());
 }
 
@@ -29,11 +29,10 @@ struct SplitBuffer {
 int64_t share(int64_t total, int64_t parts, int64_t i) { return total / parts + (i < total % parts ? 1 : 0); }
 
 /// The world of world index w, redrawn on failure (see env_data.h).
-World build_world(const std::optional<GridMap>& map, const WorldOptions& options, const EnvDataOptions& o,
-                  int64_t w) {
-  const uint64_t world_seed = Rng::derive_seed(o.seed(), static_cast<uint64_t>(w));
+World build_world(const std::optional<GridMap>& map, const WorldOptions& options, const EnvDataOptions& o, int64_t w) {
+  const uint64_t world_seed = derive_seed(o.seed(), static_cast<uint64_t>(w));
   for (int a = 0;; ++a) {
-    const uint64_t seed = Rng::derive_seed(world_seed, static_cast<uint64_t>(a));
+    const uint64_t seed = derive_seed(world_seed, static_cast<uint64_t>(a));
     try {
       return map ? make_world(*map, options, seed) : make_world(options, seed);
     } catch (const Error& e) {
@@ -63,9 +62,11 @@ data::Dataset to_dataset(SplitBuffer& b, const SensorOptions& sensors, uint64_t 
 }  // namespace
 
 void EnvDataOptions::validate(const std::string& where) const {
-  if (!(test_fraction() > 0.0 && test_fraction() <= 0.5)) bad(where, "test_fraction", "a number in (0, 0.5]", test_fraction());
+  if (!(test_fraction() > 0.0 && test_fraction() <= 0.5))
+    bad(where, "test_fraction", "a number in (0, 0.5]", test_fraction());
   if (samples() < 2) bad(where, "samples", "at least 2 (a train and a test sample)", static_cast<double>(samples()));
-  if (worlds() < 2) bad(where, "worlds", "at least 2 (train and test come from different worlds)", static_cast<double>(worlds()));
+  if (worlds() < 2)
+    bad(where, "worlds", "at least 2 (train and test come from different worlds)", static_cast<double>(worlds()));
   if (max_world_failures() < 1) bad(where, "max_world_failures", "a positive integer", max_world_failures());
 }
 
@@ -77,7 +78,8 @@ std::pair<data::Dataset, data::Dataset> make_env_dataset(const WorldOptions& wor
   const int64_t train_worlds = o.worlds() - test_worlds;
   const int64_t n_test = std::max<int64_t>(1, std::llround(o.samples() * o.test_fraction()));
   const int64_t n_train = o.samples() - n_test;
-  if (n_train < 1) bad("env data options", "samples", "enough samples for a train split", static_cast<double>(o.samples()));
+  if (n_train < 1)
+    bad("env data options", "samples", "enough samples for a train split", static_cast<double>(o.samples()));
 
   std::optional<GridMap> map;
   if (!world_options.map_yaml().empty()) map = load_ros_map(world_options.map_yaml());
@@ -108,7 +110,7 @@ std::pair<data::Dataset, data::Dataset> make_env_dataset(const WorldOptions& wor
     }
     const World world = build_world(map, options, o, w);
     // Streams 0..2 of a world's seed are its map, objects and robots; 3 is for sampling.
-    Rng rng(Rng::derive_seed(Rng::derive_seed(Rng::derive_seed(o.seed(), static_cast<uint64_t>(w)), 0), 3));
+    Rng rng(derive_seed(derive_seed(derive_seed(o.seed(), static_cast<uint64_t>(w)), 0), 3));
     SplitBuffer& out = splits[test ? 1 : 0];
     const auto start = static_cast<int>(rng.uniform_int(static_cast<uint64_t>(count)));
     for (int64_t i = 0; i < quota; ++i) {
@@ -123,8 +125,8 @@ std::pair<data::Dataset, data::Dataset> make_env_dataset(const WorldOptions& wor
     done += quota;
     if (progress) progress(done, o.samples());
   }
-  return {to_dataset(splits[0], sensors, Rng::derive_seed(o.seed(), 1ull << 32)),
-          to_dataset(splits[1], sensors, Rng::derive_seed(o.seed(), (1ull << 32) + 1))};
+  return {to_dataset(splits[0], sensors, derive_seed(o.seed(), 1ull << 32)),
+          to_dataset(splits[1], sensors, derive_seed(o.seed(), (1ull << 32) + 1))};
 }
 
 }  // namespace m2as::envs

@@ -12,13 +12,12 @@ double wrap_angle(double angle) {
   return angle - kPi;
 }
 
-std::optional<SurfaceHit> intersect_circle(const Eigen::Vector2d& origin,
-                                           const Eigen::Vector2d& dir,
+std::optional<SurfaceHit> intersect_circle(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
                                            const Eigen::Vector2d& centre, double radius) {
   const Eigen::Vector2d oc = origin - centre;
   const double c = oc.squaredNorm() - radius * radius;
   if (c <= 0.0) return SurfaceHit{0.0, -dir};
-  const double b = oc.dot(dir);  // |dir| = 1
+  const double b = oc.dot(dir);       // |dir| = 1
   if (b >= 0.0) return std::nullopt;  // outside and moving away
   const double disc = b * b - c;
   if (disc < 0.0) return std::nullopt;
@@ -28,10 +27,8 @@ std::optional<SurfaceHit> intersect_circle(const Eigen::Vector2d& origin,
   return SurfaceHit{t, (hit - centre) / radius};
 }
 
-std::optional<SurfaceHit> intersect_square(const Eigen::Vector2d& origin,
-                                           const Eigen::Vector2d& dir,
-                                           const Eigen::Vector2d& centre, double half_size,
-                                           double orientation) {
+std::optional<SurfaceHit> intersect_square(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                                           const Eigen::Vector2d& centre, double half_size, double orientation) {
   const double cs = std::cos(orientation), sn = std::sin(orientation);
   // Into the square's frame: rotate by -orientation.
   const Eigen::Vector2d rel = origin - centre;
@@ -62,8 +59,8 @@ std::optional<SurfaceHit> intersect_square(const Eigen::Vector2d& origin,
   return SurfaceHit{t_enter, normal};
 }
 
-double square_signed_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& centre,
-                              double half_size, double orientation) {
+double square_signed_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& centre, double half_size,
+                              double orientation) {
   const double cs = std::cos(orientation), sn = std::sin(orientation);
   const Eigen::Vector2d rel = p - centre;
   const Eigen::Vector2d q(std::abs(cs * rel.x() + sn * rel.y()) - half_size,

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::envs {
 
@@ -12,20 +12,18 @@ GridMap::GridMap(int width, int height, double resolution, Eigen::Vector2d origi
     : width_(width), height_(height), resolution_(resolution), origin_(std::move(origin)) {
   if (width <= 0 || height <= 0) {
     std::ostringstream msg;
-    msg << "m2as: grid map: expected a positive size, got " << width << " x " << height << " cells";
+    msg << "grid map: expected a positive size, got " << width << " x " << height << " cells";
     throw Error(msg.str());
   }
   if (!(resolution > 0.0) || !std::isfinite(resolution)) {
     std::ostringstream msg;
-    msg << "m2as: grid map: expected a positive resolution, got " << resolution;
+    msg << "grid map: expected a positive resolution, got " << resolution;
     throw Error(msg.str());
   }
   cells_.assign(static_cast<size_t>(width) * height, static_cast<uint8_t>(fill));
 }
 
-double GridMap::diagonal() const {
-  return std::hypot(width_ * resolution_, height_ * resolution_);
-}
+double GridMap::diagonal() const { return std::hypot(width_ * resolution_, height_ * resolution_); }
 
 Cell GridMap::world_to_cell(const Eigen::Vector2d& p) const {
   return {static_cast<int>(std::floor((p.x() - origin_.x()) / resolution_)),
@@ -42,27 +40,29 @@ int GridMap::count(CellState s) const {
   return n;
 }
 
-GridMap grid_map_from_ascii(const std::vector<std::string>& rows, double resolution,
-                            Eigen::Vector2d origin) {
-  if (rows.empty() || rows[0].empty()) throw Error("m2as: ascii map: expected at least one row and column");
+GridMap grid_map_from_ascii(const std::vector<std::string>& rows, double resolution, Eigen::Vector2d origin) {
+  if (rows.empty() || rows[0].empty()) throw Error("ascii map: expected at least one row and column");
   const int h = static_cast<int>(rows.size());
   const int w = static_cast<int>(rows[0].size());
   GridMap map(w, h, resolution, origin);
   for (int r = 0; r < h; ++r) {
     if (static_cast<int>(rows[r].size()) != w) {
       std::ostringstream msg;
-      msg << "m2as: ascii map: row " << r << " has " << rows[r].size() << " characters, expected " << w;
+      msg << "ascii map: row " << r << " has " << rows[r].size() << " characters, expected " << w;
       throw Error(msg.str());
     }
     for (int x = 0; x < w; ++x) {
       const char ch = rows[r][x];
       CellState s;
-      if (ch == '#') s = CellState::occupied;
-      else if (ch == '.') s = CellState::free;
-      else if (ch == '?') s = CellState::unknown;
+      if (ch == '#')
+        s = CellState::kOccupied;
+      else if (ch == '.')
+        s = CellState::kFree;
+      else if (ch == '?')
+        s = CellState::kUnknown;
       else {
         std::ostringstream msg;
-        msg << "m2as: ascii map: row " << r << " column " << x << ": expected '#', '.' or '?', got '" << ch << "'";
+        msg << "ascii map: row " << r << " column " << x << ": expected '#', '.' or '?', got '" << ch << "'";
         throw Error(msg.str());
       }
       map.set(x, h - 1 - r, s);

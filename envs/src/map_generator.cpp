@@ -9,10 +9,10 @@
 #include <sstream>
 #include <vector>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/geometry.h"
 #include "m2as/envs/nav_grid.h"
 #include "m2as/envs/rng.h"
-#include "m2as/error.h"
 
 namespace m2as::envs {
 namespace {
@@ -29,7 +29,7 @@ void fill(GridMap& map, const Rect& r, CellState s) {
 
 [[noreturn]] void bad(const std::string& key, const std::string& expected, double got) {
   std::ostringstream msg;
-  msg << "m2as: procedural map: key 'map.generator." << key << "': expected " << expected << ", got " << got;
+  msg << "procedural map: key 'map.generator." << key << "': expected " << expected << ", got " << got;
   throw Error(msg.str());
 }
 
@@ -63,11 +63,11 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
   const int margin = static_cast<int>(std::ceil(o.robot_radius() / res)) + 1;
   Rng rng(seed);
 
-  GridMap map(W, H, res, Eigen::Vector2d::Zero(), CellState::free);
-  fill(map, {0, 0, W, t}, CellState::occupied);
-  fill(map, {0, H - t, W, H}, CellState::occupied);
-  fill(map, {0, 0, t, H}, CellState::occupied);
-  fill(map, {W - t, 0, W, H}, CellState::occupied);
+  GridMap map(W, H, res, Eigen::Vector2d::Zero(), CellState::kFree);
+  fill(map, {0, 0, W, t}, CellState::kOccupied);
+  fill(map, {0, H - t, W, H}, CellState::kOccupied);
+  fill(map, {0, 0, t, H}, CellState::kOccupied);
+  fill(map, {W - t, 0, W, H}, CellState::kOccupied);
 
   // Rooms: recursive binary splits; each split wall gets one door; a wall may not be placed
   // where it would touch an existing door.
@@ -83,18 +83,19 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
     const int span = vertical ? w : h;
     const int length = vertical ? h : w;
     for (int attempt = 0; attempt < 20; ++attempt) {
-      const int pos = (vertical ? r.x0 : r.y0) + min_room + static_cast<int>(rng.uniform_int(span - 2 * min_room - t + 1));
+      const int pos =
+          (vertical ? r.x0 : r.y0) + min_room + static_cast<int>(rng.uniform_int(span - 2 * min_room - t + 1));
       const Rect wall = vertical ? Rect{pos, r.y0, pos + t, r.y1} : Rect{r.x0, pos, r.x1, pos + t};
       const Rect keep_off = vertical ? Rect{pos - margin, r.y0 - 1, pos + t + margin, r.y1 + 1}
                                      : Rect{r.x0 - 1, pos - margin, r.x1 + 1, pos + t + margin};
       bool blocks = false;
       for (const Rect& d : doors) blocks = blocks || keep_off.intersects(d);
       if (blocks) continue;
-      fill(map, wall, CellState::occupied);
+      fill(map, wall, CellState::kOccupied);
       const int dw = std::min(door, length);
       const int start = (vertical ? r.y0 : r.x0) + static_cast<int>(rng.uniform_int(length - dw + 1));
       const Rect opening = vertical ? Rect{pos, start, pos + t, start + dw} : Rect{start, pos, start + dw, pos + t};
-      fill(map, opening, CellState::free);
+      fill(map, opening, CellState::kFree);
       doors.push_back(opening);
       if (vertical) {
         split({r.x0, r.y0, pos, r.y1});
@@ -133,10 +134,10 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
     for (int y = std::max(a.y, 0); y <= std::min(b.y, H - 1); ++y)
       for (int x = std::max(a.x, 0); x <= std::min(b.x, W - 1); ++x) {
         const Eigen::Vector2d p = map.cell_to_world({x, y}) - c;
-        const bool inside = round ? p.norm() <= 0.5 * sx
-                                  : std::abs(cs * p.x() + sn * p.y()) <= 0.5 * sx &&
-                                        std::abs(-sn * p.x() + cs * p.y()) <= 0.5 * sy;
-        if (inside) map.set(x, y, CellState::occupied);
+        const bool inside =
+            round ? p.norm() <= 0.5 * sx
+                  : std::abs(cs * p.x() + sn * p.y()) <= 0.5 * sx && std::abs(-sn * p.x() + cs * p.y()) <= 0.5 * sy;
+        if (inside) map.set(x, y, CellState::kOccupied);
       }
     ++placed;
   }
@@ -148,8 +149,8 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
   const int main = comps.largest();
   if (main == 0) {
     std::ostringstream msg;
-    msg << "m2as: procedural map: key 'map.generator': no space a robot of radius " << o.robot_radius()
-        << " m can drive in (" << o.width() << " x " << o.height() << " m); use a larger map or fewer obstacles";
+    msg << "procedural map: key 'map.generator': no space a robot of radius " << o.robot_radius() << " m can drive in ("
+        << o.width() << " x " << o.height() << " m); use a larger map or fewer obstacles";
     throw Error(msg.str());
   }
   cv::Mat not_main(H, W, CV_8U, cv::Scalar(255));
@@ -164,11 +165,12 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
   const float reach = static_cast<float>((o.robot_radius() + res) / res);
   std::vector<uint8_t> keep(static_cast<size_t>(W) * H, 0);
   for (int i = 0; i < W * H; ++i)
-    keep[i] = map.cells()[i] == static_cast<uint8_t>(CellState::free) && reinterpret_cast<const float*>(dist.data)[i] <= reach;
+    keep[i] = map.cells()[i] == static_cast<uint8_t>(CellState::kFree) &&
+              reinterpret_cast<const float*>(dist.data)[i] <= reach;
   const Components free_comps = connected_components(keep, W, H);
   const int keep_label = free_comps.labels[seed_cell];
   for (int i = 0; i < W * H; ++i)
-    if (free_comps.labels[i] != keep_label) map.cells()[i] = static_cast<uint8_t>(CellState::occupied);
+    if (free_comps.labels[i] != keep_label) map.cells()[i] = static_cast<uint8_t>(CellState::kOccupied);
   std::ostringstream src;
   src << "procedural map (seed " << seed << ")";
   map.set_source(src.str());

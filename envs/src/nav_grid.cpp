@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::envs {
 
@@ -29,7 +29,7 @@ int NavGrid::count_traversable() const {
 NavGrid make_nav_grid(const GridMap& map, double robot_radius) {
   if (!(robot_radius >= 0.0) || !std::isfinite(robot_radius)) {
     std::ostringstream msg;
-    msg << "m2as: " << map.source() << ": robot radius: expected a number >= 0, got " << robot_radius;
+    msg << "" << map.source() << ": robot radius: expected a number >= 0, got " << robot_radius;
     throw Error(msg.str());
   }
   NavGrid nav;
@@ -44,7 +44,7 @@ NavGrid make_nav_grid(const GridMap& map, double robot_radius) {
   const auto& cells = map.cells();
   for (int y = 0; y < h; ++y) {
     uint8_t* row = free_mask.ptr<uint8_t>(y + 1) + 1;
-    for (int x = 0; x < w; ++x) row[x] = cells[y * w + x] == static_cast<uint8_t>(CellState::free) ? 255 : 0;
+    for (int x = 0; x < w; ++x) row[x] = cells[y * w + x] == static_cast<uint8_t>(CellState::kFree) ? 255 : 0;
   }
   cv::Mat dist;
   cv::distanceTransform(free_mask, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);

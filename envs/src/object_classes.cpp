@@ -4,22 +4,26 @@
 #include <set>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+
+namespace m2as {
+template <>
+const EnumNames<envs::Shape>& enum_names<envs::Shape>() {
+  static const EnumNames<envs::Shape> n{{envs::Shape::kRound, "round"}, {envs::Shape::kEdgy, "edgy"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::envs {
 
-std::string shape_name(Shape shape) { return shape == Shape::round ? "round" : "edgy"; }
+std::string shape_name(Shape shape) { return enum_name(shape); }
 
-Shape parse_shape(const std::string& name, const std::string& where) {
-  if (name == "round") return Shape::round;
-  if (name == "edgy") return Shape::edgy;
-  throw Error("m2as: " + where + ": expected 'round' or 'edgy', got '" + name + "'");
-}
+Shape parse_shape(const std::string& name, const std::string& where) { return parse_enum<Shape>(name, where); }
 
 const ObjectClass& ClassTable::at(int id) const {
   if (id < 0 || id >= size()) {
     std::ostringstream msg;
-    msg << "m2as: class table: class id " << id << " out of range [0, " << size() << ")";
+    msg << "class table: class id " << id << " out of range [0, " << size() << ")";
     throw Error(msg.str());
   }
   return classes[id];
@@ -28,14 +32,14 @@ const ObjectClass& ClassTable::at(int id) const {
 Eigen::Vector3d ClassTable::rgb(int id) const {
   const auto& c = at(id);
   const auto it = colours.find(c.colour);
-  if (it == colours.end()) throw Error("m2as: class table: class '" + c.name + "': unknown colour '" + c.colour + "'");
+  if (it == colours.end()) throw Error("class table: class '" + c.name + "': unknown colour '" + c.colour + "'");
   return it->second;
 }
 
 double ClassTable::reflectivity(int id) const {
   const auto& c = at(id);
   const auto it = materials.find(c.material);
-  if (it == materials.end()) throw Error("m2as: class table: class '" + c.name + "': unknown material '" + c.material + "'");
+  if (it == materials.end()) throw Error("class table: class '" + c.name + "': unknown material '" + c.material + "'");
   return it->second;
 }
 
@@ -49,12 +53,12 @@ std::string known(const Map& m) {
 }  // namespace
 
 void ClassTable::validate(const std::string& where) const {
-  const std::string pre = "m2as: " + where + ": key '";
+  const std::string pre = where + ": key '";
   for (const auto& [name, rgb] : colours) {
     if (!(rgb.minCoeff() >= 0.0 && rgb.maxCoeff() <= 1.0)) {
       std::ostringstream msg;
-      msg << pre << "colours." << name << "': expected RGB values in [0, 1], got [" << rgb.x() << ", " << rgb.y() << ", "
-          << rgb.z() << "]";
+      msg << pre << "colours." << name << "': expected RGB values in [0, 1], got [" << rgb.x() << ", " << rgb.y()
+          << ", " << rgb.z() << "]";
       throw Error(msg.str());
     }
   }
@@ -87,10 +91,10 @@ ClassTable default_class_table() {
                {"yellow", {0.9, 0.85, 0.1}},
                {"white", {0.95, 0.95, 0.95}}};
   t.materials = {{"matte", 0.2}, {"shiny", 0.9}};
-  t.classes = {{"green matte cylinder", "green", Shape::round, "matte"},
-               {"red matte cube", "red", Shape::edgy, "matte"},
-               {"red matte cylinder", "red", Shape::round, "matte"},
-               {"red shiny cylinder", "red", Shape::round, "shiny"}};
+  t.classes = {{"green matte cylinder", "green", Shape::kRound, "matte"},
+               {"red matte cube", "red", Shape::kEdgy, "matte"},
+               {"red matte cylinder", "red", Shape::kRound, "matte"},
+               {"red shiny cylinder", "red", Shape::kRound, "shiny"}};
   return t;
 }
 

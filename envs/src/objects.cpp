@@ -3,31 +3,30 @@
 
 #include <cmath>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+
+namespace m2as {
+template <>
+const EnumNames<envs::Modality>& enum_names<envs::Modality>() {
+  static const EnumNames<envs::Modality> n{{envs::Modality::kCamera, "camera"},
+                                           {envs::Modality::kLidar, "lidar"},
+                                           {envs::Modality::kProximity, "proximity"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::envs {
 
-std::string modality_name(Modality m) {
-  switch (m) {
-    case Modality::camera: return "camera";
-    case Modality::lidar: return "lidar";
-    case Modality::proximity: return "proximity";
-  }
-  return "?";
-}
+std::string modality_name(Modality m) { return enum_name(m); }
 
-Modality parse_modality(const std::string& name, const std::string& where) {
-  for (Modality m : kModalities)
-    if (modality_name(m) == name) return m;
-  throw Error("m2as: " + where + ": expected 'camera', 'lidar' or 'proximity', got '" + name + "'");
-}
+Modality parse_modality(const std::string& name, const std::string& where) { return parse_enum<Modality>(name, where); }
 
 double bounding_radius(const Object& object, Shape shape) {
-  return shape == Shape::round ? object.size : object.size * std::sqrt(2.0);
+  return shape == Shape::kRound ? object.size : object.size * std::sqrt(2.0);
 }
 
 double signed_distance(const Object& object, Shape shape, const Eigen::Vector2d& p) {
-  if (shape == Shape::round) return (p - object.position).norm() - object.size;
+  if (shape == Shape::kRound) return (p - object.position).norm() - object.size;
   return square_signed_distance(p, object.position, object.size, object.orientation);
 }
 

@@ -7,18 +7,44 @@
 #include <numeric>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+
+namespace m2as {
+template <>
+const EnumNames<envs::KlDirection>& enum_names<envs::KlDirection>() {
+  static const EnumNames<envs::KlDirection> n{{envs::KlDirection::kForward, "forward"},
+                                              {envs::KlDirection::kReverse, "reverse"}};
+  return n;
+}
+template <>
+const EnumNames<envs::GainEstimate>& enum_names<envs::GainEstimate>() {
+  static const EnumNames<envs::GainEstimate> n{{envs::GainEstimate::kPrivileged, "privileged"},
+                                               {envs::GainEstimate::kBelief, "belief"}};
+  return n;
+}
+template <>
+const EnumNames<envs::RewardMeasure>& enum_names<envs::RewardMeasure>() {
+  static const EnumNames<envs::RewardMeasure> n{{envs::RewardMeasure::kLatentKl, "latent_kl"},
+                                                {envs::RewardMeasure::kClassKl, "class_kl"}};
+  return n;
+}
+template <>
+const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
+  static const EnumNames<envs::TeamReward> n{{envs::TeamReward::kMean, "mean"},
+                                             {envs::TeamReward::kSum, "sum"},
+                                             {envs::TeamReward::kIndividual, "individual"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::envs {
 
 int PerceivedEnvOptions::state_dim(int latent_dim, int num_modalities) const {
   const int I = candidates();
-  return I * latent_dim + I + (include_sigma() ? I * latent_dim : 0) +
-         (include_visits() ? I * num_modalities : 0);
+  return I * latent_dim + I + (include_sigma() ? I * latent_dim : 0) + (include_visits() ? I * num_modalities : 0);
 }
 
-PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
-                           std::optional<GridMap> map)
+PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs, std::optional<GridMap> map)
     : options_(std::move(options)), vae_(std::move(vae)), map_(std::move(map)) {
   options_.world().validate("perceived environment: world");
   if (options_.candidates() < 1)
@@ -36,8 +62,7 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
     const auto it = std::find(names.begin(), names.end(), modality_name(m));
     if (it == names.end()) {
       std::ostringstream msg;
-      msg << "perceived environment: a robot carries '" << modality_name(m)
-          << "' but the M2VAE's modalities are";
+      msg << "perceived environment: a robot carries '" << modality_name(m) << "' but the M2VAE's modalities are";
       for (const auto& n : names) msg << " '" << n << "'";
       throw Error(msg.str());
     }
@@ -58,7 +83,8 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
     std::vector<int64_t> slot, base, stride, off;
     auto block = [&](int64_t start, int64_t width) {
       for (int64_t i = 0; i < I; ++i)
-        for (int64_t o = 0; o < width; ++o) slot.push_back(i), base.push_back(start), stride.push_back(width), off.push_back(o);
+        for (int64_t o = 0; o < width; ++o)
+          slot.push_back(i), base.push_back(start), stride.push_back(width), off.push_back(o);
     };
     block(0, D);
     block(I * D, 1);
@@ -80,7 +106,7 @@ void PerceivedEnv::reset(int env, uint64_t seed) {
   auto& s = envs_.at(env);
   s.world = map_ ? make_world(*map_, options_.world(), seed) : make_world(options_.world(), seed);
   s.seed = seed;
-  s.rng = Rng(Rng::derive_seed(seed, 7));  // observation noise: a stream of its own
+  s.rng = Rng(derive_seed(seed, 7));  // observation noise: a stream of its own
   s.visits.assign(s.world.num_objects(), 0);
   s.observed.assign(s.world.num_objects(), 0);
   s.active.assign(num_robots_, true);
@@ -226,8 +252,7 @@ torch::Tensor ClassBelief::information(const torch::Tensor& mu_before, const std
                                        const torch::Tensor& mu_after, const std::vector<int64_t>& visits_after) const {
   auto lb = log_posterior(mu_before, visits_before), la = log_posterior(mu_after, visits_after);
   // Σ_c p_a (log p_a − log p_b); classes impossible after (p_a = 0) add nothing.
-  auto term = torch::where(la > -std::numeric_limits<double>::infinity(), la.exp() * (la - lb),
-                           torch::zeros_like(la));
+  auto term = torch::where(la > -std::numeric_limits<double>::infinity(), la.exp() * (la - lb), torch::zeros_like(la));
   return term.sum(1).clamp_min(0.0).to(torch::kFloat);
 }
 
@@ -245,23 +270,22 @@ void PerceivedEnv::set_class_belief(ClassBelief belief) {
 
 torch::Tensor PerceivedEnv::information_gain(const Gaussian& before, const Gaussian& after,
                                              const std::vector<int64_t>& seen, int head) const {
-  if (options_.reward_measure() == RewardMeasure::class_kl) {
+  if (options_.reward_measure() == RewardMeasure::kClassKl) {
     if (!belief_.defined())
       throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
     std::vector<int64_t> now(seen);
     for (auto& v : now) v |= int64_t{1} << head;
     return belief_.information(before.mu, seen, after.mu, now);
   }
-  return options_.kl_direction() == KlDirection::forward ? kl_divergence(before, after)
-                                                          : kl_divergence(after, before);
+  return options_.kl_direction() == KlDirection::kForward ? kl_divergence(before, after) : kl_divergence(after, before);
 }
 
 StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   torch::NoGradGuard no_grad;
   const int E = num_envs(), K = num_robots_, I = options_.candidates();
   if (actions.dim() != 1 || actions.size(0) != E * K)
-    throw Error("perceived environment: step needs one action per robot and world, int64 [" +
-                std::to_string(E * K) + "]");
+    throw Error("perceived environment: step needs one action per robot and world, int64 [" + std::to_string(E * K) +
+                "]");
   const auto act = actions.to(torch::kLong).contiguous();
   const int64_t* a = act.data_ptr<int64_t>();
   StepResult out;
@@ -298,8 +322,8 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
         continue;
       }
       if (choice < 0 || choice >= available)
-        throw Error("perceived environment: world " + std::to_string(e) + ", robot " + std::to_string(k) +
-                    ": action " + std::to_string(choice) + " is masked (" + std::to_string(available) +
+        throw Error("perceived environment: world " + std::to_string(e) + ", robot " + std::to_string(k) + ": action " +
+                    std::to_string(choice) + " is masked (" + std::to_string(available) +
                     " candidates, NOP = " + std::to_string(I) + ")");
       const int n = s.candidates[k][choice];
       auto& robot = s.world.robots[k];
@@ -353,7 +377,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     }
     double sum = 0;
     for (int k = 0; k < K; ++k) sum += reward[e * K + k];
-    team[e] = static_cast<float>(options_.team_reward() == TeamReward::sum ? sum : sum / K);
+    team[e] = static_cast<float>(options_.team_reward() == TeamReward::kSum ? sum : sum / K);
     s.stats.steps += 1;
     s.stats.team_return += team[e];
     update_candidates(e);
@@ -390,10 +414,10 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
       if (s.done || !s.active[k]) continue;
       for (size_t i = 0; i < s.candidates[k].size(); ++i) {
         const int n = s.candidates[k][i];
-        if (estimate == GainEstimate::privileged) {
+        if (estimate == GainEstimate::kPrivileged) {
           // Its own stream per (episode, step, robot, object): the world's stream is untouched.
-          uint64_t stream = Rng::derive_seed(Rng::derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n);
-          if (draws != 0) stream = Rng::derive_seed(stream, draws);
+          uint64_t stream = derive_seed(derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n);
+          if (draws != 0) stream = derive_seed(stream, draws);
           Rng sim(stream);
           for (int j = 0; j < S; ++j) {
             const auto obs = observe_by_robot(s.world, k, n, sim);
@@ -414,7 +438,7 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
     std::vector<int64_t> seen(R);
     for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].observed[rows_obj[j]];
     torch::Tensor x;
-    if (estimate == GainEstimate::privileged) {
+    if (estimate == GainEstimate::kPrivileged) {
       x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
     } else {
       // Common random numbers: in a world, draw j is the same ε_j for every candidate of robot k.
@@ -424,8 +448,8 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
       for (int64_t j = 0; j < R; j += S) {
         const int e = static_cast<int>(rows_env[j]);
         if (e != last_env) {
-          uint64_t stream = Rng::derive_seed(Rng::derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k);
-          if (draws != 0) stream = Rng::derive_seed(stream, draws);
+          uint64_t stream = derive_seed(derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k);
+          if (draws != 0) stream = derive_seed(stream, draws);
           auto gen = at::make_generator<at::CPUGeneratorImpl>(stream);
           env_eps = at::randn({S, latent_dim_}, gen);
           last_env = e;

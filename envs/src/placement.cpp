@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::envs {
 namespace {
@@ -46,18 +46,18 @@ std::vector<int> viewpoints_of(const NavGrid& nav, const Scene& scene, int objec
     const double d = to.norm();
     if (d <= 0.0) continue;
     const RayHit hit = cast_ray(scene, p, to / d, d);
-    if (hit.kind == HitKind::object && hit.object == object) out.push_back(i);
+    if (hit.kind == HitKind::kObject && hit.object == object) out.push_back(i);
   }
   return out;
 }
 
-PlacedObjects place_objects(const GridMap& map, double robot_radius, const ClassTable& classes,
-                            const ObjectOptions& o, double standoff, Rng& rng) {
+PlacedObjects place_objects(const GridMap& map, double robot_radius, const ClassTable& classes, const ObjectOptions& o,
+                            double standoff, Rng& rng) {
   PlacedObjects out;
   out.nav = make_nav_grid(map, robot_radius);
   const double res = map.resolution();
   const double half_diag = res * std::sqrt(0.5);
-  const std::string where = "m2as: " + (map.source().empty() ? std::string("map") : map.source());
+  const std::string where = (map.source().empty() ? std::string("map") : map.source());
 
   // Candidate centre cells: enough clearance for the smallest object.
   const double smallest = std::min(o.size_min(), o.size_min() * o.edgy_size_scale());
@@ -71,7 +71,7 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
     obj.class_id = o.class_ids().empty() ? static_cast<int>(rng.uniform_int(classes.size())) : o.class_ids()[n];
     const Shape shape = classes.shape(obj.class_id);
     const double base = rng.uniform(o.size_min(), o.size_max());
-    obj.size = shape == Shape::round ? base : base * o.edgy_size_scale();
+    obj.size = shape == Shape::kRound ? base : base * o.edgy_size_scale();
     obj.orientation = rng.uniform(0.0, 0.5 * kPi);
     const double bound = bounding_radius(obj, shape);
     bool placed = false;
@@ -121,8 +121,8 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
   return out;
 }
 
-std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& classes, const RobotOptions& o,
-                                Rng& rng, const std::string& map_source) {
+std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& classes, const RobotOptions& o, Rng& rng,
+                                const std::string& map_source) {
   const NavGrid& nav = placed.nav;
   std::vector<int> candidates;
   for (int i = 0; i < nav.width * nav.height; ++i)
@@ -150,7 +150,7 @@ std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& c
     }
     if (!ok) {
       std::ostringstream msg;
-      msg << "m2as: " << (map_source.empty() ? std::string("map") : map_source) << ": key 'robots.modalities': no room for "
+      msg << "" << (map_source.empty() ? std::string("map") : map_source) << ": key 'robots.modalities': no room for "
           << o.modalities().size() << " robots: robot " << k << " did not fit after " << o.max_attempts()
           << " draws in the space reachable from the objects";
       throw Error(msg.str());

@@ -6,15 +6,15 @@
 
 namespace m2as::envs {
 
-std::optional<SurfaceHit> cast_ray_grid(const GridMap& map, const Eigen::Vector2d& origin,
-                                        const Eigen::Vector2d& dir, double max_range) {
+std::optional<SurfaceHit> cast_ray_grid(const GridMap& map, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                                        double max_range) {
   const double res = map.resolution();
   // Grid coordinates: one unit per cell.
   const Eigen::Vector2d g = (origin - map.origin()) / res;
   int cx = static_cast<int>(std::floor(g.x()));
   int cy = static_cast<int>(std::floor(g.y()));
   if (!map.contains({cx, cy})) return std::nullopt;
-  if (map.at(cx, cy) != CellState::free) return SurfaceHit{0.0, -dir};
+  if (map.at(cx, cy) != CellState::kFree) return SurfaceHit{0.0, -dir};
   const double inf = std::numeric_limits<double>::infinity();
   const int sx = dir.x() > 0.0 ? 1 : (dir.x() < 0.0 ? -1 : 0);
   const int sy = dir.y() > 0.0 ? 1 : (dir.y() < 0.0 ? -1 : 0);
@@ -39,12 +39,11 @@ std::optional<SurfaceHit> cast_ray_grid(const GridMap& map, const Eigen::Vector2
       normal = Eigen::Vector2d(0.0, -sy);
     }
     if (t > t_limit || !map.contains({cx, cy})) return std::nullopt;
-    if (map.at(cx, cy) != CellState::free) return SurfaceHit{t * res, normal};
+    if (map.at(cx, cy) != CellState::kFree) return SurfaceHit{t * res, normal};
   }
 }
 
-RayHit cast_ray(const Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
-                double max_range) {
+RayHit cast_ray(const Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir, double max_range) {
   RayHit best;
   best.distance = max_range;
   for (size_t i = 0; i < scene.objects.size(); ++i) {
@@ -56,18 +55,18 @@ RayHit cast_ray(const Scene& scene, const Eigen::Vector2d& origin, const Eigen::
     const double br = bounding_radius(o, shape);
     if (along + br < 0.0 || along - br > best.distance) continue;
     if (oc.squaredNorm() - along * along > br * br) continue;
-    const auto hit = shape == Shape::round ? intersect_circle(origin, dir, o.position, o.size)
-                                           : intersect_square(origin, dir, o.position, o.size, o.orientation);
+    const auto hit = shape == Shape::kRound ? intersect_circle(origin, dir, o.position, o.size)
+                                            : intersect_square(origin, dir, o.position, o.size, o.orientation);
     if (hit && hit->distance <= best.distance) {
-      best.kind = HitKind::object;
+      best.kind = HitKind::kObject;
       best.distance = hit->distance;
       best.object = static_cast<int>(i);
       best.normal = hit->normal;
     }
   }
   if (const auto wall = cast_ray_grid(scene.map, origin, dir, best.distance)) {
-    if (best.kind == HitKind::none || wall->distance < best.distance) {
-      best.kind = HitKind::wall;
+    if (best.kind == HitKind::kNone || wall->distance < best.distance) {
+      best.kind = HitKind::kWall;
       best.distance = wall->distance;
       best.object = -1;
       best.normal = wall->normal;

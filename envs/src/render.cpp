@@ -11,7 +11,7 @@
 #include <limits>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::envs {
 namespace {
@@ -21,7 +21,9 @@ const cv::Scalar kFree(255, 255, 255), kOccupied(45, 45, 45), kUnknown(165, 165,
 const cv::Scalar kBlack(0, 0, 0), kWhite(255, 255, 255), kText(30, 30, 30);
 
 cv::Scalar bgr(const Rgb& c) { return cv::Scalar(c[2], c[1], c[0]); }
-cv::Point pt(const cv::Point2d& p) { return cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))); }
+cv::Point pt(const cv::Point2d& p) {
+  return cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+}
 
 void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.42, const cv::Scalar& colour = kText,
           bool halo = false) {
@@ -51,12 +53,13 @@ void draw_glyph(cv::Mat& img, const cv::Point2d& c, double radius_px, Shape shap
                 const Rgb& colour, bool shiny) {
   const double r = std::max(2.0, radius_px);
   const int pad = static_cast<int>(std::ceil(r * 1.5)) + 2;
-  const cv::Rect box = cv::Rect(pt(c).x - pad, pt(c).y - pad, 2 * pad + 1, 2 * pad + 1) & cv::Rect(0, 0, img.cols, img.rows);
+  const cv::Rect box =
+      cv::Rect(pt(c).x - pad, pt(c).y - pad, 2 * pad + 1, 2 * pad + 1) & cv::Rect(0, 0, img.cols, img.rows);
   if (box.empty()) return;
   cv::Mat mask = cv::Mat::zeros(box.size(), CV_8U);
   const cv::Point2d local(c.x - box.x, c.y - box.y);
   std::vector<cv::Point> corners;
-  if (shape == Shape::round) {
+  if (shape == Shape::kRound) {
     cv::circle(mask, pt(local), static_cast<int>(std::lround(r)), cv::Scalar(255), cv::FILLED);
   } else {
     corners = square_corners(c, r, orientation);
@@ -73,7 +76,7 @@ void draw_glyph(cv::Mat& img, const cv::Point2d& c, double radius_px, Shape shap
         if (mask.at<uint8_t>(y, x) && ((x + box.x) - (y + box.y) + 100000 * period) % period < std::max(1, period / 4))
           roi.at<cv::Vec3b>(y, x) = cv::Vec3b(255, 255, 255);
   }
-  if (shape == Shape::round)
+  if (shape == Shape::kRound)
     cv::circle(img, pt(c), static_cast<int>(std::lround(r)), kBlack, 1, cv::LINE_AA);
   else
     cv::polylines(img, corners, true, kBlack, 1, cv::LINE_AA);
@@ -118,7 +121,8 @@ void view_bounds(const World& w, const RenderOptions& o, Eigen::Vector2d& lo, Ei
   int x0 = m.width(), y0 = m.height(), x1 = -1, y1 = -1;
   for (int y = 0; y < m.height(); ++y)
     for (int x = 0; x < m.width(); ++x)
-      if (m.at(x, y) != CellState::unknown) x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+      if (m.at(x, y) != CellState::kUnknown)
+        x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
   if (x1 < 0) {
     lo = map_lo, hi = map_hi;
     return;
@@ -131,9 +135,7 @@ void view_bounds(const World& w, const RenderOptions& o, Eigen::Vector2d& lo, Ei
   hi = (hi.array() + o.margin()).min(map_hi.array());
 }
 
-int legend_height(const World& w) {
-  return 40 + 22 * (w.classes.size() + 2) + 22 * 4 + 22 * 4 + 50;
-}
+int legend_height(const World& w) { return 40 + 22 * (w.classes.size() + 2) + 22 * 4 + 22 * 4 + 50; }
 
 void draw_legend(cv::Mat& img, const World& w, const RenderOptions& o, const RenderTransform& t) {
   const int x0 = img.cols - o.legend_width();
@@ -203,9 +205,12 @@ void draw_legend(cv::Mat& img, const World& w, const RenderOptions& o, const Ren
 
 Rgb modality_colour(Modality m) {
   switch (m) {
-    case Modality::camera: return {30, 110, 230};
-    case Modality::lidar: return {250, 140, 0};
-    case Modality::proximity: return {150, 50, 190};
+    case Modality::kCamera:
+      return {30, 110, 230};
+    case Modality::kLidar:
+      return {250, 140, 0};
+    case Modality::kProximity:
+      return {150, 50, 190};
   }
   return {0, 0, 0};
 }
@@ -217,7 +222,7 @@ Rgb class_colour(const ClassTable& classes, int class_id) {
 }
 
 void RenderOptions::validate(const World& world) const {
-  auto fail = [](const std::string& what) { throw Error("m2as: render options: " + what); };
+  auto fail = [](const std::string& what) { throw Error("render options: " + what); };
   if (width() < 200 || width() > 20000) fail("width: expected 200..20000 pixels, got " + std::to_string(width()));
   if (height() != 0 && (height() < 100 || height() > 20000))
     fail("height: expected 0 (from the aspect ratio) or 100..20000 pixels, got " + std::to_string(height()));
@@ -226,8 +231,8 @@ void RenderOptions::validate(const World& world) const {
   if (!(margin() >= 0.0)) fail("margin: expected a number >= 0");
   if (ray_stride() < 1) fail("ray_stride: expected a positive integer, got " + std::to_string(ray_stride()));
   if (static_cast<int>(sensor_poses().size()) > world.num_robots())
-    fail("sensor_poses: " + std::to_string(sensor_poses().size()) + " poses for " +
-         std::to_string(world.num_robots()) + " robots");
+    fail("sensor_poses: " + std::to_string(sensor_poses().size()) + " poses for " + std::to_string(world.num_robots()) +
+         " robots");
   if (static_cast<int>(object_labels().size()) > world.num_objects())
     fail("object_labels: " + std::to_string(object_labels().size()) + " labels for " +
          std::to_string(world.num_objects()) + " objects");
@@ -235,7 +240,8 @@ void RenderOptions::validate(const World& world) const {
     fail("object_probabilities: " + std::to_string(object_probabilities().size()) + " vectors for " +
          std::to_string(world.num_objects()) + " objects");
   for (size_t n = 0; n < object_probabilities().size(); ++n)
-    if (!object_probabilities()[n].empty() && static_cast<int>(object_probabilities()[n].size()) != world.classes.size())
+    if (!object_probabilities()[n].empty() &&
+        static_cast<int>(object_probabilities()[n].size()) != world.classes.size())
       fail("object_probabilities[" + std::to_string(n) + "]: " + std::to_string(object_probabilities()[n].size()) +
            " values for " + std::to_string(world.classes.size()) + " classes");
 }
@@ -280,7 +286,7 @@ cv::Mat render_world(const World& w, const RenderOptions& o) {
       const Cell c = m.world_to_cell({wx, wy});
       if (!m.contains(c)) continue;
       const CellState s = m.at(c);
-      row[px] = s == CellState::free ? free : s == CellState::occupied ? occupied : unknown;
+      row[px] = s == CellState::kFree ? free : s == CellState::kOccupied ? occupied : unknown;
     }
   }
   cv::Mat view = img(cv::Rect(0, 0, area_w, t.height));
@@ -290,8 +296,10 @@ cv::Mat render_world(const World& w, const RenderOptions& o) {
     const auto& path = o.paths()[i];
     if (path.empty()) continue;
     Rgb colour{90, 90, 90};
-    if (i < o.path_colours().size()) colour = o.path_colours()[i];
-    else if (static_cast<int>(i) < w.num_robots()) colour = modality_colour(w.robots[i].modality);
+    if (i < o.path_colours().size())
+      colour = o.path_colours()[i];
+    else if (static_cast<int>(i) < w.num_robots())
+      colour = modality_colour(w.robots[i].modality);
     std::vector<cv::Point> pts;
     for (const auto& p : path) pts.push_back(pt(t.to_pixel(p)));
     cv::polylines(view, pts, false, bgr(colour), 2, cv::LINE_AA);
@@ -316,7 +324,7 @@ cv::Mat render_world(const World& w, const RenderOptions& o) {
       for (size_t b = 0; b < hits.size(); b += static_cast<size_t>(o.ray_stride())) {
         const Eigen::Vector2d end = pose.position + hits[b].distance * direction(pose.heading + angles[b]);
         cv::line(overlay, pt(t.to_pixel(pose.position)), pt(t.to_pixel(end)), colour, 1, cv::LINE_AA);
-        if (hits[b].kind != HitKind::none) cv::circle(overlay, pt(t.to_pixel(end)), 2, colour, cv::FILLED);
+        if (hits[b].kind != HitKind::kNone) cv::circle(overlay, pt(t.to_pixel(end)), 2, colour, cv::FILLED);
       }
     }
     cv::addWeighted(overlay, 0.65, view, 0.35, 0.0, view);
@@ -373,33 +381,6 @@ RenderOptions approach_nearest_view(const World& w, RenderOptions o) {
   std::vector<std::string> labels;
   for (int n = 0; n < w.num_objects(); ++n) labels.push_back(std::to_string(n));
   return o.sensor_poses(poses).paths(paths).object_labels(labels);
-}
-
-void write_png(const cv::Mat& image, const std::string& path) {
-  std::vector<uchar> bytes;
-  bool ok = false;
-  try {
-    ok = !image.empty() && cv::imencode(".png", image, bytes);
-  } catch (const cv::Exception& e) {
-    throw Error("m2as: " + path + ": cannot encode the image as PNG: " + e.what());
-  }
-  if (!ok) throw Error("m2as: " + path + ": cannot encode a " + std::to_string(image.cols) + "x" +
-                       std::to_string(image.rows) + " image as PNG");
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("m2as: " + path + ": cannot write the image (cannot open " + tmp + ")");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw Error("m2as: " + path + ": cannot write the image (write failed)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw Error("m2as: " + path + ": cannot write the image (rename failed)");
-  }
 }
 
 }  // namespace m2as::envs

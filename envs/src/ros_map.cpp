@@ -9,7 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::envs {
 namespace {
@@ -24,17 +24,18 @@ std::string show(const YAML::Node& node) {
 }
 
 [[noreturn]] void fail(const std::string& file, const std::string& key, const std::string& what) {
-  throw Error("m2as: " + file + ": key '" + key + "': " + what);
+  throw Error(file + ": key '" + key + "': " + what);
 }
 
 const YAML::Node require(const YAML::Node& root, const std::string& file, const std::string& key) {
   const YAML::Node node = root[key];
-  if (!node || node.IsNull()) fail(file, key, "missing (a map_server YAML needs image, resolution, origin, negate, occupied_thresh, free_thresh)");
+  if (!node || node.IsNull())
+    fail(file, key,
+         "missing (a map_server YAML needs image, resolution, origin, negate, occupied_thresh, free_thresh)");
   return node;
 }
 
-double number(const YAML::Node& node, const std::string& file, const std::string& key,
-              const std::string& expected) {
+double number(const YAML::Node& node, const std::string& file, const std::string& key, const std::string& expected) {
   double v = 0.0;
   bool ok = node.IsScalar();
   if (ok) {
@@ -58,14 +59,14 @@ std::string format(double v) {
 
 GridMap load_ros_map(const std::string& yaml_path) {
   const std::string& file = yaml_path;
-  if (!fs::exists(yaml_path)) throw Error("m2as: " + file + ": map YAML file not found");
+  if (!fs::exists(yaml_path)) throw Error(file + ": map YAML file not found");
   YAML::Node root;
   try {
     root = YAML::LoadFile(yaml_path);
   } catch (const YAML::Exception& e) {
-    throw Error("m2as: " + file + ": cannot read the map YAML: " + e.what());
+    throw Error(file + ": cannot read the map YAML: " + e.what());
   }
-  if (!root.IsMap()) throw Error("m2as: " + file + ": expected a YAML mapping of map_server keys, got " + show(root));
+  if (!root.IsMap()) throw Error(file + ": expected a YAML mapping of map_server keys, got " + show(root));
 
   // image
   const YAML::Node image_node = require(root, file, "image");
@@ -118,7 +119,8 @@ GridMap load_ros_map(const std::string& yaml_path) {
   if (free_thresh < 0.0 || free_thresh > 1.0)
     fail(file, "free_thresh", "expected a number in [0, 1], got " + format(free_thresh));
   if (free_thresh > occupied_thresh)
-    fail(file, "free_thresh", "expected a number not above occupied_thresh (" + format(occupied_thresh) + "), got " + format(free_thresh));
+    fail(file, "free_thresh",
+         "expected a number not above occupied_thresh (" + format(occupied_thresh) + "), got " + format(free_thresh));
 
   if (const YAML::Node mode = root["mode"]; mode && !mode.IsNull()) {
     if (!mode.IsScalar() || (mode.Scalar() != "trinary" && mode.Scalar() != "scale"))
@@ -136,13 +138,12 @@ GridMap load_ros_map(const std::string& yaml_path) {
   }
   if (img.empty()) fail(file, "image", "cannot read image '" + image_str + "' (not a PGM/PNG image OpenCV can decode)");
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
-  if (img.depth() != CV_8U)
-    fail(file, "image", "image '" + image_str + "': expected 8 or 16 bit pixels");
+  if (img.depth() != CV_8U) fail(file, "image", "image '" + image_str + "': expected 8 or 16 bit pixels");
   const int channels = img.channels();
   if (channels != 1 && channels != 3 && channels != 4)
     fail(file, "image", "image '" + image_str + "': expected 1, 3 or 4 channels, got " + std::to_string(channels));
 
-  GridMap map(img.cols, img.rows, resolution, Eigen::Vector2d(ox, oy), CellState::unknown);
+  GridMap map(img.cols, img.rows, resolution, Eigen::Vector2d(ox, oy), CellState::kUnknown);
   for (int r = 0; r < img.rows; ++r) {
     const uint8_t* row = img.ptr<uint8_t>(r);
     const int y = img.rows - 1 - r;  // image top row is the map's top
@@ -154,20 +155,23 @@ GridMap load_ros_map(const std::string& yaml_path) {
       } else {
         v = (px[0] + px[1] + px[2]) / 3.0;
         if (channels == 4 && px[3] == 0) {  // fully transparent: unknown
-          map.set(x, y, CellState::unknown);
+          map.set(x, y, CellState::kUnknown);
           continue;
         }
       }
       const double p = negate ? v / 255.0 : (255.0 - v) / 255.0;
-      CellState s = CellState::unknown;
-      if (p > occupied_thresh) s = CellState::occupied;
-      else if (p < free_thresh) s = CellState::free;
+      CellState s = CellState::kUnknown;
+      if (p > occupied_thresh)
+        s = CellState::kOccupied;
+      else if (p < free_thresh)
+        s = CellState::kFree;
       map.set(x, y, s);
     }
   }
-  if (map.count(CellState::free) == 0)
-    fail(file, "image", "image '" + image_str + "' has no free cell (with free_thresh " + format(free_thresh) +
-                            ", negate " + (negate ? "1" : "0") + "); a map needs free space");
+  if (map.count(CellState::kFree) == 0)
+    fail(file, "image",
+         "image '" + image_str + "' has no free cell (with free_thresh " + format(free_thresh) + ", negate " +
+             (negate ? "1" : "0") + "); a map needs free space");
   map.set_source(yaml_path);
   return map;
 }

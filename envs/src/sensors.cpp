@@ -5,7 +5,17 @@
 #include <cmath>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+
+namespace m2as {
+template <>
+const EnumNames<envs::CameraShading>& enum_names<envs::CameraShading>() {
+  static const EnumNames<envs::CameraShading> n{{envs::CameraShading::kFlat, "flat"},
+                                                {envs::CameraShading::kSurfaceDistance, "surface_distance"},
+                                                {envs::CameraShading::kLambert, "lambert"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::envs {
 namespace {
@@ -45,7 +55,7 @@ std::vector<RayHit> cast_all(const std::vector<double>& angles, double max_range
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
   std::ostringstream msg;
-  msg << "m2as: " << where << ": key 'sensors." << key << "': expected " << expected << ", got " << got;
+  msg << "" << where << ": key 'sensors." << key << "': expected " << expected << ", got " << got;
   throw Error(msg.str());
 }
 
@@ -53,18 +63,24 @@ std::vector<RayHit> cast_all(const std::vector<double>& angles, double max_range
 
 int SensorOptions::dim(Modality m) const {
   switch (m) {
-    case Modality::camera: return camera().dim();
-    case Modality::lidar: return lidar().dim();
-    case Modality::proximity: return proximity().dim();
+    case Modality::kCamera:
+      return camera().dim();
+    case Modality::kLidar:
+      return lidar().dim();
+    case Modality::kProximity:
+      return proximity().dim();
   }
   return 0;
 }
 
 double SensorOptions::max_range(Modality m) const {
   switch (m) {
-    case Modality::camera: return camera().max_range();
-    case Modality::lidar: return lidar().max_range();
-    case Modality::proximity: return proximity().max_range();
+    case Modality::kCamera:
+      return camera().max_range();
+    case Modality::kLidar:
+      return lidar().max_range();
+    case Modality::kProximity:
+      return proximity().max_range();
   }
   return 0.0;
 }
@@ -100,9 +116,12 @@ void SensorOptions::validate(const std::string& where) const {
 
 std::vector<double> beam_angles(const SensorOptions& options, Modality m) {
   switch (m) {
-    case Modality::camera: return camera_angles(options.camera());
-    case Modality::lidar: return even_angles(options.lidar().beams(), options.lidar().fov());
-    case Modality::proximity: return even_angles(options.proximity().beams(), options.proximity().fov());
+    case Modality::kCamera:
+      return camera_angles(options.camera());
+    case Modality::kLidar:
+      return even_angles(options.lidar().beams(), options.lidar().fov());
+    case Modality::kProximity:
+      return even_angles(options.proximity().beams(), options.proximity().fov());
   }
   return {};
 }
@@ -118,18 +137,19 @@ std::vector<float> sense_camera(const CameraOptions& o, const Scene& scene, cons
   for (size_t i = 0; i < hits.size(); ++i) {
     const RayHit& h = hits[i];
     Eigen::Vector3d colour = o.background();
-    if (h.kind != HitKind::none) {
-      const bool is_object = h.kind == HitKind::object;
+    if (h.kind != HitKind::kNone) {
+      const bool is_object = h.kind == HitKind::kObject;
       const Eigen::Vector3d albedo = is_object ? scene.classes.rgb(scene.objects[h.object].class_id) : o.wall_colour();
       double shade = 1.0;
       switch (o.shading()) {
-        case CameraShading::flat: break;
-        case CameraShading::surface_distance: {
+        case CameraShading::kFlat:
+          break;
+        case CameraShading::kSurfaceDistance: {
           const double d = is_object ? (scene.objects[h.object].position - pose.position).norm() : h.distance;
           shade = std::exp(-o.attenuation() * d);
           break;
         }
-        case CameraShading::lambert: {
+        case CameraShading::kLambert: {
           const Eigen::Vector2d dir = direction(pose.heading + angles[i]);
           const double cosine = std::max(0.0, -dir.dot(h.normal));
           shade = std::exp(-o.attenuation() * h.distance) * (o.ambient() + (1.0 - o.ambient()) * cosine);
@@ -147,7 +167,7 @@ std::vector<float> sense_lidar(const LidarOptions& o, const Scene& scene, const 
   const auto hits = cast_all(even_angles(o.beams(), o.fov()), o.max_range(), scene, pose);
   std::vector<float> out(hits.size());
   for (size_t i = 0; i < hits.size(); ++i) {
-    const double r = hits[i].kind == HitKind::none ? 1.0 : hits[i].distance / o.max_range();
+    const double r = hits[i].kind == HitKind::kNone ? 1.0 : hits[i].distance / o.max_range();
     out[i] = clamp01(noisy(r, o.noise(), rng));
   }
   return out;
@@ -159,8 +179,8 @@ std::vector<float> sense_proximity(const ProximityOptions& o, const Scene& scene
   for (size_t i = 0; i < hits.size(); ++i) {
     const RayHit& h = hits[i];
     double v = o.no_hit();
-    if (h.kind == HitKind::wall) v = o.wall_reflectivity();
-    if (h.kind == HitKind::object) v = scene.classes.reflectivity(scene.objects[h.object].class_id);
+    if (h.kind == HitKind::kWall) v = o.wall_reflectivity();
+    if (h.kind == HitKind::kObject) v = scene.classes.reflectivity(scene.objects[h.object].class_id);
     out[i] = clamp01(noisy(v, o.noise(), rng));
   }
   return out;
@@ -168,9 +188,12 @@ std::vector<float> sense_proximity(const ProximityOptions& o, const Scene& scene
 
 std::vector<float> sense(const SensorOptions& options, Modality m, const Scene& scene, const Pose2& pose, Rng& rng) {
   switch (m) {
-    case Modality::camera: return sense_camera(options.camera(), scene, pose, rng);
-    case Modality::lidar: return sense_lidar(options.lidar(), scene, pose, rng);
-    case Modality::proximity: return sense_proximity(options.proximity(), scene, pose, rng);
+    case Modality::kCamera:
+      return sense_camera(options.camera(), scene, pose, rng);
+    case Modality::kLidar:
+      return sense_lidar(options.lidar(), scene, pose, rng);
+    case Modality::kProximity:
+      return sense_proximity(options.proximity(), scene, pose, rng);
   }
   return {};
 }

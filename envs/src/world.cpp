@@ -6,15 +6,15 @@
 #include <limits>
 #include <sstream>
 
+#include "m2as/core/error.h"
 #include "m2as/envs/ros_map.h"
-#include "m2as/error.h"
 
 namespace m2as::envs {
 namespace {
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
   std::ostringstream msg;
-  msg << "m2as: " << where << ": key '" << key << "': expected " << expected << ", got " << got;
+  msg << "" << where << ": key '" << key << "': expected " << expected << ", got " << got;
   throw Error(msg.str());
 }
 
@@ -33,7 +33,7 @@ void compute_fields(World& w) {
 const DistanceField& field_of(const World& world, int object) {
   if (object < 0 || object >= world.num_objects()) {
     std::ostringstream msg;
-    msg << "m2as: world: object index " << object << " out of range [0, " << world.num_objects() << ")";
+    msg << "world: object index " << object << " out of range [0, " << world.num_objects() << ")";
     throw Error(msg.str());
   }
   return world.fields[object];
@@ -69,7 +69,8 @@ void WorldOptions::validate(const std::string& where) const {
   const auto& obs = observation();
   double largest = 0.0;
   for (const auto& c : classes().classes)
-    largest = std::max(largest, c.shape == Shape::round ? o.size_max() : o.size_max() * o.edgy_size_scale() * std::sqrt(2.0));
+    largest = std::max(largest,
+                       c.shape == Shape::kRound ? o.size_max() : o.size_max() * o.edgy_size_scale() * std::sqrt(2.0));
   if (!(obs.standoff() > largest + r.radius())) {
     std::ostringstream e;
     e << "a distance above the largest object's bounding radius plus the robot radius (" << largest + r.radius()
@@ -84,7 +85,7 @@ void WorldOptions::validate(const std::string& where) const {
 World make_world(const WorldOptions& options, uint64_t seed) {
   options.validate();
   if (!options.map_yaml().empty()) return make_world(load_ros_map(options.map_yaml()), options, seed);
-  return make_world(generate_map(options.generator(), Rng::derive_seed(seed, 0)), options, seed);
+  return make_world(generate_map(options.generator(), derive_seed(seed, 0)), options, seed);
 }
 
 World make_world(const GridMap& map, const WorldOptions& options, uint64_t seed) {
@@ -96,10 +97,10 @@ World make_world(const GridMap& map, const WorldOptions& options, uint64_t seed)
   w.observation = options.observation();
   w.robot_radius = options.robots().radius();
   w.distance_scale = options.distance_scale() > 0.0 ? options.distance_scale() : map.diagonal();
-  Rng object_rng(Rng::derive_seed(seed, 1));
+  Rng object_rng(derive_seed(seed, 1));
   PlacedObjects placed =
       place_objects(w.map, w.robot_radius, w.classes, options.objects(), w.observation.standoff(), object_rng);
-  Rng robot_rng(Rng::derive_seed(seed, 2));
+  Rng robot_rng(derive_seed(seed, 2));
   w.robots = place_robots(placed, w.classes, options.robots(), robot_rng, map.source());
   w.objects = std::move(placed.objects);
   w.nav = std::move(placed.nav);
@@ -200,24 +201,25 @@ Observation observe(const World& world, Modality modality, int object, Rng& rng)
   const auto& views = world.viewpoints[object];
   if (views.empty()) {
     std::ostringstream msg;
-    msg << "m2as: " << world.map.source() << ": object " << object << " has no reachable viewpoint at standoff "
+    msg << "" << world.map.source() << ": object " << object << " has no reachable viewpoint at standoff "
         << world.observation.standoff() << " m";
     throw Error(msg.str());
   }
-  const Pose2 pose = observation_pose(world, object, world.nav.cell_to_world(world.nav.cell_of_index(views[rng.uniform_int(views.size())])));
+  const Pose2 pose = observation_pose(
+      world, object, world.nav.cell_to_world(world.nav.cell_of_index(views[rng.uniform_int(views.size())])));
   return observe_from(world, modality, perturb_pose(pose, world.observation, rng), rng);
 }
 
 Observation observe_by_robot(const World& world, int robot, int object, Rng& rng) {
   if (robot < 0 || robot >= world.num_robots()) {
     std::ostringstream msg;
-    msg << "m2as: world: robot index " << robot << " out of range [0, " << world.num_robots() << ")";
+    msg << "world: robot index " << robot << " out of range [0, " << world.num_robots() << ")";
     throw Error(msg.str());
   }
   const auto pose = approach_pose(world, world.robots[robot].pose.position, object);
   if (!pose) {
     std::ostringstream msg;
-    msg << "m2as: " << world.map.source() << ": object " << object << " is unreachable from robot " << robot;
+    msg << "" << world.map.source() << ": object " << object << " is unreachable from robot " << robot;
     throw Error(msg.str());
   }
   return observe_from(world, world.robots[robot].modality,

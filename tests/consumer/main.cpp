@@ -14,13 +14,9 @@
 
 int main() {
   torch::manual_seed(1);
-  m2as::M2VAE vae(m2as::M2VAEOptions({{"a", 2}, {"b", 2}})
-                      .trunk_hidden({8})
-                      .fusion_hidden({4})
-                      .decoder_hidden({8}));
+  m2as::M2VAE vae(m2as::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}).fusion_hidden({4}).decoder_hidden({8}));
   auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
-  const auto loss =
-      vae->loss(std::vector<torch::Tensor>{torch::rand({4, 2}), torch::rand({4, 2})}, gen);
+  const auto loss = vae->loss(std::vector<torch::Tensor>{torch::rand({4, 2}), torch::rand({4, 2})}, gen);
   const double total = loss.total.item<double>();
 
   std::cout << "subsets:";
@@ -31,8 +27,7 @@ int main() {
   std::cout << "mog: " << train.size() << " train, " << test.size() << " test\n";
   std::cout << "duration: " << m2as::trainers::format_duration(3725.0) << '\n';
 
-  const bool ok = std::isfinite(total) && vae->subset_names().size() == 3 &&
-                  train.size() + test.size() == 100;
+  const bool ok = std::isfinite(total) && vae->subset_names().size() == 3 && train.size() + test.size() == 100;
   std::cout << (ok ? "OK" : "FAILED") << std::endl;
   return ok ? 0 : 1;
 }

@@ -6,6 +6,24 @@
 #include <set>
 
 namespace m2as {
+
+template <>
+const EnumNames<Likelihood>& enum_names<Likelihood>() {
+  static const EnumNames<Likelihood> n{{Likelihood::kBernoulli, "bernoulli"}, {Likelihood::kGaussian, "gaussian"}};
+  return n;
+}
+template <>
+const EnumNames<Fusion>& enum_names<Fusion>() {
+  static const EnumNames<Fusion> n{
+      {Fusion::kSubsetEncoders, "m2vae"}, {Fusion::kPoE, "poe"}, {Fusion::kMoPoE, "mopoe"}};
+  return n;
+}
+template <>
+const EnumNames<Weighting>& enum_names<Weighting>() {
+  static const EnumNames<Weighting> n{{Weighting::kDerived, "derived"}, {Weighting::kUniform, "uniform"}};
+  return n;
+}
+
 namespace {
 
 torch::nn::ModuleList make_mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
@@ -42,8 +60,7 @@ void check_options(const M2VAEOptions& o) {
 
 }  // namespace
 
-torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x,
-                          bool activate_last) {
+torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last) {
   const size_t n = layers->size();
   for (size_t i = 0; i < n; ++i) {
     x = layers->ptr(i)->as<torch::nn::Linear>()->forward(x);
@@ -62,20 +79,19 @@ M2VAEImpl::M2VAEImpl(M2VAEOptions options) : options_(std::move(options)) {
 
   const int64_t feat = options_.trunk_hidden().back();
   for (int64_t m = 0; m < M; ++m)
-    trunks_.push_back(register_module("trunk_" + names_[m],
-                                      make_mlp(mods[m].size, options_.trunk_hidden(), 0)));
+    trunks_.push_back(register_module("trunk_" + names_[m], make_mlp(mods[m].size, options_.trunk_hidden(), 0)));
   for (size_t i = 0; i < subsets_.size(); ++i) {
     if (!has_head(subsets_[i])) {
       heads_.emplace_back(torch::nn::ModuleList());
       continue;
     }
     const int64_t in = feat * subset_size(subsets_[i]);
-    heads_.push_back(register_module("head_" + subset_names_[i],
-                                     make_mlp(in, options_.fusion_hidden(), 2 * options_.latent_dim())));
+    heads_.push_back(
+        register_module("head_" + subset_names_[i], make_mlp(in, options_.fusion_hidden(), 2 * options_.latent_dim())));
   }
   for (int64_t m = 0; m < M; ++m)
-    decoders_.push_back(register_module(
-        "decoder_" + names_[m], make_mlp(options_.latent_dim(), options_.decoder_hidden(), mods[m].size)));
+    decoders_.push_back(register_module("decoder_" + names_[m],
+                                        make_mlp(options_.latent_dim(), options_.decoder_hidden(), mods[m].size)));
 }
 
 bool M2VAEImpl::has_head(SubsetMask s) const {
@@ -97,9 +113,9 @@ double M2VAEImpl::beta(SubsetMask s) const {
 }
 
 torch::Tensor M2VAEImpl::trunk_features(int64_t m, const torch::Tensor& x) {
-  TORCH_CHECK(x.defined() && x.dim() == 2 && x.size(1) == options_.modalities()[m].size,
-              "M2VAE: input of modality '", names_[m], "' must be [B, ", options_.modalities()[m].size,
-              "], got ", x.defined() ? x.sizes() : c10::IntArrayRef{});
+  TORCH_CHECK(x.defined() && x.dim() == 2 && x.size(1) == options_.modalities()[m].size, "M2VAE: input of modality '",
+              names_[m], "' must be [B, ", options_.modalities()[m].size, "], got ",
+              x.defined() ? x.sizes() : c10::IntArrayRef{});
   return mlp_forward(trunks_[m], x, /*activate_last=*/true);
 }
 
@@ -135,16 +151,16 @@ Gaussian M2VAEImpl::posterior(SubsetMask s, const std::vector<torch::Tensor>& fe
 
 Gaussian M2VAEImpl::encode(SubsetMask subset, const std::vector<torch::Tensor>& x) {
   subset_index(subset);  // validates the mask
-  TORCH_CHECK(static_cast<int64_t>(x.size()) == num_modalities(), "M2VAE::encode: expected ",
-              num_modalities(), " input slots, got ", x.size());
+  TORCH_CHECK(static_cast<int64_t>(x.size()) == num_modalities(), "M2VAE::encode: expected ", num_modalities(),
+              " input slots, got ", x.size());
   std::vector<torch::Tensor> features(num_modalities());
   for (int m : subset_members(subset)) features[m] = trunk_features(m, x[m]);
   return posterior(subset, features);
 }
 
 std::vector<Gaussian> M2VAEImpl::encode_all(const std::vector<torch::Tensor>& x) {
-  TORCH_CHECK(static_cast<int64_t>(x.size()) == num_modalities(), "M2VAE::encode_all: expected ",
-              num_modalities(), " inputs, got ", x.size());
+  TORCH_CHECK(static_cast<int64_t>(x.size()) == num_modalities(), "M2VAE::encode_all: expected ", num_modalities(),
+              " inputs, got ", x.size());
   std::vector<torch::Tensor> features;
   for (int64_t m = 0; m < num_modalities(); ++m) features.push_back(trunk_features(m, x[m]));
   std::vector<Gaussian> out;
@@ -164,15 +180,13 @@ torch::Tensor M2VAEImpl::decode(int64_t modality, const torch::Tensor& z) {
 torch::Tensor M2VAEImpl::reconstruction_loss(int64_t modality, const torch::Tensor& logits,
                                              const torch::Tensor& target) const {
   if (options_.modalities()[modality].likelihood == Likelihood::kBernoulli)
-    return torch::binary_cross_entropy_with_logits(logits, target, {}, {}, at::Reduction::None)
-        .sum(1);
+    return torch::binary_cross_entropy_with_logits(logits, target, {}, {}, at::Reduction::None).sum(1);
   return (torch::sigmoid(logits) - target).pow(2).sum(1);
 }
 
 M2VAELoss M2VAEImpl::loss(const std::vector<torch::Tensor>& x, at::Generator gen) {
   const int64_t M = num_modalities();
-  TORCH_CHECK(static_cast<int64_t>(x.size()) == M, "M2VAE::loss: expected ", M, " inputs, got ",
-              x.size());
+  TORCH_CHECK(static_cast<int64_t>(x.size()) == M, "M2VAE::loss: expected ", M, " inputs, got ", x.size());
   const int64_t B = x[0].size(0);
   const bool mopoe = options_.fusion() == Fusion::kMoPoE;
   const size_t P = subsets_.size();
@@ -256,8 +270,8 @@ M2VAELoss M2VAEImpl::loss(const std::vector<torch::Tensor>& x, at::Generator gen
     }
   }
   for (size_t i = 0; i < P; ++i) {
-    const double w = mopoe ? 1.0 / static_cast<double>(P)
-                           : subset_weight(subsets_[i], static_cast<int>(M), options_.weighting());
+    const double w =
+        mopoe ? 1.0 / static_cast<double>(P) : subset_weight(subsets_[i], static_cast<int>(M), options_.weighting());
     total = total + w * block[i].mean();
   }
   out.total = total;
@@ -269,8 +283,7 @@ torch::Tensor M2VAEImpl::elbo_all_modalities(SubsetMask subset, const std::vecto
   auto q = encode(subset, x);
   auto z = reparameterize(q, gen);
   auto elbo = -kl_to_standard_normal(q);
-  for (int64_t m = 0; m < num_modalities(); ++m)
-    elbo = elbo - reconstruction_loss(m, decode_logits(m, z), x[m]);
+  for (int64_t m = 0; m < num_modalities(); ++m) elbo = elbo - reconstruction_loss(m, decode_logits(m, z), x[m]);
   return elbo;
 }
 
@@ -278,8 +291,7 @@ Gaussian M2VAEImpl::fuse(const torch::Tensor& mu, const torch::Tensor& seen, int
                          const torch::Tensor& x_m) {
   const int64_t M = num_modalities();
   TORCH_CHECK(modality >= 0 && modality < M, "M2VAE::fuse: no modality ", modality);
-  TORCH_CHECK(mu.dim() == 2 && seen.dim() == 1 && seen.size(0) == mu.size(0) &&
-                  x_m.size(0) == mu.size(0),
+  TORCH_CHECK(mu.dim() == 2 && seen.dim() == 1 && seen.size(0) == mu.size(0) && x_m.size(0) == mu.size(0),
               "M2VAE::fuse: mu [B, D_z], seen [B] and x_m [B, D_m] must share B");
   // Decode what was seen (every other modality; rows pick what they need), add the observation.
   std::vector<torch::Tensor> inputs(M);

@@ -5,6 +5,13 @@
 #include <string>
 
 namespace m2as {
+
+template <>
+const EnumNames<HeadDispatch>& enum_names<HeadDispatch>() {
+  static const EnumNames<HeadDispatch> n{{HeadDispatch::kSelect, "select"}, {HeadDispatch::kGather, "gather"}};
+  return n;
+}
+
 namespace {
 
 torch::nn::ModuleList make_mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
@@ -36,8 +43,7 @@ MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::
   for (int64_t h : options_.trunk_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: trunk_hidden sizes must be positive");
   for (int64_t h : options_.head_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: head_hidden sizes must be positive");
   trunk_ = register_module("trunk", make_mlp(options_.state_dim(), options_.trunk_hidden(), 0));
-  const int64_t trunk_out =
-      options_.trunk_hidden().empty() ? options_.state_dim() : options_.trunk_hidden().back();
+  const int64_t trunk_out = options_.trunk_hidden().empty() ? options_.state_dim() : options_.trunk_hidden().back();
   for (int64_t m = 0; m < options_.num_heads(); ++m)
     heads_.push_back(register_module("head" + std::to_string(m),
                                      make_mlp(trunk_out, options_.head_hidden(), options_.num_actions())));

@@ -44,9 +44,7 @@ torch::Tensor GaussianNaiveBayes::predict_proba(const torch::Tensor& X) const {
   return torch::softmax(joint_log_likelihood(X), 1);
 }
 
-torch::Tensor GaussianNaiveBayes::predict(const torch::Tensor& X) const {
-  return joint_log_likelihood(X).argmax(1);
-}
+torch::Tensor GaussianNaiveBayes::predict(const torch::Tensor& X) const { return joint_log_likelihood(X).argmax(1); }
 
 double GaussianNaiveBayes::accuracy(const torch::Tensor& X, const torch::Tensor& y) const {
   return predict(X).eq(y).to(torch::kDouble).mean().item<double>();

@@ -7,38 +7,25 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 
 namespace m2as::trainers {
-namespace {
-
-const char* fusion_name(Fusion f) {
-  switch (f) {
-    case Fusion::kSubsetEncoders: return "m2vae";
-    case Fusion::kPoE: return "poe";
-    case Fusion::kMoPoE: return "mopoe";
-  }
-  return "?";
-}
-
-}  // namespace
 
 std::string vae_options_to_yaml(const M2VAEOptions& o) {
   YAML::Emitter out;
   out << YAML::BeginMap;
   out << YAML::Key << "modalities" << YAML::Value << YAML::BeginSeq;
   for (const auto& m : o.modalities())
-    out << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name
-        << YAML::Key << "size" << YAML::Value << m.size << YAML::Key << "likelihood" << YAML::Value
-        << (m.likelihood == Likelihood::kBernoulli ? "bernoulli" : "gaussian") << YAML::EndMap;
+    out << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name << YAML::Key << "size"
+        << YAML::Value << m.size << YAML::Key << "likelihood" << YAML::Value << enum_name(m.likelihood) << YAML::EndMap;
   out << YAML::EndSeq;
   out << YAML::Key << "latent_dim" << YAML::Value << o.latent_dim();
   out << YAML::Key << "trunk_hidden" << YAML::Value << YAML::Flow << o.trunk_hidden();
   out << YAML::Key << "fusion_hidden" << YAML::Value << YAML::Flow << o.fusion_hidden();
   out << YAML::Key << "decoder_hidden" << YAML::Value << YAML::Flow << o.decoder_hidden();
-  out << YAML::Key << "fusion" << YAML::Value << fusion_name(o.fusion());
-  out << YAML::Key << "weighting" << YAML::Value
-      << (o.weighting() == Weighting::kDerived ? "derived" : "uniform");
+  out << YAML::Key << "fusion" << YAML::Value << enum_name(o.fusion());
+  out << YAML::Key << "weighting" << YAML::Value << enum_name(o.weighting());
   out << YAML::Key << "alpha" << YAML::Value << o.alpha();
   out << YAML::Key << "beta_norm" << YAML::Value << o.beta_norm();
   out << YAML::Key << "reencode_weight" << YAML::Value << o.reencode_weight();
@@ -51,25 +38,18 @@ M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& w
     YAML::Node n = YAML::Load(yaml);
     std::vector<Modality> mods;
     for (const auto& m : n["modalities"]) {
-      const auto lik = m["likelihood"].as<std::string>();
-      if (lik != "bernoulli" && lik != "gaussian")
-        throw Error(fmt::format("{}: model options: unknown likelihood '{}'", where, lik));
-      mods.push_back({m["name"].as<std::string>(), m["size"].as<int64_t>(),
-                      lik == "bernoulli" ? Likelihood::kBernoulli : Likelihood::kGaussian});
+      mods.push_back(
+          {m["name"].as<std::string>(), m["size"].as<int64_t>(),
+           parse_enum<Likelihood>(m["likelihood"].as<std::string>(), where + ": model options: likelihood")});
     }
     if (mods.empty()) throw Error(fmt::format("{}: model options hold no modalities", where));
-    const auto fusion = n["fusion"].as<std::string>();
-    Fusion f = fusion == "m2vae" ? Fusion::kSubsetEncoders
-               : fusion == "poe" ? Fusion::kPoE
-               : fusion == "mopoe" ? Fusion::kMoPoE
-                                   : throw Error(fmt::format("{}: unknown fusion '{}'", where, fusion));
     return M2VAEOptions(mods)
         .latent_dim(n["latent_dim"].as<int64_t>())
         .trunk_hidden(n["trunk_hidden"].as<std::vector<int64_t>>())
         .fusion_hidden(n["fusion_hidden"].as<std::vector<int64_t>>())
         .decoder_hidden(n["decoder_hidden"].as<std::vector<int64_t>>())
-        .fusion(f)
-        .weighting(n["weighting"].as<std::string>() == "uniform" ? Weighting::kUniform : Weighting::kDerived)
+        .fusion(parse_enum<Fusion>(n["fusion"].as<std::string>(), where + ": model options: fusion"))
+        .weighting(parse_enum<Weighting>(n["weighting"].as<std::string>(), where + ": model options: weighting"))
         .alpha(n["alpha"].as<double>())
         .beta_norm(n["beta_norm"].as<double>())
         .reencode_weight(n["reencode_weight"].as<double>());
@@ -79,8 +59,7 @@ M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& w
 }
 
 void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Optimizer& optimizer,
-                         const at::Generator& generator, int64_t epoch,
-                         const std::string& config_yaml) {
+                         const at::Generator& generator, int64_t epoch, const std::string& config_yaml) {
   torch::serialize::OutputArchive archive;
   archive.write("format", c10::IValue(std::string("m2as-vae-checkpoint-1")));
   archive.write("options", c10::IValue(vae_options_to_yaml(model->options())));
@@ -92,16 +71,14 @@ void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Op
   archive.write("model", model_archive);
   archive.write("optimizer", optimizer_archive);
   archive.write("rng", generator.get_state());
-  const std::string tmp = path + ".tmp";
-  try {
-    archive.save_to(tmp);
-  } catch (const c10::Error& e) {
-    std::remove(tmp.c_str());
-    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, e.what_without_backtrace()));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      archive.save_to(tmp);
+    } catch (const c10::Error& e) {
+      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
+                              std::string(e.what_without_backtrace()).substr(0, 200)));
+    }
+  });
 }
 
 VaeCheckpoint VaeCheckpoint::read(const std::string& path) {

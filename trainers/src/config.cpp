@@ -8,7 +8,7 @@
 #include <functional>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::trainers {
 namespace {
@@ -38,6 +38,12 @@ Config Config::load(const std::string& path) {
   return parse(ss.str(), path);
 }
 
+Config Config::load(const std::string& path, const std::vector<std::string>& overrides) {
+  Config c = load(path);
+  for (const auto& o : overrides) c.apply_override(o);
+  return c;
+}
+
 Config Config::parse(const std::string& yaml, const std::string& source) {
   YAML::Node root;
   try {
@@ -52,8 +58,7 @@ Config Config::parse(const std::string& yaml, const std::string& source) {
 
 void Config::apply_override(const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0)
-    throw Error(fmt::format("--set '{}': expected key=value", assignment));
+  if (eq == std::string::npos || eq == 0) throw Error(fmt::format("--set '{}': expected key=value", assignment));
   const std::string key = assignment.substr(0, eq);
   YAML::Node value;
   try {
@@ -111,11 +116,10 @@ void Config::fail(const std::string& key, const std::string& expected, const YAM
 int64_t Config::get_int(const std::string& key, int64_t fallback, int64_t min, int64_t max) {
   auto n = lookup(key);
   int64_t v = fallback;
-  const std::string expected =
-      min == 0 && max == std::numeric_limits<int64_t>::max() ? "a non-negative integer"
-      : min == 1 && max == std::numeric_limits<int64_t>::max()
-          ? "a positive integer"
-          : fmt::format("an integer in [{}, {}]", min, max);
+  const std::string expected = min == 0 && max == std::numeric_limits<int64_t>::max() ? "a non-negative integer"
+                               : min == 1 && max == std::numeric_limits<int64_t>::max()
+                                   ? "a positive integer"
+                                   : fmt::format("an integer in [{}, {}]", min, max);
   if (n.IsDefined() && !n.IsNull()) {
     if (!n.IsScalar()) fail(key, expected, n);
     try {
@@ -133,8 +137,10 @@ double Config::get_double(const std::string& key, double fallback, double min, d
   auto n = lookup(key);
   double v = fallback;
   std::string expected = "a number";
-  if (std::isfinite(min) && std::isfinite(max)) expected = fmt::format("a number in [{}, {}]", min, max);
-  else if (std::isfinite(min)) expected = fmt::format("a number >= {}", min);
+  if (std::isfinite(min) && std::isfinite(max))
+    expected = fmt::format("a number in [{}, {}]", min, max);
+  else if (std::isfinite(min))
+    expected = fmt::format("a number >= {}", min);
   if (n.IsDefined() && !n.IsNull()) {
     if (!n.IsScalar()) fail(key, expected, n);
     try {
@@ -188,8 +194,8 @@ std::string Config::get_choice(const std::string& key, const std::string& fallba
   return v;
 }
 
-std::vector<int64_t> Config::get_int_list(const std::string& key, const std::vector<int64_t>& fallback,
-                                          int64_t min, int64_t max) {
+std::vector<int64_t> Config::get_int_list(const std::string& key, const std::vector<int64_t>& fallback, int64_t min,
+                                          int64_t max) {
   auto n = lookup(key);
   std::vector<int64_t> v = fallback;
   const std::string expected = fmt::format("a list of integers in [{}, {}]", min, max);
@@ -239,7 +245,7 @@ void Config::check_no_unknown_keys() const { check_no_unknown_keys(std::vector<s
 
 void Config::check_no_unknown_keys(const std::vector<std::string>& sections) const {
   std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& node,
-                                                                         const std::string& prefix) {
+                                                                        const std::string& prefix) {
     for (const auto& kv : node) {
       const std::string key = (prefix.empty() ? "" : prefix + ".") + kv.first.as<std::string>();
       if (used_.count(key)) continue;
@@ -247,9 +253,10 @@ void Config::check_no_unknown_keys(const std::vector<std::string>& sections) con
         walk(kv.second, key);
         continue;
       }
-      throw Error(fmt::format("{}: unknown key '{}' (a typo? see the configs/ folder for the keys "
-                              "each command reads)",
-                              source_, key));
+      throw Error(
+          fmt::format("{}: unknown key '{}' (a typo? see the configs/ folder for the keys "
+                      "each command reads)",
+                      source_, key));
     }
   };
   if (sections.empty()) return walk(root_, "");
@@ -257,7 +264,8 @@ void Config::check_no_unknown_keys(const std::vector<std::string>& sections) con
   for (const auto& s : sections) {
     const YAML::Node section = root[s];
     if (!section.IsDefined() || used_.count(s)) continue;
-    if (section.IsMap()) walk(section, s);
+    if (section.IsMap())
+      walk(section, s);
     else if (!section.IsNull())
       throw Error(fmt::format("{}: key '{}': expected a map of settings, got {}", source_, s, describe(section)));
   }

@@ -39,10 +39,8 @@ std::string detect_torch_version() {
   std::string version = TORCH_VERSION;
   const std::string config = at::show_config();
   std::smatch m;
-  if (std::regex_search(config, m, std::regex(R"(TORCH_VERSION=([0-9][0-9A-Za-z.+]*))")))
-    version = m[1];
-  if (std::regex_search(config, m, std::regex(R"(/pytorch-([0-9]+\.[0-9]+\.[0-9]+))")))
-    version = m[1];
+  if (std::regex_search(config, m, std::regex(R"(TORCH_VERSION=([0-9][0-9A-Za-z.+]*))"))) version = m[1];
+  if (std::regex_search(config, m, std::regex(R"(/pytorch-([0-9]+\.[0-9]+\.[0-9]+))"))) version = m[1];
   return version;
 }
 
@@ -146,8 +144,8 @@ std::string format_doctor(const DoctorReport& report) {
     out += fmt::format("blas none mapped into the process ({})\n", report.blas_kind);
   else
     out += fmt::format("blas {} ({})\n", report.blas_library, report.blas_kind);
-  out += fmt::format("gemm {:.1f} GFLOP/s (float32 1024^3, {} thread{})\n", report.gemm_gflops,
-                     report.threads, report.threads == 1 ? "" : "s");
+  out += fmt::format("gemm {:.1f} GFLOP/s (float32 1024^3, {} thread{})\n", report.gemm_gflops, report.threads,
+                     report.threads == 1 ? "" : "s");
   if (report.slow_blas) {
     const char* install =
         "install libopenblas0-openmp (apt-get install libopenblas0-openmp; scripts/setup.sh "

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <set>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::trainers {
 namespace {
@@ -139,7 +139,8 @@ envs::ClassTable read_class_table(Reader& r) {
   for (const auto& kv : materials) {
     const std::string name = kv.first.as<std::string>();
     const double v = r.number(kv.second, "materials." + name, "expected a reflectivity in [0, 1]");
-    if (!(v >= 0.0 && v <= 1.0)) r.fail("materials." + name, fmt::format("expected a reflectivity in [0, 1], got '{}'", v));
+    if (!(v >= 0.0 && v <= 1.0))
+      r.fail("materials." + name, fmt::format("expected a reflectivity in [0, 1], got '{}'", v));
     t.materials[name] = v;
   }
   const YAML::Node classes = c.node(r.key("classes"), classes_yaml(def));
@@ -171,7 +172,7 @@ envs::ClassTable read_class_table(Reader& r) {
     const std::string shape = text("shape");
     if (shape != "round" && shape != "edgy")
       r.fail(k + ".shape", fmt::format("expected round or edgy, got '{}'", shape));
-    oc.shape = shape == "round" ? envs::Shape::round : envs::Shape::edgy;
+    oc.shape = shape == "round" ? envs::Shape::kRound : envs::Shape::kEdgy;
     oc.material = text("material");
     if (!t.materials.count(oc.material))
       r.fail(k + ".material", fmt::format("unknown material '{}' (known: {})", oc.material, names(t.materials)));
@@ -186,7 +187,7 @@ void validate_with_prefix(const envs::WorldOptions& o, const Config& c, const st
     o.validate(c.source());
   } catch (const Error& e) {
     std::string msg = e.what();
-    const std::string head = "m2as: " + c.source() + ": key '";
+    const std::string head = c.source() + ": key '";
     if (!prefix.empty() && msg.rfind(head, 0) == 0) msg.insert(head.size(), prefix + ".");
     throw Error(msg);
   }
@@ -224,8 +225,8 @@ envs::WorldOptions read_world_options(Config& c, const std::string& prefix) {
   for (auto m : rb.modalities()) def_mods.push_back(envs::modality_name(m));
   const YAML::Node mods = c.node(r.key("robots.modalities"), flow(def_mods));
   if (!mods.IsSequence() || mods.size() == 0)
-    r.fail("robots.modalities", "expected a list of modalities, one per robot (camera, lidar, proximity), got " +
-                                    Reader::describe(mods));
+    r.fail("robots.modalities",
+           "expected a list of modalities, one per robot (camera, lidar, proximity), got " + Reader::describe(mods));
   std::vector<envs::Modality> modalities;
   for (size_t k = 0; k < mods.size(); ++k) {
     const std::string name = mods[k].IsScalar() ? mods[k].Scalar() : "";
@@ -244,20 +245,25 @@ envs::WorldOptions read_world_options(Config& c, const std::string& prefix) {
   g.width(r.positive("generator.width", g.width()));
   g.height(r.positive("generator.height", g.height()));
   g.resolution(r.positive("generator.resolution", g.resolution()));
-  if (g.width() < 10 * g.resolution()) r.fail("generator.width", fmt::format("expected at least 10 cells (10 x resolution metres), got '{}'", g.width()));
-  if (g.height() < 10 * g.resolution()) r.fail("generator.height", fmt::format("expected at least 10 cells (10 x resolution metres), got '{}'", g.height()));
+  if (g.width() < 10 * g.resolution())
+    r.fail("generator.width", fmt::format("expected at least 10 cells (10 x resolution metres), got '{}'", g.width()));
+  if (g.height() < 10 * g.resolution())
+    r.fail("generator.height",
+           fmt::format("expected at least 10 cells (10 x resolution metres), got '{}'", g.height()));
   g.wall_thickness(r.positive("generator.wall_thickness", g.wall_thickness()));
   g.min_room_size(r.non_negative("generator.min_room_size", g.min_room_size()));
   g.robot_radius(r.non_negative("generator.robot_radius", rb.radius()));
   g.door_width(r.positive("generator.door_width", g.door_width()));
   if (!(g.door_width() > 2.0 * g.robot_radius() + g.resolution()))
-    r.fail("generator.door_width", fmt::format("expected a width above 2 x generator.robot_radius + one cell ({} m), got '{}'",
-                                               2.0 * g.robot_radius() + g.resolution(), g.door_width()));
+    r.fail("generator.door_width",
+           fmt::format("expected a width above 2 x generator.robot_radius + one cell ({} m), got '{}'",
+                       2.0 * g.robot_radius() + g.resolution(), g.door_width()));
   g.obstacles(r.non_negative_int("generator.obstacles", g.obstacles()));
   g.obstacle_min_size(r.positive("generator.obstacle_min_size", g.obstacle_min_size()));
   g.obstacle_max_size(r.positive("generator.obstacle_max_size", g.obstacle_max_size()));
   if (g.obstacle_max_size() < g.obstacle_min_size())
-    r.fail("generator.obstacle_max_size", fmt::format("expected a size >= generator.obstacle_min_size, got '{}'", g.obstacle_max_size()));
+    r.fail("generator.obstacle_max_size",
+           fmt::format("expected a size >= generator.obstacle_min_size, got '{}'", g.obstacle_max_size()));
   g.round_obstacle_fraction(r.unit("generator.round_obstacle_fraction", g.round_obstacle_fraction()));
 
   auto& obs = o.observation();
@@ -270,13 +276,13 @@ envs::WorldOptions read_world_options(Config& c, const std::string& prefix) {
   cam.fov(r.angle("sensors.camera.fov", cam.fov(), kPi - 1e-9, "(0, pi)"));
   cam.max_range(r.positive("sensors.camera.max_range", cam.max_range()));
   const std::string shading = r.choice("sensors.camera.shading",
-                                       cam.shading() == envs::CameraShading::flat       ? "flat"
-                                       : cam.shading() == envs::CameraShading::lambert ? "lambert"
-                                                                                       : "surface_distance",
+                                       cam.shading() == envs::CameraShading::kFlat      ? "flat"
+                                       : cam.shading() == envs::CameraShading::kLambert ? "lambert"
+                                                                                        : "surface_distance",
                                        {"flat", "surface_distance", "lambert"});
-  cam.shading(shading == "flat"      ? envs::CameraShading::flat
-              : shading == "lambert" ? envs::CameraShading::lambert
-                                     : envs::CameraShading::surface_distance);
+  cam.shading(shading == "flat"      ? envs::CameraShading::kFlat
+              : shading == "lambert" ? envs::CameraShading::kLambert
+                                     : envs::CameraShading::kSurfaceDistance);
   cam.attenuation(r.non_negative("sensors.camera.attenuation", cam.attenuation()));
   cam.ambient(r.unit("sensors.camera.ambient", cam.ambient()));
   cam.wall_colour(r.rgb("sensors.camera.wall_colour", cam.wall_colour()));
@@ -320,7 +326,8 @@ EnvDataConfig read_env_data_config(Config& c) {
   d.seed(static_cast<uint64_t>(c.get_int("data.seed", seed, 0)));
   d.worlds(c.get_int("data.generate.worlds", d.worlds(), 2));
   d.balanced(c.get_bool("data.generate.balanced", d.balanced()));
-  d.max_world_failures(static_cast<int>(c.get_int("data.generate.max_world_failures", d.max_world_failures(), 1, 1 << 20)));
+  d.max_world_failures(
+      static_cast<int>(c.get_int("data.generate.max_world_failures", d.max_world_failures(), 1, 1 << 20)));
   out.world = read_world_options(c, "world");
   c.check_no_unknown_keys({"world", "data"});
   out.resolved_yaml = c.resolved_yaml();

@@ -6,7 +6,9 @@
 
 #include <filesystem>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/trainers/checkpoint.h"
 
 namespace m2as::trainers {
 namespace {
@@ -16,12 +18,12 @@ std::string param(const std::string& module, size_t layer, const char* kind) {
 }
 
 // Body lines applying an MLP (ModuleList of Linear) to variable `v`.
-std::string mlp_lines(const std::string& module, const torch::nn::ModuleList& layers,
-                      const std::string& v, bool activate_last) {
+std::string mlp_lines(const std::string& module, const torch::nn::ModuleList& layers, const std::string& v,
+                      bool activate_last) {
   std::string out;
   for (size_t i = 0; i < layers->size(); ++i) {
-    std::string expr = fmt::format("torch.addmm({}, {}, {}.t())", param(module, i, "bias"), v,
-                                   param(module, i, "weight"));
+    std::string expr =
+        fmt::format("torch.addmm({}, {}, {}.t())", param(module, i, "bias"), v, param(module, i, "weight"));
     if (activate_last || i + 1 < layers->size()) expr = "torch.relu(" + expr + ")";
     out += fmt::format("        {} = {}\n", v, expr);
   }
@@ -42,15 +44,14 @@ std::string vae_script_source(const M2VAE& model) {
   const Fusion fusion = model->options().fusion();
   std::string src;
   src += fmt::format("    def modality_names(self) -> List[str]:\n        return {}\n", quoted_list(names));
-  src += fmt::format("    def subset_names(self) -> List[str]:\n        return {}\n",
-                     quoted_list(model->subset_names()));
+  src +=
+      fmt::format("    def subset_names(self) -> List[str]:\n        return {}\n", quoted_list(model->subset_names()));
   src += fmt::format("    def latent_dim(self) -> int:\n        return {}\n", D);
   for (int64_t m = 0; m < M; ++m) {
     src += fmt::format("    def trunk_{}(self, x: Tensor) -> Tensor:\n", names[m]);
     src += mlp_lines("trunk_" + names[m], model->trunk(m), "x", true) + "        return x\n";
     src += fmt::format("    def decode_{}(self, z: Tensor) -> Tensor:\n", names[m]);
-    src += mlp_lines("decoder_" + names[m], model->decoder(m), "z", false) +
-           "        return torch.sigmoid(z)\n";
+    src += mlp_lines("decoder_" + names[m], model->decoder(m), "z", false) + "        return torch.sigmoid(z)\n";
   }
   for (size_t i = 0; i < model->subsets().size(); ++i) {
     if (!model->has_head(model->subsets()[i])) continue;
@@ -89,10 +90,9 @@ std::string vae_script_source(const M2VAE& model) {
     src += fmt::format("    def encode_{}(self, {}) -> Tuple[Tensor, Tensor]:\n", model->subset_names()[i],
                        fmt::join(args, ", "));
     if (fusion == Fusion::kSubsetEncoders) {
-      src += members.size() == 1
-                 ? fmt::format("        return self.head_{}({})\n", model->subset_names()[i], feats[0])
-                 : fmt::format("        return self.head_{}(torch.cat([{}], 1))\n", model->subset_names()[i],
-                               fmt::join(feats, ", "));
+      src += members.size() == 1 ? fmt::format("        return self.head_{}({})\n", model->subset_names()[i], feats[0])
+                                 : fmt::format("        return self.head_{}(torch.cat([{}], 1))\n",
+                                               model->subset_names()[i], fmt::join(feats, ", "));
       continue;
     }
     for (size_t j = 0; j < members.size(); ++j)
@@ -127,16 +127,19 @@ torch::jit::Module export_vae_module(const M2VAE& model) {
 
 void export_vae(const M2VAE& model, const std::string& path) {
   auto module = export_vae_module(model);
-  const std::string tmp = path + ".tmp";
-  try {
-    module.save(tmp);
-  } catch (const c10::Error& e) {
-    std::remove(tmp.c_str());
-    throw Error(fmt::format("{}: cannot write the TorchScript export: {}", path, e.what_without_backtrace()));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      module.save(tmp);
+    } catch (const c10::Error& e) {
+      throw Error(fmt::format("{}: cannot write the TorchScript export: {}", path, e.what_without_backtrace()));
+    }
+  });
+}
+
+void run_export_vae(const std::string& checkpoint, const std::string& out) {
+  auto ck = VaeCheckpoint::read(checkpoint);
+  export_vae(ck.make_model(), out);
+  fmt::print(stderr, "export: {} (epoch {}) -> {}\n", checkpoint, ck.epoch(), out);
 }
 
 }  // namespace m2as::trainers

@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/trainers/rl_checkpoint.h"
 
 namespace m2as::trainers {
 namespace {
@@ -18,8 +20,7 @@ std::string mlp_lines(const std::string& module, const torch::nn::ModuleList& la
                       bool activate_last) {
   std::string out;
   for (size_t i = 0; i < layers->size(); ++i) {
-    std::string expr =
-        fmt::format("torch.addmm(self.{0}_{1}_bias, {2}, self.{0}_{1}_weight.t())", module, i, v);
+    std::string expr = fmt::format("torch.addmm(self.{0}_{1}_bias, {2}, self.{0}_{1}_weight.t())", module, i, v);
     if (activate_last || i + 1 < layers->size()) expr = "torch.relu(" + expr + ")";
     out += fmt::format("        {} = {}\n", v, expr);
   }
@@ -106,16 +107,19 @@ torch::jit::Module export_policy_module(const MultiHeadDQN& net, const std::vect
 
 void export_policy(const MultiHeadDQN& net, const std::string& path, const std::vector<std::string>& modality_names) {
   auto module = export_policy_module(net, modality_names);
-  const std::string tmp = path + ".tmp";
-  try {
-    module.save(tmp);
-  } catch (const c10::Error& e) {
-    std::remove(tmp.c_str());
-    throw Error(fmt::format("{}: cannot write the policy export: {}", path, e.what_without_backtrace()));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      module.save(tmp);
+    } catch (const c10::Error& e) {
+      throw Error(fmt::format("{}: cannot write the policy export: {}", path, e.what_without_backtrace()));
+    }
+  });
+}
+
+void run_export_policy(const std::string& checkpoint, const std::string& out) {
+  const auto run = RLCheckpoint::read(checkpoint).restore();
+  export_policy(run.agent->online(), out, run.vae->modality_names());
+  fmt::print(stderr, "export: {} (round {}) -> {}\n", checkpoint, run.round, out);
 }
 
 }  // namespace m2as::trainers

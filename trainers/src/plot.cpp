@@ -15,7 +15,8 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
+#include "m2as/core/image.h"
 #include "m2as/trainers/report.h"
 
 namespace m2as::trainers {
@@ -92,8 +93,8 @@ enum class Align { kLeft, kCenter, kRight };
 
 // Draws `text` with its vertical middle at `y`, shrinking (down to 0.3) and then shortening it
 // to fit in `max_width` pixels. Returns the width drawn.
-int draw_text(cv::Mat& img, const std::string& raw, int x, int y, double scale, cv::Scalar colour,
-              int max_width, Align align = Align::kLeft) {
+int draw_text(cv::Mat& img, const std::string& raw, int x, int y, double scale, cv::Scalar colour, int max_width,
+              Align align = Align::kLeft) {
   std::string text = ascii(raw);
   if (text.empty() || max_width <= 0) return 0;
   while (scale > 0.3 && text_width(text, scale) > max_width) scale -= 0.05;
@@ -106,28 +107,8 @@ int draw_text(cv::Mat& img, const std::string& raw, int x, int y, double scale, 
   int left = x;
   if (align == Align::kCenter) left = x - size.width / 2;
   if (align == Align::kRight) left = x - size.width;
-  cv::putText(img, text, cv::Point(left, y + size.height / 2), kFont, scale, colour, 1,
-              cv::LINE_AA);
+  cv::putText(img, text, cv::Point(left, y + size.height / 2), kFont, scale, colour, 1, cv::LINE_AA);
   return size.width;
-}
-
-void write_png(const cv::Mat& img, const std::string& path) {
-  // Encoded in memory and written through write_file_atomic, so a crash never leaves half a
-  // PNG (cv::imwrite writes in place); the format follows the extension, as with imwrite.
-  std::string ext = std::filesystem::path(path).extension().string();
-  if (ext.empty()) ext = ".png";
-  std::vector<uchar> bytes;
-  bool ok = false;
-  try {
-    ok = cv::imencode(ext, img, bytes);
-  } catch (const cv::Exception& e) {
-    throw Error(fmt::format("{}: cannot encode a {}x{} image as '{}': {}", path, img.cols, img.rows,
-                            ext, e.what()));
-  }
-  if (!ok || bytes.empty())
-    throw Error(fmt::format("{}: OpenCV could not encode a {}x{} image as '{}'", path, img.cols,
-                            img.rows, ext));
-  write_file_atomic(path, std::string(bytes.begin(), bytes.end()));
 }
 
 struct PanelData {
@@ -141,12 +122,12 @@ PanelData panel_data(const ScatterPanel& p, const std::string& path) {
   d.title = p.title;
   if (!p.points.defined() || p.points.numel() == 0) return d;
   if (p.points.dim() != 2 || p.points.size(1) != 2)
-    throw Error(fmt::format("{}: scatter panel '{}': expected points of shape [N, 2], got [{}]",
-                            path, p.title, fmt::join(p.points.sizes().vec(), ", ")));
+    throw Error(fmt::format("{}: scatter panel '{}': expected points of shape [N, 2], got [{}]", path, p.title,
+                            fmt::join(p.points.sizes().vec(), ", ")));
   const int64_t n = p.points.size(0);
   if (p.labels.defined() && (p.labels.dim() != 1 || p.labels.size(0) != n))
-    throw Error(fmt::format("{}: scatter panel '{}': expected labels of shape [{}], got [{}]", path,
-                            p.title, n, fmt::join(p.labels.sizes().vec(), ", ")));
+    throw Error(fmt::format("{}: scatter panel '{}': expected labels of shape [{}], got [{}]", path, p.title, n,
+                            fmt::join(p.labels.sizes().vec(), ", ")));
   auto pts = p.points.detach().to(torch::kCPU, torch::kFloat32).contiguous();
   d.xy.assign(pts.data_ptr<float>(), pts.data_ptr<float>() + 2 * n);
   if (p.labels.defined()) {
@@ -166,11 +147,9 @@ std::array<uint8_t, 3> class_colour(int64_t label) {
 }
 
 // ---------------------------------------------------------------------------------------------
-void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path,
-                         int panel_size) {
+void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path, int panel_size) {
   if (panel_size < 120 || panel_size > 4000)
-    throw Error(
-        fmt::format("{}: scatter panel size: expected 120..4000 pixels, got {}", path, panel_size));
+    throw Error(fmt::format("{}: scatter panel size: expected 120..4000 pixels, got {}", path, panel_size));
   std::vector<PanelData> data;
   for (const auto& p : panels) data.push_back(panel_data(p, path));
   if (data.empty()) data.push_back(PanelData{"(no panels)", {}, {}});
@@ -231,8 +210,7 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
     draw_text(img, tick_label(ry.lo), x0 - 6, y1, 0.4, kDark, L - 10, Align::kRight);
     draw_text(img, tick_label(ry.hi), x0 - 6, y0, 0.4, kDark, L - 10, Align::kRight);
     if (d.labels.empty())
-      draw_text(img, "no points", (x0 + x1) / 2, (y0 + y1) / 2, 0.45, kDark, x1 - x0,
-                Align::kCenter);
+      draw_text(img, "no points", (x0 + x1) / 2, (y0 + y1) / 2, 0.45, kDark, x1 - x0, Align::kCenter);
     for (size_t i = 0; i < d.labels.size(); ++i) {
       const float x = d.xy[2 * i], y = d.xy[2 * i + 1];
       if (!std::isfinite(x) || !std::isfinite(y)) continue;
@@ -252,16 +230,16 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
     }
     if (classes.size() > items.size()) {
       const auto& last = items.back().second;
-      draw_text(img, fmt::format("... ({} classes)", classes.size()), last.x + 60, top + last.y,
-                legend_scale, kDark, width);
+      draw_text(img, fmt::format("... ({} classes)", classes.size()), last.x + 60, top + last.y, legend_scale, kDark,
+                width);
     }
   }
-  write_png(img, path);
+  write_image(img, path);
 }
 
 // ---------------------------------------------------------------------------------------------
-void plot_lines(const std::vector<Series>& series, const std::string& title,
-                const std::string& xlabel, const std::string& path, int width, int height) {
+void plot_lines(const std::vector<Series>& series, const std::string& title, const std::string& xlabel,
+                const std::string& path, int width, int height) {
   if (width < 240 || height < 160 || width > 8000 || height > 8000)
     throw Error(
         fmt::format("{}: line plot size: expected 240..8000 x 160..8000 pixels, got "
@@ -270,8 +248,8 @@ void plot_lines(const std::vector<Series>& series, const std::string& title,
   Range rx, ry;
   for (const auto& s : series) {
     if (s.x.size() != s.y.size())
-      throw Error(fmt::format("{}: series '{}': expected as many x as y values, got {} x and {} y",
-                              path, s.name, s.x.size(), s.y.size()));
+      throw Error(fmt::format("{}: series '{}': expected as many x as y values, got {} x and {} y", path, s.name,
+                              s.x.size(), s.y.size()));
     for (size_t i = 0; i < s.x.size(); ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
       rx.add(s.x[i]);
@@ -291,8 +269,7 @@ void plot_lines(const std::vector<Series>& series, const std::string& title,
     ylabel_w = std::max(ylabel_w, text_width(ylabels.back(), tick_scale));
   }
   int legend_w = 0;
-  for (const auto& s : series)
-    legend_w = std::max(legend_w, text_width(ascii(s.name), legend_scale));
+  for (const auto& s : series) legend_w = std::max(legend_w, text_width(ascii(s.name), legend_scale));
   if (!series.empty()) legend_w = std::min(legend_w + 44, width / 3);
 
   const int x0 = std::min(ylabel_w + 18, width / 4), x1 = width - 16 - legend_w;
@@ -312,13 +289,11 @@ void plot_lines(const std::vector<Series>& series, const std::string& title,
     const int xpos = i == 0 ? px - 4 : (i == kTicks - 1 ? px + 4 : px);
     draw_text(img, tick_label(rx.lo + (rx.hi - rx.lo) * f), xpos, y1 + 15, tick_scale, kDark,
               (x1 - x0) / (kTicks - 1) - 6, xa);
-    draw_text(img, ylabels[static_cast<size_t>(i)], x0 - 8, py, tick_scale, kDark, x0 - 10,
-              Align::kRight);
+    draw_text(img, ylabels[static_cast<size_t>(i)], x0 - 8, py, tick_scale, kDark, x0 - 10, Align::kRight);
   }
   cv::rectangle(img, cv::Point(x0, y0), cv::Point(x1, y1), kBlack, 1);
   draw_text(img, xlabel, (x0 + x1) / 2, height - 14, 0.5, kBlack, x1 - x0, Align::kCenter);
-  if (!any_data)
-    draw_text(img, "no data", (x0 + x1) / 2, (y0 + y1) / 2, 0.5, kDark, x1 - x0, Align::kCenter);
+  if (!any_data) draw_text(img, "no data", (x0 + x1) / 2, (y0 + y1) / 2, 0.5, kDark, x1 - x0, Align::kCenter);
 
   auto to_pixel = [&](double x, double y) {
     return cv::Point(x0 + static_cast<int>(std::lround(rx.frac(x) * (x1 - x0))),
@@ -345,7 +320,7 @@ void plot_lines(const std::vector<Series>& series, const std::string& title,
       draw_text(img, series[k].name, lx + 28, ly, legend_scale, kBlack, width - lx - 32);
     }
   }
-  write_png(img, path);
+  write_image(img, path);
 }
 
 }  // namespace m2as::trainers

@@ -8,13 +8,16 @@
 #include <fstream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include "m2as/data/mnist_fashion.h"
 #include "m2as/data/mog.h"
-#include "m2as/error.h"
+
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 #include "m2as/trainers/checkpoint.h"
-#include "m2as/trainers/evaluation.h"
 #include "m2as/trainers/plot.h"
 #include "m2as/trainers/report.h"
+#include "m2as/trainers/vae_evaluation.h"
 
 namespace fs = std::filesystem;
 
@@ -22,33 +25,43 @@ namespace m2as::trainers {
 
 PretrainConfig read_pretrain_config(Config& c) {
   PretrainConfig p;
-  p.seed = static_cast<uint64_t>(c.get_int("seed", 1, 0));
-  p.threads = static_cast<int>(c.get_int("threads", 1, 1, 256));
-  p.data.dataset = c.get_choice("data.dataset", "mog", {"mog", "mnist-fashion", "env"});
-  p.data.dir = c.get_string("data.dir", "");
-  p.data.samples = c.get_int("data.samples", 60000, 10);
-  p.data.test_fraction = c.get_double("data.test_fraction", 0.01, 1e-4, 0.5);
-  p.data.seed = static_cast<uint64_t>(c.get_int("data.seed", static_cast<int64_t>(p.seed), 0));
-  p.data.cache_dir = c.get_string("data.cache_dir", ".cache/mnist-fashion");
-  p.data.fashion_dir = c.get_string("data.fashion_dir", "/usr/share/datasets/fashion-mnist");
+  p.seed = static_cast<uint64_t>(c.get_int("seed", static_cast<int64_t>(p.seed), 0));
+  p.threads = static_cast<int>(c.get_int("threads", p.threads, 1, 256));
+  auto& d = p.data;
+  d.dataset = c.get_choice("data.dataset", d.dataset, {"mog", "mnist-fashion", "env"});
+  d.dir = c.get_string("data.dir", d.dir);
+  auto& mog = d.mog;
+  auto& mf = d.mnist_fashion;
+  mog.samples(c.get_int("data.samples", mog.samples(), 10));
+  const double fraction = d.dataset == "mnist-fashion" ? mf.test_fraction() : mog.test_fraction();
+  const double test_fraction = c.get_double("data.test_fraction", fraction, 1e-4, 0.5);
+  const auto data_seed = static_cast<uint64_t>(c.get_int("data.seed", static_cast<int64_t>(p.seed), 0));
+  mog.test_fraction(test_fraction).seed(data_seed);
+  mf.test_fraction(test_fraction).seed(data_seed);
+  mf.cache_dir(c.get_string("data.cache_dir", mf.cache_dir()));
+  mf.fashion_dir(c.get_string("data.fashion_dir", mf.fashion_dir()));
   for (const auto& name : c.map_keys("model.likelihood"))
-    p.likelihood[name] = c.get_choice("model.likelihood." + name, "gaussian", {"gaussian", "bernoulli"});
-  p.latent_dim = c.get_int("model.latent_dim", 2, 1, 1024);
-  p.trunk_hidden = c.get_int_list("model.trunk_hidden", {256, 128}, 1, 65536);
-  if (p.trunk_hidden.empty()) throw Error(fmt::format("{}: key 'model.trunk_hidden': expected at least one layer, got an empty list", c.source()));
-  p.fusion_hidden = c.get_int_list("model.fusion_hidden", {64}, 1, 65536);
-  p.decoder_hidden = c.get_int_list("model.decoder_hidden", {128, 256}, 1, 65536);
-  p.fusion = c.get_choice("model.fusion", "m2vae", {"m2vae", "poe", "mopoe"});
-  p.weighting = c.get_choice("model.weighting", "derived", {"derived", "uniform"});
-  p.alpha = c.get_double("model.alpha", 0.01, 0.0);
-  p.beta_norm = c.get_double("model.beta_norm", 0.01, 0.0);
-  p.reencode_weight = c.get_double("model.reencode_weight", 0.0, 0.0);
-  p.epochs = c.get_int("train.epochs", 20, 1);
-  p.batch_size = c.get_int("train.batch_size", 128, 1);
-  p.lr = c.get_double("train.lr", 1e-3, 1e-12, 10.0);
-  p.max_seconds = c.get_double("train.max_seconds", 0.0, 0.0);
-  p.checkpoint_every = c.get_int("train.checkpoint_every", 1, 1);
-  p.elbo_samples = c.get_int("eval.elbo_samples", 4, 1, 1000);
+    p.likelihood[name] = c.get_enum("model.likelihood." + name, Likelihood::kGaussian);
+  auto& m = p.model;
+  m.latent_dim(c.get_int("model.latent_dim", m.latent_dim(), 1, 1024));
+  m.trunk_hidden(c.get_int_list("model.trunk_hidden", m.trunk_hidden(), 1, 65536));
+  if (m.trunk_hidden().empty())
+    throw Error(
+        fmt::format("{}: key 'model.trunk_hidden': expected at least one layer, got an empty list", c.source()));
+  m.fusion_hidden(c.get_int_list("model.fusion_hidden", m.fusion_hidden(), 1, 65536));
+  m.decoder_hidden(c.get_int_list("model.decoder_hidden", m.decoder_hidden(), 1, 65536));
+  m.fusion(c.get_enum("model.fusion", m.fusion()));
+  m.weighting(c.get_enum("model.weighting", m.weighting()));
+  m.alpha(c.get_double("model.alpha", m.alpha(), 0.0));
+  m.beta_norm(c.get_double("model.beta_norm", m.beta_norm(), 0.0));
+  m.reencode_weight(c.get_double("model.reencode_weight", m.reencode_weight(), 0.0));
+  auto& t = p.train;
+  t.epochs(c.get_int("train.epochs", t.epochs(), 1));
+  t.batch_size(c.get_int("train.batch_size", t.batch_size(), 1));
+  t.lr(c.get_double("train.lr", t.lr(), 1e-12, 10.0));
+  t.max_seconds(c.get_double("train.max_seconds", t.max_seconds(), 0.0));
+  t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
+  t.elbo_samples(c.get_int("eval.elbo_samples", t.elbo_samples(), 1, 1000));
   c.ignore({"world", "data.generate"});  // read by generate-data / render-world (trainers/env_config.h)
   c.check_no_unknown_keys();
   p.resolved_yaml = c.resolved_yaml();
@@ -63,40 +76,25 @@ std::pair<data::Dataset, data::Dataset> load_pretrain_data(const DataConfig& d) 
     auto test = data::load_dataset((fs::path(d.dir) / "test.pt").string(), schema);
     return {std::move(train), std::move(test)};
   }
-  if (d.dataset == "mog")
-    return data::make_mog(data::MogOptions().samples(d.samples).test_fraction(d.test_fraction).seed(d.seed));
-  if (d.dataset == "mnist-fashion")
-    return data::make_mnist_fashion(data::MnistFashionOptions()
-                                        .cache_dir(d.cache_dir)
-                                        .fashion_dir(d.fashion_dir)
-                                        .test_fraction(d.test_fraction)
-                                        .seed(d.seed));
-  throw Error(fmt::format("data set '{}' is read from a folder: set data.dir (made by `m2as "
-                          "generate-data --config configs/env.yaml --out DIR`)",
-                          d.dataset));
+  if (d.dataset == "mog") return data::make_mog(d.mog);
+  if (d.dataset == "mnist-fashion") return data::make_mnist_fashion(d.mnist_fashion);
+  throw Error(
+      fmt::format("data set '{}' is read from a folder: set data.dir (made by `m2as "
+                  "generate-data --config configs/env.yaml --out DIR`)",
+                  d.dataset));
 }
 
 M2VAEOptions make_vae_options(const PretrainConfig& c, const data::Dataset& ds) {
   std::vector<Modality> mods;
   for (const auto& name : ds.modalities) {
     auto it = c.likelihood.find(name);
-    mods.push_back({name, ds.dim(name),
-                    it != c.likelihood.end() && it->second == "bernoulli" ? Likelihood::kBernoulli
-                                                                          : Likelihood::kGaussian});
+    mods.push_back({name, ds.dim(name), it != c.likelihood.end() ? it->second : Likelihood::kGaussian});
   }
   for (const auto& [name, _] : c.likelihood)
     if (std::find(ds.modalities.begin(), ds.modalities.end(), name) == ds.modalities.end())
       throw Error(fmt::format("key 'model.likelihood.{}': the data set has no modality '{}'", name, name));
-  return M2VAEOptions(mods)
-      .latent_dim(c.latent_dim)
-      .trunk_hidden(c.trunk_hidden)
-      .fusion_hidden(c.fusion_hidden)
-      .decoder_hidden(c.decoder_hidden)
-      .fusion(c.fusion == "poe" ? Fusion::kPoE : c.fusion == "mopoe" ? Fusion::kMoPoE : Fusion::kSubsetEncoders)
-      .weighting(c.weighting == "uniform" ? Weighting::kUniform : Weighting::kDerived)
-      .alpha(c.alpha)
-      .beta_norm(c.beta_norm)
-      .reencode_weight(c.reencode_weight);
+  M2VAEOptions o = c.model;
+  return o.modalities(mods);
 }
 
 namespace {
@@ -125,12 +123,6 @@ std::map<std::string, double> split_loss(M2VAE& model, const std::vector<torch::
   return sums;
 }
 
-Json to_json(const std::map<std::string, double>& m) {
-  Json j{Json::Object{}};
-  for (const auto& [k, v] : m) j[k] = v;
-  return j;
-}
-
 }  // namespace
 
 void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool resume) {
@@ -147,17 +139,18 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
 
   torch::manual_seed(cfg.seed);
   M2VAE model(options);
-  auto optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.lr));
+  auto optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr()));
   auto gen = at::make_generator<at::CPUGeneratorImpl>(cfg.seed);
   int64_t start_epoch = 0;
   if (resume) {
     auto ck = VaeCheckpoint::read(ckpt_path);
     if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
-      throw Error(fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
-                              "config asks for\n{}",
-                              ckpt_path, vae_options_to_yaml(ck.options()), vae_options_to_yaml(options)));
+      throw Error(
+          fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
+                      "config asks for\n{}",
+                      ckpt_path, vae_options_to_yaml(ck.options()), vae_options_to_yaml(options)));
     model = ck.make_model();
-    optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.lr));
+    optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr()));
     ck.restore_optimizer(*optimizer);
     ck.restore_generator(gen);
     start_epoch = ck.epoch();
@@ -177,29 +170,30 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 
   fmt::print(stderr, "pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads\n",
-             cfg.fusion, cfg.data.dataset, train.size(), test.size(), fmt::join(model->subset_names(), " "),
-             cfg.threads);
-  Progress progress("pretrain", cfg.epochs, "epoch", "samples");
+             enum_name(cfg.model.fusion()), cfg.data.dataset, train.size(), test.size(),
+             fmt::join(model->subset_names(), " "), cfg.threads);
+  Progress progress("pretrain", cfg.train.epochs(), "epoch", "samples");
   const int64_t N = train.size();
   int64_t epoch = start_epoch;
   std::vector<Series> curves{{"train/total", {}, {}}, {"test/total", {}, {}}};
-  while (epoch < cfg.epochs) {
+  while (epoch < cfg.train.epochs()) {
     model->train();
     const auto epoch_start = std::chrono::steady_clock::now();
     auto perm = torch::randperm(N, gen);
     std::map<std::string, double> sums;
-    for (int64_t b = 0; b < N; b += cfg.batch_size) {
-      const int64_t e = std::min(N, b + cfg.batch_size);
+    for (int64_t b = 0; b < N; b += cfg.train.batch_size()) {
+      const int64_t e = std::min(N, b + cfg.train.batch_size());
       auto loss = model->loss(rows(x_train, perm.slice(0, b, e)), gen);
       const double total = loss.total.item<double>();
       if (!std::isfinite(total)) {
         std::string bad;
         for (const auto& [k, v] : loss.terms)
           if (!std::isfinite(v.item<double>())) bad += " " + k;
-        throw Error(fmt::format("pretrain: the loss is not finite ({}) at epoch {}, batch {} (non-finite terms:{}); "
-                                "stopped, the last good checkpoint {} is kept (lower train.lr?)",
-                                total, epoch + 1, b / cfg.batch_size, bad.empty() ? " total" : bad,
-                                fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
+        throw Error(
+            fmt::format("pretrain: the loss is not finite ({}) at epoch {}, batch {} (non-finite terms:{}); "
+                        "stopped, the last good checkpoint {} is kept (lower train.lr?)",
+                        total, epoch + 1, b / cfg.train.batch_size(), bad.empty() ? " total" : bad,
+                        fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
       }
       optimizer->zero_grad();
       loss.total.backward();
@@ -208,13 +202,11 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
       for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (e - b);
     }
     ++epoch;
-    const double epoch_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
+    const double epoch_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
     model->eval();
     const auto test_loss = split_loss(model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(epoch));
-    std::map<std::string, double> row{{"epoch", static_cast<double>(epoch)},
-                                      {"seconds", epoch_seconds},
-                                      {"samples_per_second", N / epoch_seconds}};
+    std::map<std::string, double> row{
+        {"epoch", static_cast<double>(epoch)}, {"seconds", epoch_seconds}, {"samples_per_second", N / epoch_seconds}};
     for (const auto& t : terms) {
       row["train/" + t] = sums[t] / static_cast<double>(N);
       row["test/" + t] = test_loss.at(t);
@@ -222,48 +214,46 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
     csv.write_row(row);
     curves[0].x.push_back(epoch), curves[0].y.push_back(row["train/total"]);
     curves[1].x.push_back(epoch), curves[1].y.push_back(row["test/total"]);
-    if (epoch % cfg.checkpoint_every == 0 || epoch == cfg.epochs)
+    if (epoch % cfg.train.checkpoint_every() == 0 || epoch == cfg.train.epochs())
       save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
     progress.update(epoch, N, {{"loss", row["train/total"]}, {"test", row["test/total"]}});
-    if (cfg.max_seconds > 0 && progress.elapsed_seconds() > cfg.max_seconds && epoch < cfg.epochs) {
-      fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.max_seconds, epoch);
+    if (cfg.train.max_seconds() > 0 && progress.elapsed_seconds() > cfg.train.max_seconds() &&
+        epoch < cfg.train.epochs()) {
+      fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.train.max_seconds(), epoch);
       save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
       break;
     }
   }
 
-  auto ev = evaluate_vae(model, train, test, cfg.elbo_samples, cfg.seed + 7);
+  auto ev = evaluate_vae(model, train, test, cfg.train.elbo_samples(), cfg.seed + 7);
   std::vector<ScatterPanel> panels;
   for (const auto& name : model->subset_names())
-    panels.push_back({"q(z|" + name + ")" + (cfg.latent_dim > 2 ? " dims 0,1" : ""),
-                      ev.test_means[name].slice(1, 0, std::min<int64_t>(2, cfg.latent_dim)), test.labels});
-  if (cfg.latent_dim >= 2) plot_scatter_panels(panels, (fs::path(out_dir) / "latent.png").string());
-  plot_lines(curves, "M2VAE loss (" + cfg.fusion + ", " + cfg.weighting + ")", "epoch",
-             (fs::path(out_dir) / "loss.png").string());
+    panels.push_back({"q(z|" + name + ")" + (cfg.model.latent_dim() > 2 ? " dims 0,1" : ""),
+                      ev.test_means[name].slice(1, 0, std::min<int64_t>(2, cfg.model.latent_dim())), test.labels});
+  if (cfg.model.latent_dim() >= 2) plot_scatter_panels(panels, (fs::path(out_dir) / "latent.png").string());
+  plot_lines(curves, "M2VAE loss (" + enum_name(cfg.model.fusion()) + ", " + enum_name(cfg.model.weighting()) + ")",
+             "epoch", (fs::path(out_dir) / "loss.png").string());
 
-  Json summary{Json::Object{}};
-  summary["test_elbo"] = to_json(ev.test_elbo);
-  summary["coherence_accuracy"] = to_json(ev.coherence);
-  Json cross{Json::Object{}};
-  for (const auto& [s, m] : ev.cross_reconstruction_mse) cross[s] = to_json(m);
-  summary["cross_reconstruction_mse"] = cross;
+  nlohmann::json summary;
+  summary["test_elbo"] = ev.test_elbo;
+  summary["coherence_accuracy"] = ev.coherence;
+  summary["cross_reconstruction_mse"] = ev.cross_reconstruction_mse;
   summary["epochs"] = epoch;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   summary["seconds"] = seconds;
   summary["dataset"] = cfg.data.dataset;
-  summary["fusion"] = cfg.fusion;
-  summary["weighting"] = cfg.weighting;
+  summary["fusion"] = enum_name(cfg.model.fusion());
+  summary["weighting"] = enum_name(cfg.model.weighting());
   summary["threads"] = cfg.threads;
-  summary["seed"] = static_cast<int64_t>(cfg.seed);
+  summary["seed"] = cfg.seed;
   summary["train_samples"] = train.size();
   summary["test_samples"] = test.size();
-  write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump() + "\n");
+  write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
 
   std::string table = "subset            test ELBO   coherence\n";
   for (const auto& name : model->subset_names())
     table += fmt::format("{:<16} {:>10.4f}   {:>9.4f}\n", name, ev.test_elbo[name], ev.coherence[name]);
-  fmt::print(stderr, "pretrain: done in {} ({} epochs); {}\n{}", format_duration(seconds), epoch,
-             out_dir, table);
+  fmt::print(stderr, "pretrain: done in {} ({} epochs); {}\n{}", format_duration(seconds), epoch, out_dir, table);
 }
 
 }  // namespace m2as::trainers

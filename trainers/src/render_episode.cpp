@@ -1,5 +1,6 @@
-// `m2as render-episode`: frames, a CSV log and a video of one greedy episode (SPEC §4
-// "Rendering", on the perceived environment of SPEC §5, with the classifier of SPEC §7).
+// `m2as render-episode`: frames, a CSV log and a video of one greedy episode
+// (docs/design.md#rendering, on the perceived environment with the classifier of
+// docs/design.md#metrics), drawn by an observer of the rollout.
 #include "m2as/trainers/render_episode.h"
 
 #include <fmt/format.h>
@@ -12,20 +13,19 @@
 #include <optional>
 #include <regex>
 
-#include "m2as/agents/baselines.h"
+#include "m2as/agents/policy_registry.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 #include "m2as/envs/render.h"
-#include "m2as/error.h"
-#include "m2as/trainers/active_sensing.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/report.h"
 #include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/rollout.h"
 
 namespace fs = std::filesystem;
 
 namespace m2as::trainers {
 namespace {
-
-const std::vector<std::string> kPolicies{"dqn", "nearest", "sweep", "random", "oracle"};
 
 std::string frame_name(int i) { return fmt::format("frame_{:03d}.png", i); }
 
@@ -44,10 +44,10 @@ struct EpisodeTrace {
 // after), else the joint classifier on the current means.
 std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb) {
   const auto& belief = env.class_belief();
-  const auto p = (belief.defined() ? belief.log_posterior(env.mu(0), env.observed(0)).exp()
-                                   : gnb.predict_proba(env.mu(0)))
-                     .to(torch::kDouble)
-                     .contiguous();
+  const auto p =
+      (belief.defined() ? belief.log_posterior(env.mu(0), env.observed(0)).exp() : gnb.predict_proba(env.mu(0)))
+          .to(torch::kDouble)
+          .contiguous();
   const int N = static_cast<int>(p.size(0)), C = static_cast<int>(p.size(1));
   const int classes = env.world(0).classes.size();
   std::vector<std::vector<double>> out(N);
@@ -77,26 +77,13 @@ cv::Mat draw_frame(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb,
   std::vector<envs::Rgb> colours;
   for (const auto& r : w.robots) colours.push_back(envs::modality_colour(r.modality));
   const auto& stats = env.stats(0);
-  return envs::render_world(w, base.paths(trace.paths)
-                                   .path_colours(colours)
-                                   .sensor_poses(trace.sensor_poses)
-                                   .object_labels(labels)
-                                   .object_probabilities(class_probabilities(env, gnb))
-                                   .title(fmt::format("step {}  return {:.2f}  path {:.1f} m", step,
-                                                      stats.team_return, stats.path_length)));
-}
-
-std::unique_ptr<agents::Policy> make_policy(const std::string& name, const RLConfig& cfg, const RLCheckpoint& ck,
-                                            const envs::PerceivedEnv& env, uint64_t seed) {
-  if (name == "dqn") {
-    agents::DQNAgent agent(make_agent_options(cfg, env.state_dim(), env.num_actions(), env.vae()->num_modalities()));
-    ck.restore_agent(agent);
-    return std::make_unique<agents::DQNPolicy>(agent.online());
-  }
-  if (name == "nearest") return std::make_unique<agents::NearestPolicy>();
-  if (name == "sweep") return std::make_unique<agents::SweepPolicy>();
-  if (name == "random") return std::make_unique<agents::RandomPolicy>(envs::Rng::derive_seed(seed, 17));
-  return std::make_unique<agents::OraclePolicy>(cfg.mia_threshold, cfg.env.travel_cost());
+  return envs::render_world(
+      w, base.paths(trace.paths)
+             .path_colours(colours)
+             .sensor_poses(trace.sensor_poses)
+             .object_labels(labels)
+             .object_probabilities(class_probabilities(env, gnb))
+             .title(fmt::format("step {}  return {:.2f}  path {:.1f} m", step, stats.team_return, stats.path_length)));
 }
 
 // Removes frame_NNN.png files of an earlier, longer episode in the same folder.
@@ -117,47 +104,118 @@ bool write_video(const std::vector<cv::Mat>& frames, const std::string& path, do
     why = "no frames";
     return false;
   }
-  const std::string tmp = (fs::path(path).parent_path() / ("." + fs::path(path).stem().string() + ".tmp.avi")).string();
-  const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
-  cv::VideoWriter writer;
+  bool opened = false;
   try {
-    if (!writer.open(tmp, cv::CAP_OPENCV_MJPEG, fourcc, fps, frames.front().size()))
-      writer.open(tmp, cv::CAP_ANY, fourcc, fps, frames.front().size());
-  } catch (const cv::Exception& e) {
+    write_atomically(path, [&](const std::string& tmp) {
+      const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+      cv::VideoWriter writer;
+      try {
+        if (!writer.open(tmp, cv::CAP_OPENCV_MJPEG, fourcc, fps, frames.front().size()))
+          writer.open(tmp, cv::CAP_ANY, fourcc, fps, frames.front().size());
+      } catch (const cv::Exception& e) {
+        why = e.what();
+      }
+      if (!writer.isOpened()) throw Error(why.empty() ? "OpenCV's videoio cannot open an MJPG writer" : why);
+      opened = true;
+      for (const auto& f : frames) writer.write(f);
+      writer.release();
+    });
+  } catch (const Error& e) {
+    if (opened) throw;
     why = e.what();
-  }
-  if (!writer.isOpened()) {
-    if (why.empty()) why = "OpenCV's videoio cannot open an MJPG writer for " + tmp;
-    std::error_code ec;
-    fs::remove(tmp, ec);
     return false;
   }
-  for (const auto& f : frames) writer.write(f);
-  writer.release();
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
   return true;
 }
+
+// Observer: draws a frame at the start and after every joint step, and logs every observation.
+class EpisodeRecorder : public RolloutObserver {
+ public:
+  EpisodeRecorder(const GaussianNaiveBayes& gnb, std::vector<std::string> letters, envs::RenderOptions base,
+                  std::string out_dir, const RenderEpisodeOptions& o, uint64_t seed)
+      : gnb_(gnb),
+        letters_(std::move(letters)),
+        base_(std::move(base)),
+        out_dir_(std::move(out_dir)),
+        o_(o),
+        seed_(seed) {}
+
+  void on_reset(const envs::PerceivedEnv& env, int) override {
+    const int K = env.num_robots(), N = env.num_objects();
+    trace_.paths.assign(K, {});
+    for (int k = 0; k < K; ++k) trace_.paths[k].push_back(env.world(0).robots[k].pose.position);
+    trace_.observed.assign(N, 0);
+    trace_.kl_this_step.assign(N, 0.0);
+    trace_.sensor_poses.assign(K, std::nullopt);
+    if (class_probabilities(env, gnb_).front().empty())
+      fmt::print(stderr, "render-episode: the classifier has more classes than the world's table; no class bars\n");
+    emit(env, 0, fmt::format("start of seed {} ({} robots, {} PoIs, policy {})", seed_, K, N, o_.policy()));
+  }
+
+  void on_step(const envs::PerceivedEnv& env, const RolloutStep& s) override {
+    steps_ = static_cast<int>(s.step);
+    const double team = s.result.team_reward[0].item<double>();
+    std::fill(trace_.kl_this_step.begin(), trace_.kl_this_step.end(), 0.0);
+    std::fill(trace_.sensor_poses.begin(), trace_.sensor_poses.end(), std::nullopt);
+    std::string what;
+    const envs::World& w = env.world(0);
+    for (const auto& ev : env.last_events(0)) {
+      const auto modality = envs::modality_name(w.robots[ev.robot].modality);
+      if (ev.object < 0) continue;
+      auto& path = trace_.paths[ev.robot];
+      for (const auto& p : ev.path)
+        if (path.empty() || (path.back() - p).norm() > 1e-9) path.push_back(p);
+      trace_.observed[ev.object] |= int64_t{1} << env.head_of(ev.robot);
+      trace_.kl_this_step[ev.object] += ev.kl;
+      // Where it sensed from: its new pose, moved onto the standoff circle facing the PoI.
+      trace_.sensor_poses[ev.robot] = envs::observation_pose(w, ev.object, w.robots[ev.robot].pose.position);
+      csv_ += fmt::format("{},{},{},{},{},{},{}\n", s.step, ev.robot, modality, ev.object, ev.distance, ev.kl, team);
+      what += fmt::format("{}{} -> PoI {} ({:.2f} m, KL {:.3f})", what.empty() ? "" : "; ", modality, ev.object,
+                          ev.distance, ev.kl);
+    }
+    emit(env, steps_, fmt::format("step {}: {}; team reward {:.3f}", s.step, what.empty() ? "all NOP" : what, team));
+  }
+
+  const std::string& csv() const { return csv_; }
+  const std::vector<cv::Mat>& frames() const { return frames_; }
+  int steps() const { return steps_; }
+
+ private:
+  void emit(const envs::PerceivedEnv& env, int step, const std::string& what) {
+    cv::Mat f = draw_frame(env, gnb_, trace_, letters_, step, base_);
+    if (base_.height() == 0) base_.height(f.rows);  // every frame the same size (the video needs it)
+    const std::string path = (fs::path(out_dir_) / frame_name(step)).string();
+    write_image(f, path);
+    if (o_.video()) frames_.push_back(f);
+    if (o_.progress()) fmt::print(stderr, "render-episode: {}: {}\n", path, what);
+  }
+
+  const GaussianNaiveBayes& gnb_;
+  std::vector<std::string> letters_;
+  envs::RenderOptions base_;
+  std::string out_dir_;
+  const RenderEpisodeOptions& o_;
+  uint64_t seed_;
+  EpisodeTrace trace_;
+  std::vector<cv::Mat> frames_;
+  std::string csv_ = "step,robot,modality,object,distance,kl,team_reward\n";
+  int steps_ = 0;
+};
 
 }  // namespace
 
 void render_episode(const std::string& checkpoint, uint64_t seed, const std::string& out_dir,
                     const RenderEpisodeOptions& o) {
-  if (std::find(kPolicies.begin(), kPolicies.end(), o.policy()) == kPolicies.end())
-    throw Error("render-episode: unknown policy '" + o.policy() + "' (known: dqn, nearest, sweep, random, oracle)");
   if (!(o.fps() > 0.0)) throw Error(fmt::format("render-episode: fps: expected a positive number, got {}", o.fps()));
-  const auto ck = RLCheckpoint::read(checkpoint);
-  Config c = Config::parse(ck.config_yaml(), checkpoint + " (its config)");
-  const auto cfg = read_rl_config(c);
+  const auto run = RLCheckpoint::read(checkpoint).restore();
+  const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
-  torch::NoGradGuard no_grad;
-  auto vae = ck.make_vae();
-  const auto gnb = ck.classifier();
-  envs::PerceivedEnv env(cfg.env, vae, 1);
-  if (auto belief = ck.class_belief(); belief.defined()) env.set_class_belief(belief);
-  auto policy = make_policy(o.policy(), cfg, ck, env, seed);
-  const bool needs_gains = o.policy() == "oracle";
+  auto policy = agents::make_policy(o.policy(), agents::PolicyContext()
+                                                    .network(run.agent->online())
+                                                    .seed(cfg.seed)
+                                                    .threshold(cfg.evaluate.mia_threshold())
+                                                    .travel_cost(cfg.env.travel_cost()));
+  auto env = run.make_env(1);
 
   std::error_code ec;
   fs::create_directories(out_dir, ec);
@@ -165,82 +223,28 @@ void render_episode(const std::string& checkpoint, uint64_t seed, const std::str
     throw Error(fmt::format("{}: cannot create the folder: {}", out_dir, ec ? ec.message() : "not a directory"));
 
   env.record_paths(true);
-  env.reset(0, seed);
-  const int K = env.num_robots(), I = env.num_candidates(), N = env.num_objects();
   std::vector<std::string> letters;
-  for (const auto& name : vae->modality_names())
+  for (const auto& name : run.vae->modality_names())
     letters.push_back(std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(name.at(0))))));
-  if (class_probabilities(env, gnb).front().empty())
-    fmt::print(stderr, "render-episode: the classifier has more classes than the world's table; no class bars\n");
 
-  EpisodeTrace trace;
-  trace.paths.resize(K);
-  for (int k = 0; k < K; ++k) trace.paths[k].push_back(env.world(0).robots[k].pose.position);
-  trace.observed.assign(N, 0);
-  trace.kl_this_step.assign(N, 0.0);
-  trace.sensor_poses.assign(K, std::nullopt);
-
-  auto base = envs::RenderOptions().width(o.width()).legend_width(std::min(o.legend_width(), o.width() / 2));
-  std::vector<cv::Mat> frames;
-  auto emit = [&](int step, const std::string& what) {
-    cv::Mat f = draw_frame(env, gnb, trace, letters, step, base);
-    if (base.height() == 0) base.height(f.rows);  // every frame the same size (the video needs it)
-    const std::string path = (fs::path(out_dir) / frame_name(step)).string();
-    envs::write_png(f, path);
-    if (o.video()) frames.push_back(f);
-    if (o.progress()) fmt::print(stderr, "render-episode: {}: {}\n", path, what);
-  };
-  emit(0, fmt::format("start of seed {} ({} robots, {} PoIs, policy {})", seed, K, N, o.policy()));
-
-  std::string csv = "step,robot,modality,object,distance,kl,team_reward\n";
-  int step = 0;
-  while (!env.done(0)) {
-    const auto& b = env.batch();
-    const auto rows = b.active.nonzero().flatten();
-    if (rows.numel() == 0) break;
-    const torch::Tensor gains = needs_gains ? env.expected_gains() : torch::Tensor();
-    const auto input = policy_input(b, rows, gains);
-    const auto chosen = policy->act(input);
-    auto actions = torch::full({K}, I, torch::kLong);
-    actions.index_put_({rows}, chosen);
-    const auto result = env.step(actions);
-    ++step;
-    const double team = result.team_reward[0].item<double>();
-    std::fill(trace.kl_this_step.begin(), trace.kl_this_step.end(), 0.0);
-    std::fill(trace.sensor_poses.begin(), trace.sensor_poses.end(), std::nullopt);
-    std::string what;
-    const envs::World& w = env.world(0);
-    for (const auto& ev : env.last_events(0)) {
-      const auto modality = envs::modality_name(w.robots[ev.robot].modality);
-      if (ev.object < 0) continue;
-      auto& path = trace.paths[ev.robot];
-      for (const auto& p : ev.path)
-        if (path.empty() || (path.back() - p).norm() > 1e-9) path.push_back(p);
-      trace.observed[ev.object] |= int64_t{1} << env.head_of(ev.robot);
-      trace.kl_this_step[ev.object] += ev.kl;
-      // Where it sensed from: its new pose, moved onto the standoff circle facing the PoI.
-      trace.sensor_poses[ev.robot] = envs::observation_pose(w, ev.object, w.robots[ev.robot].pose.position);
-      csv += fmt::format("{},{},{},{},{},{},{}\n", step, ev.robot, modality, ev.object, ev.distance, ev.kl, team);
-      what += fmt::format("{}{} -> PoI {} ({:.2f} m, KL {:.3f})", what.empty() ? "" : "; ", modality, ev.object,
-                          ev.distance, ev.kl);
-    }
-    emit(step, fmt::format("step {}: {}; team reward {:.3f}", step, what.empty() ? "all NOP" : what, team));
-  }
-  write_file_atomic((fs::path(out_dir) / "episode.csv").string(), csv);
-  remove_stale_frames(out_dir, step);
+  const auto base = envs::RenderOptions().width(o.width()).legend_width(std::min(o.legend_width(), o.width() / 2));
+  EpisodeRecorder recorder(run.classifier, letters, base, out_dir, o, seed);
+  play(env, *policy, {seed}, 1, {&recorder});
+  write_file_atomic((fs::path(out_dir) / "episode.csv").string(), recorder.csv());
+  remove_stale_frames(out_dir, recorder.steps());
 
   std::string video = "no video";
   if (o.video()) {
     const std::string path = (fs::path(out_dir) / "episode.avi").string();
     std::string why;
-    if (write_video(frames, path, o.fps(), why))
+    if (write_video(recorder.frames(), path, o.fps(), why))
       video = path;
     else
       fmt::print(stderr, "render-episode: no video ({}); the frames are the episode\n", why);
   }
   const auto& stats = env.stats(0);
   fmt::print(stderr, "render-episode: {} steps, {} observations, path {:.2f} m, team return {:.4f}; {} frames, {}\n",
-             stats.steps, stats.observations, stats.path_length, stats.team_return, step + 1, video);
+             stats.steps, stats.observations, stats.path_length, stats.team_return, recorder.steps() + 1, video);
 }
 
 }  // namespace m2as::trainers

@@ -14,7 +14,8 @@
 #include <set>
 #include <sstream>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 
 namespace m2as::trainers {
 
@@ -39,36 +40,6 @@ std::string format_g9(double v) { return fmt::sprintf("%.9g", v); }
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
-void write_file_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw Error(fmt::format("{}: cannot write the file (opening '{}' failed: {})", path, tmp,
-                              errno_text()));
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      const std::string why = errno_text();
-      out.close();
-      std::remove(tmp.c_str());
-      throw Error(
-          fmt::format("{}: writing {} bytes to '{}' failed: {}", path, text.size(), tmp, why));
-    }
-    out.close();
-    if (out.fail()) {
-      std::remove(tmp.c_str());
-      throw Error(fmt::format("{}: closing '{}' failed: {}", path, tmp, errno_text()));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = errno_text();
-    std::remove(tmp.c_str());
-    throw Error(fmt::format("{}: renaming '{}' to it failed: {}", path, tmp, why));
-  }
-}
-
-// ---------------------------------------------------------------------------------------------
 CsvWriter::CsvWriter(std::string path, std::vector<std::string> columns, bool append)
     : path_(std::move(path)), columns_(std::move(columns)) {
   if (columns_.empty()) throw Error(fmt::format("{}: a CSV file needs at least one column", path_));
@@ -79,23 +50,20 @@ CsvWriter::CsvWriter(std::string path, std::vector<std::string> columns, bool ap
           fmt::format("{}: CSV column name '{}': expected a non-empty name without "
                       "commas, quotes or line breaks",
                       path_, c));
-    if (!seen.insert(c).second)
-      throw Error(fmt::format("{}: CSV column '{}' appears twice in the header", path_, c));
+    if (!seen.insert(c).second) throw Error(fmt::format("{}: CSV column '{}' appears twice in the header", path_, c));
   }
   const std::string header = join(columns_, ",");
 
   bool write_header = true;
   if (append && fs::exists(path_)) {
     std::ifstream in(path_, std::ios::binary);
-    if (!in)
-      throw Error(fmt::format("{}: cannot read the CSV file to append: {}", path_, errno_text()));
+    if (!in) throw Error(fmt::format("{}: cannot read the CSV file to append: {}", path_, errno_text()));
     std::string existing((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     if (!existing.empty()) {
       std::string first = existing.substr(0, existing.find('\n'));
       if (!first.empty() && first.back() == '\r') first.pop_back();
       if (first != header)
-        throw Error(fmt::format("{}: cannot append: expected the header '{}', found '{}'", path_,
-                                header, first));
+        throw Error(fmt::format("{}: cannot append: expected the header '{}', found '{}'", path_, header, first));
       write_header = false;
     }
     out_.open(path_, std::ios::binary | std::ios::app);
@@ -104,8 +72,7 @@ CsvWriter::CsvWriter(std::string path, std::vector<std::string> columns, bool ap
   } else {
     out_.open(path_, std::ios::binary | std::ios::trunc);
   }
-  if (!out_)
-    throw Error(fmt::format("{}: cannot open the CSV file for writing: {}", path_, errno_text()));
+  if (!out_) throw Error(fmt::format("{}: cannot open the CSV file for writing: {}", path_, errno_text()));
   if (write_header) out_ << header << '\n';
   out_.flush();
   if (!out_) throw Error(fmt::format("{}: writing the CSV header failed: {}", path_, errno_text()));
@@ -117,8 +84,7 @@ void CsvWriter::write_row(const std::map<std::string, double>& values) {
     bool known = false;
     for (const auto& c : columns_) known = known || c == name;
     if (!known)
-      throw Error(fmt::format("{}: column '{}' is not in the CSV header '{}'", path_, name,
-                              join(columns_, ",")));
+      throw Error(fmt::format("{}: column '{}' is not in the CSV header '{}'", path_, name, join(columns_, ",")));
   }
   std::string line;
   for (size_t i = 0; i < columns_.size(); ++i) {
@@ -133,122 +99,9 @@ void CsvWriter::write_row(const std::map<std::string, double>& values) {
 }
 
 // ---------------------------------------------------------------------------------------------
-Json& Json::operator[](const std::string& key) {
-  if (std::holds_alternative<std::monostate>(value_)) value_ = Object{};
-  auto* object = std::get_if<Object>(&value_);
-  if (!object)
-    throw Error(fmt::format("Json: member '{}' requested from a value that is not an object", key));
-  return (*object)[key];
-}
-
 namespace {
 
-void append_escaped(std::string& out, const std::string& s) {
-  out += '"';
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\b':
-        out += "\\b";
-        break;
-      case '\f':
-        out += "\\f";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20)
-          out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
-        else
-          out += static_cast<char>(c);
-    }
-  }
-  out += '"';
-}
-
-void append_number(std::string& out, double v) {
-  if (!std::isfinite(v)) {
-    out += "null";
-  } else if (v == std::floor(v) && std::fabs(v) < 1e15) {
-    out += fmt::format("{}", static_cast<int64_t>(v));  // also turns -0 into 0
-  } else {
-    out += format_g9(v);
-  }
-}
-
-}  // namespace
-
-void Json::dump_to(std::string& out, int indent, int depth) const {
-  const bool pretty = indent > 0;
-  auto newline = [&](int d) {
-    if (!pretty) return;
-    out += '\n';
-    out.append(static_cast<size_t>(indent) * static_cast<size_t>(d), ' ');
-  };
-  if (std::holds_alternative<std::monostate>(value_)) {
-    out += "null";
-  } else if (auto* b = std::get_if<bool>(&value_)) {
-    out += *b ? "true" : "false";
-  } else if (auto* d = std::get_if<double>(&value_)) {
-    append_number(out, *d);
-  } else if (auto* s = std::get_if<std::string>(&value_)) {
-    append_escaped(out, *s);
-  } else if (auto* a = std::get_if<Array>(&value_)) {
-    if (a->empty()) {
-      out += "[]";
-      return;
-    }
-    out += '[';
-    for (size_t i = 0; i < a->size(); ++i) {
-      if (i) out += ',';
-      newline(depth + 1);
-      (*a)[i].dump_to(out, indent, depth + 1);
-    }
-    newline(depth);
-    out += ']';
-  } else if (auto* o = std::get_if<Object>(&value_)) {
-    if (o->empty()) {
-      out += "{}";
-      return;
-    }
-    out += '{';
-    bool first = true;
-    for (const auto& [key, value] : *o) {  // std::map: keys come out sorted
-      if (!first) out += ',';
-      first = false;
-      newline(depth + 1);
-      append_escaped(out, key);
-      out += pretty ? ": " : ":";
-      value.dump_to(out, indent, depth + 1);
-    }
-    newline(depth);
-    out += '}';
-  }
-}
-
-std::string Json::dump(int indent) const {
-  std::string out;
-  dump_to(out, indent, 0);
-  return out;
-}
-
-// ---------------------------------------------------------------------------------------------
-namespace {
-
-double seconds_between(std::chrono::steady_clock::time_point a,
-                       std::chrono::steady_clock::time_point b) {
+double seconds_between(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
@@ -275,17 +128,13 @@ Progress::Progress(std::string label, int64_t total, std::string unit, std::stri
   start_ = last_ = first_ = std::chrono::steady_clock::now();
 }
 
-double Progress::elapsed_seconds() const {
-  return seconds_between(start_, std::chrono::steady_clock::now());
-}
+double Progress::elapsed_seconds() const { return seconds_between(start_, std::chrono::steady_clock::now()); }
 
-void Progress::update(int64_t done, int64_t items,
-                      const std::vector<std::pair<std::string, double>>& fields) {
+void Progress::update(int64_t done, int64_t items, const std::vector<std::pair<std::string, double>>& fields) {
   const auto now = std::chrono::steady_clock::now();
   std::string line = label_;
   line += fmt::format("  {} {}/{}", unit_, done, total_);
-  for (const auto& [name, value] : fields)
-    line += fmt::format("  {} {}", name, format_field(value));
+  for (const auto& [name, value] : fields) line += fmt::format("  {} {}", name, format_field(value));
 
   const double interval = seconds_between(last_, now);
   if (items > 0 && interval > 0)

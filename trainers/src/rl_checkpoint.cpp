@@ -5,7 +5,8 @@
 
 #include <filesystem>
 
-#include "m2as/error.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
 #include "m2as/trainers/checkpoint.h"
 
 namespace m2as::trainers {
@@ -55,16 +56,13 @@ void save_rl_checkpoint(const std::string& path, const std::string& config_yaml,
     replay->save(replay_archive);
     archive.write("replay", replay_archive);
   }
-  const std::string tmp = path + ".tmp";
-  try {
-    archive.save_to(tmp);
-  } catch (const std::exception& e) {
-    std::remove(tmp.c_str());
-    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, short_what(e)));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot rename {} into place: {}", path, tmp, ec.message()));
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      archive.save_to(tmp);
+    } catch (const std::exception& e) {
+      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, short_what(e)));
+    }
+  });
 }
 
 RLCheckpoint RLCheckpoint::read(const std::string& path) {
@@ -76,9 +74,10 @@ RLCheckpoint RLCheckpoint::read(const std::string& path) {
     ck.archive_->load_from(path);
     c10::IValue format, config, round, vae_options, has_replay;
     if (!ck.archive_->try_read("format", format) || !format.isString() || format.toStringRef() != kFormat)
-      throw Error(fmt::format("{}: not an m2as active-sensing checkpoint (format tag missing or different; "
-                              "an M2VAE checkpoint of `m2as pretrain` goes to --vae)",
-                              path));
+      throw Error(
+          fmt::format("{}: not an m2as active-sensing checkpoint (format tag missing or different; "
+                      "an M2VAE checkpoint of `m2as pretrain` goes to --vae)",
+                      path));
     ck.archive_->read("config", config);
     ck.archive_->read("round", round);
     ck.archive_->read("vae_options", vae_options);
@@ -161,6 +160,19 @@ void RLCheckpoint::restore_replay(agents::ReplayBuffer& replay) const {
   } catch (const std::exception& e) {
     throw Error(fmt::format("{}: the replay does not fit the config ({})", path_, short_what(e)));
   }
+}
+
+TrainedRun RLCheckpoint::restore() const {
+  TrainedRun run;
+  Config c = Config::parse(config_yaml_, path_ + " (its config)");
+  run.config = read_rl_config(c);
+  run.vae = make_vae();
+  run.classifier = classifier();
+  run.belief = class_belief();
+  run.agent = std::make_unique<agents::DQNAgent>(run.config.agent_options(run.vae));
+  restore_agent(*run.agent);
+  run.round = round_;
+  return run;
 }
 
 }  // namespace m2as::trainers

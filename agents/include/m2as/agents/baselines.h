@@ -1,7 +1,7 @@
-// The baseline policies of SPEC §7, behind the Policy interface. They read, besides the state,
-// what the perceived environment tells about each candidate (PolicyInput's optional fields):
-// its visit bits (nearest), its privileged expected information gain (oracle) and the one
-// its belief gives (greedy).
+// The baseline policies of docs/design.md#baselines, behind the Policy interface. Besides the
+// state they read what their needs() ask the rollout for: the candidates' visit bits and
+// distances (nearest, the travel cost of oracle and greedy), the belief gains (greedy) and the
+// privileged look at the world (oracle, clairvoyant).
 #pragma once
 
 #include "m2as/agents/policy.h"
@@ -12,57 +12,59 @@ namespace m2as::agents {
 /// bits 0); NOP when there is none. The cheap end: every PoI is seen about once.
 class NearestPolicy : public Policy {
  public:
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "nearest"; }
+  PolicyNeeds needs() const override { return {/*candidates=*/true}; }
 };
 
 /// `sweep`: every robot visits every PoI, nearest first (always candidate 1 while one is
 /// left). The upper bound on information, and the most expensive.
 class SweepPolicy : public Policy {
  public:
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "sweep"; }
 };
 
 /// `clairvoyant`: knows every PoI's class (privileged) and takes only the observations a
-/// smallest identifying set of modalities of that class needs (PolicyInput::candidate_needed),
+/// smallest identifying set of modalities of that class needs (PrivilegedInfo::needed),
 /// nearest first; NOP when none is left. Full information at the least number of observations:
 /// a lower bound on the travel of any policy as accurate as `sweep`.
 class ClairvoyantPolicy : public Policy {
  public:
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "clairvoyant"; }
+  PolicyNeeds needs() const override { return {false, false, /*privileged=*/true}; }
 };
 
 /// `oracle`: one-step look-ahead with privileged simulation: the candidate with the largest
-/// expected gain (PolicyInput::expected_gain), or with the largest gain − λ_d · D when the
+/// expected gain (PrivilegedInfo::expected_gain), or with the largest gain − λ_d · D when the
 /// travel cost λ_d is on; NOP when no candidate's expected gain exceeds `threshold`.
 class OraclePolicy : public Policy {
  public:
   explicit OraclePolicy(double threshold, double travel_cost = 0.0)
       : threshold_(threshold), travel_cost_(travel_cost) {}
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "oracle"; }
-  /// Whether act() needs PolicyInput::expected_gain.
-  static constexpr bool kNeedsGains = true;
+  PolicyNeeds needs() const override { return {travel_cost_ > 0, false, /*privileged=*/true}; }
 
  protected:
-  OraclePolicy(double threshold, double travel_cost, bool on_belief)
-      : threshold_(threshold), travel_cost_(travel_cost), on_belief_(on_belief) {}
+  /// The look-ahead rule on `gain` [B, I] (distances from the decision when λ_d > 0).
+  torch::Tensor choose(const Decision& decision, const torch::Tensor& gain) const;
 
  private:
   double threshold_, travel_cost_;
-  bool on_belief_ = false;
 };
 
 /// `greedy`: the oracle's one-step look-ahead on the agent's own belief instead of the
-/// simulator (PolicyInput::belief_gain): the best myopic policy that sees only the perceived
-/// environment. The evaluation gives it its own draws of the estimate, so its
-/// most-informative-action accuracy is what a 16-draw estimate of the gains scores against another.
+/// simulator (CandidateInfo::belief_gain): the best myopic policy that sees only the perceived
+/// environment. The rollout gives it draws of its own, so its most-informative-action accuracy
+/// is what one estimate of the gains scores against another.
 class GreedyPolicy : public OraclePolicy {
  public:
-  explicit GreedyPolicy(double threshold, double travel_cost = 0.0) : OraclePolicy(threshold, travel_cost, true) {}
+  explicit GreedyPolicy(double threshold, double travel_cost = 0.0) : OraclePolicy(threshold, travel_cost) {}
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "greedy"; }
+  PolicyNeeds needs() const override { return {OraclePolicy::needs().candidates, /*belief_gain=*/true, false}; }
 };
 
 }  // namespace m2as::agents

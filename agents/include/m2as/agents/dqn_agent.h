@@ -1,4 +1,4 @@
-// The DQN meta-agent of SPEC §6 on the M-headed network: ε-greedy acting under action masks,
+// The DQN meta-agent of docs/design.md#dqn-targets on the M-headed network: ε-greedy acting under action masks,
 // Double-DQN targets (van Hasselt et al., AAAI 2016) with masked bootstrap, Huber loss weighted
 // by importance weights, Adam, gradient-norm clipping and a target network (hard copy every C
 // updates or Polyak averaging).
@@ -9,6 +9,7 @@
 #include "m2as/agents/policy.h"
 #include "m2as/agents/replay.h"
 #include "m2as/agents/transitions.h"
+#include "m2as/core/enum_names.h"
 #include "m2as/torch_modules/multi_head_dqn.h"
 
 namespace m2as::agents {
@@ -137,4 +138,25 @@ class DQNAgent {
   int64_t updates_ = 0;
 };
 
+/// The agent while it learns, as a Policy for the rollout: ε-greedy with the agent's schedule
+/// (DQNAgent::act, which advances it). It reads only the PolicyInput.
+class ExploringPolicy : public Policy {
+ public:
+  explicit ExploringPolicy(DQNAgent& agent) : agent_(agent) {}
+  torch::Tensor act(const Decision& decision) override { return agent_.act(decision.input); }
+  std::string name() const override { return "dqn-exploring"; }
+
+ private:
+  DQNAgent& agent_;
+};
+
 }  // namespace m2as::agents
+
+namespace m2as {
+/// linear, exponential.
+template <>
+const EnumNames<agents::EpsilonDecay>& enum_names<agents::EpsilonDecay>();
+/// hard, polyak.
+template <>
+const EnumNames<agents::TargetUpdate>& enum_names<agents::TargetUpdate>();
+}  // namespace m2as

@@ -17,8 +17,7 @@ class NStepAccumulator {
   /// n >= 1 and γ in [0, 1]; n = 1 passes transitions through with discount γ.
   NStepAccumulator(int64_t n, double gamma);
   /// n = options.n_step(), γ = options.gamma().
-  explicit NStepAccumulator(const ReplayOptions& options)
-      : NStepAccumulator(options.n_step(), options.gamma()) {}
+  explicit NStepAccumulator(const ReplayOptions& options) : NStepAccumulator(options.n_step(), options.gamma()) {}
 
   /// Adds the stream's next 1-step transitions (one or more consecutive rows of one stream;
   /// `discount` is ignored). Returns the transitions completed by them: the n-step transition

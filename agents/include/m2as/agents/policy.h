@@ -1,7 +1,9 @@
-// The policy interface of SPEC §7: what every decision maker of the perceived environment
-// implements — the learnt meta-agent (DQNPolicy) and the baselines (`random` here; `nearest`,
-// `sweep`, `oracle` next to the environment). The environment batches all robots that have to
-// decide (over robots and environments) into one PolicyInput and applies the returned actions.
+// The policy interface of docs/design.md#baselines: what every decision maker of the perceived
+// environment implements, the learnt meta-agent (DQNPolicy) and the baselines (baselines.h).
+// What a policy may see is a type: PolicyInput is the learnt policy's view (its state, head and
+// mask); CandidateInfo is what the perceived environment knows about the candidates besides the
+// state; PrivilegedInfo is what only the simulator knows, handed only to a policy whose needs()
+// ask for it (oracle, clairvoyant).
 #pragma once
 
 #include <torch/torch.h>
@@ -12,40 +14,58 @@
 
 namespace m2as::agents {
 
-/// One batch of decisions: row b is one robot in one environment. `state`, `head` and `mask`
-/// are always set (the DQN sees nothing else); the optional fields are what the perceived
-/// environment can tell baselines about the I candidates (undefined when not provided; a
-/// policy that needs one raises m2as::Error naming it).
+/// What the learnt policy sees of one batch of decisions; row b is one robot in one world.
 struct PolicyInput {
-  torch::Tensor state;  ///< float [B, S]: the robot-specific policy state (SPEC §5)
+  torch::Tensor state;  ///< float [B, S]: the robot-specific policy state (docs/design.md#policy-state)
   torch::Tensor head;   ///< int64 [B]: the robot's modality, in [0, M)
   torch::Tensor mask;   ///< bool [B, A]: valid actions (a_1..a_I, NOP); at least one per row
+};
 
-  /// Optional, int64 [B, I]: visit bits of each candidate PoI (bit m set when modality m has
-  /// observed it; 0 = no robot has seen it yet).
-  torch::Tensor candidate_visits = {};
-  /// Optional, float [B, I]: each candidate's path distance D (as in the state).
-  torch::Tensor candidate_distance = {};
-  /// Optional, float [B, I]: privileged expected information gain of observing each candidate
-  /// (the oracle's look-ahead).
-  torch::Tensor expected_gain = {};
-  /// Optional, float [B, I]: the expected information gain under the agent's belief
-  /// (GainEstimate::belief: simulated from the M²VAE's generative model, no privileged look).
-  torch::Tensor belief_gain = {};
-  /// Optional, privileged, bool [B, I]: the robot's modality is needed to identify the
-  /// candidate's true class (RobotBatch::candidate_needed).
-  torch::Tensor candidate_needed = {};
+/// What the perceived environment knows about each of the I candidates beyond the policy state
+/// (no privileged look at the world). Fields are undefined unless the policy's needs() ask.
+struct CandidateInfo {
+  /// int64 [B, I]: visit bits of each candidate (bit m set when modality m has observed it).
+  torch::Tensor visits;
+  /// float [B, I]: each candidate's normalised path distance D (as in the state).
+  torch::Tensor distance;
+  /// float [B, I]: the expected information gain under the agent's own belief
+  /// (docs/design.md#expected-gains), from the policy's own draws.
+  torch::Tensor belief_gain;
+};
+
+/// What only the simulator knows about each of the I candidates.
+struct PrivilegedInfo {
+  /// float [B, I]: the expected gain of observing the real object (the oracle's look-ahead).
+  torch::Tensor expected_gain;
+  /// bool [B, I]: the robot's modality is in the identifying set of the candidate's true class.
+  torch::Tensor needed;
+};
+
+/// What a policy asks the rollout to compute for it at every decision.
+struct PolicyNeeds {
+  bool candidates = false;   ///< CandidateInfo::visits and ::distance
+  bool belief_gain = false;  ///< CandidateInfo::belief_gain (costs a simulation per candidate)
+  bool privileged = false;   ///< PrivilegedInfo (only baselines with a privileged look)
+};
+
+/// One batch of decisions as a policy receives it. `privileged` is null unless needs().privileged.
+struct Decision {
+  PolicyInput input;
+  CandidateInfo candidates;
+  const PrivilegedInfo* privileged = nullptr;
 };
 
 /// A decision maker. act() returns int64 [B] actions, each valid under its row's mask.
-/// Implementations may keep state (a generator, the environment they look at), so act() is
-/// not const; they must not modify the input.
+/// Implementations may keep state (a generator), so act() is not const; they must not modify
+/// the input.
 class Policy {
  public:
   virtual ~Policy() = default;
-  virtual torch::Tensor act(const PolicyInput& input) = 0;
-  /// The name used in evaluation tables (`dqn`, `random`, …).
+  virtual torch::Tensor act(const Decision& decision) = 0;
+  /// The name in evaluation tables and on the command line (`dqn`, `random`, …).
   virtual std::string name() const = 0;
+  /// What the rollout must compute for act() besides the PolicyInput.
+  virtual PolicyNeeds needs() const { return {}; }
 };
 
 /// m2as::Error unless state is float [B, S], head int64 [B], mask bool [B, A] and every row has
@@ -58,23 +78,24 @@ torch::Tensor masked_argmax(const torch::Tensor& q, const torch::Tensor& mask);
 /// One action per row drawn uniformly among its valid ones (argmax of uniform keys).
 torch::Tensor uniform_valid_actions(const torch::Tensor& mask, at::Generator gen);
 
-/// `random` of SPEC §7: uniform over the valid actions.
+/// `random`: uniform over the valid actions.
 class RandomPolicy : public Policy {
  public:
   explicit RandomPolicy(uint64_t seed);
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "random"; }
 
  private:
   at::Generator gen_;
 };
 
-/// `dqn` of SPEC §7: greedy over the valid actions of the network's Q-values (no exploration,
-/// no autograd).
+/// `dqn`: greedy over the valid actions of the network's Q-values (no exploration, no
+/// autograd). It reads only the PolicyInput.
 class DQNPolicy : public Policy {
  public:
   explicit DQNPolicy(MultiHeadDQN network);
-  torch::Tensor act(const PolicyInput& input) override;
+  torch::Tensor act(const Decision& decision) override { return act(decision.input); }
+  torch::Tensor act(const PolicyInput& input);
   std::string name() const override { return "dqn"; }
 
  private:

@@ -50,8 +50,7 @@ LabelledImages read_idx_gz(const std::string& images_path, const std::string& la
 
 /// Reads fashion-MNIST's `<fashion_dir>/<split>-images-idx3-ubyte.gz` and
 /// `<split>-labels-idx1-ubyte.gz` (split "train" or "t10k"), checking 28 × 28 images.
-LabelledImages read_fashion_mnist(const std::string& fashion_dir,
-                                  const std::string& split = "train");
+LabelledImages read_fashion_mnist(const std::string& fashion_dir, const std::string& split = "train");
 
 /// Pairs every row of `mnist` with a distinct row of `fashion` of the same label, chosen by a
 /// seeded draw without replacement per class. Rows come class by class (mnist's order within a

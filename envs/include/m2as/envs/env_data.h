@@ -25,8 +25,8 @@
 #include <functional>
 #include <utility>
 
+#include <torch/arg.h>
 #include "m2as/data/dataset.h"
-#include "m2as/envs/options.h"
 #include "m2as/envs/world.h"
 
 namespace m2as::envs {
@@ -34,19 +34,19 @@ namespace m2as::envs {
 /// Example: `EnvDataOptions().samples(4000).worlds(40).seed(3)`.
 struct EnvDataOptions {
   /// Samples in both splits together (>= 2 when test_fraction > 0).
-  M2AS_ARG(int64_t, samples) = 30000;
+  TORCH_ARG(int64_t, samples) = 30000;
   /// Share of the samples (and of the worlds) in the test split, in (0, 0.5].
-  M2AS_ARG(double, test_fraction) = 0.1;
-  M2AS_ARG(uint64_t, seed) = 1;
+  TORCH_ARG(double, test_fraction) = 0.1;
+  TORCH_ARG(uint64_t, seed) = 1;
   /// Number of random worlds the samples are drawn from (>= 2: train and test worlds differ).
   /// More worlds give more varied objects and backgrounds; building a default world (18 ms)
   /// costs about as much as 500 samples (three readings each), so with the default 600 samples
   /// per world building worlds does not dominate.
-  M2AS_ARG(int64_t, worlds) = 50;
+  TORCH_ARG(int64_t, worlds) = 50;
   /// Equal class shares (see the file comment).
-  M2AS_ARG(bool, balanced) = true;
+  TORCH_ARG(bool, balanced) = true;
   /// Attempts per world (a world that fails to build, e.g. no room for the objects, is redrawn).
-  M2AS_ARG(int, max_world_failures) = 20;
+  TORCH_ARG(int, max_world_failures) = 20;
 
  public:
   /// Throws m2as::Error naming `where` and the key for out-of-range values.

@@ -32,20 +32,17 @@ struct SurfaceHit {
 
 /// First intersection with t >= 0 of the ray origin + t·dir (dir a unit vector) with the circle
 /// (centre, radius). A ray starting inside the circle hits at t = 0 with normal -dir.
-std::optional<SurfaceHit> intersect_circle(const Eigen::Vector2d& origin,
-                                           const Eigen::Vector2d& dir,
+std::optional<SurfaceHit> intersect_circle(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
                                            const Eigen::Vector2d& centre, double radius);
 
 /// First intersection with t >= 0 of the ray with the square of half side `half_size` centred at
 /// `centre` and rotated by `orientation` (slab method in the square's frame). A ray starting
 /// inside hits at t = 0 with normal -dir.
-std::optional<SurfaceHit> intersect_square(const Eigen::Vector2d& origin,
-                                           const Eigen::Vector2d& dir,
-                                           const Eigen::Vector2d& centre, double half_size,
-                                           double orientation);
+std::optional<SurfaceHit> intersect_square(const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                                           const Eigen::Vector2d& centre, double half_size, double orientation);
 
 /// Signed distance from `p` to the boundary of the oriented square (negative inside).
-double square_signed_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& centre,
-                              double half_size, double orientation);
+double square_signed_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& centre, double half_size,
+                              double orientation);
 
 }  // namespace m2as::envs

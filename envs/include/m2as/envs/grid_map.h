@@ -12,7 +12,7 @@
 
 namespace m2as::envs {
 
-enum class CellState : uint8_t { free = 0, occupied = 1, unknown = 2 };
+enum class CellState : uint8_t { kFree = 0, kOccupied = 1, kUnknown = 2 };
 
 /// Integer cell coordinates (x = column, y = row from the bottom).
 struct Cell {
@@ -28,7 +28,7 @@ class GridMap {
   /// A map of `width` × `height` cells all in `fill`. Throws m2as::Error for non-positive sizes
   /// or resolution.
   GridMap(int width, int height, double resolution, Eigen::Vector2d origin = Eigen::Vector2d::Zero(),
-          CellState fill = CellState::free);
+          CellState fill = CellState::kFree);
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -47,7 +47,7 @@ class GridMap {
   void set(const Cell& c, CellState s) { cells_[index(c)] = static_cast<uint8_t>(s); }
   void set(int x, int y, CellState s) { set(Cell{x, y}, s); }
   /// Free cells only; outside the map is not free. Unknown is not free.
-  bool is_free(const Cell& c) const { return contains(c) && at(c) == CellState::free; }
+  bool is_free(const Cell& c) const { return contains(c) && at(c) == CellState::kFree; }
 
   /// The cell containing world point p (may lie outside the map; check with contains()).
   Cell world_to_cell(const Eigen::Vector2d& p) const;

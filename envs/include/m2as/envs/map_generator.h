@@ -5,37 +5,37 @@
 
 #include <cstdint>
 
+#include <torch/arg.h>
 #include "m2as/envs/grid_map.h"
-#include "m2as/envs/options.h"
 
 namespace m2as::envs {
 
 /// Example: `generate_map(MapGeneratorOptions().width(10).height(6).obstacles(4), 7)`.
 struct MapGeneratorOptions {
   /// Map size in metres (x). The grid has round(width / resolution) columns.
-  M2AS_ARG(double, width) = 8.0;
+  TORCH_ARG(double, width) = 8.0;
   /// Map size in metres (y).
-  M2AS_ARG(double, height) = 8.0;
+  TORCH_ARG(double, height) = 8.0;
   /// Metres per cell.
-  M2AS_ARG(double, resolution) = 0.05;
+  TORCH_ARG(double, resolution) = 0.05;
   /// Thickness of the outer and inner walls, metres.
-  M2AS_ARG(double, wall_thickness) = 0.1;
+  TORCH_ARG(double, wall_thickness) = 0.1;
   /// A room is split in two while both halves would be at least this wide (metres); 0 or a
   /// size larger than half the map gives a single room.
-  M2AS_ARG(double, min_room_size) = 2.5;
+  TORCH_ARG(double, min_room_size) = 2.5;
   /// Width of the door in every inner wall, metres.
-  M2AS_ARG(double, door_width) = 0.8;
+  TORCH_ARG(double, door_width) = 0.8;
   /// Number of obstacles to try to place (some may be dropped when they do not fit).
-  M2AS_ARG(int, obstacles) = 6;
+  TORCH_ARG(int, obstacles) = 6;
   /// Obstacle size range (side of a rectangle, diameter of a disc), metres.
-  M2AS_ARG(double, obstacle_min_size) = 0.2;
-  M2AS_ARG(double, obstacle_max_size) = 0.6;
+  TORCH_ARG(double, obstacle_min_size) = 0.2;
+  TORCH_ARG(double, obstacle_max_size) = 0.6;
   /// Probability of an obstacle being round (else a rotated rectangle).
-  M2AS_ARG(double, round_obstacle_fraction) = 0.5;
+  TORCH_ARG(double, round_obstacle_fraction) = 0.5;
   /// Free space is made connected for a robot of this radius: only the largest traversable
   /// component (and the free cells within this radius of it) stays free, the rest becomes
   /// occupied; obstacles keep 2 robot radii + 1 cell away from doors.
-  M2AS_ARG(double, robot_radius) = 0.1;
+  TORCH_ARG(double, robot_radius) = 0.1;
 };
 
 /// A map from the options and a seed; the same (options, seed) gives the same map. Walls and

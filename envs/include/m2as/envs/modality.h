@@ -4,17 +4,25 @@
 #include <array>
 #include <string>
 
+#include "m2as/core/enum_names.h"
+
 namespace m2as::envs {
 
-enum class Modality { camera = 0, lidar = 1, proximity = 2 };
+enum class Modality { kCamera = 0, kLidar = 1, kProximity = 2 };
 
 /// All modalities in their canonical order (camera, lidar, proximity), the order of the data
 /// set's keys and of the DQN heads.
-constexpr std::array<Modality, 3> kModalities = {Modality::camera, Modality::lidar, Modality::proximity};
+constexpr std::array<Modality, 3> kModalities = {Modality::kCamera, Modality::kLidar, Modality::kProximity};
 
 /// "camera" / "lidar" / "proximity".
 std::string modality_name(Modality m);
-/// Parses a modality name; throws m2as::Error naming `where` for anything else.
+/// Parses a modality name; m2as::Error naming `where` for anything else.
 Modality parse_modality(const std::string& name, const std::string& where);
 
 }  // namespace m2as::envs
+
+namespace m2as {
+/// camera, lidar, proximity.
+template <>
+const EnumNames<envs::Modality>& enum_names<envs::Modality>();
+}  // namespace m2as

@@ -10,9 +10,19 @@
 #include <string>
 #include <vector>
 
-namespace m2as::envs {
+#include "m2as/core/enum_names.h"
 
-enum class Shape { round, edgy };
+namespace m2as::envs {
+enum class Shape { kRound, kEdgy };
+}  // namespace m2as::envs
+
+namespace m2as {
+/// round, edgy.
+template <>
+const EnumNames<envs::Shape>& enum_names<envs::Shape>();
+}  // namespace m2as
+
+namespace m2as::envs {
 
 /// "round" / "edgy".
 std::string shape_name(Shape shape);
@@ -25,7 +35,7 @@ struct ObjectClass {
   std::string name;
   /// Key into ClassTable::colours.
   std::string colour;
-  Shape shape = Shape::round;
+  Shape shape = Shape::kRound;
   /// Key into ClassTable::materials.
   std::string material;
 };
@@ -45,7 +55,7 @@ struct ClassTable {
   double reflectivity(int id) const;
   Shape shape(int id) const { return at(id).shape; }
 
-  /// Throws m2as::Error naming `where` and the key (e.g. "m2as: configs/env.yaml: key
+  /// Throws m2as::Error naming `where` and the key (e.g. "configs/env.yaml: key
   /// 'classes[2].colour': unknown colour 'blue' (known: green, red)") for an empty table,
   /// an unknown colour or material, an RGB or reflectivity outside [0, 1], an empty or
   /// duplicate class name.

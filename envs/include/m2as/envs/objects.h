@@ -30,7 +30,7 @@ double signed_distance(const Object& object, Shape shape, const Eigen::Vector2d&
 
 struct Robot {
   Pose2 pose;
-  Modality modality = Modality::camera;
+  Modality modality = Modality::kCamera;
 };
 
 }  // namespace m2as::envs

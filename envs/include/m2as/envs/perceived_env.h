@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "m2as/core/enum_names.h"
 #include "m2as/envs/world.h"
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/torch_modules/naive_bayes.h"
@@ -21,54 +22,56 @@
 namespace m2as::envs {
 
 /// Direction of the reward KL: forward KL(z_t ‖ z_{t+1}) (the paper) or reverse KL(z_{t+1} ‖ z_t).
-enum class KlDirection { forward, reverse };
+enum class KlDirection { kForward, kReverse };
 /// How expected_gains() simulates the S observations of a candidate: `privileged` reads the
 /// real object with the simulator (the oracle's look-ahead: it knows what is there);
 /// `belief` draws them from the perceived environment's own generative model, z ~ q(z_n),
 /// x̂ = dec_m(z) (the epistemic value of active inference: what the agent can expect to learn,
 /// the same for every PoI it holds the same belief about).
-enum class GainEstimate { privileged, belief };
+enum class GainEstimate { kPrivileged, kBelief };
 /// What an observation's information gain (its reward, before travel cost) measures.
 /// `latent_kl` (the paper, §5): the KL between the PoI's embedding before and after, in the
 /// direction of KlDirection. `class_kl`: the KL(p_{t+1} ‖ p_t) between the PoI's class
 /// beliefs after and before (ClassBelief); its expectation over the observation is the mutual
 /// information between class and observation, so it is 0 for an observation that cannot
 /// change what the PoI is (e.g. a second modality on an object the first one identified).
-enum class RewardMeasure { latent_kl, class_kl };
+enum class RewardMeasure { kLatentKl, kClassKl };
 /// What reward a robot's transition carries: the team reward as the mean of the K robots'
 /// rewards (the paper) or their sum, or `individual`: the robot's own reward (its own
 /// information gain minus its travel; the team's return is still reported as the mean). With
 /// a shared belief the robots' own gains add up to the team's, and a robot's own reward is
 /// not blurred by what the others happened to find in the same step.
-enum class TeamReward { mean, sum, individual };
+enum class TeamReward { kMean, kSum, kIndividual };
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
   /// The world of every episode (map, objects, robots, sensors); SPEC §4.
-  M2AS_ARG(WorldOptions, world);
+  TORCH_ARG(WorldOptions, world);
   /// I: PoIs in a robot's policy state (its actions a_1..a_I; action I is NOP).
-  M2AS_ARG(int, candidates) = 4;
+  TORCH_ARG(int, candidates) = 4;
   /// Also put σ of each candidate into the state (off in the paper).
-  M2AS_ARG(bool, include_sigma) = false;
+  TORCH_ARG(bool, include_sigma) = false;
   /// Also put each candidate's visit bits (one per modality) into the state (off in the paper).
-  M2AS_ARG(bool, include_visits) = false;
-  M2AS_ARG(KlDirection, kl_direction) = KlDirection::forward;
+  TORCH_ARG(bool, include_visits) = false;
+  TORCH_ARG(KlDirection, kl_direction) = KlDirection::kForward;
   /// What the reward measures (the paper: the latent KL; class_kl needs a ClassBelief).
-  M2AS_ARG(RewardMeasure, reward_measure) = RewardMeasure::latent_kl;
+  TORCH_ARG(RewardMeasure, reward_measure) = RewardMeasure::kLatentKl;
   /// λ_d: an observation's reward is scale · KL − λ_d · D (D the normalised path distance).
-  M2AS_ARG(double, travel_cost) = 0.0;
+  TORCH_ARG(double, travel_cost) = 0.0;
   /// Rewards are multiplied by this (the reward is only defined up to a factor, r ∝ KL).
-  M2AS_ARG(double, reward_scale) = 1.0;
-  M2AS_ARG(TeamReward, team_reward) = TeamReward::mean;
+  TORCH_ARG(double, reward_scale) = 1.0;
+  TORCH_ARG(TeamReward, team_reward) = TeamReward::kMean;
   /// Joint steps before an episode is cut; 0: N + 1 (every robot can see every PoI once).
-  M2AS_ARG(int, max_steps) = 0;
+  TORCH_ARG(int, max_steps) = 0;
   /// Simulated observations per candidate for expected_gains() (the oracle and the
   /// most-informative-action accuracy).
-  M2AS_ARG(int, oracle_samples) = 16;
+  TORCH_ARG(int, oracle_samples) = 16;
 
  public:
   /// Size of a robot's policy state for a latent size and modality count.
   int state_dim(int latent_dim, int num_modalities) const;
+  /// Number of actions of a robot: a_1..a_I and NOP.
+  int num_actions() const { return candidates() + 1; }
 };
 
 /// The perceived environment's belief about a PoI's class, p(c | μ_n, V_n): the class prior
@@ -147,10 +150,9 @@ class PerceivedEnv {
   /// `vae` is used frozen (eval mode, no gradients). Its modality names and sizes must be the
   /// world's sensors' (m2as::Error naming both otherwise). With `map` given, every episode uses
   /// that map (e.g. a loaded ROS map) instead of a procedural one from the seed.
-  PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs,
-               std::optional<GridMap> map = std::nullopt);
+  PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs, std::optional<GridMap> map = std::nullopt);
 
-  /// The class belief RewardMeasure::class_kl needs (m2as::Error when its modality count or
+  /// The class belief RewardMeasure::kClassKl needs (m2as::Error when its modality count or
   /// latent size differ from the M²VAE's).
   void set_class_belief(ClassBelief belief);
   const ClassBelief& class_belief() const { return belief_; }
@@ -174,7 +176,7 @@ class PerceivedEnv {
   /// `draws` picks the set of simulated draws: 0 is the evaluation's; another value gives an
   /// independent estimate of the same gains (what the `greedy` baseline acts on, so that it does
   /// not see the evaluator's exact draws).
-  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::privileged, uint64_t draws = 0);
+  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::kPrivileged, uint64_t draws = 0);
 
   /// The policy states `state` [B, S] with their candidate slots reordered: slot i of row b
   /// takes what slot perm[b][i] held (perm int64 [B, I], one permutation per row). The decision
@@ -190,7 +192,7 @@ class PerceivedEnv {
   int num_robots() const { return num_robots_; }
   int num_objects() const { return options_.world().objects().count(); }
   int num_candidates() const { return options_.candidates(); }
-  int num_actions() const { return options_.candidates() + 1; }
+  int num_actions() const { return options_.num_actions(); }
   int state_dim() const { return state_dim_; }
   int latent_dim() const { return latent_dim_; }
   int max_steps() const { return max_steps_; }
@@ -238,7 +240,7 @@ class PerceivedEnv {
   std::optional<GridMap> map_;
   int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
   std::vector<int> heads_;
-  std::vector<unsigned> identifying_;  // per class: identifying_modalities
+  std::vector<unsigned> identifying_;                                     // per class: identifying_modalities
   torch::Tensor layout_slot_, layout_base_, layout_stride_, layout_off_;  // [S]: permute_candidates' column map
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
@@ -248,3 +250,18 @@ class PerceivedEnv {
 };
 
 }  // namespace m2as::envs
+
+namespace m2as {
+/// forward, reverse.
+template <>
+const EnumNames<envs::KlDirection>& enum_names<envs::KlDirection>();
+/// privileged, belief.
+template <>
+const EnumNames<envs::GainEstimate>& enum_names<envs::GainEstimate>();
+/// latent_kl, class_kl.
+template <>
+const EnumNames<envs::RewardMeasure>& enum_names<envs::RewardMeasure>();
+/// mean, sum, individual.
+template <>
+const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>();
+}  // namespace m2as

@@ -7,12 +7,12 @@
 #include <string>
 #include <vector>
 
+#include <torch/arg.h>
 #include "m2as/envs/geometry.h"
 #include "m2as/envs/grid_map.h"
 #include "m2as/envs/nav_grid.h"
 #include "m2as/envs/object_classes.h"
 #include "m2as/envs/objects.h"
-#include "m2as/envs/options.h"
 #include "m2as/envs/ray_cast.h"
 #include "m2as/envs/rng.h"
 
@@ -20,36 +20,36 @@ namespace m2as::envs {
 
 struct ObjectOptions {
   /// Number of objects N (>= 1).
-  M2AS_ARG(int, count) = 8;
+  TORCH_ARG(int, count) = 8;
   /// Size range, metres, drawn uniformly per object: a round object's radius; an edgy object's
   /// half side is that times edgy_size_scale.
-  M2AS_ARG(double, size_min) = 0.12;
-  M2AS_ARG(double, size_max) = 0.16;
+  TORCH_ARG(double, size_min) = 0.12;
+  TORCH_ARG(double, size_max) = 0.16;
   /// π/4 by default: a square of half side π/4·r has on average (over orientations) the width
   /// of a circle of radius r, so the silhouette width alone does not tell shape.
-  M2AS_ARG(double, edgy_size_scale) = kPi / 4.0;
+  TORCH_ARG(double, edgy_size_scale) = kPi / 4.0;
   /// Minimum gap between the bounding circles of two objects, metres.
-  M2AS_ARG(double, object_clearance) = 0.3;
+  TORCH_ARG(double, object_clearance) = 0.3;
   /// Minimum gap between an object's bounding circle and any non-free cell, metres.
-  M2AS_ARG(double, wall_clearance) = 0.2;
+  TORCH_ARG(double, wall_clearance) = 0.2;
   /// Fixed class ids, one per object (then its size must equal count); empty: each object's
   /// class drawn uniformly from the table.
-  M2AS_ARG(std::vector<int>, class_ids) = {};
+  TORCH_ARG(std::vector<int>, class_ids) = {};
   /// Position draws per object before placement gives up with an error.
-  M2AS_ARG(int, max_attempts) = 2000;
+  TORCH_ARG(int, max_attempts) = 2000;
 };
 
 struct RobotOptions {
   /// One entry per robot (K = size): the modality it carries.
-  M2AS_ARG(std::vector<Modality>, modalities) = {Modality::camera, Modality::lidar, Modality::proximity};
+  TORCH_ARG(std::vector<Modality>, modalities) = {Modality::kCamera, Modality::kLidar, Modality::kProximity};
   /// Robot disc radius, metres: obstacles are inflated by it for path planning.
-  M2AS_ARG(double, radius) = 0.1;
+  TORCH_ARG(double, radius) = 0.1;
   /// Minimum gap between a robot's disc and an object's bounding circle at placement, metres.
-  M2AS_ARG(double, object_clearance) = 0.2;
+  TORCH_ARG(double, object_clearance) = 0.2;
   /// Minimum gap between two robots' discs at placement, metres.
-  M2AS_ARG(double, robot_clearance) = 0.1;
+  TORCH_ARG(double, robot_clearance) = 0.1;
   /// Position draws per robot before placement gives up with an error.
-  M2AS_ARG(int, max_attempts) = 2000;
+  TORCH_ARG(int, max_attempts) = 2000;
 };
 
 /// Objects placed in a map, with the navigation grid they leave.
@@ -81,7 +81,7 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
 /// Places one robot per options.modalities entry at a cell centre of the main component, clear
 /// of the objects and the other robots, with a uniform heading. Throws m2as::Error naming the key
 /// 'robots.modalities' when a robot does not fit.
-std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& classes,
-                                const RobotOptions& options, Rng& rng, const std::string& map_source = "");
+std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& classes, const RobotOptions& options,
+                                Rng& rng, const std::string& map_source = "");
 
 }  // namespace m2as::envs

@@ -22,10 +22,10 @@ struct Scene {
   const ClassTable& classes;
 };
 
-enum class HitKind { none, wall, object };
+enum class HitKind { kNone, kWall, kObject };
 
 struct RayHit {
-  HitKind kind = HitKind::none;
+  HitKind kind = HitKind::kNone;
   /// Distance from the ray origin to the surface, metres (the max range when kind == none).
   double distance = 0.0;
   /// Index into Scene::objects when kind == object, else -1.
@@ -38,11 +38,10 @@ struct RayHit {
 /// unit vector) within max_range metres, by DDA traversal of the cells; the distance is where
 /// the ray enters that cell, the normal the face it enters through. A ray that leaves the map
 /// hits nothing. A ray starting in a non-free cell hits at 0.
-std::optional<SurfaceHit> cast_ray_grid(const GridMap& map, const Eigen::Vector2d& origin,
-                                        const Eigen::Vector2d& dir, double max_range);
+std::optional<SurfaceHit> cast_ray_grid(const GridMap& map, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                                        double max_range);
 
 /// The first surface (wall or object) the ray meets within max_range.
-RayHit cast_ray(const Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
-                double max_range);
+RayHit cast_ray(const Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir, double max_range);
 
 }  // namespace m2as::envs

@@ -15,7 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "m2as/envs/options.h"
+#include <torch/arg.h>
+#include "m2as/core/image.h"  // write_image: frames and maps as PNG
 #include "m2as/envs/world.h"
 
 namespace m2as::envs {
@@ -31,34 +32,34 @@ Rgb class_colour(const ClassTable& classes, int class_id);
 /// Example: `RenderOptions().width(800).paths({path}).object_labels(names)`.
 struct RenderOptions {
   /// Image width in pixels, legend included (>= 200).
-  M2AS_ARG(int, width) = 1000;
+  TORCH_ARG(int, width) = 1000;
   /// Image height in pixels; 0: from the map's aspect ratio (at least the legend's height).
-  M2AS_ARG(int, height) = 0;
+  TORCH_ARG(int, height) = 0;
   /// Width of the legend panel on the right, pixels; 0: no legend.
-  M2AS_ARG(int, legend_width) = 250;
+  TORCH_ARG(int, legend_width) = 250;
   /// Show only the bounding box of the known (free or occupied) cells, the objects and the
   /// robots, plus `margin` metres: SLAM maps are mostly unknown space.
-  M2AS_ARG(bool, crop_to_known) = true;
-  M2AS_ARG(double, margin) = 0.3;
+  TORCH_ARG(bool, crop_to_known) = true;
+  TORCH_ARG(double, margin) = 0.3;
   /// Per robot (index k): the pose its sensor rays (cast_beams of its modality) are drawn from,
   /// std::nullopt for none; shorter than the robot list: the rest have none.
-  M2AS_ARG(std::vector<std::optional<Pose2>>, sensor_poses) = {};
+  TORCH_ARG(std::vector<std::optional<Pose2>>, sensor_poses) = {};
   /// Draw every n-th beam of a sensor (1: all).
-  M2AS_ARG(int, ray_stride) = 2;
+  TORCH_ARG(int, ray_stride) = 2;
   /// Polylines in world coordinates (metres), e.g. the paths the robots travelled.
-  M2AS_ARG(std::vector<std::vector<Eigen::Vector2d>>, paths) = {};
+  TORCH_ARG(std::vector<std::vector<Eigen::Vector2d>>, paths) = {};
   /// Colour of path i; missing entries: the modality colour of robot i (when there is one),
   /// else dark grey.
-  M2AS_ARG(std::vector<Rgb>, path_colours) = {};
+  TORCH_ARG(std::vector<Rgb>, path_colours) = {};
   /// Per object: a short text drawn above it (empty strings, or a shorter list: none).
-  M2AS_ARG(std::vector<std::string>, object_labels) = {};
+  TORCH_ARG(std::vector<std::string>, object_labels) = {};
   /// Per object: class probabilities (one per class of the table; an empty vector: none),
   /// drawn as a small bar chart beside the object, each bar in its class colour.
-  M2AS_ARG(std::vector<std::vector<double>>, object_probabilities) = {};
+  TORCH_ARG(std::vector<std::vector<double>>, object_probabilities) = {};
   /// Text at the top of the legend.
-  M2AS_ARG(std::string, title) = "";
+  TORCH_ARG(std::string, title) = "";
   /// A material whose reflectivity is at least this is drawn hatched (shiny).
-  M2AS_ARG(double, shiny_threshold) = 0.5;
+  TORCH_ARG(double, shiny_threshold) = 0.5;
 
  public:
   /// Throws m2as::Error for sizes out of range or per-object lists longer than the objects.
@@ -87,9 +88,5 @@ cv::Mat render_world(const World& world, const RenderOptions& options = {});
 /// path's end, and each object labelled with its index and class id. Fields of `base` that
 /// these do not set are kept.
 RenderOptions approach_nearest_view(const World& world, RenderOptions base = {});
-
-/// Writes an image as PNG (encoded in memory, written to `path.tmp`, renamed over `path`, so a
-/// good file is never half overwritten). Throws m2as::Error naming the path.
-void write_png(const cv::Mat& image, const std::string& path);
 
 }  // namespace m2as::envs

@@ -1,12 +1,14 @@
-// The one source of randomness of envs/ (SPEC §4 "everything random is drawn from the episode's
-// seed"): a std::mt19937_64 with hand-written uniform / normal helpers on its raw 64-bit output,
-// so the same seed gives the same world on every platform and standard library (the
-// std::*_distribution classes are implementation defined).
+// The one source of randomness of envs/ (docs/design.md#reproducibility: everything random is
+// drawn from the episode's seed, streams derived with m2as::derive_seed): a std::mt19937_64 with hand-written uniform /
+// normal helpers on its raw 64-bit output, so the same seed gives the same world on every platform and standard library
+// (the std::*_distribution classes are implementation defined).
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <random>
+
+#include "m2as/core/random.h"
 
 namespace m2as::envs {
 
@@ -38,16 +40,6 @@ class Rng {
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
   }
   double normal(double mean, double sd) { return mean + sd * normal(); }
-
-  /// A seed for an independent stream `stream` derived from `seed` (splitmix64 of both), so
-  /// e.g. the map and the objects of a world use separate streams: changing the number of
-  /// objects does not change the map.
-  static uint64_t derive_seed(uint64_t seed, uint64_t stream) {
-    uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
 
   std::mt19937_64& engine() { return engine_; }
 

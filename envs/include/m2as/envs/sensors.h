@@ -8,9 +8,9 @@
 //   the hit angle or range): colour has no effect, shape only through which beams hit the
 //   object (its silhouette, unavoidable);
 // - camera reads the colour of the surface each pixel's ray hits, shaded by default flat per
-//   surface (CameraShading::surface_distance: one brightness per object from the distance of
+//   surface (CameraShading::kSurfaceDistance: one brightness per object from the distance of
 //   its centre, so the shading does not trace the surface's profile): material has no effect,
-//   shape only through the silhouette. CameraShading::lambert (shade by the angle between ray
+//   shape only through the silhouette. CameraShading::kLambert (shade by the angle between ray
 //   and normal) is offered for realism but reveals shape to the camera.
 // Noise: one Gaussian draw per output value whatever is hit, so two scenes that differ in one
 // attribute, read with equal Rng states, differ only where the attribute shows.
@@ -20,9 +20,10 @@
 
 #include <vector>
 
+#include <torch/arg.h>
+#include "m2as/core/enum_names.h"
 #include "m2as/envs/geometry.h"
 #include "m2as/envs/modality.h"
-#include "m2as/envs/options.h"
 #include "m2as/envs/ray_cast.h"
 #include "m2as/envs/rng.h"
 
@@ -30,34 +31,43 @@ namespace m2as::envs {
 
 enum class CameraShading {
   /// Every surface its plain colour.
-  flat,
+  kFlat,
   /// Objects shaded by exp(−attenuation · distance to the object's centre), one value per
   /// object; walls by exp(−attenuation · hit distance). The default.
-  surface_distance,
+  kSurfaceDistance,
   /// exp(−attenuation · hit distance) · (ambient + (1 − ambient) · cos(angle of incidence)).
-  lambert,
+  kLambert,
 };
+}  // namespace m2as::envs
+
+namespace m2as {
+/// flat, surface_distance, lambert.
+template <>
+const EnumNames<envs::CameraShading>& enum_names<envs::CameraShading>();
+}  // namespace m2as
+
+namespace m2as::envs {
 
 /// A 1D pinhole camera: `width` pixels over the horizontal field of view, RGB each.
 /// Output layout: pixel-major [p0.r, p0.g, p0.b, p1.r, ...], pixel 0 the leftmost (looking
 /// +fov/2 from the heading), as an image is drawn.
 struct CameraOptions {
   /// Number of pixels W (output size 3·W).
-  M2AS_ARG(int, width) = 32;
+  TORCH_ARG(int, width) = 32;
   /// Horizontal field of view, radians.
-  M2AS_ARG(double, fov) = kPi / 3.0;
+  TORCH_ARG(double, fov) = kPi / 3.0;
   /// Surfaces further than this (metres) are not seen: the pixel shows the background.
-  M2AS_ARG(double, max_range) = 5.0;
-  M2AS_ARG(CameraShading, shading) = CameraShading::surface_distance;
+  TORCH_ARG(double, max_range) = 5.0;
+  TORCH_ARG(CameraShading, shading) = CameraShading::kSurfaceDistance;
   /// Per metre, for the distance shading.
-  M2AS_ARG(double, attenuation) = 0.15;
+  TORCH_ARG(double, attenuation) = 0.15;
   /// Ambient share of the Lambertian shading.
-  M2AS_ARG(double, ambient) = 0.3;
-  M2AS_ARG(Eigen::Vector3d, wall_colour) = Eigen::Vector3d(0.5, 0.5, 0.5);
+  TORCH_ARG(double, ambient) = 0.3;
+  TORCH_ARG(Eigen::Vector3d, wall_colour) = Eigen::Vector3d(0.5, 0.5, 0.5);
   /// Colour of a pixel whose ray hits nothing.
-  M2AS_ARG(Eigen::Vector3d, background) = Eigen::Vector3d(0.0, 0.0, 0.0);
+  TORCH_ARG(Eigen::Vector3d, background) = Eigen::Vector3d(0.0, 0.0, 0.0);
   /// Standard deviation of the Gaussian noise added to every value (then clamped to [0, 1]).
-  M2AS_ARG(double, noise) = 0.02;
+  TORCH_ARG(double, noise) = 0.02;
 
  public:
   int dim() const { return 3 * width(); }
@@ -76,11 +86,11 @@ struct CameraOptions {
 /// chance; proximity: shiny from matte 100 %, matte classes at chance). A 60° fov with a 3 m
 /// range gave 53 % (with pose noise 0.02 m / 0.03 rad).
 struct LidarOptions {
-  M2AS_ARG(int, beams) = 64;
-  M2AS_ARG(double, fov) = 0.5;
-  M2AS_ARG(double, max_range) = 1.0;
+  TORCH_ARG(int, beams) = 64;
+  TORCH_ARG(double, fov) = 0.5;
+  TORCH_ARG(double, max_range) = 1.0;
   /// Standard deviation of the noise on the normalised range.
-  M2AS_ARG(double, noise) = 0.01;
+  TORCH_ARG(double, noise) = 0.01;
 
  public:
   int dim() const { return beams(); }
@@ -89,22 +99,22 @@ struct LidarOptions {
 /// Reflectivity sensor: `beams` beams as the lidar's, each reading the reflectivity of the
 /// surface it hits (the material's, or wall_reflectivity), unshaded.
 struct ProximityOptions {
-  M2AS_ARG(int, beams) = 64;
-  M2AS_ARG(double, fov) = kPi / 3.0;
-  M2AS_ARG(double, max_range) = 1.5;
-  M2AS_ARG(double, wall_reflectivity) = 0.5;
+  TORCH_ARG(int, beams) = 64;
+  TORCH_ARG(double, fov) = kPi / 3.0;
+  TORCH_ARG(double, max_range) = 1.5;
+  TORCH_ARG(double, wall_reflectivity) = 0.5;
   /// Value of a beam that hits nothing within max_range.
-  M2AS_ARG(double, no_hit) = 0.0;
-  M2AS_ARG(double, noise) = 0.02;
+  TORCH_ARG(double, no_hit) = 0.0;
+  TORCH_ARG(double, noise) = 0.02;
 
  public:
   int dim() const { return beams(); }
 };
 
 struct SensorOptions {
-  M2AS_ARG(CameraOptions, camera);
-  M2AS_ARG(LidarOptions, lidar);
-  M2AS_ARG(ProximityOptions, proximity);
+  TORCH_ARG(CameraOptions, camera);
+  TORCH_ARG(LidarOptions, lidar);
+  TORCH_ARG(ProximityOptions, proximity);
 
  public:
   /// D_m of a modality: 3·width, beams, beams.

@@ -21,13 +21,13 @@
 #include <string>
 #include <vector>
 
+#include <torch/arg.h>
 #include "m2as/envs/distance_field.h"
 #include "m2as/envs/grid_map.h"
 #include "m2as/envs/map_generator.h"
 #include "m2as/envs/nav_grid.h"
 #include "m2as/envs/object_classes.h"
 #include "m2as/envs/objects.h"
-#include "m2as/envs/options.h"
 #include "m2as/envs/placement.h"
 #include "m2as/envs/ray_cast.h"
 #include "m2as/envs/rng.h"
@@ -39,27 +39,27 @@ namespace m2as::envs {
 struct ObservationOptions {
   /// Distance from the object's centre to the observation pose, metres. Must exceed the
   /// largest object's bounding radius plus the robot radius.
-  M2AS_ARG(double, standoff) = 0.6;
+  TORCH_ARG(double, standoff) = 0.6;
   /// Standard deviation of the position noise of an observation pose (each axis), metres.
-  M2AS_ARG(double, position_noise) = 0.01;
+  TORCH_ARG(double, position_noise) = 0.01;
   /// Standard deviation of the heading noise of an observation pose, radians. Keep pose noise
   /// small: 0.03 rad shifts the lidar's profile by 4 beams; with 0.02 m / 0.03 rad an MLP probe
   /// recognises the cube from the lidar 74 % of the time instead of 92 %.
-  M2AS_ARG(double, heading_noise) = 0.01;
+  TORCH_ARG(double, heading_noise) = 0.01;
 };
 
 /// Example: `WorldOptions().objects(ObjectOptions().count(4)).distance_scale(10.0)`.
 struct WorldOptions {
   /// A ROS map_server YAML to load; empty: a procedural map from `generator` and the seed.
-  M2AS_ARG(std::string, map_yaml) = "";
-  M2AS_ARG(MapGeneratorOptions, generator);
-  M2AS_ARG(ClassTable, classes) = default_class_table();
-  M2AS_ARG(ObjectOptions, objects);
-  M2AS_ARG(RobotOptions, robots);
-  M2AS_ARG(SensorOptions, sensors);
-  M2AS_ARG(ObservationOptions, observation);
+  TORCH_ARG(std::string, map_yaml) = "";
+  TORCH_ARG(MapGeneratorOptions, generator);
+  TORCH_ARG(ClassTable, classes) = default_class_table();
+  TORCH_ARG(ObjectOptions, objects);
+  TORCH_ARG(RobotOptions, robots);
+  TORCH_ARG(SensorOptions, sensors);
+  TORCH_ARG(ObservationOptions, observation);
   /// Path distances are divided by this (metres) when normalised; 0: the map's diagonal.
-  M2AS_ARG(double, distance_scale) = 0.0;
+  TORCH_ARG(double, distance_scale) = 0.0;
 
  public:
   /// Throws m2as::Error naming `where` and the key for any bad value (class table, sensors,

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "m2as/core/enum_names.h"
 #include "m2as/torch_modules/gaussian.h"
 #include "m2as/torch_modules/subsets.h"
 
@@ -31,6 +32,16 @@ enum class Fusion {
   kMoPoE,
 };
 
+/// bernoulli, gaussian.
+template <>
+const EnumNames<Likelihood>& enum_names<Likelihood>();
+/// m2vae (subset encoders), poe, mopoe.
+template <>
+const EnumNames<Fusion>& enum_names<Fusion>();
+/// derived, uniform.
+template <>
+const EnumNames<Weighting>& enum_names<Weighting>();
+
 /// One sensing modality: its name (letters and digits only, it is joined with `_` into subset
 /// names), input size D_m and likelihood.
 struct Modality {
@@ -42,8 +53,7 @@ struct Modality {
 /// Options of M2VAE. Example (the paper's `mog` model):
 /// `M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({128}).decoder_hidden({128})`.
 struct M2VAEOptions {
-  /* implicit */ M2VAEOptions(std::vector<Modality> modalities)
-      : modalities_(std::move(modalities)) {}
+  /* implicit */ M2VAEOptions(std::vector<Modality> modalities) : modalities_(std::move(modalities)) {}
   /// The modalities, in the configuration's order (this order names subsets).
   TORCH_ARG(std::vector<Modality>, modalities);
   /// Latent size D_z (2 in the papers: it makes the latent space drawable).
@@ -90,23 +100,20 @@ class M2VAEImpl : public torch::nn::Module {
 
   /// Per-sample reconstruction loss of modality m (BCE or squared error, summed over
   /// elements): [B].
-  torch::Tensor reconstruction_loss(int64_t modality, const torch::Tensor& logits,
-                                    const torch::Tensor& target) const;
+  torch::Tensor reconstruction_loss(int64_t modality, const torch::Tensor& logits, const torch::Tensor& target) const;
 
   /// The training loss of SPEC §2 on a batch with every modality present.
   M2VAELoss loss(const std::vector<torch::Tensor>& x, at::Generator gen);
 
   /// Per-sample ELBO (β = 1) of q(z | S) decoding *all* modalities, one z sample: [B]
   /// (what the summary reports as the test ELBO of S).
-  torch::Tensor elbo_all_modalities(SubsetMask subset, const std::vector<torch::Tensor>& x,
-                                    at::Generator gen);
+  torch::Tensor elbo_all_modalities(SubsetMask subset, const std::vector<torch::Tensor>& x, at::Generator gen);
 
   /// In-place fusion (SPEC §2). A batch of PoIs with embedding means `mu` [B, D_z] and the
   /// modalities that have seen them as bit masks `seen` (int64 [B], 0 = none) is observed by
   /// modality m with `x_m` [B, D_m]: decode x̂_v = dec_v(mu) for v ∈ V, encode (x̂_V, x_m) with
   /// the encoder of V ∪ {m}. Rows with V = ∅ get q(z | {m}).
-  Gaussian fuse(const torch::Tensor& mu, const torch::Tensor& seen, int64_t modality,
-                const torch::Tensor& x_m);
+  Gaussian fuse(const torch::Tensor& mu, const torch::Tensor& seen, int64_t modality, const torch::Tensor& x_m);
 
   const M2VAEOptions& options() const { return options_; }
   int64_t num_modalities() const { return static_cast<int64_t>(options_.modalities().size()); }
@@ -146,7 +153,6 @@ TORCH_MODULE(M2VAE);
 
 /// Applies an MLP stored as a ModuleList of Linear layers: ReLU after every layer, or after
 /// all but the last when `activate_last` is false.
-torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x,
-                          bool activate_last);
+torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last);
 
 }  // namespace m2as

@@ -8,6 +8,8 @@
 
 #include <vector>
 
+#include "m2as/core/enum_names.h"
+
 namespace m2as {
 
 /// How forward(state, head) routes each row through its modality's head.
@@ -19,6 +21,10 @@ enum class HeadDispatch {
   /// the head FLOPs but fewer operators.
   kGather,
 };
+
+/// select, gather.
+template <>
+const EnumNames<HeadDispatch>& enum_names<HeadDispatch>();
 
 /// Options of MultiHeadDQN. Example (SPEC §9, I = 4, M = 3):
 /// `MultiHeadDQNOptions(12, 5, 3).trunk_hidden({128, 128}).head_hidden({64})`.

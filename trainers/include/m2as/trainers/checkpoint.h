@@ -20,8 +20,7 @@ M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& w
 
 /// Writes model, optimizer, generator state, epoch and config to `path` (tmp + rename).
 void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Optimizer& optimizer,
-                         const at::Generator& generator, int64_t epoch,
-                         const std::string& config_yaml);
+                         const at::Generator& generator, int64_t epoch, const std::string& config_yaml);
 
 /// A checkpoint read back. Every failure (missing, truncated, not a checkpoint, weights that
 /// do not fit the stored options) is an m2as::Error naming the file.

@@ -11,12 +11,16 @@
 #include <string>
 #include <vector>
 
+#include "m2as/core/enum_names.h"
+
 namespace m2as::trainers {
 
 class Config {
  public:
   /// Reads a YAML file; m2as::Error for a missing or unparsable file or a non-map top level.
   static Config load(const std::string& path);
+  /// Reads a YAML file and applies `--set key=value` overrides in order.
+  static Config load(const std::string& path, const std::vector<std::string>& overrides);
   /// Parses YAML text; `source` names it in messages.
   static Config parse(const std::string& yaml, const std::string& source);
 
@@ -24,20 +28,22 @@ class Config {
   void apply_override(const std::string& assignment);
 
   bool has(const std::string& key) const;
-  int64_t get_int(const std::string& key, int64_t fallback,
-                  int64_t min = std::numeric_limits<int64_t>::min(),
+  int64_t get_int(const std::string& key, int64_t fallback, int64_t min = std::numeric_limits<int64_t>::min(),
                   int64_t max = std::numeric_limits<int64_t>::max());
-  double get_double(const std::string& key, double fallback,
-                    double min = -std::numeric_limits<double>::infinity(),
+  double get_double(const std::string& key, double fallback, double min = -std::numeric_limits<double>::infinity(),
                     double max = std::numeric_limits<double>::infinity());
   bool get_bool(const std::string& key, bool fallback);
   std::string get_string(const std::string& key, const std::string& fallback);
   /// A string from a fixed set of choices.
-  std::string get_choice(const std::string& key, const std::string& fallback,
-                         const std::vector<std::string>& choices);
+  std::string get_choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices);
+  /// An enum by its name in enum_names<E>() (core/enum_names.h): the one table that configs,
+  /// checkpoints and messages share.
+  template <class E>
+  E get_enum(const std::string& key, E fallback) {
+    return parse_enum<E>(get_choice(key, enum_name(fallback), enum_choices<E>()), source_ + ": key '" + key + "'");
+  }
   /// A list of integers, each in [min, max].
-  std::vector<int64_t> get_int_list(const std::string& key, const std::vector<int64_t>& fallback,
-                                    int64_t min = 1,
+  std::vector<int64_t> get_int_list(const std::string& key, const std::vector<int64_t>& fallback, int64_t min = 1,
                                     int64_t max = std::numeric_limits<int64_t>::max());
   /// Keys of a map (e.g. per-modality settings); the map itself counts as read.
   std::vector<std::string> map_keys(const std::string& key);
@@ -63,8 +69,7 @@ class Config {
   Config(YAML::Node root, std::string source) : root_(root), source_(std::move(source)) {}
   YAML::Node lookup(const std::string& key) const;
   void record(const std::string& key, const YAML::Node& value);
-  [[noreturn]] void fail(const std::string& key, const std::string& expected,
-                         const YAML::Node& got) const;
+  [[noreturn]] void fail(const std::string& key, const std::string& expected, const YAML::Node& got) const;
 
   YAML::Node root_;
   YAML::Node resolved_ = YAML::Node(YAML::NodeType::Map);

@@ -23,4 +23,7 @@ torch::jit::Module export_vae_module(const M2VAE& model);
 /// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
 void export_vae(const M2VAE& model, const std::string& path);
 
+/// `m2as export vae`: the M²VAE of a checkpoint of `m2as pretrain`, exported to `out`.
+void run_export_vae(const std::string& checkpoint, const std::string& out);
+
 }  // namespace m2as::trainers

@@ -20,8 +20,7 @@ namespace m2as::trainers {
 ///   action (argmax of Q with the invalid entries set to −inf);
 /// - `forward_all(state) -> Tensor [B, M, A]`, `state_dim()`, `num_actions()`, `num_heads()`,
 ///   `modality_names()` (the given names, or `head0`, `head1`, … when none are given).
-std::string policy_script_source(const MultiHeadDQN& network,
-                                 const std::vector<std::string>& modality_names = {});
+std::string policy_script_source(const MultiHeadDQN& network, const std::vector<std::string>& modality_names = {});
 
 /// The module (parameters copied, detached).
 torch::jit::Module export_policy_module(const MultiHeadDQN& network,
@@ -30,5 +29,8 @@ torch::jit::Module export_policy_module(const MultiHeadDQN& network,
 /// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
 void export_policy(const MultiHeadDQN& network, const std::string& path,
                    const std::vector<std::string>& modality_names = {});
+
+/// `m2as export policy`: the trained network of a checkpoint of `m2as train`, exported to `out`.
+void run_export_policy(const std::string& checkpoint, const std::string& out);
 
 }  // namespace m2as::trainers

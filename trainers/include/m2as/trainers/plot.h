@@ -24,8 +24,7 @@ std::array<uint8_t, 3> class_colour(int64_t label);
 
 /// Draws the panels in a grid (all panels share the axis range of the union of their points),
 /// with a class colour legend, and writes a PNG. Throws m2as::Error if it cannot be written.
-void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path,
-                         int panel_size = 360);
+void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path, int panel_size = 360);
 
 /// One curve: y against x.
 struct Series {
@@ -35,8 +34,7 @@ struct Series {
 
 /// Line plot of several curves with axes, ticks, labels and a legend, written as PNG.
 /// Non-finite values are skipped.
-void plot_lines(const std::vector<Series>& series, const std::string& title,
-                const std::string& xlabel, const std::string& path, int width = 800,
-                int height = 500);
+void plot_lines(const std::vector<Series>& series, const std::string& title, const std::string& xlabel,
+                const std::string& path, int width = 800, int height = 500);
 
 }  // namespace m2as::trainers

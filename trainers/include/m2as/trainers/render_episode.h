@@ -8,25 +8,25 @@
 #include <cstdint>
 #include <string>
 
-#include "m2as/envs/options.h"
+#include <torch/arg.h>
 
 namespace m2as::trainers {
 
 /// Example: `RenderEpisodeOptions().policy("oracle").width(1200).video(false)`.
 struct RenderEpisodeOptions {
-  /// Who plays: `dqn` (the checkpoint's agent, greedy), or a baseline of SPEC §7: `nearest`,
-  /// `sweep`, `random` (seeded from the episode seed), `oracle` (privileged expected gains).
-  M2AS_ARG(std::string, policy) = "dqn";
+  /// Who plays: any name of agents/policy_registry.h: `dqn` (the checkpoint's agent, greedy) or a
+  /// baseline (`random` is seeded from the run's seed).
+  TORCH_ARG(std::string, policy) = "dqn";
   /// Frame width in pixels, legend included (>= 200).
-  M2AS_ARG(int, width) = 1000;
+  TORCH_ARG(int, width) = 1000;
   /// Width of the legend panel (it holds the title: step, team return, path length); at most
   /// half the width.
-  M2AS_ARG(int, legend_width) = 320;
+  TORCH_ARG(int, legend_width) = 320;
   /// Also write DIR/episode.avi (MJPG) when OpenCV's videoio can; frames per second.
-  M2AS_ARG(bool, video) = true;
-  M2AS_ARG(double, fps) = 1.0;
+  TORCH_ARG(bool, video) = true;
+  TORCH_ARG(double, fps) = 1.0;
   /// One line per frame on stderr.
-  M2AS_ARG(bool, progress) = true;
+  TORCH_ARG(bool, progress) = true;
 };
 
 /// Plays one episode of the checkpoint's world (its config's `world` and `env` sections; one

@@ -1,5 +1,5 @@
-// What a run shows its user and leaves in its folder: progress lines, metrics CSV, JSON
-// summaries. Files are written to a temporary name and renamed, so a crash never leaves half a file.
+// What a run shows its user and leaves in its folder besides its checkpoints: progress lines and
+// metrics CSV (files are written atomically through core/atomic_file.h; JSON through nlohmann-json).
 #pragma once
 
 #include <chrono>
@@ -8,13 +8,9 @@
 #include <map>
 #include <memory>
 #include <string>
-#include <variant>
 #include <vector>
 
 namespace m2as::trainers {
-
-/// Writes `text` to `path` atomically (write `path.tmp`, flush, rename). Throws m2as::Error.
-void write_file_atomic(const std::string& path, const std::string& text);
 
 /// A CSV file with a fixed header; one row per call. Re-opening an existing file with the same
 /// header appends (used by --resume); values are written with full float precision.
@@ -31,30 +27,6 @@ class CsvWriter {
   std::ofstream out_;
 };
 
-/// A small JSON value (null, bool, number, string, array, object) for summaries.
-class Json {
- public:
-  using Object = std::map<std::string, Json>;
-  using Array = std::vector<Json>;
-  Json() = default;
-  Json(double v) : value_(v) {}
-  Json(int v) : value_(static_cast<double>(v)) {}
-  Json(int64_t v) : value_(static_cast<double>(v)) {}
-  Json(bool v) : value_(v) {}
-  Json(const char* v) : value_(std::string(v)) {}
-  Json(std::string v) : value_(std::move(v)) {}
-  Json(Array v) : value_(std::move(v)) {}
-  Json(Object v) : value_(std::move(v)) {}
-  /// Object access, creating the member (turns a null into an object).
-  Json& operator[](const std::string& key);
-  /// Pretty-printed text; NaN / Inf are written as null (JSON has no such numbers).
-  std::string dump(int indent = 2) const;
-
- private:
-  std::variant<std::monostate, bool, double, std::string, Array, Object> value_;
-  void dump_to(std::string& out, int indent, int depth) const;
-};
-
 /// One progress line per call to `update`, e.g.
 /// `pretrain  epoch 3/30  loss 1.2345  test 1.2001  45.1k samples/s  eta 0:01:12`.
 class Progress {
@@ -63,8 +35,7 @@ class Progress {
   Progress(std::string label, int64_t total, std::string unit, std::string item = "items");
   /// `done` units finished so far (of `total`); `items` work items done since the last update
   /// (for the rate); `fields` extra name/value pairs shown in order.
-  void update(int64_t done, int64_t items,
-              const std::vector<std::pair<std::string, double>>& fields);
+  void update(int64_t done, int64_t items, const std::vector<std::pair<std::string, double>>& fields);
   double elapsed_seconds() const;
 
  private:

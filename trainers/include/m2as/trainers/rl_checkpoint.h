@@ -1,8 +1,8 @@
 // What an active-sensing checkpoint holds, in one place: the resolved config (world,
 // environment, agent), the frozen M²VAE (options and weights) and the naive-Bayes classifiers
-// fit on its pretraining data (the joint one and one per subset, the class belief), so the file alone evaluates, exports and renders; the agent
-// (online and target networks, Adam, counters, generator), the replay contents, and the round.
-// Written to a temporary file and renamed.
+// fit on its pretraining data (the joint one and one per subset, the class belief), so the file alone evaluates,
+// exports and renders; the agent (online and target networks, Adam, counters, generator), the replay contents, and the
+// round. Written to a temporary file and renamed.
 #pragma once
 
 #include <memory>
@@ -12,14 +12,15 @@
 #include "m2as/agents/replay.h"
 #include "m2as/envs/perceived_env.h"
 #include "m2as/torch_modules/m2vae.h"
-#include "m2as/trainers/evaluation.h"
+#include "m2as/trainers/rl_config.h"
 
 namespace m2as::trainers {
 
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
                         const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
-                        const agents::ReplayBuffer* replay, int64_t round,
-                        const envs::ClassBelief* belief = nullptr);
+                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief = nullptr);
+
+struct TrainedRun;
 
 /// A checkpoint read back; every failure is an m2as::Error naming the file.
 class RLCheckpoint {
@@ -36,12 +37,29 @@ class RLCheckpoint {
   void restore_agent(agents::DQNAgent& agent) const;
   void restore_replay(agents::ReplayBuffer& replay) const;
   bool has_replay() const { return has_replay_; }
+  /// The run rebuilt: its config (read and checked again), M²VAE, classifiers and agent. The one
+  /// place where an agent is made from a checkpoint (evaluate, export, render, resume).
+  TrainedRun restore() const;
 
  private:
   std::string path_, config_yaml_, vae_options_;
   std::shared_ptr<torch::serialize::InputArchive> archive_;
   int64_t round_ = 0;
   bool has_replay_ = false;
+};
+
+/// A trained run as RLCheckpoint::restore() rebuilds it.
+struct TrainedRun {
+  RLConfig config;
+  M2VAE vae{nullptr};
+  /// The evaluation's classifier (on the joint encoder's means) and the class belief (one
+  /// classifier per subset; undefined for checkpoints without one).
+  GaussianNaiveBayes classifier;
+  envs::ClassBelief belief;
+  std::unique_ptr<agents::DQNAgent> agent;
+  int64_t round = 0;
+  /// E worlds of the run's perceived environment (its M²VAE and class belief).
+  envs::PerceivedEnv make_env(int num_envs) const { return make_perceived_env(config, vae, belief, num_envs); }
 };
 
 }  // namespace m2as::trainers

@@ -30,7 +30,7 @@ struct VaeEvaluation {
 
 /// Evaluates in batches under NoGradGuard; `elbo_samples` z samples per test point, drawn
 /// from a generator seeded with `seed` (same seed, same numbers).
-VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test,
-                           int64_t elbo_samples, uint64_t seed);
+VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test, int64_t elbo_samples,
+                           uint64_t seed);
 
 }  // namespace m2as::trainers

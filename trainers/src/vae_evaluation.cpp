@@ -1,9 +1,9 @@
 // M²VAE evaluation of SPEC §2: test ELBOs, latent coherence, cross-modal reconstruction.
-#include "m2as/trainers/evaluation.h"
+#include "m2as/trainers/vae_evaluation.h"
 
 #include <fmt/format.h>
 
-#include "m2as/error.h"
+#include "m2as/core/error.h"
 
 namespace m2as::trainers {
 
@@ -11,8 +11,7 @@ std::vector<torch::Tensor> model_inputs(const M2VAE& model, const data::Dataset&
   std::vector<torch::Tensor> x;
   for (const auto& name : model->modality_names()) {
     auto it = ds.inputs.find(name);
-    if (it == ds.inputs.end())
-      throw Error(fmt::format("data set has no modality '{}' that the model needs", name));
+    if (it == ds.inputs.end()) throw Error(fmt::format("data set has no modality '{}' that the model needs", name));
     x.push_back(it->second);
   }
   return x;
@@ -41,8 +40,8 @@ std::vector<torch::Tensor> all_means(M2VAE& model, const std::vector<torch::Tens
 
 }  // namespace
 
-VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test,
-                           int64_t elbo_samples, uint64_t seed) {
+VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test, int64_t elbo_samples,
+                           uint64_t seed) {
   torch::NoGradGuard no_grad;
   const bool was_training = model->is_training();
   model->eval();
@@ -53,8 +52,7 @@ VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data:
 
   const auto train_means = all_means(model, x_train);
   const auto test_means = all_means(model, x_test);
-  const int64_t num_classes =
-      std::max(train.labels.max().item<int64_t>(), test.labels.max().item<int64_t>()) + 1;
+  const int64_t num_classes = std::max(train.labels.max().item<int64_t>(), test.labels.max().item<int64_t>()) + 1;
   GaussianNaiveBayes gnb;
   gnb.fit(train_means[joint], train.labels, num_classes);
 
@@ -67,9 +65,7 @@ VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data:
     double elbo = 0;
     for (int64_t k = 0; k < elbo_samples; ++k)
       for (int64_t b = 0; b < N; b += chunk)
-        elbo += model->elbo_all_modalities(s, slice_rows(x_test, b, std::min(N, b + chunk)), gen)
-                    .sum()
-                    .item<double>();
+        elbo += model->elbo_all_modalities(s, slice_rows(x_test, b, std::min(N, b + chunk)), gen).sum().item<double>();
     ev.test_elbo[names[i]] = elbo / static_cast<double>(N * elbo_samples);
     for (int64_t m = 0; m < model->num_modalities(); ++m) {
       if ((s >> m) & 1u) continue;

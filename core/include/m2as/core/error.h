@@ -1,6 +1,7 @@
 // The one project error type. Every error a user can act on (bad config, missing or corrupt
 // file, bad data) is an m2as::Error whose message names the file / key / tensor, what was
-// expected and what was found. `m2as` catches it in main, prints it and exits non-zero.
+// expected and what was found, without the program's name: `m2as` catches it in main, prints
+// it after "m2as: " and exits non-zero.
 #pragma once
 
 #include <stdexcept>

@@ -1,0 +1,18 @@
+// `m2as evaluate`: the learnt policy against the baselines (docs/design.md#evaluation) on the
+// checkpoint's evaluation seeds, never used in training.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace m2as::trainers {
+
+/// Plays `policies` (names of agents/policy_registry.h) for `episodes` episodes each (0: the
+/// config's evaluate.episodes); writes out_dir/evaluation.json and out_dir/evaluation.md and
+/// returns the table. With `decisions_out`, every decision of `dqn` is written there as a data
+/// set (PolicyEvaluation's DecisionRecorder). Every name and path is checked before any episode.
+std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
+                         const std::string& out_dir, const std::string& decisions_out = "");
+
+}  // namespace m2as::trainers

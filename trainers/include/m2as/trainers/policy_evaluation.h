@@ -1,0 +1,108 @@
+// The evaluation of a policy on the perceived environment (docs/design.md#metrics): fixed seeds
+// never used in training, PoI classification accuracy, path length, observations, team return
+// and the most-informative-action accuracy, as rollout observers; the table and JSON they make.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <torch/arg.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "m2as/agents/policy.h"
+#include "m2as/data/dataset.h"
+#include "m2as/envs/perceived_env.h"
+#include "m2as/torch_modules/naive_bayes.h"
+#include "m2as/trainers/rollout.h"
+
+namespace m2as::trainers {
+
+/// Example: `EvaluationOptions().episodes(200).seed(1000000000)`.
+struct EvaluationOptions {
+  /// Episodes per policy.
+  TORCH_ARG(int64_t, episodes) = 200;
+  /// Seed of the first episode (seeds from 10^9 on are never used in training).
+  TORCH_ARG(uint64_t, seed) = 1000000000ull;
+  /// Worlds played side by side.
+  TORCH_ARG(int, num_envs) = 20;
+  /// A decision is most informative when its chosen candidate's expected gain is at least this
+  /// fraction of the best one's …
+  TORCH_ARG(double, mia_ratio) = 0.95;
+  /// … and NOP is right when no candidate's expected gain exceeds this (nats).
+  TORCH_ARG(double, mia_threshold) = 0.1;
+};
+
+/// Mean and standard deviation (n − 1) over episodes.
+struct Stat {
+  double mean = 0, sd = 0;
+};
+Stat stat_of(const std::vector<double>& values);
+
+/// The metrics of docs/design.md#metrics for one policy.
+struct PolicyEvaluation {
+  std::string policy;
+  int64_t episodes = 0;
+  Stat accuracy, path_length, observations, team_return;
+  /// Fraction of decisions that were most informative by the expected gains under the agent's
+  /// belief (the headline figure), and by the privileged gains (a reference no policy that sees
+  /// only its state can reach), and how many decisions there were.
+  double mia_accuracy = 0, mia_privileged = 0;
+  int64_t decisions = 0;
+};
+
+/// Per decision (bool [B]): most informative? gains [B, I] (−1 padding), actions [B] (I =
+/// NOP). When the best gain exceeds `threshold`, right means a candidate whose gain is at
+/// least `ratio` × the best; otherwise only NOP is right.
+torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& actions, int64_t I, double ratio,
+                               double threshold);
+
+/// Observer: the metrics of the episodes it sees (classification by `classifier` on the final
+/// embeddings).
+class EvaluationMetrics : public RolloutObserver {
+ public:
+  EvaluationMetrics(std::string policy, const GaussianNaiveBayes& classifier, double mia_ratio, double mia_threshold)
+      : classifier_(classifier), ratio_(mia_ratio), threshold_(mia_threshold) {
+    result_.policy = std::move(policy);
+  }
+  ObserverNeeds needs() const override { return {/*gains=*/true}; }
+  void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
+  void on_end(const envs::PerceivedEnv& env, int used) override;
+  /// The metrics so far.
+  PolicyEvaluation result() const;
+
+ private:
+  const GaussianNaiveBayes& classifier_;
+  double ratio_, threshold_;
+  PolicyEvaluation result_;
+  std::vector<double> accuracy_, path_, observations_, return_;
+  int64_t right_ = 0, right_privileged_ = 0;
+};
+
+/// Observer: every decision as a row of a data set in the stored form (data/dataset.h):
+/// `state`, `modality`, `mask`, `expected_gain` (belief), `expected_gain_privileged` and the
+/// chosen action as `label`.
+class DecisionRecorder : public RolloutObserver {
+ public:
+  ObserverNeeds needs() const override { return {/*gains=*/true}; }
+  void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
+  data::Dataset dataset() const;
+
+ private:
+  std::vector<torch::Tensor> state_, modality_, mask_, gain_, privileged_, action_;
+};
+
+/// Plays `options.episodes` greedy episodes of `policy` on seeds options.seed, +1, … in `env`'s
+/// worlds and measures them; `extra` observers (e.g. a DecisionRecorder) see the same steps.
+PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy, const GaussianNaiveBayes& classifier,
+                                 const EvaluationOptions& options, const std::vector<RolloutObserver*>& extra = {});
+
+/// Markdown table of evaluations.
+std::string evaluation_table(const std::vector<PolicyEvaluation>& results);
+
+/// {"policies": {name: {episodes, accuracy: {mean, sd}, …}}, "evaluation_seed", "mia_ratio",
+/// "mia_threshold", "oracle_samples"}.
+nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& options,
+                               int oracle_samples);
+
+}  // namespace m2as::trainers

@@ -1,0 +1,59 @@
+// The one rollout loop (docs/design.md#evaluation): E worlds of the perceived environment played
+// side by side by any policy, every joint step handed to observers. Training (replay storage and
+// updates), evaluation (metrics, decision records) and rendering (frames) are observers of it.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "m2as/agents/policy.h"
+#include "m2as/envs/perceived_env.h"
+
+namespace m2as::trainers {
+
+/// What an observer asks the rollout to compute at every decision besides what the policy needs.
+struct ObserverNeeds {
+  /// The evaluator's estimates of every candidate's gain (belief and privileged, draws 0):
+  /// RolloutStep::belief_gain and ::privileged_gain.
+  bool gains = false;
+};
+
+/// One joint step as observers see it.
+struct RolloutStep {
+  int64_t step = 0;            ///< joint steps of these episodes so far, this one included
+  torch::Tensor rows;          ///< int64 [B]: rows of the batch (world · K + robot) that decided
+  agents::Decision decision;   ///< what the policy was given (privileged only when it needed it)
+  torch::Tensor actions;       ///< int64 [B]: the actions chosen for `rows`
+  torch::Tensor belief_gain;   ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::gains)
+  torch::Tensor privileged_gain;  ///< float [B, I]: the privileged gains (ObserverNeeds::gains)
+  envs::StepResult result;     ///< of the joint step (all E · K rows)
+};
+
+/// Receives the rollout's events. Every method has a do-nothing default.
+class RolloutObserver {
+ public:
+  virtual ~RolloutObserver() = default;
+  virtual ObserverNeeds needs() const { return {}; }
+  /// The worlds were reset; the first `used` of them play.
+  virtual void on_reset(const envs::PerceivedEnv& /*env*/, int /*used*/) {}
+  /// A joint step was applied; env.batch() is the state after it.
+  virtual void on_step(const envs::PerceivedEnv& /*env*/, const RolloutStep& /*step*/) {}
+  /// No robot of the `used` worlds decides any more.
+  virtual void on_end(const envs::PerceivedEnv& /*env*/, int /*used*/) {}
+};
+
+/// Resets world e to seeds[e] (one seed per world of `env`) and plays until no robot of the
+/// first `used` worlds decides (the other worlds are reset but never act). At each step the
+/// rollout computes what the policy's needs() and the observers' needs() ask, calls the policy on
+/// the deciding rows, applies the joint action (NOP for every other row) and calls the observers.
+void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
+          const std::vector<RolloutObserver*>& observers);
+
+/// Plays `episodes` episodes on the seeds first_seed, first_seed + 1, … in chunks of env's E
+/// worlds (the last chunk's spare worlds repeat its last seed and do not play).
+void play_episodes(envs::PerceivedEnv& env, agents::Policy& policy, int64_t episodes, uint64_t first_seed,
+                   const std::vector<RolloutObserver*>& observers);
+
+}  // namespace m2as::trainers

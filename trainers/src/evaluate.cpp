@@ -1,0 +1,59 @@
+// `m2as evaluate` (docs/design.md#evaluation).
+#include "m2as/trainers/evaluate.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "m2as/agents/policy_registry.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/data/dataset.h"
+#include "m2as/trainers/policy_evaluation.h"
+#include "m2as/trainers/rl_checkpoint.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+
+std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
+                         const std::string& out_dir, const std::string& decisions_out) {
+  const auto run = RLCheckpoint::read(checkpoint).restore();
+  const auto& cfg = run.config;
+  torch::set_num_threads(cfg.threads);
+  const auto context = agents::PolicyContext()
+                           .network(run.agent->online())
+                           .seed(cfg.seed)
+                           .threshold(cfg.evaluate.mia_threshold())
+                           .travel_cost(cfg.env.travel_cost());
+  std::vector<std::unique_ptr<agents::Policy>> made;
+  for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw Error(fmt::format("{}: cannot create the folder: {}", out_dir, ec ? ec.message() : "not a folder"));
+  auto env = run.make_env(cfg.evaluate.num_envs());
+  auto eo = cfg.evaluate;
+  if (episodes > 0) eo.episodes(episodes);
+  std::vector<PolicyEvaluation> results;
+  for (auto& policy : made) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool record = policy->name() == "dqn" && !decisions_out.empty();
+    DecisionRecorder recorder;
+    results.push_back(evaluate_policy(env, *policy, run.classifier, eo,
+                                      record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
+    fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (record) data::save_dataset(recorder.dataset(), decisions_out);
+  }
+  const auto table = evaluation_table(results);
+  write_file_atomic((fs::path(out_dir) / "evaluation.json").string(),
+                    evaluation_json(results, eo, cfg.env.oracle_samples()).dump(2) + "\n");
+  write_file_atomic((fs::path(out_dir) / "evaluation.md").string(),
+                    fmt::format("Evaluation of {} on {} episodes (seeds from {}), mean ± sd over episodes.\n\n{}",
+                                checkpoint, eo.episodes(), eo.seed(), table));
+  return table;
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,130 @@
+// The evaluation of docs/design.md#metrics.
+#include "m2as/trainers/policy_evaluation.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numeric>
+
+namespace m2as::trainers {
+
+Stat stat_of(const std::vector<double>& v) {
+  Stat s;
+  if (v.empty()) return s;
+  s.mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  double ss = 0;
+  for (double x : v) ss += (x - s.mean) * (x - s.mean);
+  s.sd = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
+  return s;
+}
+
+torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& actions, int64_t I, double ratio,
+                               double threshold) {
+  auto best = gains.amax(1);
+  auto nop = actions.eq(I);
+  auto chosen = gains.gather(1, actions.clamp_max(I - 1).unsqueeze(1)).squeeze(1);
+  auto informative = best > threshold;
+  return torch::where(informative, nop.logical_not() & (chosen >= ratio * best), nop);
+}
+
+void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
+  const int I = env.num_candidates();
+  right_ += most_informative(s.belief_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
+  right_privileged_ += most_informative(s.privileged_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
+  result_.decisions += s.rows.numel();
+}
+
+void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
+  for (int e = 0; e < used; ++e) {
+    // Fraction of the world's PoIs whose final embedding the classifier assigns to their class.
+    const auto pred = classifier_.predict(env.mu(e));
+    const auto& objects = env.world(e).objects;
+    int right = 0;
+    for (size_t n = 0; n < objects.size(); ++n) right += pred[n].item<int64_t>() == objects[n].class_id;
+    accuracy_.push_back(static_cast<double>(right) / static_cast<double>(objects.size()));
+    path_.push_back(env.stats(e).path_length);
+    observations_.push_back(env.stats(e).observations);
+    return_.push_back(env.stats(e).team_return);
+  }
+}
+
+PolicyEvaluation EvaluationMetrics::result() const {
+  PolicyEvaluation out = result_;
+  out.episodes = static_cast<int64_t>(accuracy_.size());
+  out.accuracy = stat_of(accuracy_);
+  out.path_length = stat_of(path_);
+  out.observations = stat_of(observations_);
+  out.team_return = stat_of(return_);
+  const auto d = static_cast<double>(out.decisions);
+  out.mia_accuracy = out.decisions > 0 ? static_cast<double>(right_) / d : 0.0;
+  out.mia_privileged = out.decisions > 0 ? static_cast<double>(right_privileged_) / d : 0.0;
+  return out;
+}
+
+void DecisionRecorder::on_step(const envs::PerceivedEnv&, const RolloutStep& s) {
+  state_.push_back(s.decision.input.state);
+  modality_.push_back(s.decision.input.head.to(torch::kFloat).unsqueeze(1));
+  mask_.push_back(s.decision.input.mask.to(torch::kFloat));
+  gain_.push_back(s.belief_gain);
+  privileged_.push_back(s.privileged_gain);
+  action_.push_back(s.actions);
+}
+
+data::Dataset DecisionRecorder::dataset() const {
+  data::Dataset ds;
+  const std::vector<std::pair<const char*, const std::vector<torch::Tensor>*>> fields{
+      {"expected_gain", &gain_}, {"expected_gain_privileged", &privileged_}, {"mask", &mask_},
+      {"modality", &modality_},  {"state", &state_}};
+  for (const auto& [name, parts] : fields) {
+    if (parts->empty()) continue;
+    ds.modalities.push_back(name);
+    ds.inputs[name] = torch::cat(*parts).to(torch::kFloat).contiguous();
+  }
+  if (!action_.empty()) ds.labels = torch::cat(action_);
+  return ds;
+}
+
+PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy, const GaussianNaiveBayes& classifier,
+                                 const EvaluationOptions& o, const std::vector<RolloutObserver*>& extra) {
+  EvaluationMetrics metrics(policy.name(), classifier, o.mia_ratio(), o.mia_threshold());
+  std::vector<RolloutObserver*> observers{&metrics};
+  observers.insert(observers.end(), extra.begin(), extra.end());
+  play_episodes(env, policy, o.episodes(), o.seed(), observers);
+  return metrics.result();
+}
+
+std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
+  std::string t =
+      "| policy | PoI accuracy | path length (m) | observations | team return | most-informative actions | "
+      "(privileged gains) | decisions |\n"
+      "|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : results)
+    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
+                     r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd,
+                     r.observations.mean, r.observations.sd, r.team_return.mean, r.team_return.sd, r.mia_accuracy,
+                     r.mia_privileged, r.decisions);
+  return t;
+}
+
+nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
+                               int oracle_samples) {
+  auto stat = [](const Stat& s) { return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}}; };
+  nlohmann::json j;
+  j["policies"] = nlohmann::json::object();
+  for (const auto& r : results)
+    j["policies"][r.policy] = {{"episodes", r.episodes},
+                               {"accuracy", stat(r.accuracy)},
+                               {"path_length", stat(r.path_length)},
+                               {"observations", stat(r.observations)},
+                               {"team_return", stat(r.team_return)},
+                               {"most_informative_action_accuracy", r.mia_accuracy},
+                               {"most_informative_action_accuracy_privileged", r.mia_privileged},
+                               {"decisions", r.decisions}};
+  j["evaluation_seed"] = o.seed();
+  j["mia_ratio"] = o.mia_ratio();
+  j["mia_threshold"] = o.mia_threshold();
+  j["oracle_samples"] = oracle_samples;
+  return j;
+}
+
+}  // namespace m2as::trainers

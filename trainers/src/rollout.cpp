@@ -1,0 +1,75 @@
+// The one rollout loop of docs/design.md#evaluation.
+#include "m2as/trainers/rollout.h"
+
+#include <algorithm>
+
+namespace m2as::trainers {
+namespace {
+
+// The draws of the gain estimates a policy acts on: independent of the evaluator's (draws 0),
+// so that `greedy` is not scored against its own estimate.
+constexpr uint64_t kPolicyDraws = 1;
+
+}  // namespace
+
+void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
+          const std::vector<RolloutObserver*>& observers) {
+  const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
+  const agents::PolicyNeeds needs = policy.needs();
+  bool gains = false;
+  for (const auto* o : observers) gains = gains || o->needs().gains;
+  env.reset_all(seeds);
+  for (auto* o : observers) o->on_reset(env, used);
+  const auto playing = torch::arange(E * K) < used * K;
+  for (int64_t step = 1;; ++step) {
+    const envs::RobotBatch& b = env.batch();
+    auto rows = (used == E ? b.active : b.active & playing).nonzero().flatten();
+    if (rows.numel() == 0) break;
+    RolloutStep s;
+    agents::PrivilegedInfo privileged;
+    {
+    torch::NoGradGuard no_grad;  // deciding needs no autograd; observers (training) may
+    s.step = step;
+    s.rows = rows;
+    s.decision.input = {b.state.index_select(0, rows), b.head.index_select(0, rows), b.mask.index_select(0, rows)};
+    torch::Tensor privileged_all;
+    if (gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
+    if (gains) {
+      s.privileged_gain = privileged_all.index_select(0, rows);
+      s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
+    }
+    if (needs.candidates) {
+      s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
+      s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
+    }
+    if (needs.belief_gain)
+      s.decision.candidates.belief_gain =
+          env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
+    if (needs.privileged) {
+      privileged.expected_gain = s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
+      privileged.needed = b.candidate_needed.index_select(0, rows);
+      s.decision.privileged = &privileged;
+    }
+    s.actions = policy.act(s.decision);
+    auto joint = torch::full({E * K}, I, torch::kLong);
+    joint.index_put_({rows}, s.actions);
+    s.result = env.step(joint);
+    }
+    for (auto* o : observers) o->on_step(env, s);
+    s.decision.privileged = nullptr;
+  }
+  for (auto* o : observers) o->on_end(env, used);
+}
+
+void play_episodes(envs::PerceivedEnv& env, agents::Policy& policy, int64_t episodes, uint64_t first_seed,
+                   const std::vector<RolloutObserver*>& observers) {
+  const int E = env.num_envs();
+  for (int64_t start = 0; start < episodes; start += E) {
+    const int used = static_cast<int>(std::min<int64_t>(E, episodes - start));
+    std::vector<uint64_t> seeds(E);
+    for (int e = 0; e < E; ++e) seeds[e] = first_seed + static_cast<uint64_t>(start + std::min(e, used - 1));
+    play(env, policy, seeds, used, observers);
+  }
+}
+
+}  // namespace m2as::trainers

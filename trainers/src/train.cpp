@@ -1,0 +1,246 @@
+// `m2as train`: rounds of the rollout with an exploring agent, its transitions stored and learnt
+// from after every joint step (docs/design.md#dqn).
+#include "m2as/trainers/train.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <filesystem>
+#include <optional>
+
+#include "m2as/agents/n_step.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/core/random.h"
+#include "m2as/trainers/class_belief_fit.h"
+#include "m2as/trainers/export_policy.h"
+#include "m2as/trainers/plot.h"
+#include "m2as/trainers/report.h"
+#include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/rollout.h"
+#include "m2as/trainers/slot_permutation.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+namespace {
+
+uint64_t train_seed(uint64_t seed, int64_t round, int e, int E) {
+  // Below 10^9: evaluation seeds start there and are never used in training.
+  return derive_seed(seed, static_cast<uint64_t>(round * E + e)) % 1000000000ull;
+}
+
+// Observer: stores every joint step's transitions (1-step, n-step, slot-permuted copies) and
+// runs the updates that follow it.
+class Learner : public RolloutObserver {
+ public:
+  Learner(const RLConfig& cfg, agents::DQNAgent& agent, agents::ReplayBuffer& replay, const std::string& ckpt_path,
+          int num_rows)
+      : cfg_(cfg), agent_(agent), replay_(replay), ckpt_path_(ckpt_path) {
+    for (int r = 0; r < num_rows; ++r) accumulators_.emplace_back(replay.options());
+  }
+
+  void start_round(int64_t round) {
+    round_ = round;
+    loss_sum_ = q_sum_ = td_sum_ = 0;
+    updates_ = steps_ = 0;
+  }
+
+  void on_step(const envs::PerceivedEnv& env, const RolloutStep& s) override {
+    steps_ = s.step;
+    const int K = env.num_robots();
+    const auto& rows = s.rows;
+    const auto& res = s.result;
+    const auto& next = env.batch();
+    agents::Transitions t;
+    t.state = s.decision.input.state;
+    t.head = s.decision.input.head;
+    t.action = s.actions;
+    t.reward = cfg_.env.team_reward() == envs::TeamReward::kIndividual
+                   ? res.robot_reward.index_select(0, rows)
+                   : res.team_reward.index_select(0, torch::div(rows, K, "floor"));
+    auto done = res.robot_done.index_select(0, rows);
+    t.next_state = next.state.index_select(0, rows);
+    t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
+    t.done = done.to(torch::kFloat);
+    if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
+      replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
+                                  derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + s.step))));
+    if (cfg_.replay.n_step() == 1) {
+      replay_.add(t);
+      transitions_ += rows.numel();
+    } else {
+      std::vector<agents::Transitions> ready;
+      const auto rows_cpu = rows.accessor<int64_t, 1>();
+      for (int64_t j = 0; j < rows.numel(); ++j) {
+        auto out = accumulators_[rows_cpu[j]].push(t.index_select(torch::tensor({j})));
+        if (out.size() > 0) ready.push_back(out);
+      }
+      auto batch = agents::cat(ready);
+      if (batch.size() > 0) {
+        replay_.add(batch);
+        transitions_ += batch.size();
+      }
+    }
+    if (replay_.size() < std::max<int64_t>(cfg_.train.learning_starts(), cfg_.agent.batch_size())) return;
+    for (int64_t u = 0; u < cfg_.train.updates_per_step(); ++u) {
+      agents::DQNUpdate upd;
+      try {
+        upd = agent_.train_step(replay_);
+      } catch (const Error& e) {
+        throw Error(fmt::format("train: round {}: {}; stopped, the last good checkpoint {} is kept", round_ + 1,
+                                e.what(), fs::exists(ckpt_path_) ? ckpt_path_ : std::string("(none yet)")));
+      }
+      loss_sum_ += upd.loss;
+      q_sum_ += upd.mean_q;
+      td_sum_ += upd.mean_abs_td;
+      ++updates_;
+    }
+  }
+
+  int64_t transitions_ = 0, updates_ = 0, steps_ = 0;
+  double loss_sum_ = 0, q_sum_ = 0, td_sum_ = 0;
+
+ private:
+  const RLConfig& cfg_;
+  agents::DQNAgent& agent_;
+  agents::ReplayBuffer& replay_;
+  const std::string& ckpt_path_;
+  std::vector<agents::NStepAccumulator> accumulators_;
+  int64_t round_ = 0;
+};
+
+}  // namespace
+
+void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir, bool resume) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+  torch::set_num_threads(cfg.threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
+  const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
+
+  std::optional<RLCheckpoint> ck;
+  std::optional<VaeCheckpoint> vck;
+  M2VAE vae{nullptr};
+  GaussianNaiveBayes gnb;
+  envs::ClassBelief belief;
+  if (resume) {
+    ck = RLCheckpoint::read(ckpt_path);
+    vae = ck->make_vae();
+    gnb = ck->classifier();
+    belief = ck->class_belief();
+  } else {
+    if (vae_checkpoint.empty()) throw Error("train: no M2VAE given (--vae runs/env-vae/checkpoint.pt)");
+    vck = VaeCheckpoint::read(vae_checkpoint);
+    vae = vck->make_model();
+  }
+  torch::manual_seed(cfg.seed);
+  if (vck) {
+    envs::PerceivedEnv check(cfg.env, vae, 1);  // the M2VAE against the world, before the slow fit
+    belief = fit_class_belief(vae, *vck);
+    gnb = belief.by_subset().back();
+  }
+  envs::PerceivedEnv env = make_perceived_env(cfg, vae, belief, cfg.num_envs);
+  const int E = env.num_envs(), K = env.num_robots(), A = env.num_actions();
+  agents::DQNAgent agent(cfg.agent_options(vae));
+  agents::ReplayBuffer replay(cfg.replay_options(env));
+  int64_t start_round = 0;
+  if (ck) {
+    ck->restore_agent(agent);
+    ck->restore_replay(replay);
+    start_round = ck->round();
+    fmt::print(stderr, "train: resuming {} after round {}\n", ckpt_path, start_round);
+  }
+  write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+
+  const std::vector<std::string> columns{
+      "round",         "episodes",          "transitions",      "updates",         "epsilon",
+      "seconds",       "steps_per_second",  "train_return",     "train_observations", "train_path_length",
+      "loss",          "mean_q",            "mean_abs_td",      "eval_return",     "eval_accuracy",
+      "eval_path_length", "eval_observations", "eval_mia_accuracy"};
+  if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
+  CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
+
+  envs::PerceivedEnv eval_env = make_perceived_env(
+      cfg, vae, belief, static_cast<int>(std::min<int64_t>(cfg.evaluate.num_envs(), cfg.train.eval_episodes())));
+  fmt::print(stderr,
+             "train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads\n",
+             cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads);
+  Progress progress("train", cfg.train.rounds(), "round", "steps");
+  Series train_return{"train return", {}, {}}, eval_return{"eval return (greedy)", {}, {}}, loss_curve{"loss", {}, {}};
+  Series eval_acc{"PoI accuracy", {}, {}}, eval_mia{"most-informative actions", {}, {}},
+      eval_path{"path length / 10 m", {}, {}};
+  Learner learner(cfg, agent, replay, ckpt_path, E * K);
+  learner.transitions_ = replay.size();
+  agents::ExploringPolicy exploring(agent);
+  for (int64_t round = start_round; round < cfg.train.rounds(); ++round) {
+    std::vector<uint64_t> seeds(E);
+    for (int e = 0; e < E; ++e) seeds[e] = train_seed(cfg.seed, round, e, E);
+    learner.start_round(round);
+    const auto round_start = std::chrono::steady_clock::now();
+    play(env, exploring, seeds, E, {&learner});
+    const int64_t steps = learner.steps_, n_updates = learner.updates_, transitions = learner.transitions_;
+    double ret = 0, obs = 0, path = 0;
+    for (int e = 0; e < E; ++e) {
+      ret += env.stats(e).team_return / E;
+      obs += static_cast<double>(env.stats(e).observations) / E;
+      path += env.stats(e).path_length / E;
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - round_start).count();
+    std::map<std::string, double> row{{"round", static_cast<double>(round + 1)},
+                                      {"episodes", static_cast<double>((round + 1) * E)},
+                                      {"transitions", static_cast<double>(transitions)},
+                                      {"updates", static_cast<double>(agent.updates())},
+                                      {"epsilon", agent.epsilon()},
+                                      {"seconds", seconds},
+                                      {"steps_per_second", steps * E / std::max(seconds, 1e-9)},
+                                      {"train_return", ret},
+                                      {"train_observations", obs},
+                                      {"train_path_length", path}};
+    if (n_updates > 0) {
+      row["loss"] = learner.loss_sum_ / n_updates;
+      row["mean_q"] = learner.q_sum_ / n_updates;
+      row["mean_abs_td"] = learner.td_sum_ / n_updates;
+      loss_curve.x.push_back(transitions);
+      loss_curve.y.push_back(row["loss"]);
+    }
+    train_return.x.push_back(transitions);
+    train_return.y.push_back(ret);
+    std::vector<std::pair<std::string, double>> fields{{"eps", agent.epsilon()}, {"return", ret}};
+    if ((round + 1) % cfg.train.eval_every() == 0 || round + 1 == cfg.train.rounds()) {
+      agents::DQNPolicy greedy(agent.online());
+      auto eo = cfg.evaluate;
+      eo.episodes(cfg.train.eval_episodes());
+      auto ev = evaluate_policy(eval_env, greedy, gnb, eo);
+      row["eval_return"] = ev.team_return.mean;
+      row["eval_accuracy"] = ev.accuracy.mean;
+      row["eval_path_length"] = ev.path_length.mean;
+      row["eval_observations"] = ev.observations.mean;
+      row["eval_mia_accuracy"] = ev.mia_accuracy;
+      eval_return.x.push_back(transitions), eval_return.y.push_back(ev.team_return.mean);
+      eval_acc.x.push_back(transitions), eval_acc.y.push_back(ev.accuracy.mean);
+      eval_mia.x.push_back(transitions), eval_mia.y.push_back(ev.mia_accuracy);
+      eval_path.x.push_back(transitions), eval_path.y.push_back(ev.path_length.mean / 10.0);
+      fields.emplace_back("eval_return", ev.team_return.mean);
+      fields.emplace_back("eval_acc", ev.accuracy.mean);
+      fields.emplace_back("eval_mia", ev.mia_accuracy);
+      plot_lines({train_return, eval_return}, "team return per episode", "transitions",
+                 (fs::path(out_dir) / "return.png").string());
+      plot_lines({loss_curve}, "DQN Huber loss", "transitions", (fs::path(out_dir) / "loss.png").string());
+      plot_lines({eval_acc, eval_mia, eval_path}, "greedy evaluation", "transitions",
+                 (fs::path(out_dir) / "evaluation.png").string());
+    }
+    if (n_updates > 0) fields.emplace_back("loss", row["loss"]);
+    csv.write_row(row);
+    progress.update(round + 1, steps * E, fields);
+    if ((round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds())
+      save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief);
+  }
+  export_policy(agent.online(), (fs::path(out_dir) / "policy.pt").string(), vae->modality_names());
+  fmt::print(stderr, "train: done in {}; {}\n",
+             format_duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()), out_dir);
+}
+
+}  // namespace m2as::trainers
