@@ -33,8 +33,9 @@ void BM_DQNUpdate(benchmark::State& state) {
   const int64_t batch = state.range(0);
   const int threads_before = at::get_num_threads();
   torch::set_num_threads(static_cast<int>(state.range(1)));
-  const auto dispatch = state.range(2) == 0 ? HeadDispatch::kSelect : HeadDispatch::kGather;
-  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(kState, kActions, kHeads).dispatch(dispatch))
+  const auto dispatch =
+      state.range(2) == 0 ? torch_modules::HeadDispatch::kSelect : torch_modules::HeadDispatch::kGather;
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(kState, kActions, kHeads).dispatch(dispatch))
                      .gamma(0.95)
                      .lr(1e-3)
                      .batch_size(batch)

@@ -9,7 +9,9 @@
 static void BM_M2VAETrainStep(benchmark::State& state) {
   const int64_t batch = state.range(0);
   torch::manual_seed(0);
-  m2as::M2VAE vae(m2as::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}}).alpha(0.01).beta_norm(0.01));
+  m2as::torch_modules::M2VAE vae(m2as::torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                                     .alpha(0.01)
+                                     .beta_norm(0.01));
   torch::optim::Adam opt(vae->parameters(), torch::optim::AdamOptions(1e-3));
   auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
   std::vector<torch::Tensor> x{at::rand({batch, 96}, gen), at::rand({batch, 64}, gen), at::rand({batch, 64}, gen)};

@@ -17,9 +17,9 @@ using namespace m2as::envs;
 
 namespace {
 
-M2VAE spec_vae() {
+torch_modules::M2VAE spec_vae() {
   torch::manual_seed(0);
-  return M2VAE(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}}));
+  return torch_modules::M2VAE(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}}));
 }
 
 std::vector<uint64_t> seeds_for(int E, uint64_t& next) {

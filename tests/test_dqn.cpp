@@ -42,7 +42,7 @@ class DQNConvergence : public OneThread {};
 
 at::Generator generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
 
-std::vector<torch::Tensor> snapshot(const MultiHeadDQN& net) {
+std::vector<torch::Tensor> snapshot(const torch_modules::MultiHeadDQN& net) {
   std::vector<torch::Tensor> out;
   for (const auto& p : net->parameters()) out.push_back(p.detach().clone());
   return out;
@@ -56,7 +56,7 @@ bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>&
 }
 
 // Head m of a network without hidden layers is one Linear S → A: Q = W s + b.
-void set_head(const MultiHeadDQN& net, int64_t m, const std::vector<std::vector<float>>& w,
+void set_head(const torch_modules::MultiHeadDQN& net, int64_t m, const std::vector<std::vector<float>>& w,
               const std::vector<float>& b) {
   torch::NoGradGuard no_grad;
   auto linear = net->head(m)->ptr(0)->as<torch::nn::Linear>();
@@ -80,7 +80,7 @@ Transitions random_batch(int64_t B, int64_t S, int64_t A, int64_t M, uint64_t se
 }
 
 DQNAgentOptions small_agent(uint64_t seed = 0) {
-  return DQNAgentOptions(MultiHeadDQNOptions(6, 4, 3).trunk_hidden({16}).head_hidden({8})).seed(seed);
+  return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(6, 4, 3).trunk_hidden({16}).head_hidden({8})).seed(seed);
 }
 
 std::string read_text(const fs::path& p) {
@@ -102,7 +102,7 @@ fs::path fresh_dir(const std::string& name) {
 // ---- MultiHeadDQN ----
 
 TEST_F(MultiHeadDQNTest, ShapesAndParameterCountOfTheBenchmarkNetwork) {
-  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
   int64_t n = 0;
   for (const auto& p : net->parameters()) n += p.numel();
   // Trunk 12·128+128 + 128·128+128; three heads 128·64+64 + 64·5+5.
@@ -114,9 +114,10 @@ TEST_F(MultiHeadDQNTest, ShapesAndParameterCountOfTheBenchmarkNetwork) {
 }
 
 TEST_F(MultiHeadDQNTest, EachRowGoesThroughTheHeadOfItsModality) {
-  for (auto dispatch : {HeadDispatch::kSelect, HeadDispatch::kGather}) {
+  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
     torch::manual_seed(1);
-    MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9, 7}).head_hidden({6}).dispatch(dispatch));
+    torch_modules::MultiHeadDQN net(
+        torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9, 7}).head_hidden({6}).dispatch(dispatch));
     auto s = torch::randn({10, 5});
     auto head = torch::tensor({2, 0, 0, 1, 2, 2, 1, 0, 2, 1}, torch::kLong);
     auto q = net->forward(s, head);
@@ -128,13 +129,13 @@ TEST_F(MultiHeadDQNTest, EachRowGoesThroughTheHeadOfItsModality) {
       EXPECT_TRUE(torch::allclose(q[b], one[0], 1e-6, 1e-6)) << "row " << b;
     }
   }
-  MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3));
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(5, 4, 3));
   EXPECT_THROW(net->forward(torch::randn({2, 5}), torch::tensor({0, 3}, torch::kLong)), c10::Error);
 }
 
 TEST_F(MultiHeadDQNTest, AHeadWithoutRowsGetsNoGradient) {
   torch::manual_seed(2);
-  MultiHeadDQN net(MultiHeadDQNOptions(5, 4, 3).trunk_hidden({8}).head_hidden({6}));
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({8}).head_hidden({6}));
   net->forward(torch::randn({6, 5}), torch::tensor({0, 1, 0, 1, 1, 0}, torch::kLong)).sum().backward();
   for (const auto& p : net->named_parameters()) {
     const bool used = p.key().rfind("head2", 0) != 0;
@@ -144,7 +145,8 @@ TEST_F(MultiHeadDQNTest, AHeadWithoutRowsGetsNoGradient) {
 }
 
 TEST_F(MultiHeadDQNTest, ResetParametersIsFixedByTheGeneratorAndUsesLinearsBounds) {
-  MultiHeadDQN a(MultiHeadDQNOptions(12, 5, 3)), b(MultiHeadDQNOptions(12, 5, 3));
+  torch_modules::MultiHeadDQN a(torch_modules::MultiHeadDQNOptions(12, 5, 3)),
+      b(torch_modules::MultiHeadDQNOptions(12, 5, 3));
   a->reset_parameters(generator(42));
   b->reset_parameters(generator(42));
   EXPECT_TRUE(same(snapshot(a), snapshot(b)));
@@ -239,8 +241,9 @@ namespace {
 //   online head 0: Q = (s0, s1, s0 + s1)           target head 0: Q = (2 s0, 2 s1, 0.5)
 //   online head 1: Q = (−s0, −s1, 0.5)             target head 1: Q = (1, s0, s1)
 DQNAgent hand_agent(bool double_dqn) {
-  DQNAgent agent(
-      DQNAgentOptions(MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({})).double_dqn(double_dqn).gamma(0.9));
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({}))
+                     .double_dqn(double_dqn)
+                     .gamma(0.9));
   set_head(agent.online(), 0, {{1, 0}, {0, 1}, {1, 1}}, {0, 0, 0});
   set_head(agent.online(), 1, {{-1, 0}, {0, -1}, {0, 0}}, {0, 0, 0.5});
   set_head(agent.target(), 0, {{2, 0}, {0, 2}, {0, 0}}, {0, 0, 0.5});
@@ -441,7 +444,7 @@ TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {
   a.save(out);
   std::stringstream stream;
   out.save_to(stream);
-  DQNAgent b(DQNAgentOptions(MultiHeadDQNOptions(7, 4, 3).trunk_hidden({16}).head_hidden({8})));
+  DQNAgent b(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(7, 4, 3).trunk_hidden({16}).head_hidden({8})));
   torch::serialize::InputArchive archive;
   archive.load_from(stream);
   try {
@@ -470,7 +473,7 @@ TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
   for (int k : {1, 2, 4}) EXPECT_NEAR(counts[k].item<int64_t>(), 2000, 200) << k;
 
   torch::manual_seed(4);
-  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
   DQNPolicy dqn(net);
   EXPECT_EQ(dqn.name(), "dqn");
   auto gen = generator(5);
@@ -536,7 +539,10 @@ TEST_F(Policies, RegistryMakesEveryNameAndOnlyPrivilegedBaselinesAskForPrivilege
   EXPECT_EQ(policy_names(), expected);
   EXPECT_EQ(policy_names_text(), "dqn, random, nearest, sweep, oracle, greedy, clairvoyant");
   torch::manual_seed(3);
-  const auto context = PolicyContext().network(MultiHeadDQN(MultiHeadDQNOptions(6, 4, 1))).seed(5).threshold(0.2);
+  const auto context = PolicyContext()
+                           .network(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(6, 4, 1)))
+                           .seed(5)
+                           .threshold(0.2);
   for (const auto& name : expected) {
     auto p = make_policy(name, context);
     EXPECT_EQ(p->name(), name);
@@ -561,9 +567,9 @@ TEST_F(Policies, RegistryMakesEveryNameAndOnlyPrivilegedBaselinesAskForPrivilege
 
 TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatches) {
   auto dir = fresh_dir("export");
-  for (auto dispatch : {HeadDispatch::kSelect, HeadDispatch::kGather}) {
+  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
     torch::manual_seed(21);
-    MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3).dispatch(dispatch));
+    torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3).dispatch(dispatch));
     const auto path = (dir / "policy.pt").string();
     trainers::export_policy(net, path, {"camera", "lidar", "proximity"});
     auto loaded = torch::jit::load(path);
@@ -592,7 +598,8 @@ TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatches) {
     EXPECT_EQ(loaded.get_method("num_actions")({}).toInt(), 5);
     EXPECT_EQ(loaded.get_method("modality_names")({}).toList().get(1).toStringRef(), "lidar");
   }
-  EXPECT_THROW(trainers::export_policy(MultiHeadDQN(MultiHeadDQNOptions(4, 2, 2)), (dir / "x.pt").string(), {"a"}),
+  EXPECT_THROW(trainers::export_policy(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(4, 2, 2)),
+                                       (dir / "x.pt").string(), {"a"}),
                Error);
   fs::remove_all(dir);
 }
@@ -602,7 +609,7 @@ TEST_F(PolicyExport, PythonTorchJitLoadGivesTheSameQValuesAndActions) {
     GTEST_SKIP() << "Debian's python3-torch is not installed";
   auto dir = fresh_dir("export_py");
   torch::manual_seed(22);
-  MultiHeadDQN net(MultiHeadDQNOptions(12, 5, 3));
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
   const auto path = (dir / "policy.pt").string();
   trainers::export_policy(net, path);
   torch::NoGradGuard no_grad;
@@ -645,7 +652,7 @@ TEST_F(PolicyExport, PythonTorchJitLoadGivesTheSameQValuesAndActions) {
 TEST_F(DQNConvergence, LearnsAMaskedContextualBanditAbove95PercentGreedyAccuracy) {
   const auto start = std::chrono::steady_clock::now();
   const int64_t S = 4, A = 4, M = 3, B = 16;
-  DQNAgent agent(DQNAgentOptions(MultiHeadDQNOptions(S, A, M).trunk_hidden({32}).head_hidden({32}))
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, M).trunk_hidden({32}).head_hidden({32}))
                      .lr(3e-3)
                      .batch_size(64)
                      .target_update_every(50)

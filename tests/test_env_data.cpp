@@ -42,15 +42,15 @@ std::string config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.
 /// each row sums to 1) of the Gaussian naive-Bayes classifier fit on the joint encoder's training
 /// means (SPEC §2 coherence), on the test means; `own`: fit on each encoder's own training means
 /// instead (what the encoder separates at all, aligned or not).
-std::map<std::string, torch::Tensor> confusions(M2VAE& model, const data::Dataset& train, const data::Dataset& test,
-                                                int64_t classes, bool own = false) {
+std::map<std::string, torch::Tensor> confusions(torch_modules::M2VAE& model, const data::Dataset& train,
+                                                const data::Dataset& test, int64_t classes, bool own = false) {
   torch::NoGradGuard no_grad;
   model->eval();
   const auto q_train = model->encode_all(trainers::model_inputs(model, train));
   const auto q_test = model->encode_all(trainers::model_inputs(model, test));
   std::map<std::string, torch::Tensor> out;
   for (size_t s = 0; s < q_test.size(); ++s) {
-    GaussianNaiveBayes gnb;
+    torch_modules::GaussianNaiveBayes gnb;
     gnb.fit((own ? q_train[s] : q_train.back()).mu, train.labels, classes);
     const auto pred = gnb.predict(q_test[s].mu);
     auto m = torch::zeros({classes, classes}, torch::kDouble);
@@ -204,7 +204,7 @@ TEST(EnvConfig, PretrainReadsTheSameFileAndIgnoresTheWorld) {
   const auto p = trainers::read_pretrain_config(c);
   EXPECT_EQ(p.data.dataset, "env");
   EXPECT_EQ(p.model.trunk_hidden(), (std::vector<int64_t>{256, 128}));
-  EXPECT_EQ(p.likelihood.at("proximity"), Likelihood::kGaussian);
+  EXPECT_EQ(p.likelihood.at("proximity"), torch_modules::Likelihood::kGaussian);
   // ...but still rejects a typo outside the world.
   auto bad = Config::load(config_path());
   bad.apply_override("model.latnt_dim=3");

@@ -8,14 +8,15 @@ using namespace m2as;
 
 namespace {
 
-M2VAEOptions small_options(int M, Fusion fusion = Fusion::kSubsetEncoders) {
-  std::vector<Modality> mods;
+torch_modules::M2VAEOptions small_options(int M,
+                                          torch_modules::Fusion fusion = torch_modules::Fusion::kSubsetEncoders) {
+  std::vector<torch_modules::ModalitySpec> mods;
   const char* names[] = {"a", "b", "c"};
-  for (int m = 0; m < M; ++m) mods.push_back({names[m], 3 + m, Likelihood::kGaussian});
-  return M2VAEOptions(mods).trunk_hidden({8}).fusion_hidden({6}).decoder_hidden({7}).fusion(fusion);
+  for (int m = 0; m < M; ++m) mods.push_back({names[m], 3 + m, torch_modules::Likelihood::kGaussian});
+  return torch_modules::M2VAEOptions(mods).trunk_hidden({8}).fusion_hidden({6}).decoder_hidden({7}).fusion(fusion);
 }
 
-std::vector<torch::Tensor> random_batch(const M2VAE& vae, int64_t B, uint64_t seed) {
+std::vector<torch::Tensor> random_batch(const torch_modules::M2VAE& vae, int64_t B, uint64_t seed) {
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   std::vector<torch::Tensor> x;
   for (const auto& m : vae->options().modalities()) x.push_back(at::rand({B, m.size}, gen));
@@ -23,7 +24,7 @@ std::vector<torch::Tensor> random_batch(const M2VAE& vae, int64_t B, uint64_t se
 }
 
 // Parameters whose name starts with `prefix` got a non-zero gradient.
-bool has_grad(const M2VAE& vae, const std::string& prefix) {
+bool has_grad(const torch_modules::M2VAE& vae, const std::string& prefix) {
   bool any = false;
   for (const auto& p : vae->named_parameters()) {
     if (p.key().rfind(prefix, 0) != 0) continue;
@@ -36,14 +37,14 @@ bool has_grad(const M2VAE& vae, const std::string& prefix) {
 
 TEST(Gaussian, ClosedFormKlMatchesMonteCarlo) {
   torch::manual_seed(0);
-  Gaussian q{torch::tensor({{0.3, -1.2}}), torch::tensor({{-0.5, 0.4}})};
-  Gaussian p{torch::tensor({{-0.2, 0.5}}), torch::tensor({{0.2, -0.3}})};
-  const double closed = kl_divergence(q, p).item<double>();
+  torch_modules::Gaussian q{torch::tensor({{0.3, -1.2}}), torch::tensor({{-0.5, 0.4}})};
+  torch_modules::Gaussian p{torch::tensor({{-0.2, 0.5}}), torch::tensor({{0.2, -0.3}})};
+  const double closed = torch_modules::kl_divergence(q, p).item<double>();
   // E_q[log q(z) − log p(z)] with 400k samples.
   auto gen = at::make_generator<at::CPUGeneratorImpl>(7);
   const int64_t n = 400000;
   auto z = q.mu + (0.5 * q.logvar).exp() * at::randn({n, 2}, gen, torch::kDouble);
-  auto log_density = [&](const Gaussian& g) {
+  auto log_density = [&](const torch_modules::Gaussian& g) {
     return (-0.5 * ((z - g.mu).pow(2) / g.logvar.exp() + g.logvar + std::log(2 * M_PI))).sum(1);
   };
   const double mc = (log_density(q) - log_density(p)).mean().item<double>();
@@ -52,21 +53,22 @@ TEST(Gaussian, ClosedFormKlMatchesMonteCarlo) {
 }
 
 TEST(Gaussian, KlToStandardNormalEqualsGeneralFormAndIsZeroAtPrior) {
-  Gaussian q{torch::tensor({{0.7, -0.1, 2.0}}), torch::tensor({{0.3, -2.0, 0.0}})};
-  Gaussian prior{torch::zeros({1, 3}), torch::zeros({1, 3})};
-  EXPECT_NEAR(kl_to_standard_normal(q).item<double>(), kl_divergence(q, prior).item<double>(), 1e-6);
-  EXPECT_NEAR(kl_to_standard_normal(prior).item<double>(), 0.0, 1e-12);
+  torch_modules::Gaussian q{torch::tensor({{0.7, -0.1, 2.0}}), torch::tensor({{0.3, -2.0, 0.0}})};
+  torch_modules::Gaussian prior{torch::zeros({1, 3}), torch::zeros({1, 3})};
+  EXPECT_NEAR(torch_modules::kl_to_standard_normal(q).item<double>(),
+              torch_modules::kl_divergence(q, prior).item<double>(), 1e-6);
+  EXPECT_NEAR(torch_modules::kl_to_standard_normal(prior).item<double>(), 0.0, 1e-12);
   // Hand value: ½ Σ (e^lv + mu² − 1 − lv).
   double hand = 0;
   double mu[] = {0.7, -0.1, 2.0}, lv[] = {0.3, -2.0, 0.0};
   for (int i = 0; i < 3; ++i) hand += 0.5 * (std::exp(lv[i]) + mu[i] * mu[i] - 1 - lv[i]);
-  EXPECT_NEAR(kl_to_standard_normal(q).item<double>(), hand, 1e-5);
+  EXPECT_NEAR(torch_modules::kl_to_standard_normal(q).item<double>(), hand, 1e-5);
 }
 
 TEST(Gaussian, ProductOfExpertsIsPrecisionWeighted) {
-  Gaussian a{torch::tensor({{1.0}}), torch::tensor({{std::log(0.5)}})};    // precision 2
-  Gaussian b{torch::tensor({{-2.0}}), torch::tensor({{std::log(0.25)}})};  // precision 4
-  auto poe = product_of_experts({a, b}, /*with_prior=*/true);              // + precision 1
+  torch_modules::Gaussian a{torch::tensor({{1.0}}), torch::tensor({{std::log(0.5)}})};    // precision 2
+  torch_modules::Gaussian b{torch::tensor({{-2.0}}), torch::tensor({{std::log(0.25)}})};  // precision 4
+  auto poe = torch_modules::product_of_experts({a, b}, /*with_prior=*/true);              // + precision 1
   EXPECT_NEAR(poe.mu.item<double>(), (2 * 1.0 + 4 * -2.0) / 7.0, 1e-6);
   EXPECT_NEAR(poe.logvar.item<double>(), std::log(1.0 / 7.0), 1e-6);
 }
@@ -74,40 +76,42 @@ TEST(Gaussian, ProductOfExpertsIsPrecisionWeighted) {
 TEST(Subsets, EnumerationNamesAndOrderForThreeModalities) {
   std::vector<std::string> names{"camera", "lidar", "proximity"};
   std::vector<std::string> got;
-  for (auto s : enumerate_subsets(3)) got.push_back(subset_name(s, names));
+  for (auto s : torch_modules::enumerate_subsets(3)) got.push_back(torch_modules::subset_name(s, names));
   EXPECT_EQ(got, (std::vector<std::string>{"camera", "lidar", "proximity", "camera_lidar", "camera_proximity",
                                            "lidar_proximity", "camera_lidar_proximity"}));
 }
 
 TEST(Subsets, DerivedWeightsByHand) {
   // M = 3: 1/3 on each unimodal ELBO, 1/6 on each pair, 1/3 on the triple.
-  EXPECT_DOUBLE_EQ(subset_weight(0b001, 3, Weighting::kDerived), 1.0 / 3);
-  EXPECT_DOUBLE_EQ(subset_weight(0b011, 3, Weighting::kDerived), 1.0 / 6);
-  EXPECT_DOUBLE_EQ(subset_weight(0b101, 3, Weighting::kDerived), 1.0 / 6);
-  EXPECT_DOUBLE_EQ(subset_weight(0b111, 3, Weighting::kDerived), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b001, 3, torch_modules::Weighting::kDerived), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b011, 3, torch_modules::Weighting::kDerived), 1.0 / 6);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b101, 3, torch_modules::Weighting::kDerived), 1.0 / 6);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b111, 3, torch_modules::Weighting::kDerived), 1.0 / 3);
   // M = 2: 1/2 everywhere.
-  EXPECT_DOUBLE_EQ(subset_weight(0b01, 2, Weighting::kDerived), 0.5);
-  EXPECT_DOUBLE_EQ(subset_weight(0b11, 2, Weighting::kDerived), 0.5);
-  EXPECT_DOUBLE_EQ(subset_weight(0b11, 2, Weighting::kUniform), 1.0);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b01, 2, torch_modules::Weighting::kDerived), 0.5);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b11, 2, torch_modules::Weighting::kDerived), 0.5);
+  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b11, 2, torch_modules::Weighting::kUniform), 1.0);
   // The derived weights of one size sum to 1/|S|·C(M,|S|)·C(M,|S|) = 1/|S|.
   double pairs = 0;
-  for (auto s : enumerate_subsets(3))
-    if (subset_size(s) == 2) pairs += subset_weight(s, 3, Weighting::kDerived);
+  for (auto s : torch_modules::enumerate_subsets(3))
+    if (torch_modules::subset_size(s) == 2)
+      pairs += torch_modules::subset_weight(s, 3, torch_modules::Weighting::kDerived);
   EXPECT_DOUBLE_EQ(pairs, 0.5);
 }
 
 TEST(Subsets, MutualPairsDifferByOneModality) {
   std::vector<std::string> names{"a", "b", "c"};
   std::vector<std::string> got;
-  for (auto [b, a] : mutual_pairs(3)) got.push_back(subset_name(b, names) + "|" + subset_name(a, names));
+  for (auto [b, a] : torch_modules::mutual_pairs(3))
+    got.push_back(torch_modules::subset_name(b, names) + "|" + torch_modules::subset_name(a, names));
   EXPECT_EQ(got, (std::vector<std::string>{"a_b|a", "a_b|b", "a_c|a", "a_c|c", "b_c|b", "b_c|c", "a_b_c|a_b",
                                            "a_b_c|a_c", "a_b_c|b_c"}));
-  EXPECT_EQ(mutual_pairs(2).size(), 2u);
-  EXPECT_TRUE(mutual_pairs(1).empty());
+  EXPECT_EQ(torch_modules::mutual_pairs(2).size(), 2u);
+  EXPECT_TRUE(torch_modules::mutual_pairs(1).empty());
 }
 
 TEST(M2VAE, HasOneHeadPerSubsetAndSharedTrunksAndDecoders) {
-  M2VAE vae(small_options(3));
+  torch_modules::M2VAE vae(small_options(3));
   std::set<std::string> modules;
   for (const auto& c : vae->named_children()) modules.insert(c.key());
   EXPECT_EQ(modules,
@@ -116,22 +120,23 @@ TEST(M2VAE, HasOneHeadPerSubsetAndSharedTrunksAndDecoders) {
   // Head of a_b_c takes the three trunk outputs (3 x 8) and gives mu, logvar (2 x 2).
   auto first = vae->head(vae->subset_index(0b111))[0]->as<torch::nn::Linear>();
   EXPECT_EQ(first->weight.sizes(), (c10::IntArrayRef{6, 24}));
-  M2VAE poe(small_options(3, Fusion::kPoE));
+  torch_modules::M2VAE poe(small_options(3, torch_modules::Fusion::kPoE));
   int64_t heads = 0;
   for (const auto& c : poe->named_children()) heads += c.key().rfind("head_", 0) == 0;
   EXPECT_EQ(heads, 3);
 }
 
 TEST(M2VAE, BetaIsNormalisedByInputSize) {
-  M2VAE vae(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}}).beta_norm(0.01));
+  torch_modules::M2VAE vae(
+      torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}}).beta_norm(0.01));
   EXPECT_DOUBLE_EQ(vae->beta(0b011), 0.01 * 160 / 2);
   EXPECT_DOUBLE_EQ(vae->beta(0b111), 0.01 * 224 / 2);
 }
 
 TEST(M2VAE, LossIsWeightedSumOfItsTerms) {
-  for (auto weighting : {Weighting::kDerived, Weighting::kUniform}) {
+  for (auto weighting : {torch_modules::Weighting::kDerived, torch_modules::Weighting::kUniform}) {
     torch::manual_seed(1);
-    M2VAE vae(small_options(3).alpha(0.3).weighting(weighting).reencode_weight(0.2));
+    torch_modules::M2VAE vae(small_options(3).alpha(0.3).weighting(weighting).reencode_weight(0.2));
     auto x = random_batch(vae, 5, 2);
     auto loss = vae->loss(x, at::make_generator<at::CPUGeneratorImpl>(3));
     ASSERT_EQ(loss.total.dim(), 0);
@@ -142,10 +147,10 @@ TEST(M2VAE, LossIsWeightedSumOfItsTerms) {
     for (size_t i = 0; i < vae->subsets().size(); ++i) {
       const auto& n = vae->subset_names()[i];
       double block = -loss.terms.at("elbo/" + n).item<double>() + 0.2 * loss.terms.at("reencode/" + n).item<double>();
-      for (auto [b, a] : mutual_pairs(3))
+      for (auto [b, a] : torch_modules::mutual_pairs(3))
         if (vae->subset_name(b) == n)
           block += 0.3 * loss.terms.at("mutual/" + n + "|" + vae->subset_name(a)).item<double>();
-      hand += (weighting == Weighting::kDerived ? w[i] : 1.0) * block;
+      hand += (weighting == torch_modules::Weighting::kDerived ? w[i] : 1.0) * block;
     }
     EXPECT_NEAR(loss.total.item<double>(), hand, 1e-5 * std::abs(hand));
     // ELBO_S = −recon_S − β_S KL_S.
@@ -157,7 +162,7 @@ TEST(M2VAE, LossIsWeightedSumOfItsTerms) {
 
 TEST(M2VAE, UnimodalElboReachesOnlyItsModalitysParameters) {
   torch::manual_seed(2);
-  M2VAE vae(small_options(2));
+  torch_modules::M2VAE vae(small_options(2));
   auto loss = vae->loss(random_batch(vae, 4, 5), at::make_generator<at::CPUGeneratorImpl>(1));
   loss.terms.at("elbo/a").backward();
   EXPECT_TRUE(has_grad(vae, "trunk_a"));
@@ -171,7 +176,7 @@ TEST(M2VAE, UnimodalElboReachesOnlyItsModalitysParameters) {
 
 TEST(M2VAE, JointElboReachesJointHeadAndBothDecodersOnly) {
   torch::manual_seed(2);
-  M2VAE vae(small_options(2));
+  torch_modules::M2VAE vae(small_options(2));
   auto loss = vae->loss(random_batch(vae, 4, 5), at::make_generator<at::CPUGeneratorImpl>(1));
   loss.terms.at("elbo/a_b").backward();
   EXPECT_TRUE(has_grad(vae, "trunk_a"));
@@ -185,7 +190,7 @@ TEST(M2VAE, JointElboReachesJointHeadAndBothDecodersOnly) {
 
 TEST(M2VAE, MutualTermReachesBothEncodersAndNoDecoder) {
   torch::manual_seed(2);
-  M2VAE vae(small_options(2));
+  torch_modules::M2VAE vae(small_options(2));
   auto loss = vae->loss(random_batch(vae, 4, 5), at::make_generator<at::CPUGeneratorImpl>(1));
   loss.terms.at("mutual/a_b|a").backward();
   EXPECT_TRUE(has_grad(vae, "trunk_a"));
@@ -199,7 +204,7 @@ TEST(M2VAE, MutualTermReachesBothEncodersAndNoDecoder) {
 
 TEST(M2VAE, ReencodingTermReachesDecodersAndItsSubsetEncoder) {
   torch::manual_seed(2);
-  M2VAE vae(small_options(2).reencode_weight(0.1));
+  torch_modules::M2VAE vae(small_options(2).reencode_weight(0.1));
   auto loss = vae->loss(random_batch(vae, 4, 5), at::make_generator<at::CPUGeneratorImpl>(1));
   loss.terms.at("reencode/a").backward();
   EXPECT_TRUE(has_grad(vae, "trunk_a"));
@@ -212,7 +217,7 @@ TEST(M2VAE, ReencodingTermReachesDecodersAndItsSubsetEncoder) {
 
 TEST(M2VAE, MissingModalityEncoderGetsNoGradient) {
   torch::manual_seed(3);
-  M2VAE vae(small_options(3));
+  torch_modules::M2VAE vae(small_options(3));
   auto x = random_batch(vae, 4, 1);
   auto q = vae->encode(0b101, {x[0], torch::Tensor(), x[2]});  // a_c: b is missing
   (q.mu.sum() + q.logvar.sum()).backward();
@@ -223,7 +228,7 @@ TEST(M2VAE, MissingModalityEncoderGetsNoGradient) {
 
 TEST(M2VAE, PoEAndMoPoEEncodersFollowTheirFusionRule) {
   torch::manual_seed(4);
-  M2VAE poe(small_options(2, Fusion::kPoE));
+  torch_modules::M2VAE poe(small_options(2, torch_modules::Fusion::kPoE));
   auto x = random_batch(poe, 3, 9);
   auto qa = poe->encode(0b01, x), qb = poe->encode(0b10, x), qab = poe->encode(0b11, x);
   // Unimodal PoE posteriors are expert × prior; the pair is the product of both experts × prior.
@@ -232,23 +237,24 @@ TEST(M2VAE, PoEAndMoPoEEncodersFollowTheirFusionRule) {
   // Recover the raw experts from the unimodal posteriors: precision_expert = precision − 1.
   auto pa = (-qa.logvar).exp() - 1, pb = (-qb.logvar).exp() - 1;
   auto mua = qa.mu * (pa + 1) / pa, mub = qb.mu * (pb + 1) / pb;
-  auto hand = product_of_experts({{mua, -pa.log()}, {mub, -pb.log()}}, true);
+  auto hand = torch_modules::product_of_experts({{mua, -pa.log()}, {mub, -pb.log()}}, true);
   EXPECT_TRUE(torch::allclose(qab.mu, hand.mu, 1e-4, 1e-5));
   EXPECT_TRUE(torch::allclose(qab.logvar, hand.logvar, 1e-4, 1e-5));
 
   torch::manual_seed(4);
-  M2VAE mopoe(small_options(2, Fusion::kMoPoE));
+  torch_modules::M2VAE mopoe(small_options(2, torch_modules::Fusion::kMoPoE));
   auto ma = mopoe->encode(0b01, x), mb = mopoe->encode(0b10, x), mab = mopoe->encode(0b11, x);
   auto pma = (-ma.logvar).exp() - 1, pmb = (-mb.logvar).exp() - 1;
-  auto pair = product_of_experts({{ma.mu * (pma + 1) / pma, -pma.log()}, {mb.mu * (pmb + 1) / pmb, -pmb.log()}}, true);
-  auto mix = moment_matched_mixture({ma, mb, pair});
+  auto pair = torch_modules::product_of_experts(
+      {{ma.mu * (pma + 1) / pma, -pma.log()}, {mb.mu * (pmb + 1) / pmb, -pmb.log()}}, true);
+  auto mix = torch_modules::moment_matched_mixture({ma, mb, pair});
   EXPECT_TRUE(torch::allclose(mab.mu, mix.mu, 1e-4, 1e-5));
   EXPECT_TRUE(torch::allclose(mab.logvar, mix.logvar, 1e-4, 1e-5));
 }
 
 TEST(InPlaceFusion, UsesUnionEncoder) {
   torch::manual_seed(5);
-  M2VAE vae(small_options(3));
+  torch_modules::M2VAE vae(small_options(3));
   torch::NoGradGuard no_grad;
   auto x = random_batch(vae, 4, 3);
   auto mu = torch::randn({4, 2});
@@ -256,9 +262,9 @@ TEST(InPlaceFusion, UsesUnionEncoder) {
   auto seen = torch::tensor({0, 0b001, 0b101, 0b010}, torch::kLong);
   auto fused = vae->fuse(mu, seen, /*modality=*/1, x[1]);
   auto dec = [&](int m) { return vae->decode(m, mu); };
-  auto expect_row = [&](int row, SubsetMask s) {
+  auto expect_row = [&](int row, torch_modules::SubsetMask s) {
     std::vector<torch::Tensor> in(3);
-    for (int m : subset_members(s)) in[m] = (m == 1 ? x[1] : dec(m)).slice(0, row, row + 1);
+    for (int m : torch_modules::subset_members(s)) in[m] = (m == 1 ? x[1] : dec(m)).slice(0, row, row + 1);
     auto q = vae->encode(s, in);
     EXPECT_TRUE(torch::allclose(fused.mu[row], q.mu[0], 1e-5, 1e-6)) << "row " << row;
     EXPECT_TRUE(torch::allclose(fused.logvar[row], q.logvar[0], 1e-5, 1e-6)) << "row " << row;
@@ -273,7 +279,7 @@ TEST(InPlaceFusion, UsesUnionEncoder) {
 }
 
 TEST(InPlaceFusion, RejectsMasksOutsideTheModalities) {
-  M2VAE vae(small_options(2));
+  torch_modules::M2VAE vae(small_options(2));
   torch::NoGradGuard no_grad;
   EXPECT_THROW(vae->fuse(torch::zeros({1, 2}), torch::tensor({0b100}, torch::kLong), 0, torch::zeros({1, 3})),
                c10::Error);
@@ -281,7 +287,7 @@ TEST(InPlaceFusion, RejectsMasksOutsideTheModalities) {
 
 TEST(M2VAE, TrainingStepChangesWeightsAndEncodingDoesNot) {
   torch::manual_seed(6);
-  M2VAE vae(small_options(2));
+  torch_modules::M2VAE vae(small_options(2));
   auto x = random_batch(vae, 8, 4);
   auto before = vae->parameters()[0].clone();
   {
@@ -299,11 +305,11 @@ TEST(M2VAE, TrainingStepChangesWeightsAndEncodingDoesNot) {
 
 TEST(M2VAE, BadOptionsAreRejectedWithTheirName) {
   try {
-    M2VAE vae(M2VAEOptions({{"a_b", 2}}));
+    torch_modules::M2VAE vae(torch_modules::M2VAEOptions({{"a_b", 2}}));
     FAIL() << "no error";
   } catch (const c10::Error& e) {
     EXPECT_NE(std::string(e.what()).find("a_b"), std::string::npos);
   }
-  EXPECT_THROW(M2VAE(M2VAEOptions({{"a", 0}})), c10::Error);
-  EXPECT_THROW(M2VAE(M2VAEOptions({{"a", 2}, {"a", 2}})), c10::Error);
+  EXPECT_THROW(torch_modules::M2VAE(torch_modules::M2VAEOptions({{"a", 0}})), c10::Error);
+  EXPECT_THROW(torch_modules::M2VAE(torch_modules::M2VAEOptions({{"a", 2}, {"a", 2}})), c10::Error);
 }

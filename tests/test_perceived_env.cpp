@@ -12,12 +12,12 @@ using namespace m2as::envs;
 namespace {
 
 // An untrained M²VAE with the world's modalities: enough for structural tests.
-M2VAE env_vae() {
+torch_modules::M2VAE env_vae() {
   torch::manual_seed(0);
-  return M2VAE(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                   .trunk_hidden({16})
-                   .fusion_hidden({8})
-                   .decoder_hidden({16}));
+  return torch_modules::M2VAE(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                                  .trunk_hidden({16})
+                                  .fusion_hidden({8})
+                                  .decoder_hidden({16}));
 }
 
 PerceivedEnvOptions small_options(int objects = 5) {
@@ -36,7 +36,7 @@ int slot_of(const RobotBatch& b, int r, int object) {
 // A hand-made class belief for M = 3 modalities, C = 2 classes, D_z = 2: subset s's classifier
 // has class means (−s, 0) and (s, 0), unit variances; prior 1/4, 3/4.
 ClassBelief hand_belief(double smoothing = 0.0) {
-  std::vector<GaussianNaiveBayes> by(8);
+  std::vector<torch_modules::GaussianNaiveBayes> by(8);
   for (int s = 1; s < 8; ++s)
     by[s].set_state(torch::tensor({{-1.0 * s, 0.0}, {1.0 * s, 0.0}}, torch::kDouble),
                     torch::ones({2, 2}, torch::kDouble), torch::log(torch::tensor({0.5, 0.5}, torch::kDouble)));
@@ -98,7 +98,7 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
   auto g = env.expected_gains(GainEstimate::kBelief);
   EXPECT_TRUE((g.select(0, 0).slice(0, 0, 4) >= 0).all().item<bool>());
   // A belief for another latent size or modality count is refused.
-  std::vector<GaussianNaiveBayes> by(4);
+  std::vector<torch_modules::GaussianNaiveBayes> by(4);
   for (int s = 1; s < 4; ++s)
     by[s].set_state(torch::zeros({2, 2}, torch::kDouble), torch::ones({2, 2}, torch::kDouble),
                     torch::zeros({2}, torch::kDouble));
@@ -195,9 +195,9 @@ TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
   PerceivedEnv replay(small_options(5), env_vae(), 1);
   replay.reset(0, 5);
   auto r_cam = replay.step(torch::tensor({0, 4, 4}, torch::kLong));  // camera only; others NOP
-  Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
-  Gaussian after_cam{replay.mu(0)[target].unsqueeze(0), replay.logvar(0)[target].unsqueeze(0)};
-  EXPECT_NEAR(r_cam.robot_reward[0].item<float>(), kl_divergence(prior, after_cam).item<float>(), 1e-5);
+  torch_modules::Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
+  torch_modules::Gaussian after_cam{replay.mu(0)[target].unsqueeze(0), replay.logvar(0)[target].unsqueeze(0)};
+  EXPECT_NEAR(r_cam.robot_reward[0].item<float>(), torch_modules::kl_divergence(prior, after_cam).item<float>(), 1e-5);
   EXPECT_NEAR(r.robot_reward[0].item<float>(), r_cam.robot_reward[0].item<float>(), 1e-5);
   EXPECT_GT(r.robot_reward[0].item<float>(), 0.f);
   EXPECT_GE(r.robot_reward[1].item<float>(), 0.f);
@@ -233,9 +233,9 @@ TEST(PerceivedEnv, ReverseKlDirection) {
   env.reset(0, 2);
   const int n = static_cast<int>(env.batch().candidate_object[2][0].item<int64_t>());
   auto r = env.step(torch::tensor({4, 4, 0}, torch::kLong));
-  Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
-  Gaussian after{env.mu(0)[n].unsqueeze(0), env.logvar(0)[n].unsqueeze(0)};
-  EXPECT_NEAR(r.robot_reward[2].item<float>(), kl_divergence(after, prior).item<float>(), 1e-5);
+  torch_modules::Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
+  torch_modules::Gaussian after{env.mu(0)[n].unsqueeze(0), env.logvar(0)[n].unsqueeze(0)};
+  EXPECT_NEAR(r.robot_reward[2].item<float>(), torch_modules::kl_divergence(after, prior).item<float>(), 1e-5);
 }
 
 TEST(PerceivedEnv, QuasiMyopicSeenPoIsDropOutForThatModalityOnly) {
@@ -349,13 +349,14 @@ TEST(PerceivedEnv, PermutingCandidatesMovesEveryBlockOfASlotTogether) {
 
 TEST(PerceivedEnv, VaeWhoseModalitiesDifferFromTheWorldsIsRefused) {
   torch::manual_seed(0);
-  M2VAE wrong(M2VAEOptions({{"camera", 90}, {"lidar", 64}, {"proximity", 64}}).trunk_hidden({8}));
+  torch_modules::M2VAE wrong(
+      torch_modules::M2VAEOptions({{"camera", 90}, {"lidar", 64}, {"proximity", 64}}).trunk_hidden({8}));
   try {
     PerceivedEnv env(small_options(), wrong, 1);
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("'camera' input has size 90"), std::string::npos) << e.what();
   }
-  M2VAE other(M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}));
+  torch_modules::M2VAE other(torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}));
   EXPECT_THROW(PerceivedEnv(small_options(), other, 1), Error);
 }

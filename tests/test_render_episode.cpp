@@ -51,12 +51,12 @@ RLConfig tiny_config() {
   return read_rl_config(c);
 }
 
-M2VAE tiny_vae() {
+torch_modules::M2VAE tiny_vae() {
   torch::manual_seed(0);
-  return M2VAE(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                   .trunk_hidden({16})
-                   .fusion_hidden({8})
-                   .decoder_hidden({16}));
+  return torch_modules::M2VAE(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                                  .trunk_hidden({16})
+                                  .fusion_hidden({8})
+                                  .decoder_hidden({16}));
 }
 
 // A checkpoint with an untrained VAE and agent and a classifier fit on random 2-D points of 4
@@ -64,13 +64,13 @@ M2VAE tiny_vae() {
 struct TinyCheckpoint {
   std::string path;
   RLConfig config = tiny_config();
-  M2VAE vae = tiny_vae();
+  torch_modules::M2VAE vae = tiny_vae();
   std::unique_ptr<agents::DQNAgent> agent;
 
   explicit TinyCheckpoint(const fs::path& dir) : path((dir / "checkpoint.pt").string()) {
     agent = std::make_unique<agents::DQNAgent>(config.agent_options(vae));
     torch::manual_seed(1);
-    GaussianNaiveBayes gnb;
+    torch_modules::GaussianNaiveBayes gnb;
     gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
     save_rl_checkpoint(path, config.resolved_yaml, vae, gnb, *agent, nullptr, 0);
   }

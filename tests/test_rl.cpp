@@ -46,10 +46,10 @@ std::string make_vae_checkpoint(const fs::path& dir) {
   data::save_dataset(train, (dir / "data" / "train.pt").string());
   data::save_dataset(test, (dir / "data" / "test.pt").string());
   torch::manual_seed(4);
-  M2VAE vae(M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                .trunk_hidden({16})
-                .fusion_hidden({8})
-                .decoder_hidden({16}));
+  torch_modules::M2VAE vae(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                               .trunk_hidden({16})
+                               .fusion_hidden({8})
+                               .decoder_hidden({16}));
   torch::optim::Adam opt(vae->parameters());
   auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
   const std::string path = (dir / "vae.pt").string();
@@ -277,7 +277,8 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
   EXPECT_THROW(ck.restore_agent(agent), Error);
   // A VAE whose modalities differ from the world's.
   torch::manual_seed(1);
-  M2VAE wrong(M2VAEOptions({{"camera", 96}, {"lidar", 32}, {"proximity", 64}}).trunk_hidden({8}));
+  torch_modules::M2VAE wrong(
+      torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 32}, {"proximity", 64}}).trunk_hidden({8}));
   torch::optim::Adam opt(wrong->parameters());
   save_vae_checkpoint((dir / "wrong.pt").string(), wrong, opt, at::make_generator<at::CPUGeneratorImpl>(1), 0,
                       "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");

@@ -78,7 +78,7 @@ TEST(Config, OverridesSetNestedKeysAndAreChecked) {
   c.apply_override("model.likelihood.a=bernoulli");
   auto p = read_pretrain_config(c);
   EXPECT_EQ(p.train.epochs(), 7);
-  EXPECT_EQ(p.likelihood.at("a"), Likelihood::kBernoulli);
+  EXPECT_EQ(p.likelihood.at("a"), torch_modules::Likelihood::kBernoulli);
   EXPECT_NE(p.resolved_yaml.find("epochs: 7"), std::string::npos);
   EXPECT_NE(p.resolved_yaml.find("alpha: 0.01"), std::string::npos);  // defaults filled in
   auto bad = small_mog();
@@ -99,12 +99,12 @@ TEST(Config, MissingOrBrokenFileIsNamed) {
 TEST(Checkpoint, RoundTripIsExact) {
   auto dir = fresh_dir("ckpt");
   torch::manual_seed(1);
-  M2VAE model(M2VAEOptions({{"a", 3, Likelihood::kBernoulli}, {"b", 2}})
-                  .trunk_hidden({5})
-                  .fusion_hidden({4})
-                  .decoder_hidden({6})
-                  .fusion(Fusion::kMoPoE)
-                  .alpha(0.02));
+  torch_modules::M2VAE model(torch_modules::M2VAEOptions({{"a", 3, torch_modules::Likelihood::kBernoulli}, {"b", 2}})
+                                 .trunk_hidden({5})
+                                 .fusion_hidden({4})
+                                 .decoder_hidden({6})
+                                 .fusion(torch_modules::Fusion::kMoPoE)
+                                 .alpha(0.02));
   torch::optim::Adam opt(model->parameters(), 1e-3);
   auto loss = model->loss({torch::rand({4, 3}), torch::rand({4, 2})}, at::make_generator<at::CPUGeneratorImpl>(1));
   loss.total.backward();
@@ -151,7 +151,8 @@ TEST(Checkpoint, CorruptMissingOrForeignFilesAreNamed) {
   EXPECT_NE(msg.find("garbage.pt: not a readable m2as checkpoint"), std::string::npos) << msg;
   // A truncated real checkpoint.
   torch::manual_seed(1);
-  M2VAE model(M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({4}).fusion_hidden({4}).decoder_hidden({4}));
+  torch_modules::M2VAE model(
+      torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({4}).fusion_hidden({4}).decoder_hidden({4}));
   torch::optim::Adam opt(model->parameters());
   auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
   const auto good = (dir / "good.pt").string();
@@ -271,7 +272,7 @@ TEST(NaiveBayes, SeparatesTwoGaussiansAndKnowsItsPriors) {
   auto gen = at::make_generator<at::CPUGeneratorImpl>(3);
   auto X = torch::cat({at::randn({300, 2}, gen) * 0.2, at::randn({100, 2}, gen) * 0.2 + 3.0});
   auto y = torch::cat({torch::zeros({300}, torch::kLong), torch::ones({100}, torch::kLong)});
-  GaussianNaiveBayes gnb;
+  torch_modules::GaussianNaiveBayes gnb;
   gnb.fit(X, y, 3);
   EXPECT_DOUBLE_EQ(gnb.accuracy(X, y), 1.0);
   EXPECT_NEAR(gnb.means()[1][0].item<double>(), 3.0, 0.1);
@@ -284,20 +285,22 @@ TEST(NaiveBayes, SeparatesTwoGaussiansAndKnowsItsPriors) {
 
 namespace {
 
-M2VAE small_model(Fusion fusion) {
+torch_modules::M2VAE small_model(torch_modules::Fusion fusion) {
   torch::manual_seed(11);
-  return M2VAE(M2VAEOptions({{"a", 3}, {"b", 2, Likelihood::kBernoulli}, {"c", 4}})
-                   .trunk_hidden({6, 5})
-                   .fusion_hidden({4})
-                   .decoder_hidden({5, 6})
-                   .fusion(fusion));
+  return torch_modules::M2VAE(
+      torch_modules::M2VAEOptions({{"a", 3}, {"b", 2, torch_modules::Likelihood::kBernoulli}, {"c", 4}})
+          .trunk_hidden({6, 5})
+          .fusion_hidden({4})
+          .decoder_hidden({5, 6})
+          .fusion(fusion));
 }
 
 }  // namespace
 
 TEST(Export, TorchScriptEqualsTheCppModuleForEveryFusion) {
   auto dir = fresh_dir("export");
-  for (auto fusion : {Fusion::kSubsetEncoders, Fusion::kPoE, Fusion::kMoPoE}) {
+  for (auto fusion :
+       {torch_modules::Fusion::kSubsetEncoders, torch_modules::Fusion::kPoE, torch_modules::Fusion::kMoPoE}) {
     auto model = small_model(fusion);
     model->eval();
     const auto path = (dir / "m2vae.pt").string();
@@ -307,7 +310,7 @@ TEST(Export, TorchScriptEqualsTheCppModuleForEveryFusion) {
     std::vector<torch::Tensor> x{torch::rand({5, 3}), torch::rand({5, 2}), torch::rand({5, 4})};
     for (size_t i = 0; i < model->subsets().size(); ++i) {
       std::vector<c10::IValue> args;
-      for (int m : subset_members(model->subsets()[i])) args.push_back(x[m]);
+      for (int m : torch_modules::subset_members(model->subsets()[i])) args.push_back(x[m]);
       auto out = loaded.get_method("encode_" + model->subset_names()[i])(args).toTuple();
       auto q = model->encode(model->subsets()[i], x);
       EXPECT_TRUE(torch::equal(out->elements()[0].toTensor(), q.mu)) << model->subset_names()[i];
@@ -329,7 +332,7 @@ TEST(Export, PythonTorchJitLoadGivesTheSameOutputs) {
   if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
     GTEST_SKIP() << "Debian's python3-torch is not installed";
   auto dir = fresh_dir("export_py");
-  auto model = small_model(Fusion::kSubsetEncoders);
+  auto model = small_model(torch_modules::Fusion::kSubsetEncoders);
   const auto path = (dir / "m2vae.pt").string();
   export_vae(model, path);
   torch::NoGradGuard no_grad;

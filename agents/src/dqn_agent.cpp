@@ -27,7 +27,7 @@ namespace m2as::agents {
 namespace {
 
 // Architecture as a tensor, compared by load(): S, A, M, |trunk|, trunk…, head….
-torch::Tensor architecture(const MultiHeadDQNOptions& o) {
+torch::Tensor architecture(const torch_modules::MultiHeadDQNOptions& o) {
   std::vector<int64_t> v{o.state_dim(), o.num_actions(), o.num_heads(), static_cast<int64_t>(o.trunk_hidden().size())};
   v.insert(v.end(), o.trunk_hidden().begin(), o.trunk_hidden().end());
   v.insert(v.end(), o.head_hidden().begin(), o.head_hidden().end());
@@ -192,7 +192,7 @@ DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
   return result;
 }
 
-void DQNAgent::sync_target() { copy_parameters(online_, target_); }
+void DQNAgent::sync_target() { torch_modules::copy_parameters(online_, target_); }
 
 void DQNAgent::save(torch::serialize::OutputArchive& archive) const {
   archive.write("architecture", architecture(options_.network()));

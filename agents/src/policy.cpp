@@ -53,7 +53,7 @@ torch::Tensor RandomPolicy::act(const Decision& decision) {
   return uniform_valid_actions(decision.input.mask, gen_);
 }
 
-DQNPolicy::DQNPolicy(MultiHeadDQN network) : network_(std::move(network)) {}
+DQNPolicy::DQNPolicy(torch_modules::MultiHeadDQN network) : network_(std::move(network)) {}
 
 torch::Tensor DQNPolicy::act(const PolicyInput& input) {
   check_policy_input(input, network_->options().num_actions());

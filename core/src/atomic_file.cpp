@@ -25,8 +25,8 @@ std::string temporary_name(const std::string& path) {
   static std::atomic<uint64_t> counter{0};
   const fs::path p(path);
   // The extension stays last: writers that pick the format by it (images, videos) see the real one.
-  return (p.parent_path() / fmt::format(".{}.{}.{}.tmp{}", p.stem().string(), ::getpid(), counter++,
-                                        p.extension().string()))
+  return (p.parent_path() /
+          fmt::format(".{}.{}.{}.tmp{}", p.stem().string(), ::getpid(), counter++, p.extension().string()))
       .string();
 }
 
@@ -58,7 +58,8 @@ void write_atomically(const std::string& path, const std::function<void(const st
   }
   if (const int err = sync_path(tmp, false); err != 0) {
     discard();
-    throw Error(fmt::format("{}: cannot write the file (flushing '{}' to disk failed: {})", path, tmp, errno_text(err)));
+    throw Error(
+        fmt::format("{}: cannot write the file (flushing '{}' to disk failed: {})", path, tmp, errno_text(err)));
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
@@ -74,7 +75,8 @@ void write_atomically(const std::string& path, const std::function<void(const st
 void write_file_atomic(const std::string& path, const std::string& bytes) {
   write_atomically(path, [&](const std::string& tmp) {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw Error(fmt::format("{}: cannot write the file (opening '{}' failed: {})", path, tmp, errno_text(errno)));
+    if (!f)
+      throw Error(fmt::format("{}: cannot write the file (opening '{}' failed: {})", path, tmp, errno_text(errno)));
     const size_t written = std::fwrite(bytes.data(), 1, bytes.size(), f);
     const bool ok = written == bytes.size() && std::fflush(f) == 0;
     const int err = errno;

@@ -21,7 +21,8 @@ void write_image(const cv::Mat& image, const std::string& path) {
   try {
     ok = !image.empty() && cv::imencode(ext, image, bytes);
   } catch (const cv::Exception& e) {
-    throw Error(fmt::format("{}: cannot encode a {}x{} image as '{}': {}", path, image.cols, image.rows, ext, e.what()));
+    throw Error(
+        fmt::format("{}: cannot encode a {}x{} image as '{}': {}", path, image.cols, image.rows, ext, e.what()));
   }
   if (!ok || bytes.empty())
     throw Error(fmt::format("{}: cannot encode a {}x{} image as '{}'", path, image.cols, image.rows, ext));

@@ -44,7 +44,8 @@ int PerceivedEnvOptions::state_dim(int latent_dim, int num_modalities) const {
   return I * latent_dim + I + (include_sigma() ? I * latent_dim : 0) + (include_visits() ? I * num_modalities : 0);
 }
 
-PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs, std::optional<GridMap> map)
+PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae, int num_envs,
+                           std::optional<GridMap> map)
     : options_(std::move(options)), vae_(std::move(vae)), map_(std::move(map)) {
   options_.world().validate("perceived environment: world");
   if (options_.candidates() < 1)
@@ -209,7 +210,8 @@ void PerceivedEnv::rebuild_batch() {
   }
 }
 
-ClassBelief::ClassBelief(std::vector<GaussianNaiveBayes> by_subset, torch::Tensor log_prior, double smoothing)
+ClassBelief::ClassBelief(std::vector<torch_modules::GaussianNaiveBayes> by_subset, torch::Tensor log_prior,
+                         double smoothing)
     : by_subset_(std::move(by_subset)), log_prior_(log_prior.to(torch::kDouble)), smoothing_(smoothing) {
   if (!(smoothing >= 0.0 && smoothing < 1.0))
     throw Error("class belief: smoothing must be in [0, 1), got " + std::to_string(smoothing));
@@ -268,8 +270,9 @@ void PerceivedEnv::set_class_belief(ClassBelief belief) {
   belief_ = std::move(belief);
 }
 
-torch::Tensor PerceivedEnv::information_gain(const Gaussian& before, const Gaussian& after,
-                                             const std::vector<int64_t>& seen, int head) const {
+torch::Tensor PerceivedEnv::information_gain(const torch_modules::Gaussian& before,
+                                             const torch_modules::Gaussian& after, const std::vector<int64_t>& seen,
+                                             int head) const {
   if (options_.reward_measure() == RewardMeasure::kClassKl) {
     if (!belief_.defined())
       throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
@@ -277,7 +280,8 @@ torch::Tensor PerceivedEnv::information_gain(const Gaussian& before, const Gauss
     for (auto& v : now) v |= int64_t{1} << head;
     return belief_.information(before.mu, seen, after.mu, now);
   }
-  return options_.kl_direction() == KlDirection::kForward ? kl_divergence(before, after) : kl_divergence(after, before);
+  return options_.kl_direction() == KlDirection::kForward ? torch_modules::kl_divergence(before, after)
+                                                          : torch_modules::kl_divergence(after, before);
 }
 
 StepResult PerceivedEnv::step(const torch::Tensor& actions) {
@@ -347,7 +351,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     const int64_t R = static_cast<int64_t>(rows_env.size());
     auto env_idx = torch::tensor(std::vector<int64_t>(rows_env.begin(), rows_env.end()));
     auto obj_idx = torch::tensor(std::vector<int64_t>(rows_obj.begin(), rows_obj.end()));
-    Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
+    torch_modules::Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
     std::vector<int64_t> seen(R);
     for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].observed[rows_obj[j]];
     auto x = torch::from_blob(readings.data(), {R, static_cast<int64_t>(readings.size()) / R}).clone();
@@ -434,7 +438,7 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
     if (rows_env.empty()) continue;
     const int64_t R = static_cast<int64_t>(rows_env.size());
     auto env_idx = torch::tensor(rows_env), obj_idx = torch::tensor(rows_obj);
-    Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
+    torch_modules::Gaussian before{mu_.index({env_idx, obj_idx}), logvar_.index({env_idx, obj_idx})};
     std::vector<int64_t> seen(R);
     for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows_env[j]].observed[rows_obj[j]];
     torch::Tensor x;

@@ -14,7 +14,8 @@
 
 int main() {
   torch::manual_seed(1);
-  m2as::M2VAE vae(m2as::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}).fusion_hidden({4}).decoder_hidden({8}));
+  m2as::torch_modules::M2VAE vae(
+      m2as::torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}).fusion_hidden({4}).decoder_hidden({8}));
   auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
   const auto loss = vae->loss(std::vector<torch::Tensor>{torch::rand({4, 2}), torch::rand({4, 2})}, gen);
   const double total = loss.total.item<double>();

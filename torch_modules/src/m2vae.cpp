@@ -6,23 +6,28 @@
 #include <set>
 
 namespace m2as {
+template <>
+const EnumNames<torch_modules::Likelihood>& enum_names<torch_modules::Likelihood>() {
+  static const EnumNames<torch_modules::Likelihood> n{{torch_modules::Likelihood::kBernoulli, "bernoulli"},
+                                                      {torch_modules::Likelihood::kGaussian, "gaussian"}};
+  return n;
+}
+template <>
+const EnumNames<torch_modules::Fusion>& enum_names<torch_modules::Fusion>() {
+  static const EnumNames<torch_modules::Fusion> n{{torch_modules::Fusion::kSubsetEncoders, "m2vae"},
+                                                  {torch_modules::Fusion::kPoE, "poe"},
+                                                  {torch_modules::Fusion::kMoPoE, "mopoe"}};
+  return n;
+}
+template <>
+const EnumNames<torch_modules::Weighting>& enum_names<torch_modules::Weighting>() {
+  static const EnumNames<torch_modules::Weighting> n{{torch_modules::Weighting::kDerived, "derived"},
+                                                     {torch_modules::Weighting::kUniform, "uniform"}};
+  return n;
+}
+}  // namespace m2as
 
-template <>
-const EnumNames<Likelihood>& enum_names<Likelihood>() {
-  static const EnumNames<Likelihood> n{{Likelihood::kBernoulli, "bernoulli"}, {Likelihood::kGaussian, "gaussian"}};
-  return n;
-}
-template <>
-const EnumNames<Fusion>& enum_names<Fusion>() {
-  static const EnumNames<Fusion> n{
-      {Fusion::kSubsetEncoders, "m2vae"}, {Fusion::kPoE, "poe"}, {Fusion::kMoPoE, "mopoe"}};
-  return n;
-}
-template <>
-const EnumNames<Weighting>& enum_names<Weighting>() {
-  static const EnumNames<Weighting> n{{Weighting::kDerived, "derived"}, {Weighting::kUniform, "uniform"}};
-  return n;
-}
+namespace m2as::torch_modules {
 
 namespace {
 
@@ -75,7 +80,7 @@ M2VAEImpl::M2VAEImpl(M2VAEOptions options) : options_(std::move(options)) {
   const int64_t M = num_modalities();
   for (const auto& m : mods) names_.push_back(m.name);
   subsets_ = enumerate_subsets(static_cast<int>(M));
-  for (SubsetMask s : subsets_) subset_names_.push_back(m2as::subset_name(s, names_));
+  for (SubsetMask s : subsets_) subset_names_.push_back(torch_modules::subset_name(s, names_));
 
   const int64_t feat = options_.trunk_hidden().back();
   for (int64_t m = 0; m < M; ++m)
@@ -313,4 +318,4 @@ Gaussian M2VAEImpl::fuse(const torch::Tensor& mu, const torch::Tensor& seen, int
   return {out_mu, out_logvar};
 }
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

@@ -5,12 +5,15 @@
 #include <string>
 
 namespace m2as {
-
 template <>
-const EnumNames<HeadDispatch>& enum_names<HeadDispatch>() {
-  static const EnumNames<HeadDispatch> n{{HeadDispatch::kSelect, "select"}, {HeadDispatch::kGather, "gather"}};
+const EnumNames<torch_modules::HeadDispatch>& enum_names<torch_modules::HeadDispatch>() {
+  static const EnumNames<torch_modules::HeadDispatch> n{{torch_modules::HeadDispatch::kSelect, "select"},
+                                                        {torch_modules::HeadDispatch::kGather, "gather"}};
   return n;
 }
+}  // namespace m2as
+
+namespace m2as::torch_modules {
 
 namespace {
 
@@ -110,4 +113,4 @@ void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to) {
   for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
 }
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 void GaussianNaiveBayes::fit(const torch::Tensor& X, const torch::Tensor& y, int64_t num_classes) {
   TORCH_CHECK(X.dim() == 2 && y.dim() == 1 && X.size(0) == y.size(0), "GaussianNaiveBayes: X [N, D], y [N]");
@@ -50,4 +50,4 @@ double GaussianNaiveBayes::accuracy(const torch::Tensor& X, const torch::Tensor&
   return predict(X).eq(y).to(torch::kDouble).mean().item<double>();
 }
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 std::vector<int> subset_members(SubsetMask mask) {
   std::vector<int> out;
@@ -61,4 +61,4 @@ std::vector<std::pair<SubsetMask, SubsetMask>> mutual_pairs(int num_modalities) 
   return out;
 }
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

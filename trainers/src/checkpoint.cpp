@@ -12,7 +12,7 @@
 
 namespace m2as::trainers {
 
-std::string vae_options_to_yaml(const M2VAEOptions& o) {
+std::string vae_options_to_yaml(const torch_modules::M2VAEOptions& o) {
   YAML::Emitter out;
   out << YAML::BeginMap;
   out << YAML::Key << "modalities" << YAML::Value << YAML::BeginSeq;
@@ -33,23 +33,24 @@ std::string vae_options_to_yaml(const M2VAEOptions& o) {
   return out.c_str();
 }
 
-M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where) {
+torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where) {
   try {
     YAML::Node n = YAML::Load(yaml);
-    std::vector<Modality> mods;
+    std::vector<torch_modules::ModalitySpec> mods;
     for (const auto& m : n["modalities"]) {
-      mods.push_back(
-          {m["name"].as<std::string>(), m["size"].as<int64_t>(),
-           parse_enum<Likelihood>(m["likelihood"].as<std::string>(), where + ": model options: likelihood")});
+      mods.push_back({m["name"].as<std::string>(), m["size"].as<int64_t>(),
+                      parse_enum<torch_modules::Likelihood>(m["likelihood"].as<std::string>(),
+                                                            where + ": model options: likelihood")});
     }
     if (mods.empty()) throw Error(fmt::format("{}: model options hold no modalities", where));
-    return M2VAEOptions(mods)
+    return torch_modules::M2VAEOptions(mods)
         .latent_dim(n["latent_dim"].as<int64_t>())
         .trunk_hidden(n["trunk_hidden"].as<std::vector<int64_t>>())
         .fusion_hidden(n["fusion_hidden"].as<std::vector<int64_t>>())
         .decoder_hidden(n["decoder_hidden"].as<std::vector<int64_t>>())
-        .fusion(parse_enum<Fusion>(n["fusion"].as<std::string>(), where + ": model options: fusion"))
-        .weighting(parse_enum<Weighting>(n["weighting"].as<std::string>(), where + ": model options: weighting"))
+        .fusion(parse_enum<torch_modules::Fusion>(n["fusion"].as<std::string>(), where + ": model options: fusion"))
+        .weighting(parse_enum<torch_modules::Weighting>(n["weighting"].as<std::string>(),
+                                                        where + ": model options: weighting"))
         .alpha(n["alpha"].as<double>())
         .beta_norm(n["beta_norm"].as<double>())
         .reencode_weight(n["reencode_weight"].as<double>());
@@ -58,7 +59,7 @@ M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& w
   }
 }
 
-void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Optimizer& optimizer,
+void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
                          const at::Generator& generator, int64_t epoch, const std::string& config_yaml) {
   torch::serialize::OutputArchive archive;
   archive.write("format", c10::IValue(std::string("m2as-vae-checkpoint-1")));
@@ -95,7 +96,7 @@ VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
     ck.archive_->read("options", options);
     ck.archive_->read("config", config);
     ck.archive_->read("epoch", epoch);
-    ck.options_ = std::make_shared<M2VAEOptions>(vae_options_from_yaml(options.toStringRef(), path));
+    ck.options_ = std::make_shared<torch_modules::M2VAEOptions>(vae_options_from_yaml(options.toStringRef(), path));
     ck.config_yaml_ = config.toStringRef();
     ck.epoch_ = epoch.toInt();
   } catch (const c10::Error& e) {
@@ -109,8 +110,8 @@ VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
   return ck;
 }
 
-M2VAE VaeCheckpoint::make_model() const {
-  M2VAE model(*options_);
+torch_modules::M2VAE VaeCheckpoint::make_model() const {
+  torch_modules::M2VAE model(*options_);
   try {
     torch::serialize::InputArchive model_archive;
     archive_->read("model", model_archive);

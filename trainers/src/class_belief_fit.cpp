@@ -7,7 +7,7 @@
 
 namespace m2as::trainers {
 
-envs::ClassBelief fit_class_belief(M2VAE& vae, const VaeCheckpoint& ck) {
+envs::ClassBelief fit_class_belief(torch_modules::M2VAE& vae, const VaeCheckpoint& ck) {
   Config c = Config::parse(ck.config_yaml(), ck.path() + " (its config)");
   auto pc = read_pretrain_config(c);
   auto train = load_pretrain_data(pc.data).first;
@@ -23,7 +23,7 @@ envs::ClassBelief fit_class_belief(M2VAE& vae, const VaeCheckpoint& ck) {
     for (size_t i = 0; i < q.size(); ++i) means[i].push_back(q[i].mu);
   }
   const int64_t C = train.labels.max().item<int64_t>() + 1;
-  std::vector<GaussianNaiveBayes> by(size_t{1} << vae->num_modalities());
+  std::vector<torch_modules::GaussianNaiveBayes> by(size_t{1} << vae->num_modalities());
   for (size_t i = 0; i < subsets.size(); ++i) by[subsets[i]].fit(torch::cat(means[i]), train.labels, C);
   auto log_prior = by.back().log_prior().clone();
   return envs::ClassBelief(std::move(by), log_prior);

@@ -41,8 +41,9 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
     const auto t0 = std::chrono::steady_clock::now();
     const bool record = policy->name() == "dqn" && !decisions_out.empty();
     DecisionRecorder recorder;
-    results.push_back(evaluate_policy(env, *policy, run.classifier, eo,
-                                      record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
+    results.push_back(
+        evaluate_policy(env, *policy, run.classifier, eo,
+                        record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
     fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (record) data::save_dataset(recorder.dataset(), decisions_out);

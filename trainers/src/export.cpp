@@ -38,10 +38,10 @@ std::string quoted_list(const std::vector<std::string>& names) {
 
 }  // namespace
 
-std::string vae_script_source(const M2VAE& model) {
+std::string vae_script_source(const torch_modules::M2VAE& model) {
   const auto& names = model->modality_names();
   const int64_t M = model->num_modalities(), D = model->options().latent_dim();
-  const Fusion fusion = model->options().fusion();
+  const torch_modules::Fusion fusion = model->options().fusion();
   std::string src;
   src += fmt::format("    def modality_names(self) -> List[str]:\n        return {}\n", quoted_list(names));
   src +=
@@ -80,8 +80,8 @@ std::string vae_script_source(const M2VAE& model) {
       "            second = second + (torch.exp(parts[i][1]) + torch.pow(parts[i][0], 2)) / k\n"
       "        return mean, torch.log(torch.clamp_min(second - torch.pow(mean, 2), 1e-12))\n";
   for (size_t i = 0; i < model->subsets().size(); ++i) {
-    const SubsetMask s = model->subsets()[i];
-    const auto members = subset_members(s);
+    const torch_modules::SubsetMask s = model->subsets()[i];
+    const auto members = torch_modules::subset_members(s);
     std::vector<std::string> args, feats;
     for (int m : members) {
       args.push_back(names[m] + ": Tensor");
@@ -89,7 +89,7 @@ std::string vae_script_source(const M2VAE& model) {
     }
     src += fmt::format("    def encode_{}(self, {}) -> Tuple[Tensor, Tensor]:\n", model->subset_names()[i],
                        fmt::join(args, ", "));
-    if (fusion == Fusion::kSubsetEncoders) {
+    if (fusion == torch_modules::Fusion::kSubsetEncoders) {
       src += members.size() == 1 ? fmt::format("        return self.head_{}({})\n", model->subset_names()[i], feats[0])
                                  : fmt::format("        return self.head_{}(torch.cat([{}], 1))\n",
                                                model->subset_names()[i], fmt::join(feats, ", "));
@@ -97,16 +97,16 @@ std::string vae_script_source(const M2VAE& model) {
     }
     for (size_t j = 0; j < members.size(); ++j)
       src += fmt::format("        e_{} = self.head_{}({})\n", names[members[j]], names[members[j]], feats[j]);
-    auto product = [&](SubsetMask t) {
+    auto product = [&](torch_modules::SubsetMask t) {
       std::vector<std::string> es;
-      for (int m : subset_members(t)) es.push_back("e_" + names[m]);
+      for (int m : torch_modules::subset_members(t)) es.push_back("e_" + names[m]);
       return fmt::format("self.poe([{}])", fmt::join(es, ", "));
     };
-    if (fusion == Fusion::kPoE) {
+    if (fusion == torch_modules::Fusion::kPoE) {
       src += "        return " + product(s) + "\n";
     } else {
       std::vector<std::string> parts;
-      for (SubsetMask t : model->subsets())
+      for (torch_modules::SubsetMask t : model->subsets())
         if ((t & s) == t) parts.push_back(product(t));
       src += fmt::format("        return self.mixture([{}])\n", fmt::join(parts, ", "));
     }
@@ -114,7 +114,7 @@ std::string vae_script_source(const M2VAE& model) {
   return src;
 }
 
-torch::jit::Module export_vae_module(const M2VAE& model) {
+torch::jit::Module export_vae_module(const torch_modules::M2VAE& model) {
   torch::jit::Module module("m2as_M2VAE");
   for (const auto& p : model->named_parameters()) {
     std::string name = p.key();
@@ -125,7 +125,7 @@ torch::jit::Module export_vae_module(const M2VAE& model) {
   return module;
 }
 
-void export_vae(const M2VAE& model, const std::string& path) {
+void export_vae(const torch_modules::M2VAE& model, const std::string& path) {
   auto module = export_vae_module(model);
   write_atomically(path, [&](const std::string& tmp) {
     try {

@@ -29,7 +29,8 @@ std::string mlp_lines(const std::string& module, const torch::nn::ModuleList& la
 
 }  // namespace
 
-std::string policy_script_source(const MultiHeadDQN& net, const std::vector<std::string>& modality_names) {
+std::string policy_script_source(const torch_modules::MultiHeadDQN& net,
+                                 const std::vector<std::string>& modality_names) {
   const auto& o = net->options();
   const int64_t M = o.num_heads(), A = o.num_actions();
   std::vector<std::string> names = modality_names;
@@ -58,7 +59,7 @@ std::string policy_script_source(const MultiHeadDQN& net, const std::vector<std:
       "        return torch.stack([{}], 1)\n",
       fmt::join(all, ", "));
   src += "    def forward(self, state: Tensor, modality: Tensor) -> Tensor:\n";
-  if (o.dispatch() == HeadDispatch::kGather) {
+  if (o.dispatch() == torch_modules::HeadDispatch::kGather) {
     src += fmt::format(
         "        q = self.forward_all(state)\n"
         "        return q.gather(1, modality.view(-1, 1, 1).expand(-1, 1, {})).squeeze(1)\n",
@@ -94,7 +95,8 @@ std::string policy_script_source(const MultiHeadDQN& net, const std::vector<std:
   return src;
 }
 
-torch::jit::Module export_policy_module(const MultiHeadDQN& net, const std::vector<std::string>& modality_names) {
+torch::jit::Module export_policy_module(const torch_modules::MultiHeadDQN& net,
+                                        const std::vector<std::string>& modality_names) {
   torch::jit::Module module("m2as_MultiHeadDQN");
   for (const auto& p : net->named_parameters()) {
     std::string name = p.key();
@@ -105,7 +107,8 @@ torch::jit::Module export_policy_module(const MultiHeadDQN& net, const std::vect
   return module;
 }
 
-void export_policy(const MultiHeadDQN& net, const std::string& path, const std::vector<std::string>& modality_names) {
+void export_policy(const torch_modules::MultiHeadDQN& net, const std::string& path,
+                   const std::vector<std::string>& modality_names) {
   auto module = export_policy_module(net, modality_names);
   write_atomically(path, [&](const std::string& tmp) {
     try {

@@ -78,8 +78,8 @@ void run_render_world(const std::string& config, const std::vector<std::string>&
   Config c = Config::load(config, sets);
   const auto options = read_world_section(c);
   const envs::World world = envs::make_world(options, seed);
-  const auto view = envs::approach_nearest_view(
-      world, envs::RenderOptions().width(width).title(fmt::format("world, seed {}", seed)));
+  const auto view =
+      envs::approach_nearest_view(world, envs::RenderOptions().width(width).title(fmt::format("world, seed {}", seed)));
   const cv::Mat image = envs::render_world(world, view);
   const auto parent = fs::path(out).parent_path();
   if (!parent.empty()) make_dir(parent.string());

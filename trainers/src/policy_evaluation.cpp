@@ -73,8 +73,11 @@ void DecisionRecorder::on_step(const envs::PerceivedEnv&, const RolloutStep& s) 
 data::Dataset DecisionRecorder::dataset() const {
   data::Dataset ds;
   const std::vector<std::pair<const char*, const std::vector<torch::Tensor>*>> fields{
-      {"expected_gain", &gain_}, {"expected_gain_privileged", &privileged_}, {"mask", &mask_},
-      {"modality", &modality_},  {"state", &state_}};
+      {"expected_gain", &gain_},
+      {"expected_gain_privileged", &privileged_},
+      {"mask", &mask_},
+      {"modality", &modality_},
+      {"state", &state_}};
   for (const auto& [name, parts] : fields) {
     if (parts->empty()) continue;
     ds.modalities.push_back(name);
@@ -84,8 +87,9 @@ data::Dataset DecisionRecorder::dataset() const {
   return ds;
 }
 
-PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy, const GaussianNaiveBayes& classifier,
-                                 const EvaluationOptions& o, const std::vector<RolloutObserver*>& extra) {
+PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
+                                 const torch_modules::GaussianNaiveBayes& classifier, const EvaluationOptions& o,
+                                 const std::vector<RolloutObserver*>& extra) {
   EvaluationMetrics metrics(policy.name(), classifier, o.mia_ratio(), o.mia_threshold());
   std::vector<RolloutObserver*> observers{&metrics};
   observers.insert(observers.end(), extra.begin(), extra.end());
@@ -99,10 +103,10 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
       "(privileged gains) | decisions |\n"
       "|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : results)
-    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
-                     r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd,
-                     r.observations.mean, r.observations.sd, r.team_return.mean, r.team_return.sd, r.mia_accuracy,
-                     r.mia_privileged, r.decisions);
+    t += fmt::format(
+        "| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
+        r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd, r.observations.mean,
+        r.observations.sd, r.team_return.mean, r.team_return.sd, r.mia_accuracy, r.mia_privileged, r.decisions);
   return t;
 }
 

@@ -41,7 +41,7 @@ PretrainConfig read_pretrain_config(Config& c) {
   mf.cache_dir(c.get_string("data.cache_dir", mf.cache_dir()));
   mf.fashion_dir(c.get_string("data.fashion_dir", mf.fashion_dir()));
   for (const auto& name : c.map_keys("model.likelihood"))
-    p.likelihood[name] = c.get_enum("model.likelihood." + name, Likelihood::kGaussian);
+    p.likelihood[name] = c.get_enum("model.likelihood." + name, torch_modules::Likelihood::kGaussian);
   auto& m = p.model;
   m.latent_dim(c.get_int("model.latent_dim", m.latent_dim(), 1, 1024));
   m.trunk_hidden(c.get_int_list("model.trunk_hidden", m.trunk_hidden(), 1, 65536));
@@ -84,16 +84,16 @@ std::pair<data::Dataset, data::Dataset> load_pretrain_data(const DataConfig& d) 
                   d.dataset));
 }
 
-M2VAEOptions make_vae_options(const PretrainConfig& c, const data::Dataset& ds) {
-  std::vector<Modality> mods;
+torch_modules::M2VAEOptions make_vae_options(const PretrainConfig& c, const data::Dataset& ds) {
+  std::vector<torch_modules::ModalitySpec> mods;
   for (const auto& name : ds.modalities) {
     auto it = c.likelihood.find(name);
-    mods.push_back({name, ds.dim(name), it != c.likelihood.end() ? it->second : Likelihood::kGaussian});
+    mods.push_back({name, ds.dim(name), it != c.likelihood.end() ? it->second : torch_modules::Likelihood::kGaussian});
   }
   for (const auto& [name, _] : c.likelihood)
     if (std::find(ds.modalities.begin(), ds.modalities.end(), name) == ds.modalities.end())
       throw Error(fmt::format("key 'model.likelihood.{}': the data set has no modality '{}'", name, name));
-  M2VAEOptions o = c.model;
+  torch_modules::M2VAEOptions o = c.model;
   return o.modalities(mods);
 }
 
@@ -106,7 +106,8 @@ std::vector<torch::Tensor> rows(const std::vector<torch::Tensor>& x, const torch
 }
 
 // Mean of every loss term over a whole split (no gradient), in chunks.
-std::map<std::string, double> split_loss(M2VAE& model, const std::vector<torch::Tensor>& x, uint64_t seed) {
+std::map<std::string, double> split_loss(torch_modules::M2VAE& model, const std::vector<torch::Tensor>& x,
+                                         uint64_t seed) {
   torch::NoGradGuard no_grad;
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   const int64_t N = x[0].size(0), chunk = 4096;
@@ -138,7 +139,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
 
   torch::manual_seed(cfg.seed);
-  M2VAE model(options);
+  torch_modules::M2VAE model(options);
   auto optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr()));
   auto gen = at::make_generator<at::CPUGeneratorImpl>(cfg.seed);
   int64_t start_epoch = 0;

@@ -42,7 +42,8 @@ struct EpisodeTrace {
 // classifier never saw get 0); empty when the classifier has more classes. The environment's
 // class belief when it has one (prior before any observation, the observing subset's classifier
 // after), else the joint classifier on the current means.
-std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb) {
+std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env,
+                                                     const torch_modules::GaussianNaiveBayes& gnb) {
   const auto& belief = env.class_belief();
   const auto p =
       (belief.defined() ? belief.log_posterior(env.mu(0), env.observed(0)).exp() : gnb.predict_proba(env.mu(0)))
@@ -60,8 +61,9 @@ std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& e
   return out;
 }
 
-cv::Mat draw_frame(const envs::PerceivedEnv& env, const GaussianNaiveBayes& gnb, const EpisodeTrace& trace,
-                   const std::vector<std::string>& letters, int step, envs::RenderOptions base) {
+cv::Mat draw_frame(const envs::PerceivedEnv& env, const torch_modules::GaussianNaiveBayes& gnb,
+                   const EpisodeTrace& trace, const std::vector<std::string>& letters, int step,
+                   envs::RenderOptions base) {
   const envs::World& w = env.world(0);
   std::vector<std::string> labels(w.num_objects());
   for (int n = 0; n < w.num_objects(); ++n) {
@@ -131,8 +133,8 @@ bool write_video(const std::vector<cv::Mat>& frames, const std::string& path, do
 // Observer: draws a frame at the start and after every joint step, and logs every observation.
 class EpisodeRecorder : public RolloutObserver {
  public:
-  EpisodeRecorder(const GaussianNaiveBayes& gnb, std::vector<std::string> letters, envs::RenderOptions base,
-                  std::string out_dir, const RenderEpisodeOptions& o, uint64_t seed)
+  EpisodeRecorder(const torch_modules::GaussianNaiveBayes& gnb, std::vector<std::string> letters,
+                  envs::RenderOptions base, std::string out_dir, const RenderEpisodeOptions& o, uint64_t seed)
       : gnb_(gnb),
         letters_(std::move(letters)),
         base_(std::move(base)),
@@ -190,7 +192,7 @@ class EpisodeRecorder : public RolloutObserver {
     if (o_.progress()) fmt::print(stderr, "render-episode: {}: {}\n", path, what);
   }
 
-  const GaussianNaiveBayes& gnb_;
+  const torch_modules::GaussianNaiveBayes& gnb_;
   std::vector<std::string> letters_;
   envs::RenderOptions base_;
   std::string out_dir_;

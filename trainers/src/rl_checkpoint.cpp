@@ -21,8 +21,8 @@ std::string short_what(const std::exception& e) {
 
 }  // namespace
 
-void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
-                        const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
+void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
+                        const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
                         const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief) {
   torch::serialize::OutputArchive archive, vae_archive, agent_archive, replay_archive;
   archive.write("format", c10::IValue(std::string(kFormat)));
@@ -94,8 +94,8 @@ RLCheckpoint RLCheckpoint::read(const std::string& path) {
   return ck;
 }
 
-M2VAE RLCheckpoint::make_vae() const {
-  M2VAE vae(vae_options_from_yaml(vae_options_, path_));
+torch_modules::M2VAE RLCheckpoint::make_vae() const {
+  torch_modules::M2VAE vae(vae_options_from_yaml(vae_options_, path_));
   try {
     torch::serialize::InputArchive a;
     archive_->read("vae", a);
@@ -106,7 +106,7 @@ M2VAE RLCheckpoint::make_vae() const {
   return vae;
 }
 
-GaussianNaiveBayes RLCheckpoint::classifier() const {
+torch_modules::GaussianNaiveBayes RLCheckpoint::classifier() const {
   torch::Tensor means, variances, log_prior;
   try {
     archive_->read("classifier_means", means);
@@ -115,7 +115,7 @@ GaussianNaiveBayes RLCheckpoint::classifier() const {
   } catch (const std::exception& e) {
     throw Error(fmt::format("{}: the classifier is missing ({})", path_, short_what(e)));
   }
-  GaussianNaiveBayes gnb;
+  torch_modules::GaussianNaiveBayes gnb;
   gnb.set_state(means, variances, log_prior);
   return gnb;
 }
@@ -129,7 +129,7 @@ envs::ClassBelief RLCheckpoint::class_belief() const {
     if (means.dim() != 3 || variances.sizes() != means.sizes() || priors.dim() != 2 ||
         priors.size(0) != means.size(0) || priors.size(1) != means.size(1))
       throw Error("the shapes do not match");
-    std::vector<GaussianNaiveBayes> by(static_cast<size_t>(means.size(0)));
+    std::vector<torch_modules::GaussianNaiveBayes> by(static_cast<size_t>(means.size(0)));
     for (int64_t s = 1; s < means.size(0); ++s) by[s].set_state(means[s], variances[s], priors[s]);
     return envs::ClassBelief(std::move(by), priors[0]);
   } catch (const std::exception& e) {

@@ -16,14 +16,14 @@ agents::DQNAgentOptions RLConfig::agent_options(int64_t state_dim, int64_t num_a
   return o;
 }
 
-agents::DQNAgentOptions RLConfig::agent_options(const M2VAE& vae) const {
+agents::DQNAgentOptions RLConfig::agent_options(const torch_modules::M2VAE& vae) const {
   const auto M = vae->num_modalities();
   return agent_options(env.state_dim(static_cast<int>(vae->options().latent_dim()), static_cast<int>(M)),
                        env.num_actions(), M);
 }
 
-envs::PerceivedEnv make_perceived_env(const RLConfig& config, const M2VAE& vae, const envs::ClassBelief& belief,
-                                      int num_envs) {
+envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
+                                      const envs::ClassBelief& belief, int num_envs) {
   envs::PerceivedEnv env(config.env, vae, num_envs);  // checks the M2VAE against the world
   if (belief.defined()) env.set_class_belief(belief);
   return env;
@@ -98,8 +98,8 @@ RLConfig read_rl_config(Config& c) {
 
   auto& v = r.evaluate;
   v.episodes(c.get_int("evaluate.episodes", v.episodes(), 1));
-  v.seed(static_cast<uint64_t>(
-      c.get_int("evaluate.seed", static_cast<int64_t>(v.seed()), 1000000000, int64_t{1} << 62)));
+  v.seed(
+      static_cast<uint64_t>(c.get_int("evaluate.seed", static_cast<int64_t>(v.seed()), 1000000000, int64_t{1} << 62)));
   v.num_envs(static_cast<int>(c.get_int("evaluate.num_envs", v.num_envs(), 1, 4096)));
   v.mia_ratio(c.get_double("evaluate.mia_ratio", v.mia_ratio(), 0.0, 1.0));
   v.mia_threshold(c.get_double("evaluate.mia_threshold", v.mia_threshold(), 0.0));

@@ -28,32 +28,33 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
     RolloutStep s;
     agents::PrivilegedInfo privileged;
     {
-    torch::NoGradGuard no_grad;  // deciding needs no autograd; observers (training) may
-    s.step = step;
-    s.rows = rows;
-    s.decision.input = {b.state.index_select(0, rows), b.head.index_select(0, rows), b.mask.index_select(0, rows)};
-    torch::Tensor privileged_all;
-    if (gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
-    if (gains) {
-      s.privileged_gain = privileged_all.index_select(0, rows);
-      s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
-    }
-    if (needs.candidates) {
-      s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
-      s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
-    }
-    if (needs.belief_gain)
-      s.decision.candidates.belief_gain =
-          env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
-    if (needs.privileged) {
-      privileged.expected_gain = s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
-      privileged.needed = b.candidate_needed.index_select(0, rows);
-      s.decision.privileged = &privileged;
-    }
-    s.actions = policy.act(s.decision);
-    auto joint = torch::full({E * K}, I, torch::kLong);
-    joint.index_put_({rows}, s.actions);
-    s.result = env.step(joint);
+      torch::NoGradGuard no_grad;  // deciding needs no autograd; observers (training) may
+      s.step = step;
+      s.rows = rows;
+      s.decision.input = {b.state.index_select(0, rows), b.head.index_select(0, rows), b.mask.index_select(0, rows)};
+      torch::Tensor privileged_all;
+      if (gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
+      if (gains) {
+        s.privileged_gain = privileged_all.index_select(0, rows);
+        s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
+      }
+      if (needs.candidates) {
+        s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
+        s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
+      }
+      if (needs.belief_gain)
+        s.decision.candidates.belief_gain =
+            env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
+      if (needs.privileged) {
+        privileged.expected_gain =
+            s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
+        privileged.needed = b.candidate_needed.index_select(0, rows);
+        s.decision.privileged = &privileged;
+      }
+      s.actions = policy.act(s.decision);
+      auto joint = torch::full({E * K}, I, torch::kLong);
+      joint.index_put_({rows}, s.actions);
+      s.result = env.step(joint);
     }
     for (auto* o : observers) o->on_step(env, s);
     s.decision.privileged = nullptr;

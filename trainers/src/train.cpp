@@ -123,8 +123,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
 
   std::optional<RLCheckpoint> ck;
   std::optional<VaeCheckpoint> vck;
-  M2VAE vae{nullptr};
-  GaussianNaiveBayes gnb;
+  torch_modules::M2VAE vae{nullptr};
+  torch_modules::GaussianNaiveBayes gnb;
   envs::ClassBelief belief;
   if (resume) {
     ck = RLCheckpoint::read(ckpt_path);
@@ -155,11 +155,24 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   }
   write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
 
-  const std::vector<std::string> columns{
-      "round",         "episodes",          "transitions",      "updates",         "epsilon",
-      "seconds",       "steps_per_second",  "train_return",     "train_observations", "train_path_length",
-      "loss",          "mean_q",            "mean_abs_td",      "eval_return",     "eval_accuracy",
-      "eval_path_length", "eval_observations", "eval_mia_accuracy"};
+  const std::vector<std::string> columns{"round",
+                                         "episodes",
+                                         "transitions",
+                                         "updates",
+                                         "epsilon",
+                                         "seconds",
+                                         "steps_per_second",
+                                         "train_return",
+                                         "train_observations",
+                                         "train_path_length",
+                                         "loss",
+                                         "mean_q",
+                                         "mean_abs_td",
+                                         "eval_return",
+                                         "eval_accuracy",
+                                         "eval_path_length",
+                                         "eval_observations",
+                                         "eval_mia_accuracy"};
   if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 

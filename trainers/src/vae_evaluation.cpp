@@ -7,7 +7,7 @@
 
 namespace m2as::trainers {
 
-std::vector<torch::Tensor> model_inputs(const M2VAE& model, const data::Dataset& ds) {
+std::vector<torch::Tensor> model_inputs(const torch_modules::M2VAE& model, const data::Dataset& ds) {
   std::vector<torch::Tensor> x;
   for (const auto& name : model->modality_names()) {
     auto it = ds.inputs.find(name);
@@ -26,7 +26,7 @@ std::vector<torch::Tensor> slice_rows(const std::vector<torch::Tensor>& x, int64
 }
 
 // Means of every subset encoder for all rows of x, batched.
-std::vector<torch::Tensor> all_means(M2VAE& model, const std::vector<torch::Tensor>& x) {
+std::vector<torch::Tensor> all_means(torch_modules::M2VAE& model, const std::vector<torch::Tensor>& x) {
   const int64_t N = x[0].size(0), chunk = 4096;
   std::vector<std::vector<torch::Tensor>> parts(model->subsets().size());
   for (int64_t b = 0; b < N; b += chunk) {
@@ -40,8 +40,8 @@ std::vector<torch::Tensor> all_means(M2VAE& model, const std::vector<torch::Tens
 
 }  // namespace
 
-VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test, int64_t elbo_samples,
-                           uint64_t seed) {
+VaeEvaluation evaluate_vae(torch_modules::M2VAE& model, const data::Dataset& train, const data::Dataset& test,
+                           int64_t elbo_samples, uint64_t seed) {
   torch::NoGradGuard no_grad;
   const bool was_training = model->is_training();
   model->eval();
@@ -53,13 +53,13 @@ VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data:
   const auto train_means = all_means(model, x_train);
   const auto test_means = all_means(model, x_test);
   const int64_t num_classes = std::max(train.labels.max().item<int64_t>(), test.labels.max().item<int64_t>()) + 1;
-  GaussianNaiveBayes gnb;
+  torch_modules::GaussianNaiveBayes gnb;
   gnb.fit(train_means[joint], train.labels, num_classes);
 
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   const int64_t N = test.size(), chunk = 4096;
   for (size_t i = 0; i < names.size(); ++i) {
-    const SubsetMask s = model->subsets()[i];
+    const torch_modules::SubsetMask s = model->subsets()[i];
     ev.test_means[names[i]] = test_means[i];
     ev.coherence[names[i]] = gnb.accuracy(test_means[i], test.labels);
     double elbo = 0;

@@ -45,9 +45,9 @@ enum class TargetUpdate {
 /// Options of DQNAgent. Example (SPEC §9):
 /// `DQNAgentOptions(MultiHeadDQNOptions(12, 5, 3)).gamma(0.95).lr(1e-3).batch_size(64)`.
 struct DQNAgentOptions {
-  /* implicit */ DQNAgentOptions(MultiHeadDQNOptions network) : network_(std::move(network)) {}
+  /* implicit */ DQNAgentOptions(torch_modules::MultiHeadDQNOptions network) : network_(std::move(network)) {}
   /// The online (and target) network.
-  TORCH_ARG(MultiHeadDQNOptions, network);
+  TORCH_ARG(torch_modules::MultiHeadDQNOptions, network);
   /// Discount γ of transitions that carry no discount of their own.
   TORCH_ARG(double, gamma) = 0.95;
   /// Adam learning rate.
@@ -115,8 +115,8 @@ class DQNAgent {
   /// Gradient steps taken.
   int64_t updates() const { return updates_; }
 
-  MultiHeadDQN online() const { return online_; }
-  MultiHeadDQN target() const { return target_; }
+  torch_modules::MultiHeadDQN online() const { return online_; }
+  torch_modules::MultiHeadDQN target() const { return target_; }
   torch::optim::Adam& optimizer() { return *optimizer_; }
   at::Generator generator() const { return gen_; }
   const DQNAgentOptions& options() const { return options_; }
@@ -130,8 +130,8 @@ class DQNAgent {
 
  private:
   DQNAgentOptions options_;
-  MultiHeadDQN online_;
-  MultiHeadDQN target_;
+  torch_modules::MultiHeadDQN online_;
+  torch_modules::MultiHeadDQN target_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
   at::Generator gen_;
   int64_t decisions_ = 0;

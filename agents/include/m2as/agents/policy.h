@@ -93,13 +93,13 @@ class RandomPolicy : public Policy {
 /// autograd). It reads only the PolicyInput.
 class DQNPolicy : public Policy {
  public:
-  explicit DQNPolicy(MultiHeadDQN network);
+  explicit DQNPolicy(torch_modules::MultiHeadDQN network);
   torch::Tensor act(const Decision& decision) override { return act(decision.input); }
   torch::Tensor act(const PolicyInput& input);
   std::string name() const override { return "dqn"; }
 
  private:
-  MultiHeadDQN network_;
+  torch_modules::MultiHeadDQN network_;
 };
 
 }  // namespace m2as::agents

@@ -16,7 +16,7 @@ namespace m2as::agents {
 /// `PolicyContext().network(agent.online()).seed(cfg.seed).threshold(0.1).travel_cost(0.7)`.
 struct PolicyContext {
   /// The learnt network (`dqn`); empty for the baselines.
-  TORCH_ARG(MultiHeadDQN, network) = nullptr;
+  TORCH_ARG(torch_modules::MultiHeadDQN, network) = nullptr;
   /// The run's seed: `random` draws from a generator seeded with seed + 17.
   TORCH_ARG(uint64_t, seed) = 1;
   /// Gain (nats) below which `oracle` and `greedy` take NOP.

@@ -86,7 +86,8 @@ class ClassBelief {
   ClassBelief() = default;
   /// `by_subset[s]` is the classifier of subset mask s (bit m: VAE modality m) for
   /// s = 1 .. 2^M − 1; entry 0 is unused. `log_prior` [C]: log p(c) before any observation.
-  ClassBelief(std::vector<GaussianNaiveBayes> by_subset, torch::Tensor log_prior, double smoothing = 0.01);
+  ClassBelief(std::vector<torch_modules::GaussianNaiveBayes> by_subset, torch::Tensor log_prior,
+              double smoothing = 0.01);
   bool defined() const { return log_prior_.defined(); }
   int64_t num_classes() const { return log_prior_.size(0); }
   int num_modalities() const;
@@ -95,11 +96,11 @@ class ClassBelief {
   /// KL(after ‖ before) per row, float [R]: the class information an observation added.
   torch::Tensor information(const torch::Tensor& mu_before, const std::vector<int64_t>& visits_before,
                             const torch::Tensor& mu_after, const std::vector<int64_t>& visits_after) const;
-  const std::vector<GaussianNaiveBayes>& by_subset() const { return by_subset_; }
+  const std::vector<torch_modules::GaussianNaiveBayes>& by_subset() const { return by_subset_; }
   const torch::Tensor& log_prior() const { return log_prior_; }
 
  private:
-  std::vector<GaussianNaiveBayes> by_subset_;
+  std::vector<torch_modules::GaussianNaiveBayes> by_subset_;
   torch::Tensor log_prior_;
   double smoothing_ = 0.01;
 };
@@ -150,7 +151,8 @@ class PerceivedEnv {
   /// `vae` is used frozen (eval mode, no gradients). Its modality names and sizes must be the
   /// world's sensors' (m2as::Error naming both otherwise). With `map` given, every episode uses
   /// that map (e.g. a loaded ROS map) instead of a procedural one from the seed.
-  PerceivedEnv(PerceivedEnvOptions options, M2VAE vae, int num_envs, std::optional<GridMap> map = std::nullopt);
+  PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae, int num_envs,
+               std::optional<GridMap> map = std::nullopt);
 
   /// The class belief RewardMeasure::kClassKl needs (m2as::Error when its modality count or
   /// latent size differ from the M²VAE's).
@@ -199,7 +201,7 @@ class PerceivedEnv {
   /// The VAE modality index (= DQN head) of robot k.
   int head_of(int robot) const { return heads_[robot]; }
   const PerceivedEnvOptions& options() const { return options_; }
-  const M2VAE& vae() const { return vae_; }
+  const torch_modules::M2VAE& vae() const { return vae_; }
 
   const World& world(int env) const { return envs_[env].world; }
   bool done(int env) const { return envs_[env].done; }
@@ -232,11 +234,11 @@ class PerceivedEnv {
   void rebuild_batch();
   /// Information gain (RewardMeasure) of fusing rows whose visit masks were `seen` with one
   /// observation of modality `head`: before → after.
-  torch::Tensor information_gain(const Gaussian& before, const Gaussian& after, const std::vector<int64_t>& seen,
-                                 int head) const;
+  torch::Tensor information_gain(const torch_modules::Gaussian& before, const torch_modules::Gaussian& after,
+                                 const std::vector<int64_t>& seen, int head) const;
 
   PerceivedEnvOptions options_;
-  M2VAE vae_;
+  torch_modules::M2VAE vae_;
   std::optional<GridMap> map_;
   int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
   std::vector<int> heads_;

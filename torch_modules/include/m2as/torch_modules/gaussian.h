@@ -6,7 +6,7 @@
 
 #include <vector>
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 /// q(z) = N(mu, diag exp(logvar)); mu and logvar are [B, D_z].
 struct Gaussian {
@@ -62,4 +62,4 @@ inline Gaussian moment_matched_mixture(const std::vector<Gaussian>& components) 
   return {mean, (second - mean.pow(2)).clamp_min(1e-12).log()};
 }
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

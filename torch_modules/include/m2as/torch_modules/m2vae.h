@@ -15,7 +15,7 @@
 #include "m2as/torch_modules/gaussian.h"
 #include "m2as/torch_modules/subsets.h"
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 /// Reconstruction likelihood of a modality: Bernoulli (binary cross-entropy) or Gaussian
 /// (squared error summed over elements).
@@ -32,19 +32,9 @@ enum class Fusion {
   kMoPoE,
 };
 
-/// bernoulli, gaussian.
-template <>
-const EnumNames<Likelihood>& enum_names<Likelihood>();
-/// m2vae (subset encoders), poe, mopoe.
-template <>
-const EnumNames<Fusion>& enum_names<Fusion>();
-/// derived, uniform.
-template <>
-const EnumNames<Weighting>& enum_names<Weighting>();
-
 /// One sensing modality: its name (letters and digits only, it is joined with `_` into subset
 /// names), input size D_m and likelihood.
-struct Modality {
+struct ModalitySpec {
   std::string name;
   int64_t size = 0;
   Likelihood likelihood = Likelihood::kGaussian;
@@ -53,9 +43,9 @@ struct Modality {
 /// Options of M2VAE. Example (the paper's `mog` model):
 /// `M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({128}).decoder_hidden({128})`.
 struct M2VAEOptions {
-  /* implicit */ M2VAEOptions(std::vector<Modality> modalities) : modalities_(std::move(modalities)) {}
+  /* implicit */ M2VAEOptions(std::vector<ModalitySpec> modalities) : modalities_(std::move(modalities)) {}
   /// The modalities, in the configuration's order (this order names subsets).
-  TORCH_ARG(std::vector<Modality>, modalities);
+  TORCH_ARG(std::vector<ModalitySpec>, modalities);
   /// Latent size D_z (2 in the papers: it makes the latent space drawable).
   TORCH_ARG(int64_t, latent_dim) = 2;
   /// Hidden sizes of each per-modality trunk D_m → … (ReLU after every layer).
@@ -155,4 +145,16 @@ TORCH_MODULE(M2VAE);
 /// all but the last when `activate_last` is false.
 torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last);
 
+}  // namespace m2as::torch_modules
+
+namespace m2as {
+/// bernoulli, gaussian.
+template <>
+const EnumNames<torch_modules::Likelihood>& enum_names<torch_modules::Likelihood>();
+/// m2vae (subset encoders), poe, mopoe.
+template <>
+const EnumNames<torch_modules::Fusion>& enum_names<torch_modules::Fusion>();
+/// derived, uniform.
+template <>
+const EnumNames<torch_modules::Weighting>& enum_names<torch_modules::Weighting>();
 }  // namespace m2as

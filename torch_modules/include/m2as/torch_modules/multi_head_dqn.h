@@ -10,7 +10,7 @@
 
 #include "m2as/core/enum_names.h"
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 /// How forward(state, head) routes each row through its modality's head.
 enum class HeadDispatch {
@@ -21,10 +21,6 @@ enum class HeadDispatch {
   /// the head FLOPs but fewer operators.
   kGather,
 };
-
-/// select, gather.
-template <>
-const EnumNames<HeadDispatch>& enum_names<HeadDispatch>();
 
 /// Options of MultiHeadDQN. Example (SPEC §9, I = 4, M = 3):
 /// `MultiHeadDQNOptions(12, 5, 3).trunk_hidden({128, 128}).head_hidden({64})`.
@@ -83,4 +79,10 @@ TORCH_MODULE(MultiHeadDQN);
 /// Copies every parameter and buffer of `from` into `to` (same options), without autograd.
 void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to);
 
+}  // namespace m2as::torch_modules
+
+namespace m2as {
+/// select, gather.
+template <>
+const EnumNames<torch_modules::HeadDispatch>& enum_names<torch_modules::HeadDispatch>();
 }  // namespace m2as

@@ -5,7 +5,7 @@
 
 #include <torch/torch.h>
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 /// Gaussian naive Bayes: per class a prior and an axis-aligned Gaussian; variances get
 /// `var_smoothing` × the largest feature variance added (as scikit-learn does).
@@ -31,4 +31,4 @@ class GaussianNaiveBayes {
   torch::Tensor means_, vars_, log_prior_;
 };
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

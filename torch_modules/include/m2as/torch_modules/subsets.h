@@ -7,7 +7,7 @@
 #include <utility>
 #include <vector>
 
-namespace m2as {
+namespace m2as::torch_modules {
 
 /// A subset of modalities as a bit mask: bit m set when modality m is a member.
 using SubsetMask = uint32_t;
@@ -35,4 +35,4 @@ double subset_weight(SubsetMask mask, int num_modalities, Weighting weighting);
 /// Every pair (B, A) with A ⊂ B, |A| = |B| − 1 ≥ 1, ordered by B then A (enumerate order).
 std::vector<std::pair<SubsetMask, SubsetMask>> mutual_pairs(int num_modalities);
 
-}  // namespace m2as
+}  // namespace m2as::torch_modules

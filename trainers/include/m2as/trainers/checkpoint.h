@@ -14,12 +14,12 @@
 namespace m2as::trainers {
 
 /// The model options as YAML text (modalities with size and likelihood, sizes, fusion, weights).
-std::string vae_options_to_yaml(const M2VAEOptions& options);
+std::string vae_options_to_yaml(const torch_modules::M2VAEOptions& options);
 /// Inverse of vae_options_to_yaml; m2as::Error naming `where` for missing or bad fields.
-M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where);
+torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where);
 
 /// Writes model, optimizer, generator state, epoch and config to `path` (tmp + rename).
-void save_vae_checkpoint(const std::string& path, M2VAE& model, torch::optim::Optimizer& optimizer,
+void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
                          const at::Generator& generator, int64_t epoch, const std::string& config_yaml);
 
 /// A checkpoint read back. Every failure (missing, truncated, not a checkpoint, weights that
@@ -28,20 +28,20 @@ class VaeCheckpoint {
  public:
   static VaeCheckpoint read(const std::string& path);
 
-  const M2VAEOptions& options() const { return *options_; }
+  const torch_modules::M2VAEOptions& options() const { return *options_; }
   int64_t epoch() const { return epoch_; }
   const std::string& config_yaml() const { return config_yaml_; }
   const std::string& path() const { return path_; }
 
   /// A model built from the stored options with the stored weights.
-  M2VAE make_model() const;
+  torch_modules::M2VAE make_model() const;
   void restore_optimizer(torch::optim::Optimizer& optimizer) const;
   void restore_generator(at::Generator& generator) const;
 
  private:
   std::string path_;
   std::shared_ptr<torch::serialize::InputArchive> archive_;
-  std::shared_ptr<M2VAEOptions> options_;
+  std::shared_ptr<torch_modules::M2VAEOptions> options_;
   int64_t epoch_ = 0;
   std::string config_yaml_;
 };

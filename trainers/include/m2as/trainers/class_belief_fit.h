@@ -10,6 +10,6 @@
 namespace m2as::trainers {
 
 /// Fits the belief on the train split of the data set that `checkpoint`'s config names.
-envs::ClassBelief fit_class_belief(M2VAE& vae, const VaeCheckpoint& checkpoint);
+envs::ClassBelief fit_class_belief(torch_modules::M2VAE& vae, const VaeCheckpoint& checkpoint);
 
 }  // namespace m2as::trainers

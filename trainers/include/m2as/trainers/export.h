@@ -15,13 +15,13 @@ namespace m2as::trainers {
 /// The TorchScript source of the methods: `encode_<subset>(member tensors in modality order)
 /// -> (mu, logvar)` for every subset, `decode_<modality>(z) -> mean in [0, 1]`, and
 /// `modality_names()`, `subset_names()`, `latent_dim()`.
-std::string vae_script_source(const M2VAE& model);
+std::string vae_script_source(const torch_modules::M2VAE& model);
 
 /// The module (parameters copied, detached).
-torch::jit::Module export_vae_module(const M2VAE& model);
+torch::jit::Module export_vae_module(const torch_modules::M2VAE& model);
 
 /// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
-void export_vae(const M2VAE& model, const std::string& path);
+void export_vae(const torch_modules::M2VAE& model, const std::string& path);
 
 /// `m2as export vae`: the M²VAE of a checkpoint of `m2as pretrain`, exported to `out`.
 void run_export_vae(const std::string& checkpoint, const std::string& out);

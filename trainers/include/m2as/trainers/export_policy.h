@@ -20,14 +20,15 @@ namespace m2as::trainers {
 ///   action (argmax of Q with the invalid entries set to −inf);
 /// - `forward_all(state) -> Tensor [B, M, A]`, `state_dim()`, `num_actions()`, `num_heads()`,
 ///   `modality_names()` (the given names, or `head0`, `head1`, … when none are given).
-std::string policy_script_source(const MultiHeadDQN& network, const std::vector<std::string>& modality_names = {});
+std::string policy_script_source(const torch_modules::MultiHeadDQN& network,
+                                 const std::vector<std::string>& modality_names = {});
 
 /// The module (parameters copied, detached).
-torch::jit::Module export_policy_module(const MultiHeadDQN& network,
+torch::jit::Module export_policy_module(const torch_modules::MultiHeadDQN& network,
                                         const std::vector<std::string>& modality_names = {});
 
 /// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
-void export_policy(const MultiHeadDQN& network, const std::string& path,
+void export_policy(const torch_modules::MultiHeadDQN& network, const std::string& path,
                    const std::vector<std::string>& modality_names = {});
 
 /// `m2as export policy`: the trained network of a checkpoint of `m2as train`, exported to `out`.

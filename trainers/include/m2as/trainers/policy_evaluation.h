@@ -3,8 +3,8 @@
 // and the most-informative-action accuracy, as rollout observers; the table and JSON they make.
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <torch/arg.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdint>
 #include <string>
@@ -61,7 +61,8 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
 /// embeddings).
 class EvaluationMetrics : public RolloutObserver {
  public:
-  EvaluationMetrics(std::string policy, const GaussianNaiveBayes& classifier, double mia_ratio, double mia_threshold)
+  EvaluationMetrics(std::string policy, const torch_modules::GaussianNaiveBayes& classifier, double mia_ratio,
+                    double mia_threshold)
       : classifier_(classifier), ratio_(mia_ratio), threshold_(mia_threshold) {
     result_.policy = std::move(policy);
   }
@@ -72,7 +73,7 @@ class EvaluationMetrics : public RolloutObserver {
   PolicyEvaluation result() const;
 
  private:
-  const GaussianNaiveBayes& classifier_;
+  const torch_modules::GaussianNaiveBayes& classifier_;
   double ratio_, threshold_;
   PolicyEvaluation result_;
   std::vector<double> accuracy_, path_, observations_, return_;
@@ -94,8 +95,9 @@ class DecisionRecorder : public RolloutObserver {
 
 /// Plays `options.episodes` greedy episodes of `policy` on seeds options.seed, +1, … in `env`'s
 /// worlds and measures them; `extra` observers (e.g. a DecisionRecorder) see the same steps.
-PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy, const GaussianNaiveBayes& classifier,
-                                 const EvaluationOptions& options, const std::vector<RolloutObserver*>& extra = {});
+PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
+                                 const torch_modules::GaussianNaiveBayes& classifier, const EvaluationOptions& options,
+                                 const std::vector<RolloutObserver*>& extra = {});
 
 /// Markdown table of evaluations.
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results);

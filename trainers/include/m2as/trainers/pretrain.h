@@ -48,9 +48,9 @@ struct PretrainConfig {
   int threads = 1;
   DataConfig data;
   /// The model; its modalities come from the data set (make_vae_options).
-  M2VAEOptions model{std::vector<Modality>{}};
+  torch_modules::M2VAEOptions model{std::vector<torch_modules::ModalitySpec>{}};
   /// Per modality name: its likelihood (modalities not listed: gaussian).
-  std::map<std::string, Likelihood> likelihood;
+  std::map<std::string, torch_modules::Likelihood> likelihood;
   PretrainOptions train;
   /// The configuration as read, defaults included.
   std::string resolved_yaml;
@@ -64,7 +64,7 @@ std::pair<data::Dataset, data::Dataset> load_pretrain_data(const DataConfig& con
 
 /// Model options for the data set's modalities (names and sizes from `ds`, likelihoods and
 /// sizes from the config).
-M2VAEOptions make_vae_options(const PretrainConfig& config, const data::Dataset& ds);
+torch_modules::M2VAEOptions make_vae_options(const PretrainConfig& config, const data::Dataset& ds);
 
 /// Trains into `out_dir` (created if missing). With `resume`, continues from
 /// `out_dir/checkpoint.pt` up to config.epochs: same seed and threads give the same numbers as

@@ -16,8 +16,8 @@
 
 namespace m2as::trainers {
 
-void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const M2VAE& vae,
-                        const GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
+void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
+                        const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
                         const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief = nullptr);
 
 struct TrainedRun;
@@ -29,8 +29,8 @@ class RLCheckpoint {
   const std::string& config_yaml() const { return config_yaml_; }
   int64_t round() const { return round_; }
   const std::string& path() const { return path_; }
-  M2VAE make_vae() const;
-  GaussianNaiveBayes classifier() const;
+  torch_modules::M2VAE make_vae() const;
+  torch_modules::GaussianNaiveBayes classifier() const;
   /// The per-subset class belief (envs::ClassBelief); undefined for checkpoints without one.
   envs::ClassBelief class_belief() const;
   /// m2as::Error naming the sizes when the stored agent does not fit `agent`'s architecture.
@@ -51,10 +51,10 @@ class RLCheckpoint {
 /// A trained run as RLCheckpoint::restore() rebuilds it.
 struct TrainedRun {
   RLConfig config;
-  M2VAE vae{nullptr};
+  torch_modules::M2VAE vae{nullptr};
   /// The evaluation's classifier (on the joint encoder's means) and the class belief (one
   /// classifier per subset; undefined for checkpoints without one).
-  GaussianNaiveBayes classifier;
+  torch_modules::GaussianNaiveBayes classifier;
   envs::ClassBelief belief;
   std::unique_ptr<agents::DQNAgent> agent;
   int64_t round = 0;

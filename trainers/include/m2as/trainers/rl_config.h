@@ -44,7 +44,7 @@ struct RLConfig {
   envs::PerceivedEnvOptions env;
   /// The agent; the network's sizes (state, actions, heads) come from the environment
   /// (agent_options()), its seed is `seed`.
-  agents::DQNAgentOptions agent{MultiHeadDQNOptions(0, 0, 0)};
+  agents::DQNAgentOptions agent{torch_modules::MultiHeadDQNOptions(0, 0, 0)};
   /// The replay (capacity, prioritisation, n-step); sizes, γ and β's schedule are filled in by
   /// replay_options().
   agents::ReplayOptions replay{100000, 0, 0};
@@ -58,15 +58,15 @@ struct RLConfig {
   agents::DQNAgentOptions agent_options(int64_t state_dim, int64_t num_actions, int64_t num_heads) const;
   /// The agent's options for this environment on `vae`: its state and action sizes, one head per
   /// modality.
-  agents::DQNAgentOptions agent_options(const M2VAE& vae) const;
+  agents::DQNAgentOptions agent_options(const torch_modules::M2VAE& vae) const;
   /// The replay's options for `env`: its sizes, the agent's γ, β annealed over the whole run.
   agents::ReplayOptions replay_options(const envs::PerceivedEnv& env) const;
 };
 
 /// E worlds of the perceived environment of `config` on `vae`, with the class belief when it is
 /// defined (docs/design.md#class-belief).
-envs::PerceivedEnv make_perceived_env(const RLConfig& config, const M2VAE& vae, const envs::ClassBelief& belief,
-                                      int num_envs);
+envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
+                                      const envs::ClassBelief& belief, int num_envs);
 
 /// Reads every key (range checks, choices from the enums' name tables) and rejects unknown ones.
 RLConfig read_rl_config(Config& config);

@@ -22,13 +22,13 @@ struct ObserverNeeds {
 
 /// One joint step as observers see it.
 struct RolloutStep {
-  int64_t step = 0;            ///< joint steps of these episodes so far, this one included
-  torch::Tensor rows;          ///< int64 [B]: rows of the batch (world · K + robot) that decided
-  agents::Decision decision;   ///< what the policy was given (privileged only when it needed it)
-  torch::Tensor actions;       ///< int64 [B]: the actions chosen for `rows`
-  torch::Tensor belief_gain;   ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::gains)
+  int64_t step = 0;               ///< joint steps of these episodes so far, this one included
+  torch::Tensor rows;             ///< int64 [B]: rows of the batch (world · K + robot) that decided
+  agents::Decision decision;      ///< what the policy was given (privileged only when it needed it)
+  torch::Tensor actions;          ///< int64 [B]: the actions chosen for `rows`
+  torch::Tensor belief_gain;      ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::gains)
   torch::Tensor privileged_gain;  ///< float [B, I]: the privileged gains (ObserverNeeds::gains)
-  envs::StepResult result;     ///< of the joint step (all E · K rows)
+  envs::StepResult result;        ///< of the joint step (all E · K rows)
 };
 
 /// Receives the rollout's events. Every method has a do-nothing default.

@@ -15,7 +15,7 @@
 namespace m2as::trainers {
 
 /// Inputs of `ds` in the model's modality order (m2as::Error if one is missing).
-std::vector<torch::Tensor> model_inputs(const M2VAE& model, const data::Dataset& ds);
+std::vector<torch::Tensor> model_inputs(const torch_modules::M2VAE& model, const data::Dataset& ds);
 
 struct VaeEvaluation {
   /// subset -> mean test ELBO (β = 1) decoding all modalities from q(z | S).
@@ -30,7 +30,7 @@ struct VaeEvaluation {
 
 /// Evaluates in batches under NoGradGuard; `elbo_samples` z samples per test point, drawn
 /// from a generator seeded with `seed` (same seed, same numbers).
-VaeEvaluation evaluate_vae(M2VAE& model, const data::Dataset& train, const data::Dataset& test, int64_t elbo_samples,
-                           uint64_t seed);
+VaeEvaluation evaluate_vae(torch_modules::M2VAE& model, const data::Dataset& train, const data::Dataset& test,
+                           int64_t elbo_samples, uint64_t seed);
 
 }  // namespace m2as::trainers
