@@ -1,4 +1,4 @@
-# m2as_bench: Google Benchmark at the sizes of SPEC §9.
+# m2as_bench: Google Benchmark at the sizes of docs/design.md#benchmarks.
 find_package(benchmark REQUIRED)
 file(GLOB M2AS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 add_executable(m2as_bench ${M2AS_BENCH_SOURCES})

@@ -1,4 +1,4 @@
-// DQN update of SPEC §9: state 3·I = 12, trunk 12 → 128 → 128, M = 3 heads 128 → 64 → I + 1 = 5,
+// DQN update of docs/design.md#benchmarks: state 3·I = 12, trunk 12 → 128 → 128, M = 3 heads 128 → 64 → I + 1 = 5,
 // ReLU; Double-DQN targets with next-state masks, Huber (δ = 1), Adam lr 1e-3, γ 0.95, gradient
 // clipping at norm 10, hard target copy every 1000 updates; uniform replay of 100 000 random
 // transitions; batch 64 and 256. Items = transitions, so items/s = transitions per second.

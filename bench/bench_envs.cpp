@@ -1,4 +1,4 @@
-// The 2D environment of SPEC §4 in the default configuration (8 m × 8 m procedural map, N = 8
+// The 2D environment of docs/design.md#world in the default configuration (8 m × 8 m procedural map, N = 8
 // objects, K = 3 robots, sensors 96 / 64 / 64): one observation per modality (items =
 // observations), the distance fields of a fresh world (items = fields, one Dijkstra sweep per
 // object) and the whole make_world (items = worlds), the K × N robot–object distance matrix

@@ -1,4 +1,4 @@
-// M²VAE train step of SPEC §9: M = 3 (camera 96, lidar 64, proximity 64), shared trunks
+// M²VAE train step of docs/design.md#benchmarks: M = 3 (camera 96, lidar 64, proximity 64), shared trunks
 // 256 → 128, 7 subset heads 64, decoders 128 → 256, D_z = 2, derived weighting, α = β_norm =
 // 0.01, MSE, Adam 1e-3; batch 128 and 1024. Items = samples.
 #include <benchmark/benchmark.h>

@@ -1,5 +1,5 @@
-// Perceived-environment step of SPEC §9: the default world (SPEC §4: 8 m × 8 m procedural map,
-// N = 8 PoIs, K = 3 robots, sensors 96 / 64 / 64) on an M²VAE of the SPEC §2 sizes (trunks
+// Perceived-environment step of docs/design.md#benchmarks: the default world (docs/design.md#world: 8 m × 8 m
+// procedural map, N = 8 PoIs, K = 3 robots, sensors 96 / 64 / 64) on an M²VAE of the docs/design.md#m2vae sizes (trunks
 // 256 → 128, subset heads 64, decoders 128 → 256, D_z = 2; random weights: the cost does not
 // depend on them). One joint action: every robot drives to its nearest open PoI (ray casting
 // of its reading), in-place fusion of the three observations (one fuse per robot index, batched

@@ -1,4 +1,4 @@
-# Learning active sensing on the perceived environment (SPEC §5-§7): the multi-headed DQN
+# Learning active sensing on the perceived environment (docs/design.md#perceived-environment, #dqn, #evaluation): the multi-headed DQN
 # meta-agent on the M²VAE pretrained with configs/env.yaml.
 #   m2as train    --config configs/active_sensing.yaml --vae runs/env-vae/checkpoint.pt --out runs/rl
 #   m2as evaluate --checkpoint runs/rl/checkpoint.pt --policies dqn,random,nearest,sweep,oracle --out runs/rl/eval
@@ -64,7 +64,7 @@ world:
       no_hit: 0.0
       noise: 0.02
   distance_scale: 0     # path distances are divided by this (0: the map's diagonal)
-  # The class table of SPEC §4 (each of colours / materials / classes replaces the default
+  # The class table of docs/design.md#world (each of colours / materials / classes replaces the default
   # when given): each attribute is seen by exactly one modality.
   colours:
     red: [0.6, 0.4, 0.35]     # tuned ([0.85, 0.1, 0.1]): a muted red and green still 8 camera
@@ -81,7 +81,7 @@ world:
     - {name: red matte cylinder, colour: red, shape: round, material: matte}      # all three together
     - {name: red shiny cylinder, colour: red, shape: round, material: shiny}      # proximity alone
 
-env:                    # the perceived environment (SPEC §5)
+env:                    # the perceived environment (docs/design.md#perceived-environment)
   num_envs: 16          # worlds stepped side by side in training
   candidates: 4         # I
   include_sigma: false  # the paper's state: (mu_1..mu_I, D_1..D_I)
@@ -94,7 +94,7 @@ env:                    # the perceived environment (SPEC §5)
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
 
-agent:                  # SPEC §6 / §9
+agent:                  # docs/design.md#dqn / §9
   trunk_hidden: [128, 128]
   head_hidden: [64]
   gamma: 0.95

@@ -1,4 +1,4 @@
-# The 2D environment of SPEC §4 and the M²VAE pretrained on its readings (SPEC §2, §3 `env`).
+# The 2D environment of docs/design.md#world and the M²VAE pretrained on its readings (docs/design.md#m2vae, #data-sets `env`).
 # One file for the whole pretraining stage; each command reads its sections:
 #   m2as render-world  --config configs/env.yaml --seed 7 --out world.png        (world)
 #   m2as generate-data --config configs/env.yaml --out data/env                 (world, data)
@@ -6,7 +6,7 @@
 #                                                  (seed, threads, data, model, train, eval;
 #                                                   it ignores world and data.generate)
 # Every world key is written out; angles in radians, lengths in metres. Values marked
-# "tuned" differ from envs::WorldOptions' defaults: they make SPEC §4's identifiability show in
+# "tuned" differ from envs::WorldOptions' defaults: they make docs/design.md#world's identifiability show in
 # a 2-D latent space (README, "Environment"): every sensor looks at the object only (no
 # background to model), and the three attributes differ by similar amounts in squared error
 # (the Gaussian likelihood sums squared errors, so a colour contrast 100x the lidar's shape
@@ -71,7 +71,7 @@ world:
       no_hit: 0.0
       noise: 0.02
   distance_scale: 0     # path distances are divided by this (0: the map's diagonal)
-  # The class table of SPEC §4 (each of colours / materials / classes replaces the default
+  # The class table of docs/design.md#world (each of colours / materials / classes replaces the default
   # when given): each attribute is seen by exactly one modality.
   colours:
     red: [0.6, 0.4, 0.35]     # tuned ([0.85, 0.1, 0.1]): a muted red and green still 8 camera
@@ -98,7 +98,7 @@ data:
     balanced: true      # equal class shares (class ids round-robin over each world's objects)
     max_world_failures: 20
 
-model:                  # SPEC §2 architecture
+model:                  # docs/design.md#m2vae architecture
   latent_dim: 2
   trunk_hidden: [256, 128]
   fusion_hidden: [64]

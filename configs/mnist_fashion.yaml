@@ -1,5 +1,5 @@
 # Pretraining the M²VAE on real data: MNIST digits paired with fashion-MNIST items of the same
-# class (SPEC §3). Get the data first: scripts/get_mnist_fashion.sh
+# class (docs/design.md#data-sets). Get the data first: scripts/get_mnist_fashion.sh
 # `m2as pretrain --config configs/mnist_fashion.yaml --out runs/mnist-fashion`
 seed: 1
 threads: 1

@@ -1,4 +1,4 @@
-# Pretraining the M²VAE on the bimodal mixture of Gaussians of the FUSION paper (SPEC §2, §3).
+# Pretraining the M²VAE on the bimodal mixture of Gaussians of the FUSION paper (docs/design.md#m2vae, #data-sets).
 # `m2as pretrain --config configs/mog.yaml --out runs/mog`
 seed: 1
 threads: 1             # small MLPs: one thread is fastest here (2 logical CPUs = 1 core)

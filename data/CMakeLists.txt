@@ -1,4 +1,4 @@
-# m2as_data: data sets, their generators and the stored form (SPEC §3). The bottom layer.
+# m2as_data: data sets, their generators and the stored form (docs/design.md#data-sets). The bottom layer.
 m2as_library(m2as_data data
   src/dataset.cpp
   src/mog.cpp

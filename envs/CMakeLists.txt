@@ -1,5 +1,5 @@
-# m2as_envs: the 2D world of SPEC §4 (maps, objects, distance fields, sensors, rendering) and,
-# on top of it and the M²VAE, the perceived environment of SPEC §5. Geometry in Eigen, images
+# m2as_envs: the 2D world of docs/design.md#world (maps, objects, distance fields, sensors, rendering) and,
+# on top of it and the M²VAE, the perceived environment of docs/design.md#perceived-environment. Geometry in Eigen, images
 # in OpenCV, map YAML with yaml-cpp; LibTorch only where embeddings are (perceived_env).
 m2as_library(m2as_envs envs
   src/geometry.cpp

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds the `m2as` command and runs the default
-# pipeline into runs/default (SPEC.md end to end, default configs, about 20 minutes on two cores):
+# pipeline into runs/default (docs/design.md end to end, default configs, about 20 minutes on two cores):
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
 #   train the multi-headed DQN on the perceived environment -> evaluate it against the

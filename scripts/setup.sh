@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libtorch-dev            # LibTorch 1.13 C++ frontend and TorchScript
-  libopenblas0-openmp     # fast BLAS that follows LibTorch's thread setting (SPEC §10)
+  libopenblas0-openmp     # fast BLAS that follows LibTorch's thread setting (docs/design.md#numerics)
   libeigen3-dev           # geometry (poses, rays)
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libgtest-dev libgmock-dev libbenchmark-dev

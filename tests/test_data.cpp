@@ -1,4 +1,4 @@
-// Tests of data/: the stored form of SPEC §3 (round trip, validation messages, atomic save, Python
+// Tests of data/: the stored form of docs/design.md#data-sets (round trip, validation messages, atomic save, Python
 // interop), split_dataset, the `mog` generator and the `mnist-fashion` loader on fake files.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -544,7 +544,7 @@ const MogStats& default_stats() {
   return s;
 }
 
-// Raw (unnormalised) class centres of SPEC §3.
+// Raw (unnormalised) class centres of docs/design.md#data-sets.
 torch::Tensor raw_centres_a() {
   const auto theta = torch::linspace(0.0, 2 * M_PI, 10, torch::kDouble);
   return torch::stack({theta.cos(), theta.sin()}, 1);

@@ -1,4 +1,4 @@
-// Tests of the M-headed DQN and its agent (SPEC §6): head routing, ε schedules, masks in acting
+// Tests of the M-headed DQN and its agent (docs/design.md#dqn): head routing, ε schedules, masks in acting
 // and in targets, Double-DQN targets and the Huber loss by hand, target updates, NaN, agent
 // checkpoints, the policies, the TorchScript export in C++ and Python, and a small bandit.
 #include <gtest/gtest.h>

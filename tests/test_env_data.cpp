@@ -1,7 +1,7 @@
-// The `env` data set of SPEC §3 (envs/env_data.h) and the environment's configuration
+// The `env` data set of docs/design.md#data-sets (envs/env_data.h) and the environment's configuration
 // (trainers/env_config.h): shapes, key order, labels, value range, balance and determinism;
 // config errors that name the file and key; the generate-data command; and a short pretraining
-// run on generated data that shows the identifiability pattern of SPEC §4.
+// run on generated data that shows the identifiability pattern of docs/design.md#world.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -40,7 +40,7 @@ std::string config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.
 
 /// Per subset encoder, the confusion matrix [C, C] (row: true class, column: predicted class,
 /// each row sums to 1) of the Gaussian naive-Bayes classifier fit on the joint encoder's training
-/// means (SPEC §2 coherence), on the test means; `own`: fit on each encoder's own training means
+/// means (docs/design.md#m2vae coherence), on the test means; `own`: fit on each encoder's own training means
 /// instead (what the encoder separates at all, aligned or not).
 std::map<std::string, torch::Tensor> confusions(torch_modules::M2VAE& model, const data::Dataset& train,
                                                 const data::Dataset& test, int64_t classes, bool own = false) {
@@ -172,7 +172,7 @@ TEST(EnvConfig, TheConfigFileWritesOutEveryWorldKey) {
     EXPECT_TRUE(file.has(key) || key == "world.objects.class_ids") << key << " is not in " << config_path();
   };
   walk(resolved["world"], "world");
-  // SPEC §4's table: 4 classes, colour / shape / material as in the spec.
+  // docs/design.md#world's table: 4 classes, colour / shape / material as in the spec.
   const auto& t = cfg.world.classes();
   ASSERT_EQ(t.size(), 4);
   const std::vector<std::tuple<std::string, Shape, std::string>> spec = {{"green", Shape::kRound, "matte"},
@@ -324,7 +324,7 @@ TEST(EnvCli, GenerateDataWritesBothSplitsAndABadConfigWritesNothing) {
   fs::remove_all(dir);
 }
 
-/// The identifiability checks of SPEC §4 on confusion matrices (see confusions): the joint
+/// The identifiability checks of docs/design.md#world on confusion matrices (see confusions): the joint
 /// encoder separates all four classes; each unimodal encoder recognises the class its attribute
 /// identifies, and overall stays far below the joint. `false_positives`: the largest share of
 /// the other classes a unimodal encoder may call its own class.
@@ -339,7 +339,7 @@ void expect_identifiability(const std::map<std::string, torch::Tensor>& t, doubl
   }
 }
 
-// SPEC §4's identifiability on a short run (about 45 s) of configs/env.yaml's world and
+// docs/design.md#world's identifiability on a short run (about 45 s) of configs/env.yaml's world and
 // training settings with a smaller network (trunk 128, decoders 128: the same shape at half the
 // cost per sample, so more steps fit in the time). The joint, camera and proximity encoders
 // settle within it; the lidar encoder recognises the cube, but its cylinders take longer to

@@ -1,4 +1,4 @@
-// Maps of SPEC §4: the ROS map_server loader on the real maps of ../shared/maps and on broken
+// Maps of docs/design.md#world: the ROS map_server loader on the real maps of ../shared/maps and on broken
 // copies of them, and procedural maps (connected free space, determinism under a seed).
 #include <gtest/gtest.h>
 #include <unistd.h>

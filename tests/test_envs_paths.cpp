@@ -1,4 +1,4 @@
-// Shortest-path distance fields of SPEC §4 on small hand-made maps: hand-computed distances,
+// Shortest-path distance fields of docs/design.md#world on small hand-made maps: hand-computed distances,
 // √2 diagonals, no corner cutting, inflation closing a one-cell gap, unreachable goals.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Ray casting of SPEC §4 against hand-computed scenes: walls (DDA), circles and squares
+// Ray casting of docs/design.md#world against hand-computed scenes: walls (DDA), circles and squares
 // (analytic), occlusion.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
-// The sensor models of SPEC §4: sizes of SPEC §1, hand-computed readings, and that each sensor
-// responds to its attribute only (colour -> camera, shape -> lidar, material -> proximity).
+// The sensor models of docs/design.md#world: sizes of docs/design.md#notation, hand-computed readings, and that each
+// sensor responds to its attribute only (colour -> camera, shape -> lidar, material -> proximity).
 #include <gtest/gtest.h>
 
 #include <cmath>

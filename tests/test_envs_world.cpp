@@ -1,4 +1,4 @@
-// The world of SPEC §4: seeded placement of objects and robots with clearance, determinism,
+// The world of docs/design.md#world: seeded placement of objects and robots with clearance, determinism,
 // path distances to objects, observations, and the errors for bad options or no room.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Tests of the M²VAE of SPEC §2: KL, subsets and weights, the loss, gradients, fusion.
+// Tests of the M²VAE of docs/design.md#m2vae: KL, subsets and weights, the loss, gradients, fusion.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// Tests of the perceived environment (SPEC §5): state construction, masks, the KL reward,
+// Tests of the perceived environment (docs/design.md#perceived-environment): state construction, masks, the KL reward,
 // NOP, termination, team reward, batching across worlds, determinism.
 #include <gtest/gtest.h>
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-// Rendering of the world (envs/render.h, SPEC §4 "Rendering"): the image has the requested size,
+// Rendering of the world (envs/render.h, docs/design.md#rendering): the image has the requested size,
 // objects show their class colours where they are, robots their modality colours, rays and
 // beliefs are drawn, PNGs are written atomically with errors naming the path, and the
 // render-world command writes an image.

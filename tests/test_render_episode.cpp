@@ -1,6 +1,6 @@
-// Tests of `m2as render-episode` (SPEC §4 "Rendering" on the perceived environment of SPEC §5):
-// the frames and the CSV log of one greedy episode of a tiny checkpoint built here, its errors,
-// and determinism.
+// Tests of `m2as render-episode` (docs/design.md#rendering on the perceived environment of
+// docs/design.md#perceived-environment): the frames and the CSV log of one greedy episode of a tiny checkpoint built
+// here, its errors, and determinism.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 #include <unistd.h>

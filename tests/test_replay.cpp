@@ -1,4 +1,4 @@
-// Tests of the replay of SPEC §6: sum tree, uniform ring buffer, prioritised sampling and
+// Tests of the replay of docs/design.md#dqn: sum tree, uniform ring buffer, prioritised sampling and
 // importance weights, n-step returns, the memory check and checkpoints.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -50,7 +50,7 @@ double chi_square(const std::vector<int64_t>& counts, const std::vector<double>&
   return chi;
 }
 
-// One fixture per concept; each runs on one thread (SPEC §10).
+// One fixture per concept; each runs on one thread (docs/design.md#numerics).
 class OneThread : public ::testing::Test {
  protected:
   void SetUp() override { torch::set_num_threads(1); }

@@ -1,5 +1,5 @@
-// Run-folder outputs (SPEC §11): atomic files, metrics CSV, JSON summaries, progress lines, PNG
-// plots, and `m2as doctor` (SPEC §10).
+// Run-folder outputs (docs/design.md#interfaces): atomic files, metrics CSV, JSON summaries, progress lines, PNG
+// plots, and `m2as doctor` (docs/design.md#numerics).
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>

@@ -1,6 +1,6 @@
-// Tests of `m2as train` / `m2as evaluate` (SPEC §5–§7): the most-informative-action rule by
-// hand, belief gains, a small training run beating `random`, resume equality, evaluation
-// determinism, bad checkpoints.
+// Tests of `m2as train` / `m2as evaluate` (docs/design.md#perceived-environment, #dqn, #evaluation): the
+// most-informative-action rule by hand, belief gains, a small training run beating `random`, resume equality,
+// evaluation determinism, bad checkpoints.
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-// The `m2as` command: sub-commands for every stage of the pipeline (SPEC §11). The only place
+// The `m2as` command: sub-commands for every stage of the pipeline (docs/design.md#interfaces). The only place
 // that turns exceptions into messages and exit codes.
 #include <fmt/format.h>
 #include <torch/torch.h>
@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   rw->add_option("--set", rw_sets, "override a config key: --set world.map=../shared/maps/turtlebot3_world.yaml");
   rw->add_option("--width", rw_width, "image width in pixels")->check(CLI::Range(200, 20000));
 
-  auto* pre = app.add_subcommand("pretrain", "train the M2VAE (SPEC §2) into a run folder");
+  auto* pre = app.add_subcommand("pretrain", "train the M2VAE (docs/design.md#m2vae) into a run folder");
   std::string pre_config, pre_out;
   std::vector<std::string> pre_sets;
   std::optional<int64_t> pre_seed;
@@ -103,7 +103,8 @@ int main(int argc, char** argv) {
   exp_pol->add_option("--checkpoint", pol_ckpt, "checkpoint.pt of `m2as train`")->required();
   exp_pol->add_option("--out", pol_out, "output .pt")->required();
 
-  auto* tr = app.add_subcommand("train", "train the multi-headed DQN on the perceived environment (SPEC §5-§6)");
+  auto* tr = app.add_subcommand(
+      "train", "train the multi-headed DQN on the perceived environment (docs/design.md#perceived-environment, #dqn)");
   std::string tr_config, tr_vae, tr_out;
   std::vector<std::string> tr_sets;
   std::optional<int64_t> tr_seed;
@@ -119,7 +120,7 @@ int main(int argc, char** argv) {
   tr->add_option("--threads", tr_threads, "LibTorch threads (overrides the config's)");
   tr->add_flag("--resume", tr_resume, "continue from OUT/checkpoint.pt");
 
-  auto* ev = app.add_subcommand("evaluate", "compare the learnt policy with the baselines (SPEC §7)");
+  auto* ev = app.add_subcommand("evaluate", "compare the learnt policy with the baselines (docs/design.md#evaluation)");
   std::string ev_ckpt, ev_out, ev_policies = fmt::format("{}", fmt::join(agents::policy_names(), ",")), ev_decisions;
   int64_t ev_episodes = 0;
   ev->add_option("--checkpoint", ev_ckpt, "checkpoint.pt of `m2as train`")->required();

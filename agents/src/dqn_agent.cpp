@@ -1,4 +1,4 @@
-// The DQN agent of SPEC §6: masked ε-greedy, Double-DQN targets, Huber, Adam, clipping, target.
+// The DQN agent of docs/design.md#dqn: masked ε-greedy, Double-DQN targets, Huber, Adam, clipping, target.
 #include "m2as/agents/dqn_agent.h"
 
 #include <fmt/format.h>

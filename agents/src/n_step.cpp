@@ -1,4 +1,4 @@
-// n-step returns (SPEC §6): R = Σ_{k<n} γ^k r_{t+k}, bootstrap γ^n from s_{t+n}, flush at the end.
+// n-step returns (docs/design.md#replay): R = Σ_{k<n} γ^k r_{t+k}, bootstrap γ^n from s_{t+n}, flush at the end.
 #include "m2as/agents/n_step.h"
 
 #include <fmt/format.h>

@@ -1,4 +1,4 @@
-// Replay of SPEC §6: preallocated structure of arrays, ring index, uniform or prioritised
+// Replay of docs/design.md#replay: preallocated structure of arrays, ring index, uniform or prioritised
 // sampling (Schaul et al. 2016: stratified over the sum tree, weights (N·P(i))^−β / max w).
 #include "m2as/agents/replay.h"
 

@@ -1,4 +1,4 @@
-// Array-based sum / min tree of prioritised replay (Schaul et al. 2016; SPEC §6).
+// Array-based sum / min tree of prioritised replay (Schaul et al. 2016; docs/design.md#replay).
 #include "m2as/agents/sum_tree.h"
 
 #include <algorithm>

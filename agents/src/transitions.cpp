@@ -1,4 +1,4 @@
-// Row selection and concatenation of transition batches (SPEC §6).
+// Row selection and concatenation of transition batches (docs/design.md#dqn).
 #include "m2as/agents/transitions.h"
 
 namespace m2as::agents {

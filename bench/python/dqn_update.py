@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""DQN update of SPEC §9 in PyTorch: the same program as BM_DQNUpdate in bench/bench_dqn.cpp.
+"""DQN update of docs/design.md#benchmarks in PyTorch: the same program as BM_DQNUpdate in bench/bench_dqn.cpp.
 
 State 12, trunk 12 -> 128 -> 128, 3 heads 128 -> 64 -> 5 (ReLU), rows routed to their head by a
 stable sort (as MultiHeadDQN's kSelect dispatch); Double-DQN targets with next-state masks,

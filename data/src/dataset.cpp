@@ -1,4 +1,4 @@
-// The stored form of every data set (SPEC §3): a torch::pickle_save'd
+// The stored form of every data set (docs/design.md#data-sets): a torch::pickle_save'd
 // c10::Dict<std::string, at::Tensor> with a float32 [N, D_m] tensor per modality and an int64
 // `label` [N]; validation of that form, row selection and the seeded train / test split.
 #include "m2as/data/dataset.h"

@@ -1,4 +1,4 @@
-// The `mog` data set of SPEC §3: the bimodal mixture of Gaussians of the FUSION paper
+// The `mog` data set of docs/design.md#data-sets: the bimodal mixture of Gaussians of the FUSION paper
 // (Korthals et al. 2019). Modality `a`: class c on the unit circle at θ_c, θ = linspace(0, 2π, 10)
 // with the end point included (classes 0 and 9 coincide); modality `b`: a grid where 5, 6, 7 and
 // 8, 0 coincide. Isotropic Gaussian noise, then per-dimension min-max normalisation to [0, 1].
@@ -17,7 +17,7 @@ namespace {
 
 constexpr int64_t kClasses = 10;
 
-// Centres of modality `b` per class (SPEC §3).
+// Centres of modality `b` per class (docs/design.md#data-sets).
 const double kCentresB[kClasses][2] = {
     {1.0, 0.25},      // 0 (with 8)
     {0.0, 0.5},       // 1

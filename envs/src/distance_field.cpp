@@ -1,4 +1,4 @@
-// Dijkstra distance fields on the 8-connected grid and path extraction (SPEC §4 "Distances").
+// Dijkstra distance fields on the 8-connected grid and path extraction (docs/design.md#distances).
 #include "m2as/envs/distance_field.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The `env` data set of SPEC §3 (see env_data.h for how it is drawn).
+// The `env` data set of docs/design.md#data-sets (see env_data.h for how it is drawn).
 #include "m2as/envs/env_data.h"
 
 #include <algorithm>

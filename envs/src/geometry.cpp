@@ -1,4 +1,4 @@
-// Analytic ray intersections of SPEC §4's object shapes.
+// Analytic ray intersections of docs/design.md#world's object shapes.
 #include "m2as/envs/geometry.h"
 
 #include <cmath>

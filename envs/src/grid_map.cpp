@@ -1,4 +1,4 @@
-// Occupancy grid map of SPEC §4.
+// Occupancy grid map of docs/design.md#world.
 #include "m2as/envs/grid_map.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Procedural rooms-and-obstacles maps (SPEC §4 "Map").
+// Procedural rooms-and-obstacles maps (docs/design.md#maps).
 #include "m2as/envs/map_generator.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Traversable space, components and standoff rings (SPEC §4 "Distances").
+// Traversable space, components and standoff rings (docs/design.md#distances).
 #include "m2as/envs/nav_grid.h"
 
 #include <algorithm>

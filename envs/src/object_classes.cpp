@@ -1,4 +1,4 @@
-// Object classes of SPEC §4 (configuration, not code).
+// Object classes of docs/design.md#world (configuration, not code).
 #include "m2as/envs/object_classes.h"
 
 #include <set>

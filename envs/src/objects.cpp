@@ -1,4 +1,4 @@
-// Objects, robots and modalities of SPEC §1 and §4.
+// Objects, robots and modalities of docs/design.md#notation, #world.
 #include "m2as/envs/objects.h"
 
 #include <cmath>

@@ -1,5 +1,5 @@
-// The perceived environment of SPEC §5: state construction, joint steps with in-place fusion and
-// the KL reward, and the privileged expected information gain of every candidate.
+// The perceived environment of docs/design.md#perceived-environment: state construction, joint steps with in-place
+// fusion and the KL reward, and the privileged expected information gain of every candidate.
 #include "m2as/envs/perceived_env.h"
 
 #include <algorithm>
@@ -7,7 +7,10 @@
 #include <numeric>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "m2as/core/error.h"
+#include "m2as/core/random.h"
 
 namespace m2as {
 template <>
@@ -38,6 +41,24 @@ const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
 }  // namespace m2as
 
 namespace m2as::envs {
+namespace {
+
+// The random streams of an episode beside the world's own (map 0, objects 1, robots 2 of the
+// episode seed, world.cpp), each named by a path of indices under the episode's seed
+// (docs/design.md#reproducibility), so that no two collide whatever the number of objects,
+// robots or steps.
+enum Stream : uint64_t { kObservationNoise = 7, kPrivilegedGains = 1000, kBeliefGains = 5000 };
+
+// The simulated draws of `kind` at joint step `step` for robot `robot` and object `object`;
+// `draws` != 0 names an independent set of them (the policy's own, docs/design.md#expected-gains).
+uint64_t gain_stream(uint64_t seed, Stream kind, int step, int robot, int object, uint64_t draws) {
+  uint64_t s = derive_seed(
+      derive_seed(derive_seed(derive_seed(seed, kind), static_cast<uint64_t>(step)), static_cast<uint64_t>(robot)),
+      static_cast<uint64_t>(object));
+  return draws == 0 ? s : derive_seed(s, draws);
+}
+
+}  // namespace
 
 int PerceivedEnvOptions::state_dim(int latent_dim, int num_modalities) const {
   const int I = candidates();
@@ -49,9 +70,9 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
     : options_(std::move(options)), vae_(std::move(vae)), map_(std::move(map)) {
   options_.world().validate("perceived environment: world");
   if (options_.candidates() < 1)
-    throw Error("perceived environment: key 'candidates': expected a positive integer, got " +
-                std::to_string(options_.candidates()));
-  if (num_envs < 1) throw Error("perceived environment: need at least one world, got " + std::to_string(num_envs));
+    throw Error(fmt::format("perceived environment: key 'candidates': expected a positive integer, got {}",
+                            options_.candidates()));
+  if (num_envs < 1) throw Error(fmt::format("perceived environment: need at least one world, got {}", num_envs));
   if (options_.oracle_samples() < 1) throw Error("perceived environment: key 'oracle_samples' must be positive");
   vae_->eval();
   for (auto& p : vae_->parameters()) p.set_requires_grad(false);
@@ -71,9 +92,9 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
     const int64_t vae_dim = vae_->options().modalities()[head].size;
     const int sensor_dim = options_.world().sensors().dim(m);
     if (vae_dim != sensor_dim)
-      throw Error("perceived environment: the M2VAE's '" + modality_name(m) + "' input has size " +
-                  std::to_string(vae_dim) + " but the world's " + modality_name(m) + " gives " +
-                  std::to_string(sensor_dim) + " values");
+      throw Error(
+          fmt::format("perceived environment: the M2VAE's '{}' input has size {} but the world's {} gives {} values",
+                      modality_name(m), vae_dim, modality_name(m), sensor_dim));
     heads_.push_back(head);
   }
   state_dim_ = options_.state_dim(latent_dim_, static_cast<int>(names.size()));
@@ -107,7 +128,7 @@ void PerceivedEnv::reset(int env, uint64_t seed) {
   auto& s = envs_.at(env);
   s.world = map_ ? make_world(*map_, options_.world(), seed) : make_world(options_.world(), seed);
   s.seed = seed;
-  s.rng = Rng(derive_seed(seed, 7));  // observation noise: a stream of its own
+  s.rng = Rng(derive_seed(seed, kObservationNoise));
   s.visits.assign(s.world.num_objects(), 0);
   s.observed.assign(s.world.num_objects(), 0);
   s.active.assign(num_robots_, true);
@@ -122,8 +143,7 @@ void PerceivedEnv::reset(int env, uint64_t seed) {
 
 void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
   if (static_cast<int>(seeds.size()) != num_envs())
-    throw Error("perceived environment: reset_all needs " + std::to_string(num_envs()) + " seeds, got " +
-                std::to_string(seeds.size()));
+    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", num_envs(), seeds.size()));
   for (int e = 0; e < num_envs(); ++e) reset(e, seeds[e]);
 }
 
@@ -214,15 +234,17 @@ ClassBelief::ClassBelief(std::vector<torch_modules::GaussianNaiveBayes> by_subse
                          double smoothing)
     : by_subset_(std::move(by_subset)), log_prior_(log_prior.to(torch::kDouble)), smoothing_(smoothing) {
   if (!(smoothing >= 0.0 && smoothing < 1.0))
-    throw Error("class belief: smoothing must be in [0, 1), got " + std::to_string(smoothing));
+    throw Error(fmt::format("class belief: smoothing must be in [0, 1), got {}", smoothing));
   const size_t S = by_subset_.size();
   if (S < 2 || (S & (S - 1)) != 0)
-    throw Error("class belief: need one classifier per subset mask 0 .. 2^M - 1, got " + std::to_string(S));
+    throw Error(fmt::format("class belief: need one classifier per subset mask 0 .. 2^M - 1, got {}", S));
   if (log_prior_.dim() != 1) throw Error("class belief: the log prior must be [C]");
   for (size_t s = 1; s < S; ++s)
     if (!by_subset_[s].means().defined() || by_subset_[s].means().size(0) != log_prior_.size(0))
-      throw Error("class belief: the classifier of subset " + std::to_string(s) + " is missing or has " +
-                  "another class count than the prior's " + std::to_string(log_prior_.size(0)));
+      throw Error(
+          fmt::format("class belief: the classifier of subset {} is missing or has another class count than the "
+                      "prior's {}",
+                      s, log_prior_.size(0)));
 }
 
 int ClassBelief::num_modalities() const {
@@ -238,7 +260,7 @@ torch::Tensor ClassBelief::log_posterior(const torch::Tensor& mu, const std::vec
   std::vector<std::vector<int64_t>> rows(by_subset_.size());
   for (int64_t r = 0; r < R; ++r) {
     const auto v = static_cast<size_t>(visits[r]);
-    if (v >= by_subset_.size()) throw Error("class belief: visit mask " + std::to_string(v) + " out of range");
+    if (v >= by_subset_.size()) throw Error(fmt::format("class belief: visit mask {} out of range", v));
     if (v != 0) rows[v].push_back(r);
   }
   for (size_t s = 1; s < rows.size(); ++s) {
@@ -261,12 +283,14 @@ torch::Tensor ClassBelief::information(const torch::Tensor& mu_before, const std
 void PerceivedEnv::set_class_belief(ClassBelief belief) {
   if (!belief.defined()) throw Error("perceived environment: the class belief is empty");
   if (belief.num_modalities() != vae_->num_modalities())
-    throw Error("perceived environment: the class belief covers " + std::to_string(belief.num_modalities()) +
-                " modalities, the M2VAE has " + std::to_string(vae_->num_modalities()));
+    throw Error(fmt::format("perceived environment: the class belief covers {} modalities, the M2VAE has {}",
+                            belief.num_modalities(), vae_->num_modalities()));
   const auto D = belief.by_subset()[1].means().size(1);
   if (D != latent_dim_)
-    throw Error("perceived environment: the class belief is for embeddings of size " + std::to_string(D) +
-                ", the M2VAE's latent size is " + std::to_string(latent_dim_));
+    throw Error(
+        fmt::format("perceived environment: the class belief is for embeddings of size {}, the M2VAE's latent "
+                    "size is {}",
+                    D, latent_dim_));
   belief_ = std::move(belief);
 }
 
@@ -288,8 +312,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   torch::NoGradGuard no_grad;
   const int E = num_envs(), K = num_robots_, I = options_.candidates();
   if (actions.dim() != 1 || actions.size(0) != E * K)
-    throw Error("perceived environment: step needs one action per robot and world, int64 [" + std::to_string(E * K) +
-                "]");
+    throw Error(fmt::format("perceived environment: step needs one action per robot and world, int64 [{}]", E * K));
   const auto act = actions.to(torch::kLong).contiguous();
   const int64_t* a = act.data_ptr<int64_t>();
   StepResult out;
@@ -326,14 +349,14 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
         continue;
       }
       if (choice < 0 || choice >= available)
-        throw Error("perceived environment: world " + std::to_string(e) + ", robot " + std::to_string(k) + ": action " +
-                    std::to_string(choice) + " is masked (" + std::to_string(available) +
-                    " candidates, NOP = " + std::to_string(I) + ")");
+        throw Error(
+            fmt::format("perceived environment: world {}, robot {}: action {} is masked ({} candidates, NOP = {})", e,
+                        k, choice, available, I));
       const int n = s.candidates[k][choice];
       auto& robot = s.world.robots[k];
       const auto metres = path_distance(s.world, robot.pose.position, n);
       const auto stop = approach_pose(s.world, robot.pose.position, n);
-      if (!metres || !stop) throw Error("perceived environment: object " + std::to_string(n) + " became unreachable");
+      if (!metres || !stop) throw Error(fmt::format("perceived environment: object {} became unreachable", n));
       if (record_paths_) s.events[k].path = path_to_object(s.world, robot.pose.position, n);
       const auto obs = observe_by_robot(s.world, k, n, s.rng);
       robot.pose = *stop;
@@ -396,8 +419,8 @@ torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const
   const int64_t I = options_.candidates();
   if (state.dim() != 2 || state.size(1) != state_dim_ || perm.dim() != 2 || perm.size(0) != state.size(0) ||
       perm.size(1) != I)
-    throw Error("perceived environment: permute_candidates needs states [B, " + std::to_string(state_dim_) +
-                "] and permutations [B, " + std::to_string(I) + "]");
+    throw Error(fmt::format("perceived environment: permute_candidates needs states [B, {}] and permutations [B, {}]",
+                            state_dim_, I));
   const int64_t B = state.size(0);
   auto expand = [&](const torch::Tensor& row) { return row.unsqueeze(0).expand({B, state_dim_}); };
   auto columns = expand(layout_base_) + expand(layout_stride_) * perm.to(torch::kLong).gather(1, expand(layout_slot_)) +
@@ -420,9 +443,7 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
         const int n = s.candidates[k][i];
         if (estimate == GainEstimate::kPrivileged) {
           // Its own stream per (episode, step, robot, object): the world's stream is untouched.
-          uint64_t stream = derive_seed(derive_seed(s.seed, 1000 + s.stats.steps), k * 64 + n);
-          if (draws != 0) stream = derive_seed(stream, draws);
-          Rng sim(stream);
+          Rng sim(gain_stream(s.seed, kPrivilegedGains, s.stats.steps, k, n, draws));
           for (int j = 0; j < S; ++j) {
             const auto obs = observe_by_robot(s.world, k, n, sim);
             readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
@@ -452,8 +473,7 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
       for (int64_t j = 0; j < R; j += S) {
         const int e = static_cast<int>(rows_env[j]);
         if (e != last_env) {
-          uint64_t stream = derive_seed(derive_seed(envs_[e].seed, 5000 + envs_[e].stats.steps), k);
-          if (draws != 0) stream = derive_seed(stream, draws);
+          const uint64_t stream = gain_stream(envs_[e].seed, kBeliefGains, envs_[e].stats.steps, k, 0, draws);
           auto gen = at::make_generator<at::CPUGeneratorImpl>(stream);
           env_eps = at::randn({S, latent_dim_}, gen);
           last_env = e;

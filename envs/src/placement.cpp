@@ -1,4 +1,4 @@
-// Seeded object and robot placement in reachable free space (SPEC §4 "Objects").
+// Seeded object and robot placement in reachable free space (docs/design.md#objects).
 #include "m2as/envs/placement.h"
 
 #include <algorithm>

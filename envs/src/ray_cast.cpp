@@ -1,4 +1,4 @@
-// Ray casting against grid walls (DDA) and objects (analytic), SPEC §4 "Sensors".
+// Ray casting against grid walls (DDA) and objects (analytic), docs/design.md#sensors.
 #include "m2as/envs/ray_cast.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Top-down rendering of the world (SPEC §4 "Rendering"), see render.h.
+// Top-down rendering of the world (docs/design.md#rendering), see render.h.
 #include "m2as/envs/render.h"
 
 #include <opencv2/imgcodecs.hpp>

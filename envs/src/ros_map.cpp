@@ -1,4 +1,4 @@
-// ROS map_server loader (SPEC §4 "Map"), trinary semantics.
+// ROS map_server loader (docs/design.md#maps), trinary semantics.
 #include "m2as/envs/ros_map.h"
 
 #include <yaml-cpp/yaml.h>

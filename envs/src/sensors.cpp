@@ -1,4 +1,4 @@
-// Camera, lidar and proximity sensor models of SPEC §4, by ray casting.
+// Camera, lidar and proximity sensor models of docs/design.md#world, by ray casting.
 #include "m2as/envs/sensors.h"
 
 #include <algorithm>

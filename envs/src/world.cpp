@@ -1,4 +1,4 @@
-// The world of SPEC §4: make_world, navigation queries and observations.
+// The world of docs/design.md#world: make_world, navigation queries and observations.
 #include "m2as/envs/world.h"
 
 #include <algorithm>

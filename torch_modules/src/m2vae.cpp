@@ -1,4 +1,4 @@
-// M²VAE of SPEC §2: construction, encoders, decoders, the weighted bound with mutual terms and
+// M²VAE of docs/design.md#m2vae: construction, encoders, decoders, the weighted bound with mutual terms and
 // re-encoding, and in-place fusion.
 #include "m2as/torch_modules/m2vae.h"
 

@@ -1,4 +1,4 @@
-// The M-headed DQN of SPEC §6: shared trunk, one head per modality.
+// The M-headed DQN of docs/design.md#dqn: shared trunk, one head per modality.
 #include "m2as/torch_modules/multi_head_dqn.h"
 
 #include <cmath>

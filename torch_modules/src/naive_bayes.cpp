@@ -1,4 +1,4 @@
-// Gaussian naive Bayes on embeddings (SPEC §7).
+// Gaussian naive Bayes on embeddings (docs/design.md#evaluation).
 #include "m2as/torch_modules/naive_bayes.h"
 
 #include <cmath>

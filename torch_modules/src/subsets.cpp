@@ -1,4 +1,4 @@
-// Subset combinatorics of SPEC §2.
+// Subset combinatorics of docs/design.md#m2vae.
 #include "m2as/torch_modules/subsets.h"
 
 #include <algorithm>

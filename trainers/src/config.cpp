@@ -1,4 +1,4 @@
-// Config: typed YAML reads with key tracking (SPEC §11).
+// Config: typed YAML reads with key tracking (docs/design.md#interfaces).
 #include "m2as/trainers/config.h"
 
 #include <fmt/format.h>

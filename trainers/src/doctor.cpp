@@ -1,4 +1,4 @@
-// `m2as doctor` (SPEC §10): the LibTorch version, thread count, the BLAS library really mapped
+// `m2as doctor` (docs/design.md#numerics): the LibTorch version, thread count, the BLAS library really mapped
 // into this process (Debian's libblas.so.3 alternatives symlink decides it at load time) and a
 // measured float32 GEMM rate, with a warning when the BLAS is not OpenBLAS-OpenMP.
 #include "m2as/trainers/doctor.h"

@@ -1,4 +1,4 @@
-// PNG plots of a run folder (SPEC §11), drawn with OpenCV's imgproc (no plotting library):
+// PNG plots of a run folder (docs/design.md#interfaces), drawn with OpenCV's imgproc (no plotting library):
 // latent-space scatter panels coloured by class, and metric curves against epochs / steps.
 #include "m2as/trainers/plot.h"
 

@@ -1,4 +1,4 @@
-// `m2as pretrain`: the M²VAE training loop (SPEC §2), its config and its run folder.
+// `m2as pretrain`: the M²VAE training loop (docs/design.md#m2vae), its config and its run folder.
 #include "m2as/trainers/pretrain.h"
 
 #include <fmt/format.h>

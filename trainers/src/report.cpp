@@ -1,4 +1,4 @@
-// What a run leaves in its folder and shows its user (SPEC §11): atomic file writes, metrics CSV,
+// What a run leaves in its folder and shows its user (docs/design.md#interfaces): atomic file writes, metrics CSV,
 // JSON summaries and one-line-per-update progress on stderr.
 #include "m2as/trainers/report.h"
 

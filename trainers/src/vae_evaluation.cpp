@@ -1,4 +1,4 @@
-// M²VAE evaluation of SPEC §2: test ELBOs, latent coherence, cross-modal reconstruction.
+// M²VAE evaluation of docs/design.md#m2vae: test ELBOs, latent coherence, cross-modal reconstruction.
 #include "m2as/trainers/vae_evaluation.h"
 
 #include <fmt/format.h>

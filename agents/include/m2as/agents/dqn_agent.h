@@ -42,7 +42,7 @@ enum class TargetUpdate {
   kPolyak,
 };
 
-/// Options of DQNAgent. Example (SPEC §9):
+/// Options of DQNAgent. Example (docs/design.md#benchmarks):
 /// `DQNAgentOptions(MultiHeadDQNOptions(12, 5, 3)).gamma(0.95).lr(1e-3).batch_size(64)`.
 struct DQNAgentOptions {
   /* implicit */ DQNAgentOptions(torch_modules::MultiHeadDQNOptions network) : network_(std::move(network)) {}

@@ -1,4 +1,4 @@
-// n-step returns for the replay of SPEC §6 (Sutton & Barto §7.1; as in Rainbow, Hessel et al.
+// n-step returns for the replay of docs/design.md#replay (Sutton & Barto §7.1; as in Rainbow, Hessel et al.
 // 2018): one accumulator per stream of consecutive transitions (one robot in one environment)
 // turns 1-step transitions (s_t, a_t, r_t, s_{t+1}) into n-step ones
 // (s_t, a_t, R = Σ_{k<n} γ^k r_{t+k}, s_{t+n}, done, γ^n). At the end of an episode the

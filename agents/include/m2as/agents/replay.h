@@ -1,4 +1,4 @@
-// Experience replay of SPEC §6 in preallocated tensors (structure of arrays, a ring index and a
+// Experience replay of docs/design.md#replay in preallocated tensors (structure of arrays, a ring index and a
 // size): uniform sampling, or prioritised replay (Schaul et al., ICLR 2016) with a sum tree,
 // priorities (|δ| + ε)^α, stratified sampling and importance weights (N·P(i))^−β / max_j w_j
 // with β annealed linearly. n-step returns are formed before storing (n_step.h).

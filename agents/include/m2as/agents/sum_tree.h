@@ -1,5 +1,5 @@
 // The sum tree of prioritised experience replay (Schaul et al., "Prioritized Experience Replay",
-// ICLR 2016; SPEC §6): an array-based binary tree over `capacity` leaf priorities, with O(log n)
+// ICLR 2016; docs/design.md#replay): an array-based binary tree over `capacity` leaf priorities, with O(log n)
 // update and prefix-sum search, and a parallel min tree for the importance-weight normaliser.
 #pragma once
 

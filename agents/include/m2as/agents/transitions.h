@@ -1,5 +1,5 @@
-// A batch of transitions of the perceived environment (SPEC §5, §6) as a structure of arrays:
-// what robots hand to the replay buffer, what the replay hands to the DQN update.
+// A batch of transitions of the perceived environment (docs/design.md#perceived-environment, #dqn) as a structure of
+// arrays: what robots hand to the replay buffer, what the replay hands to the DQN update.
 #pragma once
 
 #include <torch/torch.h>

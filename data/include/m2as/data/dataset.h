@@ -1,4 +1,4 @@
-// The stored form of every data set (SPEC §3): one file per split, written with
+// The stored form of every data set (docs/design.md#data-sets): one file per split, written with
 // torch::pickle_save of a c10::Dict<std::string, at::Tensor> holding a float32 [N, D_m] tensor
 // per modality name and an int64 `label` [N]. Python's torch.load reads it as a dict of tensors.
 #pragma once

@@ -1,4 +1,4 @@
-// The bimodal mixture of Gaussians of the FUSION paper (SPEC §3): 10 classes, modality `a` on a
+// The bimodal mixture of Gaussians of the FUSION paper (docs/design.md#data-sets): 10 classes, modality `a` on a
 // circle (classes 0 and 9 coincide), modality `b` on a grid (5, 6, 7 and 8, 0 coincide).
 #pragma once
 

@@ -1,4 +1,4 @@
-// Shortest-path distance fields of SPEC §4 "Distances": Dijkstra on the 8-connected traversable
+// Shortest-path distance fields of docs/design.md#distances: Dijkstra on the 8-connected traversable
 // grid (steps cost 1 and √2) from a set of source cells over the whole grid, so one sweep per
 // object gives every robot's path distance to it; paths are extracted by descending the field.
 #pragma once

@@ -1,5 +1,5 @@
-// The `env` data set of SPEC §3: tri-modal readings (camera, lidar, proximity) of objects of the
-// world of SPEC §4 from random viewpoints, with class labels: what the perceived environment's
+// The `env` data set of docs/design.md#data-sets: tri-modal readings (camera, lidar, proximity) of objects of the
+// world of docs/design.md#world from random viewpoints, with class labels: what the perceived environment's
 // M²VAE is pretrained on.
 //
 // How it is drawn (all from EnvDataOptions::seed, so the same options give the same tensors):

@@ -1,4 +1,4 @@
-// 2D geometry of the world of SPEC §4 (Eigen): poses, and analytic ray intersections with the
+// 2D geometry of the world of docs/design.md#world (Eigen): poses, and analytic ray intersections with the
 // two object shapes, circles (round) and oriented squares (edgy).
 #pragma once
 

@@ -1,4 +1,4 @@
-// The occupancy grid map of SPEC §4: width × height cells of `resolution` metres, the lower left
+// The occupancy grid map of docs/design.md#world: width × height cells of `resolution` metres, the lower left
 // corner of cell (0, 0) at `origin` (world frame, metres), each cell free, occupied or unknown.
 // Cell (x, y) covers [origin.x + x·res, origin.x + (x+1)·res) × [origin.y + y·res, ...): row
 // y = 0 is the bottom of the map (ROS map_server's convention; the image's first row is the top).
@@ -34,7 +34,7 @@ class GridMap {
   int height() const { return height_; }
   double resolution() const { return resolution_; }
   const Eigen::Vector2d& origin() const { return origin_; }
-  /// Length of the map's diagonal in metres (the default distance normalisation of SPEC §4).
+  /// Length of the map's diagonal in metres (the default distance normalisation of docs/design.md#world).
   double diagonal() const;
 
   bool contains(const Cell& c) const { return c.x >= 0 && c.y >= 0 && c.x < width_ && c.y < height_; }

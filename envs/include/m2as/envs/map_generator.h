@@ -1,4 +1,4 @@
-// Procedural maps of SPEC §4 "Map": rooms by recursive binary splits with walls and a door in
+// Procedural maps of docs/design.md#maps: rooms by recursive binary splits with walls and a door in
 // every split wall, random rectangular and round obstacles, and a guaranteed connected free
 // space, all from a seed.
 #pragma once

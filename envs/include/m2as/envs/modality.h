@@ -1,4 +1,4 @@
-// The sensing modalities of SPEC §1 (M = 3): each robot carries exactly one.
+// The sensing modalities of docs/design.md#notation (M = 3): each robot carries exactly one.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// Where a robot can drive (SPEC §4 "Distances"): the free cells of the map, obstacles inflated by
+// Where a robot can drive (docs/design.md#distances): the free cells of the map, obstacles inflated by
 // the robot radius, objects blocked likewise; connected components of that space; and the
 // standoff ring of an object, the cells where a robot stops to observe it.
 #pragma once

@@ -1,4 +1,4 @@
-// The object (PoI) classes of SPEC §4 as configuration, not code: each class names a colour
+// The object (PoI) classes of docs/design.md#world as configuration, not code: each class names a colour
 // (seen by the camera), a shape (round / edgy, seen by the lidar) and a material (seen by the
 // proximity sensor). Colours and materials are named entries of the table (name -> RGB,
 // name -> reflectivity), so a config can add a colour or a material without code.
@@ -64,11 +64,11 @@ struct ClassTable {
 
 /// The smallest set of modalities whose attributes (camera: colour, lidar: shape, proximity:
 /// material) tell class `id` apart from every other class of the table, as bits 1 << Modality
-/// (the first such set by size, then by bits); 0 when no set does (a twin class). SPEC §4's
+/// (the first such set by size, then by bits); 0 when no set does (a twin class). docs/design.md#world's
 /// table gives camera, lidar, all three, proximity.
 unsigned identifying_modalities(const ClassTable& table, int id);
 
-/// SPEC §4's table: 0 green matte cylinder, 1 red matte cube, 2 red matte cylinder, 3 red shiny
+/// docs/design.md#world's table: 0 green matte cylinder, 1 red matte cube, 2 red matte cylinder, 3 red shiny
 /// cylinder. Colours red (0.85, 0.1, 0.1), green (0.1, 0.75, 0.1) (plus blue, yellow, white for
 /// configs to use); materials matte 0.2, shiny 0.9.
 ClassTable default_class_table();

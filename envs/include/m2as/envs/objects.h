@@ -1,4 +1,4 @@
-// Objects (points of interest) and robots of SPEC §4: an object is a circle (round class) or an
+// Objects (points of interest) and robots of docs/design.md#world: an object is a circle (round class) or an
 // oriented square (edgy class) of a class of the ClassTable; a robot is a disc carrying one
 // modality.
 #pragma once

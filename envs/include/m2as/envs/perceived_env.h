@@ -1,11 +1,10 @@
-// The perceived environment of the paper (SPEC §5): E worlds side by side, each with K robots
-// and N PoIs, whose observations are embedded by a pretrained, frozen M²VAE through in-place
-// fusion. Internal state S = (Z, V, T): per PoI its embedding (μ, log σ²) — the prior (0, 0)
-// before any observation — and visit bits, and the robot poses. Robot k's policy state holds
-// the I nearest PoIs its modality has not seen (quasi-myopic), (μ_1..μ_I, D_1..D_I), padded and
-// masked. Actions a_1..a_I (drive to candidate i, observe, fuse) and NOP (done). Reward: the KL
-// between a PoI's embedding before and after the observation. Every network call is batched
-// across the E worlds (one fuse per robot index and step, one encoder call per subset in it).
+// The perceived environment of the paper (docs/design.md#perceived-environment): E worlds side by side, each with K
+// robots and N PoIs, whose observations are embedded by a pretrained, frozen M²VAE through in-place fusion. Internal
+// state S = (Z, V, T): per PoI its embedding (μ, log σ²) — the prior (0, 0) before any observation — and visit bits,
+// and the robot poses. Robot k's policy state holds the I nearest PoIs its modality has not seen (quasi-myopic),
+// (μ_1..μ_I, D_1..D_I), padded and masked. Actions a_1..a_I (drive to candidate i, observe, fuse) and NOP (done).
+// Reward: the KL between a PoI's embedding before and after the observation. Every network call is batched across the E
+// worlds (one fuse per robot index and step, one encoder call per subset in it).
 #pragma once
 
 #include <torch/torch.h>
@@ -45,7 +44,7 @@ enum class TeamReward { kMean, kSum, kIndividual };
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
-  /// The world of every episode (map, objects, robots, sensors); SPEC §4.
+  /// The world of every episode (map, objects, robots, sensors); docs/design.md#world.
   TORCH_ARG(WorldOptions, world);
   /// I: PoIs in a robot's policy state (its actions a_1..a_I; action I is NOP).
   TORCH_ARG(int, candidates) = 4;

@@ -1,5 +1,5 @@
 // Seeded placement of objects (PoIs) and robots in reachable free space with clearance
-// (SPEC §4 "Objects"): every object keeps away from walls and other objects, and has at least
+// (docs/design.md#objects): every object keeps away from walls and other objects, and has at least
 // one standoff cell (where a robot stops to observe it) in one common traversable component;
 // robots are placed in that component, clear of the objects and of each other.
 #pragma once

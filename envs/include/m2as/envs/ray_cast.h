@@ -1,4 +1,4 @@
-// 2D ray casting of SPEC §4 "Sensors": rays against the grid walls (DDA grid traversal,
+// 2D ray casting of docs/design.md#sensors: rays against the grid walls (DDA grid traversal,
 // Amanatides & Woo) and analytically against the objects (circles and oriented squares); the
 // first surface hit wins, so walls and other objects occlude.
 #pragma once

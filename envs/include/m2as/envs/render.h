@@ -1,4 +1,4 @@
-// Top-down rendering of the world of SPEC §4 "Rendering" (OpenCV): the map (free white,
+// Top-down rendering of the world of docs/design.md#rendering (OpenCV): the map (free white,
 // occupied dark, unknown grey), objects drawn by class (fill = class colour, round = circle,
 // edgy = rotated square, hatched when the material is shiny), robots coloured by modality with
 // their sensor rays, path polylines, per-object labels and class-probability bars, a legend.

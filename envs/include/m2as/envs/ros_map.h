@@ -1,4 +1,4 @@
-// Loader of ROS map_server maps (SPEC §4 "Map"): a YAML file with `image`, `resolution`,
+// Loader of ROS map_server maps (docs/design.md#maps): a YAML file with `image`, `resolution`,
 // `origin`, `negate`, `occupied_thresh`, `free_thresh` (and optionally `mode`), naming a PGM or
 // PNG image relative to the YAML file.
 #pragma once

@@ -1,8 +1,8 @@
-// The three sensor models of SPEC §1 / §4, by 2D ray casting from an observation pose. Each
-// reading is a flat float vector with every value in [0, 1]; default sizes are SPEC §1's D_m:
+// The three sensor models of docs/design.md#notation / §4, by 2D ray casting from an observation pose. Each
+// reading is a flat float vector with every value in [0, 1]; default sizes are docs/design.md#notation's D_m:
 // camera 32 px × RGB = 96, lidar 64, proximity 64.
 //
-// Attribute isolation (the identifiability table of SPEC §4 needs it):
+// Attribute isolation (the identifiability table of docs/design.md#world needs it):
 // - lidar reads only geometry (ranges): an object's colour and material have exactly no effect;
 // - proximity reads the reflectivity of the surface each beam hits, unshaded (no dependence on
 //   the hit angle or range): colour has no effect, shape only through which beams hit the

@@ -1,18 +1,17 @@
-// The world of SPEC §4: a map, objects of configurable classes, K robots each with one
+// The world of docs/design.md#world: a map, objects of configurable classes, K robots each with one
 // modality, the sensor models, and the navigation (per-object distance fields) that gives path
 // distances and observation poses. Built by make_world(options, seed): the same seed gives the
 // same world.
 //
-// Distance to an object (the D of SPEC §5): the shortest 8-connected path length, in metres,
-// from the robot's cell to the nearest *viewpoint* of the object: a traversable cell on its
-// standoff ring (cells whose centre is within half a cell diagonal of the circle of radius
-// `observation.standoff` around the object's centre) from which the object is in sight (no wall
-// or other object on the line to its centre), in the main component. Every object, the target included, is an
-// obstacle for driving; the robot stops on the ring, `standoff` metres from the centre, facing
-// the object. One Dijkstra sweep per object (from all its viewpoints) gives its distance from
-// every cell, so all robot–object distances of an episode are lookups. Unreachable pairs are
-// reported (std::nullopt, or +inf in the matrix), never 0. Robots are not obstacles to each
-// other (they teleport along their paths, SPEC §4 "Motion").
+// Distance to an object (the D of docs/design.md#perceived-environment): the shortest 8-connected path length, in
+// metres, from the robot's cell to the nearest *viewpoint* of the object: a traversable cell on its standoff ring
+// (cells whose centre is within half a cell diagonal of the circle of radius `observation.standoff` around the object's
+// centre) from which the object is in sight (no wall or other object on the line to its centre), in the main component.
+// Every object, the target included, is an obstacle for driving; the robot stops on the ring, `standoff` metres from
+// the centre, facing the object. One Dijkstra sweep per object (from all its viewpoints) gives its distance from every
+// cell, so all robot–object distances of an episode are lookups. Unreachable pairs are reported (std::nullopt, or +inf
+// in the matrix), never 0. Robots are not obstacles to each other (they teleport along their paths,
+// docs/design.md#motion).
 #pragma once
 
 #include <Eigen/Core>

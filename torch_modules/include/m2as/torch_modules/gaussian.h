@@ -1,4 +1,4 @@
-// Diagonal Gaussians in the latent space (SPEC §2): closed-form KL, reparameterisation, and the
+// Diagonal Gaussians in the latent space (docs/design.md#m2vae): closed-form KL, reparameterisation, and the
 // fusion rules of the PoE / MoPoE alternatives. All functions are batched over the first dim.
 #pragma once
 
@@ -27,7 +27,7 @@ inline torch::Tensor kl_to_standard_normal(const Gaussian& q) {
   return 0.5 * (q.logvar.exp() + q.mu.pow(2) - 1.0 - q.logvar).sum(-1);
 }
 
-/// z = mu + exp(½ logvar) · ε, ε ~ N(0, I) drawn from `gen` (SPEC §2: the standard form).
+/// z = mu + exp(½ logvar) · ε, ε ~ N(0, I) drawn from `gen` (docs/design.md#m2vae: the standard form).
 inline torch::Tensor reparameterize(const Gaussian& q, at::Generator gen) {
   auto eps = at::randn(q.mu.sizes(), gen, q.mu.options());
   return q.mu + (0.5 * q.logvar).exp() * eps;

@@ -1,4 +1,4 @@
-// The multi-modal variational autoencoder M²VAE of SPEC §2 (Korthals et al., FUSION 2019):
+// The multi-modal variational autoencoder M²VAE of docs/design.md#m2vae (Korthals et al., FUSION 2019):
 // shared per-modality trunks, one Gaussian encoder head per non-empty subset of modalities,
 // shared decoders, prior N(0, I), the weighted subset-ELBO + α mutual-KL bound, optional
 // re-encoding loss, and in-place fusion. PoE (MVAE) and MoPoE fusion are offered behind the
@@ -66,7 +66,7 @@ struct M2VAEOptions {
   TORCH_ARG(double, reencode_weight) = 0.0;
 };
 
-/// The loss of SPEC §2 (to minimise) and every term by name, for logging and tests:
+/// The loss of docs/design.md#m2vae (to minimise) and every term by name, for logging and tests:
 /// `elbo/S` (with β_S), `recon/S`, `kl/S` (to the prior), `mutual/B|A`, `reencode/S`; each a
 /// batch mean. For MoPoE `recon/S` covers all modalities decoded from q(z | S).
 struct M2VAELoss {
@@ -92,14 +92,14 @@ class M2VAEImpl : public torch::nn::Module {
   /// elements): [B].
   torch::Tensor reconstruction_loss(int64_t modality, const torch::Tensor& logits, const torch::Tensor& target) const;
 
-  /// The training loss of SPEC §2 on a batch with every modality present.
+  /// The training loss of docs/design.md#m2vae on a batch with every modality present.
   M2VAELoss loss(const std::vector<torch::Tensor>& x, at::Generator gen);
 
   /// Per-sample ELBO (β = 1) of q(z | S) decoding *all* modalities, one z sample: [B]
   /// (what the summary reports as the test ELBO of S).
   torch::Tensor elbo_all_modalities(SubsetMask subset, const std::vector<torch::Tensor>& x, at::Generator gen);
 
-  /// In-place fusion (SPEC §2). A batch of PoIs with embedding means `mu` [B, D_z] and the
+  /// In-place fusion (docs/design.md#m2vae). A batch of PoIs with embedding means `mu` [B, D_z] and the
   /// modalities that have seen them as bit masks `seen` (int64 [B], 0 = none) is observed by
   /// modality m with `x_m` [B, D_m]: decode x̂_v = dec_v(mu) for v ∈ V, encode (x̂_V, x_m) with
   /// the encoder of V ∪ {m}. Rows with V = ∅ get q(z | {m}).
@@ -114,7 +114,7 @@ class M2VAEImpl : public torch::nn::Module {
   std::string subset_name(SubsetMask s) const;
   /// Index of `s` in subsets(); throws for an empty or out-of-range mask.
   int64_t subset_index(SubsetMask s) const;
-  /// β_S of SPEC §2.
+  /// β_S of docs/design.md#m2vae.
   double beta(SubsetMask s) const;
   /// Whether q(z | S) has its own head (kSubsetEncoders: every S; PoE / MoPoE: singletons).
   bool has_head(SubsetMask s) const;

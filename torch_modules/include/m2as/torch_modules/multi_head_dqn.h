@@ -1,4 +1,4 @@
-// The M-headed DQN of SPEC §6 (the meta-agent of the perceived environment): a shared trunk MLP
+// The M-headed DQN of docs/design.md#dqn (the meta-agent of the perceived environment): a shared trunk MLP
 // on the robot-specific policy state and one head per sensing modality, each giving the I + 1
 // Q-values of (a_1..a_I, NOP). A transition is evaluated through the head of the robot (the
 // modality) that made it.
@@ -22,7 +22,7 @@ enum class HeadDispatch {
   kGather,
 };
 
-/// Options of MultiHeadDQN. Example (SPEC §9, I = 4, M = 3):
+/// Options of MultiHeadDQN. Example (docs/design.md#benchmarks, I = 4, M = 3):
 /// `MultiHeadDQNOptions(12, 5, 3).trunk_hidden({128, 128}).head_hidden({64})`.
 struct MultiHeadDQNOptions {
   MultiHeadDQNOptions(int64_t state_dim, int64_t num_actions, int64_t num_heads)
@@ -37,7 +37,7 @@ struct MultiHeadDQNOptions {
   TORCH_ARG(std::vector<int64_t>, trunk_hidden) = std::vector<int64_t>{128, 128};
   /// Hidden sizes of each head trunk_out → … → A (ReLU between, linear output).
   TORCH_ARG(std::vector<int64_t>, head_hidden) = std::vector<int64_t>{64};
-  /// Routing of rows to heads in forward(state, head). At the sizes of SPEC §9 a whole DQN
+  /// Routing of rows to heads in forward(state, head). At the sizes of docs/design.md#benchmarks a whole DQN
   /// update is about 4 % (batch 64) to 10 % (batch 256) faster with kSelect (bench_dqn.cpp);
   /// both give the same values up to rounding.
   TORCH_ARG(HeadDispatch, dispatch) = HeadDispatch::kSelect;

@@ -1,4 +1,4 @@
-// The classifier of SPEC §7 on M²VAE embeddings: Gaussian naive Bayes. The evaluation scores
+// The classifier of docs/design.md#evaluation on M²VAE embeddings: Gaussian naive Bayes. The evaluation scores
 // PoI classification with it and the perceived environment turns embeddings into class
 // beliefs with it (one per subset of modalities: envs::ClassBelief in envs/perceived_env.h).
 #pragma once

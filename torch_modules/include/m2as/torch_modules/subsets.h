@@ -1,4 +1,4 @@
-// The combinatorics of SPEC §2: the 2^M − 1 non-empty subsets of the modalities, their names,
+// The combinatorics of docs/design.md#m2vae: the 2^M − 1 non-empty subsets of the modalities, their names,
 // the weights w_S of the bound and the mutual pairs A ⊂ B with |A| = |B| − 1.
 #pragma once
 
@@ -29,7 +29,7 @@ int subset_size(SubsetMask mask);
 /// Member names joined by `_` in modality order: `a_b`, `camera_lidar`.
 std::string subset_name(SubsetMask mask, const std::vector<std::string>& names);
 
-/// w_S of SPEC §2 (derived: 1/(|S| C(M,|S|)); uniform: 1).
+/// w_S of docs/design.md#m2vae (derived: 1/(|S| C(M,|S|)); uniform: 1).
 double subset_weight(SubsetMask mask, int num_modalities, Weighting weighting);
 
 /// Every pair (B, A) with A ⊂ B, |A| = |B| − 1 ≥ 1, ordered by B then A (enumerate order).

@@ -1,4 +1,4 @@
-// YAML configuration files (SPEC §11): typed reads with range checks, `--set key=value`
+// YAML configuration files (docs/design.md#interfaces): typed reads with range checks, `--set key=value`
 // overrides, unknown-key detection and the resolved configuration (defaults filled in) that a
 // run folder keeps. Every error names the file, the key, what was expected and what was found.
 #pragma once

@@ -1,4 +1,4 @@
-// `m2as doctor`: what the process really runs on (SPEC §10): LibTorch version, threads, the BLAS
+// `m2as doctor`: what the process really runs on (docs/design.md#numerics): LibTorch version, threads, the BLAS
 // library actually mapped into the process, and a measured float32 GEMM rate.
 #pragma once
 

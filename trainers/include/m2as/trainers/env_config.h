@@ -1,7 +1,6 @@
-// The YAML of the 2D environment (SPEC §4) and of its data set (SPEC §3 `env`), mapped onto
-// envs::WorldOptions and envs::EnvDataOptions in this one place (STYLE.md: library users never
-// need YAML). Keys, under `world` (defaults are the option structs' defaults; configs/env.yaml
-// writes them all out):
+// The YAML of the 2D environment (docs/design.md#world) and of its data set (docs/design.md#data-sets `env`), mapped
+// onto envs::WorldOptions and envs::EnvDataOptions in this one place (STYLE.md: library users never need YAML). Keys,
+// under `world` (defaults are the option structs' defaults; configs/env.yaml writes them all out):
 //
 //   map: ""                          ROS map_server YAML; empty: a procedural map. A relative
 //                                    path is relative to the working directory (not to the
@@ -24,7 +23,7 @@
 //   materials: {name: reflectivity}  in [0, 1]
 //   classes: [{name, colour, shape: round|edgy, material}, ...]
 //
-// `colours`, `materials` and `classes` each replace the default (SPEC §4's table) when given,
+// `colours`, `materials` and `classes` each replace the default (docs/design.md#world's table) when given,
 // so the resolved config shows the whole table in use.
 #pragma once
 

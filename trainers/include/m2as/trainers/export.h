@@ -1,4 +1,4 @@
-// TorchScript export of a trained M²VAE (SPEC §11): a torch::jit::Module built in C++ with the
+// TorchScript export of a trained M²VAE (docs/design.md#interfaces): a torch::jit::Module built in C++ with the
 // model's parameters registered and its methods defined in TorchScript source, so that
 // torch::jit::load (C++) and torch.jit.load (Python) run it with the C++ module's outputs.
 #pragma once

@@ -1,4 +1,4 @@
-// TorchScript export of a trained M-headed DQN (SPEC §6, §11): a torch::jit::Module built in C++
+// TorchScript export of a trained M-headed DQN (docs/design.md#dqn, #interfaces): a torch::jit::Module built in C++
 // with the network's parameters registered and its methods defined in TorchScript source, so
 // that torch::jit::load (C++) and torch.jit.load (Python) give the C++ module's outputs exactly.
 #pragma once

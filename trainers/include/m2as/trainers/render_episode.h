@@ -1,8 +1,8 @@
-// `m2as render-episode`: one episode of the perceived environment (SPEC §5) played greedily by
-// a trained policy, drawn frame by frame as SPEC §4 "Rendering" asks — the robots travelling
-// their shortest paths, the rays of the robots that observed, which modalities have seen each
-// PoI and what each observation was worth (KL), and each PoI's class posterior under the
-// checkpoint's naive-Bayes classifier (SPEC §7) on its current embedding.
+// `m2as render-episode`: one episode of the perceived environment (docs/design.md#perceived-environment) played
+// greedily by a trained policy, drawn frame by frame as docs/design.md#rendering asks — the robots travelling their
+// shortest paths, the rays of the robots that observed, which modalities have seen each PoI and what each observation
+// was worth (KL), and each PoI's class posterior under the checkpoint's naive-Bayes classifier
+// (docs/design.md#evaluation) on its current embedding.
 #pragma once
 
 #include <cstdint>

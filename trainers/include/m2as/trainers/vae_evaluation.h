@@ -1,4 +1,4 @@
-// What we measure on a trained M²VAE (SPEC §2): test ELBO of every subset decoding all
+// What we measure on a trained M²VAE (docs/design.md#m2vae): test ELBO of every subset decoding all
 // modalities, latent coherence (a Gaussian naive-Bayes classifier fit on the joint encoder's
 // training means, scored on every subset encoder's test means) and cross-modal reconstruction.
 #pragma once
