@@ -1,6 +1,7 @@
 # m2as_torch_modules: pure nn modules (M²VAE, MultiHeadDQN) and the naive-Bayes classifier on embeddings. No I/O, no config.
 m2as_library(m2as_torch_modules torch_modules
   src/subsets.cpp
+  src/mlp.cpp
   src/m2vae.cpp
   src/multi_head_dqn.cpp
   src/naive_bayes.cpp)

@@ -13,9 +13,7 @@ namespace m2as::envs {
 namespace {
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
-  std::ostringstream msg;
-  msg << "" << where << ": key '" << key << "': expected " << expected << ", got " << got;
-  throw Error(msg.str());
+  throw key_error(where, key, expected, got);
 }
 
 /// Rows of one split being filled: per modality a row-major [rows, D_m] buffer, and labels.

@@ -28,9 +28,7 @@ void fill(GridMap& map, const Rect& r, CellState s) {
 }
 
 [[noreturn]] void bad(const std::string& key, const std::string& expected, double got) {
-  std::ostringstream msg;
-  msg << "procedural map: key 'map.generator." << key << "': expected " << expected << ", got " << got;
-  throw Error(msg.str());
+  throw key_error("procedural map", "map.generator." + key, expected, got);
 }
 
 void validate(const MapGeneratorOptions& o) {

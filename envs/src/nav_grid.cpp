@@ -29,7 +29,7 @@ int NavGrid::count_traversable() const {
 NavGrid make_nav_grid(const GridMap& map, double robot_radius) {
   if (!(robot_radius >= 0.0) || !std::isfinite(robot_radius)) {
     std::ostringstream msg;
-    msg << "" << map.source() << ": robot radius: expected a number >= 0, got " << robot_radius;
+    msg << map.source() << ": robot radius: expected a number >= 0, got " << robot_radius;
     throw Error(msg.str());
   }
   NavGrid nav;

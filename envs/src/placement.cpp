@@ -150,7 +150,7 @@ std::vector<Robot> place_robots(const PlacedObjects& placed, const ClassTable& c
     }
     if (!ok) {
       std::ostringstream msg;
-      msg << "" << (map_source.empty() ? std::string("map") : map_source) << ": key 'robots.modalities': no room for "
+      msg << (map_source.empty() ? std::string("map") : map_source) << ": key 'robots.modalities': no room for "
           << o.modalities().size() << " robots: robot " << k << " did not fit after " << o.max_attempts()
           << " draws in the space reachable from the objects";
       throw Error(msg.str());

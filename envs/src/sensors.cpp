@@ -54,9 +54,7 @@ std::vector<RayHit> cast_all(const std::vector<double>& angles, double max_range
 }
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
-  std::ostringstream msg;
-  msg << "" << where << ": key 'sensors." << key << "': expected " << expected << ", got " << got;
-  throw Error(msg.str());
+  throw key_error(where, "sensors." + key, expected, got);
 }
 
 }  // namespace

@@ -13,9 +13,7 @@ namespace m2as::envs {
 namespace {
 
 [[noreturn]] void bad(const std::string& where, const std::string& key, const std::string& expected, double got) {
-  std::ostringstream msg;
-  msg << "" << where << ": key '" << key << "': expected " << expected << ", got " << got;
-  throw Error(msg.str());
+  throw key_error(where, key, expected, got);
 }
 
 /// Viewpoints and distance fields from nav, components and main_component.
@@ -201,7 +199,7 @@ Observation observe(const World& world, Modality modality, int object, Rng& rng)
   const auto& views = world.viewpoints[object];
   if (views.empty()) {
     std::ostringstream msg;
-    msg << "" << world.map.source() << ": object " << object << " has no reachable viewpoint at standoff "
+    msg << world.map.source() << ": object " << object << " has no reachable viewpoint at standoff "
         << world.observation.standoff() << " m";
     throw Error(msg.str());
   }
@@ -219,7 +217,7 @@ Observation observe_by_robot(const World& world, int robot, int object, Rng& rng
   const auto pose = approach_pose(world, world.robots[robot].pose.position, object);
   if (!pose) {
     std::ostringstream msg;
-    msg << "" << world.map.source() << ": object " << object << " is unreachable from robot " << robot;
+    msg << world.map.source() << ": object " << object << " is unreachable from robot " << robot;
     throw Error(msg.str());
   }
   return observe_from(world, world.robots[robot].modality,

@@ -2,6 +2,8 @@
 // re-encoding, and in-place fusion.
 #include "m2as/torch_modules/m2vae.h"
 
+#include "m2as/torch_modules/mlp.h"
+
 #include <cctype>
 #include <set>
 
@@ -31,17 +33,6 @@ namespace m2as::torch_modules {
 
 namespace {
 
-torch::nn::ModuleList make_mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
-  torch::nn::ModuleList layers;
-  int64_t width = in;
-  for (int64_t h : hidden) {
-    layers->push_back(torch::nn::Linear(width, h));
-    width = h;
-  }
-  if (out > 0) layers->push_back(torch::nn::Linear(width, out));
-  return layers;
-}
-
 void check_options(const M2VAEOptions& o) {
   const auto& mods = o.modalities();
   TORCH_CHECK(!mods.empty(), "M2VAE: at least one modality is needed");
@@ -64,15 +55,6 @@ void check_options(const M2VAEOptions& o) {
 }
 
 }  // namespace
-
-torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last) {
-  const size_t n = layers->size();
-  for (size_t i = 0; i < n; ++i) {
-    x = layers->ptr(i)->as<torch::nn::Linear>()->forward(x);
-    if (activate_last || i + 1 < n) x = torch::relu(x);
-  }
-  return x;
-}
 
 M2VAEImpl::M2VAEImpl(M2VAEOptions options) : options_(std::move(options)) {
   check_options(options_);

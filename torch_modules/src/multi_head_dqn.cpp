@@ -1,6 +1,8 @@
 // The M-headed DQN of docs/design.md#dqn: shared trunk, one head per modality.
 #include "m2as/torch_modules/multi_head_dqn.h"
 
+#include "m2as/torch_modules/mlp.h"
+
 #include <cmath>
 #include <string>
 
@@ -14,30 +16,6 @@ const EnumNames<torch_modules::HeadDispatch>& enum_names<torch_modules::HeadDisp
 }  // namespace m2as
 
 namespace m2as::torch_modules {
-
-namespace {
-
-torch::nn::ModuleList make_mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
-  torch::nn::ModuleList layers;
-  for (int64_t h : hidden) {
-    layers->push_back(torch::nn::Linear(in, h));
-    in = h;
-  }
-  if (out > 0) layers->push_back(torch::nn::Linear(in, out));
-  return layers;
-}
-
-// ReLU after every layer, or after all but the last when `activate_last` is false.
-torch::Tensor apply_mlp(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last) {
-  const size_t n = layers->size();
-  for (size_t i = 0; i < n; ++i) {
-    x = layers->ptr(i)->as<torch::nn::Linear>()->forward(x);
-    if (activate_last || i + 1 < n) x = torch::relu(x);
-  }
-  return x;
-}
-
-}  // namespace
 
 MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::move(options)) {
   TORCH_CHECK(options_.state_dim() > 0, "MultiHeadDQN: state_dim must be positive");
@@ -53,11 +31,11 @@ MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::
 }
 
 torch::Tensor MultiHeadDQNImpl::features(const torch::Tensor& state) {
-  return apply_mlp(trunk_, state, /*activate_last=*/true);
+  return mlp_forward(trunk_, state, /*activate_last=*/true);
 }
 
 torch::Tensor MultiHeadDQNImpl::head_forward(int64_t m, const torch::Tensor& features) {
-  return apply_mlp(heads_[m], features, /*activate_last=*/false);
+  return mlp_forward(heads_[m], features, /*activate_last=*/false);
 }
 
 torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {

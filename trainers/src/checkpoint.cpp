@@ -59,6 +59,17 @@ torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const
   }
 }
 
+void save_archive(torch::serialize::OutputArchive& archive, const std::string& path) {
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      archive.save_to(tmp);
+    } catch (const c10::Error& e) {
+      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
+                              std::string(e.what_without_backtrace()).substr(0, 200)));
+    }
+  });
+}
+
 void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
                          const at::Generator& generator, int64_t epoch, const std::string& config_yaml) {
   torch::serialize::OutputArchive archive;
@@ -72,14 +83,7 @@ void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, t
   archive.write("model", model_archive);
   archive.write("optimizer", optimizer_archive);
   archive.write("rng", generator.get_state());
-  write_atomically(path, [&](const std::string& tmp) {
-    try {
-      archive.save_to(tmp);
-    } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
-                              std::string(e.what_without_backtrace()).substr(0, 200)));
-    }
-  });
+  save_archive(archive, path);
 }
 
 VaeCheckpoint VaeCheckpoint::read(const std::string& path) {

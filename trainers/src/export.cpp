@@ -125,15 +125,19 @@ torch::jit::Module export_vae_module(const torch_modules::M2VAE& model) {
   return module;
 }
 
-void export_vae(const torch_modules::M2VAE& model, const std::string& path) {
-  auto module = export_vae_module(model);
+void save_module(const torch::jit::Module& module, const std::string& path, const std::string& what) {
   write_atomically(path, [&](const std::string& tmp) {
     try {
       module.save(tmp);
     } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write the TorchScript export: {}", path, e.what_without_backtrace()));
+      throw Error(fmt::format("{}: cannot write the {}: {}", path, what, e.what_without_backtrace()));
     }
   });
+}
+
+void export_vae(const torch_modules::M2VAE& model, const std::string& path) {
+  auto module = export_vae_module(model);
+  save_module(module, path, "TorchScript export");
 }
 
 void run_export_vae(const std::string& checkpoint, const std::string& out) {

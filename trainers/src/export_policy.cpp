@@ -10,6 +10,7 @@
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/trainers/export.h"
 #include "m2as/trainers/rl_checkpoint.h"
 
 namespace m2as::trainers {
@@ -110,13 +111,7 @@ torch::jit::Module export_policy_module(const torch_modules::MultiHeadDQN& net,
 void export_policy(const torch_modules::MultiHeadDQN& net, const std::string& path,
                    const std::vector<std::string>& modality_names) {
   auto module = export_policy_module(net, modality_names);
-  write_atomically(path, [&](const std::string& tmp) {
-    try {
-      module.save(tmp);
-    } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write the policy export: {}", path, e.what_without_backtrace()));
-    }
-  });
+  save_module(module, path, "policy export");
 }
 
 void run_export_policy(const std::string& checkpoint, const std::string& out) {

@@ -67,21 +67,20 @@ struct Range {
   double frac(double v) const { return (v - lo) / (hi - lo); }
 };
 
-std::string tick_label(double v) {
-  if (std::fabs(v) < 1e-12) v = 0.0;  // no "-0" or "1.2e-17" at the origin
-  return fmt::sprintf("%.4g", v);
-}
+std::string ascii(const std::string& s) { return plot_text(s); }
 
-// Hershey fonts are ASCII only: one '?' per non-ASCII UTF-8 character.
-std::string ascii(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
-    if (c < 0x80)
-      out += static_cast<char>(c);
-    else if ((c & 0xC0) != 0x80)
-      out += '?';
-  }
-  return out;
+// The round-number ticks inside [r.lo, r.hi] and their spacing.
+struct Ticks {
+  std::vector<double> at;
+  double step = 1.0;
+};
+Ticks ticks_inside(const Range& r, int target = 5) {
+  const auto all = nice_ticks(r.lo, r.hi, target);
+  Ticks t;
+  t.step = all.size() > 1 ? all[1] - all[0] : 1.0;
+  for (double v : all)
+    if (v >= r.lo - 1e-9 * t.step && v <= r.hi + 1e-9 * t.step) t.at.push_back(v);
+  return t;
 }
 
 int text_width(const std::string& s, double scale) {
@@ -167,6 +166,10 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
   }
   rx = rx.finished(0.05);
   ry = ry.finished(0.05);
+  // Ticks on round numbers; the axes end on the outermost ones.
+  const Ticks xt = ticks_inside(rx), yt = ticks_inside(ry);
+  const auto &xticks = xt.at, &yticks = yt.at;
+  const double xstep = xt.step, ystep = yt.step;
 
   const int n = static_cast<int>(data.size());
   const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
@@ -203,12 +206,17 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
     const int x0 = ox + L, x1 = ox + S - R, y0 = oy + T, y1 = oy + S - B;
     draw_text(img, d.title, ox + S / 2, oy + T / 2, 0.55, kBlack, S - 12, Align::kCenter);
     cv::rectangle(img, cv::Point(x0, y0), cv::Point(x1, y1), kBlack, 1);
-    for (int t : {x0, x1}) cv::line(img, cv::Point(t, y1), cv::Point(t, y1 + 4), kBlack, 1);
-    for (int t : {y0, y1}) cv::line(img, cv::Point(x0 - 4, t), cv::Point(x0, t), kBlack, 1);
-    draw_text(img, tick_label(rx.lo), x0, y1 + 14, 0.4, kDark, (x1 - x0) / 2 - 4);
-    draw_text(img, tick_label(rx.hi), x1, y1 + 14, 0.4, kDark, (x1 - x0) / 2 - 4, Align::kRight);
-    draw_text(img, tick_label(ry.lo), x0 - 6, y1, 0.4, kDark, L - 10, Align::kRight);
-    draw_text(img, tick_label(ry.hi), x0 - 6, y0, 0.4, kDark, L - 10, Align::kRight);
+    const int room = (x1 - x0) / std::max<int>(1, static_cast<int>(xticks.size()) - 1) - 4;
+    for (double t : xticks) {
+      const int px = x0 + static_cast<int>(std::lround(rx.frac(t) * (x1 - x0)));
+      cv::line(img, cv::Point(px, y1), cv::Point(px, y1 + 4), kBlack, 1);
+      draw_text(img, tick_text(t, xstep), px, y1 + 14, 0.4, kDark, room, Align::kCenter);
+    }
+    for (double t : yticks) {
+      const int py = y1 - static_cast<int>(std::lround(ry.frac(t) * (y1 - y0)));
+      cv::line(img, cv::Point(x0 - 4, py), cv::Point(x0, py), kBlack, 1);
+      draw_text(img, tick_text(t, ystep), x0 - 6, py, 0.4, kDark, L - 10, Align::kRight);
+    }
     if (d.labels.empty())
       draw_text(img, "no points", (x0 + x1) / 2, (y0 + y1) / 2, 0.45, kDark, x1 - x0, Align::kCenter);
     for (size_t i = 0; i < d.labels.size(); ++i) {
@@ -238,89 +246,227 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
 }
 
 // ---------------------------------------------------------------------------------------------
+std::string plot_text(const std::string& utf8) {
+  static const std::vector<std::pair<std::string, std::string>> kSymbols{
+      {"²", "2"},     {"³", "3"},    {"±", "+/-"},   {"μ", "mu"},  {"σ", "sigma"}, {"λ", "lambda"},
+      {"α", "alpha"}, {"β", "beta"}, {"γ", "gamma"}, {"ε", "eps"}, {"→", "->"},    {"←", "<-"},
+      {"·", "*"},     {"×", "x"},    {"−", "-"},     {"–", "-"},   {"—", "-"},     {"≥", ">="},
+      {"≤", "<="},    {"≈", "~"},    {"‖", "||"},    {"Σ", "sum"}, {"°", " deg"}};
+  std::string out;
+  for (size_t i = 0; i < utf8.size();) {
+    const auto c = static_cast<unsigned char>(utf8[i]);
+    if (c < 0x80) {
+      out += static_cast<char>(c);
+      ++i;
+      continue;
+    }
+    size_t len = (c & 0xE0) == 0xC0 ? 2 : (c & 0xF0) == 0xE0 ? 3 : (c & 0xF8) == 0xF0 ? 4 : 1;
+    len = std::min(len, utf8.size() - i);
+    const std::string ch = utf8.substr(i, len);
+    auto it = std::find_if(kSymbols.begin(), kSymbols.end(), [&](const auto& p) { return p.first == ch; });
+    out += it != kSymbols.end() ? it->second : "?";
+    i += len;
+  }
+  return out;
+}
+
+std::vector<double> nice_ticks(double lo, double hi, int target) {
+  if (!(std::isfinite(lo) && std::isfinite(hi))) return {0.0, 1.0};
+  if (hi < lo) std::swap(lo, hi);
+  if (hi - lo <= 1e-12 * std::max(1.0, std::fabs(lo))) {
+    const double d = std::max(0.5, 0.05 * std::fabs(lo));
+    lo -= d, hi += d;
+  }
+  const double raw = (hi - lo) / std::max(1, target);
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = 10 * mag;
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * mag >= raw * (1 - 1e-9)) {
+      step = m * mag;
+      break;
+    }
+  const double first = std::floor(lo / step + 1e-9) * step, last = std::ceil(hi / step - 1e-9) * step;
+  std::vector<double> ticks;
+  for (int k = 0; first + k * step <= last + step * 1e-6 && k < 1000; ++k) ticks.push_back(first + k * step);
+  return ticks;
+}
+
+std::string tick_text(double v, double step) {
+  if (std::fabs(v) < step * 1e-6) v = 0.0;
+  const double a = std::max(std::fabs(v), step);
+  std::string suffix;
+  if (a >= 1e6 && step >= 1e5) {
+    v /= 1e6, step /= 1e6, suffix = "M";
+  } else if (a >= 1e4 && step >= 1e3) {
+    v /= 1e3, step /= 1e3, suffix = "k";
+  }
+  const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
+  return fmt::format("{:.{}f}{}", v, decimals, suffix);
+}
+
+namespace {
+
+struct PanelFrame {
+  int x0, x1, y0, y1;
+  Range rx, ry;
+  cv::Point to_pixel(double x, double y) const {
+    return cv::Point(x0 + static_cast<int>(std::lround(rx.frac(x) * (x1 - x0))),
+                     y1 - static_cast<int>(std::lround(ry.frac(y) * (y1 - y0))));
+  }
+};
+
+// Draws one panel into `img` in the rectangle (ox, oy, w, h) with the x range `xr` shared by all.
+void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, const Range& rx, int ox, int oy, int w,
+                int h) {
+  const double tick_scale = 0.42, legend_scale = 0.42;
+  // A fixed range bounds the bands too (a share's mean ± sd stays in [0, 1]).
+  const auto clamp = [&](double v) {
+    if (std::isfinite(p.y_min)) v = std::max(v, p.y_min);
+    if (std::isfinite(p.y_max)) v = std::min(v, p.y_max);
+    return v;
+  };
+  Range ry;
+  for (const auto& s : p.series)
+    for (size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      const double sd = i < s.sd.size() && std::isfinite(s.sd[i]) ? s.sd[i] : 0.0;
+      ry.add(clamp(s.y[i] - sd));
+      ry.add(clamp(s.y[i] + sd));
+    }
+  const bool any_data = ry.lo <= ry.hi;
+  if (std::isfinite(p.y_min)) ry.lo = any_data ? std::min(ry.lo, p.y_min) : p.y_min;
+  if (std::isfinite(p.y_max)) ry.hi = any_data ? std::max(ry.hi, p.y_max) : p.y_max;
+  ry = ry.finished(0.05);
+  ry.lo = clamp(ry.lo), ry.hi = clamp(ry.hi);
+  const Ticks xt = ticks_inside(rx), yt = ticks_inside(ry);
+  const auto &xticks = xt.at, &yticks = yt.at;
+  const double xstep = xt.step, ystep = yt.step;
+  std::vector<std::string> ylabels;
+  int ylabel_w = 0;
+  for (double t : yticks) {
+    ylabels.push_back(tick_text(t, ystep));
+    ylabel_w = std::max(ylabel_w, text_width(ylabels.back(), tick_scale));
+  }
+  PanelFrame f;
+  f.x0 = ox + std::min(ylabel_w + 34, w / 3);
+  f.x1 = ox + w - 14;
+  f.y0 = oy + (p.series.empty() ? 30 : 50);  // the legend sits in a strip above the frame
+  f.y1 = oy + h - 44;
+  f.rx = rx;
+  f.ry = ry;
+  draw_text(img, p.title, ox + w / 2, oy + 14, 0.5, kBlack, w - 10, Align::kCenter);
+  for (size_t i = 0; i < xticks.size(); ++i) {
+    const int px = f.to_pixel(xticks[i], f.ry.lo).x;
+    cv::line(img, cv::Point(px, f.y0), cv::Point(px, f.y1), kGrid, 1);
+    cv::line(img, cv::Point(px, f.y1), cv::Point(px, f.y1 + 4), kBlack, 1);
+    const int room = (f.x1 - f.x0) / std::max<int>(1, static_cast<int>(xticks.size()) - 1) - 4;
+    draw_text(img, tick_text(xticks[i], xstep), px, f.y1 + 14, tick_scale, kDark, room, Align::kCenter);
+  }
+  for (size_t i = 0; i < yticks.size(); ++i) {
+    const int py = f.to_pixel(f.rx.lo, yticks[i]).y;
+    cv::line(img, cv::Point(f.x0, py), cv::Point(f.x1, py), kGrid, 1);
+    cv::line(img, cv::Point(f.x0 - 4, py), cv::Point(f.x0, py), kBlack, 1);
+    draw_text(img, ylabels[i], f.x0 - 7, py, tick_scale, kDark, f.x0 - ox - 22, Align::kRight);
+  }
+  cv::rectangle(img, cv::Point(f.x0, f.y0), cv::Point(f.x1, f.y1), kBlack, 1);
+  draw_text(img, xlabel, (f.x0 + f.x1) / 2, oy + h - 14, 0.45, kBlack, f.x1 - f.x0, Align::kCenter);
+  if (!p.ylabel.empty()) {  // rotated: drawn on its own image, turned and copied in
+    const std::string text = ascii(p.ylabel);
+    const int tw = std::min(text_width(text, 0.45) + 4, f.y1 - f.y0), th = 18;
+    cv::Mat label(th, tw, CV_8UC3, kWhite);
+    draw_text(label, p.ylabel, tw / 2, th / 2, 0.45, kBlack, tw - 2, Align::kCenter);
+    cv::Mat turned;
+    cv::rotate(label, turned, cv::ROTATE_90_COUNTERCLOCKWISE);
+    const int lx = ox + 2, ly = (f.y0 + f.y1) / 2 - turned.rows / 2;
+    if (lx + turned.cols <= img.cols && ly >= 0 && ly + turned.rows <= img.rows)
+      turned.copyTo(img(cv::Rect(lx, ly, turned.cols, turned.rows)));
+  }
+  if (!any_data)
+    draw_text(img, "no data", (f.x0 + f.x1) / 2, (f.y0 + f.y1) / 2, 0.5, kDark, f.x1 - f.x0, Align::kCenter);
+
+  for (size_t k = 0; k < p.series.size(); ++k) {
+    const Series& s = p.series[k];
+    const cv::Scalar colour = bgr(static_cast<int64_t>(k));
+    std::vector<cv::Point> pts, upper, lower;
+    for (size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      pts.push_back(f.to_pixel(s.x[i], s.y[i]));
+      if (i < s.sd.size() && std::isfinite(s.sd[i])) {
+        upper.push_back(f.to_pixel(s.x[i], clamp(s.y[i] + s.sd[i])));
+        lower.push_back(f.to_pixel(s.x[i], clamp(s.y[i] - s.sd[i])));
+      }
+    }
+    if (upper.size() > 1) {  // the ±sd band, light and under the line
+      std::vector<cv::Point> band(upper);
+      band.insert(band.end(), lower.rbegin(), lower.rend());
+      cv::Mat overlay = img.clone();
+      cv::fillPoly(overlay, std::vector<std::vector<cv::Point>>{band}, colour, cv::LINE_AA);
+      cv::addWeighted(overlay, 0.2, img, 0.8, 0.0, img);
+    }
+    if (pts.size() > 1) cv::polylines(img, pts, false, colour, 2, cv::LINE_AA);
+    if (pts.size() <= 40)
+      for (const auto& q : pts) cv::circle(img, q, 3, colour, cv::FILLED, cv::LINE_AA);
+  }
+  // Legend: one line above the frame, entries side by side.
+  int lx = f.x0;
+  for (size_t k = 0; k < p.series.size(); ++k) {
+    const std::string name = p.series[k].name + (p.series[k].sd.empty() ? "" : " (+/- sd)");
+    const int ly = oy + 36;
+    const int need = 28 + text_width(ascii(name), legend_scale) + 16;
+    if (lx + need > f.x1 && lx > f.x0) break;  // no room for more on this panel
+    const cv::Scalar colour = bgr(static_cast<int64_t>(k));
+    cv::line(img, cv::Point(lx, ly), cv::Point(lx + 22, ly), colour, 2, cv::LINE_AA);
+    lx += 28 + draw_text(img, name, lx + 28, ly, legend_scale, kBlack, f.x1 - lx - 28) + 16;
+  }
+}
+
+void check_series(const std::vector<LinePanel>& panels, const std::string& path) {
+  for (const auto& p : panels)
+    for (const auto& s : p.series) {
+      if (s.x.size() != s.y.size())
+        throw Error(fmt::format("{}: series '{}': expected as many x as y values, got {} x and {} y", path, s.name,
+                                s.x.size(), s.y.size()));
+      if (!s.sd.empty() && s.sd.size() != s.y.size())
+        throw Error(fmt::format("{}: series '{}': expected one sd per y value, got {} sd and {} y", path, s.name,
+                                s.sd.size(), s.y.size()));
+    }
+}
+
+}  // namespace
+
+void plot_line_panels(const std::vector<LinePanel>& panels, const std::string& title, const std::string& xlabel,
+                      const std::string& path, int panel_width, int panel_height, int columns) {
+  if (panel_width < 240 || panel_height < 160 || panel_width > 8000 || panel_height > 8000 || columns < 1)
+    throw Error(fmt::format("{}: plot size: expected panels of 240..8000 x 160..8000 pixels, got {}x{}", path,
+                            panel_width, panel_height));
+  check_series(panels, path);
+  Range rx;
+  for (const auto& p : panels)
+    for (const auto& s : p.series)
+      for (size_t i = 0; i < s.x.size(); ++i)
+        if (std::isfinite(s.y[i])) rx.add(s.x[i]);
+  rx = rx.finished(0.0);
+  const int n = std::max<int>(1, static_cast<int>(panels.size()));
+  const int cols = std::min(columns, n), rows = (n + cols - 1) / cols;
+  const int head = title.empty() ? 0 : 30;
+  cv::Mat img(head + rows * panel_height, cols * panel_width, CV_8UC3, kWhite);
+  if (head > 0) draw_text(img, title, img.cols / 2, 16, 0.6, kBlack, img.cols - 20, Align::kCenter);
+  const std::vector<LinePanel> none{LinePanel{}};
+  const auto& list = panels.empty() ? none : panels;
+  for (int k = 0; k < static_cast<int>(list.size()); ++k)
+    draw_panel(img, list[k], xlabel, rx, (k % cols) * panel_width, head + (k / cols) * panel_height, panel_width,
+               panel_height);
+  write_image(img, path);
+}
+
 void plot_lines(const std::vector<Series>& series, const std::string& title, const std::string& xlabel,
                 const std::string& path, int width, int height) {
   if (width < 240 || height < 160 || width > 8000 || height > 8000)
     throw Error(
-        fmt::format("{}: line plot size: expected 240..8000 x 160..8000 pixels, got "
-                    "{}x{}",
-                    path, width, height));
-  Range rx, ry;
-  for (const auto& s : series) {
-    if (s.x.size() != s.y.size())
-      throw Error(fmt::format("{}: series '{}': expected as many x as y values, got {} x and {} y", path, s.name,
-                              s.x.size(), s.y.size()));
-    for (size_t i = 0; i < s.x.size(); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      rx.add(s.x[i]);
-      ry.add(s.y[i]);
-    }
-  }
-  const bool any_data = rx.lo <= rx.hi;
-  rx = rx.finished(0.0);
-  ry = ry.finished(0.05);
-
-  constexpr int kTicks = 5;
-  const double tick_scale = 0.42, legend_scale = 0.45;
-  std::vector<std::string> ylabels;
-  int ylabel_w = 0;
-  for (int i = 0; i < kTicks; ++i) {
-    ylabels.push_back(tick_label(ry.lo + (ry.hi - ry.lo) * i / (kTicks - 1)));
-    ylabel_w = std::max(ylabel_w, text_width(ylabels.back(), tick_scale));
-  }
-  int legend_w = 0;
-  for (const auto& s : series) legend_w = std::max(legend_w, text_width(ascii(s.name), legend_scale));
-  if (!series.empty()) legend_w = std::min(legend_w + 44, width / 3);
-
-  const int x0 = std::min(ylabel_w + 18, width / 4), x1 = width - 16 - legend_w;
-  const int y0 = 42, y1 = height - 48;
-  cv::Mat img(height, width, CV_8UC3, kWhite);
-  draw_text(img, title, width / 2, 20, 0.6, kBlack, width - 20, Align::kCenter);
-
-  for (int i = 0; i < kTicks; ++i) {
-    const double f = static_cast<double>(i) / (kTicks - 1);
-    const int px = x0 + static_cast<int>(std::lround(f * (x1 - x0)));
-    const int py = y1 - static_cast<int>(std::lround(f * (y1 - y0)));
-    cv::line(img, cv::Point(px, y0), cv::Point(px, y1), kGrid, 1);
-    cv::line(img, cv::Point(x0, py), cv::Point(x1, py), kGrid, 1);
-    cv::line(img, cv::Point(px, y1), cv::Point(px, y1 + 5), kBlack, 1);
-    cv::line(img, cv::Point(x0 - 5, py), cv::Point(x0, py), kBlack, 1);
-    const Align xa = i == 0 ? Align::kLeft : (i == kTicks - 1 ? Align::kRight : Align::kCenter);
-    const int xpos = i == 0 ? px - 4 : (i == kTicks - 1 ? px + 4 : px);
-    draw_text(img, tick_label(rx.lo + (rx.hi - rx.lo) * f), xpos, y1 + 15, tick_scale, kDark,
-              (x1 - x0) / (kTicks - 1) - 6, xa);
-    draw_text(img, ylabels[static_cast<size_t>(i)], x0 - 8, py, tick_scale, kDark, x0 - 10, Align::kRight);
-  }
-  cv::rectangle(img, cv::Point(x0, y0), cv::Point(x1, y1), kBlack, 1);
-  draw_text(img, xlabel, (x0 + x1) / 2, height - 14, 0.5, kBlack, x1 - x0, Align::kCenter);
-  if (!any_data) draw_text(img, "no data", (x0 + x1) / 2, (y0 + y1) / 2, 0.5, kDark, x1 - x0, Align::kCenter);
-
-  auto to_pixel = [&](double x, double y) {
-    return cv::Point(x0 + static_cast<int>(std::lround(rx.frac(x) * (x1 - x0))),
-                     y1 - static_cast<int>(std::lround(ry.frac(y) * (y1 - y0))));
-  };
-  for (size_t k = 0; k < series.size(); ++k) {
-    const Series& s = series[k];
-    const cv::Scalar colour = bgr(static_cast<int64_t>(k));
-    std::vector<cv::Point> pts;
-    for (size_t i = 0; i < s.x.size(); ++i)
-      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) pts.push_back(to_pixel(s.x[i], s.y[i]));
-    if (pts.size() > 1) cv::polylines(img, pts, false, colour, 2, cv::LINE_AA);
-    if (pts.size() <= 40)
-      for (const auto& p : pts) cv::circle(img, p, 3, colour, cv::FILLED, cv::LINE_AA);
-  }
-
-  if (!series.empty()) {
-    const int lx = x1 + 12;
-    for (size_t k = 0; k < series.size(); ++k) {
-      const int ly = y0 + 10 + 20 * static_cast<int>(k);
-      if (ly > y1) break;
-      const cv::Scalar colour = bgr(static_cast<int64_t>(k));
-      cv::line(img, cv::Point(lx, ly), cv::Point(lx + 22, ly), colour, 2, cv::LINE_AA);
-      draw_text(img, series[k].name, lx + 28, ly, legend_scale, kBlack, width - lx - 32);
-    }
-  }
-  write_image(img, path);
+        fmt::format("{}: line plot size: expected 240..8000 x 160..8000 pixels, got {}x{}", path, width, height));
+  LinePanel panel;
+  panel.series = series;
+  plot_line_panels({panel}, title, xlabel, path, width, height - (title.empty() ? 0 : 30), 1);
 }
 
 }  // namespace m2as::trainers

@@ -56,13 +56,7 @@ void save_rl_checkpoint(const std::string& path, const std::string& config_yaml,
     replay->save(replay_archive);
     archive.write("replay", replay_archive);
   }
-  write_atomically(path, [&](const std::string& tmp) {
-    try {
-      archive.save_to(tmp);
-    } catch (const std::exception& e) {
-      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, short_what(e)));
-    }
-  });
+  save_archive(archive, path);
 }
 
 RLCheckpoint RLCheckpoint::read(const std::string& path) {

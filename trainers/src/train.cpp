@@ -182,9 +182,9 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
              "train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads\n",
              cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads);
   Progress progress("train", cfg.train.rounds(), "round", "steps");
-  Series train_return{"train return", {}, {}}, eval_return{"eval return (greedy)", {}, {}}, loss_curve{"loss", {}, {}};
-  Series eval_acc{"PoI accuracy", {}, {}}, eval_mia{"most-informative actions", {}, {}},
-      eval_path{"path length / 10 m", {}, {}};
+  Series train_return{"training (exploring)", {}, {}}, eval_return{"greedy evaluation", {}, {}},
+      loss_curve{"Huber loss", {}, {}};
+  Series eval_acc{"greedy", {}, {}}, eval_mia{"greedy", {}, {}}, eval_path{"greedy", {}, {}};
   Learner learner(cfg, agent, replay, ckpt_path, E * K);
   learner.transitions_ = replay.size();
   agents::ExploringPolicy exploring(agent);
@@ -232,18 +232,29 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       row["eval_path_length"] = ev.path_length.mean;
       row["eval_observations"] = ev.observations.mean;
       row["eval_mia_accuracy"] = ev.mia_accuracy;
-      eval_return.x.push_back(transitions), eval_return.y.push_back(ev.team_return.mean);
-      eval_acc.x.push_back(transitions), eval_acc.y.push_back(ev.accuracy.mean);
-      eval_mia.x.push_back(transitions), eval_mia.y.push_back(ev.mia_accuracy);
-      eval_path.x.push_back(transitions), eval_path.y.push_back(ev.path_length.mean / 10.0);
+      auto add = [&](Series& series, double y, double sd) {
+        series.x.push_back(static_cast<double>(transitions));
+        series.y.push_back(y);
+        if (sd >= 0) series.sd.push_back(sd);
+      };
+      add(eval_return, ev.team_return.mean, ev.team_return.sd);
+      add(eval_acc, ev.accuracy.mean, ev.accuracy.sd);
+      add(eval_mia, ev.mia_accuracy, -1);
+      add(eval_path, ev.path_length.mean, ev.path_length.sd);
       fields.emplace_back("eval_return", ev.team_return.mean);
       fields.emplace_back("eval_acc", ev.accuracy.mean);
       fields.emplace_back("eval_mia", ev.mia_accuracy);
-      plot_lines({train_return, eval_return}, "team return per episode", "transitions",
-                 (fs::path(out_dir) / "return.png").string());
-      plot_lines({loss_curve}, "DQN Huber loss", "transitions", (fs::path(out_dir) / "loss.png").string());
-      plot_lines({eval_acc, eval_mia, eval_path}, "greedy evaluation", "transitions",
-                 (fs::path(out_dir) / "evaluation.png").string());
+      const auto eval_title =
+          fmt::format("greedy evaluation on {} episodes (mean +/- sd over episodes)", eo.episodes());
+      plot_line_panels({LinePanel{"team return per episode", "team return", {train_return, eval_return}}}, "",
+                       "transitions stored", (fs::path(out_dir) / "return.png").string(), 800, 480, 1);
+      plot_line_panels({LinePanel{"DQN loss (mean per round)", "Huber loss", {loss_curve}}}, "", "transitions stored",
+                       (fs::path(out_dir) / "loss.png").string(), 800, 480, 1);
+      plot_line_panels({LinePanel{"PoI classification accuracy", "accuracy (share of PoIs)", {eval_acc}, 0.0, 1.0},
+                        LinePanel{"most-informative actions", "share of decisions", {eval_mia}, 0.0, 1.0},
+                        LinePanel{"path length per episode", "path length (m)", {eval_path}},
+                        LinePanel{"team return per episode", "team return", {eval_return}}},
+                       eval_title, "transitions stored", (fs::path(out_dir) / "evaluation.png").string());
     }
     if (n_updates > 0) fields.emplace_back("loss", row["loss"]);
     csv.write_row(row);

@@ -4,6 +4,7 @@
 // it after "m2as: " and exits non-zero.
 #pragma once
 
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -13,5 +14,14 @@ class Error : public std::runtime_error {
  public:
   explicit Error(const std::string& what) : std::runtime_error(what) {}
 };
+
+/// The error of a bad setting, in the one shape every reader uses:
+/// "`where`: key '`key`': expected `expected`, got `got`".
+template <class T>
+Error key_error(const std::string& where, const std::string& key, const std::string& expected, const T& got) {
+  std::ostringstream msg;
+  msg << where << ": key '" << key << "': expected " << expected << ", got " << got;
+  return Error(msg.str());
+}
 
 }  // namespace m2as

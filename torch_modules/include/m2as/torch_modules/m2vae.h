@@ -141,10 +141,6 @@ class M2VAEImpl : public torch::nn::Module {
 
 TORCH_MODULE(M2VAE);
 
-/// Applies an MLP stored as a ModuleList of Linear layers: ReLU after every layer, or after
-/// all but the last when `activate_last` is false.
-torch::Tensor mlp_forward(const torch::nn::ModuleList& layers, torch::Tensor x, bool activate_last);
-
 }  // namespace m2as::torch_modules
 
 namespace m2as {

@@ -18,6 +18,9 @@ std::string vae_options_to_yaml(const torch_modules::M2VAEOptions& options);
 /// Inverse of vae_options_to_yaml; m2as::Error naming `where` for missing or bad fields.
 torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where);
 
+/// Writes `archive` to `path` atomically (core/atomic_file.h); m2as::Error naming the path.
+void save_archive(torch::serialize::OutputArchive& archive, const std::string& path);
+
 /// Writes model, optimizer, generator state, epoch and config to `path` (tmp + rename).
 void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
                          const at::Generator& generator, int64_t epoch, const std::string& config_yaml);

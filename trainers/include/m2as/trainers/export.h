@@ -20,6 +20,9 @@ std::string vae_script_source(const torch_modules::M2VAE& model);
 /// The module (parameters copied, detached).
 torch::jit::Module export_vae_module(const torch_modules::M2VAE& model);
 
+/// Writes a TorchScript module to `path` atomically; m2as::Error naming the path and `what`.
+void save_module(const torch::jit::Module& module, const std::string& path, const std::string& what);
+
 /// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
 void export_vae(const torch_modules::M2VAE& model, const std::string& path);
 
