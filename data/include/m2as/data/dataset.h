@@ -34,7 +34,7 @@ struct DatasetSchema {
   std::vector<std::pair<std::string, int64_t>> modalities;
 };
 
-/// Writes `ds` to `path` (validated first; written to `path + ".tmp"`, then renamed over `path`,
+/// Writes `ds` to `path` (validated first; written atomically through core/atomic_file.h,
 /// so a good file is never half overwritten). The folder must exist; an empty `ds` (0 rows) is
 /// refused, since load_dataset refuses it too.
 void save_dataset(const Dataset& ds, const std::string& path);

@@ -21,7 +21,7 @@ torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const
 /// Writes `archive` to `path` atomically (core/atomic_file.h); m2as::Error naming the path.
 void save_archive(torch::serialize::OutputArchive& archive, const std::string& path);
 
-/// Writes model, optimizer, generator state, epoch and config to `path` (tmp + rename).
+/// Writes model, optimizer, generator state, epoch and config to `path` (atomically, core/atomic_file.h).
 void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
                          const at::Generator& generator, int64_t epoch, const std::string& config_yaml);
 

@@ -23,7 +23,7 @@ torch::jit::Module export_vae_module(const torch_modules::M2VAE& model);
 /// Writes a TorchScript module to `path` atomically; m2as::Error naming the path and `what`.
 void save_module(const torch::jit::Module& module, const std::string& path, const std::string& what);
 
-/// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
+/// Writes the module to `path` (atomically, core/atomic_file.h); m2as::Error if it cannot be written.
 void export_vae(const torch_modules::M2VAE& model, const std::string& path);
 
 /// `m2as export vae`: the M²VAE of a checkpoint of `m2as pretrain`, exported to `out`.

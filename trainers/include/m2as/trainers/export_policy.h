@@ -27,7 +27,7 @@ std::string policy_script_source(const torch_modules::MultiHeadDQN& network,
 torch::jit::Module export_policy_module(const torch_modules::MultiHeadDQN& network,
                                         const std::vector<std::string>& modality_names = {});
 
-/// Writes the module to `path` (tmp + rename); m2as::Error if it cannot be written.
+/// Writes the module to `path` (atomically, core/atomic_file.h); m2as::Error if it cannot be written.
 void export_policy(const torch_modules::MultiHeadDQN& network, const std::string& path,
                    const std::vector<std::string>& modality_names = {});
 
