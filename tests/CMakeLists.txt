@@ -1,13 +1,19 @@
-# One GoogleTest executable from every tests/test_*.cpp, registered with CTest one test per
+# One GoogleTest executable from every tests/**/test_*.cpp, registered with CTest one test per
 # GoogleTest *suite*: LibTorch takes about a second to load, so one process per suite (not per
-# test) keeps the suite's wall time down and lets a suite's fixtures be built once.
+# test) keeps the suite's wall time down and lets a suite's fixtures be built once. The tests
+# mirror the sources: tests/<folder>/test_<source>.cpp tests <folder>/src/<source>.cpp (folders
+# core, data, torch_modules, envs, agents, trainers; trainers/test_main.cpp the command line);
+# tests/test_package.cpp the installed CMake package. A suite lives in one file.
 find_package(GTest REQUIRED)
-# M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp).
+# M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp; it
+# matches in every folder below tests/).
 set(M2AS_TEST_GLOB "test_*.cpp" CACHE STRING "tests/ files built into m2as_tests")
 list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE M2AS_TEST_PATTERNS)
 file(GLOB_RECURSE M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
 target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv GTest::gtest GTest::gtest_main)
+# The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived_env_util.h").
+target_include_directories(m2as_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)
 target_compile_definitions(m2as_tests PRIVATE
   M2AS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -42,8 +48,13 @@ foreach(suite ${M2AS_SUITES})
   endif()
 endforeach()
 
-# The formatting check (clang-format, .clang-format): part of the test command.
+# The formatting check (clang-format, .clang-format): part of the test command. The files
+# scripts/format.sh checks (git ls-files '*.cpp' '*.h') go to one clang-format process (0.6 s; the
+# script's one process per file takes 18 s); only when that finds something (or git does not
+# answer) does scripts/format.sh --check run, to name the files and fail.
 find_program(M2AS_CLANG_FORMAT clang-format)
 if(M2AS_CLANG_FORMAT)
-  add_test(NAME Format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+  add_test(NAME Format
+    COMMAND bash -c "files=$(git ls-files '*.cpp' '*.h') && [ -n \"$files\" ] && clang-format --dry-run --Werror $files > /dev/null 2>&1 || bash scripts/format.sh --check"
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()

@@ -1,12 +1,15 @@
-// Small helpers shared by the test files: a fresh temporary folder, a file's text, and the
-// message of an m2as::Error.
+// Small helpers shared by the test files: temporary folders, a file's text, the message of an
+// m2as::Error, and where the shared maps are.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -14,13 +17,43 @@
 
 namespace m2as::testing {
 
-/// An empty folder <tmp>/m2as_test_<name>_<pid> (removed first if it exists).
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// An empty folder <tmp>/m2as_test_<name>_<pid> (removed first if it exists), left in place.
 inline std::filesystem::path fresh_dir(const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() / ("m2as_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
 }
+
+/// A fresh, empty folder named after the running test, removed with everything in it at scope end.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    static std::atomic<int> counter{0};
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const std::string test = info ? std::string(info->test_suite_name()) + "_" + info->name() : "setup";
+    path = std::filesystem::temp_directory_path() /
+           ("m2as_test_" + std::to_string(::getpid()) + "_" + test + "_" + std::to_string(counter++));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  /// The path of `name` in the folder.
+  std::string file(const std::string& name) const { return (path / name).string(); }
+  /// Writes `text` to `name` in the folder; returns its path.
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path / name) << text;
+    return file(name);
+  }
+};
 
 /// The whole file as bytes ("" when it cannot be read).
 inline std::string read_text(const std::filesystem::path& p) {
@@ -30,14 +63,38 @@ inline std::string read_text(const std::filesystem::path& p) {
   return ss.str();
 }
 
-/// The message of the m2as::Error that f throws, or "(no error)".
+/// The message of the m2as::Error that f throws; a marker when it throws nothing or another
+/// exception (so that a check for a part of the message fails).
 inline std::string error_of(const std::function<void()>& f) {
   try {
     f();
   } catch (const Error& e) {
     return e.what();
+  } catch (const std::exception& e) {
+    return std::string("(not an m2as::Error: ") + e.what() + ")";
   }
   return "(no error)";
+}
+
+/// Debian's Python with its LibTorch (python3-torch) for the interoperability tests.
+inline const char* kPython = "/usr/bin/python3";
+
+/// The first lines of such a test's Python script: without python3-torch it prints "no torch" and
+/// exits 0, and the test skips (one Python start instead of a probe and the script).
+inline const char* kPythonTorchPrelude =
+    "import sys\n"
+    "try:\n"
+    "    import torch\n"
+    "except ImportError:\n"
+    "    print('no torch')\n"
+    "    sys.exit(0)\n";
+
+/// configs/env.yaml of the source tree.
+inline std::string env_config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml"; }
+
+/// The ROS maps of ../shared/maps beside the source tree (absent on some machines).
+inline std::filesystem::path shared_maps_dir() {
+  return std::filesystem::path(M2AS_SOURCE_DIR) / ".." / "shared" / "maps";
 }
 
 }  // namespace m2as::testing

@@ -1,44 +1,28 @@
-// Tests of the replay of docs/design.md#dqn: sum tree, uniform ring buffer, prioritised sampling and
-// importance weights, n-step returns, the memory check and checkpoints.
+// Tests of agents/src/replay.cpp, the replay of docs/design.md#dqn: uniform ring buffer, prioritised
+// sampling and importance weights, the memory check, shape checks and checkpoints.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <string>
+#include <vector>
 
-#include "m2as/agents/n_step.h"
+#include "agents/transitions_util.h"
 #include "m2as/agents/replay.h"
-#include "m2as/agents/sum_tree.h"
 #include "m2as/core/error.h"
+#include "torch_util.h"
 
 using namespace m2as;
 using namespace m2as::agents;
+using m2as::testing::generator;
+using m2as::testing::kA;
+using m2as::testing::kS;
+using m2as::testing::numbered;
+using m2as::testing::values;
 
 namespace {
-
-constexpr int64_t kS = 3, kA = 4;
-
-// n transitions numbered first, first + 1, …: state = (i, i, i), reward = i, action = i % A,
-// head = i % 3, next_state = (i + 0.5, …), next_mask = a ≤ i % A, done = (i % 5 == 4).
-Transitions numbered(int64_t first, int64_t n) {
-  auto i = torch::arange(first, first + n, torch::kFloat);
-  auto il = torch::arange(first, first + n, torch::kLong);
-  return {i.unsqueeze(1).expand({n, kS}).clone(),
-          il.remainder(3),
-          il.remainder(kA),
-          i.clone(),
-          (i + 0.5).unsqueeze(1).expand({n, kS}).clone(),
-          torch::arange(kA).unsqueeze(0).le(il.remainder(kA).unsqueeze(1)),
-          (il.remainder(5) == 4).to(torch::kFloat),
-          torch::full({n}, 0.9)};
-}
-
-std::vector<float> values(const torch::Tensor& t) {
-  auto c = t.to(torch::kFloat).contiguous();
-  return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-}
-
-at::Generator generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
 
 // Σ (observed − expected)² / expected.
 double chi_square(const std::vector<int64_t>& counts, const std::vector<double>& p, int64_t n) {
@@ -51,67 +35,11 @@ double chi_square(const std::vector<int64_t>& counts, const std::vector<double>&
 }
 
 // One fixture per concept; each runs on one thread (docs/design.md#numerics).
-class OneThread : public ::testing::Test {
- protected:
-  void SetUp() override { torch::set_num_threads(1); }
-};
-class SumTreeTest : public OneThread {};
-class UniformReplay : public OneThread {};
-class PrioritizedReplay : public OneThread {};
-class Replay : public OneThread {};
-class NStepReturns : public OneThread {};
+class UniformReplay : public m2as::testing::OneThread {};
+class PrioritizedReplay : public m2as::testing::OneThread {};
+class Replay : public m2as::testing::OneThread {};
 
 }  // namespace
-
-TEST_F(SumTreeTest, TotalsAndPrefixSearch) {
-  SumTree tree(5);  // not a power of two: 8 leaves inside
-  const double p[] = {1, 2, 3, 4};
-  for (int i = 0; i < 4; ++i) tree.set(i, p[i]);
-  EXPECT_DOUBLE_EQ(tree.total(), 10.0);
-  EXPECT_DOUBLE_EQ(tree.min(), 1.0);
-  // Leaf i holds the prefixes [Σ_{j<i} p_j, Σ_{j≤i} p_j).
-  EXPECT_EQ(tree.find(0.0), 0);
-  EXPECT_EQ(tree.find(0.999), 0);
-  EXPECT_EQ(tree.find(1.0), 1);
-  EXPECT_EQ(tree.find(2.999), 1);
-  EXPECT_EQ(tree.find(3.0), 2);
-  EXPECT_EQ(tree.find(5.999), 2);
-  EXPECT_EQ(tree.find(6.0), 3);
-  EXPECT_EQ(tree.find(9.999), 3);
-  EXPECT_EQ(tree.find(10.0), 3);  // clamped below the total: never the empty leaf 4
-  EXPECT_EQ(tree.find(-1.0), 0);
-  tree.set(1, 0.5);
-  EXPECT_DOUBLE_EQ(tree.total(), 8.5);
-  EXPECT_DOUBLE_EQ(tree.min(), 0.5);
-  EXPECT_EQ(tree.find(1.4), 1);
-  EXPECT_EQ(tree.find(1.5), 2);
-  EXPECT_DOUBLE_EQ(tree.get(2), 3.0);
-  EXPECT_DOUBLE_EQ(tree.get(4), 0.0);
-  EXPECT_THROW(tree.set(5, 1.0), Error);
-  EXPECT_THROW(tree.set(0, -1.0), Error);
-}
-
-TEST_F(SumTreeTest, NeverFindsAZeroPriorityLeaf) {
-  SumTree tree(4);
-  tree.set(1, 5.0);
-  for (double prefix : {0.0, 2.5, 4.999999, 5.0, 7.0}) EXPECT_EQ(tree.find(prefix), 1) << prefix;
-}
-
-TEST_F(SumTreeTest, RepeatedUpdatesDoNotDrift) {
-  SumTree tree(1000);
-  std::vector<double> leaf(1000, 0.0);
-  auto gen = generator(3);
-  auto idx = at::randint(1000, {20000}, gen, torch::kLong);
-  auto val = at::rand({20000}, gen, torch::kDouble);
-  for (int64_t k = 0; k < 20000; ++k) {
-    const int64_t i = idx[k].item<int64_t>();
-    leaf[i] = val[k].item<double>() * 1e3;
-    tree.set(i, leaf[i]);
-  }
-  double sum = 0;
-  for (double v : leaf) sum += v;
-  EXPECT_NEAR(tree.total(), sum, 1e-9 * sum);
-}
 
 TEST_F(UniformReplay, RingOverwritesTheOldestFirst) {
   ReplayBuffer replay(ReplayOptions(4, kS, kA));
@@ -286,72 +214,4 @@ TEST_F(Replay, SaveLoadRoundTripIsExactAndOtherSizesAreRefused) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("state_dim is 3, the replay options say 4"), std::string::npos) << e.what();
   }
-}
-
-TEST_F(NStepReturns, ThreeStepByHandWithAnEpisodeEndingMidway) {
-  const double g = 0.5;
-  NStepAccumulator acc(3, g);
-  // Steps t = 0..4 with rewards 1..5; the episode ends at t = 4. Then t = 5 of a new episode.
-  auto step = [&](int t, bool done) {
-    Transitions x = numbered(t, 1);
-    x.reward = torch::tensor({float(t + 1)});
-    x.done = torch::tensor({done ? 1.f : 0.f});
-    return acc.push(x);
-  };
-  EXPECT_EQ(step(0, false).size(), 0);
-  EXPECT_EQ(step(1, false).size(), 0);
-  auto r2 = step(2, false);  // completes t = 0
-  ASSERT_EQ(r2.size(), 1);
-  EXPECT_FLOAT_EQ(r2.reward.item<float>(), 1 + g * 2 + g * g * 3);
-  EXPECT_FLOAT_EQ(r2.discount.item<float>(), g * g * g);
-  EXPECT_EQ(r2.done.item<float>(), 0.f);
-  EXPECT_EQ(r2.state[0][0].item<float>(), 0.f);
-  EXPECT_EQ(r2.action.item<int64_t>(), 0);
-  EXPECT_EQ(r2.next_state[0][0].item<float>(), 2.5f);  // s_3 = next state of t = 2
-  auto r3 = step(3, false);                            // completes t = 1
-  ASSERT_EQ(r3.size(), 1);
-  EXPECT_FLOAT_EQ(r3.reward.item<float>(), 2 + g * 3 + g * g * 4);
-  EXPECT_EQ(r3.next_state[0][0].item<float>(), 3.5f);
-  auto r4 = step(4, true);  // terminal: flushes t = 2, 3, 4
-  ASSERT_EQ(r4.size(), 3);
-  EXPECT_EQ(values(r4.state.select(1, 0)), (std::vector<float>{2, 3, 4}));
-  const auto R = values(r4.reward);
-  EXPECT_FLOAT_EQ(R[0], 3 + g * 4 + g * g * 5);
-  EXPECT_FLOAT_EQ(R[1], 4 + g * 5);
-  EXPECT_FLOAT_EQ(R[2], 5);
-  EXPECT_EQ(values(r4.discount), (std::vector<float>{0.125f, 0.25f, 0.5f}));
-  EXPECT_EQ(values(r4.done), (std::vector<float>{1, 1, 1}));
-  EXPECT_EQ(values(r4.next_state.select(1, 0)), (std::vector<float>{4.5f, 4.5f, 4.5f}));
-  EXPECT_TRUE(torch::equal(r4.next_mask, numbered(4, 1).next_mask.expand({3, kA})));
-  EXPECT_EQ(acc.pending(), 0);
-  // A new episode that is cut off (no terminal): flush bootstraps from the last next state.
-  EXPECT_EQ(step(5, false).size(), 0);
-  auto f = acc.flush();
-  ASSERT_EQ(f.size(), 1);
-  EXPECT_FLOAT_EQ(f.reward.item<float>(), 6);
-  EXPECT_FLOAT_EQ(f.discount.item<float>(), 0.5f);
-  EXPECT_EQ(f.done.item<float>(), 0.f);
-  EXPECT_EQ(acc.flush().size(), 0);
-}
-
-TEST_F(NStepReturns, ConsecutiveRowsAtOnceEqualRowByRow) {
-  NStepAccumulator one(2, 0.9), many(2, 0.9);
-  auto steps = numbered(0, 7);  // done at t = 4
-  std::vector<Transitions> parts;
-  for (int t = 0; t < 7; ++t) parts.push_back(one.push(steps.index_select(torch::tensor({int64_t{t}}))));
-  auto a = cat(parts), b = many.push(steps);
-  ASSERT_EQ(a.size(), 6);  // t = 0..2, t = 3 and 4 flushed by the terminal, t = 5
-  EXPECT_TRUE(torch::equal(a.reward, b.reward));
-  EXPECT_TRUE(torch::equal(a.state, b.state));
-  EXPECT_TRUE(torch::equal(a.discount, b.discount));
-  EXPECT_TRUE(torch::equal(a.done, b.done));
-  EXPECT_EQ(values(a.state.select(1, 0)), (std::vector<float>{0, 1, 2, 3, 4, 5}));
-  EXPECT_FLOAT_EQ(values(a.reward)[0], 0 + 0.9f * 1);
-  // n = 1 passes every transition through with discount γ.
-  NStepAccumulator single(1, 0.9);
-  auto c = single.push(steps);
-  EXPECT_EQ(c.size(), 7);
-  EXPECT_TRUE(torch::equal(c.reward, steps.reward));
-  EXPECT_TRUE(torch::equal(c.next_state, steps.next_state));
-  EXPECT_TRUE(torch::allclose(c.discount, torch::full({7}, 0.9)));
 }

@@ -1,8 +1,9 @@
-// Ray casting of docs/design.md#world against hand-computed scenes: walls (DDA), circles and squares
-// (analytic), occlusion.
+// Tests of envs/src/ray_cast.cpp, the ray casting of docs/design.md#world against hand-computed scenes:
+// walls (DDA), circles and squares, occlusion.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "m2as/envs/ray_cast.h"
 
@@ -71,16 +72,6 @@ TEST(RayCastObjects, CircleHeadOn) {
   EXPECT_NEAR(hit.normal.x(), -1.0, 1e-12);
 }
 
-TEST(RayCastObjects, CircleOffAxisMatchesTheChordFormula) {
-  // Ray at angle θ from a point at distance d of the centre: t = d cos θ − sqrt(r² − d² sin² θ).
-  const double d = 1.0, r = 0.25, th = 0.1;
-  const auto hit = intersect_circle({0.5, 1.0}, direction(th), {1.5, 1.0}, r);
-  ASSERT_TRUE(hit.has_value());
-  EXPECT_NEAR(hit->distance, d * std::cos(th) - std::sqrt(r * r - d * d * std::sin(th) * std::sin(th)), 1e-12);
-  EXPECT_NEAR(hit->normal.norm(), 1.0, 1e-12);
-  EXPECT_FALSE(intersect_circle({0.5, 1.0}, direction(0.3), {1.5, 1.0}, r).has_value());  // sin 0.3 > r / d
-}
-
 TEST(RayCastObjects, SquareHeadOnAndRotated) {
   const GridMap map = open_map();
   const ClassTable classes = table();
@@ -100,13 +91,6 @@ TEST(RayCastObjects, SquareHeadOnAndRotated) {
     const RayHit hit = cast_ray(Scene{map, objects, classes}, {0.5, 1.0}, {1.0, 0.0}, 5.0);
     EXPECT_NEAR(hit.distance, 1.0 - 0.2 * std::sqrt(2.0), 1e-9);
   }
-}
-
-TEST(RayCastObjects, SignedDistanceOfASquare) {
-  EXPECT_NEAR(square_signed_distance({2.0, 0.0}, {0.0, 0.0}, 1.0, 0.0), 1.0, 1e-12);
-  EXPECT_NEAR(square_signed_distance({2.0, 2.0}, {0.0, 0.0}, 1.0, 0.0), std::sqrt(2.0), 1e-12);
-  EXPECT_NEAR(square_signed_distance({0.5, 0.0}, {0.0, 0.0}, 1.0, 0.0), -0.5, 1e-12);
-  EXPECT_NEAR(square_signed_distance({2.0, 0.0}, {0.0, 0.0}, 1.0, kPi / 4.0), 2.0 - std::sqrt(2.0), 1e-12);
 }
 
 TEST(Occlusion, NearObjectHidesTheOneBehind) {

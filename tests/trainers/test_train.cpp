@@ -1,22 +1,23 @@
-// Tests of `m2as train` / `m2as evaluate` (docs/design.md#perceived-environment, #dqn, #evaluation): the
-// most-informative-action rule by hand, belief gains, a small training run beating `random`, resume equality,
-// evaluation determinism, bad checkpoints.
+// Tests of trainers/src/train.cpp, `m2as train` (docs/design.md#perceived-environment, #dqn, #evaluation): a
+// small training run beating `random` with a deterministic evaluation, the class-KL reward's
+// belief, slot permutations, resume equality, and checkpoints that do not fit.
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
-#include "m2as/core/error.h"
-#include "m2as/envs/env_data.h"
+#include <sstream>
+#include <string>
 
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+#include "m2as/core/error.h"
+#include "m2as/data/dataset.h"
+#include "m2as/envs/env_data.h"
 #include "m2as/trainers/checkpoint.h"
-#include "m2as/trainers/env_config.h"
+#include "m2as/trainers/config.h"
 #include "m2as/trainers/evaluate.h"
-#include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
 #include "m2as/trainers/train.h"
@@ -25,7 +26,6 @@
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
-
 using m2as::testing::fresh_dir;
 using m2as::testing::read_text;
 
@@ -33,29 +33,34 @@ namespace {
 
 const char* kWorld = "world: {objects: {count: 4}, generator: {width: 5, height: 5}}\n";
 
-// A small env data set and an (untrained, tiny) M²VAE checkpoint whose config names it: what
-// `m2as train --vae` needs (the classifier is fit on that data).
-std::string make_vae_checkpoint(const fs::path& dir) {
-  static std::string cached;
-  static fs::path cached_dir;
-  if (!cached.empty() && fs::exists(cached)) return cached;
-  Config wc = Config::parse(kWorld, "world.yaml");
-  auto world = read_rl_config(wc).env.world();
-  auto [train, test] = envs::make_env_dataset(world, envs::EnvDataOptions().samples(400).worlds(10).seed(3));
-  fs::create_directories(dir / "data");
-  data::save_dataset(train, (dir / "data" / "train.pt").string());
-  data::save_dataset(test, (dir / "data" / "test.pt").string());
-  torch::manual_seed(4);
-  torch_modules::M2VAE vae(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                               .trunk_hidden({16})
-                               .fusion_hidden({8})
-                               .decoder_hidden({16}));
-  torch::optim::Adam opt(vae->parameters());
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
-  const std::string path = (dir / "vae.pt").string();
-  save_vae_checkpoint(path, vae, opt, gen, 0, "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
-  cached = path;
-  return path;
+/// A small env data set and an (untrained, tiny) M²VAE checkpoint whose config names it: what
+/// `m2as train --vae` needs (the classifier is fit on that data). Made once per process.
+struct TinyVae {
+  std::string path;
+  fs::path data_dir;
+};
+
+const TinyVae& tiny_vae() {
+  static const TinyVae ck = [] {
+    const auto dir = fresh_dir("train_vae");
+    Config wc = Config::parse(kWorld, "world.yaml");
+    auto world = read_rl_config(wc).env.world();
+    auto [train, test] = envs::make_env_dataset(world, envs::EnvDataOptions().samples(400).worlds(10).seed(3));
+    fs::create_directories(dir / "data");
+    data::save_dataset(train, (dir / "data" / "train.pt").string());
+    data::save_dataset(test, (dir / "data" / "test.pt").string());
+    torch::manual_seed(4);
+    torch_modules::M2VAE vae(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
+                                 .trunk_hidden({16})
+                                 .fusion_hidden({8})
+                                 .decoder_hidden({16}));
+    torch::optim::Adam opt(vae->parameters());
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
+    const std::string path = (dir / "vae.pt").string();
+    save_vae_checkpoint(path, vae, opt, gen, 0, "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
+    return TinyVae{path, dir / "data"};
+  }();
+  return ck;
 }
 
 Config small_rl(const std::string& extra = "") {
@@ -78,54 +83,9 @@ double json_number(const std::string& json, const std::string& policy, const std
 
 }  // namespace
 
-TEST(MostInformative, RuleByHand) {
-  // Row 0: best 10, chosen 9.6 (>= 0.95 · 10): right. Row 1: chosen 9 < 9.5: wrong.
-  // Row 2: nothing above the threshold, NOP chosen: right. Row 3: same gains, a candidate
-  // chosen: wrong. Row 4: NOP although a candidate is informative: wrong. Row 5: padding (−1).
-  auto gains = torch::tensor({{10.f, 9.6f, -1.f},
-                              {10.f, 9.f, 1.f},
-                              {0.05f, 0.01f, -1.f},
-                              {0.05f, 0.01f, -1.f},
-                              {2.f, 0.f, -1.f},
-                              {3.f, -1.f, -1.f}});
-  auto actions = torch::tensor({1, 1, 3, 0, 3, 0}, torch::kLong);
-  auto right = most_informative(gains, actions, 3, 0.95, 0.1);
-  EXPECT_TRUE(torch::equal(right, torch::tensor({true, false, true, false, false, true})));
-}
-
-TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
-  auto dir = fresh_dir("gains");
-  auto ck = VaeCheckpoint::read(make_vae_checkpoint(dir));
-  auto c = small_rl();
-  auto cfg = read_rl_config(c);
-  envs::PerceivedEnv a(cfg.env, ck.make_model(), 2), b(cfg.env, ck.make_model(), 2);
-  a.reset_all({5, 6});
-  b.reset_all({5, 6});
-  auto g = a.expected_gains(envs::GainEstimate::kBelief);
-  // At the start every PoI holds the prior: each robot's candidates tie (up to the float
-  // rounding of rows at different places of one batched GEMM).
-  for (int r = 0; r < 6; ++r) {
-    auto row = g[r];
-    auto valid = row.ge(0);
-    EXPECT_TRUE(
-        torch::allclose(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()}), 1e-5, 1e-7))
-        << "row " << r << ": " << row;
-  }
-  EXPECT_TRUE(torch::equal(g, a.expected_gains(envs::GainEstimate::kBelief)));  // deterministic
-  // Other draws: another estimate of the same gains, deterministic too.
-  auto g1 = a.expected_gains(envs::GainEstimate::kBelief, 1);
-  EXPECT_FALSE(torch::equal(g, g1));
-  EXPECT_TRUE(torch::equal(g1, a.expected_gains(envs::GainEstimate::kBelief, 1)));
-  EXPECT_TRUE(torch::equal(g.ge(0), g1.ge(0)));
-  a.expected_gains(envs::GainEstimate::kPrivileged);
-  auto actions = torch::zeros({6}, torch::kLong);
-  auto ra = a.step(actions), rb = b.step(actions);
-  EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward));
-}
-
 TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   auto dir = fresh_dir("train");
-  const auto vae = make_vae_checkpoint(dir);
+  const auto vae = tiny_vae().path;
   auto c = small_rl();
   c.apply_override("train.rounds=40");
   c.apply_override("train.eval_every=20");
@@ -163,7 +123,7 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
 
 TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformation) {
   auto dir = fresh_dir("class_kl");
-  const auto vae = make_vae_checkpoint(dir);
+  const auto vae = tiny_vae().path;
   auto c = small_rl("");
   c.apply_override("env.reward_measure=class_kl");
   c.apply_override("env.candidates=4");
@@ -188,7 +148,7 @@ TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformati
 
 TEST(Train, SlotPermutationsAugmentTheReplayAndNeedOneStepReturns) {
   auto dir = fresh_dir("slot_perm");
-  const auto vae = make_vae_checkpoint(dir);
+  const auto vae = tiny_vae().path;
   auto c = small_rl();
   c.apply_override("train.slot_permutations=2");
   c.apply_override("train.rounds=2");
@@ -216,7 +176,7 @@ TEST(Train, SlotPermutationsAugmentTheReplayAndNeedOneStepReturns) {
 
 TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   auto dir = fresh_dir("resume");
-  const auto vae = make_vae_checkpoint(dir);
+  const auto vae = tiny_vae().path;
   auto full = small_rl();
   run_train(read_rl_config(full), vae, (dir / "full").string(), false);
   auto half = small_rl();
@@ -257,7 +217,7 @@ TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
 
 TEST(Train, CheckpointsThatDoNotFitAreRefused) {
   auto dir = fresh_dir("bad");
-  const auto vae = make_vae_checkpoint(dir);
+  const auto vae = tiny_vae().path;
   // An M²VAE checkpoint is not a policy checkpoint.
   try {
     RLCheckpoint::read(vae);
@@ -281,7 +241,7 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
       torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 32}, {"proximity", 64}}).trunk_hidden({8}));
   torch::optim::Adam opt(wrong->parameters());
   save_vae_checkpoint((dir / "wrong.pt").string(), wrong, opt, at::make_generator<at::CPUGeneratorImpl>(1), 0,
-                      "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
+                      "data: {dataset: env, dir: " + tiny_vae().data_dir.string() + "}\n");
   auto c2 = small_rl();
   try {
     run_train(read_rl_config(c2), (dir / "wrong.pt").string(), (dir / "run2").string(), false);
@@ -290,17 +250,4 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
     EXPECT_NE(std::string(e.what()).find("'lidar' input has size 32"), std::string::npos) << e.what();
   }
   fs::remove_all(dir / "run");
-}
-
-TEST(Configs, ActiveSensingWorldEqualsTheEnvWorld) {
-  // The DQN's world must be the one its M²VAE was pretrained on.
-  auto env = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml");
-  auto rl = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
-  read_world_options(env, "world");
-  read_world_options(rl, "world");
-  EXPECT_EQ(env.resolved_yaml(), rl.resolved_yaml());
-  EXPECT_NE(env.resolved_yaml().find("standoff"), std::string::npos);
-  // And the shipped config reads without unknown keys.
-  auto full = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
-  EXPECT_NO_THROW(read_rl_config(full));
 }

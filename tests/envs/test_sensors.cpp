@@ -1,5 +1,6 @@
-// The sensor models of docs/design.md#world: sizes of docs/design.md#notation, hand-computed readings, and that each
-// sensor responds to its attribute only (colour -> camera, shape -> lidar, material -> proximity).
+// Tests of envs/src/sensors.cpp, the sensor models of docs/design.md#world: sizes of docs/design.md#notation,
+// hand-computed readings, and that each sensor responds to its attribute only (colour -> camera,
+// shape -> lidar, material -> proximity).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,30 +1,25 @@
-// Tests of the perceived environment (docs/design.md#perceived-environment): state construction, masks, the KL reward,
-// NOP, termination, team reward, batching across worlds, determinism.
+// Tests of envs/src/perceived_env.cpp, the perceived environment of docs/design.md#perceived-environment: state
+// construction, masks, the KL reward, the class belief and its reward, NOP, termination, team
+// reward, batching across worlds, determinism, candidate permutations and the belief gains.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "envs/perceived_env_util.h"
 #include "m2as/core/error.h"
 #include "m2as/envs/perceived_env.h"
 
 using namespace m2as;
 using namespace m2as::envs;
+using m2as::testing::env_vae;
+using m2as::testing::small_env_options;
 
 namespace {
-
-// An untrained M²VAE with the world's modalities: enough for structural tests.
-torch_modules::M2VAE env_vae() {
-  torch::manual_seed(0);
-  return torch_modules::M2VAE(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                                  .trunk_hidden({16})
-                                  .fusion_hidden({8})
-                                  .decoder_hidden({16}));
-}
-
-PerceivedEnvOptions small_options(int objects = 5) {
-  return PerceivedEnvOptions()
-      .world(WorldOptions().objects(ObjectOptions().count(objects)).generator(MapGeneratorOptions().width(5).height(5)))
-      .candidates(4);
-}
 
 // Action index of `object` among robot row r's candidates (−1 if absent).
 int slot_of(const RobotBatch& b, int r, int object) {
@@ -78,7 +73,7 @@ TEST(ClassBelief, InformationIsTheKlOfTheClassBeliefsAfterAndBefore) {
 }
 
 TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
-  auto opts = small_options(5).reward_measure(RewardMeasure::kClassKl);
+  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl);
   PerceivedEnv env(opts, env_vae(), 1);
   env.reset(0, 5);
   EXPECT_THROW(env.step(torch::tensor({0, 4, 4}, torch::kLong)), Error);  // no belief yet
@@ -106,7 +101,7 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
 }
 
 TEST(ClassBelief, ANopMarksPoIsDoneButOnlyRealObservationsCountAsObserved) {
-  auto opts = small_options(5).reward_measure(RewardMeasure::kClassKl);
+  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl);
   PerceivedEnv env(opts, env_vae(), 1);
   env.set_class_belief(hand_belief());
   env.reset(0, 5);
@@ -122,7 +117,7 @@ TEST(ClassBelief, ANopMarksPoIsDoneButOnlyRealObservationsCountAsObserved) {
 }
 
 TEST(PerceivedEnv, StateHoldsTheNearestUnseenPoIsByPathDistance) {
-  PerceivedEnv env(small_options(6), env_vae(), 1);
+  PerceivedEnv env(small_env_options(6), env_vae(), 1);
   env.reset(0, 11);
   const auto& b = env.batch();
   ASSERT_EQ(b.state.sizes(), (c10::IntArrayRef{3, 4 * 2 + 4}));
@@ -144,7 +139,7 @@ TEST(PerceivedEnv, StateHoldsTheNearestUnseenPoIsByPathDistance) {
 }
 
 TEST(PerceivedEnv, CandidateNeededIsTheRobotsModalityInTheClassesIdentifyingSet) {
-  PerceivedEnv env(small_options(6), env_vae(), 1);
+  PerceivedEnv env(small_env_options(6), env_vae(), 1);
   env.reset(0, 13);
   const auto& b = env.batch();
   const auto table = default_class_table();
@@ -160,7 +155,7 @@ TEST(PerceivedEnv, CandidateNeededIsTheRobotsModalityInTheClassesIdentifyingSet)
 }
 
 TEST(PerceivedEnv, FewerPoIsThanSlotsArePaddedAndMasked) {
-  PerceivedEnv env(small_options(2), env_vae(), 1);
+  PerceivedEnv env(small_env_options(2), env_vae(), 1);
   env.reset(0, 3);
   const auto& b = env.batch();
   for (int k = 0; k < 3; ++k) {
@@ -180,7 +175,7 @@ TEST(PerceivedEnv, FewerPoIsThanSlotsArePaddedAndMasked) {
 }
 
 TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
-  PerceivedEnv env(small_options(5), env_vae(), 1);
+  PerceivedEnv env(small_env_options(5), env_vae(), 1);
   env.reset(0, 5);
   const auto b = env.batch();
   const int target = static_cast<int>(b.candidate_object[0][0].item<int64_t>());
@@ -192,7 +187,7 @@ TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
   const auto mu = env.mu(0), logvar = env.logvar(0);
   EXPECT_EQ(env.visits(0)[target], 0b011);
   // Reward of robot 1 (lidar) = KL(z_after_camera ‖ z_after_both); check it through a replay:
-  PerceivedEnv replay(small_options(5), env_vae(), 1);
+  PerceivedEnv replay(small_env_options(5), env_vae(), 1);
   replay.reset(0, 5);
   auto r_cam = replay.step(torch::tensor({0, 4, 4}, torch::kLong));  // camera only; others NOP
   torch_modules::Gaussian prior{torch::zeros({1, 2}), torch::zeros({1, 2})};
@@ -210,8 +205,8 @@ TEST(PerceivedEnv, RewardIsTheKlOfTheEmbeddingBeforeAndAfter) {
 }
 
 TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
-  auto opts = small_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::kSum);
-  PerceivedEnv a(small_options(5), env_vae(), 1), b(opts, env_vae(), 1);
+  auto opts = small_env_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::kSum);
+  PerceivedEnv a(small_env_options(5), env_vae(), 1), b(opts, env_vae(), 1);
   a.reset(0, 8);
   b.reset(0, 8);
   const float D = b.batch().candidate_distance[0][1].item<float>();
@@ -221,7 +216,7 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
   EXPECT_NEAR(rb.team_reward[0].item<float>(), rb.robot_reward.sum().item<float>(), 1e-5);
   EXPECT_NEAR(rb.kl[0].item<float>(), ra.kl[0].item<float>(), 1e-6);
   // individual: each robot keeps its own reward; the team's is reported as the mean.
-  PerceivedEnv ind(small_options(5).team_reward(TeamReward::kIndividual), env_vae(), 1);
+  PerceivedEnv ind(small_env_options(5).team_reward(TeamReward::kIndividual), env_vae(), 1);
   ind.reset(0, 8);
   auto ri = ind.step(torch::tensor({1, 0, 2}, torch::kLong));
   EXPECT_TRUE(torch::equal(ri.robot_reward, ra.robot_reward));
@@ -229,7 +224,7 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
 }
 
 TEST(PerceivedEnv, ReverseKlDirection) {
-  PerceivedEnv env(small_options(4).kl_direction(KlDirection::kReverse), env_vae(), 1);
+  PerceivedEnv env(small_env_options(4).kl_direction(KlDirection::kReverse), env_vae(), 1);
   env.reset(0, 2);
   const int n = static_cast<int>(env.batch().candidate_object[2][0].item<int64_t>());
   auto r = env.step(torch::tensor({4, 4, 0}, torch::kLong));
@@ -239,7 +234,7 @@ TEST(PerceivedEnv, ReverseKlDirection) {
 }
 
 TEST(PerceivedEnv, QuasiMyopicSeenPoIsDropOutForThatModalityOnly) {
-  PerceivedEnv env(small_options(6), env_vae(), 1);
+  PerceivedEnv env(small_env_options(6), env_vae(), 1);
   env.reset(0, 21);
   const int target = static_cast<int>(env.batch().candidate_object[0][0].item<int64_t>());
   env.step(torch::tensor({0, 4, 4}, torch::kLong));  // camera observes; lidar, proximity stop
@@ -253,7 +248,7 @@ TEST(PerceivedEnv, QuasiMyopicSeenPoIsDropOutForThatModalityOnly) {
 }
 
 TEST(PerceivedEnv, EpisodeEndsWhenNoRobotHasAPoILeftOrAtTheStepLimit) {
-  PerceivedEnv env(small_options(2), env_vae(), 1);
+  PerceivedEnv env(small_env_options(2), env_vae(), 1);
   env.reset(0, 4);
   auto r1 = env.step(torch::tensor({0, 0, 0}, torch::kLong));
   EXPECT_FALSE(r1.done[0].item<bool>());
@@ -267,15 +262,15 @@ TEST(PerceivedEnv, EpisodeEndsWhenNoRobotHasAPoILeftOrAtTheStepLimit) {
   auto r3 = env.step(torch::tensor({0, 0, 0}, torch::kLong));
   EXPECT_EQ(r3.team_reward[0].item<float>(), 0.f);
 
-  PerceivedEnv limited(small_options(5).max_steps(1), env_vae(), 1);
+  PerceivedEnv limited(small_env_options(5).max_steps(1), env_vae(), 1);
   limited.reset(0, 4);
   EXPECT_TRUE(limited.step(torch::tensor({0, 0, 0}, torch::kLong)).done[0].item<bool>());
 }
 
 TEST(PerceivedEnv, WorldsSideBySideEqualSeparateWorlds) {
-  PerceivedEnv both(small_options(5), env_vae(), 2);
+  PerceivedEnv both(small_env_options(5), env_vae(), 2);
   both.reset_all({31, 32});
-  PerceivedEnv one(small_options(5), env_vae(), 1), two(small_options(5), env_vae(), 1);
+  PerceivedEnv one(small_env_options(5), env_vae(), 1), two(small_env_options(5), env_vae(), 1);
   one.reset(0, 31);
   two.reset(0, 32);
   EXPECT_TRUE(torch::equal(both.batch().state, torch::cat({one.batch().state, two.batch().state})));
@@ -287,7 +282,7 @@ TEST(PerceivedEnv, WorldsSideBySideEqualSeparateWorlds) {
 }
 
 TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
-  PerceivedEnv a(small_options(5), env_vae(), 1), b(small_options(5), env_vae(), 1);
+  PerceivedEnv a(small_env_options(5), env_vae(), 1), b(small_env_options(5), env_vae(), 1);
   a.reset(0, 77);
   b.reset(0, 77);
   auto gains = b.expected_gains();  // must not touch b's random streams
@@ -303,7 +298,7 @@ TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
 }
 
 TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
-  PerceivedEnv env(small_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
+  PerceivedEnv env(small_env_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
   env.reset(0, 9);
   EXPECT_EQ(env.state_dim(), 4 * 2 + 4 + 4 * 2 + 4 * 3);
   const auto& s = env.batch().state;
@@ -327,7 +322,7 @@ TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
 }
 
 TEST(PerceivedEnv, PermutingCandidatesMovesEveryBlockOfASlotTogether) {
-  PerceivedEnv env(small_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
+  PerceivedEnv env(small_env_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
   // I = 4, D = 2, M = 3: S = 8 + 4 + 8 + 12 = 32; column c holds c.
   auto state = torch::arange(32, torch::kFloat).unsqueeze(0).repeat({2, 1});
   auto perm = torch::tensor({{3, 2, 1, 0}, {1, 0, 2, 3}}, torch::kLong);
@@ -352,11 +347,38 @@ TEST(PerceivedEnv, VaeWhoseModalitiesDifferFromTheWorldsIsRefused) {
   torch_modules::M2VAE wrong(
       torch_modules::M2VAEOptions({{"camera", 90}, {"lidar", 64}, {"proximity", 64}}).trunk_hidden({8}));
   try {
-    PerceivedEnv env(small_options(), wrong, 1);
+    PerceivedEnv env(small_env_options(), wrong, 1);
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("'camera' input has size 90"), std::string::npos) << e.what();
   }
   torch_modules::M2VAE other(torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({8}));
-  EXPECT_THROW(PerceivedEnv(small_options(), other, 1), Error);
+  EXPECT_THROW(PerceivedEnv(small_env_options(), other, 1), Error);
+}
+
+TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
+  const auto opts = small_env_options(4).oracle_samples(4);
+  PerceivedEnv a(opts, env_vae(), 2), b(opts, env_vae(), 2);
+  a.reset_all({5, 6});
+  b.reset_all({5, 6});
+  auto g = a.expected_gains(GainEstimate::kBelief);
+  // At the start every PoI holds the prior: each robot's candidates tie (up to the float
+  // rounding of rows at different places of one batched GEMM).
+  for (int r = 0; r < 6; ++r) {
+    auto row = g[r];
+    auto valid = row.ge(0);
+    EXPECT_TRUE(
+        torch::allclose(row.index({valid}), row.index({valid})[0].expand({valid.sum().item<int64_t>()}), 1e-5, 1e-7))
+        << "row " << r << ": " << row;
+  }
+  EXPECT_TRUE(torch::equal(g, a.expected_gains(GainEstimate::kBelief)));  // deterministic
+  // Other draws: another estimate of the same gains, deterministic too.
+  auto g1 = a.expected_gains(GainEstimate::kBelief, 1);
+  EXPECT_FALSE(torch::equal(g, g1));
+  EXPECT_TRUE(torch::equal(g1, a.expected_gains(GainEstimate::kBelief, 1)));
+  EXPECT_TRUE(torch::equal(g.ge(0), g1.ge(0)));
+  a.expected_gains(GainEstimate::kPrivileged);
+  auto actions = torch::zeros({6}, torch::kLong);
+  auto ra = a.step(actions), rb = b.step(actions);
+  EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward));
 }

@@ -1,59 +1,36 @@
-// Tests of the M-headed DQN and its agent (docs/design.md#dqn): head routing, ε schedules, masks in acting
-// and in targets, Double-DQN targets and the Huber loss by hand, target updates, NaN, agent
-// checkpoints, the policies, the TorchScript export in C++ and Python, and a small bandit.
+// Tests of agents/src/dqn_agent.cpp, the DQN agent of docs/design.md#dqn: ε schedules, masks in acting and in
+// targets, Double-DQN targets and the Huber loss by hand, target updates, NaN, gradient
+// clipping, agent checkpoints, and a small contextual bandit.
 #include <gtest/gtest.h>
-#include <torch/script.h>
 #include <torch/torch.h>
 
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
+#include <iostream>
 #include <sstream>
+#include <string>
+#include <tuple>
+#include <vector>
 
-#include "m2as/agents/baselines.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/policy.h"
-#include "m2as/agents/policy_registry.h"
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"
 #include "m2as/torch_modules/multi_head_dqn.h"
-#include "m2as/trainers/export_policy.h"
-#include "test_util.h"
+#include "torch_util.h"
 
 using namespace m2as;
 using namespace m2as::agents;
-namespace fs = std::filesystem;
+using m2as::testing::generator;
+using m2as::testing::same;
+using m2as::testing::snapshot;
 
 namespace {
 
-class OneThread : public ::testing::Test {
- protected:
-  void SetUp() override { torch::set_num_threads(1); }
-};
-class MultiHeadDQNTest : public OneThread {};
-class EpsilonScheduleTest : public OneThread {};
-class DQNTargets : public OneThread {};
-class DQNAgentTest : public OneThread {};
-class Policies : public OneThread {};
-class PolicyExport : public OneThread {};
-class DQNConvergence : public OneThread {};
-
-at::Generator generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
-
-std::vector<torch::Tensor> snapshot(const torch_modules::MultiHeadDQN& net) {
-  std::vector<torch::Tensor> out;
-  for (const auto& p : net->parameters()) out.push_back(p.detach().clone());
-  return out;
-}
-
-bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i)
-    if (!torch::equal(a[i], b[i])) return false;
-  return true;
-}
+class EpsilonScheduleTest : public m2as::testing::OneThread {};
+class DQNTargets : public m2as::testing::OneThread {};
+class DQNAgentTest : public m2as::testing::OneThread {};
+class DQNConvergence : public m2as::testing::OneThread {};
 
 // Head m of a network without hidden layers is one Linear S → A: Q = W s + b.
 void set_head(const torch_modules::MultiHeadDQN& net, int64_t m, const std::vector<std::vector<float>>& w,
@@ -83,77 +60,7 @@ DQNAgentOptions small_agent(uint64_t seed = 0) {
   return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(6, 4, 3).trunk_hidden({16}).head_hidden({8})).seed(seed);
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-fs::path fresh_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("m2as_test_dqn_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
 }  // namespace
-
-// ---- MultiHeadDQN ----
-
-TEST_F(MultiHeadDQNTest, ShapesAndParameterCountOfTheBenchmarkNetwork) {
-  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
-  int64_t n = 0;
-  for (const auto& p : net->parameters()) n += p.numel();
-  // Trunk 12·128+128 + 128·128+128; three heads 128·64+64 + 64·5+5.
-  EXPECT_EQ(n, (12 * 128 + 128 + 128 * 128 + 128) + 3 * (128 * 64 + 64 + 64 * 5 + 5));
-  auto s = torch::randn({7, 12});
-  EXPECT_EQ(net->forward(s, torch::tensor({0, 1, 2, 0, 1, 2, 2}, torch::kLong)).sizes(), (std::vector<int64_t>{7, 5}));
-  EXPECT_EQ(net->forward_all(s).sizes(), (std::vector<int64_t>{7, 3, 5}));
-  EXPECT_EQ(net->forward(torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)).sizes(), (std::vector<int64_t>{0, 5}));
-}
-
-TEST_F(MultiHeadDQNTest, EachRowGoesThroughTheHeadOfItsModality) {
-  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
-    torch::manual_seed(1);
-    torch_modules::MultiHeadDQN net(
-        torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9, 7}).head_hidden({6}).dispatch(dispatch));
-    auto s = torch::randn({10, 5});
-    auto head = torch::tensor({2, 0, 0, 1, 2, 2, 1, 0, 2, 1}, torch::kLong);
-    auto q = net->forward(s, head);
-    auto all = net->forward_all(s);
-    for (int64_t b = 0; b < 10; ++b) {
-      const int64_t m = head[b].item<int64_t>();
-      auto one = net->head_forward(m, net->features(s.narrow(0, b, 1)));
-      EXPECT_TRUE(torch::allclose(q[b], all[b][m], 1e-6, 1e-6)) << "row " << b;
-      EXPECT_TRUE(torch::allclose(q[b], one[0], 1e-6, 1e-6)) << "row " << b;
-    }
-  }
-  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(5, 4, 3));
-  EXPECT_THROW(net->forward(torch::randn({2, 5}), torch::tensor({0, 3}, torch::kLong)), c10::Error);
-}
-
-TEST_F(MultiHeadDQNTest, AHeadWithoutRowsGetsNoGradient) {
-  torch::manual_seed(2);
-  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({8}).head_hidden({6}));
-  net->forward(torch::randn({6, 5}), torch::tensor({0, 1, 0, 1, 1, 0}, torch::kLong)).sum().backward();
-  for (const auto& p : net->named_parameters()) {
-    const bool used = p.key().rfind("head2", 0) != 0;
-    const bool has = p.value().grad().defined() && p.value().grad().abs().sum().item<double>() > 0;
-    EXPECT_EQ(has, used) << p.key();
-  }
-}
-
-TEST_F(MultiHeadDQNTest, ResetParametersIsFixedByTheGeneratorAndUsesLinearsBounds) {
-  torch_modules::MultiHeadDQN a(torch_modules::MultiHeadDQNOptions(12, 5, 3)),
-      b(torch_modules::MultiHeadDQNOptions(12, 5, 3));
-  a->reset_parameters(generator(42));
-  b->reset_parameters(generator(42));
-  EXPECT_TRUE(same(snapshot(a), snapshot(b)));
-  auto w = a->trunk()->ptr(0)->as<torch::nn::Linear>()->weight;
-  EXPECT_LE(w.abs().max().item<double>(), 1 / std::sqrt(12.0));
-  EXPECT_GT(w.abs().max().item<double>(), 0.9 / std::sqrt(12.0));
-}
 
 // ---- ε schedule ----
 
@@ -455,194 +362,6 @@ TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {
     EXPECT_NE(what.find("state 6, actions 4, heads 3"), std::string::npos) << what;
     EXPECT_NE(what.find("wants state 7"), std::string::npos) << what;
   }
-}
-
-// ---- policies ----
-
-TEST_F(Policies, RandomIsUniformOverValidActionsAndDqnIsTheMaskedGreedyAction) {
-  RandomPolicy random(3);
-  std::unique_ptr<Policy> policy = std::make_unique<RandomPolicy>(3);
-  EXPECT_EQ(policy->name(), "random");
-  auto mask = torch::tensor({{false, true, true, false, true}, {true, false, false, false, false}});
-  mask = mask.repeat({6000, 1});
-  PolicyInput in{torch::zeros({12000, 12}), torch::zeros({12000}, torch::kLong), mask};
-  auto a = policy->act(Decision{in}).view({6000, 2});
-  EXPECT_TRUE(torch::equal(a.select(1, 1), torch::zeros({6000}, torch::kLong)));
-  auto counts = torch::bincount(a.select(1, 0), {}, 5);
-  EXPECT_EQ(counts[0].item<int64_t>() + counts[3].item<int64_t>(), 0);
-  for (int k : {1, 2, 4}) EXPECT_NEAR(counts[k].item<int64_t>(), 2000, 200) << k;
-
-  torch::manual_seed(4);
-  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
-  DQNPolicy dqn(net);
-  EXPECT_EQ(dqn.name(), "dqn");
-  auto gen = generator(5);
-  auto m = at::rand({50, 5}, gen) < 0.5;
-  m.select(1, 4).fill_(true);
-  PolicyInput input{at::randn({50, 12}, gen), at::randint(3, {50}, gen, torch::kLong), m};
-  auto q = net->forward(input.state, input.head).detach();
-  auto chosen = dqn.act(input);
-  for (int64_t b = 0; b < 50; ++b) {
-    int64_t best = -1;
-    for (int64_t k = 0; k < 5; ++k)
-      if (m[b][k].item<bool>() && (best < 0 || q[b][k].item<float>() > q[b][best].item<float>())) best = k;
-    EXPECT_EQ(chosen[b].item<int64_t>(), best) << "row " << b;
-  }
-}
-
-TEST_F(Policies, BaselinesDecideByHand) {
-  // Three robots, I = 3 candidates (+ NOP); row 1 has only two candidates.
-  auto mask = torch::tensor({{true, true, true, true}, {true, true, false, true}, {true, true, true, true}});
-  Decision d{PolicyInput{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask}};
-  d.candidates.visits = torch::tensor({{1, 0, 0}, {3, 3, 0}, {0, 2, 0}}, torch::kLong);
-  d.candidates.distance = torch::tensor({{0.1f, 0.2f, 0.3f}, {0.1f, 0.4f, 0.f}, {0.1f, 0.2f, 0.5f}});
-  d.candidates.belief_gain = torch::tensor({{0.9f, 0.1f, 0.1f}, {0.5f, 0.6f, -1.f}, {0.01f, 0.02f, 0.0f}});
-  PrivilegedInfo privileged;
-  privileged.expected_gain = torch::tensor({{0.5f, 0.6f, 0.85f}, {0.05f, 0.02f, -1.f}, {0.3f, 0.25f, 0.2f}});
-  privileged.needed = torch::tensor({{false, true, true}, {false, false, true}, {true, false, false}});
-  d.privileged = &privileged;
-  // sweep: always the nearest; nearest: the nearest no robot has seen, NOP when none.
-  EXPECT_TRUE(torch::equal(SweepPolicy().act(d), torch::tensor({0, 0, 0}, torch::kLong)));
-  EXPECT_TRUE(torch::equal(NearestPolicy().act(d), torch::tensor({1, 3, 0}, torch::kLong)));
-  // oracle on the privileged gains: argmax; NOP where no gain exceeds the threshold 0.1.
-  EXPECT_TRUE(torch::equal(OraclePolicy(0.1).act(d), torch::tensor({2, 3, 0}, torch::kLong)));
-  // With λ_d = 2: 0.5 − 0.2 = 0.3 beats 0.6 − 0.4 = 0.2 and 0.85 − 0.6 = 0.25.
-  EXPECT_TRUE(torch::equal(OraclePolicy(0.1, 2.0).act(d), torch::tensor({0, 3, 0}, torch::kLong)));
-  // greedy: the same rule on the belief gains, and a policy of its own name.
-  GreedyPolicy greedy(0.1);
-  EXPECT_EQ(greedy.name(), "greedy");
-  EXPECT_TRUE(torch::equal(greedy.act(d), torch::tensor({0, 1, 3}, torch::kLong)));
-  EXPECT_TRUE(torch::equal(GreedyPolicy(0.1, 1.0).act(d), torch::tensor({0, 0, 3}, torch::kLong)));
-  // clairvoyant: the nearest candidate its modality is needed for; NOP when none.
-  ClairvoyantPolicy clairvoyant;
-  EXPECT_EQ(clairvoyant.name(), "clairvoyant");
-  EXPECT_TRUE(torch::equal(clairvoyant.act(d), torch::tensor({1, 3, 0}, torch::kLong)));  // row 1: slot 2 masked
-  // Each needs its own field, and says so in needs().
-  Decision bare{d.input};
-  EXPECT_THROW(GreedyPolicy(0.1).act(bare), Error);
-  EXPECT_THROW(OraclePolicy(0.1).act(bare), Error);
-  EXPECT_THROW(NearestPolicy().act(bare), Error);
-  EXPECT_THROW(ClairvoyantPolicy().act(bare), Error);
-  EXPECT_TRUE(GreedyPolicy(0.1).needs().belief_gain);
-  EXPECT_FALSE(GreedyPolicy(0.1).needs().privileged);
-  EXPECT_FALSE(GreedyPolicy(0.1).needs().candidates);
-  EXPECT_TRUE(GreedyPolicy(0.1, 1.0).needs().candidates);  // the travel cost reads the distances
-  EXPECT_TRUE(OraclePolicy(0.1).needs().privileged);
-  EXPECT_TRUE(ClairvoyantPolicy().needs().privileged);
-  EXPECT_TRUE(NearestPolicy().needs().candidates);
-  EXPECT_FALSE(SweepPolicy().needs().privileged || SweepPolicy().needs().candidates ||
-               SweepPolicy().needs().belief_gain);
-}
-
-TEST_F(Policies, RegistryMakesEveryNameAndOnlyPrivilegedBaselinesAskForPrivilegedData) {
-  const std::vector<std::string> expected{"dqn", "random", "nearest", "sweep", "oracle", "greedy", "clairvoyant"};
-  EXPECT_EQ(policy_names(), expected);
-  EXPECT_EQ(policy_names_text(), "dqn, random, nearest, sweep, oracle, greedy, clairvoyant");
-  torch::manual_seed(3);
-  const auto context = PolicyContext()
-                           .network(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(6, 4, 1)))
-                           .seed(5)
-                           .threshold(0.2);
-  for (const auto& name : expected) {
-    auto p = make_policy(name, context);
-    EXPECT_EQ(p->name(), name);
-    EXPECT_EQ(p->needs().privileged, name == "oracle" || name == "clairvoyant") << name;
-  }
-  // The learnt policy asks for nothing beyond its PolicyInput.
-  const auto needs = make_policy("dqn", context)->needs();
-  EXPECT_FALSE(needs.candidates || needs.belief_gain || needs.privileged);
-  // `random` is seeded from the context: the same seed, the same actions.
-  Decision d{PolicyInput{torch::zeros({64, 6}), torch::zeros({64}, torch::kLong), torch::ones({64, 4}, torch::kBool)}};
-  EXPECT_TRUE(torch::equal(make_policy("random", context)->act(d), make_policy("random", context)->act(d)));
-  EXPECT_FALSE(
-      torch::equal(make_policy("random", context)->act(d), make_policy("random", PolicyContext().seed(6))->act(d)));
-  const auto unknown = m2as::testing::error_of([&] { make_policy("greedyy", context); });
-  EXPECT_NE(unknown.find("unknown policy 'greedyy'"), std::string::npos) << unknown;
-  EXPECT_NE(unknown.find("clairvoyant"), std::string::npos) << unknown;
-  EXPECT_NE(m2as::testing::error_of([] { make_policy("dqn", PolicyContext()); }).find("needs a trained network"),
-            std::string::npos);
-}
-
-// ---- TorchScript export ----
-
-TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatches) {
-  auto dir = fresh_dir("export");
-  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
-    torch::manual_seed(21);
-    torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3).dispatch(dispatch));
-    const auto path = (dir / "policy.pt").string();
-    trainers::export_policy(net, path, {"camera", "lidar", "proximity"});
-    auto loaded = torch::jit::load(path);
-    torch::NoGradGuard no_grad;
-    auto gen = generator(6);
-    for (int64_t B : {1, 7, 64}) {
-      auto state = at::randn({B, 12}, gen);
-      auto head = at::randint(3, {B}, gen, torch::kLong);
-      auto mask = at::rand({B, 5}, gen) < 0.5;
-      mask.select(1, 4).fill_(true);
-      auto q = loaded.forward({state, head}).toTensor();
-      EXPECT_TRUE(torch::equal(q, net->forward(state, head))) << B;
-      EXPECT_TRUE(torch::equal(loaded.get_method("act")({state, head, mask}).toTensor(),
-                               masked_argmax(net->forward(state, head), mask)))
-          << B;
-      EXPECT_TRUE(torch::equal(loaded.get_method("forward_all")({state}).toTensor(), net->forward_all(state)));
-    }
-    // All rows through one head, and an empty batch.
-    auto state = at::randn({5, 12}, gen);
-    auto head = torch::full({5}, 2, torch::kLong);
-    EXPECT_TRUE(torch::equal(loaded.forward({state, head}).toTensor(), net->forward(state, head)));
-    EXPECT_EQ(loaded.forward({torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)}).toTensor().sizes(),
-              (std::vector<int64_t>{0, 5}));
-    EXPECT_EQ(loaded.get_method("num_heads")({}).toInt(), 3);
-    EXPECT_EQ(loaded.get_method("state_dim")({}).toInt(), 12);
-    EXPECT_EQ(loaded.get_method("num_actions")({}).toInt(), 5);
-    EXPECT_EQ(loaded.get_method("modality_names")({}).toList().get(1).toStringRef(), "lidar");
-  }
-  EXPECT_THROW(trainers::export_policy(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(4, 2, 2)),
-                                       (dir / "x.pt").string(), {"a"}),
-               Error);
-  fs::remove_all(dir);
-}
-
-TEST_F(PolicyExport, PythonTorchJitLoadGivesTheSameQValuesAndActions) {
-  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
-    GTEST_SKIP() << "Debian's python3-torch is not installed";
-  auto dir = fresh_dir("export_py");
-  torch::manual_seed(22);
-  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3));
-  const auto path = (dir / "policy.pt").string();
-  trainers::export_policy(net, path);
-  torch::NoGradGuard no_grad;
-  auto gen = generator(7);
-  auto state = at::randn({64, 12}, gen);
-  auto head = at::randint(3, {64}, gen, torch::kLong);
-  auto mask = at::rand({64, 5}, gen) < 0.5;
-  mask.select(1, 4).fill_(true);
-  auto q = net->forward(state, head);
-  c10::Dict<std::string, at::Tensor> ref;
-  ref.insert("state", state);
-  ref.insert("modality", head);
-  ref.insert("mask", mask);
-  ref.insert("q", q);
-  ref.insert("actions", masked_argmax(q, mask));
-  auto bytes = torch::pickle_save(c10::IValue(ref));
-  std::ofstream((dir / "ref.pt").string(), std::ios::binary).write(bytes.data(), bytes.size());
-  std::ofstream(dir / "check.py") << "import sys, torch\n"
-                                     "torch.set_num_threads(1)\n"
-                                     "m = torch.jit.load(sys.argv[1])\n"
-                                     "r = torch.load(sys.argv[2])\n"
-                                     "q = m(r['state'], r['modality'])\n"
-                                     "a = m.act(r['state'], r['modality'], r['mask'])\n"
-                                     "print('names', m.modality_names(), 'heads', m.num_heads())\n"
-                                     "ok = torch.equal(q, r['q']) and torch.equal(a, r['actions'])\n"
-                                     "print('OK' if ok else 'MISMATCH %g' % (q - r['q']).abs().max())\n";
-  const auto cmd = "/usr/bin/python3 " + (dir / "check.py").string() + " " + path + " " + (dir / "ref.pt").string() +
-                   " > " + (dir / "out.txt").string() + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "out.txt");
-  const auto out = read_text(dir / "out.txt");
-  EXPECT_NE(out.find("OK"), std::string::npos) << out;
-  EXPECT_NE(out.find("'head2'"), std::string::npos) << out;
-  fs::remove_all(dir);
 }
 
 // ---- a contextual bandit ----

@@ -1,47 +1,29 @@
-// Maps of docs/design.md#world: the ROS map_server loader on the real maps of ../shared/maps and on broken
-// copies of them, and procedural maps (connected free space, determinism under a seed).
+// Tests of envs/src/ros_map.cpp, the ROS map_server loader of docs/design.md#world: the real maps of
+// ../shared/maps, trinary thresholds and negate on small images, and broken copies whose errors
+// name the file and the key.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
 
 #include "m2as/core/error.h"
-#include "m2as/envs/map_generator.h"
-#include "m2as/envs/nav_grid.h"
 #include "m2as/envs/ros_map.h"
+#include "test_util.h"
 
 using namespace m2as::envs;
 namespace fs = std::filesystem;
+using m2as::testing::TempDir;
 
 namespace {
 
-#ifndef M2AS_SOURCE_DIR
-#define M2AS_SOURCE_DIR "."
-#endif
-
-fs::path maps_dir() { return fs::path(M2AS_SOURCE_DIR) / ".." / "shared" / "maps"; }
+fs::path maps_dir() { return m2as::testing::shared_maps_dir(); }
 
 #define REQUIRE_SHARED_MAPS() \
   if (!fs::exists(maps_dir() / "turtlebot3_world.yaml")) GTEST_SKIP() << "no shared maps at " << maps_dir()
-
-/// A fresh temporary folder, removed at the end of the test.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("m2as_envs_maps_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(path / name) << text;
-    return (path / name).string();
-  }
-};
 
 const char* kGoodYaml =
     "image: turtlebot3_world.pgm\n"
@@ -65,12 +47,6 @@ std::string replace(std::string s, const std::string& from, const std::string& t
   const auto at = s.find(from);
   if (at != std::string::npos) s.replace(at, from.size(), to);
   return s;
-}
-
-int free_components(const GridMap& map) {
-  std::vector<uint8_t> mask(map.cells().size());
-  for (size_t i = 0; i < mask.size(); ++i) mask[i] = map.cells()[i] == static_cast<uint8_t>(CellState::kFree);
-  return connected_components(mask, map.width(), map.height()).count();
 }
 
 }  // namespace
@@ -177,45 +153,4 @@ TEST(RosMap, BrokenCopiesGiveErrorsNamingFileAndKey) {
   const std::string not_yaml = dir.write("not_yaml.yaml", "image: [unclosed\n");
   expect_error(not_yaml, {not_yaml});
   expect_error((dir.path / "absent.yaml").string(), {"absent.yaml", "not found"});
-}
-
-TEST(ProceduralMap, FreeSpaceIsConnectedAndTraversableForTheRobot) {
-  const MapGeneratorOptions o;
-  for (uint64_t seed : {1, 2, 3, 4, 5}) {
-    const GridMap map = generate_map(o, seed);
-    EXPECT_EQ(map.width(), 160);
-    EXPECT_EQ(map.height(), 160);
-    EXPECT_EQ(map.count(CellState::kUnknown), 0);
-    EXPECT_GT(map.count(CellState::kFree), 160 * 160 / 2) << "seed " << seed;
-    EXPECT_EQ(free_components(map), 1) << "seed " << seed;
-    const NavGrid nav = make_nav_grid(map, o.robot_radius());
-    EXPECT_EQ(connected_components(nav.traversable, nav.width, nav.height).count(), 1) << "seed " << seed;
-  }
-}
-
-TEST(ProceduralMap, HasInnerWallsAndObstacles) {
-  const GridMap map = generate_map(MapGeneratorOptions(), 1);
-  // More occupied cells than the 2-cell border alone (4 · 2 · 160 − 16 = 1264).
-  EXPECT_GT(map.count(CellState::kOccupied), 1264 + 300);
-  const GridMap empty = generate_map(MapGeneratorOptions().min_room_size(0).obstacles(0), 1);
-  EXPECT_EQ(empty.count(CellState::kOccupied), 4 * 2 * 160 - 16);
-}
-
-TEST(ProceduralMap, SameSeedSameMapOtherSeedOtherMap) {
-  const MapGeneratorOptions o = MapGeneratorOptions().width(6).height(5);
-  EXPECT_EQ(generate_map(o, 7).cells(), generate_map(o, 7).cells());
-  EXPECT_NE(generate_map(o, 7).cells(), generate_map(o, 8).cells());
-  EXPECT_EQ(generate_map(o, 7).width(), 120);
-  EXPECT_EQ(generate_map(o, 7).height(), 100);
-}
-
-TEST(ProceduralMap, BadSizesNameTheKey) {
-  try {
-    generate_map(MapGeneratorOptions().width(0), 1);
-    FAIL() << "expected an error";
-  } catch (const m2as::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("key 'map.generator.width'"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(generate_map(MapGeneratorOptions().door_width(0.1), 1), m2as::Error);
-  EXPECT_THROW(generate_map(MapGeneratorOptions().resolution(-1), 1), m2as::Error);
 }

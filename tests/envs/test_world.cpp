@@ -1,34 +1,17 @@
-// The world of docs/design.md#world: seeded placement of objects and robots with clearance, determinism,
-// path distances to objects, observations, and the errors for bad options or no room.
+// Tests of envs/src/world.cpp, the world of docs/design.md#world: sizes, bad options, path distances to
+// objects, viewpoints, observations, and a world on a real map.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
-#include <functional>
+#include <string>
 
 #include "m2as/core/error.h"
 #include "m2as/envs/world.h"
+#include "test_util.h"
 
 using namespace m2as::envs;
-
-namespace {
-
-#ifndef M2AS_SOURCE_DIR
-#define M2AS_SOURCE_DIR "."
-#endif
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const m2as::Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
-double bound(const World& w, int n) { return bounding_radius(w.objects[n], w.classes.shape(w.objects[n].class_id)); }
-
-}  // namespace
+using m2as::testing::error_of;
 
 TEST(World, DefaultWorldHasSpecSizes) {
   const World w = make_world(WorldOptions(), 1);
@@ -39,85 +22,6 @@ TEST(World, DefaultWorldHasSpecSizes) {
   EXPECT_EQ(w.robots[2].modality, Modality::kProximity);
   EXPECT_EQ(w.fields.size(), 8u);
   EXPECT_NEAR(w.distance_scale, w.map.diagonal(), 1e-12);
-}
-
-TEST(Placement, ObjectsKeepTheirClearances) {
-  const WorldOptions o;
-  for (uint64_t seed : {1, 2, 3}) {
-    const World w = make_world(o, seed);
-    const double res = w.map.resolution();
-    for (int a = 0; a < w.num_objects(); ++a) {
-      for (int b = a + 1; b < w.num_objects(); ++b)
-        EXPECT_GE((w.objects[a].position - w.objects[b].position).norm(),
-                  bound(w, a) + bound(w, b) + o.objects().object_clearance() - 1e-9);
-      // No non-free cell centre within bound + wall clearance (less the half-cell convention).
-      const double need = bound(w, a) + o.objects().wall_clearance();
-      for (int i = 0; i < w.map.width() * w.map.height(); ++i) {
-        if (w.map.cells()[i] == static_cast<uint8_t>(CellState::kFree)) continue;
-        const Eigen::Vector2d c = w.map.cell_to_world(w.map.cell_of_index(i));
-        ASSERT_GE((c - w.objects[a].position).norm(), need + 0.5 * res - 1e-9) << "seed " << seed << " object " << a;
-      }
-      EXPECT_FALSE(w.viewpoints[a].empty());
-    }
-    for (int k = 0; k < w.num_robots(); ++k) {
-      const Eigen::Vector2d p = w.robots[k].pose.position;
-      EXPECT_TRUE(w.nav.is_traversable(w.nav.world_to_cell(p)));
-      for (int n = 0; n < w.num_objects(); ++n)
-        EXPECT_GE((p - w.objects[n].position).norm() - bound(w, n),
-                  o.robots().radius() + o.robots().object_clearance() - 1e-9);
-      for (int j = k + 1; j < w.num_robots(); ++j)
-        EXPECT_GE((p - w.robots[j].pose.position).norm(),
-                  2 * o.robots().radius() + o.robots().robot_clearance() - 1e-9);
-    }
-  }
-}
-
-TEST(Placement, SameSeedSameWorldOtherSeedOtherWorld) {
-  const World a = make_world(WorldOptions(), 11), b = make_world(WorldOptions(), 11),
-              c = make_world(WorldOptions(), 12);
-  EXPECT_EQ(a.map.cells(), b.map.cells());
-  ASSERT_EQ(a.num_objects(), b.num_objects());
-  for (int n = 0; n < a.num_objects(); ++n) {
-    EXPECT_EQ(a.objects[n].position, b.objects[n].position);
-    EXPECT_EQ(a.objects[n].class_id, b.objects[n].class_id);
-    EXPECT_EQ(a.objects[n].size, b.objects[n].size);
-  }
-  for (int k = 0; k < a.num_robots(); ++k) EXPECT_EQ(a.robots[k].pose.position, b.robots[k].pose.position);
-  EXPECT_NE(a.map.cells(), c.map.cells());
-  EXPECT_NE(a.objects[0].position, c.objects[0].position);
-}
-
-TEST(Placement, ObjectsOnAGivenMapDoNotDependOnTheMapStream) {
-  const GridMap map = generate_map(MapGeneratorOptions(), 99);
-  const World a = make_world(map, WorldOptions(), 5), b = make_world(map, WorldOptions(), 5);
-  EXPECT_EQ(a.objects[3].position, b.objects[3].position);
-}
-
-TEST(Placement, FixedClassIdsAreUsed) {
-  const World w = make_world(WorldOptions().objects(ObjectOptions().count(4).class_ids({3, 2, 1, 0})), 1);
-  for (int n = 0; n < 4; ++n) EXPECT_EQ(w.objects[n].class_id, 3 - n);
-  // Edgy objects are scaled by π/4.
-  EXPECT_LE(w.objects[2].size, 0.16 * kPi / 4.0 + 1e-12);
-}
-
-TEST(Placement, TooManyObjectsIsAnErrorNamingTheKey) {
-  const WorldOptions o = WorldOptions()
-                             .generator(MapGeneratorOptions().width(3).height(3).obstacles(0).min_room_size(0))
-                             .objects(ObjectOptions().count(40).max_attempts(200));
-  const std::string e = error_of([&] { make_world(o, 1); });
-  EXPECT_NE(e.find("key 'objects.count'"), std::string::npos) << e;
-  EXPECT_NE(e.find("no room for 40 objects"), std::string::npos) << e;
-  EXPECT_NE(e.find("procedural map"), std::string::npos) << e;
-}
-
-TEST(Placement, TooManyRobotsIsAnErrorNamingTheKey) {
-  std::vector<Modality> many(60, Modality::kLidar);
-  const WorldOptions o = WorldOptions()
-                             .generator(MapGeneratorOptions().width(3).height(3).obstacles(0).min_room_size(0))
-                             .objects(ObjectOptions().count(1))
-                             .robots(RobotOptions().modalities(many).max_attempts(200));
-  const std::string e = error_of([&] { make_world(o, 1); });
-  EXPECT_NE(e.find("key 'robots.modalities'"), std::string::npos) << e;
 }
 
 TEST(WorldOptions, BadValuesNameTheKey) {
@@ -272,7 +176,7 @@ TEST(Observe, ByRobotUsesItsModalityAndIsDeterministic) {
 }
 
 TEST(World, PlacesObjectsOnTheTurtlebot3Map) {
-  const auto yaml = std::filesystem::path(M2AS_SOURCE_DIR) / ".." / "shared" / "maps" / "turtlebot3_world.yaml";
+  const auto yaml = m2as::testing::shared_maps_dir() / "turtlebot3_world.yaml";
   if (!std::filesystem::exists(yaml)) GTEST_SKIP() << "no shared maps";
   WorldOptions o = WorldOptions().map_yaml(yaml.string());
   o.objects().count(4).object_clearance(0.2);
@@ -282,19 +186,4 @@ TEST(World, PlacesObjectsOnTheTurtlebot3Map) {
     EXPECT_TRUE(w.map.is_free(w.map.world_to_cell(w.objects[n].position)));
     for (int k = 0; k < w.num_robots(); ++k) EXPECT_TRUE(path_distance(w, w.robots[k].pose.position, n).has_value());
   }
-}
-
-TEST(ObjectClasses, IdentifyingModalitiesOfTheSpecTableAndOfATwin) {
-  const auto t = default_class_table();
-  EXPECT_EQ(identifying_modalities(t, 0), 1u);  // green: the camera alone
-  EXPECT_EQ(identifying_modalities(t, 1), 2u);  // edgy: the lidar alone
-  EXPECT_EQ(identifying_modalities(t, 2), 7u);  // red matte cylinder: all three
-  EXPECT_EQ(identifying_modalities(t, 3), 4u);  // shiny: the proximity sensor alone
-  auto twin = t;
-  twin.classes.push_back(twin.classes[2]);
-  twin.classes.back().name = "twin";
-  EXPECT_EQ(identifying_modalities(twin, 2), 0u);  // nothing tells it from its twin
-  auto pair = t;
-  pair.classes.resize(2);                          // green matte cylinder, red matte cube
-  EXPECT_EQ(identifying_modalities(pair, 0), 1u);  // colour or shape: the first, smaller bits
 }

@@ -1,8 +1,17 @@
-// Tests of the M²VAE of docs/design.md#m2vae: KL, subsets and weights, the loss, gradients, fusion.
+// Tests of torch_modules/src/m2vae.cpp, the M²VAE of docs/design.md#m2vae: its modules, β, the loss as the
+// weighted sum of its terms, which parameters each term reaches, the fusion rules, in-place
+// fusion and bad options.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "m2as/torch_modules/gaussian.h"
 #include "m2as/torch_modules/m2vae.h"
+#include "m2as/torch_modules/subsets.h"
 
 using namespace m2as;
 
@@ -34,81 +43,6 @@ bool has_grad(const torch_modules::M2VAE& vae, const std::string& prefix) {
 }
 
 }  // namespace
-
-TEST(Gaussian, ClosedFormKlMatchesMonteCarlo) {
-  torch::manual_seed(0);
-  torch_modules::Gaussian q{torch::tensor({{0.3, -1.2}}), torch::tensor({{-0.5, 0.4}})};
-  torch_modules::Gaussian p{torch::tensor({{-0.2, 0.5}}), torch::tensor({{0.2, -0.3}})};
-  const double closed = torch_modules::kl_divergence(q, p).item<double>();
-  // E_q[log q(z) − log p(z)] with 400k samples.
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(7);
-  const int64_t n = 400000;
-  auto z = q.mu + (0.5 * q.logvar).exp() * at::randn({n, 2}, gen, torch::kDouble);
-  auto log_density = [&](const torch_modules::Gaussian& g) {
-    return (-0.5 * ((z - g.mu).pow(2) / g.logvar.exp() + g.logvar + std::log(2 * M_PI))).sum(1);
-  };
-  const double mc = (log_density(q) - log_density(p)).mean().item<double>();
-  EXPECT_GT(closed, 0.5);
-  EXPECT_NEAR(closed, mc, 0.01);
-}
-
-TEST(Gaussian, KlToStandardNormalEqualsGeneralFormAndIsZeroAtPrior) {
-  torch_modules::Gaussian q{torch::tensor({{0.7, -0.1, 2.0}}), torch::tensor({{0.3, -2.0, 0.0}})};
-  torch_modules::Gaussian prior{torch::zeros({1, 3}), torch::zeros({1, 3})};
-  EXPECT_NEAR(torch_modules::kl_to_standard_normal(q).item<double>(),
-              torch_modules::kl_divergence(q, prior).item<double>(), 1e-6);
-  EXPECT_NEAR(torch_modules::kl_to_standard_normal(prior).item<double>(), 0.0, 1e-12);
-  // Hand value: ½ Σ (e^lv + mu² − 1 − lv).
-  double hand = 0;
-  double mu[] = {0.7, -0.1, 2.0}, lv[] = {0.3, -2.0, 0.0};
-  for (int i = 0; i < 3; ++i) hand += 0.5 * (std::exp(lv[i]) + mu[i] * mu[i] - 1 - lv[i]);
-  EXPECT_NEAR(torch_modules::kl_to_standard_normal(q).item<double>(), hand, 1e-5);
-}
-
-TEST(Gaussian, ProductOfExpertsIsPrecisionWeighted) {
-  torch_modules::Gaussian a{torch::tensor({{1.0}}), torch::tensor({{std::log(0.5)}})};    // precision 2
-  torch_modules::Gaussian b{torch::tensor({{-2.0}}), torch::tensor({{std::log(0.25)}})};  // precision 4
-  auto poe = torch_modules::product_of_experts({a, b}, /*with_prior=*/true);              // + precision 1
-  EXPECT_NEAR(poe.mu.item<double>(), (2 * 1.0 + 4 * -2.0) / 7.0, 1e-6);
-  EXPECT_NEAR(poe.logvar.item<double>(), std::log(1.0 / 7.0), 1e-6);
-}
-
-TEST(Subsets, EnumerationNamesAndOrderForThreeModalities) {
-  std::vector<std::string> names{"camera", "lidar", "proximity"};
-  std::vector<std::string> got;
-  for (auto s : torch_modules::enumerate_subsets(3)) got.push_back(torch_modules::subset_name(s, names));
-  EXPECT_EQ(got, (std::vector<std::string>{"camera", "lidar", "proximity", "camera_lidar", "camera_proximity",
-                                           "lidar_proximity", "camera_lidar_proximity"}));
-}
-
-TEST(Subsets, DerivedWeightsByHand) {
-  // M = 3: 1/3 on each unimodal ELBO, 1/6 on each pair, 1/3 on the triple.
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b001, 3, torch_modules::Weighting::kDerived), 1.0 / 3);
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b011, 3, torch_modules::Weighting::kDerived), 1.0 / 6);
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b101, 3, torch_modules::Weighting::kDerived), 1.0 / 6);
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b111, 3, torch_modules::Weighting::kDerived), 1.0 / 3);
-  // M = 2: 1/2 everywhere.
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b01, 2, torch_modules::Weighting::kDerived), 0.5);
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b11, 2, torch_modules::Weighting::kDerived), 0.5);
-  EXPECT_DOUBLE_EQ(torch_modules::subset_weight(0b11, 2, torch_modules::Weighting::kUniform), 1.0);
-  // The derived weights of one size sum to 1/|S|·C(M,|S|)·C(M,|S|) = 1/|S|.
-  double pairs = 0;
-  for (auto s : torch_modules::enumerate_subsets(3))
-    if (torch_modules::subset_size(s) == 2)
-      pairs += torch_modules::subset_weight(s, 3, torch_modules::Weighting::kDerived);
-  EXPECT_DOUBLE_EQ(pairs, 0.5);
-}
-
-TEST(Subsets, MutualPairsDifferByOneModality) {
-  std::vector<std::string> names{"a", "b", "c"};
-  std::vector<std::string> got;
-  for (auto [b, a] : torch_modules::mutual_pairs(3))
-    got.push_back(torch_modules::subset_name(b, names) + "|" + torch_modules::subset_name(a, names));
-  EXPECT_EQ(got, (std::vector<std::string>{"a_b|a", "a_b|b", "a_c|a", "a_c|c", "b_c|b", "b_c|c", "a_b_c|a_b",
-                                           "a_b_c|a_c", "a_b_c|b_c"}));
-  EXPECT_EQ(torch_modules::mutual_pairs(2).size(), 2u);
-  EXPECT_TRUE(torch_modules::mutual_pairs(1).empty());
-}
 
 TEST(M2VAE, HasOneHeadPerSubsetAndSharedTrunksAndDecoders) {
   torch_modules::M2VAE vae(small_options(3));

@@ -1,25 +1,18 @@
-// Rendering of the world (envs/render.h, docs/design.md#rendering): the image has the requested size,
-// objects show their class colours where they are, robots their modality colours, rays and
-// beliefs are drawn, PNGs are written atomically with errors naming the path, and the
-// render-world command writes an image.
+// Tests of envs/src/render.cpp, the rendering of the world (docs/design.md#rendering): the image has the
+// requested size, objects show their class colours where they are, robots their modality colours,
+// shiny objects are hatched, rays, paths and beliefs are drawn, bad sizes are refused.
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core.hpp>
 
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <functional>
-#include <sstream>
+#include <string>
+#include <vector>
 
 #include "m2as/core/error.h"
 #include "m2as/envs/render.h"
 #include "test_util.h"
 
-namespace fs = std::filesystem;
 using namespace m2as::envs;
-
 using m2as::testing::error_of;
-using m2as::testing::fresh_dir;
 
 namespace {
 
@@ -119,44 +112,4 @@ TEST(Render, RaysPathsLabelsAndBeliefsAreDrawn) {
             }).find("object_probabilities[1]"),
             std::string::npos);
   EXPECT_NE(error_of([&] { render_world(w, RenderOptions().width(50)); }).find("width"), std::string::npos);
-}
-
-TEST(Render, WritePngIsAtomicAndNamesThePath) {
-  auto dir = fresh_dir("render_png");
-  const World w = make_world(WorldOptions(), 7);
-  const cv::Mat img = render_world(w, RenderOptions().width(500));
-  const auto path = (dir / "world.png").string();
-  m2as::write_image(img, path);
-  const cv::Mat back = cv::imread(path, cv::IMREAD_COLOR);
-  ASSERT_FALSE(back.empty());
-  EXPECT_EQ(back.cols, img.cols);
-  EXPECT_EQ(back.rows, img.rows);
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
-  const auto bad = (dir / "no" / "such" / "folder" / "x.png").string();
-  EXPECT_NE(error_of([&] { m2as::write_image(img, bad); }).find(bad), std::string::npos);
-  fs::remove_all(dir);
-}
-
-TEST(Render, RenderWorldCommandWritesThePng) {
-  auto dir = fresh_dir("render_cli");
-  const auto out = dir / "world.png";
-  const auto cmd = std::string(M2AS_CLI) + " render-world --config " + M2AS_SOURCE_DIR +
-                   "/configs/env.yaml --seed 3 --width 700 --out " + out.string() + " > " + (dir / "log.txt").string() +
-                   " 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  const cv::Mat img = cv::imread(out.string(), cv::IMREAD_COLOR);
-  ASSERT_FALSE(img.empty());
-  EXPECT_EQ(img.cols, 700);
-  // A bad key: non-zero exit, the key named, no image.
-  const auto out2 = dir / "bad.png";
-  const auto bad = std::string(M2AS_CLI) + " render-world --config " + M2AS_SOURCE_DIR +
-                   "/configs/env.yaml --set world.sensors.lidar.beams=-3 --out " + out2.string() + " > " +
-                   (dir / "log.txt").string() + " 2>&1";
-  EXPECT_NE(std::system(bad.c_str()), 0);
-  std::ifstream in(dir / "log.txt");
-  std::stringstream log;
-  log << in.rdbuf();
-  EXPECT_NE(log.str().find("key 'world.sensors.lidar.beams'"), std::string::npos) << log.str();
-  EXPECT_FALSE(fs::exists(out2));
-  fs::remove_all(dir);
 }

@@ -1,6 +1,6 @@
-// Tests of `m2as render-episode` (docs/design.md#rendering on the perceived environment of
-// docs/design.md#perceived-environment): the frames and the CSV log of one greedy episode of a tiny checkpoint built
-// here, its errors, and determinism.
+// Tests of trainers/src/render_episode.cpp, `m2as render-episode` (docs/design.md#rendering on the perceived
+// environment of docs/design.md#perceived-environment): the frames and the CSV log of one greedy episode of a
+// tiny checkpoint built here, every baseline, its errors, and determinism.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 #include <unistd.h>
@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "envs/perceived_env_util.h"
 #include "m2as/agents/policy.h"
 #include "m2as/core/error.h"
 #include "m2as/trainers/config.h"
@@ -51,20 +52,12 @@ RLConfig tiny_config() {
   return read_rl_config(c);
 }
 
-torch_modules::M2VAE tiny_vae() {
-  torch::manual_seed(0);
-  return torch_modules::M2VAE(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                                  .trunk_hidden({16})
-                                  .fusion_hidden({8})
-                                  .decoder_hidden({16}));
-}
-
 // A checkpoint with an untrained VAE and agent and a classifier fit on random 2-D points of 4
-// classes: everything render-episode reads.
+// classes: everything render-episode reads. Made once per process (the tests only read it).
 struct TinyCheckpoint {
   std::string path;
   RLConfig config = tiny_config();
-  torch_modules::M2VAE vae = tiny_vae();
+  torch_modules::M2VAE vae = m2as::testing::env_vae();
   std::unique_ptr<agents::DQNAgent> agent;
 
   explicit TinyCheckpoint(const fs::path& dir) : path((dir / "checkpoint.pt").string()) {
@@ -75,6 +68,11 @@ struct TinyCheckpoint {
     save_rl_checkpoint(path, config.resolved_yaml, vae, gnb, *agent, nullptr, 0);
   }
 };
+
+const TinyCheckpoint& tiny_checkpoint() {
+  static const TinyCheckpoint ck(fresh_dir("render_episode_checkpoint"));
+  return ck;
+}
 
 // The same episode played without rendering: its steps and observations.
 envs::EpisodeStats replay_greedy(const TinyCheckpoint& ck, uint64_t seed) {
@@ -101,7 +99,7 @@ constexpr uint64_t kSeed = 5;
 
 TEST(RenderEpisode, WritesOneFramePerStepAndOneCsvRowPerObservation) {
   const auto dir = fresh_dir("frames");
-  TinyCheckpoint ck(dir);
+  const TinyCheckpoint& ck = tiny_checkpoint();
   const auto out = dir / "episode";
   render_episode(ck.path, kSeed, out.string(), RenderEpisodeOptions().width(600).progress(false));
 
@@ -157,7 +155,7 @@ TEST(RenderEpisode, WritesOneFramePerStepAndOneCsvRowPerObservation) {
 
 TEST(RenderEpisode, SameSeedGivesTheSameEpisode) {
   const auto dir = fresh_dir("determinism");
-  TinyCheckpoint ck(dir);
+  const TinyCheckpoint& ck = tiny_checkpoint();
   const auto opts = RenderEpisodeOptions().width(400).video(false).progress(false);
   render_episode(ck.path, kSeed, (dir / "a").string(), opts);
   render_episode(ck.path, kSeed, (dir / "b").string(), opts);
@@ -168,7 +166,7 @@ TEST(RenderEpisode, SameSeedGivesTheSameEpisode) {
 
 TEST(RenderEpisode, EveryBaselinePlays) {
   const auto dir = fresh_dir("baselines");
-  TinyCheckpoint ck(dir);
+  const TinyCheckpoint& ck = tiny_checkpoint();
   for (const std::string policy : {"nearest", "sweep", "random", "oracle", "greedy", "clairvoyant"}) {
     const auto out = dir / policy;
     render_episode(ck.path, kSeed, out.string(),
@@ -186,7 +184,7 @@ TEST(RenderEpisode, ErrorsNameThePathOrThePolicy) {
   auto msg = error_of([&] { render_episode(missing, 1, (dir / "out").string()); });
   EXPECT_NE(msg.find(missing), std::string::npos) << msg;
 
-  TinyCheckpoint ck(dir);
+  const TinyCheckpoint& ck = tiny_checkpoint();
   const auto file = dir / "a_file";
   std::ofstream(file) << "x";
   msg = error_of([&] { render_episode(ck.path, 1, file.string()); });
