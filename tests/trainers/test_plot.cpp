@@ -4,6 +4,8 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -171,4 +173,83 @@ TEST(Plot, MissingFolderErrorNamesThePath) {
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
   msg = error_of([&] { plot_scatter_panels({{"p", torch::zeros({1, 2}), torch::zeros({1}, torch::kInt64)}}, path); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
+}
+
+// Ticks fall on 1, 2 or 5 x 10^n, cover the range, and number about `target`; degenerate ranges
+// still give at least two ticks.
+TEST(Plot, NiceTicksAreRoundAndCoverTheRange) {
+  // The step is the smallest 1, 2 or 5 x 10^n at least (hi - lo) / target.
+  const auto unit = nice_ticks(0.0, 1.0, 5);  // 1/5 = 0.2
+  ASSERT_EQ(unit.size(), 6u);
+  for (size_t k = 0; k < unit.size(); ++k) EXPECT_NEAR(unit[k], 0.2 * k, 1e-12);
+  const auto t = nice_ticks(7.395, 12.42, 5);  // the old evaluation plot's range: 1.005 -> step 2
+  EXPECT_EQ(t, (std::vector<double>{6, 8, 10, 12, 14}));
+  const auto big = nice_ticks(0.0, 1.089e4, 5);  // 2178 -> step 5000
+  EXPECT_EQ(big, (std::vector<double>{0, 5000, 10000, 15000}));
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{-3.3, 0.07}, {1e-4, 7e-4}, {-1e6, 5e6}}) {
+    const auto ts = nice_ticks(lo, hi, 5);
+    ASSERT_GE(ts.size(), 2u) << lo << " " << hi;
+    EXPECT_LE(ts.front(), lo);
+    EXPECT_GE(ts.back(), hi);
+    EXPECT_LE(ts.size(), 12u);
+    const double step = ts[1] - ts[0];
+    const double mantissa = step / std::pow(10.0, std::floor(std::log10(step)));
+    EXPECT_TRUE(std::fabs(mantissa - 1) < 1e-9 || std::fabs(mantissa - 2) < 1e-9 || std::fabs(mantissa - 5) < 1e-9)
+        << step;
+  }
+  EXPECT_GE(nice_ticks(3.0, 3.0).size(), 2u);  // a constant
+  EXPECT_EQ(nice_ticks(kNaN, 1.0), (std::vector<double>{0.0, 1.0}));
+  EXPECT_EQ(nice_ticks(5.0, 1.0), nice_ticks(1.0, 5.0));
+}
+
+TEST(Plot, TickTextHasTheDecimalsTheStepNeeds) {
+  EXPECT_EQ(tick_text(12000, 2000), "12k");
+  EXPECT_EQ(tick_text(0.25, 0.05), "0.25");
+  EXPECT_EQ(tick_text(0.4, 0.2), "0.4");
+  EXPECT_EQ(tick_text(7, 1), "7");
+  EXPECT_EQ(tick_text(3e6, 1e6), "3M");
+  EXPECT_EQ(tick_text(1e-17, 0.1), "0.0");  // rounding noise of 0 is 0, not -0.0 or 1e-17
+  EXPECT_EQ(tick_text(-1e-17, 1), "0");
+  EXPECT_EQ(tick_text(500, 100), "500");  // below 10^4 no suffix
+}
+
+TEST(Plot, PlotTextSpellsOutSymbolsForAsciiFonts) {
+  EXPECT_EQ(plot_text("M²VAE"), "M2VAE");
+  EXPECT_EQ(plot_text("accuracy ± sd"), "accuracy +/- sd");
+  EXPECT_EQ(plot_text("μ, σ, λ → ·"), "mu, sigma, lambda -> *");
+  EXPECT_EQ(plot_text("plain ascii 0-9"), "plain ascii 0-9");
+  EXPECT_EQ(plot_text("日"), "?");                   // unknown: one '?' per character, not per byte
+  EXPECT_EQ(plot_text(std::string("a\xE2")), "a?");  // truncated UTF-8 at the end
+}
+
+// Panels side by side: the image is columns x panel wide and rows x panel (+ title) high, each
+// panel draws its own series, and a fixed y range with a band stays inside its frame.
+TEST(Plot, LinePanelsDrawEachPanelWhereItBelongs) {
+  TempDir dir;
+  const auto path = dir.file("evaluation.png");
+  LinePanel acc{"accuracy", "accuracy", {{"dqn", {0, 1, 2, 3}, {0.5, 0.6, 0.7, 0.8}, {0.1, 0.1, 0.1, 0.1}}}, 0.0, 1.0};
+  LinePanel path_len{"path", "path length (m)", {{"a", {0, 1, 2, 3}, {80, 70, 60, 50}}, {"b", {0, 3}, {90, 90}}}};
+  LinePanel empty{"nothing yet", "return", {}};
+  plot_line_panels({acc, path_len, empty}, "evaluation", "updates", path, 300, 200, 2);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 600);
+  EXPECT_EQ(img.rows, 30 + 2 * 200);
+  // Series 0 is drawn in both top panels, series 1 only in the right one, nothing in the empty
+  // bottom-left panel but axes and text.
+  EXPECT_GT(count_colour(img, bgr_of(0), 0, 30, 300, 230), 30);
+  EXPECT_GT(count_colour(img, bgr_of(0), 300, 30, 600, 230), 30);
+  EXPECT_EQ(count_colour(img, bgr_of(1), 0, 30, 300, 230), 0);
+  EXPECT_GT(count_colour(img, bgr_of(1), 300, 30, 600, 230), 30);
+  EXPECT_EQ(count_colour(img, bgr_of(0), 0, 230, 300, 430), 0);
+  EXPECT_GT(count_non_white(cv::Mat(img, cv::Rect(0, 230, 300, 200))), 200);
+  // The bottom-right cell holds no panel: blank.
+  EXPECT_EQ(count_non_white(cv::Mat(img, cv::Rect(300, 230, 300, 200))), 0);
+
+  const auto msg = error_of([&] {
+    plot_line_panels({{"p", "y", {{"short sd", {0, 1}, {0, 1}, {0.1}}}}}, "t", "x", dir.file("bad.png"));
+  });
+  EXPECT_NE(msg.find("'short sd'"), std::string::npos) << msg;
+  EXPECT_THROW(plot_line_panels({acc}, "t", "x", dir.file("tiny.png"), 10, 10), m2as::Error);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("bad.png")));
 }
