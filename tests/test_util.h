@@ -6,12 +6,14 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "m2as/core/error.h"
 
@@ -88,6 +90,19 @@ inline const char* kPythonTorchPrelude =
     "except ImportError:\n"
     "    print('no torch')\n"
     "    sys.exit(0)\n";
+
+/// Runs `body` (after kPythonTorchPrelude) as dir/check.py with `args`, and returns what it
+/// printed (stdout and stderr); a failed exit adds a test failure. "no torch\n" means: skip.
+inline std::string run_python_check(const std::filesystem::path& dir, const std::string& body,
+                                    const std::vector<std::string>& args) {
+  const auto script = dir / "check.py", out = dir / "out.txt";
+  std::ofstream(script) << kPythonTorchPrelude << body;
+  std::string cmd = std::string(kPython) + " " + script.string();
+  for (const auto& a : args) cmd += " " + a;
+  cmd += " > " + out.string() + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << read_text(out);
+  return read_text(out);
+}
 
 /// configs/env.yaml of the source tree.
 inline std::string env_config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml"; }

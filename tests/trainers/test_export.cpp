@@ -84,19 +84,16 @@ TEST(Export, PythonTorchJitLoadGivesTheSameOutputs) {
   ref.insert("decoded_b", model->decode(1, z));
   auto bytes = torch::pickle_save(c10::IValue(ref));
   std::ofstream((dir / "ref.pt").string(), std::ios::binary).write(bytes.data(), bytes.size());
-  std::ofstream(dir / "check.py")
-      << m2as::testing::kPythonTorchPrelude
-      << "m = torch.jit.load(sys.argv[1])\n"
-         "r = torch.load(sys.argv[2])\n"
-         "mu, logvar = m.encode_a_c(r['a'], r['c'])\n"
-         "ok = torch.allclose(mu, r['mu'], atol=1e-6) and torch.allclose(logvar, r['logvar'], atol=1e-6)\n"
-         "ok = ok and torch.allclose(m.decode_b(r['z']), r['decoded_b'], atol=1e-6)\n"
-         "print('subsets', m.subset_names())\n"
-         "print('OK' if ok else 'MISMATCH')\n";
-  const auto cmd = std::string(m2as::testing::kPython) + " " + (dir / "check.py").string() + " " + path + " " +
-                   (dir / "ref.pt").string() + " > " + (dir / "out.txt").string() + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "out.txt");
-  const auto out = read_text(dir / "out.txt");
+  const auto out = m2as::testing::run_python_check(
+      dir,
+      "m = torch.jit.load(sys.argv[1])\n"
+      "r = torch.load(sys.argv[2])\n"
+      "mu, logvar = m.encode_a_c(r['a'], r['c'])\n"
+      "ok = torch.allclose(mu, r['mu'], atol=1e-6) and torch.allclose(logvar, r['logvar'], atol=1e-6)\n"
+      "ok = ok and torch.allclose(m.decode_b(r['z']), r['decoded_b'], atol=1e-6)\n"
+      "print('subsets', m.subset_names())\n"
+      "print('OK' if ok else 'MISMATCH')\n",
+      {path, (dir / "ref.pt").string()});
   if (out == "no torch\n") GTEST_SKIP() << "Debian's python3-torch is not installed";
   EXPECT_NE(out.find("OK"), std::string::npos) << out;
   EXPECT_NE(out.find("'a_b_c'"), std::string::npos) << out;

@@ -88,19 +88,16 @@ TEST_F(PolicyExport, PythonTorchJitLoadGivesTheSameQValuesAndActions) {
   ref.insert("actions", masked_argmax(q, mask));
   auto bytes = torch::pickle_save(c10::IValue(ref));
   std::ofstream((dir / "ref.pt").string(), std::ios::binary).write(bytes.data(), bytes.size());
-  std::ofstream(dir / "check.py") << m2as::testing::kPythonTorchPrelude
-                                  << "torch.set_num_threads(1)\n"
-                                     "m = torch.jit.load(sys.argv[1])\n"
-                                     "r = torch.load(sys.argv[2])\n"
-                                     "q = m(r['state'], r['modality'])\n"
-                                     "a = m.act(r['state'], r['modality'], r['mask'])\n"
-                                     "print('names', m.modality_names(), 'heads', m.num_heads())\n"
-                                     "ok = torch.equal(q, r['q']) and torch.equal(a, r['actions'])\n"
-                                     "print('OK' if ok else 'MISMATCH %g' % (q - r['q']).abs().max())\n";
-  const auto cmd = std::string(m2as::testing::kPython) + " " + (dir / "check.py").string() + " " + path + " " +
-                   (dir / "ref.pt").string() + " > " + (dir / "out.txt").string() + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "out.txt");
-  const auto out = read_text(dir / "out.txt");
+  const auto out = m2as::testing::run_python_check(dir,
+                                                   "torch.set_num_threads(1)\n"
+                                                   "m = torch.jit.load(sys.argv[1])\n"
+                                                   "r = torch.load(sys.argv[2])\n"
+                                                   "q = m(r['state'], r['modality'])\n"
+                                                   "a = m.act(r['state'], r['modality'], r['mask'])\n"
+                                                   "print('names', m.modality_names(), 'heads', m.num_heads())\n"
+                                                   "ok = torch.equal(q, r['q']) and torch.equal(a, r['actions'])\n"
+                                                   "print('OK' if ok else 'MISMATCH %g' % (q - r['q']).abs().max())\n",
+                                                   {path, (dir / "ref.pt").string()});
   if (out == "no torch\n") GTEST_SKIP() << "Debian's python3-torch is not installed";
   EXPECT_NE(out.find("OK"), std::string::npos) << out;
   EXPECT_NE(out.find("'head2'"), std::string::npos) << out;
