@@ -29,14 +29,12 @@ static void BM_Observe(benchmark::State& state) {
 BENCHMARK(BM_Observe)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // The N distance fields of a world (from its nav grid and viewpoints), as make_world computes
-// them for every fresh episode.
+// them for every fresh episode. Items = fields.
 static void BM_DistanceFieldsOfAFreshWorld(benchmark::State& state) {
   const World w = make_world(WorldOptions(), 3);
   for (auto _ : state) {
-    for (int n = 0; n < w.num_objects(); ++n) {
-      auto f = compute_distance_field(w.nav, w.viewpoints[n]);
-      benchmark::DoNotOptimize(f.values().data());
-    }
+    auto fields = compute_distance_fields(w.nav, w.viewpoints);
+    benchmark::DoNotOptimize(fields.data());
   }
   state.SetItemsProcessed(state.iterations() * w.num_objects());
 }

@@ -78,3 +78,24 @@ static void BM_PerceivedEnvResetAll(benchmark::State& state) {
   state.counters["threads"] = at::get_num_threads();
 }
 BENCHMARK(BM_PerceivedEnvResetAll)->Arg(1)->Arg(16)->Unit(benchmark::kMillisecond);
+
+// The evaluator's estimates of every candidate's gain (docs/design.md#evaluation) at E = 20 (the
+// evaluation's worlds), right after a reset: arg 0 = privileged (S simulated observations per
+// candidate, ray casting and fusion), 1 = belief (S decoded draws from the belief, fusion). Items =
+// robot decisions whose I gains are estimated.
+static void BM_ExpectedGains(benchmark::State& state) {
+  torch::set_num_threads(1);
+  const int E = 20;
+  const auto estimate = state.range(0) == 0 ? GainEstimate::kPrivileged : GainEstimate::kBelief;
+  PerceivedEnv env(PerceivedEnvOptions(), spec_vae(), E);
+  uint64_t next_seed = 1;
+  env.reset_all(seeds_for(E, next_seed));
+  for (auto _ : state) {
+    auto g = env.expected_gains(estimate);
+    benchmark::DoNotOptimize(g.data_ptr());
+  }
+  state.SetItemsProcessed(state.iterations() * E * env.num_robots());
+  state.SetLabel(state.range(0) == 0 ? "privileged" : "belief");
+  state.counters["threads"] = at::get_num_threads();
+}
+BENCHMARK(BM_ExpectedGains)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);

@@ -444,8 +444,13 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
         if (estimate == GainEstimate::kPrivileged) {
           // Its own stream per (episode, step, robot, object): the world's stream is untouched.
           Rng sim(gain_stream(s.seed, kPrivilegedGains, s.stats.steps, k, n, draws));
+          // observe_by_robot's draws, with the path to the object descended once for all S.
+          const auto stop = approach_pose(s.world, s.world.robots[k].pose.position, n);
+          if (!stop) throw Error(fmt::format("perceived environment: object {} became unreachable", n));
+          const Pose2 view = observation_pose(s.world, n, stop->position);
+          const Modality modality = s.world.robots[k].modality;
           for (int j = 0; j < S; ++j) {
-            const auto obs = observe_by_robot(s.world, k, n, sim);
+            const auto obs = observe_from(s.world, modality, perturb_pose(view, s.world.observation, sim), sim);
             readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
           }
         }

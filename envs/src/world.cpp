@@ -19,13 +19,10 @@ namespace {
 /// Viewpoints and distance fields from nav, components and main_component.
 void compute_fields(World& w) {
   w.viewpoints.assign(w.objects.size(), {});
-  w.fields.clear();
-  w.fields.reserve(w.objects.size());
-  for (size_t n = 0; n < w.objects.size(); ++n) {
+  for (size_t n = 0; n < w.objects.size(); ++n)
     for (int i : viewpoints_of(w.nav, w.scene(), static_cast<int>(n), w.observation.standoff()))
       if (w.main_component > 0 && w.components.labels[i] == w.main_component) w.viewpoints[n].push_back(i);
-    w.fields.push_back(compute_distance_field(w.nav, w.viewpoints[n]));
-  }
+  w.fields = compute_distance_fields(w.nav, w.viewpoints);
 }
 
 const DistanceField& field_of(const World& world, int object) {

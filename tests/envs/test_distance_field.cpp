@@ -1,9 +1,15 @@
 // Tests of envs/src/distance_field.cpp, the shortest-path distance fields of docs/design.md#world on small
 // hand-made maps: hand-computed distances, √2 diagonals, no corner cutting, inflation closing a
-// one-cell gap, unreachable goals, several sources.
+// one-cell gap, unreachable goals, several sources; equal bit for bit to a binary-heap Dijkstra on random maps.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <queue>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "m2as/envs/distance_field.h"
 
@@ -101,4 +107,56 @@ TEST(DistanceField, SeveralSourcesGiveTheDistanceToTheNearest) {
   // No traversable source at all: unreachable everywhere.
   const DistanceField none = compute_distance_field(nav, {});
   EXPECT_EQ(none.at({3, 0}), DistanceField::kUnreachable);
+}
+
+namespace {
+
+// The textbook Dijkstra with a binary heap, the reference the bucket queue must equal.
+std::vector<float> heap_dijkstra(const NavGrid& nav, const std::vector<int>& sources) {
+  const int w = nav.width, h = nav.height;
+  std::vector<float> cost(static_cast<size_t>(w) * h, DistanceField::kUnreachable);
+  using Item = std::pair<float, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+  for (int s : sources)
+    if (nav.traversable[s] && cost[s] != 0.0f) cost[s] = 0.0f, heap.push({0.0f, s});
+  const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1}, dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  while (!heap.empty()) {
+    const auto [d, i] = heap.top();
+    heap.pop();
+    if (d > cost[i]) continue;
+    const int x = i % w, y = i / w;
+    for (int k = 0; k < 8; ++k) {
+      const Cell n{x + dx[k], y + dy[k]};
+      if (!nav.is_traversable(n)) continue;
+      if (k >= 4 && (!nav.is_traversable({n.x, y}) || !nav.is_traversable({x, n.y}))) continue;
+      const float nd = d + (k >= 4 ? 1.41421356237309515f : 1.0f);
+      if (nd < cost[nav.index(n)]) cost[nav.index(n)] = nd, heap.push({nd, nav.index(n)});
+    }
+  }
+  return cost;
+}
+
+}  // namespace
+
+// On random cluttered maps (a quarter of the cells walls) with one to five sources, the fields are
+// those of a binary-heap Dijkstra bit for bit, one at a time and several at once.
+TEST(DistanceField, EqualsABinaryHeapDijkstraBitForBit) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int w = 5 + static_cast<int>(rng() % 60), h = 5 + static_cast<int>(rng() % 60);
+    std::vector<std::string> rows(h, std::string(w, '.'));
+    for (auto& r : rows)
+      for (auto& c : r) c = rng() % 4 == 0 ? '#' : '.';
+    const NavGrid nav = make_nav_grid(grid_map_from_ascii(rows), 0.0);
+    std::vector<std::vector<int>> sources(3);
+    for (auto& s : sources)
+      for (int k = 0, n = 1 + static_cast<int>(rng() % 5); k < n; ++k) s.push_back(static_cast<int>(rng() % (w * h)));
+    const auto fields = compute_distance_fields(nav, sources);
+    ASSERT_EQ(fields.size(), sources.size());
+    for (size_t n = 0; n < sources.size(); ++n) {
+      const auto expected = heap_dijkstra(nav, sources[n]);
+      EXPECT_EQ(fields[n].values(), expected) << "trial " << trial << " field " << n;
+      EXPECT_EQ(compute_distance_field(nav, sources[n]).values(), expected) << "trial " << trial;
+    }
+  }
 }

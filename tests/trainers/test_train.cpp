@@ -2,8 +2,13 @@
 // small training run beating `random` with a deterministic evaluation, the class-KL reward's
 // belief, slot permutations, resume equality, and checkpoints that do not fit.
 #include <gtest/gtest.h>
+
 #include <torch/script.h>
 #include <torch/torch.h>
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <vector>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -76,6 +81,24 @@ Config small_rl(const std::string& extra = "") {
       "small_rl.yaml");
 }
 
+// The rows of a metrics.csv, column name -> value (empty cells absent).
+std::vector<std::map<std::string, double>> csv_rows(const std::string& csv) {
+  std::istringstream lines(csv);
+  std::string line, cell;
+  std::vector<std::string> names;
+  std::getline(lines, line);
+  for (std::istringstream head(line); std::getline(head, cell, ',');) names.push_back(cell);
+  std::vector<std::map<std::string, double>> rows;
+  while (std::getline(lines, line)) {
+    std::map<std::string, double> row;
+    std::istringstream cells(line);
+    for (size_t i = 0; std::getline(cells, cell, ','); ++i)
+      if (!cell.empty() && i < names.size()) row[names[i]] = std::stod(cell);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 // The mean of `key` for `policy` in an evaluation.json.
 double json_number(const std::string& json, const std::string& policy, const std::string& key) {
   return nlohmann::json::parse(json).at("policies").at(policy).at(key).at("mean").get<double>();
@@ -89,10 +112,24 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   auto c = small_rl();
   c.apply_override("train.rounds=40");
   c.apply_override("train.eval_every=20");
+  const auto started = std::chrono::steady_clock::now();
   run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   for (const char* f :
        {"config.yaml", "metrics.csv", "checkpoint.pt", "policy.pt", "return.png", "loss.png", "evaluation.png"})
     EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
+  // A round's seconds hold its parts, and the rounds together fit in the run's wall time.
+  const auto rows = csv_rows(read_text(dir / "run" / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 40u);
+  double seconds = 0;
+  for (const auto& r : rows) {
+    const double parts = r.at("seconds_worlds") + r.at("seconds_acting") + r.at("seconds_env") +
+                         r.at("seconds_learning") + r.at("seconds_evaluation");
+    EXPECT_GT(r.at("seconds_worlds"), 0.0);
+    EXPECT_LE(parts, r.at("seconds") + 1e-6) << "round " << r.at("round");
+    seconds += r.at("seconds");
+  }
+  EXPECT_LE(seconds, wall);
   const auto ckpt = (dir / "run" / "checkpoint.pt").string();
   const auto table =
       run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval").string(), (dir / "decisions.pt").string());
@@ -197,17 +234,21 @@ TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   EXPECT_EQ(x.updates(), y.updates());
   for (const auto& p : x.online()->named_parameters())
     EXPECT_TRUE(torch::equal(p.value(), y.online()->named_parameters()[p.key()])) << p.key();
-  // Metrics agree except the timing columns (seconds, steps_per_second).
+  // Metrics agree except the timing columns (seconds, seconds_*, steps_per_second).
   auto strip = [](const std::string& csv) {
     std::stringstream in(csv), out;
     std::string line;
+    std::vector<bool> timing;
     while (std::getline(in, line)) {
       std::stringstream fields(line);
       std::string f;
-      for (int i = 0; std::getline(fields, f, ','); ++i)
-        if (i != 5 && i != 6) out << f << ',';
+      for (size_t i = 0; std::getline(fields, f, ','); ++i) {
+        if (timing.size() <= i) timing.push_back(f.rfind("seconds", 0) == 0 || f == "steps_per_second");
+        if (!timing[i]) out << f << ',';
+      }
       out << '\n';
     }
+    EXPECT_EQ(std::count(timing.begin(), timing.end(), true), 7) << "the timing columns";
     return out.str();
   };
   EXPECT_EQ(strip(read_text(dir / "full" / "metrics.csv")), strip(read_text(dir / "split" / "metrics.csv")));

@@ -2,6 +2,7 @@
 #include "m2as/trainers/rollout.h"
 
 #include <algorithm>
+#include <chrono>
 
 namespace m2as::trainers {
 namespace {
@@ -10,16 +11,35 @@ namespace {
 // so that `greedy` is not scored against its own estimate.
 constexpr uint64_t kPolicyDraws = 1;
 
+// Adds the seconds since the last lap to one part of `times` (nothing without times).
+class Stopwatch {
+ public:
+  explicit Stopwatch(RolloutTimes* times) : times_(times), last_(std::chrono::steady_clock::now()) {}
+  void lap(double RolloutTimes::*part) {
+    if (!times_) return;
+    const auto now = std::chrono::steady_clock::now();
+    times_->*part += std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+  }
+
+ private:
+  RolloutTimes* times_;
+  std::chrono::steady_clock::time_point last_;
+};
+
 }  // namespace
 
 void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
-          const std::vector<RolloutObserver*>& observers) {
+          const std::vector<RolloutObserver*>& observers, RolloutTimes* times) {
   const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
+  Stopwatch clock(times);
   const agents::PolicyNeeds needs = policy.needs();
   bool gains = false;
   for (const auto* o : observers) gains = gains || o->needs().gains;
   env.reset_all(seeds);
+  clock.lap(&RolloutTimes::worlds);
   for (auto* o : observers) o->on_reset(env, used);
+  clock.lap(&RolloutTimes::observers);
   const auto playing = torch::arange(E * K) < used * K;
   for (int64_t step = 1;; ++step) {
     const envs::RobotBatch& b = env.batch();
@@ -54,22 +74,26 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
       s.actions = policy.act(s.decision);
       auto joint = torch::full({E * K}, I, torch::kLong);
       joint.index_put_({rows}, s.actions);
+      clock.lap(&RolloutTimes::decide);
       s.result = env.step(joint);
+      clock.lap(&RolloutTimes::env_step);
     }
     for (auto* o : observers) o->on_step(env, s);
+    clock.lap(&RolloutTimes::observers);
     s.decision.privileged = nullptr;
   }
   for (auto* o : observers) o->on_end(env, used);
+  clock.lap(&RolloutTimes::observers);
 }
 
 void play_episodes(envs::PerceivedEnv& env, agents::Policy& policy, int64_t episodes, uint64_t first_seed,
-                   const std::vector<RolloutObserver*>& observers) {
+                   const std::vector<RolloutObserver*>& observers, RolloutTimes* times) {
   const int E = env.num_envs();
   for (int64_t start = 0; start < episodes; start += E) {
     const int used = static_cast<int>(std::min<int64_t>(E, episodes - start));
     std::vector<uint64_t> seeds(E);
     for (int e = 0; e < E; ++e) seeds[e] = first_seed + static_cast<uint64_t>(start + std::min(e, used - 1));
-    play(env, policy, seeds, used, observers);
+    play(env, policy, seeds, used, observers, times);
   }
 }
 

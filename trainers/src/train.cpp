@@ -161,6 +161,11 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                                          "updates",
                                          "epsilon",
                                          "seconds",
+                                         "seconds_worlds",
+                                         "seconds_acting",
+                                         "seconds_env",
+                                         "seconds_learning",
+                                         "seconds_evaluation",
                                          "steps_per_second",
                                          "train_return",
                                          "train_observations",
@@ -188,12 +193,20 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   Learner learner(cfg, agent, replay, ckpt_path, E * K);
   learner.transitions_ = replay.size();
   agents::ExploringPolicy exploring(agent);
+  const auto since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
+  // A round's seconds run from the previous round's row to this one's: the rollout, the
+  // evaluation, the plots and the previous round's checkpoint, so that the column sums to the run.
+  auto round_start = std::chrono::steady_clock::now();
+  RolloutTimes run_times;
+  double run_eval_seconds = 0;
   for (int64_t round = start_round; round < cfg.train.rounds(); ++round) {
     std::vector<uint64_t> seeds(E);
     for (int e = 0; e < E; ++e) seeds[e] = train_seed(cfg.seed, round, e, E);
     learner.start_round(round);
-    const auto round_start = std::chrono::steady_clock::now();
-    play(env, exploring, seeds, E, {&learner});
+    RolloutTimes times;
+    play(env, exploring, seeds, E, {&learner}, &times);
     const int64_t steps = learner.steps_, n_updates = learner.updates_, transitions = learner.transitions_;
     double ret = 0, obs = 0, path = 0;
     for (int e = 0; e < E; ++e) {
@@ -201,14 +214,15 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       obs += static_cast<double>(env.stats(e).observations) / E;
       path += env.stats(e).path_length / E;
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - round_start).count();
     std::map<std::string, double> row{{"round", static_cast<double>(round + 1)},
                                       {"episodes", static_cast<double>((round + 1) * E)},
                                       {"transitions", static_cast<double>(transitions)},
                                       {"updates", static_cast<double>(agent.updates())},
                                       {"epsilon", agent.epsilon()},
-                                      {"seconds", seconds},
-                                      {"steps_per_second", steps * E / std::max(seconds, 1e-9)},
+                                      {"seconds_worlds", times.worlds},
+                                      {"seconds_acting", times.decide},
+                                      {"seconds_env", times.env_step},
+                                      {"seconds_learning", times.observers},
                                       {"train_return", ret},
                                       {"train_observations", obs},
                                       {"train_path_length", path}};
@@ -222,6 +236,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     train_return.x.push_back(transitions);
     train_return.y.push_back(ret);
     std::vector<std::pair<std::string, double>> fields{{"eps", agent.epsilon()}, {"return", ret}};
+    const auto eval_start = std::chrono::steady_clock::now();
     if ((round + 1) % cfg.train.eval_every() == 0 || round + 1 == cfg.train.rounds()) {
       agents::DQNPolicy greedy(agent.online());
       auto eo = cfg.evaluate;
@@ -257,12 +272,26 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                        eval_title, "transitions stored", (fs::path(out_dir) / "evaluation.png").string());
     }
     if (n_updates > 0) fields.emplace_back("loss", row["loss"]);
+    row["seconds_evaluation"] = since(eval_start);
+    const double seconds = since(round_start);
+    row["seconds"] = seconds;
+    row["steps_per_second"] = static_cast<double>(steps * E) / std::max(seconds, 1e-9);
+    run_times.worlds += times.worlds, run_times.decide += times.decide, run_times.env_step += times.env_step;
+    run_times.observers += times.observers, run_eval_seconds += row["seconds_evaluation"];
     csv.write_row(row);
+    round_start = std::chrono::steady_clock::now();
     progress.update(round + 1, steps * E, fields);
     if ((round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds())
       save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief);
   }
   export_policy(agent.online(), (fs::path(out_dir) / "policy.pt").string(), vae->modality_names());
+  const double total = run_times.total() + run_eval_seconds;
+  const auto share = [&](double part) {
+    return fmt::format("{:.1f} s ({:.0f} %)", part, 100 * part / std::max(total, 1e-9));
+  };
+  fmt::print(stderr, "train: time of the rounds: worlds {}, acting {}, environment {}, learning {}, evaluation {}\n",
+             share(run_times.worlds), share(run_times.decide), share(run_times.env_step), share(run_times.observers),
+             share(run_eval_seconds));
   fmt::print(stderr, "train: done in {}; {}\n",
              format_duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()), out_dir);
 }

@@ -46,4 +46,7 @@ class DistanceField {
 /// unreachable everywhere).
 DistanceField compute_distance_field(const NavGrid& nav, const std::vector<int>& sources);
 
+/// One field per source set (a world's objects), sharing the grid's allowed moves.
+std::vector<DistanceField> compute_distance_fields(const NavGrid& nav, const std::vector<std::vector<int>>& sources);
+
 }  // namespace m2as::envs

@@ -44,16 +44,26 @@ class RolloutObserver {
   virtual void on_end(const envs::PerceivedEnv& /*env*/, int /*used*/) {}
 };
 
+/// Where a rollout's wall time went, in seconds, added up over the calls it is handed to.
+struct RolloutTimes {
+  double worlds = 0;     ///< env.reset_all: building the worlds (map, objects, distance fields)
+  double decide = 0;     ///< the policy's inputs (gain estimates included) and its act()
+  double env_step = 0;   ///< env.step: driving, ray casting, embedding, fusion and reward
+  double observers = 0;  ///< the observers (in training: storing transitions and the updates)
+  double total() const { return worlds + decide + env_step + observers; }
+};
+
 /// Resets world e to seeds[e] (one seed per world of `env`) and plays until no robot of the
 /// first `used` worlds decides (the other worlds are reset but never act). At each step the
 /// rollout computes what the policy's needs() and the observers' needs() ask, calls the policy on
 /// the deciding rows, applies the joint action (NOP for every other row) and calls the observers.
+/// With `times`, the wall time of each part is added to it.
 void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
-          const std::vector<RolloutObserver*>& observers);
+          const std::vector<RolloutObserver*>& observers, RolloutTimes* times = nullptr);
 
 /// Plays `episodes` episodes on the seeds first_seed, first_seed + 1, … in chunks of env's E
 /// worlds (the last chunk's spare worlds repeat its last seed and do not play).
 void play_episodes(envs::PerceivedEnv& env, agents::Policy& policy, int64_t episodes, uint64_t first_seed,
-                   const std::vector<RolloutObserver*>& observers);
+                   const std::vector<RolloutObserver*>& observers, RolloutTimes* times = nullptr);
 
 }  // namespace m2as::trainers
