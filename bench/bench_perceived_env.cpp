@@ -6,7 +6,8 @@
 // over the E worlds), the KL rewards, the new candidates and policy states. E = 1 and E = 16
 // worlds side by side; items = joint actions × worlds. A world whose robots have nothing left
 // to observe is reset outside the timed region, so every timed step observes with all K robots.
-// Reset (make_world of each world and the prior embeddings) is measured apart; items = worlds.
+// Reset (make_world of each world and the prior embeddings) is measured apart, on 1 and 2 threads;
+// items = worlds.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -65,7 +66,7 @@ static void BM_PerceivedEnvJointStep(benchmark::State& state) {
 BENCHMARK(BM_PerceivedEnvJointStep)->Arg(1)->Arg(16)->Unit(benchmark::kMillisecond);
 
 static void BM_PerceivedEnvResetAll(benchmark::State& state) {
-  torch::set_num_threads(1);
+  torch::set_num_threads(static_cast<int>(state.range(1)));  // worlds are built on these threads
   const int E = static_cast<int>(state.range(0));
   PerceivedEnv env(PerceivedEnvOptions(), spec_vae(), E);
   uint64_t next_seed = 1;
@@ -76,8 +77,15 @@ static void BM_PerceivedEnvResetAll(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * E);
   state.counters["worlds"] = E;
   state.counters["threads"] = at::get_num_threads();
+  torch::set_num_threads(1);
 }
-BENCHMARK(BM_PerceivedEnvResetAll)->Arg(1)->Arg(16)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PerceivedEnvResetAll)
+    ->ArgNames({"worlds", "threads"})
+    ->Args({1, 1})
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The evaluator's estimates of every candidate's gain (docs/design.md#evaluation) at E = 20 (the
 // evaluation's worlds), right after a reset: arg 0 = privileged (S simulated observations per

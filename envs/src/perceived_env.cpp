@@ -3,9 +3,11 @@
 #include "m2as/envs/perceived_env.h"
 
 #include <algorithm>
+#include <exception>
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -124,9 +126,13 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
   rebuild_batch();
 }
 
-void PerceivedEnv::reset(int env, uint64_t seed) {
+World PerceivedEnv::build_world(uint64_t seed) const {
+  return map_ ? make_world(*map_, options_.world(), seed) : make_world(options_.world(), seed);
+}
+
+void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
   auto& s = envs_.at(env);
-  s.world = map_ ? make_world(*map_, options_.world(), seed) : make_world(options_.world(), seed);
+  s.world = std::move(world);
   s.seed = seed;
   s.rng = Rng(derive_seed(seed, kObservationNoise));
   s.visits.assign(s.world.num_objects(), 0);
@@ -138,13 +144,38 @@ void PerceivedEnv::reset(int env, uint64_t seed) {
   mu_[env].zero_();
   logvar_[env].zero_();
   update_candidates(env);
+}
+
+void PerceivedEnv::reset(int env, uint64_t seed) {
+  envs_.at(env);  // range check before the work
+  start_episode(env, seed, build_world(seed));
   rebuild_batch();
 }
 
 void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
-  if (static_cast<int>(seeds.size()) != num_envs())
-    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", num_envs(), seeds.size()));
-  for (int e = 0; e < num_envs(); ++e) reset(e, seeds[e]);
+  const int E = num_envs();
+  if (static_cast<int>(seeds.size()) != E)
+    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", E, seeds.size()));
+  // A world depends on its seed only, so building them on several threads changes nothing.
+  // (std::thread, not at::parallel_for: that one is serial in code compiled without -fopenmp.)
+  std::vector<World> worlds(E);
+  std::vector<std::exception_ptr> failed(E);
+  const int T = std::max(1, std::min(E, at::get_num_threads()));
+  const auto build = [&](int t) {
+    for (int e = t; e < E; e += T) try {
+        worlds[e] = build_world(seeds[e]);
+      } catch (...) {
+        failed[e] = std::current_exception();
+      }
+  };
+  std::vector<std::thread> helpers;
+  for (int t = 1; t < T; ++t) helpers.emplace_back(build, t);
+  build(0);
+  for (auto& h : helpers) h.join();
+  for (const auto& f : failed)  // the first world's error, as a serial build would give it
+    if (f) std::rethrow_exception(f);
+  for (int e = 0; e < E; ++e) start_episode(e, seeds[e], std::move(worlds[e]));
+  rebuild_batch();
 }
 
 // The I nearest PoIs (by path distance) that robot k's modality has not seen; a robot without

@@ -281,6 +281,24 @@ TEST(PerceivedEnv, WorldsSideBySideEqualSeparateWorlds) {
   EXPECT_TRUE(torch::allclose(both.batch().state, torch::cat({one.batch().state, two.batch().state}), 1e-5, 1e-6));
 }
 
+// Worlds built side by side on two threads are those of one thread: the same states, distances
+// and rewards, bit for bit.
+TEST(PerceivedEnv, ResetAllOnTwoThreadsEqualsOneThread) {
+  const int before = at::get_num_threads();
+  PerceivedEnv one(small_env_options(5), env_vae(), 4), two(small_env_options(5), env_vae(), 4);
+  torch::set_num_threads(1);
+  one.reset_all({41, 42, 43, 44});
+  torch::set_num_threads(2);
+  two.reset_all({41, 42, 43, 44});
+  torch::set_num_threads(1);
+  EXPECT_TRUE(torch::equal(one.batch().state, two.batch().state));
+  EXPECT_TRUE(torch::equal(one.batch().candidate_distance, two.batch().candidate_distance));
+  for (int e = 0; e < 4; ++e) EXPECT_EQ(one.world(e).fields[0].values(), two.world(e).fields[0].values()) << e;
+  const auto actions = torch::zeros({12}, torch::kLong);
+  EXPECT_TRUE(torch::equal(one.step(actions).robot_reward, two.step(actions).robot_reward));
+  torch::set_num_threads(before);
+}
+
 TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
   PerceivedEnv a(small_env_options(5), env_vae(), 1), b(small_env_options(5), env_vae(), 1);
   a.reset(0, 77);

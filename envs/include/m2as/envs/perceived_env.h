@@ -161,6 +161,8 @@ class PerceivedEnv {
   /// Starts a new episode in world `env` from `seed` (the same seed gives the same episode for
   /// the same actions).
   void reset(int env, uint64_t seed);
+  /// reset(e, seeds[e]) for every world; the worlds are built side by side on LibTorch's threads
+  /// (at::get_num_threads()), the same worlds for any thread count.
   void reset_all(const std::vector<uint64_t>& seeds);
 
   /// Current policy states, masks and candidate info of every robot.
@@ -229,6 +231,9 @@ class PerceivedEnv {
     std::vector<RobotEvent> events;
   };
 
+  World build_world(uint64_t seed) const;
+  /// reset() with its world built, without the batch rebuild.
+  void start_episode(int env, uint64_t seed, World world);
   void update_candidates(int env);
   void rebuild_batch();
   /// Information gain (RewardMeasure) of fusing rows whose visit masks were `seen` with one
