@@ -283,24 +283,14 @@ Gaussian M2VAEImpl::fuse(const torch::Tensor& mu, const torch::Tensor& seen, int
   auto unions = (seen.to(torch::kLong) | (int64_t{1} << modality)).to(torch::kCPU);
   TORCH_CHECK(unions.lt(int64_t{1} << M).all().item<bool>() && seen.ge(0).all().item<bool>(),
               "M2VAE::fuse: seen masks must only hold bits of the ", M, " modalities");
-  // Decode what was seen, for the rows that saw it (other rows of inputs[v] stay zero and are never
-  // read: a subset's encoder reads only its members), and add the observation.
+  // Decode what was seen (every other modality that some row saw, for all rows: decoding only
+  // those rows would change the GEMM shapes and with them the last bits), add the observation.
   std::vector<torch::Tensor> inputs(M);
-  const int64_t B = mu.size(0);
-  for (int64_t v = 0; v < M; ++v) {
-    if (v == modality) {
+  for (int64_t v = 0; v < M; ++v)
+    if (v == modality)
       inputs[v] = x_m;
-      continue;
-    }
-    auto rows = unions.bitwise_and(int64_t{1} << v).ne(0).nonzero().flatten();
-    if (rows.numel() == B) {
+    else if (unions.bitwise_and(int64_t{1} << v).ne(0).any().item<bool>())
       inputs[v] = decode(v, mu);
-    } else if (rows.numel() > 0) {
-      rows = rows.to(mu.device());
-      auto part = decode(v, mu.index_select(0, rows));
-      inputs[v] = torch::zeros({B, part.size(1)}, part.options()).index_copy_(0, rows, part);
-    }
-  }
   auto out_mu = torch::empty_like(mu), out_logvar = torch::empty_like(mu);
   for (SubsetMask s : subsets_) {
     if (!((s >> modality) & 1u)) continue;
