@@ -1,6 +1,6 @@
 # m2as_core: what every folder shares, below all others: the error type, atomic file writes,
-# seeded random streams, enum <-> name tables and image files. No LibTorch.
-add_library(m2as_core src/atomic_file.cpp src/image.cpp)
+# seeded random streams, enum <-> name tables, image files and the allocator setting. No LibTorch.
+add_library(m2as_core src/atomic_file.cpp src/image.cpp src/memory.cpp)
 target_include_directories(m2as_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

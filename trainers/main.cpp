@@ -11,6 +11,7 @@
 
 #include "m2as/agents/policy_registry.h"
 #include "m2as/core/error.h"
+#include "m2as/core/memory.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/doctor.h"
 #include "m2as/trainers/evaluate.h"
@@ -39,6 +40,7 @@ Config load_config(const std::string& path, const std::vector<std::string>& sets
 }  // namespace
 
 int main(int argc, char** argv) {
+  m2as::keep_freed_memory();  // tensors of a step are reused, not faulted in again (core/memory.h)
   CLI::App app{"m2as: learning active sensing with a perceived environment (M2VAE + multi-headed DQN)"};
   app.require_subcommand(1);
 
