@@ -2,18 +2,17 @@
 // small training run beating `random` with a deterministic evaluation, the class-KL reward's
 // belief, slot permutations, resume equality, and checkpoints that do not fit.
 #include <gtest/gtest.h>
-
 #include <torch/script.h>
 #include <torch/torch.h>
-#include <algorithm>
-#include <chrono>
-#include <map>
-#include <vector>
 
+#include <chrono>
 #include <filesystem>
+#include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
@@ -235,23 +234,20 @@ TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   for (const auto& p : x.online()->named_parameters())
     EXPECT_TRUE(torch::equal(p.value(), y.online()->named_parameters()[p.key()])) << p.key();
   // Metrics agree except the timing columns (seconds, seconds_*, steps_per_second).
-  auto strip = [](const std::string& csv) {
-    std::stringstream in(csv), out;
-    std::string line;
-    std::vector<bool> timing;
-    while (std::getline(in, line)) {
-      std::stringstream fields(line);
-      std::string f;
-      for (size_t i = 0; std::getline(fields, f, ','); ++i) {
-        if (timing.size() <= i) timing.push_back(f.rfind("seconds", 0) == 0 || f == "steps_per_second");
-        if (!timing[i]) out << f << ',';
+  auto untimed = [](const std::string& csv) {
+    auto rows = csv_rows(csv);
+    for (auto& r : rows) {
+      int timing = 0;
+      for (auto it = r.begin(); it != r.end();) {
+        const bool is_timing = it->first.rfind("seconds", 0) == 0 || it->first == "steps_per_second";
+        timing += is_timing;
+        it = is_timing ? r.erase(it) : std::next(it);
       }
-      out << '\n';
+      EXPECT_EQ(timing, 7) << "the timing columns";
     }
-    EXPECT_EQ(std::count(timing.begin(), timing.end(), true), 7) << "the timing columns";
-    return out.str();
+    return rows;
   };
-  EXPECT_EQ(strip(read_text(dir / "full" / "metrics.csv")), strip(read_text(dir / "split" / "metrics.csv")));
+  EXPECT_EQ(untimed(read_text(dir / "full" / "metrics.csv")), untimed(read_text(dir / "split" / "metrics.csv")));
   fs::remove_all(dir / "full");
   fs::remove_all(dir / "split");
 }

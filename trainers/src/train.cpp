@@ -276,8 +276,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     const double seconds = since(round_start);
     row["seconds"] = seconds;
     row["steps_per_second"] = static_cast<double>(steps * E) / std::max(seconds, 1e-9);
-    run_times.worlds += times.worlds, run_times.decide += times.decide, run_times.env_step += times.env_step;
-    run_times.observers += times.observers, run_eval_seconds += row["seconds_evaluation"];
+    run_times += times;
+    run_eval_seconds += row["seconds_evaluation"];
     csv.write_row(row);
     round_start = std::chrono::steady_clock::now();
     progress.update(round + 1, steps * E, fields);

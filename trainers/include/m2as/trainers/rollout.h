@@ -51,6 +51,10 @@ struct RolloutTimes {
   double env_step = 0;   ///< env.step: driving, ray casting, embedding, fusion and reward
   double observers = 0;  ///< the observers (in training: storing transitions and the updates)
   double total() const { return worlds + decide + env_step + observers; }
+  RolloutTimes& operator+=(const RolloutTimes& o) {
+    worlds += o.worlds, decide += o.decide, env_step += o.env_step, observers += o.observers;
+    return *this;
+  }
 };
 
 /// Resets world e to seeds[e] (one seed per world of `env`) and plays until no robot of the
