@@ -58,7 +58,34 @@ void BM_DQNUpdate(benchmark::State& state) {
   torch::set_num_threads(threads_before);
 }
 
+// The network part of a fused update alone (args: batch): the three forward passes (target and
+// online on s', online on s with its tape) and the written-out backward, rows grouped by head.
+// Against BM_DQNUpdate it shows what the rest (targets, loss, clipping, Adam, sampling) costs.
+void BM_DQNForwardBackward(benchmark::State& state) {
+  const int64_t batch = state.range(0);
+  const int threads_before = at::get_num_threads();
+  torch::set_num_threads(1);
+  torch_modules::MultiHeadDQN online(torch_modules::MultiHeadDQNOptions(kState, kActions, kHeads)),
+      target(torch_modules::MultiHeadDQNOptions(kState, kActions, kHeads));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(2);
+  auto s = at::randn({batch, kState}, gen), next = at::randn({batch, kState}, gen);
+  auto grad_q = at::randn({batch, kActions}, gen);
+  const std::vector<int64_t> counts{batch / 3, batch / 3, batch - 2 * (batch / 3)};
+  torch_modules::MultiHeadDQNTape tape;
+  for (auto _ : state) {
+    auto a = target->forward_sorted(next, counts);
+    auto b = online->forward_sorted(next, counts);
+    auto q = online->forward_sorted(s, counts, &tape);
+    online->backward_sorted(tape, grad_q);
+    benchmark::DoNotOptimize(q.data_ptr());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  torch::set_num_threads(threads_before);
+}
+
 }  // namespace
+
+BENCHMARK(BM_DQNForwardBackward)->ArgNames({"batch"})->Arg(64)->Arg(256)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 BENCHMARK(BM_DQNUpdate)
     ->ArgNames({"batch", "threads", "gather"})

@@ -4,5 +4,6 @@ m2as_library(m2as_torch_modules torch_modules
   src/mlp.cpp
   src/m2vae.cpp
   src/multi_head_dqn.cpp
+  src/flat_parameters.cpp
   src/naive_bayes.cpp)
 target_link_libraries(m2as_torch_modules PUBLIC m2as_core torch)

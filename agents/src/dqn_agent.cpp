@@ -65,6 +65,24 @@ void check_batch(const Transitions& b, int64_t S, int64_t A) {
                     S, A));
 }
 
+[[noreturn]] void throw_bad_loss(int64_t update, double loss) {
+  throw Error(fmt::format("DQN update {}: the loss is {} (check rewards and states for NaN or inf); no step was taken",
+                          update, loss));
+}
+
+[[noreturn]] void throw_bad_gradient(int64_t update, double norm) {
+  throw Error(fmt::format("DQN update {}: the gradient norm is {}; no step was taken", update, norm));
+}
+
+// mean |td| and mean Q of the batch in one read, and the TD errors for the priorities.
+void fill_statistics(DQNUpdate& out, const torch::Tensor& td, const torch::Tensor& q) {
+  const auto stats = torch::stack({td.abs().mean(), q.mean()});
+  const auto s = stats.accessor<float, 1>();
+  out.mean_abs_td = s[0];
+  out.mean_q = s[1];
+  out.td_errors = td;
+}
+
 }  // namespace
 
 double EpsilonSchedule::value(int64_t t) const {
@@ -95,6 +113,46 @@ DQNAgent::DQNAgent(DQNAgentOptions options)
   sync_target();
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   optimizer_ = std::make_unique<torch::optim::Adam>(online_->parameters(), torch::optim::AdamOptions(o.lr()));
+  if (o.fused_update()) {
+    online_flat_ = torch_modules::FlatParameters(online_->parameters());
+    target_flat_ = torch_modules::FlatParameters(target_->parameters(), /*gradients=*/false);
+    exp_avg_ = torch::zeros_like(online_flat_.values());
+    exp_avg_sq_ = torch::zeros_like(online_flat_.values());
+    adopt_optimizer_state();
+  }
+}
+
+void DQNAgent::adopt_optimizer_state() {
+  torch::NoGradGuard no_grad;
+  const auto& params = online_flat_.parameters();
+  int64_t step = -1;
+  for (size_t i = 0; i < params.size(); ++i) {
+    const auto& p = params[i];
+    const auto key = c10::guts::to_string(p.unsafeGetTensorImpl());
+    auto m = exp_avg_.narrow(0, online_flat_.offset(i), p.numel()).view(p.sizes());
+    auto v = exp_avg_sq_.narrow(0, online_flat_.offset(i), p.numel()).view(p.sizes());
+    auto found = optimizer_->state().find(key);
+    int64_t s = 0;
+    if (found == optimizer_->state().end()) {
+      m.zero_();
+      v.zero_();
+    } else {
+      auto& state = static_cast<torch::optim::AdamParamState&>(*found->second);
+      if (state.max_exp_avg_sq().defined())
+        throw Error("agent checkpoint: the optimizer state is AMSGrad's, which the DQN update does not use");
+      m.copy_(state.exp_avg());
+      v.copy_(state.exp_avg_sq());
+      s = state.step();
+    }
+    if (step >= 0 && s != step)
+      throw Error(fmt::format("agent checkpoint: Adam's step counts differ between parameters ({} and {})", step, s));
+    step = s;
+    auto state = std::make_unique<torch::optim::AdamParamState>();
+    state->step(s);
+    state->exp_avg(m);
+    state->exp_avg_sq(v);
+    optimizer_->state()[key] = std::move(state);
+  }
 }
 
 torch::Tensor DQNAgent::act(const PolicyInput& input, double epsilon) {
@@ -135,22 +193,23 @@ torch::Tensor DQNAgent::targets(const Transitions& b) {
 }
 
 DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weights) {
-  const int64_t A = options_.network().num_actions();
-  check_batch(batch, options_.network().state_dim(), A);
+  check_batch(batch, options_.network().state_dim(), options_.network().num_actions());
   if (weights.defined() && weights.sizes() != c10::IntArrayRef({batch.size()}))
     throw Error(fmt::format("DQN update: importance weights must be [{}], got [{}]", batch.size(),
                             fmt::join(weights.sizes(), ", ")));
+  auto out = options_.fused_update() ? update_fused(batch, weights) : update_autograd(batch, weights);
+  finish_update();
+  return out;
+}
+
+DQNUpdate DQNAgent::update_autograd(const Transitions& batch, const torch::Tensor& weights) {
   auto y = targets(batch);
   auto q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
   auto per_sample = torch::huber_loss(q, y, at::Reduction::None, options_.huber_delta());
   auto loss = weights.defined() ? (per_sample * weights).mean() : per_sample.mean();
   DQNUpdate out;
   out.loss = loss.item<double>();
-  if (!std::isfinite(out.loss))
-    throw Error(
-        fmt::format("DQN update {}: the loss is {} (check rewards and states for NaN or inf); "
-                    "no step was taken",
-                    updates_ + 1, out.loss));
+  if (!std::isfinite(out.loss)) throw_bad_loss(updates_ + 1, out.loss);
   optimizer_->zero_grad();
   loss.backward();
   const auto params = online_->parameters();
@@ -164,25 +223,120 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
   }
   if (!std::isfinite(out.grad_norm)) {
     optimizer_->zero_grad();
-    throw Error(fmt::format("DQN update {}: the gradient norm is {}; no step was taken", updates_ + 1, out.grad_norm));
+    throw_bad_gradient(updates_ + 1, out.grad_norm);
   }
   optimizer_->step();
+  auto td = (y - q).detach();
+  fill_statistics(out, td, q.detach());
+  return out;
+}
+
+DQNUpdate DQNAgent::update_fused(const Transitions& unsorted, const torch::Tensor& unsorted_weights) {
+  torch::NoGradGuard no_grad;
+  const int64_t B = unsorted.size(), M = options_.network().num_heads();
+  // Rows grouped by head (a stable counting sort), so that every head works on one slice.
+  auto head = unsorted.head.contiguous();
+  const int64_t* h = head.data_ptr<int64_t>();
+  std::vector<int64_t> counts(M, 0);
+  bool sorted = true;
+  for (int64_t i = 0; i < B; ++i) {
+    if (h[i] < 0 || h[i] >= M) throw Error(fmt::format("DQN update: head {} of row {} is not in [0, {})", h[i], i, M));
+    ++counts[h[i]];
+    if (i > 0 && h[i] < h[i - 1]) sorted = false;
+  }
+  Transitions batch = unsorted;
+  torch::Tensor weights = unsorted_weights, order;
+  if (!sorted) {
+    order = torch::empty({B}, torch::kLong);
+    int64_t* o = order.data_ptr<int64_t>();
+    std::vector<int64_t> next(M, 0);
+    for (int64_t m = 1; m < M; ++m) next[m] = next[m - 1] + counts[m - 1];
+    for (int64_t i = 0; i < B; ++i) o[next[h[i]]++] = i;
+    batch = unsorted.index_select(order);
+    if (weights.defined()) weights = weights.index_select(0, order);
+  }
+  online_flat_.ensure();
+  target_flat_.ensure();
+
+  // y = R + γ^n (1 − done) Q_target(s', a*) as in targets(), on the sorted rows.
+  auto q_target = target_->forward_sorted(batch.next_state, counts);
+  torch::Tensor next_value;
+  if (options_.double_dqn()) {
+    auto best = masked_argmax(online_->forward_sorted(batch.next_state, counts), batch.next_mask);
+    next_value = q_target.gather(1, best.unsqueeze(1)).squeeze(1);
+  } else {
+    next_value = q_target.masked_fill(batch.next_mask.logical_not(), -std::numeric_limits<float>::infinity()).amax(1);
+  }
+  auto live = batch.next_mask.any(1).logical_and(batch.done.to(torch::kBool).logical_not());
+  next_value = torch::where(live, next_value, torch::zeros_like(next_value));
+  auto y = batch.discount.defined() ? batch.reward + batch.discount * next_value
+                                    : batch.reward + options_.gamma() * next_value;
+
+  torch_modules::MultiHeadDQNTape tape;
+  auto q_all = online_->forward_sorted(batch.state, counts, &tape);
+  auto action = batch.action.unsqueeze(1);
+  auto q = q_all.gather(1, action).squeeze(1);
+  auto per_sample = torch::huber_loss(q, y, at::Reduction::None, options_.huber_delta());
+  auto loss = weights.defined() ? (per_sample * weights).mean() : per_sample.mean();
+  DQNUpdate out;
+  out.loss = loss.item<double>();
+  if (!std::isfinite(out.loss)) throw_bad_loss(updates_ + 1, out.loss);
+
+  // dL/dQ(s_b, a_b) = w_b · clamp(Q − y, −δ, δ) / B (the Huber derivative), zero elsewhere.
+  const double delta = options_.huber_delta();
+  auto g = (q - y).clamp_(-delta, delta);
+  g = weights.defined() ? (weights / static_cast<double>(B)).mul_(g) : g.div_(static_cast<double>(B));
+  auto grad_q = torch::zeros_like(q_all).scatter_(1, action, g.unsqueeze(1));
+  online_->backward_sorted(tape, grad_q);
+
+  auto grads = online_flat_.grads();
+  out.grad_norm = grads.norm().item<double>();
+  if (!std::isfinite(out.grad_norm)) {
+    grads.zero_();
+    throw_bad_gradient(updates_ + 1, out.grad_norm);
+  }
+  // As torch::nn::utils::clip_grad_norm_: scale by max / (norm + 1e-6) when that is below 1.
+  if (options_.grad_clip_norm() > 0) {
+    const double coef = options_.grad_clip_norm() / (out.grad_norm + 1e-6);
+    if (coef < 1) grads.mul_(coef);
+  }
+  const auto& adam = static_cast<const torch::optim::AdamOptions&>(optimizer_->param_groups()[0].options());
+  int64_t step = 0;
+  for (const auto& p : online_flat_.parameters()) {
+    auto& state = static_cast<torch::optim::AdamParamState&>(
+        *optimizer_->state().at(c10::guts::to_string(p.unsafeGetTensorImpl())));
+    state.step(state.step() + 1);
+    step = state.step();
+  }
+  auto values = online_flat_.values();
+  torch_modules::adam_step(values, grads, exp_avg_, exp_avg_sq_, step, adam.lr(), std::get<0>(adam.betas()),
+                           std::get<1>(adam.betas()), adam.eps());
+
+  auto td = y - q;
+  if (order.defined()) {
+    td = torch::empty_like(td).index_copy_(0, order, td);
+    q = torch::empty_like(q).index_copy_(0, order, q);
+  }
+  fill_statistics(out, td, q);
+  return out;
+}
+
+void DQNAgent::finish_update() {
   ++updates_;
+  torch::NoGradGuard no_grad;
   if (options_.target_update() == TargetUpdate::kPolyak) {
-    torch::NoGradGuard no_grad;
     const double tau = options_.tau();
-    auto src = online_->parameters(), dst = target_->parameters();
-    for (size_t i = 0; i < src.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
+    if (options_.fused_update()) {
+      online_flat_.ensure();
+      target_flat_.ensure();
+      target_flat_.values().mul_(1.0 - tau).add_(online_flat_.values(), tau);
+    } else {
+      auto src = online_->parameters(), dst = target_->parameters();
+      for (size_t i = 0; i < src.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
+    }
   } else if (updates_ % options_.target_update_every() == 0) {
     sync_target();
   }
-  auto td = (y - q).detach();
-  const auto stats = torch::stack({td.abs().mean(), q.detach().mean()});
-  const auto s = stats.accessor<float, 1>();
-  out.mean_abs_td = s[0];
-  out.mean_q = s[1];
-  out.td_errors = td;
-  return out;
 }
 
 DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
@@ -192,7 +346,16 @@ DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
   return result;
 }
 
-void DQNAgent::sync_target() { torch_modules::copy_parameters(online_, target_); }
+void DQNAgent::sync_target() {
+  if (options_.fused_update() && !online_flat_.empty()) {
+    torch::NoGradGuard no_grad;
+    online_flat_.ensure();
+    target_flat_.ensure();
+    target_flat_.values().copy_(online_flat_.values());
+  } else {
+    torch_modules::copy_parameters(online_, target_);
+  }
+}
 
 void DQNAgent::save(torch::serialize::OutputArchive& archive) const {
   archive.write("architecture", architecture(options_.network()));
@@ -221,7 +384,13 @@ void DQNAgent::load(torch::serialize::InputArchive& archive) {
   online_->load(online);
   target_->load(target);
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
+  if (options_.fused_update()) optimizer_->state().clear();  // a state missing from the archive starts at 0
   optimizer_->load(optimizer);
+  if (options_.fused_update()) {
+    online_flat_.ensure();
+    target_flat_.ensure();
+    adopt_optimizer_state();
+  }
   decisions_ = read(archive, "decisions").item<int64_t>();
   updates_ = read(archive, "updates").item<int64_t>();
   gen_.set_state(read(archive, "generator"));

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -343,6 +344,78 @@ TEST_F(DQNAgentTest, SaveLoadOfAgentAndReplayRoundTripsExactly) {
   EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
   EXPECT_TRUE(same(snapshot(a.target()), snapshot(b.target())));
   for (int i = 0; i < 64; ++i) EXPECT_EQ(replay.priority(i), replay_b.priority(i));
+}
+
+// The fused update (docs/design.md#dqn-update) against autograd with torch::optim::Adam: the same
+// losses, gradient norms, TD errors and parameters, update after update, over the variants of
+// targets, weights, clipping and target updates; one batch leaves a head without rows.
+TEST_F(DQNAgentTest, FusedUpdateEqualsAutogradWithTorchAdam) {
+  struct Variant {
+    bool double_dqn, weights;
+    double clip;
+    TargetUpdate target;
+  };
+  for (const auto& v :
+       {Variant{true, false, 10.0, TargetUpdate::kHard}, Variant{false, true, 0.05, TargetUpdate::kHard},
+        Variant{true, true, 0.0, TargetUpdate::kPolyak}}) {
+    auto options = small_agent(21)
+                       .double_dqn(v.double_dqn)
+                       .grad_clip_norm(v.clip)
+                       .target_update(v.target)
+                       .target_update_every(4)
+                       .tau(0.1);
+    DQNAgent fused(options.fused_update(true)), reference(options.fused_update(false));
+    ASSERT_TRUE(same(snapshot(fused.online()), snapshot(reference.online())));
+    for (int k = 0; k < 10; ++k) {
+      auto batch = random_batch(24, 6, 4, 3, 300 + k);
+      if (k == 3) batch.head.clamp_max_(1);  // head 2 gets no rows
+      auto weights = v.weights ? torch::rand({24}, generator(400 + k)) : torch::Tensor();
+      const auto a = fused.update(batch, weights), b = reference.update(batch, weights);
+      const std::string at = "update " + std::to_string(k + 1);
+      EXPECT_NEAR(a.loss, b.loss, 1e-6 * (1 + std::abs(b.loss))) << at;
+      EXPECT_NEAR(a.grad_norm, b.grad_norm, 1e-5 * (1 + b.grad_norm)) << at;
+      EXPECT_NEAR(a.mean_q, b.mean_q, 1e-5) << at;
+      EXPECT_TRUE(torch::allclose(a.td_errors, b.td_errors, 1e-5, 1e-5)) << at;
+      const auto fo = snapshot(fused.online()), ro = snapshot(reference.online());
+      const auto ft = snapshot(fused.target()), rt = snapshot(reference.target());
+      for (size_t i = 0; i < fo.size(); ++i) {
+        EXPECT_TRUE(torch::allclose(fo[i], ro[i], 1e-5, 1e-6)) << at << ", parameter " << i;
+        EXPECT_TRUE(torch::allclose(ft[i], rt[i], 1e-5, 1e-6)) << at << ", target parameter " << i;
+      }
+    }
+    EXPECT_FALSE(same(snapshot(fused.online()), snapshot(DQNAgent(options).online())));  // it did learn
+  }
+}
+
+// A checkpoint of either update continues in the other (the Adam state is stored the same way),
+// and the fused update keeps working after the network was loaded or its gradients dropped.
+TEST_F(DQNAgentTest, CheckpointsMoveBetweenTheFusedAndTheAutogradUpdate) {
+  DQNAgent trained(small_agent(22).target_update_every(3));
+  for (int k = 0; k < 5; ++k) trained.update(random_batch(16, 6, 4, 3, 500 + k));
+  torch::serialize::OutputArchive out;
+  trained.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  auto resumed = [&](bool fused) {
+    auto agent = std::make_unique<DQNAgent>(small_agent(98).target_update_every(3).fused_update(fused));
+    stream.seekg(0);
+    torch::serialize::InputArchive in;
+    in.load_from(stream);
+    agent->load(in);
+    return agent;
+  };
+  auto fused = resumed(true), reference = resumed(false);
+  for (int k = 0; k < 4; ++k) {
+    auto batch = random_batch(16, 6, 4, 3, 600 + k);
+    const double t = trained.update(batch).loss, f = fused->update(batch).loss, r = reference->update(batch).loss;
+    EXPECT_EQ(f, t) << k;  // fused → fused: exactly
+    EXPECT_NEAR(r, t, 1e-6) << k;
+    if (k == 1) fused->online()->zero_grad(/*set_to_none=*/true);
+  }
+  EXPECT_TRUE(same(snapshot(fused->online()), snapshot(trained.online())));
+  const auto f = snapshot(fused->online()), r = snapshot(reference->online());
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_TRUE(torch::allclose(f[i], r[i], 1e-5, 1e-6)) << i;
+  EXPECT_EQ(reference->optimizer().state().size(), f.size());
 }
 
 TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {

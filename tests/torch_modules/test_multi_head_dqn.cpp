@@ -1,12 +1,15 @@
 // Tests of torch_modules/src/multi_head_dqn.cpp, the M-headed DQN of docs/design.md#dqn: sizes, head
-// routing under both dispatches, gradients of unused heads, seeded initialisation.
+// routing under both dispatches, gradients of unused heads, seeded initialisation, the sorted
+// forward and written-out backward of the fused DQN update, flat parameter buffers.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <cmath>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "m2as/torch_modules/flat_parameters.h"
 #include "m2as/torch_modules/multi_head_dqn.h"
 #include "torch_util.h"
 
@@ -71,4 +74,76 @@ TEST_F(MultiHeadDQNTest, ResetParametersIsFixedByTheGeneratorAndUsesLinearsBound
   auto w = a->trunk()->ptr(0)->as<torch::nn::Linear>()->weight;
   EXPECT_LE(w.abs().max().item<double>(), 1 / std::sqrt(12.0));
   EXPECT_GT(w.abs().max().item<double>(), 0.9 / std::sqrt(12.0));
+}
+
+// forward_sorted / backward_sorted against forward() and autograd, for nets with and without
+// hidden layers; head 1 has no rows.
+TEST_F(MultiHeadDQNTest, SortedForwardEqualsForwardAndTheWrittenOutBackwardEqualsAutograd) {
+  struct Shape {
+    std::vector<int64_t> trunk, head;
+  };
+  for (const auto& shape : {Shape{{9, 7}, {6}}, Shape{{9}, {}}, Shape{{}, {6, 5}}}) {
+    torch_modules::MultiHeadDQN net(
+        torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden(shape.trunk).head_hidden(shape.head));
+    net->reset_parameters(generator(3));
+    auto gen = generator(4);
+    auto state = at::randn({12, 5}, gen);
+    const std::vector<int64_t> counts{5, 0, 7};
+    auto head = torch::cat({torch::zeros({5}, torch::kLong), torch::full({7}, 2, torch::kLong)});
+    auto grad_q = at::randn({12, 4}, gen);
+
+    auto q = net->forward(state, head);
+    (q * grad_q).sum().backward();
+    std::vector<torch::Tensor> autograd;
+    for (const auto& p : net->parameters())  // head 1 gets none
+      autograd.push_back(p.grad().defined() ? p.grad().clone() : torch::zeros_like(p));
+
+    torch_modules::MultiHeadDQNTape tape;
+    auto q_sorted = net->forward_sorted(state, counts, &tape);
+    EXPECT_FALSE(q_sorted.requires_grad());
+    EXPECT_TRUE(torch::allclose(q_sorted, q.detach(), 1e-6, 1e-6));
+    for (auto& p : net->parameters()) p.mutable_grad() = torch::full_like(p, 123.0);  // must be overwritten
+    net->backward_sorted(tape, grad_q);
+    const auto params = net->parameters();
+    const auto named = net->named_parameters();
+    for (size_t i = 0; i < params.size(); ++i) {
+      const auto& name = named[i].key();
+      EXPECT_TRUE(torch::allclose(params[i].grad(), autograd[i], 1e-5, 1e-6)) << name;
+      if (name.rfind("head1.", 0) == 0) EXPECT_EQ(params[i].grad().abs().max().item<float>(), 0.0f) << name;
+    }
+  }
+}
+
+TEST_F(MultiHeadDQNTest, FlatParametersAreViewsThatSurviveLoadAndZeroGrad) {
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9}).head_hidden({6}));
+  const auto before = snapshot(net);
+  torch_modules::FlatParameters flat(net->parameters());
+  EXPECT_TRUE(same(snapshot(net), before));  // flattening keeps the values
+  EXPECT_EQ(flat.values().numel(), (5 * 9 + 9) + 3 * (9 * 6 + 6 + 6 * 4 + 4));
+  EXPECT_FALSE(flat.ensure());
+  {
+    torch::NoGradGuard no_grad;
+    flat.values().add_(1.0f);  // the module sees writes to the buffer …
+    flat.grads().fill_(2.0f);
+  }
+  for (size_t i = 0; i < before.size(); ++i) {
+    EXPECT_TRUE(torch::equal(net->parameters()[i], before[i] + 1.0f)) << i;
+    EXPECT_EQ(net->parameters()[i].grad().min().item<float>(), 2.0f) << i;
+  }
+  // … until Module::load() replaces the storages; ensure() then takes the loaded values in.
+  torch_modules::MultiHeadDQN other(torch_modules::MultiHeadDQNOptions(5, 4, 3).trunk_hidden({9}).head_hidden({6}));
+  torch::serialize::OutputArchive out;
+  other->save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  net->load(in);
+  EXPECT_TRUE(flat.ensure());
+  EXPECT_TRUE(same(snapshot(net), snapshot(other)));
+  EXPECT_TRUE(torch::equal(flat.values().narrow(0, flat.offset(1), 9), other->parameters()[1]));
+  net->zero_grad(/*set_to_none=*/true);
+  EXPECT_TRUE(flat.ensure());
+  EXPECT_EQ(flat.grads().abs().max().item<float>(), 0.0f);
+  EXPECT_FALSE(flat.ensure());
 }

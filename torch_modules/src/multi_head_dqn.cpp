@@ -4,6 +4,7 @@
 #include "m2as/torch_modules/mlp.h"
 
 #include <cmath>
+#include <numeric>
 #include <string>
 
 namespace m2as {
@@ -68,6 +69,105 @@ torch::Tensor MultiHeadDQNImpl::forward(const torch::Tensor& state, const torch:
   if (parts.empty()) return torch::zeros({0, A}, h.options());
   auto q = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
   return torch::zeros_like(q).index_copy(0, order, q);
+}
+
+namespace {
+
+torch::nn::LinearImpl* layer(const torch::nn::ModuleList& layers, size_t i) {
+  return layers->ptr(i)->as<torch::nn::Linear>();
+}
+
+torch::Tensor& defined_grad(const torch::Tensor& p) {
+  if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+  return p.mutable_grad();
+}
+
+}  // namespace
+
+torch::Tensor MultiHeadDQNImpl::forward_sorted(const torch::Tensor& state, const std::vector<int64_t>& counts,
+                                               MultiHeadDQNTape* tape) {
+  torch::NoGradGuard no_grad;
+  const int64_t M = options_.num_heads(), A = options_.num_actions(), B = state.size(0);
+  TORCH_CHECK(static_cast<int64_t>(counts.size()) == M, "MultiHeadDQN: forward_sorted needs one count per head");
+  TORCH_CHECK(std::accumulate(counts.begin(), counts.end(), int64_t{0}) == B,
+              "MultiHeadDQN: the head counts must add up to the batch size ", B);
+  if (tape) {
+    tape->trunk.clear();
+    tape->heads.assign(M, {});
+    tape->counts = counts;
+  }
+  // F::linear on a matrix is addmm(b, x, Wᵀ); the same call keeps the values of forward().
+  auto x = state;
+  for (size_t l = 0; l < trunk_->size(); ++l) {
+    if (tape) tape->trunk.push_back(x);
+    auto lin = layer(trunk_, l);
+    x = at::addmm(lin->bias, x, lin->weight.t()).relu_();
+  }
+  if (tape) tape->trunk.push_back(x);
+  auto q = torch::empty({B, A}, x.options());
+  for (int64_t m = 0, start = 0; m < M; start += counts[m], ++m) {
+    if (counts[m] == 0) continue;
+    auto h = x.narrow(0, start, counts[m]);
+    const auto& layers = heads_[m];
+    for (size_t l = 0; l < layers->size(); ++l) {
+      if (tape) tape->heads[m].push_back(h);
+      auto lin = layer(layers, l);
+      if (l + 1 < layers->size()) {
+        h = at::addmm(lin->bias, h, lin->weight.t()).relu_();
+      } else {
+        auto out = q.narrow(0, start, counts[m]);
+        at::addmm_out(out, lin->bias, h, lin->weight.t());
+      }
+    }
+  }
+  return q;
+}
+
+void MultiHeadDQNImpl::backward_sorted(const MultiHeadDQNTape& tape, const torch::Tensor& grad_q) {
+  torch::NoGradGuard no_grad;
+  const int64_t M = options_.num_heads();
+  TORCH_CHECK(static_cast<int64_t>(tape.counts.size()) == M && tape.trunk.size() == trunk_->size() + 1,
+              "MultiHeadDQN: backward_sorted needs the tape of a forward_sorted pass");
+  const auto& features = tape.trunk.back();
+  TORCH_CHECK(grad_q.dim() == 2 && grad_q.size(0) == features.size(0) && grad_q.size(1) == options_.num_actions(),
+              "MultiHeadDQN: grad_q must be [B, A] of the taped batch");
+  // For y = x Wᵀ + b: dW = gᵀ x, db = Σ_rows g, dx = g W; through a ReLU the gradient passes
+  // where its output is positive (threshold_backward, as autograd does).
+  auto linear_backward = [](torch::nn::LinearImpl* lin, const torch::Tensor& g, const torch::Tensor& x) {
+    at::mm_out(defined_grad(lin->weight), g.t(), x);
+    at::sum_out(defined_grad(lin->bias), g, {0});
+  };
+  auto d_features = torch::empty_like(features);
+  for (int64_t m = 0, start = 0; m < M; start += tape.counts[m], ++m) {
+    const auto& layers = heads_[m];
+    if (tape.counts[m] == 0) {
+      for (size_t l = 0; l < layers->size(); ++l) {
+        defined_grad(layer(layers, l)->weight).zero_();
+        defined_grad(layer(layers, l)->bias).zero_();
+      }
+      continue;
+    }
+    auto g = grad_q.narrow(0, start, tape.counts[m]);
+    for (size_t l = layers->size(); l-- > 0;) {
+      auto lin = layer(layers, l);
+      const auto& x = tape.heads[m][l];
+      linear_backward(lin, g, x);
+      if (l > 0) {
+        g = at::threshold_backward(at::mm(g, lin->weight), x, 0);
+      } else {
+        auto out = d_features.narrow(0, start, tape.counts[m]);
+        at::mm_out(out, g, lin->weight);
+      }
+    }
+  }
+  if (trunk_->size() == 0) return;
+  auto g = at::threshold_backward(d_features, features, 0);
+  for (size_t l = trunk_->size(); l-- > 0;) {
+    auto lin = layer(trunk_, l);
+    const auto& x = tape.trunk[l];
+    linear_backward(lin, g, x);
+    if (l > 0) g = at::threshold_backward(at::mm(g, lin->weight), x, 0);
+  }
 }
 
 void MultiHeadDQNImpl::reset_parameters(at::Generator gen) {

@@ -10,6 +10,7 @@
 #include "m2as/agents/replay.h"
 #include "m2as/agents/transitions.h"
 #include "m2as/core/enum_names.h"
+#include "m2as/torch_modules/flat_parameters.h"
 #include "m2as/torch_modules/multi_head_dqn.h"
 
 namespace m2as::agents {
@@ -66,6 +67,12 @@ struct DQNAgentOptions {
   /// Maximal global L2 norm of the gradient; <= 0 switches clipping off.
   TORCH_ARG(double, grad_clip_norm) = 10.0;
   TORCH_ARG(EpsilonSchedule, epsilon) = EpsilonSchedule();
+  /// The update of docs/design.md#dqn-update: the batch sorted by head, the gradient by the chain
+  /// rule written out (MultiHeadDQN::backward_sorted) and Adam, clipping and target updates on
+  /// flat buffers (FlatParameters) — 3–4× fewer operators than autograd with torch::optim::Adam,
+  /// which `false` selects (the reference it is tested against; the values agree up to float
+  /// rounding). Checkpoints are the same either way.
+  TORCH_ARG(bool, fused_update) = true;
   /// Seeds the network initialisation, exploration and replay sampling.
   TORCH_ARG(uint64_t, seed) = 0;
 };
@@ -129,6 +136,12 @@ class DQNAgent {
   void load(torch::serialize::InputArchive& archive);
 
  private:
+  DQNUpdate update_autograd(const Transitions& batch, const torch::Tensor& weights);
+  DQNUpdate update_fused(const Transitions& batch, const torch::Tensor& weights);
+  void finish_update();
+  /// Fused update: points Adam's state at the flat moment buffers (after construction and load()).
+  void adopt_optimizer_state();
+
   DQNAgentOptions options_;
   torch_modules::MultiHeadDQN online_;
   torch_modules::MultiHeadDQN target_;
@@ -136,6 +149,9 @@ class DQNAgent {
   at::Generator gen_;
   int64_t decisions_ = 0;
   int64_t updates_ = 0;
+  // Fused update only: flat parameters of both networks and Adam's moments over the online one.
+  torch_modules::FlatParameters online_flat_, target_flat_;
+  torch::Tensor exp_avg_, exp_avg_sq_;
 };
 
 /// The agent while it learns, as a Policy for the rollout: ε-greedy with the agent's schedule

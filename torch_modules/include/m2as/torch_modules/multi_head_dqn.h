@@ -43,6 +43,16 @@ struct MultiHeadDQNOptions {
   TORCH_ARG(HeadDispatch, dispatch) = HeadDispatch::kSelect;
 };
 
+/// The layer inputs of a forward_sorted pass, what backward_sorted needs (docs/design.md#dqn-update).
+struct MultiHeadDQNTape {
+  /// Input of every trunk layer, then the trunk's output (after its ReLU): |trunk| + 1 tensors.
+  std::vector<torch::Tensor> trunk;
+  /// heads[m]: the input of every layer of head m, on head m's rows.
+  std::vector<std::vector<torch::Tensor>> heads;
+  /// Rows of each head (consecutive, in head order).
+  std::vector<int64_t> counts;
+};
+
 class MultiHeadDQNImpl : public torch::nn::Module {
  public:
   explicit MultiHeadDQNImpl(MultiHeadDQNOptions options);
@@ -57,6 +67,18 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   torch::Tensor features(const torch::Tensor& state);
   /// Head m on trunk features: [B, A].
   torch::Tensor head_forward(int64_t m, const torch::Tensor& features);
+
+  /// Q-values [B, A] of rows sorted by head: the first counts[0] rows go through head 0, the next
+  /// counts[1] through head 1, … (Σ counts = B). Equals forward(state, head) for that head vector,
+  /// without sorting, and never builds an autograd graph. With `tape` it keeps every layer's
+  /// input for backward_sorted.
+  torch::Tensor forward_sorted(const torch::Tensor& state, const std::vector<int64_t>& counts,
+                               MultiHeadDQNTape* tape = nullptr);
+  /// Writes into each parameter's grad() the gradient of Σ_b Σ_a grad_q[b, a] · Q(s_b)_a for the
+  /// pass kept in `tape`, by the chain rule through the Linear and ReLU layers written out
+  /// (docs/design.md#dqn-update): no autograd graph, no allocation for the weight gradients. A
+  /// head without rows gets zero gradients. Undefined grads are created.
+  void backward_sorted(const MultiHeadDQNTape& tape, const torch::Tensor& grad_q);
 
   /// Redraws every parameter from LibTorch's default Linear initialisation
   /// (U(±1/√fan_in) for weights and biases) with `gen`, so that a seed alone fixes the net.
