@@ -106,6 +106,7 @@ agent:                  # docs/design.md#dqn / §9
   tau: 0.005
   huber_delta: 1.0
   grad_clip_norm: 10.0
+  fused_update: true    # the written-out update on flat buffers (docs/design.md#dqn-update); false: autograd
   epsilon: {start: 1.0, end: 0.02, steps: 30000, decay: linear}
 
 replay:

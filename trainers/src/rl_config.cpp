@@ -69,6 +69,7 @@ RLConfig read_rl_config(Config& c) {
   a.tau(c.get_double("agent.tau", a.tau(), 0.0, 1.0));
   a.huber_delta(c.get_double("agent.huber_delta", a.huber_delta(), 1e-12));
   a.grad_clip_norm(c.get_double("agent.grad_clip_norm", a.grad_clip_norm(), 0.0));
+  a.fused_update(c.get_bool("agent.fused_update", a.fused_update()));
   auto& eps = a.epsilon();
   eps.start(c.get_double("agent.epsilon.start", eps.start(), 0.0, 1.0));
   eps.end(c.get_double("agent.epsilon.end", eps.end(), 0.0, 1.0));
