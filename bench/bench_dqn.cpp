@@ -28,7 +28,8 @@ void fill(ReplayBuffer& replay, uint64_t seed) {
   }
 }
 
-// Args: batch, threads, dispatch (0 = select, 1 = gather).
+// Args: batch, threads, dispatch (0 = select, 1 = gather; the fused update, the default, groups
+// its rows by head itself, so both measure the same program unless fused_update is off).
 void BM_DQNUpdate(benchmark::State& state) {
   const int64_t batch = state.range(0);
   const int threads_before = at::get_num_threads();

@@ -37,9 +37,9 @@ struct MultiHeadDQNOptions {
   TORCH_ARG(std::vector<int64_t>, trunk_hidden) = std::vector<int64_t>{128, 128};
   /// Hidden sizes of each head trunk_out → … → A (ReLU between, linear output).
   TORCH_ARG(std::vector<int64_t>, head_hidden) = std::vector<int64_t>{64};
-  /// Routing of rows to heads in forward(state, head). At the sizes of docs/design.md#benchmarks a whole DQN
-  /// update is about 4 % (batch 64) to 10 % (batch 256) faster with kSelect (bench_dqn.cpp);
-  /// both give the same values up to rounding.
+  /// Routing of rows to heads in forward(state, head) (acting, and the autograd DQN update, which
+  /// was 4–10 % faster with kSelect at the sizes of docs/design.md#benchmarks); both give the same
+  /// values up to rounding. The fused update groups its rows itself (forward_sorted).
   TORCH_ARG(HeadDispatch, dispatch) = HeadDispatch::kSelect;
 };
 
