@@ -69,9 +69,9 @@ struct DQNAgentOptions {
   TORCH_ARG(EpsilonSchedule, epsilon) = EpsilonSchedule();
   /// The update of docs/design.md#dqn-update: the batch sorted by head, the gradient by the chain
   /// rule written out (MultiHeadDQN::backward_sorted) and Adam, clipping and target updates on
-  /// flat buffers (FlatParameters) — 3–4× fewer operators than autograd with torch::optim::Adam,
-  /// which `false` selects (the reference it is tested against; the values agree up to float
-  /// rounding). Checkpoints are the same either way.
+  /// flat buffers (FlatParameters): about 2× faster than autograd with torch::optim::Adam, which
+  /// `false` selects (the reference it is tested against; the values agree up to float rounding).
+  /// Checkpoints are the same either way.
   TORCH_ARG(bool, fused_update) = true;
   /// Seeds the network initialisation, exploration and replay sampling.
   TORCH_ARG(uint64_t, seed) = 0;
