@@ -125,6 +125,7 @@ DQNAgent::DQNAgent(DQNAgentOptions options)
 void DQNAgent::adopt_optimizer_state() {
   torch::NoGradGuard no_grad;
   const auto& params = online_flat_.parameters();
+  adam_states_.clear();
   int64_t step = -1;
   for (size_t i = 0; i < params.size(); ++i) {
     const auto& p = params[i];
@@ -151,6 +152,7 @@ void DQNAgent::adopt_optimizer_state() {
     state->step(s);
     state->exp_avg(m);
     state->exp_avg_sq(v);
+    adam_states_.push_back(state.get());
     optimizer_->state()[key] = std::move(state);
   }
 }
@@ -177,10 +179,15 @@ torch::Tensor DQNAgent::greedy(const PolicyInput& input) { return act(input, 0.0
 
 torch::Tensor DQNAgent::targets(const Transitions& b) {
   torch::NoGradGuard no_grad;
-  auto q_target = target_->forward(b.next_state, b.head);
+  return bootstrap_targets(b, target_->forward(b.next_state, b.head),
+                           options_.double_dqn() ? online_->forward(b.next_state, b.head) : torch::Tensor());
+}
+
+torch::Tensor DQNAgent::bootstrap_targets(const Transitions& b, const torch::Tensor& q_target,
+                                          const torch::Tensor& q_online) const {
   torch::Tensor next_value;
-  if (options_.double_dqn()) {
-    auto best = masked_argmax(online_->forward(b.next_state, b.head), b.next_mask);
+  if (q_online.defined()) {
+    auto best = masked_argmax(q_online, b.next_mask);
     next_value = q_target.gather(1, best.unsqueeze(1)).squeeze(1);
   } else {
     next_value = q_target.masked_fill(b.next_mask.logical_not(), -std::numeric_limits<float>::infinity()).amax(1);
@@ -258,19 +265,10 @@ DQNUpdate DQNAgent::update_fused(const Transitions& unsorted, const torch::Tenso
   online_flat_.ensure();
   target_flat_.ensure();
 
-  // y = R + γ^n (1 − done) Q_target(s', a*) as in targets(), on the sorted rows.
-  auto q_target = target_->forward_sorted(batch.next_state, counts);
-  torch::Tensor next_value;
-  if (options_.double_dqn()) {
-    auto best = masked_argmax(online_->forward_sorted(batch.next_state, counts), batch.next_mask);
-    next_value = q_target.gather(1, best.unsqueeze(1)).squeeze(1);
-  } else {
-    next_value = q_target.masked_fill(batch.next_mask.logical_not(), -std::numeric_limits<float>::infinity()).amax(1);
-  }
-  auto live = batch.next_mask.any(1).logical_and(batch.done.to(torch::kBool).logical_not());
-  next_value = torch::where(live, next_value, torch::zeros_like(next_value));
-  auto y = batch.discount.defined() ? batch.reward + batch.discount * next_value
-                                    : batch.reward + options_.gamma() * next_value;
+  // The targets of targets(), from passes over the sorted rows.
+  auto y =
+      bootstrap_targets(batch, target_->forward_sorted(batch.next_state, counts),
+                        options_.double_dqn() ? online_->forward_sorted(batch.next_state, counts) : torch::Tensor());
 
   torch_modules::MultiHeadDQNTape tape;
   auto q_all = online_->forward_sorted(batch.state, counts, &tape);
@@ -302,21 +300,16 @@ DQNUpdate DQNAgent::update_fused(const Transitions& unsorted, const torch::Tenso
   }
   const auto& adam = static_cast<const torch::optim::AdamOptions&>(optimizer_->param_groups()[0].options());
   int64_t step = 0;
-  for (const auto& p : online_flat_.parameters()) {
-    auto& state = static_cast<torch::optim::AdamParamState&>(
-        *optimizer_->state().at(c10::guts::to_string(p.unsafeGetTensorImpl())));
-    state.step(state.step() + 1);
-    step = state.step();
+  for (auto* state : adam_states_) {
+    state->step(state->step() + 1);
+    step = state->step();
   }
   auto values = online_flat_.values();
   torch_modules::adam_step(values, grads, exp_avg_, exp_avg_sq_, step, adam.lr(), std::get<0>(adam.betas()),
                            std::get<1>(adam.betas()), adam.eps());
 
   auto td = y - q;
-  if (order.defined()) {
-    td = torch::empty_like(td).index_copy_(0, order, td);
-    q = torch::empty_like(q).index_copy_(0, order, q);
-  }
+  if (order.defined()) td = torch::empty_like(td).index_copy_(0, order, td);  // the batch's order
   fill_statistics(out, td, q);
   return out;
 }
@@ -347,7 +340,7 @@ DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
 }
 
 void DQNAgent::sync_target() {
-  if (options_.fused_update() && !online_flat_.empty()) {
+  if (!online_flat_.empty()) {  // fused, after the constructor's first copy
     torch::NoGradGuard no_grad;
     online_flat_.ensure();
     target_flat_.ensure();

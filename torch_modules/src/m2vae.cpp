@@ -285,11 +285,15 @@ Gaussian M2VAEImpl::fuse(const torch::Tensor& mu, const torch::Tensor& seen, int
               "M2VAE::fuse: seen masks must only hold bits of the ", M, " modalities");
   // Decode what was seen (every other modality that some row saw, for all rows: decoding only
   // those rows would change the GEMM shapes and with them the last bits), add the observation.
+  const auto masks = unions.contiguous();
+  const int64_t* u = masks.data_ptr<int64_t>();
+  int64_t seen_by_some_row = 0;
+  for (int64_t b = 0; b < masks.numel(); ++b) seen_by_some_row |= u[b];
   std::vector<torch::Tensor> inputs(M);
   for (int64_t v = 0; v < M; ++v)
     if (v == modality)
       inputs[v] = x_m;
-    else if (unions.bitwise_and(int64_t{1} << v).ne(0).any().item<bool>())
+    else if ((seen_by_some_row >> v) & 1)
       inputs[v] = decode(v, mu);
   auto out_mu = torch::empty_like(mu), out_logvar = torch::empty_like(mu);
   for (SubsetMask s : subsets_) {

@@ -69,7 +69,7 @@ struct DQNAgentOptions {
   TORCH_ARG(EpsilonSchedule, epsilon) = EpsilonSchedule();
   /// The update of docs/design.md#dqn-update: the batch sorted by head, the gradient by the chain
   /// rule written out (MultiHeadDQN::backward_sorted) and Adam, clipping and target updates on
-  /// flat buffers (FlatParameters): about 2× faster than autograd with torch::optim::Adam, which
+  /// flat buffers (FlatParameters): 1.7–2.2× faster (BM_DQNUpdate) than autograd with torch::optim::Adam, which
   /// `false` selects (the reference it is tested against; the values agree up to float rounding).
   /// Checkpoints are the same either way.
   TORCH_ARG(bool, fused_update) = true;
@@ -124,6 +124,8 @@ class DQNAgent {
 
   torch_modules::MultiHeadDQN online() const { return online_; }
   torch_modules::MultiHeadDQN target() const { return target_; }
+  /// The Adam optimiser. With fused_update its states are views of the agent's flat moment
+  /// buffers: restore them with load(), not by loading the optimiser itself.
   torch::optim::Adam& optimizer() { return *optimizer_; }
   at::Generator generator() const { return gen_; }
   const DQNAgentOptions& options() const { return options_; }
@@ -139,6 +141,10 @@ class DQNAgent {
   DQNUpdate update_autograd(const Transitions& batch, const torch::Tensor& weights);
   DQNUpdate update_fused(const Transitions& batch, const torch::Tensor& weights);
   void finish_update();
+  /// y of targets() from the next-state Q-values of the target network and, for Double DQN, of
+  /// the online one (undefined otherwise).
+  torch::Tensor bootstrap_targets(const Transitions& b, const torch::Tensor& q_target,
+                                  const torch::Tensor& q_online) const;
   /// Fused update: points Adam's state at the flat moment buffers (after construction and load()).
   void adopt_optimizer_state();
 
@@ -152,6 +158,7 @@ class DQNAgent {
   // Fused update only: flat parameters of both networks and Adam's moments over the online one.
   torch_modules::FlatParameters online_flat_, target_flat_;
   torch::Tensor exp_avg_, exp_avg_sq_;
+  std::vector<torch::optim::AdamParamState*> adam_states_;  // owned by optimizer_, one per parameter
 };
 
 /// The agent while it learns, as a Policy for the rollout: ε-greedy with the agent's schedule
