@@ -11,13 +11,24 @@
 namespace m2as::envs {
 namespace {
 
-/// The common label of the components holding a viewpoint of each object, the largest such
-/// component; 0 if there is none.
-int common_component(const NavGrid& nav, const Components& comps, const Scene& scene, double standoff) {
+/// Whether the ray from cell i's centre towards object n's centre meets object n first.
+bool in_sight(const NavGrid& nav, const Scene& scene, int object, int i) {
+  const Eigen::Vector2d centre = scene.objects[object].position;
+  const Eigen::Vector2d p = nav.cell_to_world(nav.cell_of_index(i));
+  const Eigen::Vector2d to = centre - p;
+  const double d = to.norm();
+  if (d <= 0.0) return false;
+  const RayHit hit = cast_ray(scene, p, to / d, d);
+  return hit.kind == HitKind::kObject && hit.object == object;
+}
+
+/// The common label of the components holding a viewpoint of each object (`views`), the largest
+/// such component; 0 if there is none.
+int common_component(const Components& comps, const std::vector<std::vector<int>>& views) {
   std::set<int> common;
-  for (size_t n = 0; n < scene.objects.size(); ++n) {
+  for (size_t n = 0; n < views.size(); ++n) {
     std::set<int> labels;
-    for (int i : viewpoints_of(nav, scene, static_cast<int>(n), standoff))
+    for (int i : views[n])
       if (comps.labels[i] > 0) labels.insert(comps.labels[i]);
     if (n == 0) {
       common = labels;
@@ -40,14 +51,8 @@ int common_component(const NavGrid& nav, const Components& comps, const Scene& s
 std::vector<int> viewpoints_of(const NavGrid& nav, const Scene& scene, int object, double standoff) {
   const Eigen::Vector2d centre = scene.objects.at(object).position;
   std::vector<int> out;
-  for (int i : standoff_ring(nav, centre, standoff)) {
-    const Eigen::Vector2d p = nav.cell_to_world(nav.cell_of_index(i));
-    const Eigen::Vector2d to = centre - p;
-    const double d = to.norm();
-    if (d <= 0.0) continue;
-    const RayHit hit = cast_ray(scene, p, to / d, d);
-    if (hit.kind == HitKind::kObject && hit.object == object) out.push_back(i);
-  }
+  for (int i : standoff_ring(nav, centre, standoff))
+    if (in_sight(nav, scene, object, i)) out.push_back(i);
   return out;
 }
 
@@ -92,12 +97,21 @@ PlacedObjects place_objects(const GridMap& map, double robot_radius, const Class
       NavGrid nav_try = nav_all;
       block_object(nav_try, obj, shape);
       out.objects.push_back(obj);
+      // The placed objects' viewpoints can only be lost: the new object blocks cells or the
+      // view. Filtering the old lists gives viewpoints_of on the new grid and scene exactly.
+      const Scene scene{map, out.objects, classes};
+      std::vector<std::vector<int>> views(out.objects.size());
+      for (size_t m = 0; m + 1 < out.objects.size(); ++m)
+        for (int i : out.viewpoints[m])
+          if (nav_try.traversable[i] && in_sight(nav_try, scene, static_cast<int>(m), i)) views[m].push_back(i);
+      views.back() = viewpoints_of(nav_try, scene, n, standoff);
       Components comps = connected_components(nav_try.traversable, nav_try.width, nav_try.height);
-      const int main = common_component(nav_try, comps, Scene{map, out.objects, classes}, standoff);
+      const int main = common_component(comps, views);
       if (main == 0) {
         out.objects.pop_back();
         continue;
       }
+      out.viewpoints = std::move(views);
       nav_all = std::move(nav_try);
       out.components = std::move(comps);
       out.main_component = main;

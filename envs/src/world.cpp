@@ -16,11 +16,12 @@ namespace {
   throw key_error(where, key, expected, got);
 }
 
-/// Viewpoints and distance fields from nav, components and main_component.
-void compute_fields(World& w) {
+/// Viewpoints (of `all`, the viewpoints_of every object, those in the main component) and
+/// distance fields from nav, components and main_component.
+void compute_fields(World& w, const std::vector<std::vector<int>>& all) {
   w.viewpoints.assign(w.objects.size(), {});
   for (size_t n = 0; n < w.objects.size(); ++n)
-    for (int i : viewpoints_of(w.nav, w.scene(), static_cast<int>(n), w.observation.standoff()))
+    for (int i : all[n])
       if (w.main_component > 0 && w.components.labels[i] == w.main_component) w.viewpoints[n].push_back(i);
   w.fields = compute_distance_fields(w.nav, w.viewpoints);
 }
@@ -101,7 +102,7 @@ World make_world(const GridMap& map, const WorldOptions& options, uint64_t seed)
   w.nav = std::move(placed.nav);
   w.components = std::move(placed.components);
   w.main_component = placed.main_component;
-  compute_fields(w);
+  compute_fields(w, placed.viewpoints);
   return w;
 }
 
@@ -111,9 +112,11 @@ void update_navigation(World& w) {
   w.components = connected_components(w.nav.traversable, w.nav.width, w.nav.height);
   // The component holding viewpoints of the most objects; ties: the larger component.
   std::vector<int> objects_in(w.components.sizes.size(), 0);
+  std::vector<std::vector<int>> all(w.objects.size());
   for (int n = 0; n < w.num_objects(); ++n) {
+    all[n] = viewpoints_of(w.nav, w.scene(), n, w.observation.standoff());
     std::vector<int> labels;
-    for (int i : viewpoints_of(w.nav, w.scene(), n, w.observation.standoff()))
+    for (int i : all[n])
       if (w.components.labels[i] > 0) labels.push_back(w.components.labels[i]);
     std::sort(labels.begin(), labels.end());
     labels.erase(std::unique(labels.begin(), labels.end()), labels.end());
@@ -125,7 +128,7 @@ void update_navigation(World& w) {
         (objects_in[l] == objects_in[best] && w.components.sizes[l] > w.components.sizes[best]))
       best = l;
   w.main_component = best;
-  compute_fields(w);
+  compute_fields(w, all);
 }
 
 std::optional<double> path_distance(const World& world, const Eigen::Vector2d& from, int object) {

@@ -48,6 +48,28 @@ TEST(Placement, ObjectsKeepTheirClearances) {
   }
 }
 
+TEST(Placement, TheViewpointsKeptWhilePlacingAreThoseOfTheFinalGridAndScene) {
+  // place_objects filters the earlier objects' viewpoint lists as each object is added instead of
+  // computing them again; the lists must equal viewpoints_of on the final grid and scene.
+  const WorldOptions o;
+  const ClassTable classes = default_class_table();
+  for (uint64_t seed : {1, 2, 3, 4, 5, 6}) {
+    const GridMap map = generate_map(o.generator(), seed);
+    Rng rng(seed);
+    const PlacedObjects placed =
+        place_objects(map, o.robots().radius(), classes, o.objects(), o.observation().standoff(), rng);
+    const Scene scene{map, placed.objects, classes};
+    ASSERT_EQ(placed.viewpoints.size(), placed.objects.size());
+    size_t total = 0;
+    for (int n = 0; n < static_cast<int>(placed.objects.size()); ++n) {
+      EXPECT_EQ(placed.viewpoints[n], viewpoints_of(placed.nav, scene, n, o.observation().standoff()))
+          << "seed " << seed << " object " << n;
+      total += placed.viewpoints[n].size();
+    }
+    EXPECT_GT(total, placed.objects.size());
+  }
+}
+
 TEST(Placement, SameSeedSameWorldOtherSeedOtherWorld) {
   const World a = make_world(WorldOptions(), 11), b = make_world(WorldOptions(), 11),
               c = make_world(WorldOptions(), 12);

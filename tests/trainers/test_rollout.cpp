@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -13,6 +14,8 @@
 #include "envs/perceived_env_util.h"
 #include "m2as/agents/policy.h"
 #include "m2as/envs/perceived_env.h"
+#include "m2as/torch_modules/naive_bayes.h"
+#include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rollout.h"
 
 using namespace m2as;
@@ -62,7 +65,7 @@ class RecordingPolicy : public agents::Policy {
 class RecordingObserver : public RolloutObserver {
  public:
   explicit RecordingObserver(bool gains = false) : gains_(gains) {}
-  ObserverNeeds needs() const override { return {gains_}; }
+  ObserverNeeds needs() const override { return {/*belief_gains=*/gains_, /*privileged_gains=*/gains_}; }
 
   void on_reset(const envs::PerceivedEnv& env, int used) override {
     resets.push_back(used);
@@ -251,4 +254,52 @@ TEST(Rollout, PlayEpisodesCoversTheEpisodesInChunksOfTheWorlds) {
   ASSERT_GE(last, 1);
   for (size_t t = observer.rows.size() - last; t < observer.rows.size(); ++t)
     EXPECT_LT(observer.rows[t].max().item<int64_t>(), K) << "step " << observer.steps[t];
+}
+
+TEST(Rollout, AnEvaluationWithoutThePrivilegedGainsChangesNoOtherFigure) {
+  // Training's periodic evaluation leaves the privileged estimate out; every other figure must be
+  // the one the full evaluation gives (the privileged draws have their own random streams).
+  envs::PerceivedEnv env(small_env_options(4), env_vae(), 2);
+  torch::manual_seed(1);
+  torch_modules::GaussianNaiveBayes gnb;
+  gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
+  auto options = EvaluationOptions().episodes(3).seed(40).num_envs(2);
+  agents::PolicyNeeds needs;
+  needs.belief_gain = true;  // a policy that draws on the env's estimates too
+  RecordingPolicy full_policy(needs), lean_policy(needs);
+  RecordingObserver full_seen(/*gains=*/true);
+  const auto full = evaluate_policy(env, full_policy, gnb, options, {&full_seen});
+  const auto lean = evaluate_policy(env, lean_policy, gnb, options.privileged_gains(false));
+  EXPECT_EQ(full.episodes, 3);
+  EXPECT_GT(full.decisions, 0);
+  EXPECT_EQ(lean.decisions, full.decisions);
+  EXPECT_EQ(lean.accuracy.mean, full.accuracy.mean);
+  EXPECT_EQ(lean.path_length.mean, full.path_length.mean);
+  EXPECT_EQ(lean.team_return.mean, full.team_return.mean);
+  EXPECT_EQ(lean.mia_accuracy, full.mia_accuracy);
+  EXPECT_GE(full.mia_privileged, 0.0);
+  EXPECT_TRUE(std::isnan(lean.mia_privileged));
+  ASSERT_EQ(lean_policy.given.size(), full_policy.given.size());
+  for (size_t t = 0; t < lean_policy.given.size(); ++t)
+    EXPECT_TRUE(torch::equal(lean_policy.given[t].belief_gain, full_policy.given[t].belief_gain)) << "call " << t;
+}
+
+TEST(Rollout, AnObserverGetsOnlyTheGainEstimatesItAsksFor) {
+  envs::PerceivedEnv env(small_env_options(4), env_vae(), 1);
+  RecordingPolicy policy;
+  class BeliefOnly : public RolloutObserver {
+   public:
+    ObserverNeeds needs() const override { return {/*belief_gains=*/true, /*privileged_gains=*/false}; }
+    void on_step(const envs::PerceivedEnv&, const RolloutStep& s) override {
+      belief.push_back(s.belief_gain.defined());
+      privileged.push_back(s.privileged_gain.defined());
+    }
+    std::vector<bool> belief, privileged;
+  } observer;
+  play(env, policy, {5}, 1, {&observer});
+  ASSERT_FALSE(observer.belief.empty());
+  for (size_t t = 0; t < observer.belief.size(); ++t) {
+    EXPECT_TRUE(observer.belief[t]);
+    EXPECT_FALSE(observer.privileged[t]);
+  }
 }

@@ -30,7 +30,8 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
 void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   const int I = env.num_candidates();
   right_ += most_informative(s.belief_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
-  right_privileged_ += most_informative(s.privileged_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
+  if (privileged_)
+    right_privileged_ += most_informative(s.privileged_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
   result_.decisions += s.rows.numel();
 }
 
@@ -57,7 +58,9 @@ PolicyEvaluation EvaluationMetrics::result() const {
   out.team_return = stat_of(return_);
   const auto d = static_cast<double>(out.decisions);
   out.mia_accuracy = out.decisions > 0 ? static_cast<double>(right_) / d : 0.0;
-  out.mia_privileged = out.decisions > 0 ? static_cast<double>(right_privileged_) / d : 0.0;
+  out.mia_privileged = !privileged_        ? std::nan("")
+                       : out.decisions > 0 ? static_cast<double>(right_privileged_) / d
+                                           : 0.0;
   return out;
 }
 
@@ -90,7 +93,7 @@ data::Dataset DecisionRecorder::dataset() const {
 PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
                                  const torch_modules::GaussianNaiveBayes& classifier, const EvaluationOptions& o,
                                  const std::vector<RolloutObserver*>& extra) {
-  EvaluationMetrics metrics(policy.name(), classifier, o.mia_ratio(), o.mia_threshold());
+  EvaluationMetrics metrics(policy.name(), classifier, o.mia_ratio(), o.mia_threshold(), o.privileged_gains());
   std::vector<RolloutObserver*> observers{&metrics};
   observers.insert(observers.end(), extra.begin(), extra.end());
   play_episodes(env, policy, o.episodes(), o.seed(), observers);

@@ -34,8 +34,11 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
   const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
   Stopwatch clock(times);
   const agents::PolicyNeeds needs = policy.needs();
-  bool gains = false;
-  for (const auto* o : observers) gains = gains || o->needs().gains;
+  bool belief_gains = false, privileged_gains = false;
+  for (const auto* o : observers) {
+    belief_gains = belief_gains || o->needs().belief_gains;
+    privileged_gains = privileged_gains || o->needs().privileged_gains;
+  }
   env.reset_all(seeds);
   clock.lap(&RolloutTimes::worlds);
   for (auto* o : observers) o->on_reset(env, used);
@@ -53,11 +56,9 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
       s.rows = rows;
       s.decision.input = {b.state.index_select(0, rows), b.head.index_select(0, rows), b.mask.index_select(0, rows)};
       torch::Tensor privileged_all;
-      if (gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
-      if (gains) {
-        s.privileged_gain = privileged_all.index_select(0, rows);
-        s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
-      }
+      if (privileged_gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
+      if (privileged_gains) s.privileged_gain = privileged_all.index_select(0, rows);
+      if (belief_gains) s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
       if (needs.candidates) {
         s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
         s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);

@@ -241,6 +241,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       agents::DQNPolicy greedy(agent.online());
       auto eo = cfg.evaluate;
       eo.episodes(cfg.train.eval_episodes());
+      eo.privileged_gains(false);  // not reported in training, and most of an evaluation's time
       auto ev = evaluate_policy(eval_env, greedy, gnb, eo);
       row["eval_return"] = ev.team_return.mean;
       row["eval_accuracy"] = ev.accuracy.mean;

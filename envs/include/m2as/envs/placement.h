@@ -61,6 +61,9 @@ struct PlacedObjects {
   Components components;
   /// The component that holds a viewpoint of every object (the largest such one).
   int main_component = 0;
+  /// viewpoints_of(nav, scene, n, standoff) of every object n, kept up to date while placing
+  /// (so that nobody has to compute them again).
+  std::vector<std::vector<int>> viewpoints;
 };
 
 /// The viewpoints of object `object`: the cells of its standoff ring (standoff_ring) from whose

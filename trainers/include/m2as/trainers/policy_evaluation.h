@@ -31,6 +31,9 @@ struct EvaluationOptions {
   TORCH_ARG(double, mia_ratio) = 0.95;
   /// … and NOP is right when no candidate's expected gain exceeds this (nats).
   TORCH_ARG(double, mia_threshold) = 0.1;
+  /// Also score the decisions by the privileged gains (PolicyEvaluation::mia_privileged; NaN
+  /// without). Training's periodic evaluation leaves them out: they are most of its time.
+  TORCH_ARG(bool, privileged_gains) = true;
 };
 
 /// Mean and standard deviation (n − 1) over episodes.
@@ -46,7 +49,7 @@ struct PolicyEvaluation {
   Stat accuracy, path_length, observations, team_return;
   /// Fraction of decisions that were most informative by the expected gains under the agent's
   /// belief (the headline figure), and by the privileged gains (a reference no policy that sees
-  /// only its state can reach), and how many decisions there were.
+  /// only its state can reach; NaN when not estimated), and how many decisions there were.
   double mia_accuracy = 0, mia_privileged = 0;
   int64_t decisions = 0;
 };
@@ -62,11 +65,11 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
 class EvaluationMetrics : public RolloutObserver {
  public:
   EvaluationMetrics(std::string policy, const torch_modules::GaussianNaiveBayes& classifier, double mia_ratio,
-                    double mia_threshold)
-      : classifier_(classifier), ratio_(mia_ratio), threshold_(mia_threshold) {
+                    double mia_threshold, bool privileged_gains = true)
+      : classifier_(classifier), ratio_(mia_ratio), threshold_(mia_threshold), privileged_(privileged_gains) {
     result_.policy = std::move(policy);
   }
-  ObserverNeeds needs() const override { return {/*gains=*/true}; }
+  ObserverNeeds needs() const override { return {/*belief_gains=*/true, /*privileged_gains=*/privileged_}; }
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   void on_end(const envs::PerceivedEnv& env, int used) override;
   /// The metrics so far.
@@ -75,6 +78,7 @@ class EvaluationMetrics : public RolloutObserver {
  private:
   const torch_modules::GaussianNaiveBayes& classifier_;
   double ratio_, threshold_;
+  bool privileged_;
   PolicyEvaluation result_;
   std::vector<double> accuracy_, path_, observations_, return_;
   int64_t right_ = 0, right_privileged_ = 0;
@@ -85,7 +89,7 @@ class EvaluationMetrics : public RolloutObserver {
 /// chosen action as `label`.
 class DecisionRecorder : public RolloutObserver {
  public:
-  ObserverNeeds needs() const override { return {/*gains=*/true}; }
+  ObserverNeeds needs() const override { return {/*belief_gains=*/true, /*privileged_gains=*/true}; }
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   data::Dataset dataset() const;
 

@@ -15,9 +15,11 @@ namespace m2as::trainers {
 
 /// What an observer asks the rollout to compute at every decision besides what the policy needs.
 struct ObserverNeeds {
-  /// The evaluator's estimates of every candidate's gain (belief and privileged, draws 0):
-  /// RolloutStep::belief_gain and ::privileged_gain.
-  bool gains = false;
+  /// The evaluator's belief-gain estimate of every candidate (draws 0): RolloutStep::belief_gain.
+  bool belief_gains = false;
+  /// The privileged-gain estimate of every candidate: RolloutStep::privileged_gain. It simulates
+  /// real observations and costs about five times the belief estimate, so only ask when used.
+  bool privileged_gains = false;
 };
 
 /// One joint step as observers see it.
@@ -26,8 +28,8 @@ struct RolloutStep {
   torch::Tensor rows;             ///< int64 [B]: rows of the batch (world · K + robot) that decided
   agents::Decision decision;      ///< what the policy was given (privileged only when it needed it)
   torch::Tensor actions;          ///< int64 [B]: the actions chosen for `rows`
-  torch::Tensor belief_gain;      ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::gains)
-  torch::Tensor privileged_gain;  ///< float [B, I]: the privileged gains (ObserverNeeds::gains)
+  torch::Tensor belief_gain;      ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::belief_gains)
+  torch::Tensor privileged_gain;  ///< float [B, I]: the privileged gains (ObserverNeeds::privileged_gains)
   envs::StepResult result;        ///< of the joint step (all E · K rows)
 };
 
