@@ -29,14 +29,22 @@ static void BM_Observe(benchmark::State& state) {
 BENCHMARK(BM_Observe)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // The N distance fields of a world (from its nav grid and viewpoints), as make_world computes
-// them for every fresh episode. Items = fields.
+// them for every fresh episode. Items = fields; cells/s = cells reached (settled by the
+// Dijkstra sweep) per second, over all fields.
 static void BM_DistanceFieldsOfAFreshWorld(benchmark::State& state) {
   const World w = make_world(WorldOptions(), 3);
+  int64_t reached = 0;  // cells with a finite distance, summed over the world's fields
+  for (const DistanceField& f : compute_distance_fields(w.nav, w.viewpoints))
+    for (int y = 0; y < w.nav.height; ++y)
+      for (int x = 0; x < w.nav.width; ++x) reached += f.reachable({x, y});
   for (auto _ : state) {
     auto fields = compute_distance_fields(w.nav, w.viewpoints);
     benchmark::DoNotOptimize(fields.data());
   }
   state.SetItemsProcessed(state.iterations() * w.num_objects());
+  state.counters["cells/field"] = static_cast<double>(reached) / w.num_objects();
+  state.counters["cells/s"] =
+      benchmark::Counter(static_cast<double>(reached * state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DistanceFieldsOfAFreshWorld)->Unit(benchmark::kMillisecond);
 

@@ -148,24 +148,40 @@ void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
 
 void PerceivedEnv::reset(int env, uint64_t seed) {
   envs_.at(env);  // range check before the work
-  start_episode(env, seed, build_world(seed));
+  start_episode(env, seed, std::move(worlds_for({seed})[0]));
   rebuild_batch();
 }
 
-void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
-  const int E = num_envs();
-  if (static_cast<int>(seeds.size()) != E)
-    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", E, seeds.size()));
+void PerceivedEnv::keep_worlds(size_t capacity) {
+  keep_capacity_ = capacity;
+  if (capacity == 0) kept_.clear();
+}
+
+std::vector<World> PerceivedEnv::worlds_for(const std::vector<uint64_t>& seeds) {
+  const int E = static_cast<int>(seeds.size());
+  std::vector<World> worlds(E);
+  std::vector<int> first(E, -1);  // per world: the earlier world of the same seed, if any
+  std::vector<int> build_list;    // worlds to build: first of their seed and not kept
+  for (int e = 0; e < E; ++e) {
+    for (int f = 0; f < e && first[e] < 0; ++f)
+      if (seeds[f] == seeds[e]) first[e] = f;
+    if (first[e] >= 0) continue;
+    const auto kept = kept_.find(seeds[e]);
+    if (kept != kept_.end())
+      worlds[e] = kept->second;
+    else
+      build_list.push_back(e);
+  }
   // A world depends on its seed only, so building them on several threads changes nothing.
   // (std::thread, not at::parallel_for: that one is serial in code compiled without -fopenmp.)
-  std::vector<World> worlds(E);
-  std::vector<std::exception_ptr> failed(E);
-  const int T = std::max(1, std::min(E, at::get_num_threads()));
+  const int B = static_cast<int>(build_list.size());
+  std::vector<std::exception_ptr> failed(B);
+  const int T = std::max(1, std::min(B, at::get_num_threads()));
   const auto build = [&](int t) {
-    for (int e = t; e < E; e += T) try {
-        worlds[e] = build_world(seeds[e]);
+    for (int b = t; b < B; b += T) try {
+        worlds[build_list[b]] = build_world(seeds[build_list[b]]);
       } catch (...) {
-        failed[e] = std::current_exception();
+        failed[b] = std::current_exception();
       }
   };
   std::vector<std::thread> helpers;
@@ -174,6 +190,18 @@ void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
   for (auto& h : helpers) h.join();
   for (const auto& f : failed)  // the first world's error, as a serial build would give it
     if (f) std::rethrow_exception(f);
+  for (int e : build_list)
+    if (kept_.size() < keep_capacity_) kept_.emplace(seeds[e], worlds[e]);
+  for (int e = 0; e < E; ++e)
+    if (first[e] >= 0) worlds[e] = worlds[first[e]];
+  return worlds;
+}
+
+void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
+  const int E = num_envs();
+  if (static_cast<int>(seeds.size()) != E)
+    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", E, seeds.size()));
+  auto worlds = worlds_for(seeds);
   for (int e = 0; e < E; ++e) start_episode(e, seeds[e], std::move(worlds[e]));
   rebuild_batch();
 }
@@ -389,7 +417,10 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       const auto stop = approach_pose(s.world, robot.pose.position, n);
       if (!metres || !stop) throw Error(fmt::format("perceived environment: object {} became unreachable", n));
       if (record_paths_) s.events[k].path = path_to_object(s.world, robot.pose.position, n);
-      const auto obs = observe_by_robot(s.world, k, n, s.rng);
+      // observe_by_robot's draws, with the path to the object descended once.
+      const auto obs =
+          observe_from(s.world, robot.modality,
+                       perturb_pose(observation_pose(s.world, n, stop->position), s.world.observation, s.rng), s.rng);
       robot.pose = *stop;
       readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
       rows_env.push_back(e);

@@ -299,6 +299,36 @@ TEST(PerceivedEnv, ResetAllOnTwoThreadsEqualsOneThread) {
   torch::set_num_threads(before);
 }
 
+TEST(PerceivedEnv, KeptWorldsPlayAsBuiltOnesAndTheRobotsStartAgain) {
+  // keep_worlds copies a world kept from an earlier reset instead of building it again: the
+  // episodes must equal those of an environment that builds every world, also after the kept
+  // world's episode moved its robots, and a seed repeated within one reset is one world.
+  PerceivedEnv built(small_env_options(5), env_vae(), 3), kept(small_env_options(5), env_vae(), 3);
+  kept.keep_worlds(2);
+  const auto actions = torch::zeros({9}, torch::kLong);
+  for (const std::vector<uint64_t>& seeds : {std::vector<uint64_t>{51, 52, 52}, {52, 53, 51}, {51, 51, 52}}) {
+    built.reset_all(seeds);
+    kept.reset_all(seeds);
+    for (int e = 0; e < 3; ++e) {
+      ASSERT_EQ(kept.world(e).num_robots(), built.world(e).num_robots());
+      for (int k = 0; k < kept.world(e).num_robots(); ++k)
+        EXPECT_EQ(kept.world(e).robots[k].pose.position, built.world(e).robots[k].pose.position) << e;
+      EXPECT_EQ(kept.world(e).fields[1].values(), built.world(e).fields[1].values()) << e;
+    }
+    for (int t = 0; t < 3; ++t) {  // moves the robots of the worlds kept
+      EXPECT_TRUE(torch::equal(kept.batch().state, built.batch().state)) << "step " << t;
+      EXPECT_TRUE(torch::equal(kept.step(actions).robot_reward, built.step(actions).robot_reward)) << "step " << t;
+    }
+  }
+  EXPECT_EQ(kept.kept_worlds(), 2u);  // 51 and 52; 53 came when there was no room
+  EXPECT_EQ(built.kept_worlds(), 0u);
+  kept.keep_worlds(0);
+  EXPECT_EQ(kept.kept_worlds(), 0u);
+  kept.reset(1, 52);
+  built.reset(1, 52);
+  EXPECT_TRUE(torch::equal(kept.batch().state, built.batch().state));
+}
+
 TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
   PerceivedEnv a(small_env_options(5), env_vae(), 1), b(small_env_options(5), env_vae(), 1);
   a.reset(0, 77);

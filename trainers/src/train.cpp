@@ -183,6 +183,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
 
   envs::PerceivedEnv eval_env = make_perceived_env(
       cfg, vae, belief, static_cast<int>(std::min<int64_t>(cfg.evaluate.num_envs(), cfg.train.eval_episodes())));
+  // Every evaluation plays the same seeds: their worlds are built once (about 1.1 MB each).
+  eval_env.keep_worlds(static_cast<size_t>(cfg.train.eval_episodes()));
   fmt::print(stderr,
              "train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads\n",
              cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads);

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "m2as/core/enum_names.h"
@@ -164,6 +165,13 @@ class PerceivedEnv {
   /// reset(e, seeds[e]) for every world; the worlds are built side by side on LibTorch's threads
   /// (at::get_num_threads()), the same worlds for any thread count.
   void reset_all(const std::vector<uint64_t>& seeds);
+  /// Keeps up to `capacity` of the worlds built from now on, by seed, and copies a kept world
+  /// instead of building it again. A world depends on its seed only (and the options and map,
+  /// fixed for this object), so only the time changes: for evaluations that play the same seeds
+  /// again. A kept world holds its distance fields, about 1.1 MB at the default sizes. 0 (the
+  /// default) keeps none and forgets those kept.
+  void keep_worlds(size_t capacity);
+  size_t kept_worlds() const { return kept_.size(); }
 
   /// Current policy states, masks and candidate info of every robot.
   const RobotBatch& batch() const { return batch_; }
@@ -232,6 +240,9 @@ class PerceivedEnv {
   };
 
   World build_world(uint64_t seed) const;
+  /// The worlds of `seeds`: copies of kept ones, the others built side by side on LibTorch's
+  /// threads (each distinct seed once) and kept while there is room.
+  std::vector<World> worlds_for(const std::vector<uint64_t>& seeds);
   /// reset() with its world built, without the batch rebuild.
   void start_episode(int env, uint64_t seed, World world);
   void update_candidates(int env);
@@ -253,6 +264,8 @@ class PerceivedEnv {
   RobotBatch batch_;
   ClassBelief belief_;
   bool record_paths_ = false;
+  std::unordered_map<uint64_t, World> kept_;  // keep_worlds: pristine worlds by seed
+  size_t keep_capacity_ = 0;
 };
 
 }  // namespace m2as::envs
