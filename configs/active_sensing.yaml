@@ -93,6 +93,7 @@ env:                    # the perceived environment (docs/design.md#perceived-en
   team_reward: individual  # each robot learns from its own reward (the paper: mean; README, 'Active sensing')
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
+  expected_reward: false  # true: reward the chosen candidate's expected gain under the belief (README)
 
 agent:                  # docs/design.md#dqn / §9
   trunk_hidden: [128, 128]

@@ -50,6 +50,8 @@ namespace {
 // (docs/design.md#reproducibility), so that no two collide whatever the number of objects,
 // robots or steps.
 enum Stream : uint64_t { kObservationNoise = 7, kPrivilegedGains = 1000, kBeliefGains = 5000 };
+// expected_reward's set of belief-gain draws: not the evaluator's (0) nor the greedy policy's (1).
+constexpr uint64_t kRewardDraws = 2;
 
 // The simulated draws of `kind` at joint step `step` for robot `robot` and object `object`;
 // `draws` != 0 names an independent set of them (the policy's own, docs/design.md#expected-gains).
@@ -391,11 +393,14 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     envs_[e].events.assign(K, RobotEvent{});
     for (int k = 0; k < K; ++k) envs_[e].events[k].robot = k;
   }
+  // expected_reward: every candidate's belief gain in the state the robots decided on.
+  torch::Tensor expected;
+  if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, kRewardDraws);
   // Robots act in index order; within one robot index all worlds are fused in one batch.
   for (int k = 0; k < K; ++k) {
     const int64_t bit = int64_t{1} << heads_[k];
     std::vector<int> rows_env, rows_obj;
-    std::vector<double> rows_dist;
+    std::vector<double> rows_dist, rows_expected;
     std::vector<float> readings;
     for (int e = 0; e < E; ++e) {
       auto& s = envs_[e];
@@ -426,6 +431,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       rows_env.push_back(e);
       rows_obj.push_back(n);
       rows_dist.push_back(s.distance[k][choice]);
+      if (expected.defined()) rows_expected.push_back(expected[e * K + k][choice].item<float>());
       s.events[k].object = n;
       s.events[k].distance = *metres;
       dist_out[e * K + k] = static_cast<float>(*metres);
@@ -451,7 +457,8 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       envs_[e].observed[rows_obj[j]] |= bit;
       envs_[e].events[k].kl = klp[j];
       kl_out[e * K + k] = klp[j];
-      reward[e * K + k] = static_cast<float>(options_.reward_scale() * klp[j] - options_.travel_cost() * rows_dist[j]);
+      const double gain = expected.defined() ? rows_expected[j] : static_cast<double>(klp[j]);
+      reward[e * K + k] = static_cast<float>(options_.reward_scale() * gain - options_.travel_cost() * rows_dist[j]);
     }
   }
   auto team = out.team_reward.accessor<float, 1>();

@@ -223,6 +223,38 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
   EXPECT_NEAR(ri.team_reward[0].item<float>(), ri.robot_reward.sum().item<float>() / 3, 1e-6);
 }
 
+TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeIsUnchanged) {
+  // expected_reward pays scale · (the belief gain of the chosen candidate, on draws of its own) −
+  // λ_d · D; the observations, the fusion and the realised KL stay those of the plain env.
+  auto opts = small_env_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::kIndividual);
+  PerceivedEnv plain(opts, env_vae(), 1), expected(opts.expected_reward(true), env_vae(), 1);
+  for (uint64_t seed : {8, 9}) {
+    plain.reset(0, seed);
+    expected.reset(0, seed);
+    for (int t = 0; t < 3; ++t) {
+      const auto& b = expected.batch();
+      if (!b.active.any().item<bool>()) break;
+      auto actions = torch::full({3}, expected.num_candidates(), torch::kLong);
+      for (int k = 0; k < 3; ++k)
+        if (b.active[k].item<bool>()) actions[k] = 0;
+      // The evaluator's draws (0) and greedy's (1) differ from the reward's own.
+      const auto own = expected.expected_gains(GainEstimate::kBelief, 2);
+      const auto D = b.candidate_distance.clone();
+      auto rp = plain.step(actions);
+      auto re = expected.step(actions);
+      EXPECT_TRUE(torch::equal(rp.kl, re.kl)) << "seed " << seed << " step " << t;
+      EXPECT_TRUE(torch::equal(plain.mu(0), expected.mu(0)));
+      for (int k = 0; k < 3; ++k) {
+        if (actions[k].item<int64_t>() != 0) continue;
+        EXPECT_NEAR(re.robot_reward[k].item<float>(), 2.0f * own[k][0].item<float>() - 0.5f * D[k][0].item<float>(),
+                    1e-5)
+            << "seed " << seed << " step " << t << " robot " << k;
+        EXPECT_NE(re.robot_reward[k].item<float>(), rp.robot_reward[k].item<float>());
+      }
+    }
+  }
+}
+
 TEST(PerceivedEnv, ReverseKlDirection) {
   PerceivedEnv env(small_env_options(4).kl_direction(KlDirection::kReverse), env_vae(), 1);
   env.reset(0, 2);

@@ -55,6 +55,7 @@ RLConfig read_rl_config(Config& c) {
   e.team_reward(c.get_enum("env.team_reward", e.team_reward()));
   e.max_steps(static_cast<int>(c.get_int("env.max_steps", e.max_steps(), 0, 1 << 20)));
   e.oracle_samples(static_cast<int>(c.get_int("env.oracle_samples", e.oracle_samples(), 1, 4096)));
+  e.expected_reward(c.get_bool("env.expected_reward", e.expected_reward()));
 
   auto& a = r.agent;
   auto& net = a.network();

@@ -66,6 +66,11 @@ struct PerceivedEnvOptions {
   /// Simulated observations per candidate for expected_gains() (the oracle and the
   /// most-informative-action accuracy).
   TORCH_ARG(int, oracle_samples) = 16;
+  /// Reward an observation with the chosen candidate's expected gain under the belief before it
+  /// (expected_gains(kBelief), draws of their own) instead of the realised gain; the real
+  /// observation is still fused. Off in the paper. The realised gain scatters around its
+  /// expectation with the object's hidden class (README, 'Why the Q-network learns so little').
+  TORCH_ARG(bool, expected_reward) = false;
 
  public:
   /// Size of a robot's policy state for a latent size and modality count.
