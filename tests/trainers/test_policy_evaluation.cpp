@@ -1,7 +1,11 @@
 // Tests of trainers/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
-// candidate is right, NOP is right only when nothing is informative, padding does not count).
+// candidate is right, NOP is right only when nothing is informative, padding does not count) and the
+// excess travel between sweep and clairvoyant, in the table and the JSON.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+
+#include <string>
+#include <vector>
 
 #include "m2as/trainers/policy_evaluation.h"
 
@@ -21,4 +25,30 @@ TEST(MostInformative, RuleByHand) {
   auto actions = torch::tensor({1, 1, 3, 0, 3, 0}, torch::kLong);
   auto right = most_informative(gains, actions, 3, 0.95, 0.1);
   EXPECT_TRUE(torch::equal(right, torch::tensor({true, false, true, false, false, true})));
+}
+
+TEST(ExcessTravel, SweepIsOneClairvoyantZeroByHandAndAbsentWithoutBoth) {
+  auto eval = [](const std::string& name, double path) {
+    PolicyEvaluation e;
+    e.policy = name;
+    e.path_length.mean = path;
+    return e;
+  };
+  const std::vector<PolicyEvaluation> all{eval("dqn", 71.0), eval("sweep", 62.0), eval("clairvoyant", 34.0)};
+  // (71 − 34) / (62 − 34) = 37 / 28.
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[0]), 37.0 / 28.0);
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[1]), 1.0);
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[2]), 0.0);
+  const std::vector<PolicyEvaluation> no_clairvoyant{all[0], all[1]};
+  EXPECT_FALSE(excess_travel(no_clairvoyant, all[0]).has_value());
+  const std::vector<PolicyEvaluation> equal{eval("sweep", 40.0), eval("clairvoyant", 40.0)};
+  EXPECT_FALSE(excess_travel(equal, equal[0]).has_value());
+  // The table and the JSON carry it (a dash and null without both ends).
+  const auto table = evaluation_table(all);
+  EXPECT_NE(table.find("| excess travel |"), std::string::npos);
+  EXPECT_NE(table.find("| 71.00 ± 0.00 | 1.321 |"), std::string::npos) << table;
+  EXPECT_NE(evaluation_table(no_clairvoyant).find("| 71.00 ± 0.00 | – |"), std::string::npos);
+  const auto json = evaluation_json(all, EvaluationOptions(), 16);
+  EXPECT_DOUBLE_EQ(json["policies"]["dqn"]["excess_travel"].get<double>(), 37.0 / 28.0);
+  EXPECT_TRUE(evaluation_json(no_clairvoyant, EvaluationOptions(), 16)["policies"]["dqn"]["excess_travel"].is_null());
 }

@@ -100,16 +100,31 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
   return metrics.result();
 }
 
+std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results, const PolicyEvaluation& r) {
+  const PolicyEvaluation *sweep = nullptr, *clairvoyant = nullptr;
+  for (const auto& e : results) {
+    if (e.policy == "sweep") sweep = &e;
+    if (e.policy == "clairvoyant") clairvoyant = &e;
+  }
+  if (!sweep || !clairvoyant) return std::nullopt;
+  const double span = sweep->path_length.mean - clairvoyant->path_length.mean;
+  if (span == 0.0) return std::nullopt;
+  return (r.path_length.mean - clairvoyant->path_length.mean) / span;
+}
+
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
   std::string t =
-      "| policy | PoI accuracy | path length (m) | observations | team return | most-informative actions | "
-      "(privileged gains) | decisions |\n"
-      "|---|---|---|---|---|---|---|---|\n";
-  for (const auto& r : results)
+      "| policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
+      "most-informative actions | (privileged gains) | decisions |\n"
+      "|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : results) {
+    const auto excess = excess_travel(results, r);
     t += fmt::format(
-        "| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
-        r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd, r.observations.mean,
-        r.observations.sd, r.team_return.mean, r.team_return.sd, r.mia_accuracy, r.mia_privileged, r.decisions);
+        "| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
+        r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd,
+        excess ? fmt::format("{:.3f}", *excess) : std::string("–"), r.observations.mean, r.observations.sd,
+        r.team_return.mean, r.team_return.sd, r.mia_accuracy, r.mia_privileged, r.decisions);
+  }
   return t;
 }
 
@@ -118,7 +133,8 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
   auto stat = [](const Stat& s) { return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}}; };
   nlohmann::json j;
   j["policies"] = nlohmann::json::object();
-  for (const auto& r : results)
+  for (const auto& r : results) {
+    const auto excess = excess_travel(results, r);
     j["policies"][r.policy] = {{"episodes", r.episodes},
                                {"accuracy", stat(r.accuracy)},
                                {"path_length", stat(r.path_length)},
@@ -126,7 +142,9 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
                                {"team_return", stat(r.team_return)},
                                {"most_informative_action_accuracy", r.mia_accuracy},
                                {"most_informative_action_accuracy_privileged", r.mia_privileged},
-                               {"decisions", r.decisions}};
+                               {"decisions", r.decisions},
+                               {"excess_travel", excess ? nlohmann::json(*excess) : nlohmann::json(nullptr)}};
+  }
   j["evaluation_seed"] = o.seed();
   j["mia_ratio"] = o.mia_ratio();
   j["mia_threshold"] = o.mia_threshold();

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -102,6 +103,11 @@ class DecisionRecorder : public RolloutObserver {
 PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
                                  const torch_modules::GaussianNaiveBayes& classifier, const EvaluationOptions& options,
                                  const std::vector<RolloutObserver*>& extra = {});
+
+/// Excess travel of `r` (docs/design.md#metrics): (path − clairvoyant's) / (sweep's −
+/// clairvoyant's), so `sweep` (everything observed) is 1 and `clairvoyant` (the classes known) 0;
+/// nullopt unless `results` holds both policies with different path lengths.
+std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results, const PolicyEvaluation& r);
 
 /// Markdown table of evaluations.
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results);
