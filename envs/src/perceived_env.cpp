@@ -394,13 +394,14 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     for (int k = 0; k < K; ++k) envs_[e].events[k].robot = k;
   }
   // expected_reward: every candidate's belief gain in the state the robots decided on.
-  torch::Tensor expected;
+  torch::Tensor expected;  // float [E·K, I], contiguous (expected_gains fills a fresh tensor)
   if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, kRewardDraws);
+  const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
   // Robots act in index order; within one robot index all worlds are fused in one batch.
   for (int k = 0; k < K; ++k) {
     const int64_t bit = int64_t{1} << heads_[k];
     std::vector<int> rows_env, rows_obj;
-    std::vector<double> rows_dist, rows_expected;
+    std::vector<double> rows_dist, rows_gain;  // rows_gain: the expected reward's gain
     std::vector<float> readings;
     for (int e = 0; e < E; ++e) {
       auto& s = envs_[e];
@@ -431,7 +432,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       rows_env.push_back(e);
       rows_obj.push_back(n);
       rows_dist.push_back(s.distance[k][choice]);
-      if (expected.defined()) rows_expected.push_back(expected[e * K + k][choice].item<float>());
+      if (expected_gain) rows_gain.push_back(expected_gain[(e * K + k) * I + choice]);
       s.events[k].object = n;
       s.events[k].distance = *metres;
       dist_out[e * K + k] = static_cast<float>(*metres);
@@ -457,7 +458,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       envs_[e].observed[rows_obj[j]] |= bit;
       envs_[e].events[k].kl = klp[j];
       kl_out[e * K + k] = klp[j];
-      const double gain = expected.defined() ? rows_expected[j] : static_cast<double>(klp[j]);
+      const double gain = expected_gain ? rows_gain[j] : static_cast<double>(klp[j]);
       reward[e * K + k] = static_cast<float>(options_.reward_scale() * gain - options_.travel_cost() * rows_dist[j]);
     }
   }
