@@ -3,7 +3,7 @@
 #   m2as train    --config configs/active_sensing.yaml --vae runs/env-vae/checkpoint.pt --out runs/rl
 #   m2as evaluate --checkpoint runs/rl/checkpoint.pt --policies dqn,random,nearest,sweep,oracle --out runs/rl/eval
 # The world must be the one the M²VAE was pretrained on: the section below is a copy of
-# configs/env.yaml's (the test Configs.ActiveSensingWorldEqualsTheEnvWorld keeps them equal).
+# configs/env.yaml's (the test Configs.ShippedRLConfigsShareTheEnvWorld keeps them equal).
 seed: 1
 threads: 1
 
@@ -96,6 +96,7 @@ env:                    # the perceived environment (docs/design.md#perceived-en
   expected_reward: false  # true: reward the chosen candidate's expected gain under the belief (README)
 
 agent:                  # docs/design.md#dqn / §9
+  architecture: concat  # the paper's MLP on the whole state; equivariant: one network shared by the candidate slots
   trunk_hidden: [128, 128]
   head_hidden: [64]
   gamma: 0.95
@@ -132,3 +133,5 @@ evaluate:               # m2as evaluate (seeds from 10^9 on are never used in tr
   num_envs: 20
   mia_ratio: 0.95
   mia_threshold: 0.1
+  gain_lattice: 144     # decisions are judged by belief gains on a 144-point lattice rule (0: oracle_samples random draws)
+  gain_check: true      # and its precision: greedy on another shift of the lattice, judged by the first (README)

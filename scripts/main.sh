@@ -3,9 +3,10 @@
 # pipeline into runs/default (docs/design.md end to end, default configs, about 20 minutes on two cores):
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
-#   train the multi-headed DQN on the perceived environment -> evaluate it against the
-#   baselines on 200 unseen episodes -> export the policy -> render one episode.
-# It ends with the evaluation table (also in runs/default/evaluation/evaluation.md).
+#   train the multi-headed DQN on the perceived environment twice, the paper's latent_kl team and
+#   the recommended class_kl team -> export the policies -> render one episode -> evaluate each
+#   team against the baselines on 200 unseen episodes.
+# It ends with the two evaluation tables (runs/default/evaluation{,-class_kl}/evaluation.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/default}
@@ -29,12 +30,27 @@ $m2as generate-data --config configs/env.yaml --out "$out/data/env"
 $m2as pretrain --config configs/env.yaml --set data.dir="$out/data/env" --out "$out/vae-env"
 $m2as export vae --checkpoint "$out/vae-env/checkpoint.pt" --out "$out/vae-env/m2vae.pt"
 
-stage "active sensing: the multi-headed DQN on the perceived environment"
+stage "active sensing: the paper's team (latent_kl) on the perceived environment"
 $m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl"
 $m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.pt"
 $m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
 
-stage "evaluation on 200 episodes never used in training"
+stage "active sensing: the recommended team (class_kl, expected reward, equivariant network)"
+$m2as train --config configs/class_kl.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-class_kl"
+$m2as export policy --checkpoint "$out/rl-class_kl/checkpoint.pt" --out "$out/rl-class_kl/policy.pt"
+
+# Each team beside the baselines, on the same 200 episodes; team returns and most-informative
+# actions are in each run's own reward measure.
+stage "evaluation of the paper's team on 200 episodes never used in training"
 $m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,oracle,greedy,clairvoyant \
   --episodes 200 --out "$out/evaluation"
+stage "evaluation of the recommended team on the same episodes"
+$m2as evaluate --checkpoint "$out/rl-class_kl/checkpoint.pt" \
+  --policies dqn,random,nearest,sweep,oracle,greedy,clairvoyant --episodes 200 --out "$out/evaluation-class_kl"
+echo
+echo "latent_kl (the paper's reward):"
+cat "$out/evaluation/evaluation.md"
+echo
+echo "class_kl (the recommended configuration):"
+cat "$out/evaluation-class_kl/evaluation.md"
 stage "done: results in $out"

@@ -130,6 +130,9 @@ int main(int argc, char** argv) {
   ev->add_option("--episodes", ev_episodes, "episodes per policy (default: the config's evaluate.episodes)");
   ev->add_option("--out", ev_out, "folder for evaluation.json and evaluation.md")->required();
   ev->add_option("--decisions-out", ev_decisions, "also write every DQN decision (stored data form)");
+  std::vector<std::string> ev_sets;
+  ev->add_option("--set", ev_sets,
+                 "override a world.*, env.* or evaluate.* key of the run: --set world.map=../shared/maps/office.yaml");
 
   auto* re =
       app.add_subcommand("render-episode", "frames, episode.csv and a video of one greedy episode of a trained policy");
@@ -190,7 +193,7 @@ int main(int argc, char** argv) {
       std::stringstream ss(ev_policies);
       for (std::string p; std::getline(ss, p, ',');)
         if (!p.empty()) names.push_back(p);
-      fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes, ev_out, ev_decisions));
+      fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes, ev_out, ev_decisions, ev_sets));
       return 0;
     }
     if (*re) {

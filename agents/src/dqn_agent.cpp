@@ -44,6 +44,22 @@ std::string describe_architecture(const torch::Tensor& a) {
                      fmt::join(head, ", "));
 }
 
+// The equivariant architecture as a tensor (1, candidate block widths…); undefined for concat, so
+// that concat checkpoints keep their old form.
+torch::Tensor network_kind(const torch_modules::MultiHeadDQNOptions& o) {
+  if (o.architecture() == torch_modules::DQNArchitecture::kConcat) return {};
+  std::vector<int64_t> v{1};
+  v.insert(v.end(), o.candidate_blocks().begin(), o.candidate_blocks().end());
+  return torch::tensor(v, torch::kLong);
+}
+
+std::string describe_kind(const torch::Tensor& kind) {
+  if (!kind.defined()) return "'concat'";
+  auto v = kind.to(torch::kLong).contiguous();
+  std::vector<int64_t> blocks(v.data_ptr<int64_t>() + 1, v.data_ptr<int64_t>() + v.numel());
+  return fmt::format("'equivariant' (candidate blocks [{}])", fmt::join(blocks, ", "));
+}
+
 torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& key) {
   torch::Tensor t;
   if (!archive.try_read(key, t)) throw Error("agent checkpoint: missing '" + key + "'");
@@ -113,7 +129,8 @@ DQNAgent::DQNAgent(DQNAgentOptions options)
   sync_target();
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   optimizer_ = std::make_unique<torch::optim::Adam>(online_->parameters(), torch::optim::AdamOptions(o.lr()));
-  if (o.fused_update()) {
+  fused_ = o.fused_update() && o.network().architecture() == torch_modules::DQNArchitecture::kConcat;
+  if (fused_) {
     online_flat_ = torch_modules::FlatParameters(online_->parameters());
     target_flat_ = torch_modules::FlatParameters(target_->parameters(), /*gradients=*/false);
     exp_avg_ = torch::zeros_like(online_flat_.values());
@@ -204,7 +221,7 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
   if (weights.defined() && weights.sizes() != c10::IntArrayRef({batch.size()}))
     throw Error(fmt::format("DQN update: importance weights must be [{}], got [{}]", batch.size(),
                             fmt::join(weights.sizes(), ", ")));
-  auto out = options_.fused_update() ? update_fused(batch, weights) : update_autograd(batch, weights);
+  auto out = fused_ ? update_fused(batch, weights) : update_autograd(batch, weights);
   finish_update();
   return out;
 }
@@ -319,7 +336,7 @@ void DQNAgent::finish_update() {
   torch::NoGradGuard no_grad;
   if (options_.target_update() == TargetUpdate::kPolyak) {
     const double tau = options_.tau();
-    if (options_.fused_update()) {
+    if (fused_) {
       online_flat_.ensure();
       target_flat_.ensure();
       target_flat_.values().mul_(1.0 - tau).add_(online_flat_.values(), tau);
@@ -352,6 +369,7 @@ void DQNAgent::sync_target() {
 
 void DQNAgent::save(torch::serialize::OutputArchive& archive) const {
   archive.write("architecture", architecture(options_.network()));
+  if (auto kind = network_kind(options_.network()); kind.defined()) archive.write("network_kind", kind);
   torch::serialize::OutputArchive online, target, optimizer;
   online_->save(online);
   target_->save(target);
@@ -370,6 +388,15 @@ void DQNAgent::load(torch::serialize::InputArchive& archive) {
   if (!got.sizes().equals(want.sizes()) || !torch::equal(got, want))
     throw Error(fmt::format("agent checkpoint: the network has {}, the configuration wants {}",
                             describe_architecture(got), describe_architecture(want)));
+  {  // A checkpoint without the key holds the concat network (written before the equivariant one existed).
+    torch::Tensor kind;
+    archive.try_read("network_kind", kind);
+    const auto want_kind = network_kind(options_.network());
+    if (kind.defined() != want_kind.defined() ||
+        (kind.defined() && (!kind.sizes().equals(want_kind.sizes()) || !torch::equal(kind, want_kind))))
+      throw Error(fmt::format("agent checkpoint: the network is {}, the configuration wants {} (agent.architecture)",
+                              describe_kind(kind), describe_kind(want_kind)));
+  }
   torch::serialize::InputArchive online, target, optimizer;
   if (!archive.try_read("online", online) || !archive.try_read("target", target) ||
       !archive.try_read("optimizer", optimizer))
@@ -377,9 +404,9 @@ void DQNAgent::load(torch::serialize::InputArchive& archive) {
   online_->load(online);
   target_->load(target);
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
-  if (options_.fused_update()) optimizer_->state().clear();  // a state missing from the archive starts at 0
+  if (fused_) optimizer_->state().clear();  // a state missing from the archive starts at 0
   optimizer_->load(optimizer);
-  if (options_.fused_update()) {
+  if (fused_) {
     online_flat_.ensure();
     target_flat_.ensure();
     adopt_optimizer_state();

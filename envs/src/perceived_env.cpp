@@ -8,6 +8,8 @@
 #include <numeric>
 #include <sstream>
 #include <thread>
+#include <tuple>
+#include <unordered_map>
 
 #include <fmt/format.h>
 
@@ -49,8 +51,8 @@ namespace {
 // episode seed, world.cpp), each named by a path of indices under the episode's seed
 // (docs/design.md#reproducibility), so that no two collide whatever the number of objects,
 // robots or steps.
-enum Stream : uint64_t { kObservationNoise = 7, kPrivilegedGains = 1000, kBeliefGains = 5000 };
-// expected_reward's set of belief-gain draws: not the evaluator's (0) nor the greedy policy's (1).
+enum Stream : uint64_t { kObservationNoise = 7, kPrivilegedGains = 1000, kBeliefGains = 5000, kLatticeShift = 9000 };
+// expected_reward's set of belief-gain draws: not the evaluator's (0, and its check 3) nor the greedy policy's (1).
 constexpr uint64_t kRewardDraws = 2;
 
 // The simulated draws of `kind` at joint step `step` for robot `robot` and object `object`;
@@ -63,6 +65,13 @@ uint64_t gain_stream(uint64_t seed, Stream kind, int step, int robot, int object
 }
 
 }  // namespace
+
+std::vector<int64_t> PerceivedEnvOptions::candidate_blocks(int latent_dim, int num_modalities) const {
+  std::vector<int64_t> b{latent_dim, 1};
+  if (include_sigma()) b.push_back(latent_dim);
+  if (include_visits()) b.push_back(num_modalities);
+  return b;
+}
 
 int PerceivedEnvOptions::state_dim(int latent_dim, int num_modalities) const {
   const int I = candidates();
@@ -498,19 +507,68 @@ torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const
   return state.gather(1, columns);
 }
 
-torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws) {
+torch::Tensor lattice_normal(int n, const torch::Tensor& shift) {
+  // The Fibonacci lattice: n = F_k points (i / n, i · F_{k−1} / n) mod 1, the rank-1 lattice of
+  // the lowest discrepancy in two dimensions (Niederreiter 1992, §5), shifted by `shift` mod 1
+  // (Cranley & Patterson 1976) and mapped through the normal quantile z = √2 erfinv(2u − 1).
+  int64_t previous = 1, current = 2;
+  while (current < n) std::tie(previous, current) = std::make_pair(current, previous + current);
+  if (n < 3 || current != n)
+    throw Error(
+        fmt::format("lattice rule: {} points is not a Fibonacci number >= 3 (e.g. 144, 233, 377, 610, 987)", n));
+  if (shift.numel() != 2) throw Error("lattice rule: the shift must have two values");
+  auto i = torch::arange(n, torch::kDouble);
+  auto u = torch::stack({i / n, (i * static_cast<double>(previous)).remainder(n) / n}, 1);
+  u = (u + shift.to(torch::kDouble).view({1, 2})).remainder(1.0);
+  return (2.0 * u - 1.0).erfinv() * std::sqrt(2.0);
+}
+
+torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws, int lattice) {
   torch::NoGradGuard no_grad;
-  const int E = num_envs(), K = num_robots_, I = options_.candidates(), S = options_.oracle_samples();
+  const bool rule = lattice > 0 && estimate == GainEstimate::kBelief;
+  torch::Tensor rule_nodes;  // float [S, 2]
+  if (rule) {
+    if (latent_dim_ != 2)
+      throw Error(
+          fmt::format("perceived environment: the lattice rule of the belief gains is for 2-D latent spaces, "
+                      "this M2VAE's has {} dimensions (use random draws: evaluate.gain_lattice: 0)",
+                      latent_dim_));
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(kLatticeShift, draws));
+    rule_nodes = lattice_normal(lattice, at::rand({2}, gen, torch::kDouble)).to(torch::kFloat);
+  }
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  const int S = rule ? lattice : options_.oracle_samples();
+  const int64_t D = latent_dim_;
   auto gains = torch::full({E * K, I}, -1.0f);
   auto g = gains.accessor<float, 2>();
+  TORCH_INTERNAL_ASSERT(mu_.is_contiguous() && logvar_.is_contiguous());
+  const float* mup = mu_.data_ptr<float>();
+  const float* lvp = logvar_.data_ptr<float>();
+  const int64_t N = mu_.size(1);
   for (int k = 0; k < K; ++k) {
-    std::vector<int64_t> rows_env, rows_obj, rows_slot;
+    std::vector<int64_t> rows_env, rows_obj;
     std::vector<float> readings;
+    // The (world, slot)s of each group of S rows. With the lattice rule a gain depends only on
+    // the belief (μ, log σ², visits) and the modality, so equal beliefs (e.g. every PoI nobody
+    // has seen) share one group.
+    std::vector<std::vector<std::pair<int, int>>> members;
+    std::unordered_map<std::string, size_t> group_of;
     for (int e = 0; e < E; ++e) {
       const auto& s = envs_[e];
       if (s.done || !s.active[k]) continue;
       for (size_t i = 0; i < s.candidates[k].size(); ++i) {
         const int n = s.candidates[k][i];
+        if (rule) {
+          std::string key(reinterpret_cast<const char*>(mup + (e * N + n) * D), D * sizeof(float));
+          key.append(reinterpret_cast<const char*>(lvp + (e * N + n) * D), D * sizeof(float));
+          key.append(reinterpret_cast<const char*>(&s.observed[n]), sizeof(s.observed[n]));
+          const auto [it, fresh] = group_of.emplace(std::move(key), members.size());
+          if (!fresh) {
+            members[it->second].emplace_back(e, static_cast<int>(i));
+            continue;
+          }
+        }
+        members.push_back({{e, static_cast<int>(i)}});
         if (estimate == GainEstimate::kPrivileged) {
           // Its own stream per (episode, step, robot, object): the world's stream is untouched.
           Rng sim(gain_stream(s.seed, kPrivilegedGains, s.stats.steps, k, n, draws));
@@ -527,7 +585,6 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
         for (int j = 0; j < S; ++j) {
           rows_env.push_back(e);
           rows_obj.push_back(n);
-          rows_slot.push_back(static_cast<int64_t>(i));
         }
       }
     }
@@ -547,7 +604,9 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
       torch::Tensor env_eps;
       for (int64_t j = 0; j < R; j += S) {
         const int e = static_cast<int>(rows_env[j]);
-        if (e != last_env) {
+        if (rule) {
+          env_eps = rule_nodes;
+        } else if (e != last_env) {
           const uint64_t stream = gain_stream(envs_[e].seed, kBeliefGains, envs_[e].stats.steps, k, 0, draws);
           auto gen = at::make_generator<at::CPUGeneratorImpl>(stream);
           env_eps = at::randn({S, latent_dim_}, gen);
@@ -560,10 +619,10 @@ torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws
     auto kl = information_gain(before, vae_->fuse(before.mu, torch::tensor(seen), heads_[k], x), seen, heads_[k])
                   .contiguous();
     const float* klp = kl.data_ptr<float>();
-    for (int64_t j = 0; j < R; j += S) {
+    for (size_t u = 0; u < members.size(); ++u) {
       double mean = 0;
-      for (int t = 0; t < S; ++t) mean += klp[j + t];
-      g[rows_env[j] * K + k][rows_slot[j]] = static_cast<float>(mean / S);
+      for (int t = 0; t < S; ++t) mean += klp[static_cast<int64_t>(u) * S + t];
+      for (const auto& [e, slot] : members[u]) g[e * K + k][slot] = static_cast<float>(mean / S);
     }
   }
   return gains;

@@ -477,3 +477,85 @@ TEST_F(DQNConvergence, LearnsAMaskedContextualBanditAbove95PercentGreedyAccuracy
   std::cout << "bandit: greedy accuracy " << accuracy << " after " << agent.updates() << " updates in " << seconds
             << " s\n";
 }
+
+TEST_F(DQNAgentTest, LoadRefusesACheckpointOfTheOtherArchitectureOfTheSameSizes) {
+  auto equivariant = [] {
+    return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(6, 4, 3)
+                               .trunk_hidden({16})
+                               .head_hidden({8})
+                               .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                               .candidate_blocks({1, 1}));
+  };
+  for (bool from_equivariant : {false, true}) {
+    DQNAgent a(from_equivariant ? equivariant() : small_agent());
+    torch::serialize::OutputArchive out;
+    a.save(out);
+    std::stringstream stream;
+    out.save_to(stream);
+    DQNAgent b(from_equivariant ? small_agent() : equivariant());
+    torch::serialize::InputArchive archive;
+    archive.load_from(stream);
+    try {
+      b.load(archive);
+      FAIL() << from_equivariant;
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(
+          what.find(from_equivariant ? "network is 'equivariant' (candidate blocks [1, 1])" : "network is 'concat'"),
+          std::string::npos)
+          << what;
+    }
+  }
+  // The same architecture loads, and the equivariant agent updates by autograd although the
+  // options ask for the fused update (which it does not have).
+  DQNAgent a(equivariant().seed(4)), b(equivariant().seed(5));
+  torch::serialize::OutputArchive out;
+  a.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive archive;
+  archive.load_from(stream);
+  b.load(archive);
+  EXPECT_TRUE(m2as::testing::same(m2as::testing::snapshot(a.online()), m2as::testing::snapshot(b.online())));
+}
+
+// A set bandit: 4 candidate slots of (value v_i, distance d_i) and NOP; action i pays v_i − d_i,
+// NOP pays 0. The equivariant network has to learn one comparison, shared by the slots.
+TEST_F(DQNConvergence, TheEquivariantNetworkLearnsToPickTheBestCandidateOfASet) {
+  const int64_t I = 4, S = 2 * I, A = I + 1, M = 2, B = 16;
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, M)
+                                     .trunk_hidden({32, 32})
+                                     .head_hidden({32})
+                                     .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                                     .candidate_blocks({1, 1}))
+                     .lr(3e-3)
+                     .batch_size(64)
+                     .target_update_every(50)
+                     .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
+                     .seed(1));
+  ReplayBuffer replay(ReplayOptions(4000, S, A));
+  auto gen = generator(3);
+  auto draw = [&](int64_t n) {
+    auto v = at::rand({n, I}, gen), d = 0.5 * at::rand({n, I}, gen);
+    auto pay = torch::cat({v - d, torch::zeros({n, 1})}, 1);
+    auto state = torch::cat({v, d}, 1);  // blocks (v_1..v_I), (d_1..d_I)
+    auto m = at::randint(M, {n}, gen, torch::kLong);
+    return std::make_tuple(PolicyInput{state, m, torch::ones({n, A}, torch::kBool)}, pay);
+  };
+  for (int it = 0; it < 1000; ++it) {
+    auto [in, pay] = draw(B);
+    auto a = agent.act(in);
+    replay.add({in.state, in.head, a, pay.gather(1, a.unsqueeze(1)).squeeze(1), torch::zeros({B, S}),
+                torch::ones({B, A}, torch::kBool), torch::ones({B}), torch::Tensor()});
+    if (replay.size() >= 256) agent.train_step(replay);
+  }
+  auto [test, pay] = draw(3000);
+  auto chosen = pay.gather(1, agent.greedy(test).unsqueeze(1)).squeeze(1);
+  const double regret = (std::get<0>(pay.max(1)) - chosen).mean().item<double>();
+  const double best = (agent.greedy(test) == pay.argmax(1)).to(torch::kDouble).mean().item<double>();
+  const double random_regret = (std::get<0>(pay.max(1)) - pay.mean(1)).mean().item<double>();
+  EXPECT_LT(regret, 0.05 * random_regret);
+  EXPECT_GT(best, 0.9);
+  std::cout << "set bandit: best slot " << best << ", regret " << regret << " (a random action's " << random_regret
+            << ") after " << agent.updates() << " updates\n";
+}

@@ -1,6 +1,7 @@
 // Tests of torch_modules/src/multi_head_dqn.cpp, the M-headed DQN of docs/design.md#dqn: sizes, head
 // routing under both dispatches, gradients of unused heads, seeded initialisation, the sorted
-// forward and written-out backward of the fused DQN update, flat parameter buffers.
+// forward and written-out backward of the fused DQN update, flat parameter buffers, the
+// equivariant architecture (sizes, slot permutations, refusals).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -146,4 +147,82 @@ TEST_F(MultiHeadDQNTest, FlatParametersAreViewsThatSurviveLoadAndZeroGrad) {
   EXPECT_TRUE(flat.ensure());
   EXPECT_EQ(flat.grads().abs().max().item<float>(), 0.0f);
   EXPECT_FALSE(flat.ensure());
+}
+
+// ---- the equivariant architecture (docs/design.md#equivariant-dqn) ----
+
+namespace {
+
+// I = 4 slots of (μ ∈ R², D, visits ∈ R³): S = 4 · 6 = 24.
+torch_modules::MultiHeadDQNOptions equivariant_options() {
+  return torch_modules::MultiHeadDQNOptions(24, 5, 3)
+      .trunk_hidden({16, 8})
+      .head_hidden({6})
+      .architecture(torch_modules::DQNArchitecture::kEquivariant)
+      .candidate_blocks({2, 1, 3});
+}
+
+// Slot i of row b takes what slot perm[b][i] held, in every block of `widths`.
+torch::Tensor permute_slots(const torch::Tensor& state, const torch::Tensor& perm, const std::vector<int64_t>& widths) {
+  auto out = state.clone();
+  const int64_t I = perm.size(1);
+  for (int64_t b = 0; b < state.size(0); ++b) {
+    int64_t offset = 0;
+    for (int64_t w : widths) {
+      for (int64_t i = 0; i < I; ++i)
+        out[b].narrow(0, offset + i * w, w).copy_(state[b].narrow(0, offset + perm[b][i].item<int64_t>() * w, w));
+      offset += I * w;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_F(MultiHeadDQNTest, EquivariantParameterCountAndShapes) {
+  torch_modules::MultiHeadDQN net(equivariant_options());
+  int64_t n = 0;
+  for (const auto& p : net->parameters()) n += p.numel();
+  // Per-slot trunk 6·16+16 + 16·8+8, NOP token 8, three heads on [φ_i, mean, max] (24): 24·6+6 + 6·1+1.
+  EXPECT_EQ(n, (6 * 16 + 16 + 16 * 8 + 8) + 8 + 3 * (24 * 6 + 6 + 6 * 1 + 1));
+  auto s = torch::randn({7, 24});
+  EXPECT_EQ(net->forward(s, torch::tensor({0, 1, 2, 0, 1, 2, 2}, torch::kLong)).sizes(), (std::vector<int64_t>{7, 5}));
+  EXPECT_EQ(net->forward_all(s).sizes(), (std::vector<int64_t>{7, 3, 5}));
+  EXPECT_EQ(net->forward(torch::zeros({0, 24}), torch::zeros({0}, torch::kLong)).sizes(), (std::vector<int64_t>{0, 5}));
+  // Blocks that do not tile the state, and the fused update's passes, are refused.
+  EXPECT_THROW(torch_modules::MultiHeadDQN(equivariant_options().candidate_blocks({2, 1})), c10::Error);
+  EXPECT_THROW(torch_modules::MultiHeadDQN(equivariant_options().candidate_blocks({})), c10::Error);
+  EXPECT_THROW(net->forward_sorted(s, {7, 0, 0}), c10::Error);
+}
+
+TEST_F(MultiHeadDQNTest, EquivariantQValuesPermuteWithTheSlotsAndNopDoesNotMove) {
+  auto gen = generator(8);
+  const std::vector<int64_t> widths{2, 1, 3};
+  auto state = at::randn({32, 24}, gen);
+  auto perm = torch::stack([&] {
+    std::vector<torch::Tensor> rows;
+    for (int b = 0; b < 32; ++b) rows.push_back(at::randperm(4, gen, torch::kLong));
+    return rows;
+  }());
+  auto head = at::randint(3, {32}, gen, torch::kLong);
+  auto permuted = permute_slots(state, perm, widths);
+  torch::NoGradGuard no_grad;
+  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
+    torch_modules::MultiHeadDQN net(equivariant_options().dispatch(dispatch));
+    net->reset_parameters(generator(9));
+    auto q = net->forward(state, head), qp = net->forward(permuted, head);
+    // The slot means are summed in another order: equal up to rounding.
+    EXPECT_TRUE(torch::allclose(qp.narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-5, 1e-6));
+    EXPECT_TRUE(torch::allclose(qp.select(1, 4), q.select(1, 4), 1e-5, 1e-6));
+    EXPECT_FALSE(torch::allclose(q.narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-3, 1e-3));
+    // Each row goes through its own head.
+    auto all = net->forward_all(state);
+    EXPECT_TRUE(torch::allclose(q, all.gather(1, head.view({-1, 1, 1}).expand({-1, 1, 5})).squeeze(1), 1e-6, 1e-6));
+  }
+  // The concat network of the same sizes does not have the symmetry: the test can fail.
+  torch_modules::MultiHeadDQN concat(
+      torch_modules::MultiHeadDQNOptions(24, 5, 3).trunk_hidden({16, 8}).head_hidden({6}));
+  concat->reset_parameters(generator(9));
+  auto q = concat->forward(state, head), qp = concat->forward(permuted, head);
+  EXPECT_FALSE(torch::allclose(qp.narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-3, 1e-3));
 }

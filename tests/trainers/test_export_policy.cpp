@@ -1,5 +1,5 @@
 // Tests of trainers/src/export_policy.cpp: the TorchScript export of the M-headed DQN equals the C++
-// module (both dispatches) and loads in Python with the same Q-values and actions.
+// module (both dispatches, both architectures) and loads in Python with the same Q-values and actions.
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "m2as/agents/policy.h"
 #include "m2as/core/error.h"
@@ -27,11 +28,23 @@ namespace {
 class PolicyExport : public m2as::testing::OneThread {};
 }  // namespace
 
-TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatches) {
+TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatchesAndArchitectures) {
   auto dir = fresh_dir("export");
-  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
+  using torch_modules::DQNArchitecture;
+  for (auto [dispatch, architecture] :
+       {std::pair{torch_modules::HeadDispatch::kSelect, DQNArchitecture::kConcat},
+        std::pair{torch_modules::HeadDispatch::kGather, DQNArchitecture::kConcat},
+        std::pair{torch_modules::HeadDispatch::kSelect, DQNArchitecture::kEquivariant},
+        std::pair{torch_modules::HeadDispatch::kGather, DQNArchitecture::kEquivariant}}) {
+    SCOPED_TRACE(enum_name(architecture));
     torch::manual_seed(21);
-    torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3).dispatch(dispatch));
+    // The equivariant net reads I = 4 slots of (μ ∈ R², D): blocks {2, 1}.
+    torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3)
+                                        .dispatch(dispatch)
+                                        .architecture(architecture)
+                                        .candidate_blocks({2, 1})
+                                        .trunk_hidden({16, 8}));
+    if (architecture == DQNArchitecture::kEquivariant) net->reset_parameters(generator(3));  // the NOP token too
     const auto path = (dir / "policy.pt").string();
     trainers::export_policy(net, path, {"camera", "lidar", "proximity"});
     auto loaded = torch::jit::load(path);

@@ -1,9 +1,11 @@
 // Tests of trainers/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
 // candidate is right, NOP is right only when nothing is informative, padding does not count) and the
-// excess travel between sweep and clairvoyant, in the table and the JSON.
+// excess travel between sweep and clairvoyant, in the table and the JSON; the reward variant and
+// greedy decisions on scores.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -51,4 +53,22 @@ TEST(ExcessTravel, SweepIsOneClairvoyantZeroByHandAndAbsentWithoutBoth) {
   const auto json = evaluation_json(all, EvaluationOptions(), 16);
   EXPECT_DOUBLE_EQ(json["policies"]["dqn"]["excess_travel"].get<double>(), 37.0 / 28.0);
   EXPECT_TRUE(evaluation_json(no_clairvoyant, EvaluationOptions(), 16)["policies"]["dqn"]["excess_travel"].is_null());
+}
+
+TEST(MostInformative, RewardScoresAndGreedyDecisionsByHand) {
+  // scale 2, λ 0.5: values 2 · gain − 0.5 · D; padding (gain < 0) is −inf.
+  auto gains = torch::tensor({{1.f, 0.5f, -1.f}, {0.02f, 0.01f, 0.f}});
+  auto distance = torch::tensor({{1.f, 0.2f, 0.f}, {0.1f, 0.f, 0.3f}});
+  auto v = reward_scores(gains, distance, 2.0, 0.5);
+  EXPECT_FLOAT_EQ(v[0][0].item<float>(), 1.5f);
+  EXPECT_FLOAT_EQ(v[0][1].item<float>(), 0.9f);
+  EXPECT_TRUE(std::isinf(v[0][2].item<float>()) && v[0][2].item<float>() < 0);
+  EXPECT_FLOAT_EQ(v[1][2].item<float>(), -0.15f);
+  // Greedy: the best candidate, or NOP (3) when nothing exceeds the threshold 0.1.
+  EXPECT_TRUE(torch::equal(greedy_decisions(v, 3, 0.1), torch::tensor({0, 3}, torch::kLong)));
+  // The reward variant can disagree with the gain variant: a far candidate of the best gain.
+  auto far = torch::tensor({{1.f, 0.9f}}), d = torch::tensor({{1.f, 0.f}});
+  const auto chosen = torch::tensor({1}, torch::kLong);
+  EXPECT_FALSE(most_informative(far, chosen, 2, 0.95, 0.1).item<bool>());
+  EXPECT_TRUE(most_informative(reward_scores(far, d, 1.0, 0.5), chosen, 2, 0.95, 0.1).item<bool>());
 }

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -302,4 +303,28 @@ TEST(Rollout, AnObserverGetsOnlyTheGainEstimatesItAsksFor) {
     EXPECT_TRUE(observer.belief[t]);
     EXPECT_FALSE(observer.privileged[t]);
   }
+}
+
+TEST(Rollout, TheLatticeJudgeAgreesWithAnotherShiftOfItself) {
+  // The same decisions (a policy taking the first valid action), judged with the belief gains of
+  // the 377-point lattice and of 2 random draws, each checked by an estimate of the same size.
+  auto options = small_env_options(6).oracle_samples(2).travel_cost(0.3);
+  envs::PerceivedEnv env(options, env_vae(), 3);
+  torch::manual_seed(1);
+  torch_modules::GaussianNaiveBayes gnb;
+  gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
+  auto eo = EvaluationOptions().episodes(6).seed(50).num_envs(3).privileged_gains(false).mia_threshold(0.0);
+  RecordingPolicy a, b;
+  const auto rule = evaluate_policy(env, a, gnb, eo.gain_lattice(377));
+  const auto draws = evaluate_policy(env, b, gnb, eo.gain_lattice(0));
+  ASSERT_EQ(rule.decisions, draws.decisions);
+  ASSERT_GT(rule.decisions, 30);
+  EXPECT_GE(rule.mia_ceiling, 0.99);
+  EXPECT_GE(rule.mia_reward_ceiling, 0.99);
+  EXPECT_GE(rule.mia_ceiling, draws.mia_ceiling);
+  std::cout << "estimator agreement over " << rule.decisions << " decisions: lattice " << rule.mia_ceiling
+            << " (reward " << rule.mia_reward_ceiling << "), 2 draws " << draws.mia_ceiling << " (reward "
+            << draws.mia_reward_ceiling << ")\n";
+  // Without the check nothing is measured.
+  EXPECT_TRUE(std::isnan(evaluate_policy(env, a, gnb, eo.gain_check(false)).mia_ceiling));
 }

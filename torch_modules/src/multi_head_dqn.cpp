@@ -14,6 +14,13 @@ const EnumNames<torch_modules::HeadDispatch>& enum_names<torch_modules::HeadDisp
                                                         {torch_modules::HeadDispatch::kGather, "gather"}};
   return n;
 }
+template <>
+const EnumNames<torch_modules::DQNArchitecture>& enum_names<torch_modules::DQNArchitecture>() {
+  static const EnumNames<torch_modules::DQNArchitecture> n{
+      {torch_modules::DQNArchitecture::kConcat, "concat"},
+      {torch_modules::DQNArchitecture::kEquivariant, "equivariant"}};
+  return n;
+}
 }  // namespace m2as
 
 namespace m2as::torch_modules {
@@ -24,19 +31,61 @@ MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::
   TORCH_CHECK(options_.num_heads() > 0, "MultiHeadDQN: num_heads must be positive");
   for (int64_t h : options_.trunk_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: trunk_hidden sizes must be positive");
   for (int64_t h : options_.head_hidden()) TORCH_CHECK(h > 0, "MultiHeadDQN: head_hidden sizes must be positive");
+  if (equivariant()) {
+    const auto& blocks = options_.candidate_blocks();
+    const int64_t I = options_.num_actions() - 1;
+    for (int64_t w : blocks) TORCH_CHECK(w > 0, "MultiHeadDQN: candidate_blocks widths must be positive");
+    const int64_t width = std::accumulate(blocks.begin(), blocks.end(), int64_t{0});
+    TORCH_CHECK(I > 0 && !blocks.empty() && width * I == options_.state_dim(),
+                "MultiHeadDQN: the equivariant architecture needs candidate_blocks whose widths times the ", I,
+                " candidates add up to state_dim ", options_.state_dim());
+    trunk_ = register_module("trunk", make_mlp(width, options_.trunk_hidden(), 0));
+    nop_ = register_parameter("nop", torch::zeros({trunk_out()}));
+    for (int64_t m = 0; m < options_.num_heads(); ++m)
+      heads_.push_back(
+          register_module("head" + std::to_string(m), make_mlp(3 * trunk_out(), options_.head_hidden(), 1)));
+    return;
+  }
   trunk_ = register_module("trunk", make_mlp(options_.state_dim(), options_.trunk_hidden(), 0));
-  const int64_t trunk_out = options_.trunk_hidden().empty() ? options_.state_dim() : options_.trunk_hidden().back();
   for (int64_t m = 0; m < options_.num_heads(); ++m)
     heads_.push_back(register_module("head" + std::to_string(m),
-                                     make_mlp(trunk_out, options_.head_hidden(), options_.num_actions())));
+                                     make_mlp(trunk_out(), options_.head_hidden(), options_.num_actions())));
+}
+
+int64_t MultiHeadDQNImpl::trunk_out() const {
+  if (!options_.trunk_hidden().empty()) return options_.trunk_hidden().back();
+  if (!equivariant()) return options_.state_dim();
+  const auto& b = options_.candidate_blocks();
+  return std::accumulate(b.begin(), b.end(), int64_t{0});
+}
+
+torch::Tensor MultiHeadDQNImpl::equivariant_features(const torch::Tensor& state) {
+  // Mirrored op for op by the TorchScript export (trainers/src/export_policy.cpp): 2-D Linear calls only.
+  TORCH_CHECK(state.dim() == 2 && state.size(1) == options_.state_dim(), "MultiHeadDQN: state must be [B, ",
+              options_.state_dim(), "], got ", state.sizes());
+  const int64_t B = state.size(0), I = options_.num_actions() - 1, H = trunk_out();
+  std::vector<torch::Tensor> parts;
+  int64_t offset = 0;
+  for (int64_t w : options_.candidate_blocks()) {
+    parts.push_back(state.narrow(1, offset, I * w).reshape({B, I, w}));
+    offset += I * w;
+  }
+  auto x = torch::cat(parts, 2).reshape({B * I, offset / I});
+  auto phi = mlp_forward(trunk_, x, /*activate_last=*/true).view({B, I, H});
+  auto context = torch::cat({phi.mean(1), phi.amax(1)}, 1);
+  auto tokens = torch::cat({phi, nop_.view({1, 1, H}).expand({B, 1, H})}, 1);
+  return torch::cat({tokens, context.unsqueeze(1).expand({B, I + 1, 2 * H})}, 2);
 }
 
 torch::Tensor MultiHeadDQNImpl::features(const torch::Tensor& state) {
+  if (equivariant()) return equivariant_features(state);
   return mlp_forward(trunk_, state, /*activate_last=*/true);
 }
 
 torch::Tensor MultiHeadDQNImpl::head_forward(int64_t m, const torch::Tensor& features) {
-  return mlp_forward(heads_[m], features, /*activate_last=*/false);
+  if (!equivariant()) return mlp_forward(heads_[m], features, /*activate_last=*/false);
+  const int64_t n = features.size(0), A = options_.num_actions();
+  return mlp_forward(heads_[m], features.reshape({n * A, features.size(2)}), /*activate_last=*/false).view({n, A});
 }
 
 torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {
@@ -86,6 +135,7 @@ torch::Tensor& defined_grad(const torch::Tensor& p) {
 
 torch::Tensor MultiHeadDQNImpl::forward_sorted(const torch::Tensor& state, const std::vector<int64_t>& counts,
                                                MultiHeadDQNTape* tape) {
+  TORCH_CHECK(!equivariant(), "MultiHeadDQN: forward_sorted is for the concat architecture only");
   torch::NoGradGuard no_grad;
   const int64_t M = options_.num_heads(), A = options_.num_actions(), B = state.size(0);
   TORCH_CHECK(static_cast<int64_t>(counts.size()) == M, "MultiHeadDQN: forward_sorted needs one count per head");
@@ -124,6 +174,7 @@ torch::Tensor MultiHeadDQNImpl::forward_sorted(const torch::Tensor& state, const
 }
 
 void MultiHeadDQNImpl::backward_sorted(const MultiHeadDQNTape& tape, const torch::Tensor& grad_q) {
+  TORCH_CHECK(!equivariant(), "MultiHeadDQN: backward_sorted is for the concat architecture only");
   torch::NoGradGuard no_grad;
   const int64_t M = options_.num_heads();
   TORCH_CHECK(static_cast<int64_t>(tape.counts.size()) == M && tape.trunk.size() == trunk_->size() + 1,
@@ -182,6 +233,9 @@ void MultiHeadDQNImpl::reset_parameters(at::Generator gen) {
   };
   redraw(trunk_);
   for (const auto& head : heads_) redraw(head);
+  if (nop_.defined())
+    nop_.uniform_(-1.0 / std::sqrt(static_cast<double>(nop_.size(0))),
+                  1.0 / std::sqrt(static_cast<double>(nop_.size(0))), gen);
 }
 
 void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to) {

@@ -18,8 +18,9 @@ namespace fs = std::filesystem;
 namespace m2as::trainers {
 
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
-                         const std::string& out_dir, const std::string& decisions_out) {
-  const auto run = RLCheckpoint::read(checkpoint).restore();
+                         const std::string& out_dir, const std::string& decisions_out,
+                         const std::vector<std::string>& sets) {
+  const auto run = RLCheckpoint::read(checkpoint).restore(sets);
   const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
   const auto context = agents::PolicyContext()
@@ -51,9 +52,17 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   const auto table = evaluation_table(results);
   write_file_atomic((fs::path(out_dir) / "evaluation.json").string(),
                     evaluation_json(results, eo, cfg.env.oracle_samples()).dump(2) + "\n");
-  write_file_atomic((fs::path(out_dir) / "evaluation.md").string(),
-                    fmt::format("Evaluation of {} on {} episodes (seeds from {}), mean ± sd over episodes.\n\n{}",
-                                checkpoint, eo.episodes(), eo.seed(), table));
+  write_file_atomic(
+      (fs::path(out_dir) / "evaluation.md").string(),
+      fmt::format("Evaluation of {} on {} episodes (seeds from {}), mean ± sd over episodes{}.\n"
+                  "Decisions are judged by belief gains from {}; the estimator agreement is the share "
+                  "of decisions where greedy on a second estimate ({}) is most informative by them.\n\n{}",
+                  checkpoint, eo.episodes(), eo.seed(),
+                  sets.empty() ? "" : fmt::format(", with --set {}", fmt::join(sets, " ")),
+                  eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
+                                        : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
+                  eo.gain_lattice() > 0 ? std::string("another shift of the lattice") : std::string("other draws"),
+                  table));
   return table;
 }
 

@@ -1,6 +1,7 @@
 // TorchScript export of the M-headed DQN: the generated source mirrors MultiHeadDQNImpl op for
 // op (addmm for Linear, as at::linear does for 2-D inputs; the same stable sort, slices and
-// index_copy for the head dispatch), so Q-values and actions are equal, not just close.
+// index_copy for the head dispatch; for the equivariant network the same slot reshapes, pools and
+// concatenations), so Q-values and actions are equal, not just close.
 #include "m2as/trainers/export_policy.h"
 
 #include <fmt/format.h>
@@ -46,12 +47,37 @@ std::string policy_script_source(const torch_modules::MultiHeadDQN& net,
   src += "    def modality_names(self) -> List[str]:\n        return [";
   for (int64_t m = 0; m < M; ++m) src += (m ? ", \"" : "\"") + names[m] + "\"";
   src += "]\n";
-  src += "    def features(self, x: Tensor) -> Tensor:\n" + mlp_lines("trunk", net->trunk(), "x", true) +
-         "        return x\n";
+  const bool equivariant = o.architecture() == torch_modules::DQNArchitecture::kEquivariant;
+  if (!equivariant) {
+    src += "    def features(self, x: Tensor) -> Tensor:\n" + mlp_lines("trunk", net->trunk(), "x", true) +
+           "        return x\n";
+  } else {  // MultiHeadDQNImpl::equivariant_features
+    const int64_t I = A - 1, H = net->trunk_out();
+    std::vector<std::string> parts;
+    int64_t offset = 0;
+    for (int64_t w : o.candidate_blocks()) {
+      parts.push_back(fmt::format("state.narrow(1, {}, {}).reshape([B, {}, {}])", offset, I * w, I, w));
+      offset += I * w;
+    }
+    src += fmt::format(
+               "    def features(self, state: Tensor) -> Tensor:\n"
+               "        B = state.size(0)\n"
+               "        x = torch.cat([{}], 2).reshape([B * {}, {}])\n",
+               fmt::join(parts, ", "), I, offset / I) +
+           mlp_lines("trunk", net->trunk(), "x", true) +
+           fmt::format(
+               "        phi = x.view([B, {0}, {1}])\n"
+               "        context = torch.cat([phi.mean(1), phi.amax(1)], 1)\n"
+               "        tokens = torch.cat([phi, self.nop.view([1, 1, {1}]).expand([B, 1, {1}])], 1)\n"
+               "        return torch.cat([tokens, context.unsqueeze(1).expand([B, {2}, {3}])], 2)\n",
+               I, H, A, 2 * H);
+  }
   std::vector<std::string> all;
   for (int64_t m = 0; m < M; ++m) {
-    src += fmt::format("    def head_{}(self, h: Tensor) -> Tensor:\n", m) +
-           mlp_lines(fmt::format("head{}", m), net->head(m), "h", false) + "        return h\n";
+    src += fmt::format("    def head_{}(self, h: Tensor) -> Tensor:\n", m);
+    if (equivariant) src += fmt::format("        n = h.size(0)\n        h = h.reshape([n * {}, h.size(2)])\n", A);
+    src += mlp_lines(fmt::format("head{}", m), net->head(m), "h", false);
+    src += equivariant ? fmt::format("        return h.view([n, {}])\n", A) : "        return h\n";
     all.push_back(fmt::format("self.head_{}(h)", m));
   }
   src += fmt::format(

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace m2as::trainers {
@@ -27,11 +28,34 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
   return torch::where(informative, nop.logical_not() & (chosen >= ratio * best), nop);
 }
 
+torch::Tensor greedy_decisions(const torch::Tensor& scores, int64_t I, double threshold) {
+  auto [best, arg] = scores.max(1);
+  return torch::where(best > threshold, arg, torch::full_like(arg, I));
+}
+
+torch::Tensor reward_scores(const torch::Tensor& gains, const torch::Tensor& distance, double scale,
+                            double travel_cost) {
+  auto v = gains * scale - distance * travel_cost;
+  return v.masked_fill(gains < 0, -std::numeric_limits<float>::infinity());
+}
+
 void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   const int I = env.num_candidates();
-  right_ += most_informative(s.belief_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
-  if (privileged_)
-    right_privileged_ += most_informative(s.privileged_gain, s.actions, I, ratio_, threshold_).sum().item<int64_t>();
+  const double ratio = options_.mia_ratio(), threshold = options_.mia_threshold();
+  auto count = [&](const torch::Tensor& scores, const torch::Tensor& actions) {
+    return most_informative(scores, actions, I, ratio, threshold).sum().item<int64_t>();
+  };
+  const auto& o = env.options();
+  auto rewards = reward_scores(s.belief_gain, s.decision.candidates.distance, o.reward_scale(), o.travel_cost());
+  right_ += count(s.belief_gain, s.actions);
+  right_reward_ += count(rewards, s.actions);
+  if (options_.privileged_gains()) right_privileged_ += count(s.privileged_gain, s.actions);
+  if (options_.gain_check()) {
+    auto check = s.belief_gain_check;
+    right_ceiling_ += count(s.belief_gain, greedy_decisions(check, I, threshold));
+    auto check_rewards = reward_scores(check, s.decision.candidates.distance, o.reward_scale(), o.travel_cost());
+    right_reward_ceiling_ += count(rewards, greedy_decisions(check_rewards, I, threshold));
+  }
   result_.decisions += s.rows.numel();
 }
 
@@ -57,10 +81,14 @@ PolicyEvaluation EvaluationMetrics::result() const {
   out.observations = stat_of(observations_);
   out.team_return = stat_of(return_);
   const auto d = static_cast<double>(out.decisions);
-  out.mia_accuracy = out.decisions > 0 ? static_cast<double>(right_) / d : 0.0;
-  out.mia_privileged = !privileged_        ? std::nan("")
-                       : out.decisions > 0 ? static_cast<double>(right_privileged_) / d
-                                           : 0.0;
+  auto share = [&](int64_t right, bool measured) {
+    return !measured ? std::nan("") : out.decisions > 0 ? static_cast<double>(right) / d : 0.0;
+  };
+  out.mia_accuracy = share(right_, true);
+  out.mia_reward = share(right_reward_, true);
+  out.mia_privileged = share(right_privileged_, options_.privileged_gains());
+  out.mia_ceiling = share(right_ceiling_, options_.gain_check());
+  out.mia_reward_ceiling = share(right_reward_ceiling_, options_.gain_check());
   return out;
 }
 
@@ -69,14 +97,18 @@ void DecisionRecorder::on_step(const envs::PerceivedEnv&, const RolloutStep& s) 
   modality_.push_back(s.decision.input.head.to(torch::kFloat).unsqueeze(1));
   mask_.push_back(s.decision.input.mask.to(torch::kFloat));
   gain_.push_back(s.belief_gain);
+  check_.push_back(s.belief_gain_check);
   privileged_.push_back(s.privileged_gain);
+  distance_.push_back(s.decision.candidates.distance);
   action_.push_back(s.actions);
 }
 
 data::Dataset DecisionRecorder::dataset() const {
   data::Dataset ds;
   const std::vector<std::pair<const char*, const std::vector<torch::Tensor>*>> fields{
+      {"distance", &distance_},
       {"expected_gain", &gain_},
+      {"expected_gain_check", &check_},
       {"expected_gain_privileged", &privileged_},
       {"mask", &mask_},
       {"modality", &modality_},
@@ -93,7 +125,7 @@ data::Dataset DecisionRecorder::dataset() const {
 PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy,
                                  const torch_modules::GaussianNaiveBayes& classifier, const EvaluationOptions& o,
                                  const std::vector<RolloutObserver*>& extra) {
-  EvaluationMetrics metrics(policy.name(), classifier, o.mia_ratio(), o.mia_threshold(), o.privileged_gains());
+  EvaluationMetrics metrics(policy.name(), classifier, o);
   std::vector<RolloutObserver*> observers{&metrics};
   observers.insert(observers.end(), extra.begin(), extra.end());
   play_episodes(env, policy, o.episodes(), o.seed(), observers);
@@ -115,15 +147,19 @@ std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
   std::string t =
       "| policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
-      "most-informative actions | (privileged gains) | decisions |\n"
-      "|---|---|---|---|---|---|---|---|---|\n";
+      "most-informative actions: gain | reward | (privileged gains) | estimator agreement: gain / reward | "
+      "decisions |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  auto share = [](double v) { return std::isnan(v) ? std::string("–") : fmt::format("{:.4f}", v); };
   for (const auto& r : results) {
     const auto excess = excess_travel(results, r);
     t += fmt::format(
-        "| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.4f} | {:.4f} | {} |\n",
+        "| {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {} | {} | {} | {} / {} | "
+        "{} |\n",
         r.policy, r.accuracy.mean, r.accuracy.sd, r.path_length.mean, r.path_length.sd,
         excess ? fmt::format("{:.3f}", *excess) : std::string("–"), r.observations.mean, r.observations.sd,
-        r.team_return.mean, r.team_return.sd, r.mia_accuracy, r.mia_privileged, r.decisions);
+        r.team_return.mean, r.team_return.sd, share(r.mia_accuracy), share(r.mia_reward), share(r.mia_privileged),
+        share(r.mia_ceiling), share(r.mia_reward_ceiling), r.decisions);
   }
   return t;
 }
@@ -131,6 +167,7 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
                                int oracle_samples) {
   auto stat = [](const Stat& s) { return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}}; };
+  auto number = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
   nlohmann::json j;
   j["policies"] = nlohmann::json::object();
   for (const auto& r : results) {
@@ -141,7 +178,10 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
                                {"observations", stat(r.observations)},
                                {"team_return", stat(r.team_return)},
                                {"most_informative_action_accuracy", r.mia_accuracy},
-                               {"most_informative_action_accuracy_privileged", r.mia_privileged},
+                               {"most_informative_action_accuracy_privileged", number(r.mia_privileged)},
+                               {"most_informative_action_accuracy_reward", r.mia_reward},
+                               {"estimator_agreement", number(r.mia_ceiling)},
+                               {"estimator_agreement_reward", number(r.mia_reward_ceiling)},
                                {"decisions", r.decisions},
                                {"excess_travel", excess ? nlohmann::json(*excess) : nlohmann::json(nullptr)}};
   }
@@ -149,6 +189,7 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
   j["mia_ratio"] = o.mia_ratio();
   j["mia_threshold"] = o.mia_threshold();
   j["oracle_samples"] = oracle_samples;
+  j["gain_lattice"] = o.gain_lattice();
   return j;
 }
 

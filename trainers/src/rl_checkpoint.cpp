@@ -156,15 +156,34 @@ void RLCheckpoint::restore_replay(agents::ReplayBuffer& replay) const {
   }
 }
 
-TrainedRun RLCheckpoint::restore() const {
+TrainedRun RLCheckpoint::restore() const { return restore({}); }
+
+TrainedRun RLCheckpoint::restore(const std::vector<std::string>& sets) const {
   TrainedRun run;
   Config c = Config::parse(config_yaml_, path_ + " (its config)");
+  for (const auto& set : sets) {
+    const auto key = set.substr(0, set.find('='));
+    const bool allowed = key == "seed" || key == "threads" || key.rfind("world.", 0) == 0 ||
+                         key.rfind("env.", 0) == 0 || key.rfind("evaluate.", 0) == 0;
+    if (!allowed)
+      throw Error(
+          fmt::format("--set {}: '{}' would change what was trained; a trained run can be evaluated with other "
+                      "world.*, env.* and evaluate.* keys, seed and threads",
+                      set, key));
+    c.apply_override(set);
+  }
   run.config = read_rl_config(c);
   run.vae = make_vae();
   run.classifier = classifier();
   run.belief = class_belief();
   run.agent = std::make_unique<agents::DQNAgent>(run.config.agent_options(run.vae));
-  restore_agent(*run.agent);
+  try {
+    restore_agent(*run.agent);
+  } catch (const Error& e) {
+    if (sets.empty()) throw;
+    throw Error(fmt::format("{}: the trained network cannot serve the changed state ({}); the overrides were: {}",
+                            path_, e.what(), fmt::join(sets, " ")));
+  }
   run.round = round_;
   return run;
 }

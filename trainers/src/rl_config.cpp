@@ -18,8 +18,10 @@ agents::DQNAgentOptions RLConfig::agent_options(int64_t state_dim, int64_t num_a
 
 agents::DQNAgentOptions RLConfig::agent_options(const torch_modules::M2VAE& vae) const {
   const auto M = vae->num_modalities();
-  return agent_options(env.state_dim(static_cast<int>(vae->options().latent_dim()), static_cast<int>(M)),
-                       env.num_actions(), M);
+  const auto D = static_cast<int>(vae->options().latent_dim());
+  auto o = agent_options(env.state_dim(D, static_cast<int>(M)), env.num_actions(), M);
+  o.network().candidate_blocks(env.candidate_blocks(D, static_cast<int>(M)));
+  return o;
 }
 
 envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
@@ -61,6 +63,7 @@ RLConfig read_rl_config(Config& c) {
   auto& net = a.network();
   net.trunk_hidden(c.get_int_list("agent.trunk_hidden", net.trunk_hidden(), 1, 65536));
   net.head_hidden(c.get_int_list("agent.head_hidden", net.head_hidden(), 1, 65536));
+  net.architecture(c.get_enum("agent.architecture", net.architecture()));
   a.gamma(c.get_double("agent.gamma", a.gamma(), 0.0, 1.0));
   a.lr(c.get_double("agent.lr", a.lr(), 1e-12, 10.0));
   a.batch_size(c.get_int("agent.batch_size", a.batch_size(), 1));
@@ -105,6 +108,8 @@ RLConfig read_rl_config(Config& c) {
   v.num_envs(static_cast<int>(c.get_int("evaluate.num_envs", v.num_envs(), 1, 4096)));
   v.mia_ratio(c.get_double("evaluate.mia_ratio", v.mia_ratio(), 0.0, 1.0));
   v.mia_threshold(c.get_double("evaluate.mia_threshold", v.mia_threshold(), 0.0));
+  v.gain_lattice(static_cast<int>(c.get_int("evaluate.gain_lattice", v.gain_lattice(), 0, 1 << 20)));
+  v.gain_check(c.get_bool("evaluate.gain_check", v.gain_check()));
   c.check_no_unknown_keys();
   r.resolved_yaml = c.resolved_yaml();
   return r;

@@ -10,6 +10,8 @@ namespace {
 // The draws of the gain estimates a policy acts on: independent of the evaluator's (draws 0),
 // so that `greedy` is not scored against its own estimate.
 constexpr uint64_t kPolicyDraws = 1;
+// The draws of the evaluator's second, independent estimate (ObserverNeeds::belief_check).
+constexpr uint64_t kCheckDraws = 3;
 
 // Adds the seconds since the last lap to one part of `times` (nothing without times).
 class Stopwatch {
@@ -34,10 +36,15 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
   const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
   Stopwatch clock(times);
   const agents::PolicyNeeds needs = policy.needs();
-  bool belief_gains = false, privileged_gains = false;
+  bool belief_gains = false, privileged_gains = false, belief_check = false, candidates = needs.candidates;
+  int lattice = 0;
   for (const auto* o : observers) {
-    belief_gains = belief_gains || o->needs().belief_gains;
-    privileged_gains = privileged_gains || o->needs().privileged_gains;
+    const auto n = o->needs();
+    belief_gains = belief_gains || n.belief_gains;
+    privileged_gains = privileged_gains || n.privileged_gains;
+    belief_check = belief_check || n.belief_check;
+    candidates = candidates || n.candidates;
+    lattice = std::max(lattice, n.belief_lattice);
   }
   env.reset_all(seeds);
   clock.lap(&RolloutTimes::worlds);
@@ -58,8 +65,12 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
       torch::Tensor privileged_all;
       if (privileged_gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
       if (privileged_gains) s.privileged_gain = privileged_all.index_select(0, rows);
-      if (belief_gains) s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief).index_select(0, rows);
-      if (needs.candidates) {
+      if (belief_gains)
+        s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief, 0, lattice).index_select(0, rows);
+      if (belief_check)
+        s.belief_gain_check =
+            env.expected_gains(envs::GainEstimate::kBelief, kCheckDraws, lattice).index_select(0, rows);
+      if (candidates) {
         s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
         s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
       }

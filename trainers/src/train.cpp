@@ -177,7 +177,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                                          "eval_accuracy",
                                          "eval_path_length",
                                          "eval_observations",
-                                         "eval_mia_accuracy"};
+                                         "eval_mia_accuracy",
+                                         "eval_mia_reward"};
   if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
   CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
 
@@ -244,12 +245,14 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       auto eo = cfg.evaluate;
       eo.episodes(cfg.train.eval_episodes());
       eo.privileged_gains(false);  // not reported in training, and most of an evaluation's time
+      eo.gain_check(false);        // the estimator's precision is measured by m2as evaluate
       auto ev = evaluate_policy(eval_env, greedy, gnb, eo);
       row["eval_return"] = ev.team_return.mean;
       row["eval_accuracy"] = ev.accuracy.mean;
       row["eval_path_length"] = ev.path_length.mean;
       row["eval_observations"] = ev.observations.mean;
       row["eval_mia_accuracy"] = ev.mia_accuracy;
+      row["eval_mia_reward"] = ev.mia_reward;
       auto add = [&](Series& series, double y, double sd) {
         series.x.push_back(static_cast<double>(transitions));
         series.y.push_back(y);

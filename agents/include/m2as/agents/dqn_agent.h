@@ -71,7 +71,8 @@ struct DQNAgentOptions {
   /// rule written out (MultiHeadDQN::backward_sorted) and Adam, clipping and target updates on
   /// flat buffers (FlatParameters): 1.7–2.2× faster (BM_DQNUpdate) than autograd with torch::optim::Adam, which
   /// `false` selects (the reference it is tested against; the values agree up to float rounding).
-  /// Checkpoints are the same either way.
+  /// Checkpoints are the same either way. The equivariant network has no written-out backward:
+  /// it always updates with autograd.
   TORCH_ARG(bool, fused_update) = true;
   /// Seeds the network initialisation, exploration and replay sampling.
   TORCH_ARG(uint64_t, seed) = 0;
@@ -149,6 +150,7 @@ class DQNAgent {
   void adopt_optimizer_state();
 
   DQNAgentOptions options_;
+  bool fused_ = false;  // fused_update() for a network that has the written-out backward
   torch_modules::MultiHeadDQN online_;
   torch_modules::MultiHeadDQN target_;
   std::unique_ptr<torch::optim::Adam> optimizer_;

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "m2as/core/enum_names.h"
@@ -42,6 +43,13 @@ enum class RewardMeasure { kLatentKl, kClassKl };
 /// a shared belief the robots' own gains add up to the team's, and a robot's own reward is
 /// not blurred by what the others happened to find in the same step.
 enum class TeamReward { kMean, kSum, kIndividual };
+
+/// The shifted Fibonacci lattice rule for the 2-D standard normal: n points (n a Fibonacci
+/// number) of a rank-1 lattice in the unit square, shifted by `shift` [2] mod 1 and mapped through
+/// the normal quantile, double [n, 2]. Their mean of f estimates E[f(ε)], ε ~ N(0, I₂), with an
+/// error that falls faster than random draws' 1/√n, also for the near piecewise-constant gains of
+/// docs/design.md#expected-gains; another shift gives an independent estimate of the same size.
+torch::Tensor lattice_normal(int n, const torch::Tensor& shift);
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
@@ -75,6 +83,9 @@ struct PerceivedEnvOptions {
  public:
   /// Size of a robot's policy state for a latent size and modality count.
   int state_dim(int latent_dim, int num_modalities) const;
+  /// Widths of the per-candidate blocks of the state, in its order: {latent, 1 [, latent] [, M]}
+  /// (what the equivariant DQN reads per slot; Σ widths · I = state_dim).
+  std::vector<int64_t> candidate_blocks(int latent_dim, int num_modalities) const;
   /// Number of actions of a robot: a_1..a_I and NOP.
   int num_actions() const { return candidates() + 1; }
 };
@@ -192,7 +203,11 @@ class PerceivedEnv {
   /// `draws` picks the set of simulated draws: 0 is the evaluation's; another value gives an
   /// independent estimate of the same gains (what the `greedy` baseline acts on, so that it does
   /// not see the evaluator's exact draws).
-  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::kPrivileged, uint64_t draws = 0);
+  /// `lattice` > 0 (kBelief only, 2-D latent spaces) replaces the random draws by that many points
+  /// of the lattice rule (lattice_normal; a Fibonacci number), shifted by a shift that `draws`
+  /// names: a precise estimate of the expectation over z ~ q(z_n) that depends only on the belief,
+  /// what the evaluator judges decisions by (docs/design.md#expected-gains).
+  torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::kPrivileged, uint64_t draws = 0, int lattice = 0);
 
   /// The policy states `state` [B, S] with their candidate slots reordered: slot i of row b
   /// takes what slot perm[b][i] held (perm int64 [B, I], one permutation per row). The decision

@@ -1,7 +1,8 @@
 // The M-headed DQN of docs/design.md#dqn (the meta-agent of the perceived environment): a shared trunk MLP
 // on the robot-specific policy state and one head per sensing modality, each giving the I + 1
 // Q-values of (a_1..a_I, NOP). A transition is evaluated through the head of the robot (the
-// modality) that made it.
+// modality) that made it. The equivariant architecture (docs/design.md#equivariant-dqn) shares the
+// trunk across the candidate slots instead, so that the Q-values permute with them.
 #pragma once
 
 #include <torch/torch.h>
@@ -20,6 +21,17 @@ enum class HeadDispatch {
   /// Every head runs on every row (forward_all) and each row's head is gathered. Costs M times
   /// the head FLOPs but fewer operators.
   kGather,
+};
+
+/// How the network reads the policy state.
+enum class DQNArchitecture {
+  /// The paper's: one trunk MLP on the whole state [B, S], each head gives the A Q-values.
+  kConcat,
+  /// Deep Sets (Zaheer et al., NeurIPS 2017; docs/design.md#equivariant-dqn): the trunk encodes
+  /// each candidate slot's own features φ_i = f(x_i); a context c = [mean_i φ_i, max_i φ_i];
+  /// head m scores Q_i = g_m([φ_i, c]) for every slot and NOP as Q_NOP = g_m([e_NOP, c]) with a
+  /// learnt token e_NOP. Reordering the slots reorders Q_1..Q_I the same way; NOP does not move.
+  kEquivariant,
 };
 
 /// Options of MultiHeadDQN. Example (docs/design.md#benchmarks, I = 4, M = 3):
@@ -41,6 +53,11 @@ struct MultiHeadDQNOptions {
   /// was 4–10 % faster with kSelect at the sizes of docs/design.md#benchmarks); both give the same
   /// values up to rounding. The fused update groups its rows itself (forward_sorted).
   TORCH_ARG(HeadDispatch, dispatch) = HeadDispatch::kSelect;
+  TORCH_ARG(DQNArchitecture, architecture) = DQNArchitecture::kConcat;
+  /// kEquivariant only: the widths of the per-candidate blocks of the state, in state order; a
+  /// block of width w holds I consecutive groups of w values, one per slot (the perceived
+  /// environment's (μ, D [, σ] [, visits]) is {latent, 1 [, latent] [, M]}). Σ widths · I = S.
+  TORCH_ARG(std::vector<int64_t>, candidate_blocks) = std::vector<int64_t>{};
 };
 
 /// The layer inputs of a forward_sorted pass, what backward_sorted needs (docs/design.md#dqn-update).
@@ -63,7 +80,8 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   /// Q-values of every head: [B, M, A].
   torch::Tensor forward_all(const torch::Tensor& state);
 
-  /// Shared trunk features [B, trunk_out].
+  /// Shared trunk features [B, trunk_out]; kEquivariant: every action's head input
+  /// [B, A, 3·trunk_out] (the slot's or NOP's encoding, then the context).
   torch::Tensor features(const torch::Tensor& state);
   /// Head m on trunk features: [B, A].
   torch::Tensor head_forward(int64_t m, const torch::Tensor& features);
@@ -71,7 +89,7 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   /// Q-values [B, A] of rows sorted by head: the first counts[0] rows go through head 0, the next
   /// counts[1] through head 1, … (Σ counts = B). Equals forward(state, head) for that head vector,
   /// without sorting, and never builds an autograd graph. With `tape` it keeps every layer's
-  /// input for backward_sorted.
+  /// input for backward_sorted. kConcat only (c10::Error otherwise), as is backward_sorted.
   torch::Tensor forward_sorted(const torch::Tensor& state, const std::vector<int64_t>& counts,
                                MultiHeadDQNTape* tape = nullptr);
   /// Writes into each parameter's grad() the gradient of Σ_b Σ_a grad_q[b, a] · Q(s_b)_a for the
@@ -86,12 +104,20 @@ class MultiHeadDQNImpl : public torch::nn::Module {
 
   const MultiHeadDQNOptions& options() const { return options_; }
 
-  /// Layer access for the TorchScript export: the trunk and head m (Linear layers).
+  /// Layer access for the TorchScript export: the trunk and head m (Linear layers), and the
+  /// learnt NOP token of kEquivariant (undefined otherwise).
   torch::nn::ModuleList trunk() const { return trunk_; }
   torch::nn::ModuleList head(int64_t m) const { return heads_[m]; }
+  const torch::Tensor& nop_token() const { return nop_; }
+  /// Size of the trunk's output (per slot for kEquivariant).
+  int64_t trunk_out() const;
 
  private:
+  bool equivariant() const { return options_.architecture() == DQNArchitecture::kEquivariant; }
+  torch::Tensor equivariant_features(const torch::Tensor& state);
+
   MultiHeadDQNOptions options_;
+  torch::Tensor nop_;
   torch::nn::ModuleList trunk_;
   std::vector<torch::nn::ModuleList> heads_;
 };
@@ -107,4 +133,7 @@ namespace m2as {
 /// select, gather.
 template <>
 const EnumNames<torch_modules::HeadDispatch>& enum_names<torch_modules::HeadDispatch>();
+/// concat, equivariant.
+template <>
+const EnumNames<torch_modules::DQNArchitecture>& enum_names<torch_modules::DQNArchitecture>();
 }  // namespace m2as

@@ -12,7 +12,9 @@ namespace m2as::trainers {
 /// config's evaluate.episodes); writes out_dir/evaluation.json and out_dir/evaluation.md and
 /// returns the table. With `decisions_out`, every decision of `dqn` is written there as a data
 /// set (PolicyEvaluation's DecisionRecorder). Every name and path is checked before any episode.
+/// `sets` override the checkpoint's world.*, env.* and evaluate.* keys (RLCheckpoint::restore).
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
-                         const std::string& out_dir, const std::string& decisions_out = "");
+                         const std::string& out_dir, const std::string& decisions_out = "",
+                         const std::vector<std::string>& sets = {});
 
 }  // namespace m2as::trainers

@@ -35,6 +35,12 @@ struct EvaluationOptions {
   /// Also score the decisions by the privileged gains (PolicyEvaluation::mia_privileged; NaN
   /// without). Training's periodic evaluation leaves them out: they are most of its time.
   TORCH_ARG(bool, privileged_gains) = true;
+  /// Points of the lattice rule (a Fibonacci number; 2-D latent spaces) of the belief gains that
+  /// decisions are judged by (docs/design.md#metrics); 0: the environment's `oracle_samples` random draws.
+  TORCH_ARG(int, gain_lattice) = 144;
+  /// Also measure the estimator's precision (PolicyEvaluation::mia_ceiling): a second estimate of
+  /// the same size (another lattice shift, or other draws) costs as much again.
+  TORCH_ARG(bool, gain_check) = true;
 };
 
 /// Mean and standard deviation (n − 1) over episodes.
@@ -52,8 +58,22 @@ struct PolicyEvaluation {
   /// belief (the headline figure), and by the privileged gains (a reference no policy that sees
   /// only its state can reach; NaN when not estimated), and how many decisions there were.
   double mia_accuracy = 0, mia_privileged = 0;
+  /// The same with the run's own reward: a candidate's value is scale · gain − λ_d · D, NOP's 0.
+  double mia_reward = 0;
+  /// The estimator's precision: the share of these decisions where acting greedily on the second
+  /// estimate (EvaluationOptions::gain_check) is most informative by the first, for the gain and
+  /// the reward variant. A figure near it cannot be told from perfect; NaN when not measured.
+  double mia_ceiling = 0, mia_reward_ceiling = 0;
   int64_t decisions = 0;
 };
+
+/// The decisions (int64 [B]) of acting greedily on `scores` [B, I] (−inf or < 0 padding, as in
+/// most_informative): the best candidate, or NOP (= I) when no score exceeds `threshold`.
+torch::Tensor greedy_decisions(const torch::Tensor& scores, int64_t I, double threshold);
+
+/// The reward variant's scores: scale · gain − λ_d · distance, −inf where `gains` is padding (< 0).
+torch::Tensor reward_scores(const torch::Tensor& gains, const torch::Tensor& distance, double scale,
+                            double travel_cost);
 
 /// Per decision (bool [B]): most informative? gains [B, I] (−1 padding), actions [B] (I =
 /// NOP). When the best gain exceeds `threshold`, right means a candidate whose gain is at
@@ -65,12 +85,20 @@ torch::Tensor most_informative(const torch::Tensor& gains, const torch::Tensor& 
 /// embeddings).
 class EvaluationMetrics : public RolloutObserver {
  public:
-  EvaluationMetrics(std::string policy, const torch_modules::GaussianNaiveBayes& classifier, double mia_ratio,
-                    double mia_threshold, bool privileged_gains = true)
-      : classifier_(classifier), ratio_(mia_ratio), threshold_(mia_threshold), privileged_(privileged_gains) {
+  EvaluationMetrics(std::string policy, const torch_modules::GaussianNaiveBayes& classifier,
+                    const EvaluationOptions& options)
+      : classifier_(classifier), options_(options) {
     result_.policy = std::move(policy);
   }
-  ObserverNeeds needs() const override { return {/*belief_gains=*/true, /*privileged_gains=*/privileged_}; }
+  ObserverNeeds needs() const override {
+    ObserverNeeds n;
+    n.belief_gains = true;
+    n.privileged_gains = options_.privileged_gains();
+    n.belief_lattice = options_.gain_lattice();
+    n.belief_check = options_.gain_check();
+    n.candidates = true;
+    return n;
+  }
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   void on_end(const envs::PerceivedEnv& env, int used) override;
   /// The metrics so far.
@@ -78,24 +106,28 @@ class EvaluationMetrics : public RolloutObserver {
 
  private:
   const torch_modules::GaussianNaiveBayes& classifier_;
-  double ratio_, threshold_;
-  bool privileged_;
+  EvaluationOptions options_;
   PolicyEvaluation result_;
   std::vector<double> accuracy_, path_, observations_, return_;
-  int64_t right_ = 0, right_privileged_ = 0;
+  int64_t right_ = 0, right_privileged_ = 0, right_reward_ = 0, right_ceiling_ = 0, right_reward_ceiling_ = 0;
 };
 
 /// Observer: every decision as a row of a data set in the stored form (data/dataset.h):
-/// `state`, `modality`, `mask`, `expected_gain` (belief), `expected_gain_privileged` and the
+/// `state`, `modality`, `mask`, `expected_gain` (belief, the evaluator's estimate),
+/// `expected_gain_check` (its second estimate), `expected_gain_privileged`, `distance` and the
 /// chosen action as `label`.
 class DecisionRecorder : public RolloutObserver {
  public:
-  ObserverNeeds needs() const override { return {/*belief_gains=*/true, /*privileged_gains=*/true}; }
+  ObserverNeeds needs() const override {
+    ObserverNeeds n;
+    n.belief_gains = n.privileged_gains = n.belief_check = n.candidates = true;
+    return n;
+  }
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   data::Dataset dataset() const;
 
  private:
-  std::vector<torch::Tensor> state_, modality_, mask_, gain_, privileged_, action_;
+  std::vector<torch::Tensor> state_, modality_, mask_, gain_, check_, privileged_, distance_, action_;
 };
 
 /// Plays `options.episodes` greedy episodes of `policy` on seeds options.seed, +1, … in `env`'s

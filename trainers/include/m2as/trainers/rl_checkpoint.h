@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
@@ -40,6 +41,10 @@ class RLCheckpoint {
   /// The run rebuilt: its config (read and checked again), M²VAE, classifiers and agent. The one
   /// place where an agent is made from a checkpoint (evaluate, export, render, resume).
   TrainedRun restore() const;
+  /// The same with `--set key=value` overrides of the stored config, for evaluating where the run
+  /// was not trained: only world.*, env.*, evaluate.*, seed and threads (m2as::Error naming any
+  /// other key, and naming the keys when the trained network cannot serve the changed state).
+  TrainedRun restore(const std::vector<std::string>& sets) const;
 
  private:
   std::string path_, config_yaml_, vae_options_;

@@ -57,7 +57,7 @@ struct RLConfig {
   /// The agent's options for an environment with these sizes.
   agents::DQNAgentOptions agent_options(int64_t state_dim, int64_t num_actions, int64_t num_heads) const;
   /// The agent's options for this environment on `vae`: its state and action sizes, one head per
-  /// modality.
+  /// modality, and the candidate blocks of the state that the equivariant network reads.
   agents::DQNAgentOptions agent_options(const torch_modules::M2VAE& vae) const;
   /// The replay's options for `env`: its sizes, the agent's γ, β annealed over the whole run.
   agents::ReplayOptions replay_options(const envs::PerceivedEnv& env) const;

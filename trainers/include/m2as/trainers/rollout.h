@@ -20,17 +20,27 @@ struct ObserverNeeds {
   /// The privileged-gain estimate of every candidate: RolloutStep::privileged_gain. It simulates
   /// real observations and costs about five times the belief estimate, so only ask when used.
   bool privileged_gains = false;
+  /// Points of the lattice rule of the evaluator's belief gains (PerceivedEnv::expected_gains);
+  /// 0: the environment's `oracle_samples` random draws.
+  int belief_lattice = 0;
+  /// A second, independent belief-gain estimate of the same size (RolloutStep::belief_gain_check):
+  /// the lattice with another shift, or another set of random draws. What the evaluator's
+  /// precision is measured with (docs/design.md#metrics).
+  bool belief_check = false;
+  /// The candidates' distances and visits (RolloutStep::decision.candidates).
+  bool candidates = false;
 };
 
 /// One joint step as observers see it.
 struct RolloutStep {
-  int64_t step = 0;               ///< joint steps of these episodes so far, this one included
-  torch::Tensor rows;             ///< int64 [B]: rows of the batch (world · K + robot) that decided
-  agents::Decision decision;      ///< what the policy was given (privileged only when it needed it)
-  torch::Tensor actions;          ///< int64 [B]: the actions chosen for `rows`
-  torch::Tensor belief_gain;      ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::belief_gains)
-  torch::Tensor privileged_gain;  ///< float [B, I]: the privileged gains (ObserverNeeds::privileged_gains)
-  envs::StepResult result;        ///< of the joint step (all E · K rows)
+  int64_t step = 0;                 ///< joint steps of these episodes so far, this one included
+  torch::Tensor rows;               ///< int64 [B]: rows of the batch (world · K + robot) that decided
+  agents::Decision decision;        ///< what the policy was given (privileged only when it needed it)
+  torch::Tensor actions;            ///< int64 [B]: the actions chosen for `rows`
+  torch::Tensor belief_gain;        ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::belief_gains)
+  torch::Tensor privileged_gain;    ///< float [B, I]: the privileged gains (ObserverNeeds::privileged_gains)
+  torch::Tensor belief_gain_check;  ///< float [B, I]: the second estimate (ObserverNeeds::belief_check)
+  envs::StepResult result;          ///< of the joint step (all E · K rows)
 };
 
 /// Receives the rollout's events. Every method has a do-nothing default.
