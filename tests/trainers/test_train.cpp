@@ -22,6 +22,7 @@
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/evaluate.h"
+#include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
 #include "m2as/trainers/train.h"
@@ -287,4 +288,39 @@ TEST(Train, CheckpointsThatDoNotFitAreRefused) {
     EXPECT_NE(std::string(e.what()).find("'lidar' input has size 32"), std::string::npos) << e.what();
   }
   fs::remove_all(dir / "run");
+}
+
+TEST(Train, AnEquivariantRunEvaluatesWithOverridesAndRefusesWhatItCannotServe) {
+  auto dir = fresh_dir("equivariant");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl("");
+  c.apply_override("agent.architecture=equivariant");
+  c.apply_override("env.expected_reward=true");
+  c.apply_override("train.rounds=2");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  // Evaluated with a judge of random draws and more objects than it was trained with.
+  run_evaluate(ckpt, {"dqn", "nearest"}, 8, (dir / "eval").string(), "",
+               {"evaluate.gain_lattice=0", "world.objects.count=5"});
+  const auto json = nlohmann::json::parse(read_text(dir / "eval" / "evaluation.json"));
+  EXPECT_EQ(json.at("gain_lattice").get<int>(), 0);
+  EXPECT_NE(read_text(dir / "eval" / "evaluation.md").find("--set evaluate.gain_lattice=0 world.objects.count=5"),
+            std::string::npos);
+  auto refused = [&](const std::vector<std::string>& sets, const std::string& words) {
+    try {
+      run_evaluate(ckpt, {"dqn"}, 8, (dir / "eval2").string(), "", sets);
+      ADD_FAILURE() << "accepted " << sets[0];
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  refused({"agent.lr=0.1"}, "'agent.lr' would change what was trained");
+  refused({"env.candidates=3"}, "cannot serve the changed state");
+  refused({"env.candidate=3"}, "unknown key 'env.candidate'");
+  // The export of an equivariant run loads and acts.
+  run_export_policy(ckpt, (dir / "policy.pt").string());
+  auto policy = torch::jit::load((dir / "policy.pt").string());
+  auto q = policy.forward({torch::zeros({2, 12}), torch::tensor({0, 2}, torch::kLong)}).toTensor();
+  EXPECT_EQ(q.sizes(), (std::vector<int64_t>{2, 5}));
+  fs::remove_all(dir);
 }
