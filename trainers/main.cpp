@@ -15,6 +15,7 @@
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/doctor.h"
 #include "m2as/trainers/evaluate.h"
+#include "m2as/trainers/experiment.h"
 #include "m2as/trainers/export.h"
 #include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/generate_data.h"
@@ -134,6 +135,14 @@ int main(int argc, char** argv) {
   ev->add_option("--set", ev_sets,
                  "override a world.*, env.* or evaluate.* key of the run: --set world.map=../shared/maps/office.yaml");
 
+  auto* ex = app.add_subcommand("experiment",
+                                "train and evaluate a grid of settings x seeds, then report over seeds (README)");
+  std::string ex_config, ex_out;
+  bool ex_report_only = false;
+  ex->add_option("--config", ex_config, "experiment file, e.g. experiments/learnt_team.yaml")->required();
+  ex->add_option("--out", ex_out, "folder of the runs and the report (finished runs are skipped)")->required();
+  ex->add_flag("--report-only", ex_report_only, "only write the report of the runs that have finished");
+
   auto* re =
       app.add_subcommand("render-episode", "frames, episode.csv and a video of one greedy episode of a trained policy");
   std::string re_ckpt, re_out, re_policy = "dqn";
@@ -194,6 +203,14 @@ int main(int argc, char** argv) {
       for (std::string p; std::getline(ss, p, ',');)
         if (!p.empty()) names.push_back(p);
       fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes, ev_out, ev_decisions, ev_sets));
+      return 0;
+    }
+    if (*ex) {
+      const auto spec = read_experiment(ex_config);
+      if (ex_report_only)
+        fmt::print("{}", write_experiment_report(spec, ex_out));
+      else
+        run_experiment(spec, ex_out);
       return 0;
     }
     if (*re) {

@@ -1,12 +1,15 @@
 // Tests of trainers/src/train.cpp, `m2as train` (docs/design.md#perceived-environment, #dqn, #evaluation): a
 // small training run beating `random` with a deterministic evaluation, the class-KL reward's
 // belief, slot permutations, resume equality, and checkpoints that do not fit.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
 #include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -22,6 +25,7 @@
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/evaluate.h"
+#include "m2as/trainers/experiment.h"
 #include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
@@ -68,18 +72,18 @@ const TinyVae& tiny_vae() {
   return ck;
 }
 
-Config small_rl(const std::string& extra = "") {
-  return Config::parse(
-      std::string("seed: 2\nthreads: 1\n") + kWorld +
-          "env: {num_envs: 8, oracle_samples: 4}\n"
-          "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
-          " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
-          "replay: {capacity: 5000}\n"
-          "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
-          "evaluate: {episodes: 24, num_envs: 8}\n" +
-          extra,
-      "small_rl.yaml");
+std::string small_rl_yaml(const std::string& extra = "") {
+  return std::string("seed: 2\nthreads: 1\n") + kWorld +
+         "env: {num_envs: 8, oracle_samples: 4}\n"
+         "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
+         " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
+         "replay: {capacity: 5000}\n"
+         "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
+         "evaluate: {episodes: 24, num_envs: 8}\n" +
+         extra;
 }
+
+Config small_rl(const std::string& extra = "") { return Config::parse(small_rl_yaml(extra), "small_rl.yaml"); }
 
 // The rows of a metrics.csv, column name -> value (empty cells absent).
 std::vector<std::map<std::string, double>> csv_rows(const std::string& csv) {
@@ -322,5 +326,64 @@ TEST(Train, AnEquivariantRunEvaluatesWithOverridesAndRefusesWhatItCannotServe) {
   auto policy = torch::jit::load((dir / "policy.pt").string());
   auto q = policy.forward({torch::zeros({2, 12}), torch::tensor({0, 2}, torch::kLong)}).toTensor();
   EXPECT_EQ(q.sizes(), (std::vector<int64_t>{2, 5}));
+  fs::remove_all(dir);
+}
+
+TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
+  auto dir = fresh_dir("experiment");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1, 2]\nepisodes: 8\n"
+                             << "baselines: [nearest, sweep, clairvoyant]\nsettings:\n"
+                             << "  paper: {config: " << config << "}\n"
+                             << "  equivariant: {config: " << config
+                             << ", set: [agent.architecture=equivariant, train.rounds=2]}\n";
+  }
+  const auto spec = read_experiment(spec_path);
+  ASSERT_EQ(spec.settings.size(), 2u);
+  EXPECT_EQ(spec.settings[1].name, "equivariant");  // file order
+  const auto out = (dir / "out").string();
+  const auto start = std::chrono::steady_clock::now();
+  run_experiment(spec, out);
+  for (const char* setting : {"paper", "equivariant"})
+    for (const char* seed : {"seed-1", "seed-2"})
+      EXPECT_TRUE(fs::exists(dir / "out" / setting / seed / "eval" / "evaluation.json")) << setting << seed;
+  for (const char* file : {"summary.md", "summary.json", "curves.png", "pareto.png"})
+    EXPECT_TRUE(fs::exists(dir / "out" / file)) << file;
+  const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
+  const auto& paper = summary.at("settings").at("paper");
+  EXPECT_EQ(paper.at("seeds").size(), 2u);
+  // The mean over seeds is the mean of the runs' own evaluations.
+  const auto per_seed = paper.at("dqn").at("accuracy").at("per_seed");
+  double mean = 0;
+  for (int s = 1; s <= 2; ++s) {
+    const auto run = nlohmann::json::parse(
+        read_text(dir / "out" / "paper" / fmt::format("seed-{}", s) / "eval" / "evaluation.json"));
+    mean += run.at("policies").at("dqn").at("accuracy").at("mean").get<double>() / 2;
+    EXPECT_EQ(per_seed.at(s - 1).get<double>(), run.at("policies").at("dqn").at("accuracy").at("mean").get<double>());
+  }
+  EXPECT_DOUBLE_EQ(paper.at("dqn").at("accuracy").at("mean").get<double>(), mean);
+  EXPECT_TRUE(paper.at("baselines").contains("sweep"));
+  EXPECT_FALSE(paper.at("dqn").at("excess_travel").is_null());
+  EXPECT_NE(read_text(dir / "out" / "summary.md").find("| equivariant | dqn |"), std::string::npos);
+  // Run again: nothing is trained (the checkpoints stay as they were).
+  const auto stamp = fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt");
+  run_experiment(spec, out);
+  EXPECT_EQ(fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt"), stamp);
+  // A folder holding another configuration's run is refused, not overwritten.
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1]\nepisodes: 8\nsettings:\n"
+                             << "  paper: {config: " << config << ", set: [train.rounds=3]}\n";
+  }
+  EXPECT_THROW(run_experiment(read_experiment(spec_path), out), Error);
+  // Bad experiment files name the problem.
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", sett: []}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", set: [agent.lrr=1]}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "experiment: 2 settings x 2 seeds in " << seconds << " s\n";
   fs::remove_all(dir);
 }

@@ -1,0 +1,45 @@
+// `m2as experiment` (README, "Experiments"): a grid of training settings × seeds, each trained and
+// evaluated into its own run folder (finished runs are skipped, so an interrupted experiment
+// resumes), then one report over seeds: summary.md / summary.json, curves.png, pareto.png.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace m2as::trainers {
+
+/// One setting of the grid: a config file and `--set` overrides on it.
+struct ExperimentSetting {
+  std::string name;
+  std::string config;
+  std::vector<std::string> sets;
+};
+
+/// An experiment file (experiments/learnt_team.yaml): the M²VAE, seeds, evaluation episodes,
+/// the baselines evaluated once per setting, and the settings in file order.
+struct ExperimentSpec {
+  std::string source;
+  std::string vae;
+  std::vector<int64_t> seeds;
+  int64_t episodes = 200;
+  std::vector<std::string> baselines;
+  std::vector<ExperimentSetting> settings;
+};
+
+/// Reads and checks an experiment file (m2as::Error naming the file and the key; unknown keys,
+/// duplicate or unsafe setting names, unknown baselines and missing config files are refused).
+ExperimentSpec read_experiment(const std::string& path);
+
+/// Trains and evaluates every setting × seed into out/<setting>/seed-<s> (evaluation in its
+/// eval/), the baselines on each setting's first run into out/<setting>/baselines, skipping what
+/// has finished with the same configuration (and refusing a folder that holds another one), then
+/// writes the report. Progress on stderr: runs done, the current run, time left.
+void run_experiment(const ExperimentSpec& spec, const std::string& out);
+
+/// The report of finished runs alone (what run_experiment ends with): summary.json, summary.md,
+/// curves.png (greedy evaluation during training, mean ± sd over seeds) and pareto.png
+/// (accuracy against path of every setting and baseline). Returns summary.md's text.
+std::string write_experiment_report(const ExperimentSpec& spec, const std::string& out);
+
+}  // namespace m2as::trainers
