@@ -159,6 +159,9 @@ int main(int argc, char** argv) {
   re->add_option("--width", re_width, "frame width in pixels")->check(CLI::Range(200, 20000));
   re->add_option("--fps", re_fps, "frames per second of episode.avi")->check(CLI::PositiveNumber);
   re->add_flag("--no-video", re_no_video, "write only the frames and episode.csv");
+  std::vector<std::string> re_sets;
+  re->add_option("--set", re_sets,
+                 "override a world.*, env.* or evaluate.* key of the run: --set world.map=../shared/maps/office.yaml");
 
   CLI11_PARSE(app, argc, argv);
   try {
@@ -214,8 +217,9 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*re) {
-      render_episode(re_ckpt, static_cast<uint64_t>(re_seed), re_out,
-                     RenderEpisodeOptions().policy(re_policy).width(re_width).fps(re_fps).video(!re_no_video));
+      render_episode(
+          re_ckpt, static_cast<uint64_t>(re_seed), re_out,
+          RenderEpisodeOptions().policy(re_policy).width(re_width).fps(re_fps).video(!re_no_video).sets(re_sets));
       return 0;
     }
     if (*exp_vae) {

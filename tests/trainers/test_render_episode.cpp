@@ -193,3 +193,17 @@ TEST(RenderEpisode, ErrorsNameThePathOrThePolicy) {
   msg = error_of([&] { render_episode(ck.path, 1, (dir / "out").string(), RenderEpisodeOptions().policy("greedyy")); });
   EXPECT_NE(msg.find("'greedyy'"), std::string::npos) << msg;
 }
+
+TEST(RenderEpisode, SetOverridesChangeTheWorldAndRefuseTrainingKeys) {
+  const auto dir = fresh_dir("frames_set");
+  const TinyCheckpoint& ck = tiny_checkpoint();
+  // A horizon of one joint step: frame_000 (the start) and frame_001, nothing after.
+  render_episode(ck.path, kSeed, (dir / "short").string(),
+                 RenderEpisodeOptions().width(600).progress(false).video(false).sets({"env.max_steps=1"}));
+  EXPECT_TRUE(fs::exists(dir / "short" / "frame_001.png"));
+  EXPECT_FALSE(fs::exists(dir / "short" / "frame_002.png"));
+  EXPECT_THROW(render_episode(ck.path, kSeed, (dir / "bad").string(),
+                              RenderEpisodeOptions().progress(false).video(false).sets({"replay.capacity=10"})),
+               Error);
+  fs::remove_all(dir);
+}

@@ -209,7 +209,7 @@ class EpisodeRecorder : public RolloutObserver {
 void render_episode(const std::string& checkpoint, uint64_t seed, const std::string& out_dir,
                     const RenderEpisodeOptions& o) {
   if (!(o.fps() > 0.0)) throw Error(fmt::format("render-episode: fps: expected a positive number, got {}", o.fps()));
-  const auto run = RLCheckpoint::read(checkpoint).restore();
+  const auto run = RLCheckpoint::read(checkpoint).restore(o.sets());
   const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
   auto policy = agents::make_policy(o.policy(), agents::PolicyContext()

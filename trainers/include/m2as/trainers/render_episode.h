@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <torch/arg.h>
 
@@ -27,6 +28,9 @@ struct RenderEpisodeOptions {
   TORCH_ARG(double, fps) = 1.0;
   /// One line per frame on stderr.
   TORCH_ARG(bool, progress) = true;
+  /// `--set` overrides of the run's world.*, env.* and evaluate.* keys (RLCheckpoint::restore),
+  /// e.g. another map.
+  TORCH_ARG(std::vector<std::string>, sets) = std::vector<std::string>{};
 };
 
 /// Plays one episode of the checkpoint's world (its config's `world` and `env` sections; one
