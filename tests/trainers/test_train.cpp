@@ -387,3 +387,23 @@ TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
   std::cout << "experiment: 2 settings x 2 seeds in " << seconds << " s\n";
   fs::remove_all(dir);
 }
+
+TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
+  // configs/class_kl.yaml's three choices on the small world: class-KL reward, the expected
+  // reward, the equivariant network (and its individual rewards and travel cost).
+  auto dir = fresh_dir("class_kl_short");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl();
+  for (const char* set :
+       {"env.reward_measure=class_kl", "env.expected_reward=true", "agent.architecture=equivariant",
+        "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=40", "train.eval_every=20"})
+    c.apply_override(set);
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto table = run_evaluate((dir / "run" / "checkpoint.pt").string(), {"dqn", "nearest", "random"}, 48,
+                                  (dir / "eval").string(), "");
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "nearest", "team_return")) << table;
+  EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "random", "team_return")) << table;
+  std::cout << table;
+  fs::remove_all(dir);
+}
