@@ -61,6 +61,24 @@ DQNAgentOptions small_agent(uint64_t seed = 0) {
   return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(6, 4, 3).trunk_hidden({16}).head_hidden({8})).seed(seed);
 }
 
+// `from` saved to bytes and loaded into `to` (throws what DQNAgent::load throws).
+void load_saved(const DQNAgent& from, DQNAgent& to) {
+  torch::serialize::OutputArchive out;
+  from.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive archive;
+  archive.load_from(stream);
+  to.load(archive);
+}
+
+// Stores one-step bandit transitions (terminal, no next state) of the rows `in` with actions `a`.
+void add_one_step(ReplayBuffer& replay, const PolicyInput& in, const torch::Tensor& a, const torch::Tensor& reward) {
+  const int64_t B = in.state.size(0);
+  replay.add({in.state, in.head, a, reward, torch::zeros_like(in.state), torch::ones_like(in.mask), torch::ones({B}),
+              torch::Tensor()});
+}
+
 }  // namespace
 
 // ---- ε schedule ----
@@ -420,15 +438,9 @@ TEST_F(DQNAgentTest, CheckpointsMoveBetweenTheFusedAndTheAutogradUpdate) {
 
 TEST_F(DQNAgentTest, LoadRefusesACheckpointOfAnotherArchitecture) {
   DQNAgent a(small_agent());
-  torch::serialize::OutputArchive out;
-  a.save(out);
-  std::stringstream stream;
-  out.save_to(stream);
   DQNAgent b(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(7, 4, 3).trunk_hidden({16}).head_hidden({8})));
-  torch::serialize::InputArchive archive;
-  archive.load_from(stream);
   try {
-    b.load(archive);
+    load_saved(a, b);
     FAIL();
   } catch (const Error& e) {
     const std::string what = e.what();
@@ -465,8 +477,7 @@ TEST_F(DQNConvergence, LearnsAMaskedContextualBanditAbove95PercentGreedyAccuracy
     auto [in, pay] = draw(B);
     auto a = agent.act(in);
     ASSERT_TRUE(in.mask.gather(1, a.unsqueeze(1)).all().item<bool>());
-    replay.add({in.state, in.head, a, (a == pay).to(torch::kFloat), torch::zeros({B, S}),
-                torch::ones({B, A}, torch::kBool), torch::ones({B}), torch::Tensor()});
+    add_one_step(replay, in, a, (a == pay).to(torch::kFloat));
     if (replay.size() >= 256) agent.train_step(replay);
   }
   auto [test, pay] = draw(3000);
@@ -488,15 +499,9 @@ TEST_F(DQNAgentTest, LoadRefusesACheckpointOfTheOtherArchitectureOfTheSameSizes)
   };
   for (bool from_equivariant : {false, true}) {
     DQNAgent a(from_equivariant ? equivariant() : small_agent());
-    torch::serialize::OutputArchive out;
-    a.save(out);
-    std::stringstream stream;
-    out.save_to(stream);
     DQNAgent b(from_equivariant ? small_agent() : equivariant());
-    torch::serialize::InputArchive archive;
-    archive.load_from(stream);
     try {
-      b.load(archive);
+      load_saved(a, b);
       FAIL() << from_equivariant;
     } catch (const Error& e) {
       const std::string what = e.what();
@@ -506,17 +511,15 @@ TEST_F(DQNAgentTest, LoadRefusesACheckpointOfTheOtherArchitectureOfTheSameSizes)
           << what;
     }
   }
-  // The same architecture loads, and the equivariant agent updates by autograd although the
-  // options ask for the fused update (which it does not have).
+  // The same architecture loads, and the equivariant agent updates (by autograd: the options ask
+  // for the fused update, whose passes refuse this network) from the loaded state.
   DQNAgent a(equivariant().seed(4)), b(equivariant().seed(5));
-  torch::serialize::OutputArchive out;
-  a.save(out);
-  std::stringstream stream;
-  out.save_to(stream);
-  torch::serialize::InputArchive archive;
-  archive.load_from(stream);
-  b.load(archive);
-  EXPECT_TRUE(m2as::testing::same(m2as::testing::snapshot(a.online()), m2as::testing::snapshot(b.online())));
+  ASSERT_TRUE(a.options().fused_update());
+  load_saved(a, b);
+  EXPECT_TRUE(same(snapshot(a.online()), snapshot(b.online())));
+  const auto loaded = snapshot(b.online());
+  EXPECT_NO_THROW(b.update(random_batch(32, 6, 4, 3, 7)));
+  EXPECT_FALSE(same(snapshot(b.online()), loaded));
 }
 
 // A set bandit: 4 candidate slots of (value v_i, distance d_i) and NOP; action i pays v_i − d_i,
@@ -545,8 +548,7 @@ TEST_F(DQNConvergence, TheEquivariantNetworkLearnsToPickTheBestCandidateOfASet) 
   for (int it = 0; it < 1000; ++it) {
     auto [in, pay] = draw(B);
     auto a = agent.act(in);
-    replay.add({in.state, in.head, a, pay.gather(1, a.unsqueeze(1)).squeeze(1), torch::zeros({B, S}),
-                torch::ones({B, A}, torch::kBool), torch::ones({B}), torch::Tensor()});
+    add_one_step(replay, in, a, pay.gather(1, a.unsqueeze(1)).squeeze(1));
     if (replay.size() >= 256) agent.train_step(replay);
   }
   auto [test, pay] = draw(3000);

@@ -20,6 +20,7 @@
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/evaluate.h"
 #include "m2as/trainers/plot.h"
+#include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
 #include "m2as/trainers/train.h"
@@ -69,22 +70,6 @@ nlohmann::json read_json(const fs::path& path) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not an evaluation ({})", path.string(), e.what()));
   }
-}
-
-struct MeanSd {
-  double mean = std::nan(""), sd = std::nan("");
-};
-
-MeanSd mean_sd(const std::vector<double>& v) {
-  MeanSd m;
-  if (v.empty()) return m;
-  double s = 0;
-  for (double x : v) s += x;
-  m.mean = s / static_cast<double>(v.size());
-  double ss = 0;
-  for (double x : v) ss += (x - m.mean) * (x - m.mean);
-  m.sd = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
-  return m;
 }
 
 double number(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : std::nan(""); }
@@ -246,7 +231,7 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
   std::vector<Series> pareto;
   std::set<std::string> baseline_points;
-  auto cell = [](const MeanSd& m, int decimals) {
+  auto cell = [](const Stat& m, int decimals) {
     if (std::isnan(m.mean)) return std::string("–");
     return fmt::format("{:.{}f} ± {:.{}f}", m.mean, decimals, m.sd, decimals);
   };
@@ -282,22 +267,22 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
     js["set"] = s.sets;
     js["seeds"] = seeds;
     for (const auto& k : kFigures) {
-      const auto m = mean_sd(values[k]);
+      const auto m = stat_of(values[k]);
       js["dqn"][k] = {{"mean", std::isnan(m.mean) ? nlohmann::json(nullptr) : nlohmann::json(m.mean)},
                       {"sd", std::isnan(m.sd) ? nlohmann::json(nullptr) : nlohmann::json(m.sd)},
                       {"per_seed", values[k]}};
     }
-    const auto path = mean_sd(values["path_length"]);
+    const auto path = stat_of(values["path_length"]);
     const double ex = excess(path.mean);
     js["dqn"]["excess_travel"] = std::isnan(ex) ? nlohmann::json(nullptr) : nlohmann::json(ex);
     const double lowest_agreement = *std::min_element(values["agreement"].begin(), values["agreement"].end());
     const double lowest_reward_agreement =
         *std::min_element(values["agreement_reward"].begin(), values["agreement_reward"].end());
     md += fmt::format("| {} | dqn | {} | {} | {} | {} | {} | {} | {} | {:.3f} / {:.3f} | {} |\n", s.name,
-                      cell(mean_sd(values["accuracy"]), 3), cell(path, 1),
+                      cell(stat_of(values["accuracy"]), 3), cell(path, 1),
                       std::isnan(ex) ? std::string("–") : fmt::format("{:.2f}", ex),
-                      cell(mean_sd(values["observations"]), 2), cell(mean_sd(values["team_return"]), 3),
-                      cell(mean_sd(values["mia_gain"]), 3), cell(mean_sd(values["mia_reward"]), 3), lowest_agreement,
+                      cell(stat_of(values["observations"]), 2), cell(stat_of(values["team_return"]), 3),
+                      cell(stat_of(values["mia_gain"]), 3), cell(stat_of(values["mia_reward"]), 3), lowest_agreement,
                       lowest_reward_agreement, fmt::join(seeds, ", "));
     for (const auto& [name, f] : base) {
       js["baselines"][name] = f;
@@ -313,11 +298,11 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
       }
     }
     summary["settings"][s.name] = js;
-    pareto.push_back({s.name + " (dqn)", {path.mean}, {mean_sd(values["accuracy"]).mean}});
+    pareto.push_back({s.name + " (dqn)", {path.mean}, {stat_of(values["accuracy"]).mean}});
     auto add_curve = [&](LinePanel& panel, const std::map<int64_t, std::vector<double>>& by_round) {
       Series c{s.name, {}, {}, {}};
       for (const auto& [round, v] : by_round) {
-        const auto m = mean_sd(v);
+        const auto m = stat_of(v);
         c.x.push_back(static_cast<double>(round));
         c.y.push_back(m.mean);
         c.sd.push_back(m.sd);
