@@ -253,3 +253,28 @@ TEST(Plot, LinePanelsDrawEachPanelWhereItBelongs) {
   EXPECT_THROW(plot_line_panels({acc}, "t", "x", dir.file("tiny.png"), 10, 10), m2as::Error);
   EXPECT_FALSE(std::filesystem::exists(dir.file("bad.png")));
 }
+
+// A legend with more names than fit on one line wraps into rows (every series keeps its swatch);
+// with point labels there is no legend: a series' colour is only where its points are.
+TEST(Plot, LegendWrapsIntoRowsAndPointLabelsReplaceIt) {
+  TempDir dir;
+  const double kNaN = std::numeric_limits<double>::quiet_NaN();
+  LinePanel named{"many names", "y", {}};
+  for (int k = 0; k < 6; ++k)  // no finite data: a colour can only come from the legend
+    named.series.push_back({"a rather long series name " + std::to_string(k), {0, 1}, {kNaN, kNaN}});
+  const auto path = dir.file("legend.png");
+  plot_line_panels({named}, "", "x", path, 480, 320, 1);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  for (int k = 0; k < 6; ++k) EXPECT_GT(count_colour(img, bgr_of(k), 0, 0, 480, 320), 10) << "series " << k;
+
+  LinePanel points{"points", "accuracy", {{"sweep", {60}, {0.97}}, {"dqn", {50}, {0.95}}}};
+  points.point_labels = true;
+  const auto labelled = dir.file("points.png");
+  plot_line_panels({points}, "", "path", labelled, 480, 320, 1);
+  const cv::Mat pts = cv::imread(labelled, cv::IMREAD_COLOR);
+  ASSERT_FALSE(pts.empty());
+  EXPECT_EQ(count_colour(pts, bgr_of(0), 0, 0, 480, 28), 0);  // nothing where a legend would be
+  EXPECT_GT(count_colour(pts, bgr_of(0), 0, 0, 480, 320), 10);
+  EXPECT_GT(count_colour(pts, bgr_of(1), 0, 0, 480, 320), 10);
+}

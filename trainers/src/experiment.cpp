@@ -51,11 +51,14 @@ fs::path run_dir(const std::string& out, const ExperimentSetting& s, int64_t see
 
 bool finished(const fs::path& dir) { return fs::exists(dir / "eval" / "evaluation.json"); }
 
-// A folder that already holds a run must hold this configuration's.
+// A folder that already holds a run must hold this configuration's. The stored configuration is
+// read again by this version, so that a run made before an option existed (its default filled in
+// now) counts as the same.
 void check_same_config(const fs::path& dir, const RLConfig& cfg) {
   const auto ckpt = dir / "checkpoint.pt";
   if (!fs::exists(ckpt)) return;
-  if (RLCheckpoint::read(ckpt.string()).config_yaml() != cfg.resolved_yaml)
+  Config stored = Config::parse(RLCheckpoint::read(ckpt.string()).config_yaml(), ckpt.string());
+  if (read_rl_config(stored).resolved_yaml != cfg.resolved_yaml)
     throw Error(
         fmt::format("{}: holds a run of another configuration than the experiment's (remove the folder or "
                     "use another --out)",
@@ -226,7 +229,9 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
       "most-informative: gain | reward | estimator agreement (lowest) | seeds |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|\n",
       spec.source, out, spec.settings.size(), spec.seeds.size(), spec.episodes);
-  std::vector<LinePanel> curves{{"greedy evaluation during training", "team return", {}},
+  // Team returns are in each setting's own reward (a latent-KL return is ~8x a class-KL one), so
+  // the curves show them as a multiple of the setting's sweep on the evaluation episodes.
+  std::vector<LinePanel> curves{{"", "team return / sweep's", {}},
                                 {"", "PoI accuracy", {}, 0.0, 1.0},
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
   std::vector<Series> pareto;
@@ -309,17 +314,28 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
       }
       panel.series.push_back(c);
     };
+    const bool scaled = base.count("sweep") && base["sweep"].at("team_return") != 0;
+    if (scaled)
+      for (auto& [round, v] : ret)
+        for (double& x : v) x /= base["sweep"].at("team_return");
     add_curve(curves[0], ret);
+    if (!scaled) curves[0].series.back().name += " (unscaled: no sweep baseline)";
     add_curve(curves[1], acc);
     add_curve(curves[2], mia);
   }
   write_file_atomic((fs::path(out) / "summary.json").string(), summary.dump(2) + "\n");
   write_file_atomic((fs::path(out) / "summary.md").string(), md);
   plot_line_panels(curves, "learnt teams: greedy evaluation during training (mean +/- sd over seeds)", "round",
-                   (fs::path(out) / "curves.png").string());
-  plot_line_panels(
-      {LinePanel{"every setting's learnt team (mean over seeds) and the baselines", "PoI accuracy", pareto}},
-      "accuracy against travel", "path length (m)", (fs::path(out) / "pareto.png").string(), 900, 560, 1);
+                   (fs::path(out) / "curves.png").string(), 520, 420);
+  // The whole plane, and its top (where the accurate policies crowd) with the same x axis.
+  LinePanel plane{"every setting's learnt team (mean over seeds) and the baselines", "PoI accuracy", pareto};
+  plane.point_labels = true;
+  LinePanel top{"the same, accuracy above 0.93", "PoI accuracy", {}, 0.93, 1.0};
+  top.point_labels = true;
+  for (const auto& p : pareto)
+    if (p.y[0] >= 0.93) top.series.push_back(p);
+  plot_line_panels({plane, top}, "accuracy against travel", "path length (m)", (fs::path(out) / "pareto.png").string(),
+                   900, 520, 1);
   return md;
 }
 

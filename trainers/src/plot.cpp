@@ -350,7 +350,25 @@ void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, con
   PanelFrame f;
   f.x0 = ox + std::min(ylabel_w + 34, w / 3);
   f.x1 = ox + w - 14;
-  f.y0 = oy + (p.series.empty() ? 30 : 50);  // the legend sits in a strip above the frame
+  // The legend sits in rows above the frame, entries side by side, as many rows as the names need.
+  struct LegendEntry {
+    std::string name;
+    int x, row;
+  };
+  std::vector<LegendEntry> legend;
+  int legend_rows = 0;
+  if (!p.point_labels) {
+    int lx = f.x0;
+    for (const auto& s : p.series) {
+      const std::string name = s.name + (s.sd.empty() ? "" : " (+/- sd)");
+      const int need = 28 + text_width(ascii(name), legend_scale) + 16;
+      if (lx + need > f.x1 && lx > f.x0) lx = f.x0, ++legend_rows;
+      legend.push_back({name, lx, legend_rows});
+      lx += need;
+    }
+    if (!legend.empty()) ++legend_rows;
+  }
+  f.y0 = oy + 30 + 18 * legend_rows + (legend_rows > 0 ? 2 : 0);
   f.y1 = oy + h - 44;
   f.rx = rx;
   f.ry = ry;
@@ -407,17 +425,23 @@ void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, con
     if (pts.size() <= 40)
       for (const auto& q : pts) cv::circle(img, q, 3, colour, cv::FILLED, cv::LINE_AA);
   }
-  // Legend: one line above the frame, entries side by side.
-  int lx = f.x0;
-  for (size_t k = 0; k < p.series.size(); ++k) {
-    const std::string name = p.series[k].name + (p.series[k].sd.empty() ? "" : " (+/- sd)");
-    const int ly = oy + 36;
-    const int need = 28 + text_width(ascii(name), legend_scale) + 16;
-    if (lx + need > f.x1 && lx > f.x0) break;  // no room for more on this panel
+  for (size_t k = 0; k < legend.size(); ++k) {
+    const int ly = oy + 36 + 18 * legend[k].row;
     const cv::Scalar colour = bgr(static_cast<int64_t>(k));
-    cv::line(img, cv::Point(lx, ly), cv::Point(lx + 22, ly), colour, 2, cv::LINE_AA);
-    lx += 28 + draw_text(img, name, lx + 28, ly, legend_scale, kBlack, f.x1 - lx - 28) + 16;
+    cv::line(img, cv::Point(legend[k].x, ly), cv::Point(legend[k].x + 22, ly), colour, 2, cv::LINE_AA);
+    draw_text(img, legend[k].name, legend[k].x + 28, ly, legend_scale, kBlack, f.x1 - legend[k].x - 28);
   }
+  if (p.point_labels)  // each series named beside its last point, left of it near the right edge
+    for (const auto& s : p.series)
+      for (size_t i = s.x.size(); i-- > 0;) {
+        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+        const cv::Point q = f.to_pixel(s.x[i], s.y[i]);
+        const int tw = text_width(ascii(s.name), legend_scale);
+        const bool left = q.x + 6 + tw > f.x1;
+        draw_text(img, s.name, left ? q.x - 6 : q.x + 6, q.y - 7, legend_scale, kDark, f.x1 - f.x0,
+                  left ? Align::kRight : Align::kLeft);
+        break;
+      }
 }
 
 void check_series(const std::vector<LinePanel>& panels, const std::string& path) {

@@ -43,9 +43,13 @@ struct LinePanel {
   std::vector<Series> series;
   /// A fixed y range (e.g. 0 and 1 for a share); NaN: from the data.
   double y_min = std::numeric_limits<double>::quiet_NaN(), y_max = std::numeric_limits<double>::quiet_NaN();
+  /// Name each series beside its last point instead of in the legend (for scatters of a few
+  /// points, e.g. an accuracy-path plane with more entries than the palette has colours).
+  bool point_labels = false;
 };
 
-/// Line plot of several curves with axes, ticks on round numbers, labels and a legend, written
+/// Line plot of several curves with axes, ticks on round numbers, labels and a legend (in as many
+/// rows as the names need), written
 /// as PNG. Non-finite values are skipped.
 void plot_lines(const std::vector<Series>& series, const std::string& title, const std::string& xlabel,
                 const std::string& path, int width = 800, int height = 500);
