@@ -48,7 +48,7 @@ std::string describe_architecture(const torch::Tensor& a) {
 // that concat checkpoints keep their old form.
 torch::Tensor network_kind(const torch_modules::MultiHeadDQNOptions& o) {
   if (o.architecture() == torch_modules::DQNArchitecture::kConcat) return {};
-  std::vector<int64_t> v{1};
+  std::vector<int64_t> v{o.reward_head() ? 2 : 1};
   v.insert(v.end(), o.candidate_blocks().begin(), o.candidate_blocks().end());
   return torch::tensor(v, torch::kLong);
 }
@@ -57,7 +57,9 @@ std::string describe_kind(const torch::Tensor& kind) {
   if (!kind.defined()) return "'concat'";
   auto v = kind.to(torch::kLong).contiguous();
   std::vector<int64_t> blocks(v.data_ptr<int64_t>() + 1, v.data_ptr<int64_t>() + v.numel());
-  return fmt::format("'equivariant' (candidate blocks [{}])", fmt::join(blocks, ", "));
+  return fmt::format("'equivariant'{} (candidate blocks [{}])",
+                     v.numel() > 0 && v.data_ptr<int64_t>()[0] == 2 ? " with the reward head" : "",
+                     fmt::join(blocks, ", "));
 }
 
 torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& key) {
@@ -125,6 +127,7 @@ DQNAgent::DQNAgent(DQNAgentOptions options)
           fmt::format("target_update_every must be positive, got {}", o.target_update_every()));
   require(o.tau() > 0 && o.tau() <= 1, fmt::format("tau must be in (0, 1], got {}", o.tau()));
   require(o.huber_delta() > 0, fmt::format("huber_delta must be positive, got {}", o.huber_delta()));
+  require(o.reward_head_weight() >= 0, fmt::format("reward_head_weight must be >= 0, got {}", o.reward_head_weight()));
   online_->reset_parameters(gen_);
   sync_target();
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
@@ -228,10 +231,35 @@ DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weight
 
 DQNUpdate DQNAgent::update_autograd(const Transitions& batch, const torch::Tensor& weights) {
   auto y = targets(batch);
-  auto q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
+  const bool reward_head = options_.network().reward_head();
+  torch::Tensor q, reward_loss;
+  if (!reward_head) {
+    q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
+  } else {  // Q = R̂ + Ĉ: TD moves Ĉ only, R̂ is regressed on every valid action's expected reward
+    const int64_t B = batch.size(), A = options_.network().num_actions();
+    const auto& r = batch.candidate_reward;
+    const auto& valid = batch.candidate_valid;
+    if (!r.defined() || !valid.defined() || r.sizes() != c10::IntArrayRef({B, A}) ||
+        valid.sizes() != c10::IntArrayRef({B, A}) || valid.scalar_type() != torch::kBool)
+      throw Error(fmt::format(
+          "DQN update: the reward head needs candidate_reward float [{0}, {1}] and candidate_valid bool [{0}, {1}] "
+          "in the batch (replay.candidate_rewards)",
+          B, A));
+    auto parts = online_->forward_parts(batch.state, batch.head);  // [B, A, 2]
+    auto r_hat = parts.select(2, 0), c_hat = parts.select(2, 1);
+    q = (r_hat.detach() + c_hat).gather(1, batch.action.unsqueeze(1)).squeeze(1);
+    auto per_action = torch::huber_loss(r_hat, r.to(torch::kFloat), at::Reduction::None, options_.huber_delta());
+    auto v = valid.to(torch::kFloat);
+    auto per_row = (per_action * v).sum(1) / v.sum(1).clamp_min(1.0);
+    reward_loss = weights.defined() ? (per_row * weights).mean() : per_row.mean();
+  }
   auto per_sample = torch::huber_loss(q, y, at::Reduction::None, options_.huber_delta());
   auto loss = weights.defined() ? (per_sample * weights).mean() : per_sample.mean();
   DQNUpdate out;
+  if (reward_head) {
+    out.reward_loss = reward_loss.item<double>();
+    loss = loss + options_.reward_head_weight() * reward_loss;
+  }
   out.loss = loss.item<double>();
   if (!std::isfinite(out.loss)) throw_bad_loss(updates_ + 1, out.loss);
   optimizer_->zero_grad();

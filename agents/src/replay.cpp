@@ -44,7 +44,8 @@ torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& k
 }  // namespace
 
 int64_t ReplayBuffer::bytes_needed(const ReplayOptions& o) {
-  const int64_t row = 2 * o.state_dim() * 4 + 8 + 8 + 4 + o.num_actions() + 4 + 4;
+  const int64_t row =
+      2 * o.state_dim() * 4 + 8 + 8 + 4 + o.num_actions() + 4 + 4 + (o.candidate_rewards() ? o.num_actions() * 5 : 0);
   int64_t tree = 0;
   if (o.prioritized()) {
     int64_t leaves = 1;
@@ -83,6 +84,10 @@ ReplayBuffer::ReplayBuffer(ReplayOptions options) : options_(std::move(options))
            torch::zeros({C, A}, torch::kBool),
            torch::zeros({C}),
            torch::zeros({C})};
+  if (o.candidate_rewards()) {
+    data_.candidate_reward = torch::zeros({C, A});
+    data_.candidate_valid = torch::zeros({C, A}, torch::kBool);
+  }
   if (o.prioritized()) tree_ = std::make_unique<SumTree>(C);
 }
 
@@ -99,6 +104,10 @@ void ReplayBuffer::add(const Transitions& t) {
                    field(t.done, "done", {n}, torch::kFloat, true),
                    t.discount.defined() ? field(t.discount, "discount", {n}, torch::kFloat, true)
                                         : torch::full({n}, options_.gamma())};
+  if (options_.candidate_rewards()) {
+    rows.candidate_reward = field(t.candidate_reward, "candidate_reward", {n, A}, torch::kFloat, true);
+    rows.candidate_valid = field(t.candidate_valid, "candidate_valid", {n, A}, torch::kBool, false);
+  }
   // Rows beyond the capacity would be overwritten within this call: keep the last C.
   const int64_t skip = std::max<int64_t>(0, n - C), k = n - skip;
   if (skip > 0) rows = rows.index_select(torch::arange(skip, n));
@@ -112,6 +121,10 @@ void ReplayBuffer::add(const Transitions& t) {
   put(data_.next_mask, rows.next_mask);
   put(data_.done, rows.done);
   put(data_.discount, rows.discount);
+  if (options_.candidate_rewards()) {
+    put(data_.candidate_reward, rows.candidate_reward);
+    put(data_.candidate_valid, rows.candidate_valid);
+  }
   if (tree_)
     for (int64_t j = 0; j < k; ++j) tree_->set((next_ + skip + j) % C, max_priority_);
   next_ = (next_ + n) % C;
@@ -197,6 +210,10 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
   archive.write("next_mask", stored(data_.next_mask));
   archive.write("done", stored(data_.done));
   archive.write("discount", stored(data_.discount));
+  if (options_.candidate_rewards()) {
+    archive.write("candidate_reward", stored(data_.candidate_reward));
+    archive.write("candidate_valid", stored(data_.candidate_valid));
+  }
   if (tree_) archive.write("priorities", torch::tensor(tree_->leaves(), torch::kDouble));
 }
 
@@ -232,6 +249,10 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
   fill(data_.next_mask, "next_mask");
   fill(data_.done, "done");
   fill(data_.discount, "discount");
+  if (options_.candidate_rewards()) {
+    fill(data_.candidate_reward, "candidate_reward");
+    fill(data_.candidate_valid, "candidate_valid");
+  }
   size_ = size;
   next_ = next;
   sample_calls_ = scalar("sample_calls");

@@ -5,7 +5,8 @@ namespace m2as::agents {
 
 Transitions Transitions::index_select(const torch::Tensor& index) const {
   auto sel = [&](const torch::Tensor& t) { return t.defined() ? t.index_select(0, index) : t; };
-  return {sel(state), sel(head), sel(action), sel(reward), sel(next_state), sel(next_mask), sel(done), sel(discount)};
+  return {sel(state),     sel(head), sel(action),   sel(reward),           sel(next_state),
+          sel(next_mask), sel(done), sel(discount), sel(candidate_reward), sel(candidate_valid)};
 }
 
 Transitions cat(const std::vector<Transitions>& parts) {
@@ -22,9 +23,10 @@ Transitions cat(const std::vector<Transitions>& parts) {
     }
     return torch::cat(ts, 0);
   };
-  return {join(&Transitions::state),  join(&Transitions::head),       join(&Transitions::action),
-          join(&Transitions::reward), join(&Transitions::next_state), join(&Transitions::next_mask),
-          join(&Transitions::done),   join(&Transitions::discount)};
+  return {join(&Transitions::state),          join(&Transitions::head),       join(&Transitions::action),
+          join(&Transitions::reward),         join(&Transitions::next_state), join(&Transitions::next_mask),
+          join(&Transitions::done),           join(&Transitions::discount),   join(&Transitions::candidate_reward),
+          join(&Transitions::candidate_valid)};
 }
 
 }  // namespace m2as::agents

@@ -406,6 +406,25 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   torch::Tensor expected;  // float [E·K, I], contiguous (expected_gains fills a fresh tensor)
   if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, kRewardDraws);
   const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
+  if (expected_gain) {  // every action's reward, before anything moves
+    const int64_t A = I + 1;
+    out.candidate_reward = torch::zeros({E * K, A});
+    out.candidate_valid = torch::zeros({E * K, A}, torch::kBool);
+    auto cr = out.candidate_reward.accessor<float, 2>();
+    auto cv = out.candidate_valid.accessor<bool, 2>();
+    for (int e = 0; e < E; ++e)
+      for (int k = 0; k < K; ++k) {
+        const auto& s = envs_[e];
+        if (s.done || !s.active[k]) continue;
+        const int row = e * K + k;
+        for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+          cr[row][i] = static_cast<float>(options_.reward_scale() * expected_gain[row * I + i] -
+                                          options_.travel_cost() * s.distance[k][i]);
+          cv[row][i] = true;
+        }
+        cv[row][I] = true;  // NOP earns 0
+      }
+  }
   // Robots act in index order; within one robot index all worlds are fused in one batch.
   for (int k = 0; k < K; ++k) {
     const int64_t bit = int64_t{1} << heads_[k];

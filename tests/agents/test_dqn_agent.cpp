@@ -561,3 +561,131 @@ TEST_F(DQNConvergence, TheEquivariantNetworkLearnsToPickTheBestCandidateOfASet) 
   std::cout << "set bandit: best slot " << best << ", regret " << regret << " (a random action's " << random_regret
             << ") after " << agent.updates() << " updates\n";
 }
+
+// ---- the reward head (docs/design.md#reward-head) ----
+
+namespace {
+
+DQNAgentOptions reward_head_agent(double weight, uint64_t seed = 0) {
+  return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(8, 5, 2)
+                             .trunk_hidden({16})
+                             .head_hidden({})
+                             .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                             .candidate_blocks({1, 1})
+                             .reward_head(true))
+      .reward_head_weight(weight)
+      .seed(seed);
+}
+
+// random_batch with every action's expected reward, slot 2 masked in half the rows.
+Transitions with_candidate_rewards(Transitions b, uint64_t seed) {
+  auto gen = generator(seed);
+  const int64_t B = b.size(), A = b.next_mask.size(1);
+  b.candidate_reward = at::randn({B, A}, gen);
+  b.candidate_valid = torch::ones({B, A}, torch::kBool);
+  b.candidate_valid.narrow(0, 0, B / 2).select(1, 2).fill_(false);
+  return b;
+}
+
+}  // namespace
+
+// The loss by hand: Huber(R̂.detach + Ĉ − y) on the taken action plus w · the mean over each row's
+// valid actions of Huber(R̂ − r̄); the TD term leaves R̂'s own output row alone.
+TEST_F(DQNAgentTest, TheRewardHeadsLossByHandAndTdDoesNotMoveRHat) {
+  auto batch = with_candidate_rewards(random_batch(32, 8, 5, 2, 21), 22);
+  batch.action = torch::where(batch.candidate_valid.gather(1, batch.action.unsqueeze(1)).squeeze(1), batch.action,
+                              torch::full_like(batch.action, 4));
+  for (double w : {0.0, 0.5}) {
+    DQNAgent agent(reward_head_agent(w, 3));
+    auto last = agent.online()->head(0)->ptr(0)->as<torch::nn::Linear>();  // 3H → (R̂, Ĉ)
+    torch::Tensor parts, y;
+    {
+      torch::NoGradGuard no_grad;
+      parts = agent.online()->forward_parts(batch.state, batch.head);
+      y = agent.targets(batch);
+    }
+    auto q = parts.sum(2).gather(1, batch.action.unsqueeze(1)).squeeze(1);
+    const double td = torch::huber_loss(q, y).item<double>();
+    double reward_loss = 0;
+    for (int64_t b = 0; b < 32; ++b) {
+      double sum = 0, n = 0;
+      for (int64_t a = 0; a < 5; ++a) {
+        if (!batch.candidate_valid[b][a].item<bool>()) continue;
+        const double d = std::fabs(parts[b][a][0].item<double>() - batch.candidate_reward[b][a].item<double>());
+        sum += d <= 1 ? 0.5 * d * d : d - 0.5;
+        n += 1;
+      }
+      reward_loss += sum / n / 32;
+    }
+    const auto r_row = last->weight[0].clone(), c_row = last->weight[1].clone();
+    const auto r_bias = last->bias[0].clone();
+    const auto up = agent.update(batch);
+    EXPECT_NEAR(up.reward_loss, reward_loss, 1e-5);
+    EXPECT_NEAR(up.loss, td + w * reward_loss, 1e-5);
+    EXPECT_FALSE(torch::equal(c_row, last->weight[1]));
+    if (w == 0) {
+      EXPECT_TRUE(torch::equal(r_row, last->weight[0]));  // no gradient reached R̂'s row
+      EXPECT_TRUE(torch::equal(r_bias, last->bias[0]));
+    } else {
+      EXPECT_FALSE(torch::equal(r_row, last->weight[0]));
+    }
+  }
+  // A batch without the candidates' rewards is refused, naming them.
+  DQNAgent agent(reward_head_agent(1.0));
+  try {
+    agent.update(random_batch(8, 8, 5, 2, 23));
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("candidate_reward"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(DQNAgent(reward_head_agent(-1.0)), Error);
+}
+
+// The set bandit of the equivariant test, learnt with the reward head from every candidate's
+// reward: the greedy policy picks the best slot and R̂ is the reward of every valid action.
+TEST_F(DQNConvergence, TheRewardHeadLearnsEveryCandidatesReward) {
+  const int64_t I = 4, S = 2 * I, A = I + 1, M = 2, B = 16;
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, M)
+                                     .trunk_hidden({32, 32})
+                                     .head_hidden({32})
+                                     .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                                     .candidate_blocks({1, 1})
+                                     .reward_head(true))
+                     .lr(3e-3)
+                     .batch_size(64)
+                     .target_update_every(50)
+                     .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
+                     .seed(1));
+  ReplayBuffer replay(ReplayOptions(4000, S, A).candidate_rewards(true));
+  auto gen = generator(3);
+  auto draw = [&](int64_t n) {
+    auto v = at::rand({n, I}, gen), d = 0.5 * at::rand({n, I}, gen);
+    auto pay = torch::cat({v - d, torch::zeros({n, 1})}, 1);
+    auto m = at::randint(M, {n}, gen, torch::kLong);
+    return std::make_tuple(PolicyInput{torch::cat({v, d}, 1), m, torch::ones({n, A}, torch::kBool)}, pay);
+  };
+  for (int it = 0; it < 1000; ++it) {
+    auto [in, pay] = draw(B);
+    auto a = agent.act(in);
+    Transitions t{in.state,
+                  in.head,
+                  a,
+                  pay.gather(1, a.unsqueeze(1)).squeeze(1),
+                  torch::zeros_like(in.state),
+                  torch::ones_like(in.mask),
+                  torch::ones({B}),
+                  torch::Tensor(),
+                  pay,
+                  in.mask};
+    replay.add(t);
+    if (replay.size() >= 256) agent.train_step(replay);
+  }
+  auto [test, pay] = draw(3000);
+  torch::NoGradGuard no_grad;
+  const auto r_hat = agent.online()->forward_parts(test.state, test.head).select(2, 0);
+  const double r_error = (r_hat - pay).abs().mean().item<double>();
+  const double best = (agent.greedy(test) == pay.argmax(1)).to(torch::kDouble).mean().item<double>();
+  EXPECT_LT(r_error, 0.05 * pay.abs().mean().item<double>());
+  EXPECT_GT(best, 0.9);
+  std::cout << "set bandit with the reward head: best slot " << best << ", mean |R^ - r| " << r_error << "\n";
+}

@@ -215,3 +215,42 @@ TEST_F(Replay, SaveLoadRoundTripIsExactAndOtherSizesAreRefused) {
     EXPECT_NE(std::string(e.what()).find("state_dim is 3, the replay options say 4"), std::string::npos) << e.what();
   }
 }
+
+// With candidate_rewards every row keeps its actions' rewards and validity: sampled with the
+// rest of its transition, saved and loaded, and required by add().
+TEST_F(Replay, CandidateRewardsTravelWithTheirTransition) {
+  auto opts = ReplayOptions(16, kS, kA).candidate_rewards(true);
+  ReplayBuffer a(opts);
+  auto t = numbered(0, 10);
+  // Row i: action a's reward 10 i + a, valid where a <= i % A (the row's next_mask pattern).
+  t.candidate_reward = t.reward.unsqueeze(1) * 10 + torch::arange(kA, torch::kFloat).unsqueeze(0);
+  t.candidate_valid = t.next_mask.clone();
+  a.add(t);
+  auto gen = generator(5);
+  auto s = a.sample(32, gen);
+  ASSERT_TRUE(s.batch.candidate_reward.defined());
+  EXPECT_TRUE(torch::equal(s.batch.candidate_reward.select(1, 0), s.batch.reward * 10));
+  EXPECT_TRUE(torch::equal(s.batch.candidate_valid, s.batch.next_mask));
+  torch::serialize::OutputArchive out;
+  a.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  ReplayBuffer b(opts);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  b.load(in);
+  auto ga = generator(7), gb = generator(7);
+  auto sa = a.sample(16, ga), sb = b.sample(16, gb);
+  EXPECT_TRUE(torch::equal(sa.batch.candidate_reward, sb.batch.candidate_reward));
+  EXPECT_TRUE(torch::equal(sa.batch.candidate_valid, sb.batch.candidate_valid));
+  // A transition without them is refused, naming the field; a replay without the option keeps none.
+  try {
+    a.add(numbered(20, 2));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'candidate_reward'"), std::string::npos) << e.what();
+  }
+  ReplayBuffer plain(ReplayOptions(16, kS, kA));
+  plain.add(t);
+  EXPECT_FALSE(plain.sample(4, gen).batch.candidate_reward.defined());
+}

@@ -240,9 +240,26 @@ TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeI
       // The evaluator's draws (0) and greedy's (1) differ from the reward's own.
       const auto own = expected.expected_gains(GainEstimate::kBelief, 2);
       const auto D = b.candidate_distance.clone();
+      const auto mask = b.mask.clone(), active = b.active.clone();
       auto rp = plain.step(actions);
       auto re = expected.step(actions);
       EXPECT_TRUE(torch::equal(rp.kl, re.kl)) << "seed " << seed << " step " << t;
+      // Every action's reward (the reward head's targets): the same formula for each valid
+      // candidate, 0 for NOP, nothing for idle robots; the plain env gives none.
+      EXPECT_FALSE(rp.candidate_reward.defined());
+      ASSERT_TRUE(re.candidate_reward.defined());
+      for (int k = 0; k < 3; ++k) {
+        const bool acting = active[k].item<bool>();
+        EXPECT_TRUE(torch::equal(re.candidate_valid[k], acting ? mask[k] : torch::zeros_like(mask[k])));
+        for (int64_t i = 0; acting && i < expected.num_candidates(); ++i)
+          if (mask[k][i].item<bool>())
+            EXPECT_NEAR(re.candidate_reward[k][i].item<float>(),
+                        2.0f * own[k][i].item<float>() - 0.5f * D[k][i].item<float>(), 1e-5);
+        if (acting) {
+          EXPECT_EQ(re.candidate_reward[k][expected.num_candidates()].item<float>(), 0.0f);
+          EXPECT_EQ(re.candidate_reward[k][actions[k].item<int64_t>()].item<float>(), re.robot_reward[k].item<float>());
+        }
+      }
       EXPECT_TRUE(torch::equal(plain.mu(0), expected.mu(0)));
       for (int k = 0; k < 3; ++k) {
         if (actions[k].item<int64_t>() != 0) continue;

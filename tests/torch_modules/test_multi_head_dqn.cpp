@@ -226,3 +226,41 @@ TEST_F(MultiHeadDQNTest, EquivariantQValuesPermuteWithTheSlotsAndNopDoesNotMove)
   auto q = concat->forward(state, head), qp = concat->forward(permuted, head);
   EXPECT_FALSE(torch::allclose(qp.narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-3, 1e-3));
 }
+
+// The reward head (docs/design.md#reward-head): each action gets two outputs (R̂, Ĉ), Q is their
+// sum under both dispatches, both parts permute with the slots, and only the equivariant network
+// has the option.
+TEST_F(MultiHeadDQNTest, TheRewardHeadsTwoPartsAddUpToQAndPermuteWithTheSlots) {
+  auto gen = generator(11);
+  const std::vector<int64_t> widths{2, 1, 3};
+  auto state = at::randn({16, 24}, gen);
+  auto head = at::randint(3, {16}, gen, torch::kLong);
+  auto perm = torch::stack([&] {
+    std::vector<torch::Tensor> rows;
+    for (int b = 0; b < 16; ++b) rows.push_back(at::randperm(4, gen, torch::kLong));
+    return rows;
+  }());
+  torch::NoGradGuard no_grad;
+  for (auto dispatch : {torch_modules::HeadDispatch::kSelect, torch_modules::HeadDispatch::kGather}) {
+    torch_modules::MultiHeadDQN net(equivariant_options().reward_head(true).dispatch(dispatch));
+    net->reset_parameters(generator(12));
+    EXPECT_EQ(net->head(0)->ptr(1)->as<torch::nn::Linear>()->weight.size(0), 2);  // R̂ and Ĉ per action
+    auto parts = net->forward_parts(state, head);
+    ASSERT_EQ(parts.sizes(), (std::vector<int64_t>{16, 5, 2}));
+    auto q = net->forward(state, head);
+    EXPECT_TRUE(torch::allclose(q, parts.sum(2), 1e-6, 1e-6));
+    EXPECT_FALSE(torch::allclose(parts.select(2, 0), parts.select(2, 1), 1e-3, 1e-3));  // two different outputs
+    auto pp = net->forward_parts(permute_slots(state, perm, widths), head);
+    for (int64_t p = 0; p < 2; ++p) {
+      EXPECT_TRUE(torch::allclose(pp.select(2, p).narrow(1, 0, 4), parts.select(2, p).narrow(1, 0, 4).gather(1, perm),
+                                  1e-5, 1e-6));
+      EXPECT_TRUE(torch::allclose(pp.select(2, p).select(1, 4), parts.select(2, p).select(1, 4), 1e-5, 1e-6));
+    }
+  }
+  // Without the option forward_parts is Q itself, one part.
+  torch_modules::MultiHeadDQN plain(equivariant_options());
+  EXPECT_TRUE(torch::allclose(plain->forward_parts(state, head).squeeze(2), plain->forward(state, head), 1e-6, 1e-6));
+  EXPECT_THROW(
+      torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(24, 5, 3).trunk_hidden({16}).reward_head(true)),
+      c10::Error);
+}

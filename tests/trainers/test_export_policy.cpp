@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include "m2as/agents/policy.h"
@@ -31,18 +32,22 @@ class PolicyExport : public m2as::testing::OneThread {};
 TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatchesAndArchitectures) {
   auto dir = fresh_dir("export");
   using torch_modules::DQNArchitecture;
-  for (auto [dispatch, architecture] :
-       {std::pair{torch_modules::HeadDispatch::kSelect, DQNArchitecture::kConcat},
-        std::pair{torch_modules::HeadDispatch::kGather, DQNArchitecture::kConcat},
-        std::pair{torch_modules::HeadDispatch::kSelect, DQNArchitecture::kEquivariant},
-        std::pair{torch_modules::HeadDispatch::kGather, DQNArchitecture::kEquivariant}}) {
-    SCOPED_TRACE(enum_name(architecture));
+  using torch_modules::HeadDispatch;
+  for (auto [dispatch, architecture, reward_head] :
+       {std::tuple{HeadDispatch::kSelect, DQNArchitecture::kConcat, false},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kConcat, false},
+        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, false},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, false},
+        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, true},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, true}}) {
+    SCOPED_TRACE(std::string(enum_name(architecture)) + (reward_head ? " with the reward head" : ""));
     torch::manual_seed(21);
     // The equivariant net reads I = 4 slots of (μ ∈ R², D): blocks {2, 1}.
     torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3)
                                         .dispatch(dispatch)
                                         .architecture(architecture)
                                         .candidate_blocks({2, 1})
+                                        .reward_head(reward_head)
                                         .trunk_hidden({16, 8}));
     if (architecture == DQNArchitecture::kEquivariant) net->reset_parameters(generator(3));  // the NOP token too
     const auto path = (dir / "policy.pt").string();

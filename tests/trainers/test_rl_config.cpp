@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
+#include "m2as/core/error.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/rl_config.h"
@@ -38,4 +41,31 @@ TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
   EXPECT_TRUE(b.env.expected_reward());
   EXPECT_EQ(a.agent.network().architecture(), torch_modules::DQNArchitecture::kConcat);
   EXPECT_EQ(b.agent.network().architecture(), torch_modules::DQNArchitecture::kEquivariant);
+}
+
+// The reward head reads from the configuration and is refused, naming the key and the reason,
+// where its targets (every candidate's expected reward, 1-step, the robot's own) do not exist.
+TEST(Configs, TheRewardHeadIsReadAndRefusedWhereItHasNoTargets) {
+  const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml";
+  auto ok = Config::load(path, {"agent.reward_head=true", "agent.reward_head_weight=0.5"});
+  const auto r = read_rl_config(ok);
+  EXPECT_TRUE(r.agent.network().reward_head());
+  EXPECT_DOUBLE_EQ(r.agent.reward_head_weight(), 0.5);
+  EXPECT_TRUE(r.replay.candidate_rewards());
+  for (const auto& [bad, why] : std::vector<std::pair<std::string, std::string>>{
+           {"agent.architecture=concat", "needs agent.architecture: equivariant"},
+           {"env.expected_reward=false", "needs env.expected_reward: true"},
+           {"env.team_reward=mean", "needs env.team_reward: individual"},
+           {"replay.n_step=3", "only for 1-step replay"}}) {
+    SCOPED_TRACE(bad);
+    auto c = Config::load(path, {"agent.reward_head=true", bad});
+    try {
+      read_rl_config(c);
+      FAIL() << "no error";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("'agent.reward_head'"), std::string::npos) << what;
+      EXPECT_NE(what.find(why), std::string::npos) << what;
+    }
+  }
 }

@@ -42,10 +42,11 @@ MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::
     trunk_ = register_module("trunk", make_mlp(width, options_.trunk_hidden(), 0));
     nop_ = register_parameter("nop", torch::zeros({trunk_out()}));
     for (int64_t m = 0; m < options_.num_heads(); ++m)
-      heads_.push_back(
-          register_module("head" + std::to_string(m), make_mlp(3 * trunk_out(), options_.head_hidden(), 1)));
+      heads_.push_back(register_module("head" + std::to_string(m),
+                                       make_mlp(3 * trunk_out(), options_.head_hidden(), outputs_per_action())));
     return;
   }
+  TORCH_CHECK(!options_.reward_head(), "MultiHeadDQN: reward_head needs the equivariant architecture");
   trunk_ = register_module("trunk", make_mlp(options_.state_dim(), options_.trunk_hidden(), 0));
   for (int64_t m = 0; m < options_.num_heads(); ++m)
     heads_.push_back(register_module("head" + std::to_string(m),
@@ -82,10 +83,29 @@ torch::Tensor MultiHeadDQNImpl::features(const torch::Tensor& state) {
   return mlp_forward(trunk_, state, /*activate_last=*/true);
 }
 
+torch::Tensor MultiHeadDQNImpl::head_parts(int64_t m, const torch::Tensor& features) {
+  if (!equivariant()) return mlp_forward(heads_[m], features, /*activate_last=*/false).unsqueeze(2);
+  const int64_t n = features.size(0), A = options_.num_actions();
+  return mlp_forward(heads_[m], features.reshape({n * A, features.size(2)}), /*activate_last=*/false)
+      .view({n, A, outputs_per_action()});
+}
+
 torch::Tensor MultiHeadDQNImpl::head_forward(int64_t m, const torch::Tensor& features) {
   if (!equivariant()) return mlp_forward(heads_[m], features, /*activate_last=*/false);
+  if (options_.reward_head()) return head_parts(m, features).sum(2);  // mirrored by the export
   const int64_t n = features.size(0), A = options_.num_actions();
   return mlp_forward(heads_[m], features.reshape({n * A, features.size(2)}), /*activate_last=*/false).view({n, A});
+}
+
+torch::Tensor MultiHeadDQNImpl::forward_parts(const torch::Tensor& state, const torch::Tensor& head) {
+  const int64_t M = options_.num_heads(), A = options_.num_actions(), P = outputs_per_action();
+  TORCH_CHECK(head.dim() == 1 && head.size(0) == state.size(0) && head.scalar_type() == torch::kLong,
+              "MultiHeadDQN: head must be int64 [B] with B = state.size(0) = ", state.size(0), ", got ",
+              head.scalar_type(), " ", head.sizes());
+  auto h = features(state);
+  std::vector<torch::Tensor> all;
+  for (int64_t m = 0; m < M; ++m) all.push_back(head_parts(m, h));
+  return torch::stack(all, 1).gather(1, head.view({-1, 1, 1, 1}).expand({-1, 1, A, P})).squeeze(1);
 }
 
 torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {

@@ -77,7 +77,12 @@ std::string policy_script_source(const torch_modules::MultiHeadDQN& net,
     src += fmt::format("    def head_{}(self, h: Tensor) -> Tensor:\n", m);
     if (equivariant) src += fmt::format("        n = h.size(0)\n        h = h.reshape([n * {}, h.size(2)])\n", A);
     src += mlp_lines(fmt::format("head{}", m), net->head(m), "h", false);
-    src += equivariant ? fmt::format("        return h.view([n, {}])\n", A) : "        return h\n";
+    if (!equivariant)
+      src += "        return h\n";
+    else if (o.reward_head())  // MultiHeadDQNImpl::head_forward: Q = R̂ + Ĉ
+      src += fmt::format("        return h.view([n, {}, 2]).sum(2)\n", A);
+    else
+      src += fmt::format("        return h.view([n, {}])\n", A);
     all.push_back(fmt::format("self.head_{}(h)", m));
   }
   src += fmt::format(

@@ -64,6 +64,8 @@ RLConfig read_rl_config(Config& c) {
   net.trunk_hidden(c.get_int_list("agent.trunk_hidden", net.trunk_hidden(), 1, 65536));
   net.head_hidden(c.get_int_list("agent.head_hidden", net.head_hidden(), 1, 65536));
   net.architecture(c.get_enum("agent.architecture", net.architecture()));
+  net.reward_head(c.get_bool("agent.reward_head", net.reward_head()));
+  a.reward_head_weight(c.get_double("agent.reward_head_weight", a.reward_head_weight(), 0.0));
   a.gamma(c.get_double("agent.gamma", a.gamma(), 0.0, 1.0));
   a.lr(c.get_double("agent.lr", a.lr(), 1e-12, 10.0));
   a.batch_size(c.get_int("agent.batch_size", a.batch_size(), 1));
@@ -97,6 +99,20 @@ RLConfig read_rl_config(Config& c) {
   if (t.slot_permutations() > 0 && rp.n_step() > 1)
     throw Error(fmt::format("{}: key 'train.slot_permutations': only for 1-step replay (replay.n_step is {})",
                             c.source(), rp.n_step()));
+  if (net.reward_head()) {  // its targets: every candidate's expected reward, 1-step, each robot's own
+    auto refuse = [&](const std::string& why) {
+      throw Error(fmt::format("{}: key 'agent.reward_head': {}", c.source(), why));
+    };
+    if (net.architecture() != torch_modules::DQNArchitecture::kEquivariant)
+      refuse("needs agent.architecture: equivariant");
+    if (!e.expected_reward())
+      refuse("needs env.expected_reward: true (the candidates' expected rewards are its targets)");
+    if (e.team_reward() != envs::TeamReward::kIndividual)
+      refuse("needs env.team_reward: individual (a team reward is not a function of the robot's own choice)");
+    if (rp.n_step() > 1) refuse(fmt::format("only for 1-step replay (replay.n_step is {})", rp.n_step()));
+    if (t.slot_permutations() > 0) refuse("not with train.slot_permutations (the equivariant network needs none)");
+  }
+  rp.candidate_rewards(net.reward_head());
   t.eval_every(c.get_int("train.eval_every", t.eval_every(), 1));
   t.eval_episodes(c.get_int("train.eval_episodes", t.eval_episodes(), 1));
   t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));

@@ -63,6 +63,10 @@ class Learner : public RolloutObserver {
     t.next_state = next.state.index_select(0, rows);
     t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
     t.done = done.to(torch::kFloat);
+    if (cfg_.replay.candidate_rewards()) {  // the reward head's targets (read_rl_config checks the env makes them)
+      t.candidate_reward = res.candidate_reward.index_select(0, rows);
+      t.candidate_valid = res.candidate_valid.index_select(0, rows);
+    }
     if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
       replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
                                   derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + s.step))));

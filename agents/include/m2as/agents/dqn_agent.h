@@ -74,6 +74,10 @@ struct DQNAgentOptions {
   /// Checkpoints are the same either way. The equivariant network has no written-out backward:
   /// it always updates with autograd.
   TORCH_ARG(bool, fused_update) = true;
+  /// Weight w of the reward head's loss (network().reward_head(); docs/design.md#reward-head):
+  /// L = Huber(R̂.detach + Ĉ − y) on the taken action + w · mean over the valid actions of
+  /// Huber(R̂ − r̄), r̄ the batch's candidate_reward. The TD term does not move R̂.
+  TORCH_ARG(double, reward_head_weight) = 1.0;
   /// Seeds the network initialisation, exploration and replay sampling.
   TORCH_ARG(uint64_t, seed) = 0;
 };
@@ -83,7 +87,8 @@ struct DQNUpdate {
   double loss = 0;
   double mean_abs_td = 0;
   double mean_q = 0;
-  double grad_norm = 0;  ///< before clipping
+  double grad_norm = 0;    ///< before clipping
+  double reward_loss = 0;  ///< the reward head's term (before its weight); 0 without the head
   torch::Tensor td_errors;
 };
 

@@ -42,6 +42,9 @@ struct ReplayOptions {
   TORCH_ARG(double, gamma) = 0.95;
   /// Refuse a buffer whose tensors would take more than this fraction of physical memory.
   TORCH_ARG(double, max_memory_fraction) = 0.5;
+  /// Store every action's expected reward with each transition (Transitions::candidate_reward
+  /// and candidate_valid, which add() then requires), for the reward head.
+  TORCH_ARG(bool, candidate_rewards) = false;
 };
 
 /// A sampled batch: the transitions, their slots and importance weights (1 for uniform).

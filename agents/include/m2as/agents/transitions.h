@@ -20,6 +20,12 @@ struct Transitions {
   /// float [B]: the bootstrap discount γ^n (n = steps actually summed). Undefined means γ of
   /// a 1-step transition (ReplayOptions::gamma or DQNAgentOptions::gamma).
   torch::Tensor discount = {};
+  /// float [B, A]: every action's expected immediate reward in `state` (the chosen one's is
+  /// `reward` for 1-step transitions), for the reward head (docs/design.md#reward-head); undefined
+  /// when not recorded.
+  torch::Tensor candidate_reward = {};
+  /// bool [B, A]: the actions of `state` that candidate_reward holds (the valid ones).
+  torch::Tensor candidate_valid = {};
 
   /// Number of rows (0 for an empty, undefined batch).
   int64_t size() const { return state.defined() ? state.size(0) : 0; }

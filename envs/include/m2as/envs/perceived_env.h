@@ -143,6 +143,11 @@ struct StepResult {
   torch::Tensor distance;      ///< float [E·K]: metres driven in this step
   torch::Tensor robot_done;    ///< bool [E·K]: the robot is idle from now on (or the episode ended)
   torch::Tensor done;          ///< bool [E]: the episode is over
+  /// expected_reward only (undefined otherwise): float [E·K, A], every action's reward in the
+  /// state the robots decided on (scale · expected gain − λ_d · D for each candidate, 0 for NOP),
+  /// the chosen one's being robot_reward; and bool [E·K, A], the actions it holds (an acting
+  /// robot's valid ones; none for idle robots and finished worlds).
+  torch::Tensor candidate_reward, candidate_valid;
 };
 
 /// What one robot did in the last step of a world (for rendering and logs).

@@ -58,6 +58,10 @@ struct MultiHeadDQNOptions {
   /// block of width w holds I consecutive groups of w values, one per slot (the perceived
   /// environment's (μ, D [, σ] [, visits]) is {latent, 1 [, latent] [, M]}). Σ widths · I = S.
   TORCH_ARG(std::vector<int64_t>, candidate_blocks) = std::vector<int64_t>{};
+  /// kEquivariant only: each head scores an action by two numbers, Q = R̂ + Ĉ, the immediate
+  /// reward R̂ (which the agent regresses on every candidate's known expected reward) and the
+  /// rest Ĉ (learnt by TD from the taken action); docs/design.md#reward-head. forward() gives Q.
+  TORCH_ARG(bool, reward_head) = false;
 };
 
 /// The layer inputs of a forward_sorted pass, what backward_sorted needs (docs/design.md#dqn-update).
@@ -85,6 +89,11 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   torch::Tensor features(const torch::Tensor& state);
   /// Head m on trunk features: [B, A].
   torch::Tensor head_forward(int64_t m, const torch::Tensor& features);
+  /// Head m's outputs before they are added up: [B, A, P] with P = 2 (R̂, Ĉ) for reward_head,
+  /// else P = 1 (Q). head_forward is their sum over the last dimension.
+  torch::Tensor head_parts(int64_t m, const torch::Tensor& features);
+  /// head_parts of each row's own head: [B, A, P] (forward(state, head) is its sum over P).
+  torch::Tensor forward_parts(const torch::Tensor& state, const torch::Tensor& head);
 
   /// Q-values [B, A] of rows sorted by head: the first counts[0] rows go through head 0, the next
   /// counts[1] through head 1, … (Σ counts = B). Equals forward(state, head) for that head vector,
@@ -114,6 +123,7 @@ class MultiHeadDQNImpl : public torch::nn::Module {
 
  private:
   bool equivariant() const { return options_.architecture() == DQNArchitecture::kEquivariant; }
+  int64_t outputs_per_action() const { return options_.reward_head() ? 2 : 1; }
   torch::Tensor equivariant_features(const torch::Tensor& state);
 
   MultiHeadDQNOptions options_;

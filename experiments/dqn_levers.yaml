@@ -1,0 +1,17 @@
+# The reinforcement-learning levers of issue 10 on the recommended class-KL team (README,
+# "Experiments"): n-step returns, prioritised replay, σ and the visit bits in the state, and a
+# finely sampled learning curve (an evaluation every second round, the first before any update),
+# and the ceiling of the most-informative share: no travel cost and no bootstrapping (γ = 0, a bandit).
+#   m2as experiment --config experiments/dqn_levers.yaml --out runs/dqn_levers
+# Paths are relative to the working directory (the repository's root); the M²VAE is the default
+# pipeline's (bash scripts/main.sh).
+vae: runs/default/vae-env/checkpoint.pt
+seeds: [1, 2, 3]
+episodes: 200
+baselines: [sweep, greedy]
+settings:
+  class_kl_curve: {config: configs/class_kl.yaml, set: [train.eval_every=2]}
+  class_kl_nstep3: {config: configs/class_kl.yaml, set: [replay.n_step=3]}
+  class_kl_per: {config: configs/class_kl.yaml, set: [replay.prioritized=true]}
+  class_kl_state: {config: configs/class_kl.yaml, set: [env.include_sigma=true, env.include_visits=true]}
+  class_kl_bandit: {config: configs/class_kl.yaml, set: [env.travel_cost=0.0, agent.gamma=0.0]}
