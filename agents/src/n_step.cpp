@@ -28,14 +28,24 @@ Transitions NStepAccumulator::emit(size_t first, size_t count) const {
     discount.push_back(static_cast<float>(std::pow(gamma_, static_cast<double>(total - i))));
   }
   const auto c = static_cast<int64_t>(count);
-  return {torch::cat(state, 0),
-          torch::cat(head, 0),
-          torch::cat(action, 0),
-          torch::tensor(reward),
-          next_state_.expand({c, -1}).clone(),
-          next_mask_.expand({c, -1}).clone(),
-          torch::full({c}, done_),
-          torch::tensor(discount)};
+  Transitions out{torch::cat(state, 0),
+                  torch::cat(head, 0),
+                  torch::cat(action, 0),
+                  torch::tensor(reward),
+                  next_state_.expand({c, -1}).clone(),
+                  next_mask_.expand({c, -1}).clone(),
+                  torch::full({c}, done_),
+                  torch::tensor(discount)};
+  if (steps_[first].candidate_reward.defined()) {  // each emitted row keeps its own first step's
+    std::vector<torch::Tensor> r, v;
+    for (size_t i = first; i < first + count; ++i) {
+      r.push_back(steps_[i].candidate_reward);
+      v.push_back(steps_[i].candidate_valid);
+    }
+    out.candidate_reward = torch::cat(r, 0);
+    out.candidate_valid = torch::cat(v, 0);
+  }
+  return out;
 }
 
 Transitions NStepAccumulator::push(const Transitions& steps) {
@@ -50,6 +60,10 @@ Transitions NStepAccumulator::push(const Transitions& steps) {
   for (int64_t j = 0; j < rows; ++j) {
     steps_.push_back({steps.state.narrow(0, j, 1).clone(), steps.head.narrow(0, j, 1).clone(),
                       steps.action.narrow(0, j, 1).clone(), reward.data_ptr<double>()[j]});
+    if (steps.candidate_reward.defined()) {
+      steps_.back().candidate_reward = steps.candidate_reward.narrow(0, j, 1).clone();
+      steps_.back().candidate_valid = steps.candidate_valid.narrow(0, j, 1).clone();
+    }
     next_state_ = steps.next_state.narrow(0, j, 1).clone();
     next_mask_ = steps.next_mask.narrow(0, j, 1).to(torch::kBool).clone();
     done_ = done.data_ptr<double>()[j] > 0.5 ? 1.0 : 0.0;

@@ -87,3 +87,29 @@ TEST_F(NStepReturns, ConsecutiveRowsAtOnceEqualRowByRow) {
   EXPECT_TRUE(torch::equal(c.next_state, steps.next_state));
   EXPECT_TRUE(torch::allclose(c.discount, torch::full({7}, 0.9)));
 }
+
+// The reward head's targets travel with their own first step: an n-step transition from step t
+// carries step t's candidate rewards, also when an episode end flushes several at once.
+TEST_F(NStepReturns, EachTransitionKeepsItsFirstStepsCandidateRewards) {
+  NStepAccumulator acc(3, 0.9);
+  std::vector<Transitions> out;
+  for (int t = 0; t < 5; ++t) {
+    Transitions x = numbered(t, 1);
+    x.candidate_reward = torch::full({1, kA}, 10.f * t);
+    x.candidate_valid = torch::arange(kA).le(t % kA).unsqueeze(0);
+    x.done = torch::tensor({t == 4 ? 1.f : 0.f});
+    out.push_back(acc.push(x));
+  }
+  auto all = cat(out);
+  ASSERT_EQ(all.size(), 5);
+  for (int64_t i = 0; i < 5; ++i) {
+    const int t = static_cast<int>(all.state[i][0].item<float>());  // the row's first step
+    EXPECT_EQ(all.candidate_reward[i][0].item<float>(), 10.f * t) << i;
+    EXPECT_TRUE(torch::equal(all.candidate_valid[i], torch::arange(kA).le(t % kA))) << i;
+  }
+  // Steps without them give transitions without them.
+  NStepAccumulator plain(2, 0.9);
+  auto x = numbered(0, 1);
+  x.done = torch::tensor({1.f});
+  EXPECT_FALSE(plain.push(x).candidate_reward.defined());
+}

@@ -44,7 +44,8 @@ TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
 }
 
 // The reward head reads from the configuration and is refused, naming the key and the reason,
-// where its targets (every candidate's expected reward, 1-step, the robot's own) do not exist.
+// where its targets (every candidate's expected reward, the robot's own) do not exist; with
+// n-step returns R̂ stays the first step's reward.
 TEST(Configs, TheRewardHeadIsReadAndRefusedWhereItHasNoTargets) {
   const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml";
   auto ok = Config::load(path, {"agent.reward_head=true", "agent.reward_head_weight=0.5"});
@@ -52,11 +53,12 @@ TEST(Configs, TheRewardHeadIsReadAndRefusedWhereItHasNoTargets) {
   EXPECT_TRUE(r.agent.network().reward_head());
   EXPECT_DOUBLE_EQ(r.agent.reward_head_weight(), 0.5);
   EXPECT_TRUE(r.replay.candidate_rewards());
+  auto n_step = Config::load(path, {"agent.reward_head=true", "replay.n_step=3"});
+  EXPECT_NO_THROW(read_rl_config(n_step));
   for (const auto& [bad, why] : std::vector<std::pair<std::string, std::string>>{
            {"agent.architecture=concat", "needs agent.architecture: equivariant"},
            {"env.expected_reward=false", "needs env.expected_reward: true"},
-           {"env.team_reward=mean", "needs env.team_reward: individual"},
-           {"replay.n_step=3", "only for 1-step replay"}}) {
+           {"env.team_reward=mean", "needs env.team_reward: individual"}}) {
     SCOPED_TRACE(bad);
     auto c = Config::load(path, {"agent.reward_head=true", bad});
     try {

@@ -99,7 +99,7 @@ RLConfig read_rl_config(Config& c) {
   if (t.slot_permutations() > 0 && rp.n_step() > 1)
     throw Error(fmt::format("{}: key 'train.slot_permutations': only for 1-step replay (replay.n_step is {})",
                             c.source(), rp.n_step()));
-  if (net.reward_head()) {  // its targets: every candidate's expected reward, 1-step, each robot's own
+  if (net.reward_head()) {  // its targets: every candidate's expected reward, each robot's own
     auto refuse = [&](const std::string& why) {
       throw Error(fmt::format("{}: key 'agent.reward_head': {}", c.source(), why));
     };
@@ -109,7 +109,6 @@ RLConfig read_rl_config(Config& c) {
       refuse("needs env.expected_reward: true (the candidates' expected rewards are its targets)");
     if (e.team_reward() != envs::TeamReward::kIndividual)
       refuse("needs env.team_reward: individual (a team reward is not a function of the robot's own choice)");
-    if (rp.n_step() > 1) refuse(fmt::format("only for 1-step replay (replay.n_step is {})", rp.n_step()));
     if (t.slot_permutations() > 0) refuse("not with train.slot_permutations (the equivariant network needs none)");
   }
   rp.candidate_rewards(net.reward_head());

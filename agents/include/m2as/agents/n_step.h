@@ -38,6 +38,7 @@ class NStepAccumulator {
   struct Step {
     torch::Tensor state, head, action;  // one row each
     double reward;
+    torch::Tensor candidate_reward = {}, candidate_valid = {};  // one row each, when the steps carry them
   };
   // The m-step transition from pending step i (m = pending() - i) to the newest next state.
   Transitions emit(size_t first, size_t count) const;
