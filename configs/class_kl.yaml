@@ -1,7 +1,8 @@
-# The recommended active-sensing configuration (README, "Two learnt teams"): the multi-headed DQN
+# The recommended active-sensing configuration (README, "Experiments"): the multi-headed DQN
 # trained on the class information of an observation (class_kl), rewarded with the chosen
 # candidate's expected gain (expected_reward), with one network shared by the candidate slots
-# (agent.architecture: equivariant). Everything else is configs/active_sensing.yaml's, the paper's
+# (agent.architecture: equivariant), learning from 3-step returns (replay.n_step: 3; measured in the
+# README, "Experiments"). Everything else is configs/active_sensing.yaml's, the paper's
 # faithful reproduction (the test Configs.ShippedRLConfigsShareTheEnvWorld keeps their worlds equal).
 #   m2as train --config configs/class_kl.yaml --vae runs/env-vae/checkpoint.pt --out runs/class_kl
 seed: 1
@@ -109,6 +110,8 @@ agent:                  # docs/design.md#dqn / §9
   huber_delta: 1.0
   grad_clip_norm: 10.0
   fused_update: true    # the written-out update on flat buffers (docs/design.md#dqn-update); false: autograd
+  reward_head: false    # equivariant + expected_reward only: Q = R^ + C^, R^ fit to every candidate's expected reward (docs/design.md#reward-head)
+  reward_head_weight: 1.0   # w_R, the weight of R^'s loss
   epsilon: {start: 1.0, end: 0.02, steps: 30000, decay: linear}
 
 replay:
@@ -117,7 +120,7 @@ replay:
   alpha: 0.6
   beta_start: 0.4
   beta_end: 1.0
-  n_step: 1
+  n_step: 3             # 3-step returns (the paper: 1): the lever that moved accuracy, path and return together
 
 train:
   rounds: 150           # each round: every world plays one episode

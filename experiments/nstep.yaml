@@ -1,6 +1,7 @@
 # n-step returns on the recommended class-KL team (README, "Experiments"): the lever of
 # experiments/dqn_levers.yaml that moved the team closest to dominating sweep, over n and the
-# travel cost, and with the reward head (agent.reward_head); three training seeds each.
+# travel cost, with the reward head (agent.reward_head) and with σ and the visit bits in the state;
+# three training seeds each.
 #   m2as experiment --config experiments/nstep.yaml --out runs/nstep
 # Paths are relative to the working directory (the repository's root); the M²VAE is the default
 # pipeline's (bash scripts/main.sh).
@@ -14,3 +15,5 @@ settings:
   nstep5: {config: configs/class_kl.yaml, set: [replay.n_step=5]}
   nstep3_rh_l0.5: {config: configs/class_kl.yaml,
                    set: [replay.n_step=3, agent.reward_head=true, env.travel_cost=0.5]}
+  nstep3_state: {config: configs/class_kl.yaml,
+                 set: [replay.n_step=3, env.include_sigma=true, env.include_visits=true]}

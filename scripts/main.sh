@@ -35,7 +35,7 @@ $m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.
 $m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.pt"
 $m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
 
-stage "active sensing: the recommended team (class_kl, expected reward, equivariant network)"
+stage "active sensing: the recommended team (class_kl, expected reward, equivariant network, 3-step returns)"
 $m2as train --config configs/class_kl.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-class_kl"
 $m2as export policy --checkpoint "$out/rl-class_kl/checkpoint.pt" --out "$out/rl-class_kl/policy.pt"
 

@@ -1,6 +1,6 @@
 // Tests of trainers/src/rl_config.cpp on the shipped configs: the active-sensing world is the world
 // the M²VAE was pretrained on (configs/env.yaml), and configs/active_sensing.yaml and
-// configs/class_kl.yaml read without unknown keys and differ in their three documented choices.
+// configs/class_kl.yaml read without unknown keys and differ in their four documented choices.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -31,7 +31,7 @@ TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
     auto full = Config::load(path);
     EXPECT_NO_THROW(read_rl_config(full));
   }
-  // The recommended team differs from the paper's in exactly its three documented choices.
+  // The recommended team differs from the paper's in its four documented choices.
   auto paper = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
   auto recommended = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml");
   const auto a = read_rl_config(paper), b = read_rl_config(recommended);
@@ -41,6 +41,8 @@ TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
   EXPECT_TRUE(b.env.expected_reward());
   EXPECT_EQ(a.agent.network().architecture(), torch_modules::DQNArchitecture::kConcat);
   EXPECT_EQ(b.agent.network().architecture(), torch_modules::DQNArchitecture::kEquivariant);
+  EXPECT_EQ(a.replay.n_step(), 1);
+  EXPECT_EQ(b.replay.n_step(), 3);
 }
 
 // The reward head reads from the configuration and is refused, naming the key and the reason,

@@ -389,13 +389,13 @@ TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
 }
 
 TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
-  // configs/class_kl.yaml's three choices on the small world: class-KL reward, the expected
-  // reward, the equivariant network (and its individual rewards and travel cost).
+  // configs/class_kl.yaml's four choices on the small world: class-KL reward, the expected
+  // reward, the equivariant network, 3-step returns (and its individual rewards and travel cost).
   auto dir = fresh_dir("class_kl_short");
   const auto vae = tiny_vae().path;
   auto c = small_rl();
   for (const char* set :
-       {"env.reward_measure=class_kl", "env.expected_reward=true", "agent.architecture=equivariant",
+       {"env.reward_measure=class_kl", "env.expected_reward=true", "agent.architecture=equivariant", "replay.n_step=3",
         "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=40", "train.eval_every=20"})
     c.apply_override(set);
   run_train(read_rl_config(c), vae, (dir / "run").string(), false);

@@ -431,17 +431,27 @@ void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, con
     cv::line(img, cv::Point(legend[k].x, ly), cv::Point(legend[k].x + 22, ly), colour, 2, cv::LINE_AA);
     draw_text(img, legend[k].name, legend[k].x + 28, ly, legend_scale, kBlack, f.x1 - legend[k].x - 28);
   }
-  if (p.point_labels)  // each series named beside its last point, left of it near the right edge
+  if (p.point_labels) {            // each series named beside its last point (left of it near the right edge),
+    std::vector<cv::Rect> placed;  // moved down a line at a time past the names already placed
     for (const auto& s : p.series)
       for (size_t i = s.x.size(); i-- > 0;) {
         if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
         const cv::Point q = f.to_pixel(s.x[i], s.y[i]);
-        const int tw = text_width(ascii(s.name), legend_scale);
+        const int tw = text_width(ascii(s.name), legend_scale), th = 14;
         const bool left = q.x + 6 + tw > f.x1;
-        draw_text(img, s.name, left ? q.x - 6 : q.x + 6, q.y - 7, legend_scale, kDark, f.x1 - f.x0,
+        cv::Rect box(left ? q.x - 6 - tw : q.x + 6, q.y - 7 - th / 2, tw, th);
+        for (int tries = 0; tries < 12; ++tries) {
+          const bool clash =
+              std::any_of(placed.begin(), placed.end(), [&](const cv::Rect& r) { return (r & box).area() > 0; });
+          if (!clash) break;
+          box.y += th;
+        }
+        placed.push_back(box);
+        draw_text(img, s.name, left ? box.x + tw : box.x, box.y + th / 2, legend_scale, kDark, f.x1 - f.x0,
                   left ? Align::kRight : Align::kLeft);
         break;
       }
+  }
 }
 
 void check_series(const std::vector<LinePanel>& panels, const std::string& path) {
