@@ -524,18 +524,28 @@ TEST_F(DQNAgentTest, LoadRefusesACheckpointOfTheOtherArchitectureOfTheSameSizes)
 
 // A set bandit: 4 candidate slots of (value v_i, distance d_i) and NOP; action i pays v_i − d_i,
 // NOP pays 0. The equivariant network has to learn one comparison, shared by the slots.
+namespace {
+
+// The agent of the set bandits below: I = 4 slots of (v_i, d_i), two heads.
+DQNAgentOptions set_bandit_agent(bool reward_head) {
+  return DQNAgentOptions(torch_modules::MultiHeadDQNOptions(8, 5, 2)
+                             .trunk_hidden({32, 32})
+                             .head_hidden({32})
+                             .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                             .candidate_blocks({1, 1})
+                             .reward_head(reward_head))
+      .lr(3e-3)
+      .batch_size(64)
+      .target_update_every(50)
+      .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
+      .seed(1);
+}
+
+}  // namespace
+
 TEST_F(DQNConvergence, TheEquivariantNetworkLearnsToPickTheBestCandidateOfASet) {
   const int64_t I = 4, S = 2 * I, A = I + 1, M = 2, B = 16;
-  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, M)
-                                     .trunk_hidden({32, 32})
-                                     .head_hidden({32})
-                                     .architecture(torch_modules::DQNArchitecture::kEquivariant)
-                                     .candidate_blocks({1, 1}))
-                     .lr(3e-3)
-                     .batch_size(64)
-                     .target_update_every(50)
-                     .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
-                     .seed(1));
+  DQNAgent agent(set_bandit_agent(false));
   ReplayBuffer replay(ReplayOptions(4000, S, A));
   auto gen = generator(3);
   auto draw = [&](int64_t n) {
@@ -645,17 +655,7 @@ TEST_F(DQNAgentTest, TheRewardHeadsLossByHandAndTdDoesNotMoveRHat) {
 // reward: the greedy policy picks the best slot and R̂ is the reward of every valid action.
 TEST_F(DQNConvergence, TheRewardHeadLearnsEveryCandidatesReward) {
   const int64_t I = 4, S = 2 * I, A = I + 1, M = 2, B = 16;
-  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, M)
-                                     .trunk_hidden({32, 32})
-                                     .head_hidden({32})
-                                     .architecture(torch_modules::DQNArchitecture::kEquivariant)
-                                     .candidate_blocks({1, 1})
-                                     .reward_head(true))
-                     .lr(3e-3)
-                     .batch_size(64)
-                     .target_update_every(50)
-                     .epsilon(EpsilonSchedule().start(1.0).end(0.05).steps(8000))
-                     .seed(1));
+  DQNAgent agent(set_bandit_agent(true));
   ReplayBuffer replay(ReplayOptions(4000, S, A).candidate_rewards(true));
   auto gen = generator(3);
   auto draw = [&](int64_t n) {

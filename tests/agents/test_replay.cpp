@@ -24,6 +24,19 @@ using m2as::testing::values;
 
 namespace {
 
+// `a` saved to bytes and loaded into a fresh buffer of `options`.
+ReplayBuffer saved_and_loaded(const ReplayBuffer& a, const ReplayOptions& options) {
+  torch::serialize::OutputArchive out;
+  a.save(out);
+  std::stringstream stream;
+  out.save_to(stream);
+  ReplayBuffer b(options);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  b.load(in);
+  return b;
+}
+
 // Σ (observed − expected)² / expected.
 double chi_square(const std::vector<int64_t>& counts, const std::vector<double>& p, int64_t n) {
   double chi = 0;
@@ -185,14 +198,7 @@ TEST_F(Replay, SaveLoadRoundTripIsExactAndOtherSizesAreRefused) {
   auto gen = generator(4);
   auto s = a.sample(8, gen);
   a.update_priorities(s.indices, torch::randn({8}));
-  torch::serialize::OutputArchive out;
-  a.save(out);
-  std::stringstream stream;
-  out.save_to(stream);
-  ReplayBuffer b(opts);
-  torch::serialize::InputArchive in;
-  in.load_from(stream);
-  b.load(in);
+  auto b = saved_and_loaded(a, opts);
   EXPECT_EQ(b.size(), a.size());
   EXPECT_EQ(b.next_slot(), a.next_slot());
   EXPECT_DOUBLE_EQ(b.beta(), a.beta());
@@ -204,12 +210,8 @@ TEST_F(Replay, SaveLoadRoundTripIsExactAndOtherSizesAreRefused) {
   EXPECT_TRUE(torch::equal(sa.batch.state, sb.batch.state));
   EXPECT_TRUE(torch::equal(sa.batch.next_mask, sb.batch.next_mask));
   // Other sizes are refused, naming what differs.
-  ReplayBuffer c(ReplayOptions(16, kS + 1, kA));
-  torch::serialize::InputArchive again;
-  stream.seekg(0);
-  again.load_from(stream);
   try {
-    c.load(again);
+    saved_and_loaded(a, ReplayOptions(16, kS + 1, kA));
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("state_dim is 3, the replay options say 4"), std::string::npos) << e.what();
@@ -231,14 +233,7 @@ TEST_F(Replay, CandidateRewardsTravelWithTheirTransition) {
   ASSERT_TRUE(s.batch.candidate_reward.defined());
   EXPECT_TRUE(torch::equal(s.batch.candidate_reward.select(1, 0), s.batch.reward * 10));
   EXPECT_TRUE(torch::equal(s.batch.candidate_valid, s.batch.next_mask));
-  torch::serialize::OutputArchive out;
-  a.save(out);
-  std::stringstream stream;
-  out.save_to(stream);
-  ReplayBuffer b(opts);
-  torch::serialize::InputArchive in;
-  in.load_from(stream);
-  b.load(in);
+  auto b = saved_and_loaded(a, opts);
   auto ga = generator(7), gb = generator(7);
   auto sa = a.sample(16, ga), sb = b.sample(16, gb);
   EXPECT_TRUE(torch::equal(sa.batch.candidate_reward, sb.batch.candidate_reward));
