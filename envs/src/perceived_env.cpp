@@ -406,6 +406,11 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   torch::Tensor expected;  // float [E·K, I], contiguous (expected_gains fills a fresh tensor)
   if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, kRewardDraws);
   const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
+  // r = scale · gain − λ_d · D (docs/design.md#reward), of the chosen candidate and, for the
+  // reward head, of every candidate.
+  const auto reward_of = [&](double gain, double distance) {
+    return static_cast<float>(options_.reward_scale() * gain - options_.travel_cost() * distance);
+  };
   if (expected_gain) {  // every action's reward, before anything moves
     const int64_t A = I + 1;
     out.candidate_reward = torch::zeros({E * K, A});
@@ -418,8 +423,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
         if (s.done || !s.active[k]) continue;
         const int row = e * K + k;
         for (size_t i = 0; i < s.candidates[k].size(); ++i) {
-          cr[row][i] = static_cast<float>(options_.reward_scale() * expected_gain[row * I + i] -
-                                          options_.travel_cost() * s.distance[k][i]);
+          cr[row][i] = reward_of(expected_gain[row * I + i], s.distance[k][i]);
           cv[row][i] = true;
         }
         cv[row][I] = true;  // NOP earns 0
@@ -487,7 +491,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
       envs_[e].events[k].kl = klp[j];
       kl_out[e * K + k] = klp[j];
       const double gain = expected_gain ? rows_gain[j] : static_cast<double>(klp[j]);
-      reward[e * K + k] = static_cast<float>(options_.reward_scale() * gain - options_.travel_cost() * rows_dist[j]);
+      reward[e * K + k] = reward_of(gain, rows_dist[j]);
     }
   }
   auto team = out.team_reward.accessor<float, 1>();

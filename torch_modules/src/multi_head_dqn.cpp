@@ -91,10 +91,8 @@ torch::Tensor MultiHeadDQNImpl::head_parts(int64_t m, const torch::Tensor& featu
 }
 
 torch::Tensor MultiHeadDQNImpl::head_forward(int64_t m, const torch::Tensor& features) {
-  if (!equivariant()) return mlp_forward(heads_[m], features, /*activate_last=*/false);
-  if (options_.reward_head()) return head_parts(m, features).sum(2);  // mirrored by the export
-  const int64_t n = features.size(0), A = options_.num_actions();
-  return mlp_forward(heads_[m], features.reshape({n * A, features.size(2)}), /*activate_last=*/false).view({n, A});
+  auto parts = head_parts(m, features);
+  return options_.reward_head() ? parts.sum(2) : parts.squeeze(2);  // Q = R̂ + Ĉ, mirrored by the export
 }
 
 torch::Tensor MultiHeadDQNImpl::forward_parts(const torch::Tensor& state, const torch::Tensor& head) {
@@ -103,9 +101,24 @@ torch::Tensor MultiHeadDQNImpl::forward_parts(const torch::Tensor& state, const 
               "MultiHeadDQN: head must be int64 [B] with B = state.size(0) = ", state.size(0), ", got ",
               head.scalar_type(), " ", head.sizes());
   auto h = features(state);
-  std::vector<torch::Tensor> all;
-  for (int64_t m = 0; m < M; ++m) all.push_back(head_parts(m, h));
-  return torch::stack(all, 1).gather(1, head.view({-1, 1, 1, 1}).expand({-1, 1, A, P})).squeeze(1);
+  if (options_.dispatch() == HeadDispatch::kGather) {
+    std::vector<torch::Tensor> all;
+    for (int64_t m = 0; m < M; ++m) all.push_back(head_parts(m, h));
+    return torch::stack(all, 1).gather(1, head.view({-1, 1, 1, 1}).expand({-1, 1, A, P})).squeeze(1);
+  }
+  // kSelect: sort the rows by head so every head's rows are one contiguous slice.
+  auto order = std::get<1>(torch::sort(head, /*stable=*/c10::optional<bool>(true), /*dim=*/0,
+                                       /*descending=*/false));
+  auto counts = torch::bincount(head, {}, M);
+  TORCH_CHECK(counts.size(0) == M, "MultiHeadDQN: a head index is >= num_heads = ", M);
+  const auto c = counts.accessor<int64_t, 1>();
+  auto sorted = h.index_select(0, order);
+  std::vector<torch::Tensor> parts;
+  for (int64_t m = 0, start = 0; m < M; start += c[m], ++m)
+    if (c[m] > 0) parts.push_back(head_parts(m, sorted.narrow(0, start, c[m])));
+  if (parts.empty()) return torch::zeros({0, A, P}, h.options());
+  auto q = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
+  return torch::zeros_like(q).index_copy(0, order, q);
 }
 
 torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {
@@ -116,28 +129,8 @@ torch::Tensor MultiHeadDQNImpl::forward_all(const torch::Tensor& state) {
 }
 
 torch::Tensor MultiHeadDQNImpl::forward(const torch::Tensor& state, const torch::Tensor& head) {
-  const int64_t M = options_.num_heads(), A = options_.num_actions();
-  TORCH_CHECK(head.dim() == 1 && head.size(0) == state.size(0) && head.scalar_type() == torch::kLong,
-              "MultiHeadDQN: head must be int64 [B] with B = state.size(0) = ", state.size(0), ", got ",
-              head.scalar_type(), " ", head.sizes());
-  if (options_.dispatch() == HeadDispatch::kGather) {
-    auto all = forward_all(state);
-    return all.gather(1, head.view({-1, 1, 1}).expand({-1, 1, A})).squeeze(1);
-  }
-  // kSelect: sort the rows by head so every head's rows are one contiguous slice.
-  auto h = features(state);
-  auto order = std::get<1>(torch::sort(head, /*stable=*/c10::optional<bool>(true), /*dim=*/0,
-                                       /*descending=*/false));
-  auto counts = torch::bincount(head, {}, M);
-  TORCH_CHECK(counts.size(0) == M, "MultiHeadDQN: a head index is >= num_heads = ", M);
-  const auto c = counts.accessor<int64_t, 1>();
-  auto sorted = h.index_select(0, order);
-  std::vector<torch::Tensor> parts;
-  for (int64_t m = 0, start = 0; m < M; start += c[m], ++m)
-    if (c[m] > 0) parts.push_back(head_forward(m, sorted.narrow(0, start, c[m])));
-  if (parts.empty()) return torch::zeros({0, A}, h.options());
-  auto q = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
-  return torch::zeros_like(q).index_copy(0, order, q);
+  auto parts = forward_parts(state, head);
+  return options_.reward_head() ? parts.sum(2) : parts.squeeze(2);
 }
 
 namespace {

@@ -92,7 +92,8 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   /// Head m's outputs before they are added up: [B, A, P] with P = 2 (R̂, Ĉ) for reward_head,
   /// else P = 1 (Q). head_forward is their sum over the last dimension.
   torch::Tensor head_parts(int64_t m, const torch::Tensor& features);
-  /// head_parts of each row's own head: [B, A, P] (forward(state, head) is its sum over P).
+  /// head_parts of each row's own head, routed by `dispatch`: [B, A, P] (forward(state, head) is
+  /// its sum over P).
   torch::Tensor forward_parts(const torch::Tensor& state, const torch::Tensor& head);
 
   /// Q-values [B, A] of rows sorted by head: the first counts[0] rows go through head 0, the next
