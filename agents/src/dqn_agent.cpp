@@ -265,6 +265,14 @@ DQNUpdate DQNAgent::update_autograd(const Transitions& batch, const torch::Tenso
   optimizer_->zero_grad();
   loss.backward();
   const auto params = online_->parameters();
+  if (gradient_hook_) {
+    std::vector<torch::Tensor> grads;
+    for (auto p : params) {
+      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+      grads.push_back(p.grad());
+    }
+    gradient_hook_(grads);
+  }
   if (options_.grad_clip_norm() > 0) {
     out.grad_norm = torch::nn::utils::clip_grad_norm_(params, options_.grad_clip_norm());
   } else {
@@ -333,6 +341,7 @@ DQNUpdate DQNAgent::update_fused(const Transitions& unsorted, const torch::Tenso
   online_->backward_sorted(tape, grad_q);
 
   auto grads = online_flat_.grads();
+  if (gradient_hook_) gradient_hook_({grads});
   out.grad_norm = grads.norm().item<double>();
   if (!std::isfinite(out.grad_norm)) {
     grads.zero_();

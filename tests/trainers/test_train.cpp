@@ -30,6 +30,7 @@
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
 #include "m2as/trainers/train.h"
+#include "process_util.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -406,4 +407,70 @@ TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
   EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "random", "team_return")) << table;
   std::cout << table;
   fs::remove_all(dir);
+}
+
+namespace {
+
+// `m2as train` on two processes (RANK / WORLD_SIZE set by hand) with the small config; exit codes.
+std::vector<int> train_two(const fs::path& dir, const std::string& name, const std::vector<std::string>& extra) {
+  const int port = m2as::testing::free_port();
+  std::vector<m2as::testing::Process> p;
+  for (int r = 0; r < 2; ++r) {
+    std::vector<std::string> args{M2AS_CLI, "train",         "--config", (dir / "config.yaml").string(),
+                                  "--vae",  tiny_vae().path, "--out",    (dir / name).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    p.push_back(m2as::testing::spawn(args, m2as::testing::rank_env(r, 2, port),
+                                     (dir / fmt::format("{}_rank{}.log", name, r)).string()));
+  }
+  return {m2as::testing::wait_for(p[0], 300), m2as::testing::wait_for(p[1], 300)};
+}
+
+// A metrics row without its timing columns (which differ between runs).
+std::map<std::string, double> without_times(std::map<std::string, double> row) {
+  for (auto it = row.begin(); it != row.end();)
+    it = it->first.rfind("seconds", 0) == 0 || it->first == "steps_per_second" ? row.erase(it) : std::next(it);
+  return row;
+}
+
+}  // namespace
+
+TEST(DistributedTrain, TwoRanksAgreeResumeExactlyAndTheirCheckpointEvaluates) {
+  const auto dir = fresh_dir("dist_train");
+  std::ofstream(dir / "config.yaml") << small_rl_yaml("distributed: {check_parameters: true, timeout_seconds: 30}\n");
+  const auto log_of = [&](const std::string& name) {
+    return read_text(dir / (name + "_rank0.log")) + read_text(dir / (name + "_rank1.log"));
+  };
+  // check_parameters: both ranks' networks are compared (bitwise) after every round.
+  ASSERT_EQ(train_two(dir, "full", {}), (std::vector<int>{0, 0})) << log_of("full");
+  ASSERT_EQ(train_two(dir, "resumed", {"--set", "train.rounds=2"}), (std::vector<int>{0, 0})) << log_of("resumed");
+  ASSERT_EQ(train_two(dir, "resumed", {"--resume"}), (std::vector<int>{0, 0})) << log_of("resumed");
+  const auto full = csv_rows(read_text(dir / "full" / "metrics.csv"));
+  const auto resumed = csv_rows(read_text(dir / "resumed" / "metrics.csv"));
+  ASSERT_EQ(full.size(), 4u);
+  ASSERT_EQ(resumed.size(), 4u);
+  for (size_t i = 0; i < full.size(); ++i)
+    EXPECT_EQ(without_times(full[i]), without_times(resumed[i])) << "round " << i + 1;
+  // Both ranks' worlds count: 2 × 8 per round, and the updates began.
+  EXPECT_EQ(full.back().at("episodes"), 4 * 16);
+  EXPECT_GT(full.back().at("updates"), 0);
+  EXPECT_TRUE(full.back().count("loss"));
+
+  const auto ck = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string());
+  EXPECT_EQ(ck.world_size(), 2);
+  EXPECT_EQ(ck.round(), 4);
+  EXPECT_EQ(std::system(fmt::format("{} evaluate --checkpoint {} --policies dqn,random --episodes 4 --out {} > {} 2>&1",
+                                    M2AS_CLI, (dir / "full" / "checkpoint.pt").string(), (dir / "eval").string(),
+                                    (dir / "eval.log").string())
+                            .c_str()),
+            0)
+      << read_text(dir / "eval.log");
+  EXPECT_TRUE(fs::exists(dir / "eval" / "evaluation.json"));
+  // One process cannot continue what two wrote: each held its own replay.
+  const auto cmd = fmt::format("{} train --config {} --out {} --resume --set train.rounds=5 > {} 2>&1", M2AS_CLI,
+                               (dir / "config.yaml").string(), (dir / "full").string(), (dir / "one.log").string());
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  EXPECT_NE(read_text(dir / "one.log").find("written by a run of 2 process(es)"), std::string::npos)
+      << read_text(dir / "one.log");
+  EXPECT_NE(read_text(dir / "one.log").find("WORLD_SIZE=2"), std::string::npos);
+  EXPECT_EQ(csv_rows(read_text(dir / "full" / "metrics.csv")).size(), 4u) << "the refused resume wrote nothing";
 }

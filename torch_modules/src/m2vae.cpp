@@ -171,7 +171,7 @@ torch::Tensor M2VAEImpl::reconstruction_loss(int64_t modality, const torch::Tens
   return (torch::sigmoid(logits) - target).pow(2).sum(1);
 }
 
-M2VAELoss M2VAEImpl::loss(const std::vector<torch::Tensor>& x, at::Generator gen) {
+M2VAELoss M2VAEImpl::loss(const std::vector<torch::Tensor>& x, at::Generator gen, NoiseRows noise) {
   const int64_t M = num_modalities();
   TORCH_CHECK(static_cast<int64_t>(x.size()) == M, "M2VAE::loss: expected ", M, " inputs, got ", x.size());
   const int64_t B = x[0].size(0);
@@ -188,7 +188,7 @@ M2VAELoss M2VAEImpl::loss(const std::vector<torch::Tensor>& x, at::Generator gen
   std::vector<torch::Tensor> z;
   for (SubsetMask s : subsets_) {
     q.push_back(component(*this, s, experts, head));
-    z.push_back(reparameterize(q.back(), gen));
+    z.push_back(reparameterize(q.back(), gen, noise));
   }
 
   // Which subsets decode which modality: members (M²VAE, PoE) or all (MoPoE). One decoder call

@@ -88,11 +88,20 @@ void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, t
 
 VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
+  return load(path, [&](torch::serialize::InputArchive& a) { a.load_from(path); });
+}
+
+VaeCheckpoint VaeCheckpoint::from_bytes(const std::string& bytes, const std::string& name) {
+  return load(name, [&](torch::serialize::InputArchive& a) { a.load_from(bytes.data(), bytes.size()); });
+}
+
+VaeCheckpoint VaeCheckpoint::load(const std::string& path,
+                                  const std::function<void(torch::serialize::InputArchive&)>& load_archive) {
   VaeCheckpoint ck;
   ck.path_ = path;
   ck.archive_ = std::make_shared<torch::serialize::InputArchive>();
   try {
-    ck.archive_->load_from(path);
+    load_archive(*ck.archive_);
     c10::IValue format, options, config, epoch;
     ck.archive_->read("format", format);
     if (!format.isString() || format.toStringRef() != "m2as-vae-checkpoint-1")

@@ -3,6 +3,9 @@
 // measured float32 GEMM rate, with a warning when the BLAS is not OpenBLAS-OpenMP.
 #include "m2as/trainers/doctor.h"
 
+#include "m2as/core/error.h"
+#include "m2as/trainers/distributed.h"
+
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
 #include <ATen/Version.h>
@@ -133,6 +136,12 @@ DoctorReport run_doctor() {
   r.blas_library = primary_blas(mapped_blas_libraries());
   r.blas_kind = classify(r.blas_library);
   r.slow_blas = r.blas_kind != "openblas-openmp";
+  r.gloo = gloo_available(&r.gloo_detail);
+  try {
+    r.launch = LaunchInfo::from_environment().describe();
+  } catch (const Error& e) {
+    r.launch = std::string("cannot join: ") + e.what();
+  }
   return r;
 }
 
@@ -146,6 +155,8 @@ std::string format_doctor(const DoctorReport& report) {
     out += fmt::format("blas {} ({})\n", report.blas_library, report.blas_kind);
   out += fmt::format("gemm {:.1f} GFLOP/s (float32 1024^3, {} thread{})\n", report.gemm_gflops, report.threads,
                      report.threads == 1 ? "" : "s");
+  out += fmt::format("distributed {}: {}\n", report.gloo ? "yes" : "no", report.gloo_detail);
+  out += fmt::format("launch {}\n", report.launch);
   if (report.slow_blas) {
     const char* install =
         "install libopenblas0-openmp (apt-get install libopenblas0-openmp; scripts/setup.sh "

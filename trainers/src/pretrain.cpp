@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -62,6 +63,7 @@ PretrainConfig read_pretrain_config(Config& c) {
   t.max_seconds(c.get_double("train.max_seconds", t.max_seconds(), 0.0));
   t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
   t.elbo_samples(c.get_int("eval.elbo_samples", t.elbo_samples(), 1, 1000));
+  p.distributed = read_distributed_options(c);
   c.ignore({"world", "data.generate"});  // read by generate-data / render-world (trainers/env_config.h)
   c.check_no_unknown_keys();
   p.resolved_yaml = c.resolved_yaml();
@@ -105,38 +107,76 @@ std::vector<torch::Tensor> rows(const std::vector<torch::Tensor>& x, const torch
   return out;
 }
 
-// Mean of every loss term over a whole split (no gradient), in chunks.
+// Mean of every loss term over a whole split (no gradient), in chunks. Each rank of `group` takes
+// its rows of every chunk with the noise the whole chunk would draw (NoiseRows), so the means
+// equal a single process's up to rounding.
 std::map<std::string, double> split_loss(torch_modules::M2VAE& model, const std::vector<torch::Tensor>& x,
-                                         uint64_t seed) {
+                                         uint64_t seed, ProcessGroup& group) {
   torch::NoGradGuard no_grad;
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   const int64_t N = x[0].size(0), chunk = 4096;
   std::map<std::string, double> sums;
   for (int64_t b = 0; b < N; b += chunk) {
     const int64_t e = std::min(N, b + chunk);
+    const auto [lo, hi] = shard_rows(e - b, group.rank(), group.world_size());
+    // A rank without rows still draws the chunk's noise (on one row, not counted).
     std::vector<torch::Tensor> xb;
-    for (const auto& t : x) xb.push_back(t.slice(0, b, e));
-    auto loss = model->loss(xb, gen);
-    sums["total"] += loss.total.item<double>() * (e - b);
-    for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (e - b);
+    for (const auto& t : x) xb.push_back(hi > lo ? t.slice(0, b + lo, b + hi) : t.slice(0, b, b + 1));
+    auto loss = model->loss(xb, gen, {hi > lo ? lo : 0, e - b});
+    if (hi == lo) continue;
+    sums["total"] += loss.total.item<double>() * (hi - lo);
+    for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (hi - lo);
   }
-  for (auto& [k, v] : sums) v /= static_cast<double>(N);
+  std::vector<double> values;
+  for (const auto& [k, v] : sums) values.push_back(v);
+  auto reduced = torch::tensor(values, torch::kDouble);
+  group.allreduce_sum({reduced});
+  size_t i = 0;
+  for (auto& [k, v] : sums) v = reduced[static_cast<int64_t>(i++)].item<double>() / static_cast<double>(N);
   return sums;
+}
+
+[[noreturn]] void throw_bad_loss(double total, const std::map<std::string, double>& terms, int64_t epoch, int64_t batch,
+                                 const std::string& ckpt_path) {
+  std::string bad;
+  for (const auto& [k, v] : terms)
+    if (!std::isfinite(v)) bad += " " + k;
+  throw Error(
+      fmt::format("pretrain: the loss is not finite ({}) at epoch {}, batch {} (non-finite terms:{}); "
+                  "stopped, the last good checkpoint {} is kept (lower train.lr?)",
+                  total, epoch, batch, bad.empty() ? " total" : bad,
+                  fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
+}
+
+std::vector<torch::Tensor> gradients(torch_modules::M2VAE& model) {
+  std::vector<torch::Tensor> grads;
+  for (auto p : model->parameters()) {
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    grads.push_back(p.grad());
+  }
+  return grads;
 }
 
 }  // namespace
 
 void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool resume) {
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
   torch::set_num_threads(cfg.threads);
+  ProcessGroup group = ProcessGroup::join(cfg.distributed);
+  const bool main = group.is_main();
+  const int W = group.world_size();
+  if (main) {
+    std::error_code ec;
+    fs::create_directories(out_dir, ec);
+    if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+  }
   const auto t0 = std::chrono::steady_clock::now();
 
   auto [train, test] = load_pretrain_data(cfg.data);
   const auto options = make_vae_options(cfg, train);
   const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
+  group.set_failure_note(
+      fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", ckpt_path));
 
   torch::manual_seed(cfg.seed);
   torch_modules::M2VAE model(options);
@@ -144,7 +184,10 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   auto gen = at::make_generator<at::CPUGeneratorImpl>(cfg.seed);
   int64_t start_epoch = 0;
   if (resume) {
-    auto ck = VaeCheckpoint::read(ckpt_path);
+    // The main rank reads the file; every rank restores the same model, Adam state and generator.
+    auto ck = group.distributed() ? VaeCheckpoint::from_bytes(
+                                        read_on_main(group, [&] { return read_file_bytes(ckpt_path); }), ckpt_path)
+                                  : VaeCheckpoint::read(ckpt_path);
     if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
       throw Error(
           fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
@@ -155,75 +198,121 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
     ck.restore_optimizer(*optimizer);
     ck.restore_generator(gen);
     start_epoch = ck.epoch();
-    fmt::print(stderr, "pretrain: resuming {} at epoch {}\n", ckpt_path, start_epoch);
+    fmt::print(stderr, "{}pretrain: resuming {} at epoch {}\n", group.tag(), ckpt_path, start_epoch);
   }
-  write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+  // Every rank starts from rank 0's parameters (the same seed already gives them; this makes sure).
+  group.broadcast(model->parameters());
+  if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
 
   const auto x_train = model_inputs(model, train), x_test = model_inputs(model, test);
   // Column names from one evaluation of the loss (same terms in every epoch).
   std::vector<std::string> terms{"total"};
-  for (const auto& [k, _] : split_loss(model, rows(x_test, torch::arange(std::min<int64_t>(2, test.size()))), 0))
-    if (k != "total") terms.push_back(k);
+  {
+    ProcessGroup single;
+    for (const auto& [k, _] :
+         split_loss(model, rows(x_test, torch::arange(std::min<int64_t>(2, test.size()))), 0, single))
+      if (k != "total") terms.push_back(k);
+  }
   std::vector<std::string> columns{"epoch", "seconds", "samples_per_second"};
   for (const auto& split : {"train", "test"})
     for (const auto& t : terms) columns.push_back(std::string(split) + "/" + t);
-  if (resume) keep_csv_rows_up_to(metrics_path, start_epoch);
-  CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
+  std::optional<CsvWriter> csv;
+  if (main) {
+    if (resume) keep_csv_rows_up_to(metrics_path, start_epoch);
+    csv.emplace(metrics_path, columns, resume && fs::exists(metrics_path));
+  }
 
-  fmt::print(stderr, "pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads\n",
+  fmt::print(stderr, "{}pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads{}\n", group.tag(),
              enum_name(cfg.model.fusion()), cfg.data.dataset, train.size(), test.size(),
-             fmt::join(model->subset_names(), " "), cfg.threads);
+             fmt::join(model->subset_names(), " "), cfg.threads,
+             group.distributed() ? fmt::format(", {} processes (each its share of every batch)", W) : "");
   Progress progress("pretrain", cfg.train.epochs(), "epoch", "samples");
-  const int64_t N = train.size();
+  const int64_t N = train.size(), B = cfg.train.batch_size();
   int64_t epoch = start_epoch;
   std::vector<Series> curves{{"train/total", {}, {}}, {"test/total", {}, {}}};
   while (epoch < cfg.train.epochs()) {
     model->train();
     const auto epoch_start = std::chrono::steady_clock::now();
-    auto perm = torch::randperm(N, gen);
+    auto perm = torch::randperm(N, gen);  // the same on every rank: one generator, one seed
     std::map<std::string, double> sums;
-    for (int64_t b = 0; b < N; b += cfg.train.batch_size()) {
-      const int64_t e = std::min(N, b + cfg.train.batch_size());
-      auto loss = model->loss(rows(x_train, perm.slice(0, b, e)), gen);
+    for (int64_t b = 0; b < N; b += B) {
+      const int64_t e = std::min(N, b + B);
+      // This rank's rows [lo, hi) of the global batch, with the noise the whole batch draws; a
+      // rank without rows draws it on one row whose gradient counts zero.
+      const auto [lo, hi] = shard_rows(e - b, group.rank(), W);
+      const int64_t n = hi - lo;
+      auto loss = model->loss(rows(x_train, n > 0 ? perm.slice(0, b + lo, b + hi) : perm.slice(0, b, b + 1)), gen,
+                              {n > 0 ? lo : 0, e - b});
       const double total = loss.total.item<double>();
-      if (!std::isfinite(total)) {
-        std::string bad;
-        for (const auto& [k, v] : loss.terms)
-          if (!std::isfinite(v.item<double>())) bad += " " + k;
-        throw Error(
-            fmt::format("pretrain: the loss is not finite ({}) at epoch {}, batch {} (non-finite terms:{}); "
-                        "stopped, the last good checkpoint {} is kept (lower train.lr?)",
-                        total, epoch + 1, b / cfg.train.batch_size(), bad.empty() ? " total" : bad,
-                        fs::exists(ckpt_path) ? ckpt_path : std::string("(none yet)")));
+      std::map<std::string, double> values;
+      for (const auto& [k, v] : loss.terms) values[k] = v.item<double>();
+      if (!group.distributed()) {
+        if (!std::isfinite(total)) throw_bad_loss(total, values, epoch + 1, b / B, ckpt_path);
+        optimizer->zero_grad();
+        loss.total.backward();
+      } else {
+        // Σ over ranks of (n / |batch|) ∇loss_rank = ∇ of the global batch's mean loss.
+        const double share = static_cast<double>(n) / static_cast<double>(e - b);
+        optimizer->zero_grad();
+        (loss.total * share).backward();
+        auto reduced = gradients(model);
+        auto global_loss = torch::tensor({n > 0 ? static_cast<float>(total * share) : 0.0f});
+        reduced.push_back(global_loss);
+        group.allreduce_sum(reduced);  // every rank decides alike on the global batch's loss
+        if (!std::isfinite(global_loss.item<double>()))
+          throw_bad_loss(global_loss.item<double>(), values, epoch + 1, b / B, ckpt_path);
       }
-      optimizer->zero_grad();
-      loss.total.backward();
       optimizer->step();
-      sums["total"] += total * (e - b);
-      for (const auto& [k, v] : loss.terms) sums[k] += v.item<double>() * (e - b);
+      if (cfg.distributed.check_parameters())
+        group.check_equal(model->parameters(),
+                          fmt::format("the parameters after epoch {}, batch {}", epoch + 1, b / B));
+      if (n == 0) continue;
+      sums["total"] += total * n;
+      for (const auto& [k, v] : values) sums[k] += v * n;
+    }
+    if (group.distributed()) {  // the epoch's train metrics over every rank's rows
+      std::vector<double> v;
+      for (const auto& t : terms) v.push_back(sums[t]);
+      auto reduced = torch::tensor(v, torch::kDouble);
+      group.allreduce_sum({reduced});
+      for (size_t i = 0; i < terms.size(); ++i) sums[terms[i]] = reduced[static_cast<int64_t>(i)].item<double>();
     }
     ++epoch;
     const double epoch_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
     model->eval();
-    const auto test_loss = split_loss(model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(epoch));
+    const auto test_loss = split_loss(model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(epoch), group);
     std::map<std::string, double> row{
         {"epoch", static_cast<double>(epoch)}, {"seconds", epoch_seconds}, {"samples_per_second", N / epoch_seconds}};
     for (const auto& t : terms) {
       row["train/" + t] = sums[t] / static_cast<double>(N);
       row["test/" + t] = test_loss.at(t);
     }
-    csv.write_row(row);
     curves[0].x.push_back(epoch), curves[0].y.push_back(row["train/total"]);
     curves[1].x.push_back(epoch), curves[1].y.push_back(row["test/total"]);
-    if (epoch % cfg.train.checkpoint_every() == 0 || epoch == cfg.train.epochs())
-      save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
-    progress.update(epoch, N, {{"loss", row["train/total"]}, {"test", row["test/total"]}});
-    if (cfg.train.max_seconds() > 0 && progress.elapsed_seconds() > cfg.train.max_seconds() &&
-        epoch < cfg.train.epochs()) {
-      fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.train.max_seconds(), epoch);
-      save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
-      break;
+    if (main) {
+      csv->write_row(row);
+      if (epoch % cfg.train.checkpoint_every() == 0 || epoch == cfg.train.epochs())
+        save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
+      progress.update(epoch, N, {{"loss", row["train/total"]}, {"test", row["test/total"]}});
     }
+    if (cfg.train.max_seconds() > 0) {  // the main rank's clock decides for every rank
+      auto stop = torch::tensor(
+          {main && progress.elapsed_seconds() > cfg.train.max_seconds() && epoch < cfg.train.epochs() ? 1 : 0},
+          torch::kInt);
+      group.broadcast({stop});
+      if (stop.item<int>() != 0) {
+        if (main) {
+          fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.train.max_seconds(),
+                     epoch);
+          save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
+        }
+        break;
+      }
+    }
+  }
+  if (!main) {  // only the main rank writes the run folder
+    fmt::print(stderr, "{}pretrain: done ({} epochs); rank 0 writes {}\n", group.tag(), epoch, out_dir);
+    return;
   }
 
   auto ev = evaluate_vae(model, train, test, cfg.train.elbo_samples(), cfg.seed + 7);
@@ -246,6 +335,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   summary["fusion"] = enum_name(cfg.model.fusion());
   summary["weighting"] = enum_name(cfg.model.weighting());
   summary["threads"] = cfg.threads;
+  summary["processes"] = W;
   summary["seed"] = cfg.seed;
   summary["train_samples"] = train.size();
   summary["test_samples"] = test.size();

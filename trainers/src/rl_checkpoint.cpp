@@ -3,7 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <cstring>
 #include <filesystem>
+#include <sstream>
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
@@ -23,7 +25,8 @@ std::string short_what(const std::exception& e) {
 
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
                         const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
-                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief) {
+                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief,
+                        const std::vector<std::string>& rank_parts) {
   torch::serialize::OutputArchive archive, vae_archive, agent_archive, replay_archive;
   archive.write("format", c10::IValue(std::string(kFormat)));
   archive.write("config", c10::IValue(config_yaml));
@@ -56,17 +59,47 @@ void save_rl_checkpoint(const std::string& path, const std::string& config_yaml,
     replay->save(replay_archive);
     archive.write("replay", replay_archive);
   }
+  if (!rank_parts.empty()) {
+    archive.write("world_size", c10::IValue(static_cast<int64_t>(rank_parts.size() + 1)));
+    for (size_t r = 0; r < rank_parts.size(); ++r) {
+      auto bytes = torch::empty({static_cast<int64_t>(rank_parts[r].size())}, torch::kUInt8);
+      std::memcpy(bytes.data_ptr(), rank_parts[r].data(), rank_parts[r].size());
+      archive.write(fmt::format("rank_{}", r + 1), bytes);
+    }
+  }
   save_archive(archive, path);
+}
+
+std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay) {
+  torch::serialize::OutputArchive part, replay_archive;
+  replay.save(replay_archive);
+  part.write("replay", replay_archive);
+  part.write("generator", agent.generator().get_state());
+  std::ostringstream out;
+  part.save_to(out);
+  return out.str();
 }
 
 RLCheckpoint RLCheckpoint::read(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
+  return load(path, [&](torch::serialize::InputArchive& a) { a.load_from(path); });
+}
+
+RLCheckpoint RLCheckpoint::from_bytes(std::string bytes, const std::string& name) {
+  auto kept = std::make_shared<const std::string>(std::move(bytes));
+  auto ck = load(name, [&](torch::serialize::InputArchive& a) { a.load_from(kept->data(), kept->size()); });
+  ck.bytes_ = kept;
+  return ck;
+}
+
+RLCheckpoint RLCheckpoint::load(const std::string& path,
+                                const std::function<void(torch::serialize::InputArchive&)>& load_archive) {
   RLCheckpoint ck;
   ck.path_ = path;
   ck.archive_ = std::make_shared<torch::serialize::InputArchive>();
   try {
-    ck.archive_->load_from(path);
-    c10::IValue format, config, round, vae_options, has_replay;
+    load_archive(*ck.archive_);
+    c10::IValue format, config, round, vae_options, has_replay, world_size;
     if (!ck.archive_->try_read("format", format) || !format.isString() || format.toStringRef() != kFormat)
       throw Error(
           fmt::format("{}: not an m2as active-sensing checkpoint (format tag missing or different; "
@@ -80,6 +113,7 @@ RLCheckpoint RLCheckpoint::read(const std::string& path) {
     ck.round_ = round.toInt();
     ck.vae_options_ = vae_options.toStringRef();
     ck.has_replay_ = has_replay.toBool();
+    if (ck.archive_->try_read("world_size", world_size)) ck.world_size_ = world_size.toInt();
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
@@ -153,6 +187,27 @@ void RLCheckpoint::restore_replay(agents::ReplayBuffer& replay) const {
     throw Error(fmt::format("{}: {}", path_, e.what()));
   } catch (const std::exception& e) {
     throw Error(fmt::format("{}: the replay does not fit the config ({})", path_, short_what(e)));
+  }
+}
+
+void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay) const {
+  if (rank == 0) return restore_replay(replay);
+  if (rank >= world_size_)
+    throw Error(fmt::format("{}: holds the state of {} process(es), not of rank {}", path_, world_size_, rank));
+  try {
+    torch::Tensor bytes, generator;
+    archive_->read(fmt::format("rank_{}", rank), bytes);
+    bytes = bytes.contiguous();
+    torch::serialize::InputArchive part, replay_archive;
+    part.load_from(reinterpret_cast<const char*>(bytes.data_ptr()), static_cast<size_t>(bytes.numel()));
+    part.read("replay", replay_archive);
+    replay.load(replay_archive);
+    part.read("generator", generator);
+    agent.generator().set_state(generator);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: rank {}'s part: {}", path_, rank, e.what()));
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: rank {}'s part is damaged ({})", path_, rank, short_what(e)));
   }
 }
 

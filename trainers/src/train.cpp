@@ -13,6 +13,7 @@
 #include "m2as/core/error.h"
 #include "m2as/core/random.h"
 #include "m2as/trainers/class_belief_fit.h"
+#include "m2as/trainers/distributed.h"
 #include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/plot.h"
 #include "m2as/trainers/report.h"
@@ -30,14 +31,28 @@ uint64_t train_seed(uint64_t seed, int64_t round, int e, int E) {
   return derive_seed(seed, static_cast<uint64_t>(round * E + e)) % 1000000000ull;
 }
 
+// Rank r of a distributed run plays worlds r · E … r · E + E − 1 of the W · E of every round, so
+// the ranks' seeds are disjoint and one process plays today's seeds.
+
 // Observer: stores every joint step's transitions (1-step, n-step, slot-permuted copies) and
 // runs the updates that follow it.
+//
+// In a distributed run the ranks learn in lockstep (docs/design.md#distributed): every joint step
+// is one global step at which all ranks agree (one small allreduce) whether each replay is ready
+// and whether any rank still plays; a rank whose worlds are done keeps taking part in the updates
+// (on its own replay) until every rank's are. ε's clock counts every rank's decisions.
 class Learner : public RolloutObserver {
  public:
   Learner(const RLConfig& cfg, agents::DQNAgent& agent, agents::ReplayBuffer& replay, const std::string& ckpt_path,
-          int num_rows)
-      : cfg_(cfg), agent_(agent), replay_(replay), ckpt_path_(ckpt_path) {
+          int num_rows, ProcessGroup& group)
+      : cfg_(cfg), agent_(agent), replay_(replay), ckpt_path_(ckpt_path), group_(group) {
     for (int r = 0; r < num_rows; ++r) accumulators_.emplace_back(replay.options());
+    synced_decisions_ = agent.decisions();
+  }
+
+  // After this rank's rollout: the updates of the global steps at which other ranks still play.
+  void finish_round() {
+    while (sync(false)) learn();
   }
 
   void start_round(int64_t round) {
@@ -86,7 +101,27 @@ class Learner : public RolloutObserver {
         transitions_ += batch.size();
       }
     }
-    if (replay_.size() < std::max<int64_t>(cfg_.train.learning_starts(), cfg_.agent.batch_size())) return;
+    if (sync(true)) learn();
+  }
+
+  int64_t transitions_ = 0, updates_ = 0, steps_ = 0;
+  double loss_sum_ = 0, q_sum_ = 0, td_sum_ = 0;
+
+ private:
+  // One global step: whether to learn now. Single process: when the replay is ready.
+  bool sync(bool playing) {
+    const bool ready = replay_.size() >= std::max<int64_t>(cfg_.train.learning_starts(), cfg_.agent.batch_size());
+    if (!group_.distributed()) return playing && ready;
+    auto v = torch::tensor(
+        {playing ? 1.0 : 0.0, ready ? 1.0 : 0.0, static_cast<double>(agent_.decisions() - synced_decisions_)},
+        torch::kDouble);
+    group_.allreduce_sum({v});
+    synced_decisions_ += static_cast<int64_t>(v[2].item<double>());
+    agent_.set_decisions(synced_decisions_);
+    return v[0].item<double>() > 0 && v[1].item<double>() == group_.world_size();
+  }
+
+  void learn() {
     for (int64_t u = 0; u < cfg_.train.updates_per_step(); ++u) {
       agents::DQNUpdate upd;
       try {
@@ -102,25 +137,28 @@ class Learner : public RolloutObserver {
     }
   }
 
-  int64_t transitions_ = 0, updates_ = 0, steps_ = 0;
-  double loss_sum_ = 0, q_sum_ = 0, td_sum_ = 0;
-
- private:
   const RLConfig& cfg_;
   agents::DQNAgent& agent_;
   agents::ReplayBuffer& replay_;
   const std::string& ckpt_path_;
   std::vector<agents::NStepAccumulator> accumulators_;
+  ProcessGroup& group_;
   int64_t round_ = 0;
+  int64_t synced_decisions_ = 0;
 };
 
 }  // namespace
 
 void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir, bool resume) {
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
   torch::set_num_threads(cfg.threads);
+  ProcessGroup group = ProcessGroup::join(cfg.distributed);
+  const bool main = group.is_main();
+  const int W = group.world_size();
+  if (main) {
+    std::error_code ec;
+    fs::create_directories(out_dir, ec);
+    if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
@@ -130,8 +168,18 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   torch_modules::M2VAE vae{nullptr};
   torch_modules::GaussianNaiveBayes gnb;
   envs::ClassBelief belief;
+  group.set_failure_note(
+      fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", ckpt_path));
   if (resume) {
-    ck = RLCheckpoint::read(ckpt_path);
+    // The main rank reads the file; every rank restores the networks, and its own replay and generator.
+    ck = group.distributed()
+             ? RLCheckpoint::from_bytes(read_on_main(group, [&] { return read_file_bytes(ckpt_path); }), ckpt_path)
+             : RLCheckpoint::read(ckpt_path);
+    if (ck->world_size() != W)
+      throw Error(
+          fmt::format("{}: written by a run of {} process(es), each with its own replay and worlds; resume "
+                      "it with WORLD_SIZE={} (this run has {})",
+                      ckpt_path, ck->world_size(), ck->world_size(), W));
     vae = ck->make_vae();
     gnb = ck->classifier();
     belief = ck->class_belief();
@@ -150,14 +198,22 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   const int E = env.num_envs(), K = env.num_robots(), A = env.num_actions();
   agents::DQNAgent agent(cfg.agent_options(vae));
   agents::ReplayBuffer replay(cfg.replay_options(env));
+  // Rank r > 0 explores and samples its replay with its own stream (rank 0 keeps the seed's).
+  if (group.rank() > 0) agent.generator().set_current_seed(derive_seed(cfg.seed, 0x72616e6bull + group.rank()));
   int64_t start_round = 0;
   if (ck) {
     ck->restore_agent(agent);
-    ck->restore_replay(replay);
+    ck->restore_rank(group.rank(), agent, replay);
     start_round = ck->round();
-    fmt::print(stderr, "train: resuming {} after round {}\n", ckpt_path, start_round);
+    fmt::print(stderr, "{}train: resuming {} after round {}\n", group.tag(), ckpt_path, start_round);
   }
-  write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+  if (group.distributed()) {  // one network on every rank: rank 0's, with gradients averaged every update
+    auto networks = agent.online()->parameters();
+    for (const auto& p : agent.target()->parameters()) networks.push_back(p);
+    group.broadcast(networks);
+    agent.set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
+  }
+  if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
 
   const std::vector<std::string> columns{"round",
                                          "episodes",
@@ -183,21 +239,25 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                                          "eval_observations",
                                          "eval_mia_accuracy",
                                          "eval_mia_reward"};
-  if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
-  CsvWriter csv(metrics_path, columns, resume && fs::exists(metrics_path));
+  std::optional<CsvWriter> csv;  // the main rank writes the run folder
+  if (main) {
+    if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
+    csv.emplace(metrics_path, columns, resume && fs::exists(metrics_path));
+  }
 
   envs::PerceivedEnv eval_env = make_perceived_env(
       cfg, vae, belief, static_cast<int>(std::min<int64_t>(cfg.evaluate.num_envs(), cfg.train.eval_episodes())));
   // Every evaluation plays the same seeds: their worlds are built once (about 1.1 MB each).
   eval_env.keep_worlds(static_cast<size_t>(cfg.train.eval_episodes()));
-  fmt::print(stderr,
-             "train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads\n",
-             cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads);
+  fmt::print(
+      stderr, "{}train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads{}\n",
+      group.tag(), cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads,
+      group.distributed() ? fmt::format(" per process; {} processes, {} worlds a round", W, W * E) : "");
   Progress progress("train", cfg.train.rounds(), "round", "steps");
   Series train_return{"training (exploring)", {}, {}}, eval_return{"greedy evaluation", {}, {}},
       loss_curve{"Huber loss", {}, {}};
   Series eval_acc{"greedy", {}, {}}, eval_mia{"greedy", {}, {}}, eval_path{"greedy", {}, {}};
-  Learner learner(cfg, agent, replay, ckpt_path, E * K);
+  Learner learner(cfg, agent, replay, ckpt_path, E * K, group);
   learner.transitions_ = replay.size();
   agents::ExploringPolicy exploring(agent);
   const auto since = [](std::chrono::steady_clock::time_point t) {
@@ -210,19 +270,34 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   double run_eval_seconds = 0;
   for (int64_t round = start_round; round < cfg.train.rounds(); ++round) {
     std::vector<uint64_t> seeds(E);
-    for (int e = 0; e < E; ++e) seeds[e] = train_seed(cfg.seed, round, e, E);
+    for (int e = 0; e < E; ++e) seeds[e] = train_seed(cfg.seed, round, group.rank() * E + e, W * E);
     learner.start_round(round);
     RolloutTimes times;
     play(env, exploring, seeds, E, {&learner}, &times);
-    const int64_t steps = learner.steps_, n_updates = learner.updates_, transitions = learner.transitions_;
+    const auto learn_start = std::chrono::steady_clock::now();
+    learner.finish_round();
+    times.observers += since(learn_start);
     double ret = 0, obs = 0, path = 0;
     for (int e = 0; e < E; ++e) {
-      ret += env.stats(e).team_return / E;
-      obs += static_cast<double>(env.stats(e).observations) / E;
-      path += env.stats(e).path_length / E;
+      ret += env.stats(e).team_return;
+      obs += static_cast<double>(env.stats(e).observations);
+      path += env.stats(e).path_length;
     }
+    // The round over every rank's worlds (a single process: its own).
+    auto totals =
+        torch::tensor({ret, obs, path, static_cast<double>(learner.steps_ * E),
+                       static_cast<double>(learner.transitions_), learner.loss_sum_, learner.q_sum_, learner.td_sum_},
+                      torch::kDouble);
+    group.allreduce_sum({totals});
+    if (cfg.distributed.check_parameters())
+      group.check_equal(agent.online()->parameters(), fmt::format("the online network after round {}", round + 1));
+    const auto total = [&](int i) { return totals[i].item<double>(); };
+    ret = total(0) / (W * E), obs = total(1) / (W * E), path = total(2) / (W * E);
+    const int64_t row_steps = static_cast<int64_t>(total(3)), n_updates = learner.updates_;
+    const int64_t transitions = static_cast<int64_t>(total(4));
+    const double update_rows = static_cast<double>(std::max<int64_t>(n_updates, 1) * W);
     std::map<std::string, double> row{{"round", static_cast<double>(round + 1)},
-                                      {"episodes", static_cast<double>((round + 1) * E)},
+                                      {"episodes", static_cast<double>((round + 1) * E * W)},
                                       {"transitions", static_cast<double>(transitions)},
                                       {"updates", static_cast<double>(agent.updates())},
                                       {"epsilon", agent.epsilon()},
@@ -234,9 +309,9 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                                       {"train_observations", obs},
                                       {"train_path_length", path}};
     if (n_updates > 0) {
-      row["loss"] = learner.loss_sum_ / n_updates;
-      row["mean_q"] = learner.q_sum_ / n_updates;
-      row["mean_abs_td"] = learner.td_sum_ / n_updates;
+      row["loss"] = total(5) / update_rows;
+      row["mean_q"] = total(6) / update_rows;
+      row["mean_abs_td"] = total(7) / update_rows;
       loss_curve.x.push_back(transitions);
       loss_curve.y.push_back(row["loss"]);
     }
@@ -244,6 +319,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     train_return.y.push_back(ret);
     std::vector<std::pair<std::string, double>> fields{{"eps", agent.epsilon()}, {"return", ret}};
     const auto eval_start = std::chrono::steady_clock::now();
+    // Every rank evaluates the same network on the same seeds, so that none waits for another
+    // past the collectives' timeout; the main rank writes.
     if ((round + 1) % cfg.train.eval_every() == 0 || round + 1 == cfg.train.rounds()) {
       agents::DQNPolicy greedy(agent.online());
       auto eo = cfg.evaluate;
@@ -271,28 +348,41 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       fields.emplace_back("eval_mia", ev.mia_accuracy);
       const auto eval_title =
           fmt::format("greedy evaluation on {} episodes (mean +/- sd over episodes)", eo.episodes());
-      plot_line_panels({LinePanel{"team return per episode", "team return", {train_return, eval_return}}}, "",
-                       "transitions stored", (fs::path(out_dir) / "return.png").string(), 800, 480, 1);
-      plot_line_panels({LinePanel{"DQN loss (mean per round)", "Huber loss", {loss_curve}}}, "", "transitions stored",
-                       (fs::path(out_dir) / "loss.png").string(), 800, 480, 1);
-      plot_line_panels({LinePanel{"PoI classification accuracy", "accuracy (share of PoIs)", {eval_acc}, 0.0, 1.0},
-                        LinePanel{"most-informative actions", "share of decisions", {eval_mia}, 0.0, 1.0},
-                        LinePanel{"path length per episode", "path length (m)", {eval_path}},
-                        LinePanel{"team return per episode", "team return", {eval_return}}},
-                       eval_title, "transitions stored", (fs::path(out_dir) / "evaluation.png").string());
+      if (main) {
+        plot_line_panels({LinePanel{"team return per episode", "team return", {train_return, eval_return}}}, "",
+                         "transitions stored", (fs::path(out_dir) / "return.png").string(), 800, 480, 1);
+        plot_line_panels({LinePanel{"DQN loss (mean per round)", "Huber loss", {loss_curve}}}, "", "transitions stored",
+                         (fs::path(out_dir) / "loss.png").string(), 800, 480, 1);
+        plot_line_panels({LinePanel{"PoI classification accuracy", "accuracy (share of PoIs)", {eval_acc}, 0.0, 1.0},
+                          LinePanel{"most-informative actions", "share of decisions", {eval_mia}, 0.0, 1.0},
+                          LinePanel{"path length per episode", "path length (m)", {eval_path}},
+                          LinePanel{"team return per episode", "team return", {eval_return}}},
+                         eval_title, "transitions stored", (fs::path(out_dir) / "evaluation.png").string());
+      }
     }
     if (n_updates > 0) fields.emplace_back("loss", row["loss"]);
     row["seconds_evaluation"] = since(eval_start);
     const double seconds = since(round_start);
     row["seconds"] = seconds;
-    row["steps_per_second"] = static_cast<double>(steps * E) / std::max(seconds, 1e-9);
+    row["steps_per_second"] = static_cast<double>(row_steps) / std::max(seconds, 1e-9);
     run_times += times;
     run_eval_seconds += row["seconds_evaluation"];
-    csv.write_row(row);
+    if (main) csv->write_row(row);
     round_start = std::chrono::steady_clock::now();
-    progress.update(round + 1, steps * E, fields);
-    if ((round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds())
-      save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief);
+    if (main) progress.update(round + 1, row_steps, fields);
+    if ((round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds()) {
+      // Ranks r > 0 hand their replay and generator to the main rank, which writes one file.
+      std::vector<std::string> parts;
+      if (group.distributed()) {
+        parts = group.gather_bytes(main ? std::string() : rank_part_bytes(agent, replay));
+        if (main) parts.erase(parts.begin());
+      }
+      if (main) save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief, parts);
+    }
+  }
+  if (!main) {
+    fmt::print(stderr, "{}train: done; rank 0 writes {}\n", group.tag(), out_dir);
+    return;
   }
   export_policy(agent.online(), (fs::path(out_dir) / "policy.pt").string(), vae->modality_names());
   const double total = run_times.total() + run_eval_seconds;

@@ -6,6 +6,8 @@
 
 #include <torch/torch.h>
 
+#include <functional>
+
 #include "m2as/agents/policy.h"
 #include "m2as/agents/replay.h"
 #include "m2as/agents/transitions.h"
@@ -125,6 +127,15 @@ class DQNAgent {
   double epsilon() const { return options_.epsilon().value(decisions_); }
   /// Rows acted on by act(input) (the schedule's clock).
   int64_t decisions() const { return decisions_; }
+  /// Sets the schedule's clock, e.g. to the decisions of every process of a data-parallel run.
+  void set_decisions(int64_t decisions) { decisions_ = decisions; }
+
+  /// Called on the gradients of every update after backward, before clipping and Adam's step:
+  /// data-parallel training averages them over the processes there (docs/design.md#distributed).
+  /// Every gradient is defined then (zeros for heads the batch did not use); the fused update
+  /// hands its one flat gradient buffer.
+  using GradientHook = std::function<void(const std::vector<torch::Tensor>& gradients)>;
+  void set_gradient_hook(GradientHook hook) { gradient_hook_ = std::move(hook); }
   /// Gradient steps taken.
   int64_t updates() const { return updates_; }
 
@@ -162,6 +173,7 @@ class DQNAgent {
   at::Generator gen_;
   int64_t decisions_ = 0;
   int64_t updates_ = 0;
+  GradientHook gradient_hook_;
   // Fused update only: flat parameters of both networks and Adam's moments over the online one.
   torch_modules::FlatParameters online_flat_, target_flat_;
   torch::Tensor exp_avg_, exp_avg_sq_;

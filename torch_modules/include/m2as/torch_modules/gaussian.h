@@ -27,9 +27,26 @@ inline torch::Tensor kl_to_standard_normal(const Gaussian& q) {
   return 0.5 * (q.logvar.exp() + q.mu.pow(2) - 1.0 - q.logvar).sum(-1);
 }
 
+/// Rows [offset, offset + B) of the noise drawn for `total` rows: a shard of a global batch then
+/// draws what the whole batch would (data-parallel pretraining, docs/design.md#distributed).
+/// total < 0: the noise of the B rows themselves.
+struct NoiseRows {
+  int64_t offset = 0;
+  int64_t total = -1;
+};
+
 /// z = mu + exp(½ logvar) · ε, ε ~ N(0, I) drawn from `gen` (docs/design.md#m2vae: the standard form).
-inline torch::Tensor reparameterize(const Gaussian& q, at::Generator gen) {
-  auto eps = at::randn(q.mu.sizes(), gen, q.mu.options());
+inline torch::Tensor reparameterize(const Gaussian& q, at::Generator gen, NoiseRows rows = {}) {
+  torch::Tensor eps;
+  if (rows.total < 0) {
+    eps = at::randn(q.mu.sizes(), gen, q.mu.options());
+  } else {
+    TORCH_CHECK(rows.offset >= 0 && rows.offset + q.mu.size(0) <= rows.total, "reparameterize: rows [", rows.offset,
+                ", ", rows.offset + q.mu.size(0), ") are not in a draw of ", rows.total);
+    auto sizes = q.mu.sizes().vec();
+    sizes[0] = rows.total;
+    eps = at::randn(sizes, gen, q.mu.options()).narrow(0, rows.offset, q.mu.size(0));
+  }
   return q.mu + (0.5 * q.logvar).exp() * eps;
 }
 

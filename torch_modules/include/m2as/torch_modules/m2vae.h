@@ -92,8 +92,9 @@ class M2VAEImpl : public torch::nn::Module {
   /// elements): [B].
   torch::Tensor reconstruction_loss(int64_t modality, const torch::Tensor& logits, const torch::Tensor& target) const;
 
-  /// The training loss of docs/design.md#m2vae on a batch with every modality present.
-  M2VAELoss loss(const std::vector<torch::Tensor>& x, at::Generator gen);
+  /// The training loss of docs/design.md#m2vae on a batch with every modality present. `noise`
+  /// places the batch in a larger one whose reparameterisation noise it shares (NoiseRows).
+  M2VAELoss loss(const std::vector<torch::Tensor>& x, at::Generator gen, NoiseRows noise = {});
 
   /// Per-sample ELBO (β = 1) of q(z | S) decoding *all* modalities, one z sample: [B]
   /// (what the summary reports as the test ELBO of S).

@@ -6,6 +6,7 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -30,6 +31,9 @@ void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, t
 class VaeCheckpoint {
  public:
   static VaeCheckpoint read(const std::string& path);
+  /// The same from the file's bytes (what a distributed run's main rank read and broadcast);
+  /// `name` is the file the messages name.
+  static VaeCheckpoint from_bytes(const std::string& bytes, const std::string& name);
 
   const torch_modules::M2VAEOptions& options() const { return *options_; }
   int64_t epoch() const { return epoch_; }
@@ -42,6 +46,8 @@ class VaeCheckpoint {
   void restore_generator(at::Generator& generator) const;
 
  private:
+  static VaeCheckpoint load(const std::string& name,
+                            const std::function<void(torch::serialize::InputArchive&)>& load_archive);
   std::string path_;
   std::shared_ptr<torch::serialize::InputArchive> archive_;
   std::shared_ptr<torch_modules::M2VAEOptions> options_;

@@ -17,6 +17,12 @@ struct DoctorReport {
   double gemm_gflops = 0.0;
   /// True when the BLAS is the slow reference one (or not OpenBLAS-OpenMP).
   bool slow_blas = false;
+  /// c10d with Gloo usable (multi-process training), and what was found.
+  bool gloo = false;
+  std::string gloo_detail;
+  /// The rank and world this process would join (from RANK / WORLD_SIZE / … or Slurm's), or why
+  /// those variables are wrong.
+  std::string launch;
 };
 
 /// Runs the checks (takes about a second).

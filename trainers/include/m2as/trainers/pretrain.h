@@ -14,6 +14,7 @@
 #include "m2as/data/mog.h"
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/config.h"
+#include "m2as/trainers/distributed.h"
 
 namespace m2as::trainers {
 
@@ -52,6 +53,8 @@ struct PretrainConfig {
   /// Per modality name: its likelihood (modalities not listed: gaussian).
   std::map<std::string, torch_modules::Likelihood> likelihood;
   PretrainOptions train;
+  /// Several processes (docs/design.md#distributed): the rendezvous timeout and network interface.
+  DistributedOptions distributed;
   /// The configuration as read, defaults included.
   std::string resolved_yaml;
 };

@@ -5,6 +5,7 @@
 // round. Written to a temporary file and renamed.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,7 +20,13 @@ namespace m2as::trainers {
 
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
                         const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
-                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief = nullptr);
+                        const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief = nullptr,
+                        const std::vector<std::string>& rank_parts = {});
+
+/// What rank r > 0 of a distributed run adds to the checkpoint (its replay and its agent's
+/// generator; the networks are the same on every rank): the bytes that save_rl_checkpoint's
+/// `rank_parts[r - 1]` takes and RLCheckpoint::restore_rank reads.
+std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay);
 
 struct TrainedRun;
 
@@ -27,6 +34,13 @@ struct TrainedRun;
 class RLCheckpoint {
  public:
   static RLCheckpoint read(const std::string& path);
+  /// The same from the file's bytes (broadcast by a distributed run's main rank); `name` is the
+  /// file the messages name.
+  static RLCheckpoint from_bytes(std::string bytes, const std::string& name);
+  /// Processes of the run that wrote it (1 for single-process runs).
+  int64_t world_size() const { return world_size_; }
+  /// Rank `rank`'s own part: rank 0's replay, or the replay and generator rank r > 0 added.
+  void restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay) const;
   const std::string& config_yaml() const { return config_yaml_; }
   int64_t round() const { return round_; }
   const std::string& path() const { return path_; }
@@ -47,9 +61,13 @@ class RLCheckpoint {
   TrainedRun restore(const std::vector<std::string>& sets) const;
 
  private:
+  static RLCheckpoint load(const std::string& name,
+                           const std::function<void(torch::serialize::InputArchive&)>& load_archive);
   std::string path_, config_yaml_, vae_options_;
   std::shared_ptr<torch::serialize::InputArchive> archive_;
+  std::shared_ptr<const std::string> bytes_;  // from_bytes: what the archive was read from
   int64_t round_ = 0;
+  int64_t world_size_ = 1;
   bool has_replay_ = false;
 };
 

@@ -12,6 +12,7 @@
 #include "m2as/agents/replay.h"
 #include "m2as/envs/perceived_env.h"
 #include "m2as/trainers/config.h"
+#include "m2as/trainers/distributed.h"
 #include "m2as/trainers/policy_evaluation.h"
 
 namespace m2as::trainers {
@@ -51,6 +52,8 @@ struct RLConfig {
   TrainOptions train;
   /// The evaluation of `m2as evaluate` (and at the end of `m2as train`).
   EvaluationOptions evaluate;
+  /// Several processes (docs/design.md#distributed): the rendezvous timeout and network interface.
+  DistributedOptions distributed;
   /// The configuration as read, defaults included.
   std::string resolved_yaml;
 
