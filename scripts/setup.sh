@@ -15,7 +15,7 @@ PACKAGES=(
   libgloo-dev             # c10d Gloo backend for multi-process training
   clang-format            # the formatting check of the test command (scripts/format.sh)
   nlohmann-json3-dev      # JSON summaries, reports and the digits files of mnist-fashion
-  python3-torch           # only to check that Python's torch.load / torch.jit.load read our files
+  python3-torch           # tests: Python reads our files; torchrun launches the multi-process tests
   "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)
 )
 

@@ -35,9 +35,9 @@ namespace {
 class ScopedEnv {
  public:
   explicit ScopedEnv(const std::map<std::string, std::string>& vars) {
-    for (const char* name : {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID",
-                             "SLURM_NTASKS", "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE",
-                             "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"}) {
+    for (const char* name :
+         {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID", "SLURM_NTASKS",
+          "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE", "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"}) {
       const char* v = std::getenv(name);
       if (v) saved_[name] = v;
       ::unsetenv(name);
@@ -45,9 +45,9 @@ class ScopedEnv {
     for (const auto& [k, v] : vars) ::setenv(k.c_str(), v.c_str(), 1);
   }
   ~ScopedEnv() {
-    for (const auto& name : {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID",
-                             "SLURM_NTASKS", "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE",
-                             "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"})
+    for (const auto& name :
+         {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID", "SLURM_NTASKS",
+          "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE", "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"})
       ::unsetenv(name);
     for (const auto& [k, v] : saved_) ::setenv(k.c_str(), v.c_str(), 1);
   }
@@ -303,8 +303,8 @@ TEST(DistributedPretrain, TwoRanksEqualOneRankAndStayBitwiseEqual) {
     for (int c = 0; c <= column; ++c) std::getline(fields, f, ',');
     return std::stod(f);
   };
-  EXPECT_NEAR(last_field(read_text(dir / "two" / "metrics.csv"), 3), last_field(read_text(dir / "one" / "metrics.csv"), 3),
-              1e-6);
+  EXPECT_NEAR(last_field(read_text(dir / "two" / "metrics.csv"), 3),
+              last_field(read_text(dir / "one" / "metrics.csv"), 3), 1e-6);
 }
 
 TEST(DistributedPretrain, TorchrunLaunchesTheSameRun) {
@@ -328,7 +328,8 @@ TEST(DistributedPretrain, TorchrunLaunchesTheSameRun) {
 
 TEST(DistributedPretrain, KilledRankIsNamedAndTheRunResumes) {
   const auto dir = fresh_dir("dist_kill");
-  const auto config = write_config(dir, "train: {epochs: 40, batch_size: 128}\ndistributed: {check_parameters: true, timeout_seconds: 15}\n");
+  const auto config = write_config(
+      dir, "train: {epochs: 40, batch_size: 128}\ndistributed: {check_parameters: true, timeout_seconds: 15}\n");
   const auto out = dir / "run";
   for (int victim : {1, 0}) {
     const int64_t start =
@@ -342,7 +343,8 @@ TEST(DistributedPretrain, KilledRankIsNamedAndTheRunResumes) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
     while (std::chrono::steady_clock::now() < deadline) {
       try {
-        if (fs::exists(out / "checkpoint.pt") && VaeCheckpoint::read((out / "checkpoint.pt").string()).epoch() >= start + 2)
+        if (fs::exists(out / "checkpoint.pt") &&
+            VaeCheckpoint::read((out / "checkpoint.pt").string()).epoch() >= start + 2)
           break;
       } catch (const Error&) {  // between the write and the rename: read again
       }

@@ -55,6 +55,11 @@ TEST(Doctor, ReportsWhatTheProcessRunsOn) {
   EXPECT_EQ(fs::path(r.blas_library), fs::canonical(r.blas_library));  // the real path
   EXPECT_GT(r.gemm_gflops, 0.0);
   EXPECT_LT(r.gemm_gflops, 1e5);
+  // Debian's LibTorch has c10d with Gloo; the test process was not launched as a rank.
+  EXPECT_TRUE(r.gloo) << r.gloo_detail;
+  const auto text = format_doctor(r);
+  EXPECT_NE(text.find("distributed yes: c10d with the Gloo backend"), std::string::npos) << text;
+  EXPECT_NE(text.find("launch single process"), std::string::npos) << text;
   // Debian's libblas.so.3 alternatives link decides what LibTorch loads.
   const fs::path system_blas = "/usr/lib/x86_64-linux-gnu/libblas.so.3";
   if (fs::exists(system_blas) && !loader_is_redirected()) {
