@@ -125,11 +125,16 @@ TEST(Doctor, FormatShowsLinesAndWarnsOnSlowBlas) {
   r.blas_library = "/usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3";
   r.blas_kind = "openblas-openmp";
   r.gemm_gflops = 95.34;
+  r.gloo = true;
+  r.gloo_detail = "c10d with the Gloo backend (TCP transport)";
+  r.launch = "rank 1 of 2 (local rank 1), store 127.0.0.1:29500 served by rank 0, launched by torchrun";
   EXPECT_EQ(format_doctor(r),
             "libtorch 1.13.1\n"
             "threads 2 (torch::set_num_threads / --threads)\n"
             "blas /usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3 (openblas-openmp)\n"
-            "gemm 95.3 GFLOP/s (float32 1024^3, 2 threads)\n");
+            "gemm 95.3 GFLOP/s (float32 1024^3, 2 threads)\n"
+            "distributed yes: c10d with the Gloo backend (TCP transport)\n"
+            "launch rank 1 of 2 (local rank 1), store 127.0.0.1:29500 served by rank 0, launched by torchrun\n");
   r.blas_library = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3";
   r.blas_kind = "reference";
   r.gemm_gflops = 4.9;

@@ -14,8 +14,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <map>
+#include <sstream>
 #include <thread>
 
 #include "m2as/core/error.h"
@@ -36,7 +36,8 @@ int env_int(const char* name, int lo, int hi) {
   errno = 0;
   const long x = std::strtol(v, &end, 10);
   if (errno != 0 || end == v || *end != '\0' || x < lo || x > hi)
-    throw Error(fmt::format("distributed: environment variable {}='{}' is not an integer in [{}, {}]", name, v, lo, hi));
+    throw Error(
+        fmt::format("distributed: environment variable {}='{}' is not an integer in [{}, {}]", name, v, lo, hi));
   return static_cast<int>(x);
 }
 
@@ -74,6 +75,15 @@ std::string read_file_bytes(const std::string& path) {
   return bytes.str();
 }
 
+void prepare_run_folder(ProcessGroup& group, const std::string& out_dir, const std::string& checkpoint) {
+  group.set_failure_note(
+      fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", checkpoint));
+  if (!group.is_main()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+}
+
 std::string read_on_main(ProcessGroup& group, const std::function<std::string()>& read) {
   if (!group.distributed()) return read();
   std::string result = "K";  // K + the result, or E + the error message
@@ -97,8 +107,9 @@ LaunchInfo LaunchInfo::from_environment() {
   if (!torch_vars && !slurm_vars) return l;
   if (torch_vars) {
     for (const char* v : {"RANK", "WORLD_SIZE"})
-      if (!env(v)) throw Error(fmt::format("distributed: {} is set but {} is not (set RANK and WORLD_SIZE together)",
-                                           env("RANK") ? "RANK" : "WORLD_SIZE", v));
+      if (!env(v))
+        throw Error(fmt::format("distributed: {} is set but {} is not (set RANK and WORLD_SIZE together)",
+                                env("RANK") ? "RANK" : "WORLD_SIZE", v));
     l.world_size = env_int("WORLD_SIZE", 1, 65536);
     l.rank = env_int("RANK", 0, l.world_size - 1);
     l.local_rank = env("LOCAL_RANK") ? env_int("LOCAL_RANK", 0, 65535) : l.rank;
@@ -111,15 +122,17 @@ LaunchInfo LaunchInfo::from_environment() {
   }
   if (l.world_size > 1) {
     if (!env("MASTER_ADDR") || !env("MASTER_PORT"))
-      throw Error(fmt::format("distributed: WORLD_SIZE={} needs MASTER_ADDR and MASTER_PORT (the address and port of "
-                              "rank 0's store, e.g. MASTER_ADDR=127.0.0.1 MASTER_PORT=29500)",
-                              l.world_size));
+      throw Error(
+          fmt::format("distributed: WORLD_SIZE={} needs MASTER_ADDR and MASTER_PORT (the address and port of "
+                      "rank 0's store, e.g. MASTER_ADDR=127.0.0.1 MASTER_PORT=29500)",
+                      l.world_size));
     l.master_addr = env("MASTER_ADDR");
     l.master_port = env_int("MASTER_PORT", 1, 65535);
   }
   const char* agent = env("TORCHELASTIC_USE_AGENT_STORE");
   l.agent_store = agent && std::string(agent) == "True";
-  if (l.agent_store) l.restart_count = env("TORCHELASTIC_RESTART_COUNT") ? env_int("TORCHELASTIC_RESTART_COUNT", 0, 1 << 30) : 0;
+  if (l.agent_store)
+    l.restart_count = env("TORCHELASTIC_RESTART_COUNT") ? env_int("TORCHELASTIC_RESTART_COUNT", 0, 1 << 30) : 0;
   return l;
 }
 
@@ -181,9 +194,10 @@ struct ProcessGroup::State {
       lost = missing.empty() ? "every rank reports the failure (a network problem?)"
                              : rank_list(missing) + " did not answer (lost, killed or stopped)";
     } catch (const std::exception&) {
-      lost = launch.agent_store ? "torchrun's store does not answer (the launcher is gone)"
-                                : fmt::format("rank 0 did not answer (lost, killed or stopped; its store at {}:{} is gone)",
-                                              launch.master_addr, launch.master_port);
+      lost = launch.agent_store
+                 ? "torchrun's store does not answer (the launcher is gone)"
+                 : fmt::format("rank 0 did not answer (lost, killed or stopped; its store at {}:{} is gone)",
+                               launch.master_addr, launch.master_port);
     }
     // The group's threads may still wait on the lost peer: leave it to the process's exit.
     if (pg) pg.release();
@@ -246,11 +260,11 @@ ProcessGroup ProcessGroup::join(const DistributedOptions& options, const LaunchI
         if (!s.store->check({keys[r]})) missing.push_back(r);
     } catch (const std::exception&) {
     }
-    throw Error(fmt::format("distributed: {}: {} did not join within {} s at {}:{} (are all WORLD_SIZE={} processes "
-                            "started, with the same MASTER_ADDR / MASTER_PORT?): {}",
-                            s.where(), missing.empty() ? std::string("a rank") : rank_list(missing),
-                            options.timeout_seconds(), launch.master_addr, launch.master_port, launch.world_size,
-                            short_what(e)));
+    throw Error(
+        fmt::format("distributed: {}: {} did not join within {} s at {}:{} (are all WORLD_SIZE={} processes "
+                    "started, with the same MASTER_ADDR / MASTER_PORT?): {}",
+                    s.where(), missing.empty() ? std::string("a rank") : rank_list(missing), options.timeout_seconds(),
+                    launch.master_addr, launch.master_port, launch.world_size, short_what(e)));
   }
   try {
     auto gloo = ::c10d::ProcessGroupGloo::Options::create(timeout);
@@ -259,12 +273,13 @@ ProcessGroup ProcessGroup::join(const DistributedOptions& options, const LaunchI
     gloo->devices.push_back(iface.empty() ? ::c10d::ProcessGroupGloo::createDefaultDevice()
                                           : ::c10d::ProcessGroupGloo::createDeviceForInterface(iface));
     gloo->threads = 1;
-    s.pg = c10::make_intrusive<::c10d::ProcessGroupGloo>(
-        c10::make_intrusive<::c10d::PrefixStore>("m2as/gloo", s.store), launch.rank, launch.world_size, gloo);
+    s.pg = c10::make_intrusive<::c10d::ProcessGroupGloo>(c10::make_intrusive<::c10d::PrefixStore>("m2as/gloo", s.store),
+                                                         launch.rank, launch.world_size, gloo);
   } catch (const std::exception& e) {
-    throw Error(fmt::format("distributed: {}: cannot connect the Gloo process group (interface '{}'; set "
-                            "distributed.interface or GLOO_SOCKET_IFNAME): {}",
-                            s.where(), options.interface(), short_what(e)));
+    throw Error(
+        fmt::format("distributed: {}: cannot connect the Gloo process group (interface '{}'; set "
+                    "distributed.interface or GLOO_SOCKET_IFNAME): {}",
+                    s.where(), options.interface(), short_what(e)));
   }
   g.barrier();
   return g;

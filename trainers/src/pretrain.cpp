@@ -164,19 +164,13 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
   const bool main = group.is_main();
   const int W = group.world_size();
-  if (main) {
-    std::error_code ec;
-    fs::create_directories(out_dir, ec);
-    if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
-  }
   const auto t0 = std::chrono::steady_clock::now();
 
   auto [train, test] = load_pretrain_data(cfg.data);
   const auto options = make_vae_options(cfg, train);
   const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
-  group.set_failure_note(
-      fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", ckpt_path));
+  prepare_run_folder(group, out_dir, ckpt_path);
 
   torch::manual_seed(cfg.seed);
   torch_modules::M2VAE model(options);

@@ -154,11 +154,6 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
   const bool main = group.is_main();
   const int W = group.world_size();
-  if (main) {
-    std::error_code ec;
-    fs::create_directories(out_dir, ec);
-    if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
-  }
   const auto t0 = std::chrono::steady_clock::now();
   const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
@@ -168,8 +163,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   torch_modules::M2VAE vae{nullptr};
   torch_modules::GaussianNaiveBayes gnb;
   envs::ClassBelief belief;
-  group.set_failure_note(
-      fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", ckpt_path));
+  prepare_run_folder(group, out_dir, ckpt_path);
   if (resume) {
     // The main rank reads the file; every rank restores the networks, and its own replay and generator.
     ck = group.distributed()

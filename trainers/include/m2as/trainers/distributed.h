@@ -93,6 +93,10 @@ class ProcessGroup {
   std::shared_ptr<State> s_;
 };
 
+/// A training command's run folder: made by the main rank only (m2as::Error naming it when it
+/// cannot), and every failure message of `group` says that `checkpoint` is kept and how to resume.
+void prepare_run_folder(ProcessGroup& group, const std::string& out_dir, const std::string& checkpoint);
+
 /// `read` run on the main rank (e.g. a checkpoint file's bytes), its result on every rank; an
 /// m2as::Error it throws is thrown on every rank.
 std::string read_on_main(ProcessGroup& group, const std::function<std::string()>& read);
