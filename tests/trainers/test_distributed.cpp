@@ -204,6 +204,29 @@ TEST(Distributed, CollectivesOfTwoRanks) {
   });
 }
 
+TEST(Distributed, ALostRankIsNamedAndTheGroupRefusesMore) {
+  two_ranks(
+      [](ProcessGroup& g) {
+        if (g.rank() == 1) return;  // leaves: its group closes its connections
+        auto x = torch::ones({1000});
+        try {
+          g.allreduce_sum({x});
+          ADD_FAILURE() << "the allreduce succeeded without rank 1";
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("rank 0 of 2: allreduce failed: rank 1 did not answer"),
+                    std::string::npos)
+              << e.what();
+        }
+        try {
+          g.barrier();
+          ADD_FAILURE() << "a collective after the failure";
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("a collective failed earlier"), std::string::npos) << e.what();
+        }
+      },
+      6);
+}
+
 TEST(Distributed, OneProcessIsTheIdentity) {
   ScopedEnv none({});
   auto g = ProcessGroup::join(DistributedOptions());

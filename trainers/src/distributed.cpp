@@ -206,6 +206,13 @@ struct ProcessGroup::State {
                             short_what(e), options.timeout_seconds(), note.empty() ? "" : "; " + note));
   }
 
+  // The Gloo group, or an m2as::Error once a collective has failed (the group is gone then).
+  ::c10d::ProcessGroupGloo& group() {
+    if (failed || !pg)
+      throw Error(fmt::format("distributed: {}: a collective failed earlier; the process group is gone", where()));
+    return *pg;
+  }
+
   void wait(const c10::intrusive_ptr<::c10d::Work>& work, const std::string& what) {
     try {
       work->wait();
@@ -315,7 +322,7 @@ void ProcessGroup::allreduce_sum(const std::vector<torch::Tensor>& tensors) {
       std::vector<torch::Tensor> flat;
       for (size_t i : bucket) flat.push_back(tensors[i].reshape({-1}));
       std::vector<torch::Tensor> buffer{torch::cat(flat)};
-      s_->wait(s_->pg->allreduce(buffer), "allreduce");
+      s_->wait(s_->group().allreduce(buffer), "allreduce");
       int64_t offset = 0;
       for (size_t i : bucket) {
         const auto& t = tensors[i];
@@ -343,7 +350,7 @@ void ProcessGroup::broadcast(const std::vector<torch::Tensor>& tensors, int root
     std::vector<torch::Tensor> buffer{torch::cat(flat)};
     ::c10d::BroadcastOptions o;
     o.rootRank = root;
-    s_->wait(s_->pg->broadcast(buffer, o), "broadcast");
+    s_->wait(s_->group().broadcast(buffer, o), "broadcast");
     int64_t offset = 0;
     for (size_t i : idx) {
       tensors[i].copy_(buffer[0].narrow(0, offset, tensors[i].numel()).view(tensors[i].sizes()));
@@ -362,7 +369,7 @@ std::string ProcessGroup::broadcast_bytes(const std::string& bytes, int root) {
   std::vector<torch::Tensor> buffer{data};
   ::c10d::BroadcastOptions o;
   o.rootRank = root;
-  s_->wait(s_->pg->broadcast(buffer, o), "broadcast");
+  s_->wait(s_->group().broadcast(buffer, o), "broadcast");
   return std::string(reinterpret_cast<const char*>(data.data_ptr()), static_cast<size_t>(data.numel()));
 }
 
@@ -371,11 +378,11 @@ std::vector<std::string> ProcessGroup::gather_bytes(const std::string& bytes, in
   constexpr int kSizeTag = 17, kDataTag = 18;
   if (rank() != root) {
     std::vector<torch::Tensor> size{torch::tensor({static_cast<int64_t>(bytes.size())}, torch::kLong)};
-    s_->wait(s_->pg->send(size, root, kSizeTag), "send");
+    s_->wait(s_->group().send(size, root, kSizeTag), "send");
     if (bytes.empty()) return {};
     std::vector<torch::Tensor> data{torch::empty({static_cast<int64_t>(bytes.size())}, torch::kUInt8)};
     std::memcpy(data[0].data_ptr(), bytes.data(), bytes.size());
-    s_->wait(s_->pg->send(data, root, kDataTag), "send");
+    s_->wait(s_->group().send(data, root, kDataTag), "send");
     return {};
   }
   std::vector<std::string> out(world_size());
@@ -383,10 +390,10 @@ std::vector<std::string> ProcessGroup::gather_bytes(const std::string& bytes, in
   for (int r = 0; r < world_size(); ++r) {
     if (r == root) continue;
     std::vector<torch::Tensor> size{torch::empty({1}, torch::kLong)};
-    s_->wait(s_->pg->recv(size, r, kSizeTag), fmt::format("receive from rank {}", r));
+    s_->wait(s_->group().recv(size, r, kSizeTag), fmt::format("receive from rank {}", r));
     if (size[0].item<int64_t>() == 0) continue;
     std::vector<torch::Tensor> data{torch::empty({size[0].item<int64_t>()}, torch::kUInt8)};
-    s_->wait(s_->pg->recv(data, r, kDataTag), fmt::format("receive from rank {}", r));
+    s_->wait(s_->group().recv(data, r, kDataTag), fmt::format("receive from rank {}", r));
     out[r].assign(reinterpret_cast<const char*>(data[0].data_ptr()), static_cast<size_t>(data[0].numel()));
   }
   return out;
@@ -414,7 +421,7 @@ void ProcessGroup::check_equal(const std::vector<torch::Tensor>& tensors, const 
 
 void ProcessGroup::barrier() {
   if (!distributed()) return;
-  s_->wait(s_->pg->barrier(), "barrier");
+  s_->wait(s_->group().barrier(), "barrier");
 }
 
 }  // namespace m2as::trainers
