@@ -154,6 +154,12 @@ void Dataset::validate(const std::string& where) const {
       fail(where, fmt::format("tensor '{}': expected class labels >= 0, got {} in row {}", kLabelKey,
                               labels[row].item<int64_t>(), row));
     }
+    if (labels.max().item<int64_t>() >= kMaxClasses) {
+      const int64_t row = (labels >= kMaxClasses).nonzero()[0][0].item<int64_t>();
+      fail(where, fmt::format("tensor '{}': expected class labels < {} (one classifier component per class), "
+                              "got {} in row {}: a corrupted file?",
+                              kLabelKey, kMaxClasses, labels[row].item<int64_t>(), row));
+    }
   }
 }
 

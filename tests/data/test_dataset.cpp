@@ -73,7 +73,7 @@ TEST(StoredForm, RoundTripIsExact) {
   a[0][1] = std::numeric_limits<float>::denorm_min();
   a[1][0] = std::numeric_limits<float>::max();
   a[1][1] = 0.1f;
-  ds.labels[5] = int64_t(1) << 40;
+  ds.labels[5] = m2as::data::kMaxClasses - 1;  // the largest label allowed: past int16
   const std::string path = tmp.file("train.pt");
   m2as::data::save_dataset(ds, path);
   const Dataset back = m2as::data::load_dataset(path);
@@ -195,6 +195,19 @@ TEST(StoredForm, NegativeLabelNamesFileKeyAndRow) {
   d.insert_or_assign("label", torch::tensor({0, 1, 2, -7, 1}, torch::kLong));
   save_dict(path, d);
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'label'", ">= 0", "got -7 in row 3");
+}
+
+TEST(StoredForm, HugeLabelIsRefusedBeforeAnyClassifierLoopsOverIt) {
+  // One flipped bit in a stored label of 6 gives 16 777 222: refused, not fit as 16.8 M classes.
+  TempDir tmp;
+  const std::string path = tmp.file("huge.pt");
+  auto d = good_dict();
+  d.insert_or_assign("label", torch::tensor({0, 1, 2, 6 | (1 << 24), 1}, torch::kLong));
+  save_dict(path, d);
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "'label'", "< 65536", "got 16777222 in row 3");
+  d.insert_or_assign("label", torch::tensor({0, 1, 65535, 3, 1}, torch::kLong));  // the largest allowed
+  save_dict(path, d);
+  EXPECT_EQ(m2as::data::load_dataset(path).labels.max().item<int64_t>(), 65535);
 }
 
 TEST(StoredForm, ZeroRowsNamesFile) {

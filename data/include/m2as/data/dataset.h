@@ -11,6 +11,10 @@
 
 namespace m2as::data {
 
+/// Class labels are below this: classifiers fit one Gaussian per class up to the largest label,
+/// so a corrupted label (one flipped bit gives 16 777 222) would otherwise cost hours.
+constexpr int64_t kMaxClasses = 65536;
+
 /// One split of a multi-modal data set: per modality a float32 [N, D_m] tensor, and labels.
 struct Dataset {
   /// Modality names in their canonical order (the configuration's order).
@@ -41,7 +45,7 @@ void save_dataset(const Dataset& ds, const std::string& path);
 
 /// Reads and validates a stored split. Throws m2as::Error naming `path` and the problem for an
 /// unreadable file, a value that is not a dict of tensors, missing keys, wrong dtype or shape,
-/// NaN / Inf, negative labels, zero rows, or a mismatch with `schema` (a schema modality
+/// NaN / Inf, negative labels or labels >= kMaxClasses, zero rows, or a mismatch with `schema` (a schema modality
 /// missing, an extra modality in the file, a different size). Modality order: the schema's when
 /// given, else the file's (pickled dicts keep insertion order; save_dataset writes the
 /// modalities in `ds.modalities` order, then `label`).
