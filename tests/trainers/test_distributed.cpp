@@ -31,24 +31,31 @@ using m2as::testing::wait_for;
 
 namespace {
 
-// Sets environment variables for one test and restores them after.
+// The variables LaunchInfo::from_environment reads.
+constexpr const char* kLaunchVariables[] = {"RANK",
+                                            "WORLD_SIZE",
+                                            "LOCAL_RANK",
+                                            "MASTER_ADDR",
+                                            "MASTER_PORT",
+                                            "SLURM_PROCID",
+                                            "SLURM_NTASKS",
+                                            "SLURM_LOCALID",
+                                            "TORCHELASTIC_USE_AGENT_STORE",
+                                            "TORCHELASTIC_RESTART_COUNT",
+                                            "TORCHELASTIC_RUN_ID"};
+
+// Sets the launch variables for one test (the others unset) and restores them after.
 class ScopedEnv {
  public:
   explicit ScopedEnv(const std::map<std::string, std::string>& vars) {
-    for (const char* name :
-         {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID", "SLURM_NTASKS",
-          "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE", "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"}) {
-      const char* v = std::getenv(name);
-      if (v) saved_[name] = v;
+    for (const char* name : kLaunchVariables) {
+      if (const char* v = std::getenv(name)) saved_[name] = v;
       ::unsetenv(name);
     }
     for (const auto& [k, v] : vars) ::setenv(k.c_str(), v.c_str(), 1);
   }
   ~ScopedEnv() {
-    for (const auto& name :
-         {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID", "SLURM_NTASKS",
-          "SLURM_LOCALID", "TORCHELASTIC_USE_AGENT_STORE", "TORCHELASTIC_RESTART_COUNT", "TORCHELASTIC_RUN_ID"})
-      ::unsetenv(name);
+    for (const char* name : kLaunchVariables) ::unsetenv(name);
     for (const auto& [k, v] : saved_) ::setenv(k.c_str(), v.c_str(), 1);
   }
 
