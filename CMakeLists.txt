@@ -16,6 +16,7 @@ option(M2AS_BUILD_BENCH "Build the Google Benchmark suite" ON)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(m2asDependencies)   # Torch, Eigen, OpenCV components, fmt, yaml-cpp, CLI11
+include(m2asSanitize)      # M2AS_SANITIZE, M2AS_FUZZ
 
 # One precompiled torch/torch.h for all libraries (compiled -fPIC) and one for all executables
 # (-fPIE): a precompiled header is only reused by targets compiled with the same flags.
@@ -51,6 +52,9 @@ add_library(m2as::m2as ALIAS m2as)
 if(M2AS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(M2AS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(M2AS_BUILD_BENCH)
   add_subdirectory(bench)

@@ -14,6 +14,7 @@ PACKAGES=(
   zlib1g-dev              # reads the gzipped IDX files of fashion-MNIST
   libgloo-dev             # c10d Gloo backend for multi-process training
   clang-format            # the formatting check of the test command (scripts/format.sh)
+  clang libclang-rt-14-dev  # the sanitizer and libFuzzer build (scripts/build_sanitize.sh, fuzz.sh)
   nlohmann-json3-dev      # JSON summaries, reports and the digits files of mnist-fashion
   python3-torch           # tests: Python reads our files; torchrun launches the multi-process tests
   "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)

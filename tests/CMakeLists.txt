@@ -11,7 +11,7 @@ set(M2AS_TEST_GLOB "test_*.cpp" CACHE STRING "tests/ files built into m2as_tests
 list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE M2AS_TEST_PATTERNS)
 file(GLOB_RECURSE M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
-target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv GTest::gtest GTest::gtest_main)
+target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv ZLIB::ZLIB GTest::gtest GTest::gtest_main)
 # The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived_env_util.h").
 target_include_directories(m2as_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)

@@ -1,5 +1,7 @@
-# m2as_torch_modules: pure nn modules (M²VAE, MultiHeadDQN) and the naive-Bayes classifier on embeddings. No I/O, no config.
+# m2as_torch_modules: pure nn modules (M²VAE, MultiHeadDQN), the naive-Bayes classifier on embeddings and Adam's
+# state in an archive. No file I/O, no config.
 m2as_library(m2as_torch_modules torch_modules
+  src/adam_state.cpp
   src/subsets.cpp
   src/mlp.cpp
   src/m2vae.cpp

@@ -11,6 +11,7 @@
 
 #include "m2as/agents/policy_registry.h"
 #include "m2as/core/error.h"
+#include "m2as/core/interrupt.h"
 #include "m2as/core/memory.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/doctor.h"
@@ -41,7 +42,8 @@ Config load_config(const std::string& path, const std::vector<std::string>& sets
 }  // namespace
 
 int main(int argc, char** argv) {
-  m2as::keep_freed_memory();  // tensors of a step are reused, not faulted in again (core/memory.h)
+  m2as::keep_freed_memory();           // tensors of a step are reused, not faulted in again (core/memory.h)
+  m2as::install_interrupt_handlers();  // SIGINT / SIGTERM: checkpoint and stop (core/interrupt.h)
   CLI::App app{"m2as: learning active sensing with a perceived environment (M2VAE + multi-headed DQN)"};
   app.require_subcommand(1);
 
@@ -163,7 +165,18 @@ int main(int argc, char** argv) {
   re->add_option("--set", re_sets,
                  "override a world.*, env.* or evaluate.* key of the run: --set world.map=../shared/maps/office.yaml");
 
-  CLI11_PARSE(app, argc, argv);
+  // Exit status: 0 done, 1 a run error (a file, a key or a value found wrong), 2 a usage error (the
+  // command line), 128 + N stopped by signal N after a checkpoint (core/interrupt.h).
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    fmt::print(stderr, "m2as: {} (m2as --help lists the commands, m2as COMMAND --help their options)\n", e.what());
+    return 2;
+  }
   try {
     if (*doctor) {
       if (doctor_threads > 0) torch::set_num_threads(doctor_threads);
@@ -226,6 +239,9 @@ int main(int argc, char** argv) {
       run_export_vae(exp_ckpt, exp_out);
       return 0;
     }
+  } catch (const Interrupted& e) {
+    fmt::print(stderr, "m2as: {}\n", e.what());
+    return 128 + e.signal();
   } catch (const Error& e) {
     fmt::print(stderr, "m2as: {}\n", e.what());
     return 1;

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "m2as/core/error.h"
+#include "m2as/torch_modules/adam_state.h"
 
 namespace m2as {
 template <>
@@ -410,7 +411,7 @@ void DQNAgent::save(torch::serialize::OutputArchive& archive) const {
   torch::serialize::OutputArchive online, target, optimizer;
   online_->save(online);
   target_->save(target);
-  optimizer_->save(optimizer);
+  torch_modules::save_adam_state(*optimizer_, optimizer);
   archive.write("online", online);
   archive.write("target", target);
   archive.write("optimizer", optimizer);
@@ -442,7 +443,7 @@ void DQNAgent::load(torch::serialize::InputArchive& archive) {
   target_->load(target);
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   if (fused_) optimizer_->state().clear();  // a state missing from the archive starts at 0
-  optimizer_->load(optimizer);
+  torch_modules::load_adam_state(*optimizer_, optimizer);
   if (fused_) {
     online_flat_.ensure();
     target_flat_.ensure();

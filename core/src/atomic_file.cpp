@@ -7,7 +7,9 @@
 
 #include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -72,11 +74,33 @@ void write_atomically(const std::string& path, const std::function<void(const st
   sync_path(folder.empty() ? std::string(".") : folder.string(), true);
 }
 
+namespace {
+
+// The fault-injection point of the tests (docs/design.md#reliability): with
+// M2AS_FAULT_KILL_IN_WRITE=NAME:N in the environment, the N-th write_file_atomic of a file named
+// NAME in this process writes half its bytes to the temporary file and then SIGKILLs the process.
+bool kill_in_this_write(const std::string& path) {
+  static const char* spec = std::getenv("M2AS_FAULT_KILL_IN_WRITE");
+  if (spec == nullptr) return false;
+  static std::atomic<int> count{0};
+  const std::string s(spec);
+  const auto colon = s.rfind(':');
+  if (colon == std::string::npos || fs::path(path).filename().string() != s.substr(0, colon)) return false;
+  return ++count == std::atoi(s.c_str() + colon + 1);
+}
+
+}  // namespace
+
 void write_file_atomic(const std::string& path, const std::string& bytes) {
   write_atomically(path, [&](const std::string& tmp) {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
     if (!f)
       throw Error(fmt::format("{}: cannot write the file (opening '{}' failed: {})", path, tmp, errno_text(errno)));
+    if (kill_in_this_write(path)) {
+      std::fwrite(bytes.data(), 1, bytes.size() / 2, f);
+      std::fflush(f);
+      ::kill(::getpid(), SIGKILL);
+    }
     const size_t written = std::fwrite(bytes.data(), 1, bytes.size(), f);
     const bool ok = written == bytes.size() && std::fflush(f) == 0;
     const int err = errno;

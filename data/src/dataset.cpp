@@ -18,6 +18,7 @@
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/data/torch_file.h"
 
 namespace m2as::data {
 
@@ -194,23 +195,18 @@ void save_dataset(const Dataset& ds, const std::string& path) {
 }
 
 Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    fail(path, fmt::format("expected a data set file, got: {}", std::strerror(errno)));
-  }
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) fail(path, "expected a readable data set file, got a read error");
-
+  const TorchFile file = read_torch_file(path, "data set");
   c10::IValue value;
   try {
-    value = torch::pickle_load(bytes);
+    value = torch::pickle_load(std::vector<char>(file.bytes.begin(), file.bytes.end()));
   } catch (const std::exception& e) {
     std::string why = e.what();
     why = why.substr(0, why.find('\n'));  // c10::Error appends a C++ backtrace
     fail(path, fmt::format("not a readable data set file: expected torch::pickle_save / torch.save "
                            "bytes of a dict of tensors ({} bytes read), got: {}",
-                           bytes.size(), why));
+                           file.bytes.size(), why));
   }
+  check_tensor_storage(value, file.zip.largest_entry, path);
   if (!value.isGenericDict()) {
     fail(path, fmt::format("expected a dict of string -> tensor, got a value of type {}", value.tagKind()));
   }

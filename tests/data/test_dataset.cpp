@@ -259,7 +259,7 @@ TEST(StoredForm, TruncatedFileIsNotAReadableFile) {
 
 TEST(StoredForm, NonexistentPathNamesIt) {
   const std::string path = "/nonexistent/m2as/train.pt";
-  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "No such file");
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "no such data set file");
 }
 
 TEST(StoredForm, SchemaNameMismatchNamesFileAndKey) {

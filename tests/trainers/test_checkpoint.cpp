@@ -1,8 +1,10 @@
 // Tests of trainers/src/checkpoint.cpp, the M²VAE checkpoints: an exact round trip of model, optimiser and
-// generator, and corrupt, missing or foreign files named in the error.
+// generator, corrupt, missing or foreign files named in the error, the previous checkpoint kept
+// beside the latest and the resume's fallback to it (docs/design.md#reliability).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -70,7 +72,7 @@ TEST(Checkpoint, CorruptMissingOrForeignFilesAreNamed) {
   const auto garbage = (dir / "garbage.pt").string();
   std::ofstream(garbage) << "this is not a checkpoint";
   auto msg = error_of([&] { VaeCheckpoint::read(garbage); });
-  EXPECT_NE(msg.find("garbage.pt: not a readable m2as checkpoint"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("garbage.pt: not a readable checkpoint file"), std::string::npos) << msg;
   // A truncated real checkpoint.
   torch::manual_seed(1);
   torch_modules::M2VAE model(
@@ -89,4 +91,86 @@ TEST(Checkpoint, CorruptMissingOrForeignFilesAreNamed) {
   const auto foreign = (dir / "foreign.pt").string();
   other.save_to(foreign);
   EXPECT_NE(error_of([&] { VaeCheckpoint::read(foreign); }).find("foreign.pt"), std::string::npos);
+}
+
+namespace {
+
+// A small model's checkpoint at `epoch` (the weights differ per epoch).
+void save_small(const std::string& path, int64_t epoch) {
+  torch::manual_seed(static_cast<uint64_t>(epoch));
+  torch_modules::M2VAE model(
+      torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({4}).fusion_hidden({4}).decoder_hidden({4}));
+  torch::optim::Adam opt(model->parameters());
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
+  save_vae_checkpoint(path, model, opt, gen, epoch, "");
+}
+
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+void parse_vae(const std::string& bytes, const std::string& name) { VaeCheckpoint::from_bytes(bytes, name); }
+
+}  // namespace
+
+TEST(Checkpoint, EachSaveKeepsThePreviousOneAndTheBytesDependOnTheContentsOnly) {
+  auto dir = fresh_dir("ckpt_previous");
+  const auto path = (dir / "checkpoint.pt").string();
+  save_small(path, 1);
+  EXPECT_EQ(names_in(dir), std::vector<std::string>{"checkpoint.pt"});
+  const std::string first = read_text(path);
+  save_small(path, 2);
+  save_small(path, 3);
+  EXPECT_EQ(names_in(dir), (std::vector<std::string>{"checkpoint.previous.pt", "checkpoint.pt"}));
+  EXPECT_EQ(previous_checkpoint_path(path), (dir / "checkpoint.previous.pt").string());
+  EXPECT_EQ(VaeCheckpoint::read(path).epoch(), 3);
+  EXPECT_EQ(VaeCheckpoint::read(previous_checkpoint_path(path)).epoch(), 2);
+  // The same state saved again elsewhere gives the same bytes (no temporary name inside).
+  const auto again = (dir / "again.pt").string();
+  save_small(again, 1);
+  EXPECT_TRUE(read_text(again) == first) << "two saves of one state differ";
+}
+
+TEST(Checkpoint, ResumeFallsBackToThePreviousOneWhenTheLatestIsDamaged) {
+  auto dir = fresh_dir("ckpt_fallback");
+  const auto path = (dir / "checkpoint.pt").string();
+  save_small(path, 1);
+  save_small(path, 2);
+  // Intact: the latest.
+  auto picked = pick_resume_checkpoint(path, parse_vae);
+  EXPECT_EQ(picked.path, path);
+  EXPECT_EQ(VaeCheckpoint::from_bytes(picked.bytes, picked.path).epoch(), 2);
+  // One byte changed inside the latest's pickle: the previous, and the damaged file set aside.
+  std::string bytes = read_text(path);
+  const size_t pickle = bytes.find("\x80\x02");  // protocol 2: the start of a stored pickle
+  ASSERT_NE(pickle, std::string::npos);
+  bytes[pickle + 2] = static_cast<char>(bytes[pickle + 2] ^ 0x10);
+  std::ofstream(path, std::ios::binary) << bytes;
+  picked = pick_resume_checkpoint(path, parse_vae);
+  EXPECT_EQ(picked.path, previous_checkpoint_path(path));
+  EXPECT_EQ(VaeCheckpoint::from_bytes(picked.bytes, picked.path).epoch(), 1);
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_TRUE(read_text(dir / "checkpoint.damaged.pt") == bytes);
+  // The next save does not keep the damaged file as the previous one.
+  save_small(path, 2);
+  EXPECT_EQ(VaeCheckpoint::read(previous_checkpoint_path(path)).epoch(), 1);
+  // A latest cut short and a previous cut short: both named.
+  for (const auto& p : {path, previous_checkpoint_path(path)}) {
+    const std::string b = read_text(p);
+    std::ofstream(p, std::ios::binary) << b.substr(0, b.size() - 100);
+  }
+  const std::string msg = error_of([&] { pick_resume_checkpoint(path, parse_vae); });
+  EXPECT_NE(msg.find(path + ": cannot resume: the latest checkpoint does not read"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("checkpoint.previous.pt: not a readable checkpoint file"), std::string::npos) << msg;
+  // No previous one: the latest's own error.
+  auto lone = fresh_dir("ckpt_lone");
+  const auto lone_path = (lone / "checkpoint.pt").string();
+  std::ofstream(lone_path) << "garbage";
+  EXPECT_NE(error_of([&] {
+              pick_resume_checkpoint(lone_path, parse_vae);
+            }).find(lone_path + ": not a readable checkpoint file"),
+            std::string::npos);
 }

@@ -62,3 +62,24 @@ TEST(Config, MissingOrBrokenFileIsNamed) {
   auto msg = error_of([&] { Config::load((dir / "bad.yaml").string()); });
   EXPECT_NE(msg.find("bad.yaml: not valid YAML"), std::string::npos) << msg;
 }
+
+TEST(Config, AKeyGivenTwiceIsRefusedWithItsLine) {
+  // yaml-cpp would read the first `train:` map and drop the second without a word.
+  const auto msg = error_of(
+      [] { Config::parse("seed: 1\ntrain: {epochs: 2}\nmodel: {latent_dim: 2}\ntrain: {epochs: 9}\n", "c.yaml"); });
+  EXPECT_NE(msg.find("c.yaml: key 'train' appears twice (again on line 4)"), std::string::npos) << msg;
+  const auto nested = error_of([] { Config::parse("train:\n  epochs: 2\n  lr: 0.1\n  epochs: 3\n", "c.yaml"); });
+  EXPECT_NE(nested.find("key 'train.epochs' appears twice"), std::string::npos) << nested;
+  EXPECT_NO_THROW(Config::parse("a: {x: 1}\nb: {x: 1}\nlist: [{x: 1}, {x: 2}]\n", "c.yaml"));
+}
+
+TEST(Config, AnEmptyFileAndAbsurdCountsAreRefused) {
+  const auto dir = fresh_dir("config_empty");
+  std::ofstream(dir / "empty.yaml") << "\n  \n";
+  EXPECT_NE(error_of([&] { Config::load((dir / "empty.yaml").string()); }).find("the configuration file is empty"),
+            std::string::npos);
+  auto c = small_mog("");
+  c.apply_override("data.samples=1000000000000");
+  const auto msg = error_of([&] { read_pretrain_config(c); });
+  EXPECT_NE(msg.find("key 'data.samples': 1000000000000 would need about"), std::string::npos) << msg;
+}

@@ -1,16 +1,23 @@
 // Tests of trainers/main.cpp, the `m2as` command line: a bad config key or a corrupt checkpoint exits
 // non-zero naming it and writes nothing; render-world writes its PNG; generate-data writes both
-// splits (and nothing for a bad config).
+// splits (and nothing for a bad config); the README's table of bad inputs, case by case.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <torch/torch.h>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "m2as/data/dataset.h"
+#include "m2as/trainers/checkpoint.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -39,7 +46,7 @@ TEST(Cli, CorruptCheckpointExportFailsCleanly) {
   const auto cmd = std::string(M2AS_CLI) + " export vae --checkpoint " + (dir / "checkpoint.pt").string() + " --out " +
                    (dir / "m.pt").string() + " > " + (dir / "log.txt").string() + " 2>&1";
   EXPECT_NE(std::system(cmd.c_str()), 0);
-  EXPECT_NE(read_text(dir / "log.txt").find("checkpoint.pt: not a readable m2as checkpoint"), std::string::npos)
+  EXPECT_NE(read_text(dir / "log.txt").find("checkpoint.pt: not a readable checkpoint file"), std::string::npos)
       << read_text(dir / "log.txt");
   EXPECT_FALSE(fs::exists(dir / "m.pt"));
   fs::remove_all(dir);
@@ -95,4 +102,148 @@ TEST(EnvCli, GenerateDataWritesBothSplitsAndABadConfigWritesNothing) {
   EXPECT_EQ(run("--dataset mog --samples 200 --out " + (dir / "mog").string()), 0) << read_text(dir / "log.txt");
   EXPECT_TRUE(fs::exists(dir / "mog" / "train.pt"));
   fs::remove_all(dir);
+}
+
+namespace {
+
+struct BadCase {
+  std::string what;               // the README table's row
+  std::vector<std::string> args;  // after `m2as`; OUT stands for the case's output path
+  std::string expected;           // in the error line
+  int status;                     // 1: the input is wrong, 2: the command line is
+};
+
+// Runs `m2as args` (OUT replaced by `out`); the exit status and the output.
+std::pair<int, std::string> run_cli(std::vector<std::string> args, const fs::path& out, const fs::path& log) {
+  std::string cmd = M2AS_CLI;
+  for (auto& a : args) {
+    if (const auto at = a.find("OUT"); at != std::string::npos) a.replace(at, 3, out.string());
+    cmd += " '" + a + "'";
+  }
+  const int rc = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc), read_text(log)};
+}
+
+}  // namespace
+
+TEST(BadInput, EveryCaseOfTheReadmeTableGetsOneLineAnExitStatusAndWritesNothing) {
+  const auto dir = fresh_dir("bad_input");
+  const std::string src = M2AS_SOURCE_DIR;
+  const std::string dataset = src + "/tests/fuzz/corpus/dataset/mog_train";
+  const std::string rl = src + "/tests/fuzz/corpus/rl_checkpoint/class_kl_tiny";
+  std::ofstream(dir / "empty.yaml") << "";
+  {  // an M²VAE checkpoint of another data set's modalities (mog: a, b)
+    torch_modules::M2VAE vae(
+        torch_modules::M2VAEOptions({{"a", 2}, {"b", 2}}).trunk_hidden({4}).fusion_hidden({4}).decoder_hidden({4}));
+    torch::optim::Adam opt(vae->parameters());
+    trainers::save_vae_checkpoint((dir / "mog_vae.pt").string(), vae, opt, at::make_generator<at::CPUGeneratorImpl>(1),
+                                  1, "data: {dataset: mog}\n");
+  }
+  const std::string mog_vae = (dir / "mog_vae.pt").string();
+  {  // a truncated RL checkpoint, and a map without free space
+    const std::string bytes = read_text(rl);
+    std::ofstream(dir / "cut.pt", std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3);
+    std::ofstream(dir / "full.pgm", std::ios::binary) << "P5\n4 4\n255\n" << std::string(16, '\0');
+    std::ofstream(dir / "full.yaml") << "image: full.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                                        "occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  }
+  const std::string mog = src + "/configs/mog.yaml", env = src + "/configs/env.yaml",
+                    rlc = src + "/configs/class_kl.yaml";
+  const std::vector<BadCase> cases{
+      {"config: no such file", {"pretrain", "--config", "/nonexistent.yaml", "--out", "OUT"}, "--config", 2},
+      {"config: a folder", {"pretrain", "--config", dir.string(), "--out", "OUT"}, "--config", 2},
+      {"config: an empty file",
+       {"pretrain", "--config", (dir / "empty.yaml").string(), "--out", "OUT"},
+       "empty.yaml: the configuration file is empty",
+       1},
+      {"config: a data set instead", {"pretrain", "--config", dataset, "--out", "OUT"}, "mog_train: ", 1},
+      {"config: unknown key",
+       {"pretrain", "--config", mog, "--set", "train.epohcs=3", "--out", "OUT"},
+       "'train.epohcs'",
+       1},
+      {"config: zero batch",
+       {"pretrain", "--config", mog, "--set", "train.batch_size=0", "--out", "OUT"},
+       "'train.batch_size'",
+       1},
+      {"config: negative epochs",
+       {"pretrain", "--config", mog, "--set", "train.epochs=-3", "--out", "OUT"},
+       "'train.epochs'",
+       1},
+      {"config: NaN learning rate",
+       {"pretrain", "--config", mog, "--set", "train.lr=.nan", "--out", "OUT"},
+       "'train.lr'",
+       1},
+      {"config: 10^12 samples",
+       {"pretrain", "--config", mog, "--set", "data.samples=1000000000000", "--out", "OUT"},
+       "'data.samples'",
+       1},
+      {"config: 10^9 evaluation worlds",
+       {"train", "--config", rlc, "--vae", mog_vae, "--set", "train.eval_episodes=1000000000", "--out", "OUT"},
+       "'train.eval_episodes'",
+       1},
+      {"data set: no such folder",
+       {"pretrain", "--config", env, "--set", "data.dir=/nonexistent", "--out", "OUT"},
+       "/nonexistent",
+       1},
+      {"--vae: a data set",
+       {"train", "--config", rlc, "--vae", dataset, "--out", "OUT"},
+       "mog_train: not an m2as M²VAE checkpoint",
+       1},
+      {"--vae: an RL checkpoint",
+       {"train", "--config", rlc, "--vae", rl, "--out", "OUT"},
+       "class_kl_tiny: not an m2as M²VAE checkpoint",
+       1},
+      {"--vae: other modalities",
+       {"train", "--config", rlc, "--vae", mog_vae, "--out", "OUT"},
+       "mog_vae.pt: this M2VAE does not fit the config's world",
+       1},
+      {"--vae: a folder",
+       {"train", "--config", rlc, "--vae", dir.string(), "--out", "OUT"},
+       "expected a checkpoint file, got a folder",
+       1},
+      {"--vae: missing", {"train", "--config", rlc, "--out", "OUT"}, "no M2VAE given (--vae", 1},
+      {"evaluate: a pretraining checkpoint",
+       {"evaluate", "--checkpoint", mog_vae, "--out", "OUT"},
+       "mog_vae.pt: not an m2as active-sensing checkpoint",
+       1},
+      {"evaluate: a truncated checkpoint",
+       {"evaluate", "--checkpoint", (dir / "cut.pt").string(), "--out", "OUT"},
+       "cut.pt: not a readable checkpoint file",
+       1},
+      {"export vae: an RL checkpoint",
+       {"export", "vae", "--checkpoint", rl, "--out", "OUT"},
+       "class_kl_tiny: not an m2as M²VAE checkpoint",
+       1},
+      {"export policy: a VAE checkpoint",
+       {"export", "policy", "--checkpoint", mog_vae, "--out", "OUT"},
+       "mog_vae.pt: not an m2as active-sensing checkpoint",
+       1},
+      {"map: no free cell",
+       {"render-world", "--config", env, "--set", "world.map=" + (dir / "full.yaml").string(), "--out", "OUT"},
+       "has no free cell",
+       1},
+      {"map: no such file",
+       {"render-world", "--config", env, "--set", "world.map=/nonexistent.yaml", "--out", "OUT"},
+       "/nonexistent.yaml",
+       1},
+      {"world: zero objects",
+       {"generate-data", "--config", env, "--set", "world.objects.count=0", "--out", "OUT"},
+       "'world.objects.count'",
+       1},
+      {"command: unknown option", {"pretrain", "--config", mog, "--out", "OUT", "--epochs", "3"}, "--epochs", 2},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& c = cases[i];
+    const fs::path out = dir / fmt::format("out{}", i);
+    const auto [status, output] = run_cli(c.args, out, dir / fmt::format("case{}.log", i));
+    EXPECT_EQ(status, c.status) << c.what << "\n" << output;
+    std::vector<std::string> errors;
+    std::istringstream lines(output);
+    for (std::string line; std::getline(lines, line);)
+      if (line.rfind("m2as: ", 0) == 0) errors.push_back(line);
+    ASSERT_EQ(errors.size(), 1u) << c.what << "\n" << output;
+    EXPECT_NE(errors[0].find(c.expected), std::string::npos) << c.what << ": '" << c.expected << "' not in\n" << output;
+    EXPECT_EQ(output.find("LibTorch error"), std::string::npos) << c.what << "\n" << output;
+    EXPECT_FALSE(fs::exists(out)) << c.what << ": wrote " << out;
+  }
 }

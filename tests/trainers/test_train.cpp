@@ -32,77 +32,20 @@
 #include "m2as/trainers/train.h"
 #include "process_util.h"
 #include "test_util.h"
+#include "train_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
 using namespace m2as::trainers;
+using m2as::testing::csv_rows;
 using m2as::testing::fresh_dir;
+using m2as::testing::kWorld;
 using m2as::testing::read_text;
+using m2as::testing::small_rl;
+using m2as::testing::small_rl_yaml;
+using m2as::testing::tiny_vae;
 
 namespace {
-
-const char* kWorld = "world: {objects: {count: 4}, generator: {width: 5, height: 5}}\n";
-
-/// A small env data set and an (untrained, tiny) M²VAE checkpoint whose config names it: what
-/// `m2as train --vae` needs (the classifier is fit on that data). Made once per process.
-struct TinyVae {
-  std::string path;
-  fs::path data_dir;
-};
-
-const TinyVae& tiny_vae() {
-  static const TinyVae ck = [] {
-    const auto dir = fresh_dir("train_vae");
-    Config wc = Config::parse(kWorld, "world.yaml");
-    auto world = read_rl_config(wc).env.world();
-    auto [train, test] = envs::make_env_dataset(world, envs::EnvDataOptions().samples(400).worlds(10).seed(3));
-    fs::create_directories(dir / "data");
-    data::save_dataset(train, (dir / "data" / "train.pt").string());
-    data::save_dataset(test, (dir / "data" / "test.pt").string());
-    torch::manual_seed(4);
-    torch_modules::M2VAE vae(torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 64}, {"proximity", 64}})
-                                 .trunk_hidden({16})
-                                 .fusion_hidden({8})
-                                 .decoder_hidden({16}));
-    torch::optim::Adam opt(vae->parameters());
-    auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
-    const std::string path = (dir / "vae.pt").string();
-    save_vae_checkpoint(path, vae, opt, gen, 0, "data: {dataset: env, dir: " + (dir / "data").string() + "}\n");
-    return TinyVae{path, dir / "data"};
-  }();
-  return ck;
-}
-
-std::string small_rl_yaml(const std::string& extra = "") {
-  return std::string("seed: 2\nthreads: 1\n") + kWorld +
-         "env: {num_envs: 8, oracle_samples: 4}\n"
-         "agent: {trunk_hidden: [32, 32], head_hidden: [16], target_update_every: 100,"
-         " epsilon: {start: 1.0, end: 0.05, steps: 2000}}\n"
-         "replay: {capacity: 5000}\n"
-         "train: {rounds: 4, learning_starts: 64, eval_every: 2, eval_episodes: 8, checkpoint_every: 2}\n"
-         "evaluate: {episodes: 24, num_envs: 8}\n" +
-         extra;
-}
-
-Config small_rl(const std::string& extra = "") { return Config::parse(small_rl_yaml(extra), "small_rl.yaml"); }
-
-// The rows of a metrics.csv, column name -> value (empty cells absent).
-std::vector<std::map<std::string, double>> csv_rows(const std::string& csv) {
-  std::istringstream lines(csv);
-  std::string line, cell;
-  std::vector<std::string> names;
-  std::getline(lines, line);
-  for (std::istringstream head(line); std::getline(head, cell, ',');) names.push_back(cell);
-  std::vector<std::map<std::string, double>> rows;
-  while (std::getline(lines, line)) {
-    std::map<std::string, double> row;
-    std::istringstream cells(line);
-    for (size_t i = 0; std::getline(cells, cell, ','); ++i)
-      if (!cell.empty() && i < names.size()) row[names[i]] = std::stod(cell);
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 // The mean of `key` for `policy` in an evaluation.json.
 double json_number(const std::string& json, const std::string& policy, const std::string& key) {

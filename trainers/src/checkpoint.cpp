@@ -6,9 +6,13 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
+#include <sstream>
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/data/torch_file.h"
+#include "m2as/torch_modules/adam_state.h"
 
 namespace m2as::trainers {
 
@@ -59,15 +63,105 @@ torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const
   }
 }
 
-void save_archive(torch::serialize::OutputArchive& archive, const std::string& path) {
-  write_atomically(path, [&](const std::string& tmp) {
+namespace {
+
+// Adam in the position-keyed form (torch_modules/adam_state.h: the same state, the same bytes);
+// another optimizer in LibTorch's own.
+void save_optimizer(torch::optim::Optimizer& optimizer, torch::serialize::OutputArchive& archive) {
+  if (auto* adam = dynamic_cast<torch::optim::Adam*>(&optimizer))
+    torch_modules::save_adam_state(*adam, archive);
+  else
+    optimizer.save(archive);
+}
+
+void load_optimizer(torch::optim::Optimizer& optimizer, torch::serialize::InputArchive& archive) {
+  if (auto* adam = dynamic_cast<torch::optim::Adam*>(&optimizer))
+    torch_modules::load_adam_state(*adam, archive);
+  else
+    optimizer.load(archive);
+}
+
+}  // namespace
+
+std::string previous_checkpoint_path(const std::string& path) {
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".previous" + p.extension().string())).string();
+}
+
+namespace {
+
+// The current checkpoint becomes the previous one: a hard link under a temporary name, renamed
+// over the old previous one (a copy where the file system has no hard links).
+void keep_previous(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return;
+  const std::string previous = previous_checkpoint_path(path);
+  const std::string link = previous + ".link.tmp";
+  fs::remove(link, ec);
+  fs::create_hard_link(path, link, ec);
+  if (ec) {
+    write_file_atomic(previous, data::read_torch_file(path, "checkpoint").bytes);
+    return;
+  }
+  fs::rename(link, previous, ec);
+  if (ec) {
+    fs::remove(link, ec);
+    throw Error(fmt::format("{}: cannot keep the previous checkpoint as '{}': {}", path, previous, ec.message()));
+  }
+}
+
+}  // namespace
+
+ResumeCheckpoint pick_resume_checkpoint(const std::string& path,
+                                        const std::function<void(const std::string&, const std::string&)>& parse) {
+  namespace fs = std::filesystem;
+  const auto attempt = [&](const std::string& file, std::string& why) -> std::optional<ResumeCheckpoint> {
     try {
-      archive.save_to(tmp);
-    } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
-                              std::string(e.what_without_backtrace()).substr(0, 200)));
+      ResumeCheckpoint ck{file, data::read_torch_file(file, "checkpoint").bytes};
+      parse(ck.bytes, file);
+      return ck;
+    } catch (const Error& e) {
+      why = e.what();
+      return std::nullopt;
     }
-  });
+  };
+  std::string latest_why, previous_why;
+  if (auto ck = attempt(path, latest_why)) return *ck;
+  const std::string previous = previous_checkpoint_path(path);
+  std::error_code ec;
+  if (!fs::exists(previous, ec)) throw Error(latest_why);  // nothing to fall back to: the latest's own error
+  auto ck = attempt(previous, previous_why);
+  if (!ck)
+    throw Error(
+        fmt::format("{}: cannot resume: the latest checkpoint does not read ({}) and neither does the "
+                    "previous one ({})",
+                    path, latest_why, previous_why));
+  if (fs::exists(path, ec)) {
+    const std::filesystem::path p(path);
+    const std::string damaged = (p.parent_path() / (p.stem().string() + ".damaged" + p.extension().string())).string();
+    fs::rename(path, damaged, ec);
+    fmt::print(stderr,
+               "m2as: {}\nm2as: resuming from the previous checkpoint {} instead (the damaged file is kept as {})\n",
+               latest_why, previous, damaged);
+  } else {
+    fmt::print(stderr, "m2as: {}\nm2as: resuming from the previous checkpoint {} instead\n", latest_why, previous);
+  }
+  return *ck;
+}
+
+void save_archive(torch::serialize::OutputArchive& archive, const std::string& path) {
+  // Serialised in memory first: the bytes then depend on the contents only (a file written by
+  // LibTorch names its zip folder after the temporary file), so the same run gives the same file.
+  std::ostringstream out;
+  try {
+    archive.save_to(out);
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
+                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  }
+  keep_previous(path);
+  write_file_atomic(path, out.str());
 }
 
 void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,
@@ -79,7 +173,7 @@ void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, t
   archive.write("epoch", c10::IValue(epoch));
   torch::serialize::OutputArchive model_archive, optimizer_archive;
   model->save(model_archive);
-  optimizer.save(optimizer_archive);
+  save_optimizer(optimizer, optimizer_archive);
   archive.write("model", model_archive);
   archive.write("optimizer", optimizer_archive);
   archive.write("rng", generator.get_state());
@@ -87,12 +181,16 @@ void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, t
 }
 
 VaeCheckpoint VaeCheckpoint::read(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
-  return load(path, [&](torch::serialize::InputArchive& a) { a.load_from(path); });
+  return from_bytes(data::read_torch_file(path, "checkpoint").bytes, path);
 }
 
 VaeCheckpoint VaeCheckpoint::from_bytes(const std::string& bytes, const std::string& name) {
-  return load(name, [&](torch::serialize::InputArchive& a) { a.load_from(bytes.data(), bytes.size()); });
+  // The container first, then every tensor against its storage (data/torch_file.h).
+  const m2as::ZipSummary zip = data::check_torch_bytes(bytes, name, "checkpoint");
+  return load(name, [&](torch::serialize::InputArchive& a) {
+    a.load_from(bytes.data(), bytes.size());
+    data::check_archive_storage(a, zip.largest_entry, name);
+  });
 }
 
 VaeCheckpoint VaeCheckpoint::load(const std::string& path,
@@ -112,13 +210,14 @@ VaeCheckpoint VaeCheckpoint::load(const std::string& path,
     ck.options_ = std::make_shared<torch_modules::M2VAEOptions>(vae_options_from_yaml(options.toStringRef(), path));
     ck.config_yaml_ = config.toStringRef();
     ck.epoch_ = epoch.toInt();
-  } catch (const c10::Error& e) {
-    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path,
-                            std::string(e.what_without_backtrace()).substr(0, 200)));
+  } catch (const c10::Error& e) {  // an intact LibTorch file, but no module archive (a data set, say)
+    std::string why = e.what_without_backtrace();
+    throw Error(fmt::format("{}: not an m2as M²VAE checkpoint ({})", path,
+                            why.substr(0, std::min(why.find('\n'), size_t{200}))));
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {  // e.g. a TorchScript module without our fields
-    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path, std::string(e.what()).substr(0, 200)));
+    throw Error(fmt::format("{}: not an m2as M²VAE checkpoint ({})", path, std::string(e.what()).substr(0, 200)));
   }
   return ck;
 }
@@ -140,7 +239,7 @@ void VaeCheckpoint::restore_optimizer(torch::optim::Optimizer& optimizer) const 
   try {
     torch::serialize::InputArchive optimizer_archive;
     archive_->read("optimizer", optimizer_archive);
-    optimizer.load(optimizer_archive);
+    load_optimizer(optimizer, optimizer_archive);
   } catch (const c10::Error& e) {
     throw Error(fmt::format("{}: optimizer state is missing or does not fit ({})", path_,
                             std::string(e.what_without_backtrace()).substr(0, 200)));

@@ -6,7 +6,10 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <set>
 #include <sstream>
+
+#include <unistd.h>
 
 #include "m2as/core/error.h"
 
@@ -28,6 +31,27 @@ std::string describe(const YAML::Node& n) {
   return "a map";
 }
 
+// yaml-cpp keeps both entries of a key given twice and reads the first: a second `train:` map
+// would be silently ignored. Refused here, at any depth, with the line of the second one.
+void refuse_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& prefix) {
+  if (node.IsSequence()) {
+    for (size_t i = 0; i < node.size(); ++i) refuse_duplicate_keys(node[i], source, prefix);
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::set<std::string> seen;
+  for (const auto& entry : node) {
+    const std::string key = entry.first.IsScalar() ? entry.first.Scalar() : "?";
+    const std::string full = prefix.empty() ? key : prefix + "." + key;
+    if (!seen.insert(key).second)
+      throw Error(
+          fmt::format("{}: key '{}' appears twice (again on line {}); yaml-cpp would use the first "
+                      "silently, so the file is refused",
+                      source, full, entry.first.Mark().line + 1));
+    refuse_duplicate_keys(entry.second, source, full);
+  }
+}
+
 }  // namespace
 
 Config Config::load(const std::string& path) {
@@ -35,7 +59,19 @@ Config Config::load(const std::string& path) {
   if (!in) throw Error(fmt::format("{}: cannot open the configuration file", path));
   std::stringstream ss;
   ss << in.rdbuf();
+  if (ss.str().find_first_not_of(" \t\r\n") == std::string::npos)
+    throw Error(fmt::format("{}: the configuration file is empty (expected a map of settings, as in configs/)", path));
   return parse(ss.str(), path);
+}
+
+void Config::check_memory(const std::string& key, int64_t count, double bytes_each) const {
+  const double ram = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
+  const double need = static_cast<double>(count) * bytes_each;
+  if (need > 0.5 * ram)
+    throw Error(
+        fmt::format("{}: key '{}': {} would need about {:.1f} GiB of memory ({:.0f} bytes each), more than "
+                    "half of this machine's {:.1f} GiB; lower it",
+                    source_, key, count, need / (1 << 30), bytes_each, ram / (1 << 30)));
 }
 
 Config Config::load(const std::string& path, const std::vector<std::string>& overrides) {
@@ -53,6 +89,7 @@ Config Config::parse(const std::string& yaml, const std::string& source) {
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw Error(fmt::format("{}: expected a map of settings at the top level", source));
+  refuse_duplicate_keys(root, source, "");
   return Config(root, source);
 }
 

@@ -10,15 +10,18 @@
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <thread>
 
 #include "m2as/core/error.h"
+#include "m2as/core/interrupt.h"
 
 namespace m2as::trainers {
 namespace {
@@ -82,6 +85,24 @@ void prepare_run_folder(ProcessGroup& group, const std::string& out_dir, const s
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) throw Error(fmt::format("{}: cannot create the run folder: {}", out_dir, ec.message()));
+  // Temporaries of a writer that was killed (core/atomic_file.h names them .NAME.PID.N.tmp.EXT;
+  // checkpoint.h's link NAME.link.tmp) are never read; they go, so they pile up nowhere.
+  static const std::regex temporary(R"(^\..+\.[0-9]+\.[0-9]+\.tmp(\.[A-Za-z0-9]+)?$|\.link\.tmp$)");
+  for (const auto& entry : std::filesystem::directory_iterator(out_dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_regular_file(ec) && std::regex_search(name, temporary)) {
+      std::filesystem::remove(entry.path(), ec);
+      fmt::print(stderr, "m2as: removed the temporary file {} of an interrupted write\n", entry.path().string());
+    }
+  }
+}
+
+int agreed_interrupt(ProcessGroup& group) {
+  const int own = interrupt_signal();
+  if (!group.distributed()) return own;
+  auto flag = torch::tensor({static_cast<double>(own > 0)}, torch::kDouble);
+  group.allreduce_sum({flag});
+  return flag.item<double>() > 0 ? (own > 0 ? own : SIGTERM) : 0;
 }
 
 std::string read_on_main(ProcessGroup& group, const std::function<std::string()>& read) {

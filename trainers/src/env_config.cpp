@@ -322,6 +322,7 @@ EnvDataConfig read_env_data_config(Config& c) {
   c.ignore({"data.dir"});
   auto& d = out.data;
   d.samples(c.get_int("data.samples", d.samples(), 2));
+  c.check_memory("data.samples", d.samples(), 4 * 256 * 2.0);  // ~224 floats of readings, kept twice
   d.test_fraction(c.get_double("data.test_fraction", d.test_fraction(), 1e-4, 0.5));
   d.seed(static_cast<uint64_t>(c.get_int("data.seed", seed, 0)));
   d.worlds(c.get_int("data.generate.worlds", d.worlds(), 2));

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <filesystem>
+#include <sstream>
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
@@ -126,13 +127,15 @@ torch::jit::Module export_vae_module(const torch_modules::M2VAE& model) {
 }
 
 void save_module(const torch::jit::Module& module, const std::string& path, const std::string& what) {
-  write_atomically(path, [&](const std::string& tmp) {
-    try {
-      module.save(tmp);
-    } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write the {}: {}", path, what, e.what_without_backtrace()));
-    }
-  });
+  // Serialised in memory, then written atomically: a failed export leaves no partial file under
+  // `path`, and the bytes depend on the module only (not on a temporary file's name).
+  std::ostringstream out;
+  try {
+    module.save(out);
+  } catch (const c10::Error& e) {
+    throw Error(fmt::format("{}: cannot write the {}: {}", path, what, e.what_without_backtrace()));
+  }
+  write_file_atomic(path, out.str());
 }
 
 void export_vae(const torch_modules::M2VAE& model, const std::string& path) {

@@ -15,6 +15,7 @@
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/core/interrupt.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/plot.h"
 #include "m2as/trainers/report.h"
@@ -34,6 +35,7 @@ PretrainConfig read_pretrain_config(Config& c) {
   auto& mog = d.mog;
   auto& mf = d.mnist_fashion;
   mog.samples(c.get_int("data.samples", mog.samples(), 10));
+  c.check_memory("data.samples", mog.samples(), 4 * 4 * 8.0);  // 2 x 2 floats and a label, a few copies
   const double fraction = d.dataset == "mnist-fashion" ? mf.test_fraction() : mog.test_fraction();
   const double test_fraction = c.get_double("data.test_fraction", fraction, 1e-4, 0.5);
   const auto data_seed = static_cast<uint64_t>(c.get_int("data.seed", static_cast<int64_t>(p.seed), 0));
@@ -170,7 +172,6 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   const auto options = make_vae_options(cfg, train);
   const std::string ckpt_path = (fs::path(out_dir) / "checkpoint.pt").string();
   const std::string metrics_path = (fs::path(out_dir) / "metrics.csv").string();
-  prepare_run_folder(group, out_dir, ckpt_path);
 
   torch::manual_seed(cfg.seed);
   torch_modules::M2VAE model(options);
@@ -179,9 +180,19 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   int64_t start_epoch = 0;
   if (resume) {
     // The main rank reads the file; every rank restores the same model, Adam state and generator.
-    auto ck = group.distributed() ? VaeCheckpoint::from_bytes(
-                                        read_on_main(group, [&] { return read_file_bytes(ckpt_path); }), ckpt_path)
-                                  : VaeCheckpoint::read(ckpt_path);
+    // The latest checkpoint, or the previous one when the latest is damaged (trainers/checkpoint.h).
+    const auto pick = [&] {
+      return pick_resume_checkpoint(
+          ckpt_path, [](const std::string& b, const std::string& n) { VaeCheckpoint::from_bytes(b, n); });
+    };
+    ResumeCheckpoint picked;
+    if (group.distributed()) {
+      picked.path = ckpt_path;
+      picked.bytes = read_on_main(group, [&] { return pick().bytes; });
+    } else {
+      picked = pick();
+    }
+    auto ck = VaeCheckpoint::from_bytes(picked.bytes, picked.path);
     if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
       throw Error(
           fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
@@ -196,6 +207,8 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   }
   // Every rank starts from rank 0's parameters (the same seed already gives them; this makes sure).
   group.broadcast(model->parameters());
+  // The run folder only now that every input has been read and checked: a refused command writes nothing.
+  prepare_run_folder(group, out_dir, ckpt_path);
   if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
 
   const auto x_train = model_inputs(model, train), x_test = model_inputs(model, test);
@@ -288,6 +301,14 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
       if (epoch % cfg.train.checkpoint_every() == 0 || epoch == cfg.train.epochs())
         save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
       progress.update(epoch, N, {{"loss", row["train/total"]}, {"test", row["test/total"]}});
+    }
+    // SIGINT / SIGTERM: stop here, with a checkpoint of this epoch (core/interrupt.h).
+    if (const int sig = agreed_interrupt(group); sig != 0 && epoch < cfg.train.epochs()) {
+      if (main && epoch % cfg.train.checkpoint_every() != 0)
+        save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
+      throw Interrupted(sig, fmt::format("pretrain: stopped by {} after epoch {} of {}; {} holds that epoch: run the "
+                                         "same command with --resume to continue",
+                                         signal_name(sig), epoch, cfg.train.epochs(), ckpt_path));
     }
     if (cfg.train.max_seconds() > 0) {  // the main rank's clock decides for every rank
       auto stop = torch::tensor(

@@ -9,6 +9,7 @@
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/data/torch_file.h"
 #include "m2as/trainers/checkpoint.h"
 
 namespace m2as::trainers {
@@ -81,13 +82,17 @@ std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayB
 }
 
 RLCheckpoint RLCheckpoint::read(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such checkpoint file", path));
-  return load(path, [&](torch::serialize::InputArchive& a) { a.load_from(path); });
+  return from_bytes(data::read_torch_file(path, "checkpoint").bytes, path);
 }
 
 RLCheckpoint RLCheckpoint::from_bytes(std::string bytes, const std::string& name) {
+  // The container first, then every tensor against its storage (data/torch_file.h).
+  const m2as::ZipSummary zip = data::check_torch_bytes(bytes, name, "checkpoint");
   auto kept = std::make_shared<const std::string>(std::move(bytes));
-  auto ck = load(name, [&](torch::serialize::InputArchive& a) { a.load_from(kept->data(), kept->size()); });
+  auto ck = load(name, [&](torch::serialize::InputArchive& a) {
+    a.load_from(kept->data(), kept->size());
+    data::check_archive_storage(a, zip.largest_entry, name);
+  });
   ck.bytes_ = kept;
   return ck;
 }
@@ -116,8 +121,8 @@ RLCheckpoint RLCheckpoint::load(const std::string& path,
     if (ck.archive_->try_read("world_size", world_size)) ck.world_size_ = world_size.toInt();
   } catch (const Error&) {
     throw;
-  } catch (const std::exception& e) {
-    throw Error(fmt::format("{}: not a readable m2as checkpoint ({})", path, short_what(e)));
+  } catch (const std::exception& e) {  // an intact LibTorch file, but no module archive (a data set, say)
+    throw Error(fmt::format("{}: not an m2as active-sensing checkpoint ({})", path, short_what(e)));
   }
   return ck;
 }
@@ -197,9 +202,14 @@ void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::Repla
   try {
     torch::Tensor bytes, generator;
     archive_->read(fmt::format("rank_{}", rank), bytes);
+    if (bytes.scalar_type() != torch::kUInt8 || bytes.dim() != 1) throw Error("expected a uint8 [n] tensor of bytes");
     bytes = bytes.contiguous();
+    const std::string part_bytes(reinterpret_cast<const char*>(bytes.data_ptr()), static_cast<size_t>(bytes.numel()));
+    const std::string where = fmt::format("{} (rank {}'s part)", path_, rank);
+    const m2as::ZipSummary zip = data::check_torch_bytes(part_bytes, where, "checkpoint part");
     torch::serialize::InputArchive part, replay_archive;
-    part.load_from(reinterpret_cast<const char*>(bytes.data_ptr()), static_cast<size_t>(bytes.numel()));
+    part.load_from(part_bytes.data(), part_bytes.size());
+    data::check_archive_storage(part, zip.largest_entry, where);
     part.read("replay", replay_archive);
     replay.load(replay_archive);
     part.read("generator", generator);

@@ -113,7 +113,8 @@ RLConfig read_rl_config(Config& c) {
   }
   rp.candidate_rewards(net.reward_head());
   t.eval_every(c.get_int("train.eval_every", t.eval_every(), 1));
-  t.eval_episodes(c.get_int("train.eval_episodes", t.eval_episodes(), 1));
+  // Training keeps the evaluation's worlds (about 1.1 MB each for the default 8 m x 8 m map).
+  t.eval_episodes(c.get_int("train.eval_episodes", t.eval_episodes(), 1, 4096));
   t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
 
   auto& v = r.evaluate;

@@ -11,7 +11,9 @@
 #include "m2as/agents/n_step.h"
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
+#include "m2as/core/interrupt.h"
 #include "m2as/core/random.h"
+#include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/class_belief_fit.h"
 #include "m2as/trainers/distributed.h"
 #include "m2as/trainers/export_policy.h"
@@ -163,12 +165,21 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   torch_modules::M2VAE vae{nullptr};
   torch_modules::GaussianNaiveBayes gnb;
   envs::ClassBelief belief;
-  prepare_run_folder(group, out_dir, ckpt_path);
   if (resume) {
     // The main rank reads the file; every rank restores the networks, and its own replay and generator.
-    ck = group.distributed()
-             ? RLCheckpoint::from_bytes(read_on_main(group, [&] { return read_file_bytes(ckpt_path); }), ckpt_path)
-             : RLCheckpoint::read(ckpt_path);
+    // The latest checkpoint, or the previous one when the latest is damaged (trainers/checkpoint.h).
+    const auto pick = [&] {
+      return pick_resume_checkpoint(ckpt_path,
+                                    [](const std::string& b, const std::string& n) { RLCheckpoint::from_bytes(b, n); });
+    };
+    ResumeCheckpoint picked;
+    if (group.distributed()) {
+      picked.path = ckpt_path;
+      picked.bytes = read_on_main(group, [&] { return pick().bytes; });
+    } else {
+      picked = pick();
+    }
+    ck = RLCheckpoint::from_bytes(std::move(picked.bytes), picked.path);
     if (ck->world_size() != W)
       throw Error(
           fmt::format("{}: written by a run of {} process(es), each with its own replay and worlds; resume "
@@ -184,7 +195,11 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   }
   torch::manual_seed(cfg.seed);
   if (vck) {
-    envs::PerceivedEnv check(cfg.env, vae, 1);  // the M2VAE against the world, before the slow fit
+    try {  // the M2VAE against the world, before the slow fit
+      envs::PerceivedEnv check(cfg.env, vae, 1);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: this M2VAE does not fit the config's world: {}", vae_checkpoint, e.what()));
+    }
     belief = fit_class_belief(vae, *vck);
     gnb = belief.by_subset().back();
   }
@@ -207,6 +222,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     group.broadcast(networks);
     agent.set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
   }
+  // The run folder only now that every input has been read and checked: a refused command writes nothing.
+  prepare_run_folder(group, out_dir, ckpt_path);
   if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
 
   const std::vector<std::string> columns{"round",
@@ -364,7 +381,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     if (main) csv->write_row(row);
     round_start = std::chrono::steady_clock::now();
     if (main) progress.update(round + 1, row_steps, fields);
-    if ((round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds()) {
+    const auto save_checkpoint = [&] {
       // Ranks r > 0 hand their replay and generator to the main rank, which writes one file.
       std::vector<std::string> parts;
       if (group.distributed()) {
@@ -372,6 +389,15 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
         if (main) parts.erase(parts.begin());
       }
       if (main) save_rl_checkpoint(ckpt_path, cfg.resolved_yaml, vae, gnb, agent, &replay, round + 1, &belief, parts);
+    };
+    const bool saved = (round + 1) % cfg.train.checkpoint_every() == 0 || round + 1 == cfg.train.rounds();
+    if (saved) save_checkpoint();
+    // SIGINT / SIGTERM: stop here, with a checkpoint of this round (core/interrupt.h).
+    if (const int sig = agreed_interrupt(group); sig != 0 && round + 1 < cfg.train.rounds()) {
+      if (!saved) save_checkpoint();
+      throw Interrupted(sig, fmt::format("train: stopped by {} after round {} of {}; {} holds that round: run the "
+                                         "same command with --resume to continue",
+                                         signal_name(sig), round + 1, cfg.train.rounds(), ckpt_path));
     }
   }
   if (!main) {

@@ -19,8 +19,25 @@ std::string vae_options_to_yaml(const torch_modules::M2VAEOptions& options);
 /// Inverse of vae_options_to_yaml; m2as::Error naming `where` for missing or bad fields.
 torch_modules::M2VAEOptions vae_options_from_yaml(const std::string& yaml, const std::string& where);
 
-/// Writes `archive` to `path` atomically (core/atomic_file.h); m2as::Error naming the path.
+/// Where the checkpoint before `path` is kept: OUT/checkpoint.pt -> OUT/checkpoint.previous.pt.
+std::string previous_checkpoint_path(const std::string& path);
+
+/// Writes the checkpoint `archive` to `path` atomically (core/atomic_file.h), after keeping the
+/// checkpoint it replaces as previous_checkpoint_path(path) (a hard link, renamed into place), so
+/// that a kill at any moment leaves `path` and its previous one complete. m2as::Error naming the
+/// file and the reason (a full disk, say) leaves both as they were.
 void save_archive(torch::serialize::OutputArchive& archive, const std::string& path);
+
+/// The checkpoint a --resume starts from: `path` when `parse(bytes, name)` accepts it, else the
+/// previous one (docs/design.md#reliability), saying on stderr why the latest was passed over;
+/// a damaged latest is moved aside to OUT/checkpoint.damaged.pt so that the next save does not
+/// keep it as the previous one. m2as::Error naming both files when neither reads.
+struct ResumeCheckpoint {
+  std::string path;   ///< the file the bytes came from
+  std::string bytes;  ///< its contents
+};
+ResumeCheckpoint pick_resume_checkpoint(
+    const std::string& path, const std::function<void(const std::string& bytes, const std::string& name)>& parse);
 
 /// Writes model, optimizer, generator state, epoch and config to `path` (atomically, core/atomic_file.h).
 void save_vae_checkpoint(const std::string& path, torch_modules::M2VAE& model, torch::optim::Optimizer& optimizer,

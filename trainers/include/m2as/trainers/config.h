@@ -17,7 +17,7 @@ namespace m2as::trainers {
 
 class Config {
  public:
-  /// Reads a YAML file; m2as::Error for a missing or unparsable file or a non-map top level.
+  /// Reads a YAML file; m2as::Error for a missing, empty or unparsable file or a non-map top level.
   static Config load(const std::string& path);
   /// Reads a YAML file and applies `--set key=value` overrides in order.
   static Config load(const std::string& path, const std::vector<std::string>& overrides);
@@ -54,6 +54,10 @@ class Config {
   /// Marks each key and everything under it as known without reading it: sections of a shared
   /// file that another command reads (e.g. pretrain ignores `world`, read by generate-data).
   void ignore(const std::vector<std::string>& keys);
+
+  /// Throws m2as::Error naming `key` when `count` items of `bytes_each` bytes would take more than
+  /// half of the physical memory (an absurd count is refused before anything is allocated).
+  void check_memory(const std::string& key, int64_t count, double bytes_each) const;
 
   /// Throws m2as::Error naming the first key that no get_* call read (a typo, or a key of
   /// another command's config).

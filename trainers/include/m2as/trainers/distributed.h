@@ -95,7 +95,12 @@ class ProcessGroup {
 
 /// A training command's run folder: made by the main rank only (m2as::Error naming it when it
 /// cannot), and every failure message of `group` says that `checkpoint` is kept and how to resume.
+/// Temporary files that a killed writer left in the folder are removed.
 void prepare_run_folder(ProcessGroup& group, const std::string& out_dir, const std::string& checkpoint);
+
+/// The interrupt (core/interrupt.h) every rank agrees on at a safe point: the signal when any
+/// rank received SIGINT or SIGTERM, else 0 (one small allreduce when distributed).
+int agreed_interrupt(ProcessGroup& group);
 
 /// `read` run on the main rank (e.g. a checkpoint file's bytes), its result on every rank; an
 /// m2as::Error it throws is thrown on every rank.

@@ -1,0 +1,110 @@
+// LibTorch files read whole, their container and their tensors checked (data/torch_file.h).
+#include "m2as/data/torch_file.h"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "m2as/core/error.h"
+
+namespace m2as::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Elements a tensor spans from its storage offset (0 for an empty tensor); -1 on overflow.
+int64_t extent(const torch::Tensor& t) {
+  if (t.numel() == 0) return 0;
+  __int128 last = t.storage_offset();
+  for (int64_t d = 0; d < t.dim(); ++d) last += static_cast<__int128>(t.size(d) - 1) * t.stride(d);
+  if (last + 1 > std::numeric_limits<int64_t>::max()) return -1;
+  return static_cast<int64_t>(last + 1);
+}
+
+void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const std::string& where, const std::string& name) {
+  if (!t.defined() || t.is_sparse() || t.is_mkldnn() || t.is_quantized())
+    return;  // nothing to check (undefined), or a layout our files never hold: LibTorch's own checks apply
+  const uint64_t nbytes = t.storage().nbytes();
+  if (nbytes > max_bytes)
+    throw Error(
+        fmt::format("{}: tensor {} claims a storage of {} bytes, more than the file holds ({} bytes in its "
+                    "largest entry): a corrupted file?",
+                    where, name, nbytes, max_bytes));
+  for (int64_t d = 0; d < t.dim(); ++d) {
+    if (t.stride(d) < 0 || t.size(d) < 0)
+      throw Error(fmt::format("{}: tensor {} has a negative size or stride: a corrupted file?", where, name));
+  }
+  const int64_t elements = extent(t);
+  const uint64_t item = t.element_size();
+  if (elements < 0 || static_cast<uint64_t>(elements) > nbytes / item)
+    throw Error(
+        fmt::format("{}: tensor {} of sizes {} claims more elements than its storage of {} bytes holds: "
+                    "a corrupted file?",
+                    where, name, fmt::join(t.sizes(), " x "), nbytes));
+}
+
+void walk(const c10::IValue& v, uint64_t max_bytes, const std::string& where, const std::string& name, int depth) {
+  if (depth > 64) throw Error(fmt::format("{}: value {} is nested more than 64 levels deep", where, name));
+  if (v.isTensor()) {
+    check_tensor(v.toTensor(), max_bytes, where, name);
+  } else if (v.isTensorList()) {
+    int64_t i = 0;
+    for (const auto& t : v.toTensorVector()) check_tensor(t, max_bytes, where, fmt::format("{}[{}]", name, i++));
+  } else if (v.isList()) {
+    int64_t i = 0;
+    for (const auto& e : v.toListRef()) walk(e, max_bytes, where, fmt::format("{}[{}]", name, i++), depth + 1);
+  } else if (v.isTuple()) {
+    int64_t i = 0;
+    for (const auto& e : v.toTupleRef().elements())
+      walk(e, max_bytes, where, fmt::format("{}[{}]", name, i++), depth + 1);
+  } else if (v.isGenericDict()) {
+    for (const auto& e : v.toGenericDict()) {
+      const std::string key = e.key().isString() ? e.key().toStringRef() : "?";
+      walk(e.value(), max_bytes, where, fmt::format("{}['{}']", name, key), depth + 1);
+    }
+  } else if (v.isObject()) {
+    const auto object = v.toObject();
+    for (size_t i = 0; i < object->slots().size(); ++i)
+      walk(object->getSlot(i), max_bytes, where, fmt::format("{}.{}", name, i), depth + 1);
+  }
+}
+
+}  // namespace
+
+ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, const std::string& kind) {
+  return check_zip_archive(bytes.data(), bytes.size(), fmt::format("{}: not a readable {} file", name, kind));
+}
+
+TorchFile read_torch_file(const std::string& path, const std::string& kind) {
+  std::error_code ec;
+  const auto status = fs::status(path, ec);
+  if (!fs::exists(status)) throw Error(fmt::format("{}: no such {} file", path, kind));
+  if (fs::is_directory(status)) throw Error(fmt::format("{}: expected a {} file, got a folder", path, kind));
+  if (!fs::is_regular_file(status))
+    throw Error(fmt::format("{}: expected a {} file, got something else (a device or a pipe?)", path, kind));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the {} file: {}", path, kind, std::strerror(errno)));
+  TorchFile file;
+  file.bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(fmt::format("{}: read error in the {} file", path, kind));
+  file.zip = check_torch_bytes(file.bytes, path, kind);
+  return file;
+}
+
+void check_tensor_storage(const c10::IValue& value, uint64_t max_storage_bytes, const std::string& where) {
+  walk(value, max_storage_bytes, where, "", 0);
+}
+
+void check_archive_storage(torch::serialize::InputArchive& archive, uint64_t max_storage_bytes,
+                           const std::string& where) {
+  for (const auto& key : archive.keys()) {
+    c10::IValue v;
+    if (archive.try_read(key, v)) walk(v, max_storage_bytes, where, "'" + key + "'", 0);
+  }
+}
+
+}  // namespace m2as::data

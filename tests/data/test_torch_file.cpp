@@ -1,0 +1,165 @@
+// Tests of data/src/torch_file.cpp (docs/design.md#reliability): LibTorch files read whole and
+// checked, and tensors that claim more than their storage holds refused before any operation
+// touches them: the three defects a sanitizer probe of the data set path found (a truncated file
+// read past the buffer, a label that made the classifier loop over 16.8 M classes, a tensor that
+// claimed 2^62 bytes), with the inputs that showed them.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "data/dataset_util.h"
+#include "m2as/core/error.h"
+#include "m2as/data/dataset.h"
+#include "m2as/data/torch_file.h"
+#include "test_util.h"
+#include "zip_util.h"
+
+namespace fs = std::filesystem;
+using m2as::testing::error_of;
+using m2as::testing::TempDir;
+
+namespace {
+
+// A stored data set's bytes: x float32 [6, 4], label int64 [6].
+std::string stored(int64_t label0 = 0) {
+  c10::Dict<std::string, at::Tensor> d;
+  d.insert("x", torch::arange(24, torch::kFloat).reshape({6, 4}));
+  auto labels = torch::arange(6, torch::kLong);
+  labels[0] = label0;
+  d.insert("label", labels);
+  const auto bytes = torch::pickle_save(c10::IValue(d));
+  return std::string(bytes.begin(), bytes.end());
+}
+
+std::string write(const TempDir& dir, const std::string& name, const std::string& bytes) {
+  std::ofstream(dir.file(name), std::ios::binary) << bytes;
+  return dir.file(name);
+}
+
+// The first tensor's persistent id in data.pkl, as LibTorch 1.13's pickler writes it:
+// ('storage', FloatStorage, '0', 'cpu', K numel), offset K 0, sizes (K rows, K cols).
+struct FirstTensor {
+  size_t numel = 0, rows = 0;  // offsets of the one-byte values after their 'K' opcodes
+};
+FirstTensor locate(const std::string& bytes) {
+  const std::string cpu(
+      "X\x03\x00\x00\x00"
+      "cpu",
+      8);
+  const size_t at = bytes.find(cpu);
+  EXPECT_NE(at, std::string::npos);
+  FirstTensor t;
+  size_t p = at + cpu.size();
+  EXPECT_EQ(bytes[p], 'q');  // BINPUT n
+  p += 2;
+  EXPECT_EQ(bytes[p], 'K');
+  t.numel = p + 1;
+  p += 2;
+  EXPECT_EQ(bytes.substr(p, 2), "tQ");
+  p += 2;
+  EXPECT_EQ(bytes[p], 'q');
+  p += 2;
+  EXPECT_EQ(bytes.substr(p, 3), std::string("K\x00(", 3));
+  p += 3;
+  EXPECT_EQ(bytes[p], 'K');
+  t.rows = p + 1;
+  return t;
+}
+
+}  // namespace
+
+TEST(TorchFile, EveryTruncationOfADataSetIsRefusedWithTheFile) {
+  // Defect 1: LibTorch's in-memory reader copied 4096 bytes past the end of a truncated file.
+  TempDir dir;
+  const std::string bytes = stored();
+  for (size_t n = 0; n < bytes.size(); n += 7) {
+    const std::string path = write(dir, "cut.pt", bytes.substr(0, n));
+    const std::string msg = error_of([&] { m2as::data::load_dataset(path); });
+    EXPECT_EQ(msg.rfind(path + ": not a readable data set file: ", 0), 0u) << n << ": " << msg;
+  }
+}
+
+TEST(TorchFile, AFlippedBitInATensorIsCaughtByItsCrc) {
+  TempDir dir;
+  std::string bytes = stored();
+  const size_t at = bytes.find(std::string("\x00\x00\x80\x3f", 4));  // 1.0f, x[0][1]
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 3] = static_cast<char>(bytes[at + 3] ^ 0x40);
+  const std::string path = write(dir, "flip.pt", bytes);
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "fails its CRC-32 check");
+}
+
+TEST(TorchFile, AFlippedBitInALabelIsRefusedEvenWithItsCrcRepaired) {
+  // Defect 2: label 6 with bit 24 flipped (16 777 222) made pretraining fit 16.8 M classes.
+  TempDir dir;
+  std::string bytes = stored(6);
+  const size_t at = bytes.find(std::string("\x06\0\0\0\0\0\0\0\x01\0\0\0\0\0\0\0", 16));  // labels 6, 1
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 3] = '\x01';
+  const std::string path = write(dir, "label.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "expected class labels < 65536", "16777222 in row 0");
+}
+
+TEST(TorchFile, ATensorClaimingMoreRowsThanItsStorageIsRefused) {
+  // Defect 3: sizes in the pickle that the storage does not hold (CRC repaired, as a deliberate
+  // edit would): LibTorch 1.13 rebuilds the tensor anyway, and the first operation reads past the
+  // storage or asks the allocator for the claimed size.
+  TempDir dir;
+  std::string bytes = stored();
+  const FirstTensor t = locate(bytes);
+  ASSERT_EQ(bytes[t.rows], '\x06');
+  bytes[t.rows] = '\xc8';  // 200 rows of 4 floats over a storage of 24
+  const std::string path = write(dir, "rows.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "tensor ['x']",
+                        "claims more elements than its storage of 96 bytes holds");
+}
+
+TEST(TorchFile, AStorageClaimingMoreThanTheFileHoldsIsRefused) {
+  TempDir dir;
+  std::string bytes = stored();
+  const FirstTensor t = locate(bytes);
+  ASSERT_EQ(bytes[t.numel], '\x18');  // 24 elements
+  bytes[t.numel] = '\xff';            // 255 floats: 1020 bytes, more than any entry
+  const std::string path = write(dir, "numel.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "tensor ['x'] claims a storage of 1020 bytes");
+}
+
+TEST(TorchFile, TensorsAreCheckedAgainstTheirStorageThroughEveryContainer) {
+  // A tensor whose sizes were set past its storage (as the unpickler does), inside a dict, a list
+  // and a tuple; an honest view (offset, strides) passes.
+  auto liar = torch::zeros({4});
+  liar.unsafeGetTensorImpl()->set_sizes_contiguous({1 << 20});
+  const auto view = torch::arange(12, torch::kFloat).reshape({3, 4}).slice(1, 1, 3);
+  EXPECT_NO_THROW(m2as::data::check_tensor_storage(c10::IValue(view), 48, "f"));
+  c10::impl::GenericList list(c10::AnyType::get());
+  list.push_back(c10::IValue(view));
+  list.push_back(c10::IValue(liar));
+  EXPECT_NE(error_of([&] {
+              m2as::data::check_tensor_storage(c10::IValue(list), 1 << 30, "f");
+            }).find("f: tensor [1] of sizes 1048576 claims more elements than its storage of 16 bytes"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              m2as::data::check_tensor_storage(c10::ivalue::Tuple::create({c10::IValue(liar)}), 1 << 30, "f");
+            }).find("claims more elements"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              m2as::data::check_tensor_storage(c10::IValue(view), 40, "f");
+            }).find("claims a storage of 48 bytes, more than the file holds (40 bytes"),
+            std::string::npos);
+}
+
+TEST(TorchFile, FoldersDevicesAndMissingFilesAreNamed) {
+  TempDir dir;
+  EXPECT_ERROR_CONTAINS(m2as::data::read_torch_file(dir.path.string(), "checkpoint"),
+                        "expected a checkpoint file, got a folder");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_torch_file("/dev/null", "data set"),
+                        "/dev/null: expected a data set file, got something else");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_torch_file(dir.file("none.pt"), "checkpoint"),
+                        "none.pt: no such checkpoint file");
+  const std::string empty = write(dir, "empty.pt", "");
+  EXPECT_ERROR_CONTAINS(m2as::data::read_torch_file(empty, "data set"),
+                        empty + ": not a readable data set file: the file is empty");
+}
