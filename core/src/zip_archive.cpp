@@ -188,6 +188,7 @@ ZipSummary check_zip_archive(const char* data, size_t size, const std::string& w
       b.fail(fmt::format("entry '{}' fails its CRC-32 check: the file is corrupted", name));
     summary.data_bytes += uncompressed;
     summary.largest_entry = std::max(summary.largest_entry, uncompressed);
+    summary.list.push_back({name, start, compressed, method});
     pos = next;
   }
   summary.entries = d.entries;

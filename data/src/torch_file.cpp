@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -76,7 +77,32 @@ void walk(const c10::IValue& v, uint64_t max_bytes, const std::string& where, co
 }  // namespace
 
 ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, const std::string& kind) {
-  return check_zip_archive(bytes.data(), bytes.size(), fmt::format("{}: not a readable {} file", name, kind));
+  const std::string where = fmt::format("{}: not a readable {} file", name, kind);
+  const ZipSummary zip = check_zip_archive(bytes.data(), bytes.size(), where);
+  // What LibTorch's PyTorchStreamReader checks after opening the archive: one folder holding the
+  // entries, and a version record it can read. Its constructor throws past the zip reader it has
+  // opened, which then leaks (LibTorch 1.13), so these are checked here first.
+  const auto fail = [&](const std::string& what) {
+    throw Error(fmt::format("{}: {} ({} bytes)", where, what, bytes.size()));
+  };
+  if (zip.list.empty()) fail("the archive holds no entries");
+  const auto slash = zip.list.front().name.find('/');
+  if (slash == std::string::npos || slash == 0)
+    fail(fmt::format("its first entry '{}' is not in a folder, as LibTorch's archives are", zip.list.front().name));
+  const std::string folder = zip.list.front().name.substr(0, slash + 1);
+  const ZipSummary::Entry* version = nullptr;
+  for (const auto& e : zip.list) {
+    if (e.name == folder + ".data/version" || (e.name == folder + "version" && version == nullptr)) version = &e;
+  }
+  if (version == nullptr) fail(fmt::format("no version record ('{}version')", folder));
+  if (version->method != 0 || version->size == 0 || version->size > 32) fail("its version record is damaged");
+  std::string text = bytes.substr(version->offset, version->size);
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.pop_back();
+  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos || text.size() > 3 ||
+      std::stoi(text) < 1 || std::stoi(text) > 10)
+    fail(fmt::format("its version record reads '{}', not a file format version LibTorch 1.13 reads (1 to 10)",
+                     text.substr(0, 32)));
+  return zip;
 }
 
 TorchFile read_torch_file(const std::string& path, const std::string& kind) {

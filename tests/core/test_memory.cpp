@@ -11,9 +11,19 @@
 #include <malloc.h>
 #endif
 
+#if defined(__SANITIZE_ADDRESS__)
+#define M2AS_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define M2AS_ASAN 1
+#endif
+#endif
+
 TEST(KeepFreedMemory, BlocksOfAFewMiBComeFromTheHeapAndStayThere) {
 #if !defined(__GLIBC__)
   GTEST_SKIP() << "not glibc";
+#elif defined(M2AS_ASAN)
+  GTEST_SKIP() << "AddressSanitizer replaces glibc's allocator (mallopt does not apply)";
 #else
   const std::size_t size = std::size_t{8} << 20;  // above glibc's default mmap threshold (128 KiB)
   ASSERT_TRUE(m2as::keep_freed_memory());

@@ -163,3 +163,26 @@ TEST(TorchFile, FoldersDevicesAndMissingFilesAreNamed) {
   EXPECT_ERROR_CONTAINS(m2as::data::read_torch_file(empty, "data set"),
                         empty + ": not a readable data set file: the file is empty");
 }
+
+TEST(TorchFile, FuzzFindingAnArchiveWithoutItsVersionRecordIsRefusedBeforeLibTorchLeaks) {
+  // Found by fuzz_dataset (LeakSanitizer): a mutation renamed the version record. LibTorch's
+  // PyTorchStreamReader opened the zip, then threw from its constructor and leaked the reader's
+  // state (563 bytes a file). The check now refuses the file before LibTorch opens it.
+  TempDir dir;
+  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
+                                                     "/tests/fuzz/regressions/dataset/leak-missing-version-record");
+  ASSERT_FALSE(input.empty());
+  const std::string path = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
+                        "not a readable data set file: no version record ('archive/version')");
+  // A version LibTorch 1.13 does not read, and an entry outside any folder.
+  std::string bytes = stored();
+  const size_t at = bytes.find("archive/version");
+  ASSERT_NE(at, std::string::npos);
+  const size_t value = bytes.find("3\n", at);
+  ASSERT_NE(value, std::string::npos);
+  bytes[value] = '9';
+  bytes[value + 1] = '9';
+  const std::string future = write(dir, "future.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(future), future, "its version record reads '99'");
+}

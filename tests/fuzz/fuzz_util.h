@@ -17,16 +17,21 @@
 
 namespace m2as::fuzz {
 
-/// A folder of this process's own, made once (removed at exit).
+/// A folder of this process's own, made once (removed at exit). Never destroyed itself, so that
+/// the exit handler that removes it still has its name.
 inline const std::string& scratch_folder() {
-  static const std::string folder = [] {
+  static const std::string* folder = [] {
     std::string pattern = (std::filesystem::temp_directory_path() / "m2as-fuzz-XXXXXX").string();
     if (mkdtemp(pattern.data()) == nullptr) std::abort();
-    std::atexit([] { std::filesystem::remove_all(scratch_folder()); });
+    auto* name = new std::string(pattern);
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(*folder, ec);
+    });
     torch::set_num_threads(1);
-    return pattern;
+    return name;
   }();
-  return folder;
+  return *folder;
 }
 
 /// Writes `size` bytes to `name` in the scratch folder and returns its path.

@@ -59,6 +59,8 @@ Config Config::load(const std::string& path) {
   if (!in) throw Error(fmt::format("{}: cannot open the configuration file", path));
   std::stringstream ss;
   ss << in.rdbuf();
+  if (ss.str().find('\0') != std::string::npos)
+    throw Error(fmt::format("{}: a binary file, not a YAML configuration (a data set or a checkpoint?)", path));
   if (ss.str().find_first_not_of(" \t\r\n") == std::string::npos)
     throw Error(fmt::format("{}: the configuration file is empty (expected a map of settings, as in configs/)", path));
   return parse(ss.str(), path);

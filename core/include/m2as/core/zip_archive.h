@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace m2as {
 
@@ -19,6 +20,13 @@ struct ZipSummary {
   uint64_t entries = 0;
   uint64_t data_bytes = 0;
   uint64_t largest_entry = 0;
+  /// Each entry's name, where its data starts, its stored size and its method (0 stored, 8 deflated).
+  struct Entry {
+    std::string name;
+    uint64_t offset = 0, size = 0;
+    uint16_t method = 0;
+  };
+  std::vector<Entry> list;
 };
 
 /// Throws m2as::Error "`where`: <what is wrong> (<size> bytes)" unless `data` is a complete zip
