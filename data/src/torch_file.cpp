@@ -74,6 +74,134 @@ void walk(const c10::IValue& v, uint64_t max_bytes, const std::string& where, co
   }
 }
 
+// Walks a pickle's opcodes (Python's pickle protocols 0 to 5) and checks that every length it
+// claims fits in the bytes left, and that it ends with STOP. LibTorch's unpickler allocates a
+// claimed length before reading it: a flipped bit in a string's length asked for 4 GB and took
+// seconds to fill (fuzz_dataset, a timeout).
+void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, const std::string& entry) {
+  const auto fail = [&](const std::string& what) {
+    throw Error(fmt::format("{}: pickle '{}' {}", fail_prefix, entry, what));
+  };
+  uint64_t at = 0;
+  const auto need = [&](uint64_t k, unsigned char op) {
+    if (k > n - at) fail(fmt::format("claims {} bytes for opcode 0x{:02x} at {} with {} left", k, op, at - 1, n - at));
+  };
+  const auto length = [&](int bytes, unsigned char op) {
+    need(static_cast<uint64_t>(bytes), op);
+    uint64_t v = 0;
+    for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(p[at + i]);
+    at += bytes;
+    return v;
+  };
+  const auto line = [&](unsigned char op) {
+    const void* end = std::memchr(p + at, '\n', n - at);
+    if (end == nullptr) fail(fmt::format("has an unterminated argument for opcode 0x{:02x} at {}", op, at - 1));
+    at = static_cast<uint64_t>(static_cast<const char*>(end) - p) + 1;
+  };
+  while (at < n) {
+    const auto op = static_cast<unsigned char>(p[at++]);
+    switch (op) {
+      case '.':  // STOP
+        return;
+      case '(':
+      case '0':
+      case '1':
+      case '2':
+      case 'N':
+      case 'R':
+      case 'a':
+      case 'b':
+      case 'd':
+      case '}':
+      case 'e':
+      case 'l':
+      case ']':
+      case 'o':
+      case 's':
+      case 't':
+      case ')':
+      case 'u':
+      case 'Q':
+      case 0x81:
+      case 0x85:
+      case 0x86:
+      case 0x87:
+      case 0x88:
+      case 0x89:
+      case 0x8f:
+      case 0x90:
+      case 0x91:
+      case 0x92:
+      case 0x93:
+      case 0x94:
+      case 0x97:
+      case 0x98:
+        break;
+      case 0x80:
+      case 'K':
+      case 'q':
+      case 'h':
+      case 0x82:
+        need(1, op), at += 1;
+        break;
+      case 'M':
+      case 0x83:
+        need(2, op), at += 2;
+        break;
+      case 'J':
+      case 'r':
+      case 'j':
+      case 0x84:
+        need(4, op), at += 4;
+        break;
+      case 'G':
+      case 0x95:
+        need(8, op), at += 8;
+        break;
+      case 'C':
+      case 'U':
+      case 0x8a:
+      case 0x8c: {
+        const uint64_t k = length(1, op);
+        need(k, op), at += k;
+        break;
+      }
+      case 'X':
+      case 'B':
+      case 'T':
+      case 0x8b: {
+        const uint64_t k = length(4, op);
+        need(k, op), at += k;
+        break;
+      }
+      case 0x8d:
+      case 0x8e:
+      case 0x96: {
+        const uint64_t k = length(8, op);
+        need(k, op), at += k;
+        break;
+      }
+      case 'I':
+      case 'L':
+      case 'S':
+      case 'V':
+      case 'F':
+      case 'g':
+      case 'p':
+      case 'P':
+        line(op);
+        break;
+      case 'c':
+      case 'i':
+        line(op), line(op);
+        break;
+      default:
+        fail(fmt::format("has an unknown opcode 0x{:02x} at {}", op, at - 1));
+    }
+  }
+  fail("ends before its STOP opcode");
+}
+
 }  // namespace
 
 ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, const std::string& kind) {
@@ -102,6 +230,11 @@ ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, 
       std::stoi(text) < 1 || std::stoi(text) > 10)
     fail(fmt::format("its version record reads '{}', not a file format version LibTorch 1.13 reads (1 to 10)",
                      text.substr(0, 32)));
+  for (const auto& e : zip.list) {
+    const bool pickle = e.name.size() > 4 && (e.name.compare(e.name.size() - 4, 4, ".pkl") == 0 ||
+                                              e.name.compare(e.name.size() - 4, 4, "_pkl") == 0);
+    if (pickle && e.method == 0) check_pickle(bytes.data() + e.offset, e.size, where, e.name);
+  }
   return zip;
 }
 

@@ -186,3 +186,23 @@ TEST(TorchFile, FuzzFindingAnArchiveWithoutItsVersionRecordIsRefusedBeforeLibTor
   const std::string future = write(dir, "future.pt", m2as::testing::repair_zip_crcs(bytes));
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(future), future, "its version record reads '99'");
 }
+
+TEST(TorchFile, FuzzFindingAPickleStringClaimingGigabytesIsRefusedBeforeLibTorchAllocatesIt) {
+  // Found by fuzz_dataset (a 20 s timeout): a flipped bit in a string's length in data.pkl made
+  // LibTorch's unpickler allocate and fill gigabytes before noticing the pickle was shorter.
+  TempDir dir;
+  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
+                                                     "/tests/fuzz/regressions/dataset/timeout-huge-pickle-length");
+  ASSERT_FALSE(input.empty());
+  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found,
+                        "not a readable data set file: pickle 'archive/data.pkl'");
+  // The same by hand: the key 'x' (BINUNICODE, length 1) claiming 0x7f000001 bytes.
+  std::string bytes = stored();
+  const size_t at = bytes.find(std::string("X\x01\x00\x00\x00x", 6));
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 4] = '\x7f';
+  const std::string path = write(dir, "long.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
+                        "pickle 'archive/data.pkl' claims 2130706433 bytes for opcode 0x58");
+}
