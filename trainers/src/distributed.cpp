@@ -68,16 +68,6 @@ DistributedOptions read_distributed_options(Config& c) {
   return o;
 }
 
-std::string read_file_bytes(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw Error(fmt::format("{}: no such file", path));
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  if (!in && !in.eof()) throw Error(fmt::format("{}: cannot be read", path));
-  return bytes.str();
-}
-
 void prepare_run_folder(ProcessGroup& group, const std::string& out_dir, const std::string& checkpoint) {
   group.set_failure_note(
       fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", checkpoint));
@@ -103,6 +93,13 @@ int agreed_interrupt(ProcessGroup& group) {
   auto flag = torch::tensor({static_cast<double>(own > 0)}, torch::kDouble);
   group.allreduce_sum({flag});
   return flag.item<double>() > 0 ? (own > 0 ? own : SIGTERM) : 0;
+}
+
+ResumeCheckpoint pick_resume_checkpoint(
+    ProcessGroup& group, const std::string& path,
+    const std::function<void(const std::string& bytes, const std::string& name)>& parse) {
+  if (!group.distributed()) return pick_resume_checkpoint(path, parse);
+  return {path, read_on_main(group, [&] { return pick_resume_checkpoint(path, parse).bytes; })};
 }
 
 std::string read_on_main(ProcessGroup& group, const std::function<std::string()>& read) {

@@ -181,17 +181,8 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   if (resume) {
     // The main rank reads the file; every rank restores the same model, Adam state and generator.
     // The latest checkpoint, or the previous one when the latest is damaged (trainers/checkpoint.h).
-    const auto pick = [&] {
-      return pick_resume_checkpoint(
-          ckpt_path, [](const std::string& b, const std::string& n) { VaeCheckpoint::from_bytes(b, n); });
-    };
-    ResumeCheckpoint picked;
-    if (group.distributed()) {
-      picked.path = ckpt_path;
-      picked.bytes = read_on_main(group, [&] { return pick().bytes; });
-    } else {
-      picked = pick();
-    }
+    ResumeCheckpoint picked = pick_resume_checkpoint(
+        group, ckpt_path, [](const std::string& b, const std::string& n) { VaeCheckpoint::from_bytes(b, n); });
     auto ck = VaeCheckpoint::from_bytes(picked.bytes, picked.path);
     if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
       throw Error(

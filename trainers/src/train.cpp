@@ -168,17 +168,8 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   if (resume) {
     // The main rank reads the file; every rank restores the networks, and its own replay and generator.
     // The latest checkpoint, or the previous one when the latest is damaged (trainers/checkpoint.h).
-    const auto pick = [&] {
-      return pick_resume_checkpoint(ckpt_path,
-                                    [](const std::string& b, const std::string& n) { RLCheckpoint::from_bytes(b, n); });
-    };
-    ResumeCheckpoint picked;
-    if (group.distributed()) {
-      picked.path = ckpt_path;
-      picked.bytes = read_on_main(group, [&] { return pick().bytes; });
-    } else {
-      picked = pick();
-    }
+    ResumeCheckpoint picked = pick_resume_checkpoint(
+        group, ckpt_path, [](const std::string& b, const std::string& n) { RLCheckpoint::from_bytes(b, n); });
     ck = RLCheckpoint::from_bytes(std::move(picked.bytes), picked.path);
     if (ck->world_size() != W)
       throw Error(

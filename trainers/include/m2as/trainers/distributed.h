@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 
 namespace m2as::trainers {
@@ -106,8 +107,12 @@ int agreed_interrupt(ProcessGroup& group);
 /// m2as::Error it throws is thrown on every rank.
 std::string read_on_main(ProcessGroup& group, const std::function<std::string()>& read);
 
-/// The bytes of the file `path` (m2as::Error naming it when missing or unreadable).
-std::string read_file_bytes(const std::string& path);
+/// The checkpoint a --resume starts from (trainers/checkpoint.h's pick_resume_checkpoint: the
+/// latest, or the previous one when the latest does not `parse`), picked by the main rank and
+/// broadcast as bytes when distributed, so no shared disk is needed.
+ResumeCheckpoint pick_resume_checkpoint(
+    ProcessGroup& group, const std::string& path,
+    const std::function<void(const std::string& bytes, const std::string& name)>& parse);
 
 /// Whether this LibTorch has c10d with the Gloo backend (what `m2as doctor` reports).
 bool gloo_available(std::string* detail = nullptr);
