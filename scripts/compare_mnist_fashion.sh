@@ -11,7 +11,7 @@ bash scripts/get_mnist_fashion.sh .cache/mnist-fashion
 for variant in "m2vae derived" "m2vae uniform" "poe derived" "mopoe derived"; do
   set -- $variant
   name="$1-$2"
-  build/bin/m2as pretrain --config configs/mnist_fashion.yaml --out "$out/$name" \
+  build/bin/m2as pretrain --config configs/mnist_fashion.yaml --out "$out/$name" --force \
     --set model.fusion="$1" --set model.weighting="$2" "${@:3}"
 done
 python3 - "$out" <<'PY'

@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds the `m2as` command and runs the default
-# pipeline into runs/default (docs/design.md end to end, default configs, about 20 minutes on two cores):
+# pipeline into runs/default (docs/design.md end to end, default configs; about 11 minutes on two
+# cores. README, "What the default pipeline shows": measured 5 min 52 s before the speed work and
+# the class_kl team were added; about 11 minutes with that team's training and evaluation):
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
 #   train the multi-headed DQN on the perceived environment twice, the paper's latent_kl team and
 #   the recommended class_kl team -> export the policies -> render one episode -> evaluate each
 #   team against the baselines on 200 unseen episodes.
 # It ends with the two evaluation tables (runs/default/evaluation{,-class_kl}/evaluation.md).
+# Every stage starts over (--force): a second run replaces the first one's results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/default}
@@ -21,22 +24,22 @@ $m2as doctor
 
 stage "mog: the FUSION paper's data set"
 $m2as generate-data --dataset mog --out "$out/data/mog" --seed 1
-$m2as pretrain --config configs/mog.yaml --out "$out/vae-mog" --set data.dir="$out/data/mog"
+$m2as pretrain --config configs/mog.yaml --out "$out/vae-mog" --set data.dir="$out/data/mog" --force
 $m2as export vae --checkpoint "$out/vae-mog/checkpoint.pt" --out "$out/vae-mog/m2vae.pt"
 
 stage "env: the 2D world's tri-modal data and its M2VAE"
 $m2as render-world --config configs/env.yaml --seed 7 --out "$out/world.png"
 $m2as generate-data --config configs/env.yaml --out "$out/data/env"
-$m2as pretrain --config configs/env.yaml --set data.dir="$out/data/env" --out "$out/vae-env"
+$m2as pretrain --config configs/env.yaml --set data.dir="$out/data/env" --out "$out/vae-env" --force
 $m2as export vae --checkpoint "$out/vae-env/checkpoint.pt" --out "$out/vae-env/m2vae.pt"
 
 stage "active sensing: the paper's team (latent_kl) on the perceived environment"
-$m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl"
+$m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl" --force
 $m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.pt"
 $m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
 
 stage "active sensing: the recommended team (class_kl, expected reward, equivariant network, 3-step returns)"
-$m2as train --config configs/class_kl.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-class_kl"
+$m2as train --config configs/class_kl.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-class_kl" --force
 $m2as export policy --checkpoint "$out/rl-class_kl/checkpoint.pt" --out "$out/rl-class_kl/policy.pt"
 
 # Each team beside the baselines, on the same 200 episodes; team returns and most-informative

@@ -1,5 +1,5 @@
 // Small helpers shared by the test files: temporary folders, a file's text, the message of an
-// m2as::Error, and where the shared maps are.
+// m2as::Error, and where the ROS maps are.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -107,9 +107,7 @@ inline std::string run_python_check(const std::filesystem::path& dir, const std:
 /// configs/env.yaml of the source tree.
 inline std::string env_config_path() { return std::string(M2AS_SOURCE_DIR) + "/configs/env.yaml"; }
 
-/// The ROS maps of ../shared/maps beside the source tree (absent on some machines).
-inline std::filesystem::path shared_maps_dir() {
-  return std::filesystem::path(M2AS_SOURCE_DIR) / ".." / "shared" / "maps";
-}
+/// The ROS maps of the source tree's maps/ folder (maps/NOTICE.md).
+inline std::filesystem::path maps_dir() { return std::filesystem::path(M2AS_SOURCE_DIR) / "maps"; }
 
 }  // namespace m2as::testing

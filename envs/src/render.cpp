@@ -95,7 +95,8 @@ void draw_robot(cv::Mat& img, const cv::Point2d& c, double heading, double radiu
   }
 }
 
-void draw_probabilities(cv::Mat& img, cv::Point left_bottom, const std::vector<double>& p, const ClassTable& classes) {
+void draw_probabilities(cv::Mat& img, cv::Point left_bottom, const std::vector<double>& p,
+                        const ClassTable& /*classes*/) {
   const int bar = 6, gap = 1, h = 24;
   const int n = static_cast<int>(p.size());
   const cv::Rect frame(left_bottom.x - 1, left_bottom.y - h - 1, n * (bar + gap) + gap + 1, h + 2);
@@ -104,7 +105,7 @@ void draw_probabilities(cv::Mat& img, cv::Point left_bottom, const std::vector<d
     const double v = std::clamp(std::isfinite(p[c]) ? p[c] : 0.0, 0.0, 1.0);
     const int bh = static_cast<int>(std::lround(v * h));
     const int x = left_bottom.x + gap + c * (bar + gap);
-    if (bh > 0) cv::rectangle(img, cv::Rect(x, left_bottom.y - bh, bar, bh), bgr(class_colour(classes, c)), cv::FILLED);
+    if (bh > 0) cv::rectangle(img, cv::Rect(x, left_bottom.y - bh, bar, bh), bgr(belief_colour(c)), cv::FILLED);
   }
   cv::rectangle(img, frame, cv::Scalar(90, 90, 90), 1);
 }
@@ -135,7 +136,7 @@ void view_bounds(const World& w, const RenderOptions& o, Eigen::Vector2d& lo, Ei
   hi = (hi.array() + o.margin()).min(map_hi.array());
 }
 
-int legend_height(const World& w) { return 40 + 22 * (w.classes.size() + 2) + 22 * 4 + 22 * 4 + 50; }
+int legend_height(const World& w) { return 64 + 22 * (w.classes.size() + 2) + 22 * 4 + 22 * 4 + 22 * 4 + 50; }
 
 void draw_legend(cv::Mat& img, const World& w, const RenderOptions& o, const RenderTransform& t) {
   const int x0 = img.cols - o.legend_width();
@@ -147,9 +148,14 @@ void draw_legend(cv::Mat& img, const World& w, const RenderOptions& o, const Ren
     while (s.size() > 2 && x + text_width(s, scale) > right) s.pop_back();
     return s;
   };
-  if (!o.title().empty()) {
-    text(img, fit(o.title(), left, 0.5), {left, y}, 0.5, kBlack);
-    y += 26;
+  if (!o.title().empty()) {  // one or two lines
+    std::istringstream lines(o.title());
+    int shown = 0;
+    for (std::string line; std::getline(lines, line) && shown < 2; ++shown) {
+      text(img, fit(line, left, 0.5), {left, y}, 0.5, kBlack);
+      y += 24;
+    }
+    y += 2;
   }
   text(img, "objects", {left, y}, 0.45, kBlack);
   y += 20;
@@ -158,7 +164,22 @@ void draw_legend(cv::Mat& img, const World& w, const RenderOptions& o, const Ren
     const bool shiny = w.classes.reflectivity(c) >= o.shiny_threshold();
     any_shiny = any_shiny || shiny;
     draw_glyph(img, {left + 8.0, y - 4.0}, 7.5, w.classes.shape(c), 0.3, class_colour(w.classes, c), shiny);
-    text(img, fit(std::to_string(c) + " " + w.classes.at(c).name, left + 22, 0.4), {left + 22, y}, 0.4);
+    if (!o.object_probabilities().empty())  // the class's colour in the belief bars
+      cv::rectangle(img, cv::Rect(left + 20, y - 12, 6, 14), bgr(belief_colour(c)), cv::FILLED);
+    const int tx = o.object_probabilities().empty() ? left + 22 : left + 32;
+    text(img, fit(std::to_string(c) + " " + w.classes.at(c).name, tx, 0.4), {tx, y}, 0.4);
+    y += 22;
+  }
+  if (!o.object_probabilities().empty()) {
+    text(img, fit("bars beside a PoI: its class belief,", left, 0.38), {left, y}, 0.38, cv::Scalar(90, 90, 90));
+    y += 18;
+    text(img, fit("one bar per class, colour as above", left, 0.38), {left, y}, 0.38, cv::Scalar(90, 90, 90));
+    y += 22;
+  }
+  if (!o.object_labels().empty()) {
+    text(img, fit("label 3: C L = PoI 3, seen by camera, lidar", left, 0.38), {left, y}, 0.38, cv::Scalar(90, 90, 90));
+    y += 18;
+    text(img, fit("+0.52 = KL gained this step (nats)", left, 0.38), {left, y}, 0.38, cv::Scalar(90, 90, 90));
     y += 22;
   }
   if (any_shiny) {
@@ -213,6 +234,13 @@ Rgb modality_colour(Modality m) {
       return {150, 50, 190};
   }
   return {0, 0, 0};
+}
+
+Rgb belief_colour(int class_id) {
+  static const Rgb kPalette[] = {{31, 119, 180}, {255, 127, 14},  {44, 160, 44},   {214, 39, 40},  {148, 103, 189},
+                                 {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
+  const int n = static_cast<int>(sizeof kPalette / sizeof kPalette[0]);
+  return kPalette[((class_id % n) + n) % n];
 }
 
 Rgb class_colour(const ClassTable& classes, int class_id) {

@@ -94,7 +94,7 @@ TEST(Render, RaysPathsLabelsAndBeliefsAreDrawn) {
   cv::Mat diff;
   cv::absdiff(plain, drawn, diff);
   EXPECT_GT(cv::countNonZero(diff.reshape(1)), 2000);
-  // A belief bar chart in the class colours beside object 0.
+  // A belief bar chart in the belief colours beside object 0 (class 1's bar the tallest).
   std::vector<std::vector<double>> beliefs(w.num_objects());
   beliefs[0] = {0.1, 0.7, 0.1, 0.1};
   const cv::Mat with_beliefs = render_world(w, RenderOptions(base).object_probabilities(beliefs));
@@ -102,9 +102,25 @@ TEST(Render, RaysPathsLabelsAndBeliefsAreDrawn) {
   const auto at = t.to_pixel(w.objects[0].position);
   const int reach =
       static_cast<int>(bounding_radius(w.objects[0], w.classes.shape(w.objects[0].class_id)) * t.scale) + 30;
-  EXPECT_GT(count_colour(with_beliefs, at, reach, class_colour(w.classes, 1)) -
-                count_colour(plain, at, reach, class_colour(w.classes, 1)),
+  EXPECT_GT(count_colour(with_beliefs, at, reach, belief_colour(1)) - count_colour(plain, at, reach, belief_colour(1)),
             20);
+  // The belief colours tell the classes apart (the objects' own colours need not: three are red),
+  // and the legend shows each beside its class.
+  for (int a = 0; a < 10; ++a)
+    for (int b = a + 1; b < 10; ++b) {
+      const auto ca = belief_colour(a), cb = belief_colour(b);
+      int d = 0;
+      for (int i = 0; i < 3; ++i) d += std::abs(int(ca[i]) - int(cb[i]));
+      EXPECT_GT(d, 60) << "belief colours " << a << " and " << b;
+    }
+  EXPECT_EQ(belief_colour(10), belief_colour(0));
+  const int L = 250;
+  const cv::Mat legend_img = render_world(w, RenderOptions(base).legend_width(L).object_probabilities(beliefs));
+  const cv::Mat legend = legend_img(cv::Rect(legend_img.cols - L, 0, L, legend_img.rows));
+  for (int c = 0; c < w.classes.size(); ++c)
+    EXPECT_GT(count_colour(legend, cv::Point2d(L / 2.0, legend.rows / 2.0), std::max(legend.rows, L), belief_colour(c)),
+              20)
+        << "class " << c << "'s swatch in the legend";
   // Wrong sizes are refused with the option's name.
   beliefs[1] = {0.5, 0.5};
   EXPECT_NE(error_of([&] {

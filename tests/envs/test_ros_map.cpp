@@ -1,5 +1,5 @@
 // Tests of envs/src/ros_map.cpp, the ROS map_server loader of docs/design.md#world: the real maps of
-// ../shared/maps, trinary thresholds and negate on small images, and broken copies whose errors
+// maps/, trinary thresholds and negate on small images, and broken copies whose errors
 // name the file and the key.
 #include <gtest/gtest.h>
 
@@ -20,10 +20,10 @@ using m2as::testing::TempDir;
 
 namespace {
 
-fs::path maps_dir() { return m2as::testing::shared_maps_dir(); }
+fs::path maps_dir() { return m2as::testing::maps_dir(); }
 
-#define REQUIRE_SHARED_MAPS() \
-  if (!fs::exists(maps_dir() / "turtlebot3_world.yaml")) GTEST_SKIP() << "no shared maps at " << maps_dir()
+#define REQUIRE_MAPS() \
+  if (!fs::exists(maps_dir() / "turtlebot3_world.yaml")) GTEST_SKIP() << "no maps at " << maps_dir()
 
 const char* kGoodYaml =
     "image: turtlebot3_world.pgm\n"
@@ -52,7 +52,7 @@ std::string replace(std::string s, const std::string& from, const std::string& t
 }  // namespace
 
 TEST(RosMap, LoadsTurtlebot3World) {
-  REQUIRE_SHARED_MAPS();
+  REQUIRE_MAPS();
   const GridMap map = load_ros_map((maps_dir() / "turtlebot3_world.yaml").string());
   EXPECT_EQ(map.width(), 384);
   EXPECT_EQ(map.height(), 384);
@@ -71,7 +71,7 @@ TEST(RosMap, LoadsTurtlebot3World) {
 }
 
 TEST(RosMap, LoadsTheOfficePlan) {
-  REQUIRE_SHARED_MAPS();
+  REQUIRE_MAPS();
   const GridMap map = load_ros_map((maps_dir() / "office.yaml").string());
   EXPECT_EQ(map.width(), 1202);
   EXPECT_EQ(map.height(), 1337);
@@ -119,7 +119,7 @@ TEST(RosMap, ImageRowsAreFlippedSoTheTopRowIsTheMapsTop) {
 }
 
 TEST(RosMap, BrokenCopiesGiveErrorsNamingFileAndKey) {
-  REQUIRE_SHARED_MAPS();
+  REQUIRE_MAPS();
   TempDir dir;
   fs::copy_file(maps_dir() / "turtlebot3_world.pgm", dir.path / "turtlebot3_world.pgm");
   const std::string good = dir.write("good.yaml", kGoodYaml);

@@ -176,8 +176,8 @@ TEST(Observe, ByRobotUsesItsModalityAndIsDeterministic) {
 }
 
 TEST(World, PlacesObjectsOnTheTurtlebot3Map) {
-  const auto yaml = m2as::testing::shared_maps_dir() / "turtlebot3_world.yaml";
-  if (!std::filesystem::exists(yaml)) GTEST_SKIP() << "no shared maps";
+  const auto yaml = m2as::testing::maps_dir() / "turtlebot3_world.yaml";
+  if (!std::filesystem::exists(yaml)) GTEST_SKIP() << "no maps at " << yaml;
   WorldOptions o = WorldOptions().map_yaml(yaml.string());
   o.objects().count(4).object_clearance(0.2);
   const World w = make_world(o, 2);

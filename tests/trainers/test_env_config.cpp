@@ -149,7 +149,7 @@ TEST(EnvConfig, ErrorsNameTheFileAndTheKey) {
 }
 
 TEST(EnvConfig, RealMapsLoadFromPathsRelativeToTheWorkingDirectory) {
-  const fs::path maps = m2as::testing::shared_maps_dir();
+  const fs::path maps = m2as::testing::maps_dir();
   if (!fs::exists(maps / "turtlebot3_world.yaml")) GTEST_SKIP() << "no " << maps;
   const auto cwd = fs::current_path();
   fs::current_path(maps);

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "m2as/core/version.h"
 #include "m2as/data/dataset.h"
 #include "m2as/trainers/checkpoint.h"
 #include "test_util.h"
@@ -204,7 +205,7 @@ TEST(BadInput, EveryCaseOfTheReadmeTableGetsOneLineAnExitStatusAndWritesNothing)
        {"train", "--config", rlc, "--vae", dir.string(), "--out", "OUT"},
        "expected a checkpoint file, got a folder",
        1},
-      {"--vae: missing", {"train", "--config", rlc, "--out", "OUT"}, "no M2VAE given (--vae", 1},
+      {"--vae: missing", {"train", "--config", rlc, "--out", "OUT"}, "train: --vae is required", 2},
       {"evaluate: a pretraining checkpoint",
        {"evaluate", "--checkpoint", mog_vae, "--out", "OUT"},
        "mog_vae.pt: not an m2as active-sensing checkpoint",
@@ -234,6 +235,48 @@ TEST(BadInput, EveryCaseOfTheReadmeTableGetsOneLineAnExitStatusAndWritesNothing)
        "'world.objects.count'",
        1},
       {"command: unknown option", {"pretrain", "--config", mog, "--out", "OUT", "--epochs", "3"}, "--epochs", 2},
+      {"command: a typo", {"trian", "--config", rlc, "--out", "OUT"}, "did you mean 'm2as train'?", 2},
+      {"command: a typo of a nested one",
+       {"export", "polcy", "--checkpoint", rl, "--out", "OUT"},
+       "did you mean 'm2as export policy'?",
+       2},
+      {"evaluate: --episodes 0",
+       {"evaluate", "--checkpoint", rl, "--episodes", "0", "--out", "OUT"},
+       "--episodes: expected a whole number from 1 to 1000000, got 0",
+       2},
+      {"evaluate: --episodes -1",
+       {"evaluate", "--checkpoint", rl, "--episodes", "-1", "--out", "OUT"},
+       "expected a whole number from 1 to 1000000, got -1",
+       2},
+      {"evaluate: --episodes 1.5",
+       {"evaluate", "--checkpoint", rl, "--episodes", "1.5", "--out", "OUT"},
+       "expected a whole number from 1 to 1000000, got '1.5'",
+       2},
+      {"evaluate: an unknown policy",
+       {"evaluate", "--checkpoint", rl, "--policies", "dqn,greedyy", "--out", "OUT"},
+       "unknown policy 'greedyy'",
+       2},
+      {"evaluate: --decisions-out under a file",
+       {"evaluate", "--checkpoint", rl, "--episodes", "1", "--out", "OUT", "--decisions-out", dataset + "/d.pt"},
+       "so the file cannot be written there",
+       1},
+      {"evaluate: a map that is missing",
+       {"evaluate", "--checkpoint", rl, "--episodes", "1", "--set", "world.map=/nonexistent.yaml", "--out", "OUT"},
+       "/nonexistent.yaml",
+       1},
+      {"render-world: --seed -1",
+       {"render-world", "--config", env, "--seed", "-1", "--out", "OUT"},
+       "--seed: expected a whole number >= 0, got -1",
+       2},
+      {"doctor: --threads -1", {"doctor", "--threads", "-1"}, "expected a whole number from 1 to 256, got -1", 2},
+      {"generate-data: --samples -5",
+       {"generate-data", "--samples", "-5", "--out", "OUT"},
+       "--samples: expected a whole number from 10 to 100000000, got -5",
+       2},
+      {"pretrain: --resume with --force",
+       {"pretrain", "--config", mog, "--out", "OUT", "--resume", "--force"},
+       "excludes",
+       2},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const auto& c = cases[i];
@@ -246,7 +289,38 @@ TEST(BadInput, EveryCaseOfTheReadmeTableGetsOneLineAnExitStatusAndWritesNothing)
       if (line.rfind("m2as: ", 0) == 0) errors.push_back(line);
     ASSERT_EQ(errors.size(), 1u) << c.what << "\n" << output;
     EXPECT_NE(errors[0].find(c.expected), std::string::npos) << c.what << ": '" << c.expected << "' not in\n" << output;
+    EXPECT_LT(errors[0].size(), 400u) << c.what << ": a long message\n" << output;
     EXPECT_EQ(output.find("LibTorch error"), std::string::npos) << c.what << "\n" << output;
     EXPECT_FALSE(fs::exists(out)) << c.what << ": wrote " << out;
   }
+}
+
+TEST(Cli, VersionHelpAndExitStatusSayWhatTheyShould) {
+  const auto dir = fresh_dir("cli_help");
+  const auto run = [&](std::vector<std::string> args) { return run_cli(std::move(args), dir, dir / "log.txt"); };
+  const auto [version_status, version] = run({"--version"});
+  EXPECT_EQ(version_status, 0);
+  EXPECT_NE(version.find(fmt::format("m2as {} (commit {})", m2as::version(), m2as::git_commit())), std::string::npos)
+      << version;
+  // Every option shows its default; what has none says where it comes from.
+  const auto [gen_status, gen] = run({"generate-data", "--help"});
+  EXPECT_EQ(gen_status, 0);
+  for (const char* shown : {"60000", "0.01", ".cache/mnist-fashion", "mog"})
+    EXPECT_NE(gen.find(shown), std::string::npos) << shown << "\n" << gen;
+  const auto [train_status, train] = run({"train", "--help"});
+  EXPECT_EQ(train_status, 0);
+  EXPECT_NE(train.find("REQUIRED unless --resume"), std::string::npos) << train;
+  EXPECT_NE(train.find("--force"), std::string::npos) << train;
+  for (const auto& command : {"evaluate", "render-episode", "train", "pretrain", "generate-data"}) {
+    const auto [status, help] = run({command, "--help"});
+    EXPECT_NE(help.find("--threads"), std::string::npos) << command;
+    EXPECT_NE(help.find("--seed"), std::string::npos) << command;
+  }
+  const auto [main_status, main_help] = run({"--help"});
+  EXPECT_EQ(main_status, 0);
+  EXPECT_NE(main_help.find("Exit status: 0 done; 1 a run error"), std::string::npos) << main_help;
+  const auto [render_status, render] = run({"render-episode", "--help"});
+  for (const auto& name : {"dqn", "random", "nearest", "sweep", "oracle", "greedy", "clairvoyant"})
+    EXPECT_NE(render.find(name), std::string::npos) << name;
+  fs::remove_all(dir);
 }

@@ -72,3 +72,31 @@ TEST(MostInformative, RewardScoresAndGreedyDecisionsByHand) {
   EXPECT_FALSE(most_informative(far, chosen, 2, 0.95, 0.1).item<bool>());
   EXPECT_TRUE(most_informative(reward_scores(far, d, 1.0, 0.5), chosen, 2, 0.95, 0.1).item<bool>());
 }
+
+TEST(EvaluationStats, StudentQuantilesAndTheConfidenceIntervalByHand) {
+  // Tables of t(0.975): 12.706 (1), 2.228 (10), 2.042 (30), 2.000 (60), 1.980 (120), 1.960 (inf).
+  EXPECT_DOUBLE_EQ(student_t975(1), 12.706);
+  EXPECT_DOUBLE_EQ(student_t975(10), 2.228);
+  EXPECT_DOUBLE_EQ(student_t975(30), 2.042);
+  EXPECT_NEAR(student_t975(31), 2.040, 1e-3);
+  EXPECT_NEAR(student_t975(60), 2.000, 1e-3);
+  EXPECT_NEAR(student_t975(120), 1.980, 1e-3);
+  EXPECT_NEAR(student_t975(1000000), 1.960, 1e-3);
+  EXPECT_TRUE(std::isnan(student_t975(0)));
+  // {1, 2, 3, 4}: mean 2.5, sd sqrt(5/3), half width 3.182 · sd / 2.
+  const Stat s = stat_of({1, 2, 3, 4});
+  EXPECT_DOUBLE_EQ(s.mean, 2.5);
+  EXPECT_NEAR(s.sd, std::sqrt(5.0 / 3.0), 1e-12);
+  EXPECT_NEAR(s.ci95, 3.182 * std::sqrt(5.0 / 3.0) / 2.0, 1e-12);
+  EXPECT_EQ(stat_of({7}).ci95, 0.0);
+}
+
+TEST(EvaluationStats, EpisodeRowsAsCsv) {
+  PolicyEvaluation a;
+  a.policy = "sweep";
+  a.outcomes = {{1000000000, 0.75, 3.5, 4, 1.25, 3, 4}, {1000000001, 1.0, 2.0, 5, 2.5, 4, 4}};
+  EXPECT_EQ(evaluation_episodes_csv({a}),
+            "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n"
+            "sweep,1,1000000000,1.25,0.75,3,4,3.5,4\n"
+            "sweep,2,1000000001,2.5,1,4,4,2,5\n");
+}

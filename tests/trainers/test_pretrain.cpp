@@ -160,21 +160,52 @@ TEST(Pretrain, ResumeWithAnotherModelIsRefused) {
 TEST(Pretrain, NonFiniteLossStopsAndKeepsTheLastGoodCheckpoint) {
   auto dir = fresh_dir("nan");
   const auto run = dir / "run";
-  copy_one_epoch_run(run);
-  const auto good = read_text(run / "checkpoint.pt");
-  // Data whose squared error overflows float32: the loss becomes inf in the next epoch.
+  // One good epoch on a data folder; then the folder's data become data whose squared error
+  // overflows float32 (the config is the same, so --resume accepts it): the loss becomes inf in
+  // the next epoch.
   auto [train, test] = data::make_mog(data::MogOptions().samples(400).test_fraction(0.1));
+  fs::create_directories(dir / "data");
+  data::save_dataset(train, (dir / "data" / "train.pt").string());
+  data::save_dataset(test, (dir / "data" / "test.pt").string());
+  auto first = small_mog();
+  first.apply_override("data.dir=" + (dir / "data").string());
+  first.apply_override("train.epochs=1");
+  run_pretrain(read_pretrain_config(first), run.string(), false);
+  const auto good = read_text(run / "checkpoint.pt");
   train.inputs["a"] = train.inputs["a"] * 1e30;
-  fs::create_directories(dir / "bad");
-  data::save_dataset(train, (dir / "bad" / "train.pt").string());
-  data::save_dataset(test, (dir / "bad" / "test.pt").string());
+  data::save_dataset(train, (dir / "data" / "train.pt").string());
   auto bad = small_mog();
-  bad.apply_override("data.dir=" + (dir / "bad").string());
+  bad.apply_override("data.dir=" + (dir / "data").string());
   auto msg = error_of([&] { run_pretrain(read_pretrain_config(bad), run.string(), true); });
   EXPECT_NE(msg.find("the loss is not finite"), std::string::npos) << msg;
   EXPECT_NE(msg.find("checkpoint.pt is kept"), std::string::npos) << msg;
   EXPECT_NE(msg.find("at epoch 2, batch 0"), std::string::npos) << msg;
   EXPECT_EQ(read_text(run / "checkpoint.pt"), good);
+  fs::remove_all(dir);
+}
+
+TEST(Pretrain, AFolderHoldingARunIsRefusedAndResumeKeepsTheConfig) {
+  auto dir = fresh_dir("pretrain_guard");
+  copy_one_epoch_run(dir);
+  const auto before = read_text(dir / "checkpoint.pt");
+  auto again = small_mog();
+  const auto refused = error_of([&] { run_pretrain(read_pretrain_config(again), dir.string(), false); });
+  EXPECT_NE(refused.find("already holds a run"), std::string::npos) << refused;
+  auto other = small_mog();
+  other.apply_override("train.lr=0.01");
+  const auto changed = error_of([&] { run_pretrain(read_pretrain_config(other), dir.string(), true); });
+  EXPECT_NE(changed.find("--resume with a config that differs from the run's in 1 key(s)"), std::string::npos)
+      << changed;
+  EXPECT_NE(changed.find("train.lr: "), std::string::npos) << changed;
+  EXPECT_EQ(read_text(dir / "checkpoint.pt"), before);  // refused before anything was written
+  // --force starts over: one run's rows, not two.
+  auto fresh = small_mog();
+  fresh.apply_override("train.epochs=1");
+  run_pretrain(read_pretrain_config(fresh), dir.string(), RunFolderOptions().force(true));
+  const auto metrics = read_text(dir / "metrics.csv");
+  EXPECT_EQ(std::count(metrics.begin(), metrics.end(), '\n'), 2);
+  const auto prov = nlohmann::json::parse(read_text(dir / "run.json"));
+  EXPECT_TRUE(prov.contains("command") && prov.contains("blas") && prov.contains("m2as"));
   fs::remove_all(dir);
 }
 

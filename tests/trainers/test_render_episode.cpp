@@ -5,6 +5,8 @@
 #include <torch/torch.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -127,28 +129,33 @@ TEST(RenderEpisode, WritesOneFramePerStepAndOneCsvRowPerObservation) {
 
   const auto rows = lines_of(read_text(out / "episode.csv"));
   ASSERT_FALSE(rows.empty());
-  EXPECT_EQ(rows[0], "step,robot,modality,object,distance,kl,team_reward");
-  EXPECT_EQ(static_cast<int>(rows.size()) - 1, expected.observations);
+  EXPECT_EQ(rows[0], "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward");
   double path = 0;
+  int observed = 0;
   for (size_t i = 1; i < rows.size(); ++i) {
     std::stringstream s(rows[i]);
-    std::string step, robot, modality, object, distance, kl, team;
-    std::getline(s, step, ',');
-    std::getline(s, robot, ',');
-    std::getline(s, modality, ',');
-    std::getline(s, object, ',');
-    std::getline(s, distance, ',');
-    std::getline(s, kl, ',');
-    std::getline(s, team, ',');
-    EXPECT_GE(std::stoi(step), 1);
-    EXPECT_LE(std::stoi(step), T);
-    const int k = std::stoi(robot);
-    EXPECT_EQ(modality, std::vector<std::string>({"camera", "lidar", "proximity"})[k]) << rows[i];
-    EXPECT_GE(std::stoi(object), 0);
-    EXPECT_LT(std::stoi(object), 3);
-    EXPECT_GE(std::stod(kl), 0.0);
-    path += std::stod(distance);
+    std::vector<std::string> f;
+    for (std::string cell; std::getline(s, cell, ',');) f.push_back(cell);
+    ASSERT_EQ(f.size(), 10u) << rows[i];
+    EXPECT_GE(std::stoi(f[0]), 1);
+    EXPECT_LE(std::stoi(f[0]), T);
+    const int k = std::stoi(f[1]);
+    EXPECT_EQ(f[2], std::vector<std::string>({"camera", "lidar", "proximity"})[k]) << rows[i];
+    if (f[3] == "NOP") {  // a robot that chose NOP: no PoI, no distance, no reward
+      EXPECT_TRUE(f[4].empty() && f[5].empty()) << rows[i];
+      EXPECT_EQ(std::stod(f[8]), 0.0) << rows[i];
+      continue;
+    }
+    ASSERT_EQ(f[3], "observe") << rows[i];
+    ++observed;
+    EXPECT_GE(std::stoi(f[4]), 0);
+    EXPECT_LT(std::stoi(f[4]), 3);
+    EXPECT_GE(std::stoi(f[5]), 0);  // the PoI's true class
+    EXPECT_GE(std::stod(f[7]), 0.0);
+    EXPECT_TRUE(std::isfinite(std::stod(f[8]))) << rows[i];
+    path += std::stod(f[6]);
   }
+  EXPECT_EQ(observed, expected.observations);
   EXPECT_NEAR(path, expected.path_length, 1e-6);
   if (fs::exists(out / "episode.avi")) EXPECT_GT(fs::file_size(out / "episode.avi"), 0u);
 }
@@ -174,7 +181,12 @@ TEST(RenderEpisode, EveryBaselinePlays) {
     EXPECT_TRUE(fs::exists(out / "frame_000.png")) << policy;
     EXPECT_TRUE(fs::exists(out / "frame_001.png")) << policy;
     // sweep: every robot sees every PoI, so 3 × 3 observations.
-    if (policy == "sweep") EXPECT_EQ(lines_of(read_text(out / "episode.csv")).size(), 1u + 9u);
+    if (policy == "sweep") {
+      const auto rows = lines_of(read_text(out / "episode.csv"));
+      EXPECT_EQ(std::count_if(rows.begin(), rows.end(),
+                              [](const std::string& r) { return r.find(",observe,") != std::string::npos; }),
+                9);
+    }
   }
 }
 

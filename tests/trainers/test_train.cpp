@@ -7,12 +7,14 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -29,6 +31,7 @@
 #include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rl_config.h"
+#include "m2as/trainers/run_folder.h"
 #include "m2as/trainers/train.h"
 #include "process_util.h"
 #include "test_util.h"
@@ -416,4 +419,103 @@ TEST(DistributedTrain, TwoRanksAgreeResumeExactlyAndTheirCheckpointEvaluates) {
       << read_text(dir / "one.log");
   EXPECT_NE(read_text(dir / "one.log").find("WORLD_SIZE=2"), std::string::npos);
   EXPECT_EQ(csv_rows(read_text(dir / "full" / "metrics.csv")).size(), 4u) << "the refused resume wrote nothing";
+}
+
+TEST(TrainRunFolder, KeepsTheBestCheckpointRecordsWhatMadeItAndGuardsTheFolder) {
+  auto dir = fresh_dir("train_folder");
+  const auto vae = tiny_vae().path;
+  const auto run = (dir / "run").string();
+  auto c = small_rl();
+  c.apply_override("train.eval_every=1");
+  run_train(read_rl_config(c), vae, run, RunFolderOptions());
+  const auto rows = csv_rows(read_text(dir / "run" / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 4u);
+  int64_t best_round = 0;
+  double best = -1e300;
+  for (const auto& r : rows) {
+    ASSERT_TRUE(r.count("eval_return") && r.count("eval_return_ci95")) << "columns";
+    EXPECT_EQ(r.count("loss"), r.count("grad_norm"));  // rows with updates have every loss term
+    EXPECT_GT(r.at("eval_return_ci95"), 0.0);
+    if (r.at("eval_return") > best) best = r.at("eval_return"), best_round = static_cast<int64_t>(r.at("round"));
+  }
+  // checkpoint.best.pt: the round of the best greedy evaluation return, without the replay.
+  const auto best_ck = RLCheckpoint::read((dir / "run" / "checkpoint.best.pt").string());
+  EXPECT_EQ(best_ck.round(), best_round);
+  EXPECT_FALSE(best_ck.has_replay());
+  EXPECT_FALSE(fs::exists(dir / "run" / "checkpoint.best.previous.pt"));
+  const auto summary = nlohmann::json::parse(read_text(dir / "run" / "summary.json"));
+  EXPECT_EQ(summary["best"]["round"], best_round);
+  EXPECT_NEAR(summary["best"]["eval_return"].get<double>(), best, 1e-6);  // the CSV keeps 8 digits
+  EXPECT_EQ(summary["final_evaluation"]["round"], 4);
+  EXPECT_NEAR(summary["final_evaluation"]["team_return"]["mean"].get<double>(), rows.back().at("eval_return"), 1e-6);
+  for (const char* b : {"random", "nearest", "sweep"}) EXPECT_TRUE(summary["baselines"].contains(b)) << b;
+  // run.json: what produced the run, with the M²VAE's checksum.
+  const auto prov = nlohmann::json::parse(read_text(dir / "run" / "run.json"));
+  ASSERT_EQ(prov["inputs"].size(), 1u);
+  EXPECT_EQ(prov["inputs"][0]["role"], "vae");
+  EXPECT_EQ(prov["inputs"][0]["sha256"], sha256_file(vae));
+  EXPECT_EQ(prov["threads"], 1);
+  EXPECT_TRUE(prov["m2as"].contains("commit"));
+
+  // Another run into the same folder is refused; --force starts over; --resume keeps the config.
+  const auto refused = m2as::testing::error_of([&] { run_train(read_rl_config(c), vae, run, RunFolderOptions()); });
+  EXPECT_NE(refused.find("already holds a run"), std::string::npos) << refused;
+  const auto before = read_text(dir / "run" / "checkpoint.pt");
+  auto changed = small_rl();
+  changed.apply_override("train.eval_every=1");
+  changed.apply_override("seed=5");
+  changed.apply_override("train.rounds=6");
+  const auto diff =
+      m2as::testing::error_of([&] { run_train(read_rl_config(changed), vae, run, RunFolderOptions().resume(true)); });
+  EXPECT_NE(diff.find("differs from the run's in 1 key(s)"), std::string::npos) << diff;
+  EXPECT_NE(diff.find("seed: 2 -> 5"), std::string::npos) << diff;
+  EXPECT_TRUE(read_text(dir / "run" / "checkpoint.pt") == before);  // nothing written
+  auto shorter = small_rl();
+  shorter.apply_override("train.rounds=2");
+  shorter.apply_override("train.eval_every=1");
+  run_train(read_rl_config(shorter), vae, run, RunFolderOptions().force(true));
+  EXPECT_EQ(csv_rows(read_text(dir / "run" / "metrics.csv")).size(), 2u);
+  EXPECT_LE(RLCheckpoint::read((dir / "run" / "checkpoint.best.pt").string()).round(), 2);
+  EXPECT_FALSE(fs::exists(dir / "run" / "checkpoint.previous.pt"));  // of the old run: removed
+
+  // The evaluation's per-episode rows give its means; it names the checkpoint and round.
+  const auto best_path = (dir / "run" / "checkpoint.best.pt").string();
+  run_evaluate(best_path, {"dqn", "nearest"}, 10, (dir / "eval").string());
+  const auto json = nlohmann::json::parse(read_text(dir / "eval" / "evaluation.json"));
+  EXPECT_EQ(json["checkpoint"]["path"], best_path);
+  EXPECT_EQ(json["checkpoint"]["round"], RLCheckpoint::read(best_path).round());
+  EXPECT_EQ(json["checkpoint"]["sha256"], sha256_file(best_path));
+  std::istringstream csv(read_text(dir / "eval" / "evaluation_episodes.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations");
+  std::string rest;
+  while (std::getline(csv, line)) {
+    const std::string policy = line.substr(0, line.find(','));  // as a number for csv_rows
+    rest += (policy == "dqn" ? "0" : policy == "nearest" ? "1" : "2") + line.substr(line.find(',')) + "\n";
+  }
+  const auto episodes =
+      csv_rows("policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n" + rest);
+  ASSERT_EQ(episodes.size(), 20u);
+  for (size_t p = 0; p < 2; ++p) {
+    const std::string name = p == 0 ? "dqn" : "nearest";
+    std::set<int64_t> seeds;
+    double sum = 0, acc = 0;
+    for (size_t i = 10 * p; i < 10 * p + 10; ++i) {
+      EXPECT_EQ(episodes[i].at("policy"), static_cast<double>(p));
+      seeds.insert(static_cast<int64_t>(episodes[i].at("seed")));
+      sum += episodes[i].at("team_return");
+      acc += episodes[i].at("accuracy");
+      EXPECT_DOUBLE_EQ(episodes[i].at("accuracy"), episodes[i].at("correct") / episodes[i].at("objects"));
+    }
+    EXPECT_EQ(seeds.size(), 10u);
+    EXPECT_EQ(*seeds.begin(), 1000000000);
+    EXPECT_EQ(*seeds.rbegin(), 1000000009);
+    const auto& stat = json["policies"][name]["team_return"];
+    EXPECT_NEAR(stat["mean"].get<double>(), sum / 10, 1e-9) << name;
+    EXPECT_NEAR(json["policies"][name]["accuracy"]["mean"].get<double>(), acc / 10, 1e-9) << name;
+    const double half = 2.262 * stat["sd"].get<double>() / std::sqrt(10.0);  // t(0.975, 9)
+    EXPECT_NEAR(stat["ci95"][1].get<double>() - stat["mean"].get<double>(), half, 1e-9) << name;
+  }
+  fs::remove_all(dir);
 }

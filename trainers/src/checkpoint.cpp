@@ -150,7 +150,7 @@ ResumeCheckpoint pick_resume_checkpoint(const std::string& path,
   return *ck;
 }
 
-void save_archive(torch::serialize::OutputArchive& archive, const std::string& path) {
+void save_archive(torch::serialize::OutputArchive& archive, const std::string& path, bool keep_previous_file) {
   // Serialised in memory first: the bytes then depend on the contents only (a file written by
   // LibTorch names its zip folder after the temporary file), so the same run gives the same file.
   std::ostringstream out;
@@ -160,7 +160,7 @@ void save_archive(torch::serialize::OutputArchive& archive, const std::string& p
     throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
                             std::string(e.what_without_backtrace()).substr(0, 200)));
   }
-  keep_previous(path);
+  if (keep_previous_file) keep_previous(path);
   write_file_atomic(path, out.str());
 }
 

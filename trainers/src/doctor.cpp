@@ -128,6 +128,13 @@ double measure_gemm_gflops() {
 
 }  // namespace
 
+std::pair<std::string, std::string> blas_in_use() {
+  const std::string library = primary_blas(mapped_blas_libraries());
+  return {library, classify(library)};
+}
+
+std::string torch_version_in_use() { return detect_torch_version(); }
+
 DoctorReport run_doctor() {
   DoctorReport r;
   r.torch_version = detect_torch_version();

@@ -12,6 +12,7 @@
 #include "m2as/data/dataset.h"
 #include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/run_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -20,7 +21,18 @@ namespace m2as::trainers {
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
                          const std::string& out_dir, const std::string& decisions_out,
                          const std::vector<std::string>& sets) {
-  const auto run = RLCheckpoint::read(checkpoint).restore(sets);
+  // A --decisions-out that cannot be written is refused before the episodes are played.
+  if (!decisions_out.empty()) {
+    std::error_code dec;
+    const fs::path target = fs::absolute(decisions_out, dec), parent = target.parent_path();
+    if (fs::is_directory(target, dec))
+      throw Error(fmt::format("--decisions-out {}: is a folder; give a file name in it", decisions_out));
+    if (!fs::is_directory(parent, dec))
+      throw Error(fmt::format("--decisions-out {}: its folder {} {}", decisions_out, parent.string(),
+                              fs::exists(parent, dec) ? "is a file" : "does not exist"));
+  }
+  const auto ckpt = RLCheckpoint::read(checkpoint);
+  const auto run = ckpt.restore(sets);
   const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
   const auto context = agents::PolicyContext()
@@ -50,14 +62,26 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
     if (record) data::save_dataset(recorder.dataset(), decisions_out);
   }
   const auto table = evaluation_table(results);
-  write_file_atomic((fs::path(out_dir) / "evaluation.json").string(),
-                    evaluation_json(results, eo, cfg.env.oracle_samples()).dump(2) + "\n");
+  auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
+  std::error_code cec;
+  const auto absolute = fs::weakly_canonical(checkpoint, cec);
+  json["checkpoint"] = {{"path", checkpoint},
+                        {"absolute_path", cec ? checkpoint : absolute.string()},
+                        {"round", ckpt.round()},
+                        {"sha256", sha256_file(checkpoint)}};
+  json["sets"] = sets;
+  json["episodes_csv"] = "evaluation_episodes.csv";
+  write_file_atomic((fs::path(out_dir) / "evaluation_episodes.csv").string(), evaluation_episodes_csv(results));
+  write_file_atomic((fs::path(out_dir) / "evaluation.json").string(), json.dump(2) + "\n");
+  write_run_provenance(out_dir, {{"checkpoint", checkpoint}}, cfg.threads, false);
   write_file_atomic(
       (fs::path(out_dir) / "evaluation.md").string(),
-      fmt::format("Evaluation of {} on {} episodes (seeds from {}), mean ± sd over episodes{}.\n"
+      fmt::format("Evaluation of {} (round {}) on {} episodes (seeds from {}), mean ± sd over episodes{}; 95 % "
+                  "confidence intervals of the means are in evaluation.json, every episode in "
+                  "evaluation_episodes.csv.\n"
                   "Decisions are judged by belief gains from {}; the estimator agreement is the share "
                   "of decisions where greedy on a second estimate ({}) is most informative by them.\n\n{}",
-                  checkpoint, eo.episodes(), eo.seed(),
+                  checkpoint, ckpt.round(), eo.episodes(), eo.seed(),
                   sets.empty() ? "" : fmt::format(", with --set {}", fmt::join(sets, " ")),
                   eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
                                         : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),

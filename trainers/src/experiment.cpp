@@ -201,7 +201,9 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
       fmt::print(stderr, "experiment: run {}/{}: {} seed {} (elapsed {:.0f} s{})\n", done, total, s.name, seed, elapsed,
                  trained > 0 ? fmt::format(", about {:.0f} s left", trained_seconds / trained * left) : "");
       const auto start = std::chrono::steady_clock::now();
-      run_train(cfg, spec.vae, dir.string(), fs::exists(dir / "checkpoint.pt"));
+      // A run killed before its first checkpoint starts over (--force); one with a checkpoint resumes.
+      const bool resume = fs::exists(dir / "checkpoint.pt");
+      run_train(cfg, spec.vae, dir.string(), RunFolderOptions().resume(resume).force(!resume));
       run_evaluate((dir / "checkpoint.pt").string(), {"dqn"}, spec.episodes, (dir / "eval").string());
       trained_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       ++trained;

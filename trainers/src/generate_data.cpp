@@ -17,6 +17,7 @@
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/report.h"
+#include "m2as/trainers/run_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -69,6 +70,7 @@ void run_generate_data(const GenerateDataOptions& o) {
   data::save_dataset(splits.first, (fs::path(o.out()) / "train.pt").string());
   data::save_dataset(splits.second, (fs::path(o.out()) / "test.pt").string());
   if (!resolved.empty()) write_file_atomic((fs::path(o.out()) / "generate.yaml").string(), resolved);
+  write_run_provenance(o.out(), {{"config", o.config()}}, torch::get_num_threads(), false);
   fmt::print(stderr, "generate-data: {}: {} train / {} test samples in {}\n", dataset, splits.first.size(),
              splits.second.size(), o.out());
 }

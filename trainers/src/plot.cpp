@@ -146,6 +146,20 @@ std::array<uint8_t, 3> class_colour(int64_t label) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// A y-axis label, turned a quarter left: drawn on its own image, turned and copied in with its
+// left edge at x and centred on y (at most `room` pixels long).
+static void draw_vertical_text(cv::Mat& img, const std::string& utf8, int x, int y, int room) {
+  const std::string text = ascii(utf8);
+  const int tw = std::max(8, std::min(text_width(text, 0.45) + 4, room)), th = 18;
+  cv::Mat label(th, tw, CV_8UC3, kWhite);
+  draw_text(label, utf8, tw / 2, th / 2, 0.45, kBlack, tw - 2, Align::kCenter);
+  cv::Mat turned;
+  cv::rotate(label, turned, cv::ROTATE_90_COUNTERCLOCKWISE);
+  const int ly = y - turned.rows / 2;
+  if (x >= 0 && x + turned.cols <= img.cols && ly >= 0 && ly + turned.rows <= img.rows)
+    turned.copyTo(img(cv::Rect(x, ly, turned.cols, turned.rows)));
+}
+
 void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path, int panel_size) {
   if (panel_size < 120 || panel_size > 4000)
     throw Error(fmt::format("{}: scatter panel size: expected 120..4000 pixels, got {}", path, panel_size));
@@ -199,9 +213,18 @@ void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::str
 
   cv::Mat img(rows * S + legend_h, width, CV_8UC3, kWhite);
   const int radius = std::max(2, S / 150);
-  const int L = 56, R = 14, T = 30, B = 26;
+  bool axis_names = false;
+  for (const auto& p : panels) axis_names = axis_names || !p.xlabel.empty() || !p.ylabel.empty();
+  const int L = axis_names ? 74 : 56, R = 14, T = 30, B = axis_names ? 44 : 26;
   for (int k = 0; k < n; ++k) {
     const PanelData& d = data[static_cast<size_t>(k)];
+    if (k < static_cast<int>(panels.size())) {
+      const auto& p = panels[static_cast<size_t>(k)];
+      const int ox = (k % cols) * S, oy = (k / cols) * S;
+      if (!p.xlabel.empty())
+        draw_text(img, p.xlabel, ox + (L + S - R) / 2, oy + S - 12, 0.45, kBlack, S - L - R, Align::kCenter);
+      if (!p.ylabel.empty()) draw_vertical_text(img, p.ylabel, ox + 4, oy + (T + S - B) / 2, S - T - B);
+    }
     const int ox = (k % cols) * S, oy = (k / cols) * S;
     const int x0 = ox + L, x1 = ox + S - R, y0 = oy + T, y1 = oy + S - B;
     draw_text(img, d.title, ox + S / 2, oy + T / 2, 0.55, kBlack, S - 12, Align::kCenter);
@@ -360,7 +383,7 @@ void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, con
   if (!p.point_labels) {
     int lx = f.x0;
     for (const auto& s : p.series) {
-      const std::string name = s.name + (s.sd.empty() ? "" : " (+/- sd)");
+      const std::string name = s.name + (s.sd.empty() ? "" : " (band: " + s.band + ")");
       const int need = 28 + text_width(ascii(name), legend_scale) + 16;
       if (lx + need > f.x1 && lx > f.x0) lx = f.x0, ++legend_rows;
       legend.push_back({name, lx, legend_rows});
@@ -388,17 +411,7 @@ void draw_panel(cv::Mat& img, const LinePanel& p, const std::string& xlabel, con
   }
   cv::rectangle(img, cv::Point(f.x0, f.y0), cv::Point(f.x1, f.y1), kBlack, 1);
   draw_text(img, xlabel, (f.x0 + f.x1) / 2, oy + h - 14, 0.45, kBlack, f.x1 - f.x0, Align::kCenter);
-  if (!p.ylabel.empty()) {  // rotated: drawn on its own image, turned and copied in
-    const std::string text = ascii(p.ylabel);
-    const int tw = std::min(text_width(text, 0.45) + 4, f.y1 - f.y0), th = 18;
-    cv::Mat label(th, tw, CV_8UC3, kWhite);
-    draw_text(label, p.ylabel, tw / 2, th / 2, 0.45, kBlack, tw - 2, Align::kCenter);
-    cv::Mat turned;
-    cv::rotate(label, turned, cv::ROTATE_90_COUNTERCLOCKWISE);
-    const int lx = ox + 2, ly = (f.y0 + f.y1) / 2 - turned.rows / 2;
-    if (lx + turned.cols <= img.cols && ly >= 0 && ly + turned.rows <= img.rows)
-      turned.copyTo(img(cv::Rect(lx, ly, turned.cols, turned.rows)));
-  }
+  if (!p.ylabel.empty()) draw_vertical_text(img, p.ylabel, ox + 2, (f.y0 + f.y1) / 2, f.y1 - f.y0);
   if (!any_data)
     draw_text(img, "no data", (f.x0 + f.x1) / 2, (f.y0 + f.y1) / 2, 0.5, kDark, f.x1 - f.x0, Align::kCenter);
 

@@ -9,6 +9,19 @@
 
 namespace m2as::trainers {
 
+double student_t975(int64_t dof) {
+  static const double kTable[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+                                  2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+                                  2.080,  2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
+  if (dof < 1) return std::nan("");
+  if (dof <= 30) return kTable[dof - 1];
+  // Cornish-Fisher expansion of t around the normal quantile z (Abramowitz & Stegun 26.7.5).
+  const double z = 1.959963984540054, n = static_cast<double>(dof);
+  const double z3 = z * z * z, z5 = z3 * z * z, z7 = z5 * z * z;
+  return z + (z3 + z) / (4 * n) + (5 * z5 + 16 * z3 + 3 * z) / (96 * n * n) +
+         (3 * z7 + 19 * z5 + 17 * z3 - 15 * z) / (384 * n * n * n);
+}
+
 Stat stat_of(const std::vector<double>& v) {
   Stat s;
   if (v.empty()) return s;
@@ -16,6 +29,8 @@ Stat stat_of(const std::vector<double>& v) {
   double ss = 0;
   for (double x : v) ss += (x - s.mean) * (x - s.mean);
   s.sd = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
+  const auto n = static_cast<int64_t>(v.size());
+  s.ci95 = n > 1 ? student_t975(n - 1) * s.sd / std::sqrt(static_cast<double>(n)) : 0.0;
   return s;
 }
 
@@ -40,6 +55,10 @@ torch::Tensor reward_scores(const torch::Tensor& gains, const torch::Tensor& dis
 }
 
 void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
+  if (!options_.decision_metrics()) {
+    result_.decisions += s.rows.numel();
+    return;
+  }
   const int I = env.num_candidates();
   const double ratio = options_.mia_ratio(), threshold = options_.mia_threshold();
   auto count = [&](const torch::Tensor& scores, const torch::Tensor& actions) {
@@ -70,6 +89,8 @@ void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
     path_.push_back(env.stats(e).path_length);
     observations_.push_back(env.stats(e).observations);
     return_.push_back(env.stats(e).team_return);
+    outcomes_.push_back({env.seed(e), accuracy_.back(), path_.back(), observations_.back(), return_.back(), right,
+                         static_cast<int64_t>(objects.size())});
   }
 }
 
@@ -80,15 +101,17 @@ PolicyEvaluation EvaluationMetrics::result() const {
   out.path_length = stat_of(path_);
   out.observations = stat_of(observations_);
   out.team_return = stat_of(return_);
+  out.outcomes = outcomes_;
   const auto d = static_cast<double>(out.decisions);
   auto share = [&](int64_t right, bool measured) {
     return !measured ? std::nan("") : out.decisions > 0 ? static_cast<double>(right) / d : 0.0;
   };
-  out.mia_accuracy = share(right_, true);
-  out.mia_reward = share(right_reward_, true);
-  out.mia_privileged = share(right_privileged_, options_.privileged_gains());
-  out.mia_ceiling = share(right_ceiling_, options_.gain_check());
-  out.mia_reward_ceiling = share(right_reward_ceiling_, options_.gain_check());
+  out.mia_accuracy = share(right_, options_.decision_metrics());
+  out.mia_reward = share(right_reward_, options_.decision_metrics());
+  const bool judged = options_.decision_metrics();
+  out.mia_privileged = share(right_privileged_, judged && options_.privileged_gains());
+  out.mia_ceiling = share(right_ceiling_, judged && options_.gain_check());
+  out.mia_reward_ceiling = share(right_reward_ceiling_, judged && options_.gain_check());
   return out;
 }
 
@@ -144,6 +167,17 @@ std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results
   return (r.path_length.mean - clairvoyant->path_length.mean) / span;
 }
 
+std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results) {
+  std::string csv = "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n";
+  for (const auto& r : results)
+    for (size_t i = 0; i < r.outcomes.size(); ++i) {
+      const auto& o = r.outcomes[i];
+      csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", r.policy, i + 1, o.seed, o.team_return, o.accuracy, o.correct,
+                         o.objects, o.path_length, o.observations);
+    }
+  return csv;
+}
+
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
   std::string t =
       "| policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
@@ -166,7 +200,9 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 
 nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
                                int oracle_samples) {
-  auto stat = [](const Stat& s) { return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}}; };
+  auto stat = [](const Stat& s) {
+    return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}, {"ci95", {s.mean - s.ci95, s.mean + s.ci95}}};
+  };
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
   nlohmann::json j;
   j["policies"] = nlohmann::json::object();

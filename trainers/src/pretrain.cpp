@@ -161,7 +161,15 @@ std::vector<torch::Tensor> gradients(torch_modules::M2VAE& model) {
 
 }  // namespace
 
-void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool resume) {
+const std::vector<std::string>& pretrain_resume_keys() {
+  static const std::vector<std::string> keys{"threads", "train.epochs", "train.max_seconds", "train.checkpoint_every",
+                                             "distributed."};
+  return keys;
+}
+
+void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const RunFolderOptions& folder) {
+  const bool resume = folder.resume();
+  check_run_folder(out_dir, folder, "pretrain");  // before any work: never over another run by accident
   torch::set_num_threads(cfg.threads);
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
   const bool main = group.is_main();
@@ -189,6 +197,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
           fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
                       "config asks for\n{}",
                       ckpt_path, vae_options_to_yaml(ck.options()), vae_options_to_yaml(options)));
+    check_resume_config(picked.path, ck.config_yaml(), cfg.resolved_yaml, pretrain_resume_keys());
     model = ck.make_model();
     optimizer = std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr()));
     ck.restore_optimizer(*optimizer);
@@ -199,8 +208,16 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   // Every rank starts from rank 0's parameters (the same seed already gives them; this makes sure).
   group.broadcast(model->parameters());
   // The run folder only now that every input has been read and checked: a refused command writes nothing.
+  if (main && folder.force()) clear_run_folder(out_dir);
   prepare_run_folder(group, out_dir, ckpt_path);
-  if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+  if (main) {
+    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+    auto inputs = folder.inputs();
+    if (!cfg.data.dir.empty())
+      for (const char* split : {"train.pt", "test.pt"})
+        inputs.push_back({std::string("data/") + split, (fs::path(cfg.data.dir) / split).string()});
+    write_run_provenance(out_dir, inputs, cfg.threads, resume);
+  }
 
   const auto x_train = model_inputs(model, train), x_test = model_inputs(model, test);
   // Column names from one evaluation of the loss (same terms in every epoch).
@@ -227,7 +244,6 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   Progress progress("pretrain", cfg.train.epochs(), "epoch", "samples");
   const int64_t N = train.size(), B = cfg.train.batch_size();
   int64_t epoch = start_epoch;
-  std::vector<Series> curves{{"train/total", {}, {}}, {"test/total", {}, {}}};
   while (epoch < cfg.train.epochs()) {
     model->train();
     const auto epoch_start = std::chrono::steady_clock::now();
@@ -285,8 +301,6 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
       row["train/" + t] = sums[t] / static_cast<double>(N);
       row["test/" + t] = test_loss.at(t);
     }
-    curves[0].x.push_back(epoch), curves[0].y.push_back(row["train/total"]);
-    curves[1].x.push_back(epoch), curves[1].y.push_back(row["test/total"]);
     if (main) {
       csv->write_row(row);
       if (epoch % cfg.train.checkpoint_every() == 0 || epoch == cfg.train.epochs())
@@ -322,13 +336,29 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, bool re
   }
 
   auto ev = evaluate_vae(model, train, test, cfg.train.elbo_samples(), cfg.seed + 7);
+  // latent.png: every subset encoder's test means, coloured by class, its coherence in the title.
   std::vector<ScatterPanel> panels;
   for (const auto& name : model->subset_names())
-    panels.push_back({"q(z|" + name + ")" + (cfg.model.latent_dim() > 2 ? " dims 0,1" : ""),
-                      ev.test_means[name].slice(1, 0, std::min<int64_t>(2, cfg.model.latent_dim())), test.labels});
+    panels.push_back({fmt::format("q(z|{}) test means: coherence {:.3f}", name, ev.coherence[name]),
+                      ev.test_means[name].slice(1, 0, std::min<int64_t>(2, cfg.model.latent_dim())), test.labels,
+                      "z[0] (mean)", "z[1] (mean)"});
   if (cfg.model.latent_dim() >= 2) plot_scatter_panels(panels, (fs::path(out_dir) / "latent.png").string());
-  plot_lines(curves, "M2VAE loss (" + enum_name(cfg.model.fusion()) + ", " + enum_name(cfg.model.weighting()) + ")",
-             "epoch", (fs::path(out_dir) / "loss.png").string());
+  // loss.png: every loss term, train and test, against epochs (all of metrics.csv: a resumed run too).
+  const auto metrics = read_csv_columns(metrics_path);
+  std::vector<LinePanel> loss_panels;
+  for (const auto& t : terms) {
+    LinePanel panel{t == "total" ? std::string("total loss (the objective)") : "term " + t, "per sample", {}};
+    for (const char* split : {"train", "test"}) {
+      const auto it = metrics.find(std::string(split) + "/" + t);
+      if (it != metrics.end() && metrics.count("epoch"))
+        panel.series.push_back(Series{split, metrics.at("epoch"), it->second});
+    }
+    loss_panels.push_back(panel);
+  }
+  plot_line_panels(loss_panels,
+                   "M2VAE loss terms (" + enum_name(cfg.model.fusion()) + ", " + enum_name(cfg.model.weighting()) +
+                       "), mean per sample",
+                   "epoch", (fs::path(out_dir) / "loss.png").string(), 420, 280, 3);
 
   nlohmann::json summary;
   summary["test_elbo"] = ev.test_elbo;

@@ -21,6 +21,7 @@
 #include "m2as/trainers/report.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rollout.h"
+#include "m2as/trainers/run_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -36,6 +37,8 @@ struct EpisodeTrace {
   std::vector<int64_t> observed;                    // per PoI: bit m = modality m observed it
   std::vector<double> kl_this_step;                 // per PoI
   std::vector<std::optional<envs::Pose2>> sensor_poses;
+  /// At the end only: per PoI, the classifier's class of its final embedding (−1 before the end).
+  std::vector<int64_t> final_class;
 };
 
 // Class posteriors of the PoIs, one vector per PoI sized as the class table (classes the
@@ -74,18 +77,26 @@ cv::Mat draw_frame(const envs::PerceivedEnv& env, const torch_modules::GaussianN
         if (trace.observed[n] & (int64_t{1} << m)) s += " " + letters[m];
     }
     if (trace.kl_this_step[n] > 0) s += fmt::format(" +{:.2f}", trace.kl_this_step[n]);
+    if (n < static_cast<int>(trace.final_class.size()) && trace.final_class[n] >= 0)
+      s += trace.final_class[n] == w.objects[n].class_id ? " [right]"
+                                                         : fmt::format(" [wrong: {}]", trace.final_class[n]);
     labels[n] = s;
   }
   std::vector<envs::Rgb> colours;
   for (const auto& r : w.robots) colours.push_back(envs::modality_colour(r.modality));
   const auto& stats = env.stats(0);
-  return envs::render_world(
-      w, base.paths(trace.paths)
-             .path_colours(colours)
-             .sensor_poses(trace.sensor_poses)
-             .object_labels(labels)
-             .object_probabilities(class_probabilities(env, gnb))
-             .title(fmt::format("step {}  return {:.2f}  path {:.1f} m", step, stats.team_return, stats.path_length)));
+  std::string title = fmt::format("step {}  return {:.2f}  path {:.1f} m", step, stats.team_return, stats.path_length);
+  if (!trace.final_class.empty()) {
+    int right = 0;
+    for (int n = 0; n < w.num_objects(); ++n) right += trace.final_class[n] == w.objects[n].class_id;
+    title += fmt::format("\nend: {} of {} PoIs classified right", right, w.num_objects());
+  }
+  return envs::render_world(w, base.paths(trace.paths)
+                                   .path_colours(colours)
+                                   .sensor_poses(trace.sensor_poses)
+                                   .object_labels(labels)
+                                   .object_probabilities(class_probabilities(env, gnb))
+                                   .title(title));
 }
 
 // Removes frame_NNN.png files of an earlier, longer episode in the same folder.
@@ -149,6 +160,7 @@ class EpisodeRecorder : public RolloutObserver {
     trace_.observed.assign(N, 0);
     trace_.kl_this_step.assign(N, 0.0);
     trace_.sensor_poses.assign(K, std::nullopt);
+    trace_.final_class.clear();
     if (class_probabilities(env, gnb_).front().empty())
       fmt::print(stderr, "render-episode: the classifier has more classes than the world's table; no class bars\n");
     emit(env, 0, fmt::format("start of seed {} ({} robots, {} PoIs, policy {})", seed_, K, N, o_.policy()));
@@ -161,6 +173,15 @@ class EpisodeRecorder : public RolloutObserver {
     std::fill(trace_.sensor_poses.begin(), trace_.sensor_poses.end(), std::nullopt);
     std::string what;
     const envs::World& w = env.world(0);
+    // The robots that decided this step and chose NOP (action I): a row each, with no PoI.
+    const auto rows = s.rows.accessor<int64_t, 1>();
+    const auto actions = s.actions.accessor<int64_t, 1>();
+    for (int64_t j = 0; j < s.rows.numel(); ++j)
+      if (actions[j] == env.num_candidates()) {
+        const int robot = static_cast<int>(rows[j] % env.num_robots());
+        csv_ += fmt::format("{},{},{},NOP,,,0,0,{},{}\n", s.step, robot, envs::modality_name(w.robots[robot].modality),
+                            s.result.robot_reward[rows[j]].item<double>(), team);
+      }
     for (const auto& ev : env.last_events(0)) {
       const auto modality = envs::modality_name(w.robots[ev.robot].modality);
       if (ev.object < 0) continue;
@@ -171,11 +192,26 @@ class EpisodeRecorder : public RolloutObserver {
       trace_.kl_this_step[ev.object] += ev.kl;
       // Where it sensed from: its new pose, moved onto the standoff circle facing the PoI.
       trace_.sensor_poses[ev.robot] = envs::observation_pose(w, ev.object, w.robots[ev.robot].pose.position);
-      csv_ += fmt::format("{},{},{},{},{},{},{}\n", s.step, ev.robot, modality, ev.object, ev.distance, ev.kl, team);
+      csv_ += fmt::format("{},{},{},observe,{},{},{},{},{},{}\n", s.step, ev.robot, modality, ev.object,
+                          w.objects[ev.object].class_id, ev.distance, ev.kl,
+                          s.result.robot_reward[ev.robot].item<double>(), team);
       what += fmt::format("{}{} -> PoI {} ({:.2f} m, KL {:.3f})", what.empty() ? "" : "; ", modality, ev.object,
                           ev.distance, ev.kl);
     }
     emit(env, steps_, fmt::format("step {}: {}; team reward {:.3f}", s.step, what.empty() ? "all NOP" : what, team));
+  }
+
+  // The last frame again, marking which PoIs ended classified right (the evaluation's classifier
+  // on the final embeddings, as docs/design.md#metrics scores them).
+  void on_end(const envs::PerceivedEnv& env, int) override {
+    const auto pred = gnb_.predict(env.mu(0));
+    trace_.final_class.assign(env.num_objects(), -1);
+    for (int n = 0; n < env.num_objects(); ++n) trace_.final_class[n] = pred[n].item<int64_t>();
+    std::fill(trace_.kl_this_step.begin(), trace_.kl_this_step.end(), 0.0);
+    if (o_.video() && !frames_.empty()) frames_.pop_back();
+    int right = 0;
+    for (int n = 0; n < env.num_objects(); ++n) right += trace_.final_class[n] == env.world(0).objects[n].class_id;
+    emit(env, steps_, fmt::format("end: {} of {} PoIs classified right", right, env.num_objects()));
   }
 
   const std::string& csv() const { return csv_; }
@@ -200,7 +236,7 @@ class EpisodeRecorder : public RolloutObserver {
   uint64_t seed_;
   EpisodeTrace trace_;
   std::vector<cv::Mat> frames_;
-  std::string csv_ = "step,robot,modality,object,distance,kl,team_reward\n";
+  std::string csv_ = "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward\n";
   int steps_ = 0;
 };
 
@@ -233,6 +269,7 @@ void render_episode(const std::string& checkpoint, uint64_t seed, const std::str
   EpisodeRecorder recorder(run.classifier, letters, base, out_dir, o, seed);
   play(env, *policy, {seed}, 1, {&recorder});
   write_file_atomic((fs::path(out_dir) / "episode.csv").string(), recorder.csv());
+  write_run_provenance(out_dir, {{"checkpoint", checkpoint}}, cfg.threads, false);
   remove_stale_frames(out_dir, recorder.steps());
 
   std::string video = "no video";

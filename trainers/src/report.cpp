@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -163,6 +164,39 @@ std::string format_duration(double seconds) {
   if (!std::isfinite(seconds)) return "-:--:--";
   const auto total = static_cast<int64_t>(std::llround(std::max(0.0, seconds)));
   return fmt::format("{}:{:02}:{:02}", total / 3600, (total / 60) % 60, total % 60);
+}
+
+std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path) {
+  std::map<std::string, std::vector<double>> out;
+  std::ifstream in(path);
+  if (!in) return out;
+  std::vector<std::string> names;
+  std::string line;
+  const auto split = [](const std::string& s) {
+    std::vector<std::string> fields;
+    std::stringstream ss(s);
+    for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
+    if (!s.empty() && s.back() == ',') fields.emplace_back();
+    return fields;
+  };
+  if (!std::getline(in, line)) return out;
+  names = split(line);
+  for (const auto& n : names) out[n];
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    auto fields = split(line);
+    for (size_t i = 0; i < names.size(); ++i) {
+      double v = std::numeric_limits<double>::quiet_NaN();
+      if (i < fields.size() && !fields[i].empty()) {
+        try {
+          v = std::stod(fields[i]);
+        } catch (const std::exception&) {
+        }
+      }
+      out[names[i]].push_back(v);
+    }
+  }
+  return out;
 }
 
 void keep_csv_rows_up_to(const std::string& path, int64_t last) {

@@ -27,7 +27,7 @@ std::string short_what(const std::exception& e) {
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
                         const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
                         const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief,
-                        const std::vector<std::string>& rank_parts) {
+                        const std::vector<std::string>& rank_parts, bool keep_previous) {
   torch::serialize::OutputArchive archive, vae_archive, agent_archive, replay_archive;
   archive.write("format", c10::IValue(std::string(kFormat)));
   archive.write("config", c10::IValue(config_yaml));
@@ -68,7 +68,7 @@ void save_rl_checkpoint(const std::string& path, const std::string& config_yaml,
       archive.write(fmt::format("rank_{}", r + 1), bytes);
     }
   }
-  save_archive(archive, path);
+  save_archive(archive, path, keep_previous);
 }
 
 std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay) {

@@ -4,12 +4,19 @@
 
 #include <fmt/format.h>
 
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <optional>
 
 #include "m2as/agents/n_step.h"
+#include "m2as/agents/policy_registry.h"
 #include "m2as/core/atomic_file.h"
+#include "m2as/core/enum_names.h"
 #include "m2as/core/error.h"
 #include "m2as/core/interrupt.h"
 #include "m2as/core/random.h"
@@ -18,6 +25,7 @@
 #include "m2as/trainers/distributed.h"
 #include "m2as/trainers/export_policy.h"
 #include "m2as/trainers/plot.h"
+#include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/report.h"
 #include "m2as/trainers/rl_checkpoint.h"
 #include "m2as/trainers/rollout.h"
@@ -59,7 +67,7 @@ class Learner : public RolloutObserver {
 
   void start_round(int64_t round) {
     round_ = round;
-    loss_sum_ = q_sum_ = td_sum_ = 0;
+    loss_sum_ = q_sum_ = td_sum_ = reward_loss_sum_ = grad_norm_sum_ = 0;
     updates_ = steps_ = 0;
   }
 
@@ -107,7 +115,7 @@ class Learner : public RolloutObserver {
   }
 
   int64_t transitions_ = 0, updates_ = 0, steps_ = 0;
-  double loss_sum_ = 0, q_sum_ = 0, td_sum_ = 0;
+  double loss_sum_ = 0, q_sum_ = 0, td_sum_ = 0, reward_loss_sum_ = 0, grad_norm_sum_ = 0;
 
  private:
   // One global step: whether to learn now. Single process: when the replay is ready.
@@ -135,6 +143,8 @@ class Learner : public RolloutObserver {
       loss_sum_ += upd.loss;
       q_sum_ += upd.mean_q;
       td_sum_ += upd.mean_abs_td;
+      reward_loss_sum_ += upd.reward_loss;
+      grad_norm_sum_ += upd.grad_norm;
       ++updates_;
     }
   }
@@ -149,9 +159,96 @@ class Learner : public RolloutObserver {
   int64_t synced_decisions_ = 0;
 };
 
+// The best greedy evaluation return in a run's metrics.csv (rows up to a resumed round), and its
+// round; round 0 when there is none.
+std::pair<int64_t, double> best_evaluation(const std::string& metrics_path) {
+  const auto columns = read_csv_columns(metrics_path);
+  std::pair<int64_t, double> best{0, -std::numeric_limits<double>::infinity()};
+  if (!columns.count("round") || !columns.count("eval_return")) return best;
+  const auto &rounds = columns.at("round"), &returns = columns.at("eval_return");
+  for (size_t i = 0; i < rounds.size() && i < returns.size(); ++i)
+    if (std::isfinite(returns[i]) && returns[i] > best.second) best = {static_cast<int64_t>(rounds[i]), returns[i]};
+  return best;
+}
+
+// A centred moving average over `window` points (fewer at the ends) and the sd of the points in
+// each window: the smoothed training curve of return.png and its band.
+Series smoothed(const std::string& name, const std::vector<double>& x, const std::vector<double>& y, size_t window) {
+  Series s{name, {}, {}, {}};
+  const size_t n = std::min(x.size(), y.size()), half = window / 2;
+  for (size_t i = 0; i < n; ++i) {
+    const size_t lo = i >= half ? i - half : 0, hi = std::min(n, i + half + 1);
+    double sum = 0, sq = 0;
+    size_t count = 0;
+    for (size_t j = lo; j < hi; ++j)
+      if (std::isfinite(y[j])) sum += y[j], sq += y[j] * y[j], ++count;
+    if (count == 0) continue;
+    const double mean = sum / static_cast<double>(count);
+    s.x.push_back(x[i]);
+    s.y.push_back(mean);
+    s.sd.push_back(count > 1 ? std::sqrt(std::max(0.0, (sq - count * mean * mean) / static_cast<double>(count - 1)))
+                             : 0.0);
+  }
+  return s;
+}
+
+// return.png and loss.png from every row of metrics.csv (a resumed run's too): the training
+// return per round, smoothed with its band, the greedy evaluations with their 95 % CI, and the
+// baselines' evaluation returns on the same seeds as reference lines; every DQN loss term.
+void plot_training_curves(const std::string& out_dir, const std::string& metrics_path,
+                          const std::vector<std::pair<std::string, double>>& baselines, const RLConfig& cfg) {
+  const auto m = read_csv_columns(metrics_path);
+  const auto col = [&](const char* name) { return m.count(name) ? m.at(name) : std::vector<double>{}; };
+  const auto episodes = col("episodes");
+  if (episodes.empty()) return;
+  const size_t window = std::max<size_t>(5, episodes.size() / 20) | 1;
+  Series raw{"training return (exploring), per round", episodes, col("train_return")};
+  Series smooth =
+      smoothed(fmt::format("training, moving mean of {} rounds", window), episodes, col("train_return"), window);
+  smooth.band = "+/- sd of the window";
+  Series eval{"greedy evaluation", {}, {}, {}, "95 % CI of the mean"};
+  const auto er = col("eval_return"), eci = col("eval_return_ci95");
+  for (size_t i = 0; i < er.size() && i < episodes.size(); ++i)
+    if (std::isfinite(er[i])) {
+      eval.x.push_back(episodes[i]);
+      eval.y.push_back(er[i]);
+      eval.sd.push_back(i < eci.size() && std::isfinite(eci[i]) ? eci[i] : 0.0);
+    }
+  std::vector<Series> series{raw, smooth, eval};
+  const double x0 = episodes.front(), x1 = episodes.back();
+  for (const auto& [name, value] : baselines)
+    series.push_back(Series{fmt::format("{} (baseline, greedy evaluation)", name), {x0, x1}, {value, value}});
+  plot_line_panels(
+      {LinePanel{fmt::format("team return per episode ({} reward)", enum_name(cfg.env.reward_measure())), "team return",
+                 series}},
+      fmt::format("evaluations on the same {} seeds from {}", cfg.train.eval_episodes(), cfg.evaluate.seed()),
+      "training episodes played", (fs::path(out_dir) / "return.png").string(), 900, 520, 1);
+  std::vector<LinePanel> loss;
+  loss.push_back(LinePanel{"DQN loss (mean per update)", "loss", {Series{"loss", episodes, col("loss")}}});
+  const auto reward_loss = col("reward_loss");
+  if (std::any_of(reward_loss.begin(), reward_loss.end(), [](double v) { return std::isfinite(v) && v != 0; }))
+    loss.push_back(
+        LinePanel{"reward head loss (before its weight)", "loss", {Series{"reward", episodes, reward_loss}}});
+  loss.push_back(LinePanel{"mean |TD error|", "|TD error|", {Series{"|TD|", episodes, col("mean_abs_td")}}});
+  loss.push_back(LinePanel{"mean Q of the batch", "Q", {Series{"Q", episodes, col("mean_q")}}});
+  loss.push_back(
+      LinePanel{"gradient norm (before clipping)", "norm", {Series{"grad norm", episodes, col("grad_norm")}}});
+  plot_line_panels(loss, "DQN training, every loss term (mean over the round's updates)", "training episodes played",
+                   (fs::path(out_dir) / "loss.png").string(), 420, 280, 3);
+}
+
 }  // namespace
 
-void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir, bool resume) {
+const std::vector<std::string>& train_resume_keys() {
+  static const std::vector<std::string> keys{"threads", "train.rounds", "train.eval_every", "train.checkpoint_every",
+                                             "distributed."};
+  return keys;
+}
+
+void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir,
+               const RunFolderOptions& folder) {
+  const bool resume = folder.resume();
+  check_run_folder(out_dir, folder, "train");  // before any work: never over another run by accident
   torch::set_num_threads(cfg.threads);
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
   const bool main = group.is_main();
@@ -171,6 +268,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     ResumeCheckpoint picked = pick_resume_checkpoint(
         group, ckpt_path, [](const std::string& b, const std::string& n) { RLCheckpoint::from_bytes(b, n); });
     ck = RLCheckpoint::from_bytes(std::move(picked.bytes), picked.path);
+    check_resume_config(picked.path, ck->config_yaml(), cfg.resolved_yaml, train_resume_keys());
     if (ck->world_size() != W)
       throw Error(
           fmt::format("{}: written by a run of {} process(es), each with its own replay and worlds; resume "
@@ -214,8 +312,15 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     agent.set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
   }
   // The run folder only now that every input has been read and checked: a refused command writes nothing.
+  if (main && folder.force()) clear_run_folder(out_dir);
   prepare_run_folder(group, out_dir, ckpt_path);
-  if (main) write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+  if (main) {
+    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+    auto inputs = folder.inputs();
+    if (!resume) inputs.push_back({"vae", vae_checkpoint});
+    write_run_provenance(out_dir, inputs, cfg.threads, resume);
+  }
+  const std::string best_path = (fs::path(out_dir) / "checkpoint.best.pt").string();
 
   const std::vector<std::string> columns{"round",
                                          "episodes",
@@ -233,9 +338,12 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                                          "train_observations",
                                          "train_path_length",
                                          "loss",
+                                         "reward_loss",
+                                         "grad_norm",
                                          "mean_q",
                                          "mean_abs_td",
                                          "eval_return",
+                                         "eval_return_ci95",
                                          "eval_accuracy",
                                          "eval_path_length",
                                          "eval_observations",
@@ -255,9 +363,22 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       stderr, "{}train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads{}\n",
       group.tag(), cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads,
       group.distributed() ? fmt::format(" per process; {} processes, {} worlds a round", W, W * E) : "");
+  // The baselines that need no network, once on the evaluation seeds: return.png's reference lines.
+  std::vector<std::pair<std::string, double>> baseline_returns;
+  {
+    auto eo = cfg.evaluate;
+    eo.episodes(cfg.train.eval_episodes()).privileged_gains(false).gain_check(false).decision_metrics(false);
+    const auto context = agents::PolicyContext().seed(cfg.seed).travel_cost(cfg.env.travel_cost());
+    for (const char* name : {"random", "nearest", "sweep"}) {
+      auto policy = agents::make_policy(name, context);
+      baseline_returns.emplace_back(name, evaluate_policy(eval_env, *policy, gnb, eo).team_return.mean);
+    }
+  }
+  auto [best_round, best_return] = resume ? best_evaluation(metrics_path) : std::pair<int64_t, double>{0, -INFINITY};
+  std::optional<PolicyEvaluation> last_eval;
+  int64_t last_eval_round = 0;
   Progress progress("train", cfg.train.rounds(), "round", "steps");
-  Series train_return{"training (exploring)", {}, {}}, eval_return{"greedy evaluation", {}, {}},
-      loss_curve{"Huber loss", {}, {}};
+  Series eval_return{"greedy", {}, {}};
   Series eval_acc{"greedy", {}, {}}, eval_mia{"greedy", {}, {}}, eval_path{"greedy", {}, {}};
   Learner learner(cfg, agent, replay, ckpt_path, E * K, group);
   learner.transitions_ = replay.size();
@@ -286,10 +407,10 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       path += env.stats(e).path_length;
     }
     // The round over every rank's worlds (a single process: its own).
-    auto totals =
-        torch::tensor({ret, obs, path, static_cast<double>(learner.steps_ * E),
-                       static_cast<double>(learner.transitions_), learner.loss_sum_, learner.q_sum_, learner.td_sum_},
-                      torch::kDouble);
+    auto totals = torch::tensor(
+        {ret, obs, path, static_cast<double>(learner.steps_ * E), static_cast<double>(learner.transitions_),
+         learner.loss_sum_, learner.q_sum_, learner.td_sum_, learner.reward_loss_sum_, learner.grad_norm_sum_},
+        torch::kDouble);
     group.allreduce_sum({totals});
     if (cfg.distributed.check_parameters())
       group.check_equal(agent.online()->parameters(), fmt::format("the online network after round {}", round + 1));
@@ -314,11 +435,9 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       row["loss"] = total(5) / update_rows;
       row["mean_q"] = total(6) / update_rows;
       row["mean_abs_td"] = total(7) / update_rows;
-      loss_curve.x.push_back(transitions);
-      loss_curve.y.push_back(row["loss"]);
+      row["reward_loss"] = total(8) / update_rows;
+      row["grad_norm"] = total(9) / update_rows;
     }
-    train_return.x.push_back(transitions);
-    train_return.y.push_back(ret);
     std::vector<std::pair<std::string, double>> fields{{"eps", agent.epsilon()}, {"return", ret}};
     const auto eval_start = std::chrono::steady_clock::now();
     // Every rank evaluates the same network on the same seeds, so that none waits for another
@@ -331,6 +450,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       eo.gain_check(false);        // the estimator's precision is measured by m2as evaluate
       auto ev = evaluate_policy(eval_env, greedy, gnb, eo);
       row["eval_return"] = ev.team_return.mean;
+      row["eval_return_ci95"] = ev.team_return.ci95;
       row["eval_accuracy"] = ev.accuracy.mean;
       row["eval_path_length"] = ev.path_length.mean;
       row["eval_observations"] = ev.observations.mean;
@@ -350,11 +470,16 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       fields.emplace_back("eval_mia", ev.mia_accuracy);
       const auto eval_title =
           fmt::format("greedy evaluation on {} episodes (mean +/- sd over episodes)", eo.episodes());
+      last_eval = ev;
+      last_eval_round = round + 1;
+      if (ev.team_return.mean > best_return) {  // checkpoint.best.pt: this round's agent, without the replay
+        best_return = ev.team_return.mean;
+        best_round = round + 1;
+        if (main)
+          save_rl_checkpoint(best_path, cfg.resolved_yaml, vae, gnb, agent, nullptr, round + 1, &belief, {},
+                             /*keep_previous=*/false);
+      }
       if (main) {
-        plot_line_panels({LinePanel{"team return per episode", "team return", {train_return, eval_return}}}, "",
-                         "transitions stored", (fs::path(out_dir) / "return.png").string(), 800, 480, 1);
-        plot_line_panels({LinePanel{"DQN loss (mean per round)", "Huber loss", {loss_curve}}}, "", "transitions stored",
-                         (fs::path(out_dir) / "loss.png").string(), 800, 480, 1);
         plot_line_panels({LinePanel{"PoI classification accuracy", "accuracy (share of PoIs)", {eval_acc}, 0.0, 1.0},
                           LinePanel{"most-informative actions", "share of decisions", {eval_mia}, 0.0, 1.0},
                           LinePanel{"path length per episode", "path length (m)", {eval_path}},
@@ -369,7 +494,10 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     row["steps_per_second"] = static_cast<double>(row_steps) / std::max(seconds, 1e-9);
     run_times += times;
     run_eval_seconds += row["seconds_evaluation"];
-    if (main) csv->write_row(row);
+    if (main) {
+      csv->write_row(row);
+      if (row.count("eval_return")) plot_training_curves(out_dir, metrics_path, baseline_returns, cfg);
+    }
     round_start = std::chrono::steady_clock::now();
     if (main) progress.update(round + 1, row_steps, fields);
     const auto save_checkpoint = [&] {
@@ -396,6 +524,35 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     return;
   }
   export_policy(agent.online(), (fs::path(out_dir) / "policy.pt").string(), vae->modality_names());
+  const double run_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  nlohmann::json summary;
+  summary["rounds"] = cfg.train.rounds();
+  summary["episodes"] = cfg.train.rounds() * E * W;
+  summary["seconds"] = run_seconds;
+  summary["threads"] = cfg.threads;
+  summary["processes"] = W;
+  summary["seed"] = cfg.seed;
+  summary["best"] = {{"round", best_round},
+                     {"eval_return", best_round > 0 ? nlohmann::json(best_return) : nullptr},
+                     {"checkpoint", best_round > 0 ? "checkpoint.best.pt" : ""}};
+  if (last_eval) {
+    const auto& ev = *last_eval;
+    const auto stat = [](const Stat& s) {
+      return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}, {"ci95", {s.mean - s.ci95, s.mean + s.ci95}}};
+    };
+    summary["final_evaluation"] = {{"round", last_eval_round},
+                                   {"episodes", ev.episodes},
+                                   {"seed", cfg.evaluate.seed()},
+                                   {"team_return", stat(ev.team_return)},
+                                   {"accuracy", stat(ev.accuracy)},
+                                   {"path_length", stat(ev.path_length)},
+                                   {"observations", stat(ev.observations)},
+                                   {"most_informative_action_accuracy", ev.mia_accuracy}};
+  }
+  nlohmann::json baselines = nlohmann::json::object();
+  for (const auto& [name, value] : baseline_returns) baselines[name] = {{"team_return", value}};
+  summary["baselines"] = baselines;
+  write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
   const double total = run_times.total() + run_eval_seconds;
   const auto share = [&](double part) {
     return fmt::format("{:.1f} s ({:.0f} %)", part, 100 * part / std::max(total, 1e-9));
@@ -403,8 +560,20 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   fmt::print(stderr, "train: time of the rounds: worlds {}, acting {}, environment {}, learning {}, evaluation {}\n",
              share(run_times.worlds), share(run_times.decide), share(run_times.env_step), share(run_times.observers),
              share(run_eval_seconds));
-  fmt::print(stderr, "train: done in {}; {}\n",
-             format_duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()), out_dir);
+  if (last_eval) {
+    const auto& ev = *last_eval;
+    std::string vs;
+    for (const auto& [name, value] : baseline_returns) vs += fmt::format(", {} {:.3f}", name, value);
+    fmt::print(stderr,
+               "train: final evaluation (round {}, {} episodes from seed {}): team return {:.3f} (95 % CI {:.3f} to "
+               "{:.3f}; baselines{}), PoI accuracy {:.3f}, path {:.2f} m, most-informative {:.3f}\n",
+               last_eval_round, ev.episodes, cfg.evaluate.seed(), ev.team_return.mean,
+               ev.team_return.mean - ev.team_return.ci95, ev.team_return.mean + ev.team_return.ci95, vs,
+               ev.accuracy.mean, ev.path_length.mean, ev.mia_accuracy);
+  }
+  if (best_round > 0)
+    fmt::print(stderr, "train: best evaluation return {:.3f} in round {}: {}\n", best_return, best_round, best_path);
+  fmt::print(stderr, "train: done in {}; {}\n", format_duration(run_seconds), out_dir);
 }
 
 }  // namespace m2as::trainers

@@ -28,6 +28,9 @@ using Rgb = std::array<uint8_t, 3>;
 Rgb modality_colour(Modality m);
 /// The class's colour of the table (RGB in [0, 1] scaled to 0..255).
 Rgb class_colour(const ClassTable& classes, int class_id);
+/// The colour of class `class_id` in the class-belief bars and their legend: a fixed palette of
+/// 10 distinct colours (cycled), not the object's own colour (classes share colours by design).
+Rgb belief_colour(int class_id);
 
 /// Example: `RenderOptions().width(800).paths({path}).object_labels(names)`.
 struct RenderOptions {
@@ -54,9 +57,9 @@ struct RenderOptions {
   /// Per object: a short text drawn above it (empty strings, or a shorter list: none).
   TORCH_ARG(std::vector<std::string>, object_labels) = {};
   /// Per object: class probabilities (one per class of the table; an empty vector: none),
-  /// drawn as a small bar chart beside the object, each bar in its class colour.
+  /// drawn as a small bar chart beside the object, each bar in the class's belief_colour().
   TORCH_ARG(std::vector<std::vector<double>>, object_probabilities) = {};
-  /// Text at the top of the legend.
+  /// Text at the top of the legend (up to two lines, split at '\n').
   TORCH_ARG(std::string, title) = "";
   /// A material whose reflectivity is at least this is drawn hatched (shiny).
   TORCH_ARG(double, shiny_threshold) = 0.5;

@@ -25,8 +25,9 @@ std::string previous_checkpoint_path(const std::string& path);
 /// Writes the checkpoint `archive` to `path` atomically (core/atomic_file.h), after keeping the
 /// checkpoint it replaces as previous_checkpoint_path(path) (a hard link, renamed into place), so
 /// that a kill at any moment leaves `path` and its previous one complete. m2as::Error naming the
-/// file and the reason (a full disk, say) leaves both as they were.
-void save_archive(torch::serialize::OutputArchive& archive, const std::string& path);
+/// file and the reason (a full disk, say) leaves both as they were. Without `keep_previous`
+/// (checkpoint.best.pt) only `path` is written.
+void save_archive(torch::serialize::OutputArchive& archive, const std::string& path, bool keep_previous = true);
 
 /// The checkpoint a --resume starts from: `path` when `parse(bytes, name)` accepts it, else the
 /// previous one (docs/design.md#reliability), saying on stderr why the latest was passed over;

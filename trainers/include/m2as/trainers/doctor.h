@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 
 namespace m2as::trainers {
 
@@ -24,6 +25,12 @@ struct DoctorReport {
   /// those variables are wrong.
   std::string launch;
 };
+
+/// The BLAS shared object in use and its kind (DoctorReport's blas_library and blas_kind),
+/// without the GEMM measurement: what run folders record (trainers/run_folder.h).
+std::pair<std::string, std::string> blas_in_use();
+/// The LibTorch version really loaded (DoctorReport::torch_version).
+std::string torch_version_in_use();
 
 /// Runs the checks (takes about a second).
 DoctorReport run_doctor();

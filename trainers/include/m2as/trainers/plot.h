@@ -17,6 +17,8 @@ struct ScatterPanel {
   std::string title;
   torch::Tensor points;  // float [N, 2]
   torch::Tensor labels;  // int64 [N]
+  /// Axis names (e.g. "z[0]", "z[1]"); none when empty.
+  std::string xlabel = "", ylabel = "";
 };
 
 /// The colour {r, g, b} of class `label` (and of series number `label` in plot_lines): a fixed
@@ -28,11 +30,13 @@ std::array<uint8_t, 3> class_colour(int64_t label);
 void plot_scatter_panels(const std::vector<ScatterPanel>& panels, const std::string& path, int panel_size = 360);
 
 /// One curve: y against x; with `sd` (one value per point) a band y ± sd is drawn under it
-/// (for a y that is a mean over episodes).
+/// (for a y that is a mean over episodes), and the legend names the band by `band`.
 struct Series {
   std::string name;
   std::vector<double> x, y;
   std::vector<double> sd = {};
+  /// What the band's half width is, for the legend: "+/- sd", "95 % CI".
+  std::string band = "+/- sd";
 };
 
 /// One panel of a line plot: one quantity, its unit in the y label, shared x axis with the others.

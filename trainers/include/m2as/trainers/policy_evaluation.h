@@ -41,13 +41,28 @@ struct EvaluationOptions {
   /// Also measure the estimator's precision (PolicyEvaluation::mia_ceiling): a second estimate of
   /// the same size (another lattice shift, or other draws) costs as much again.
   TORCH_ARG(bool, gain_check) = true;
+  /// Judge the decisions at all (the most-informative-action figures); without, only the
+  /// episodes' outcomes are measured and the decision figures are NaN (training's baseline lines).
+  TORCH_ARG(bool, decision_metrics) = true;
 };
 
-/// Mean and standard deviation (n − 1) over episodes.
+/// Mean, standard deviation (n − 1) and the half width of the 95 % confidence interval of the
+/// mean (Student's t with n − 1 degrees of freedom: t · sd / √n; 0 for n < 2) over episodes.
 struct Stat {
-  double mean = 0, sd = 0;
+  double mean = 0, sd = 0, ci95 = 0;
 };
 Stat stat_of(const std::vector<double>& values);
+/// The 0.975 quantile of Student's t with `dof` degrees of freedom (exact to 3 decimals for
+/// dof <= 30, a Cornish-Fisher expansion above; 1.96 in the limit).
+double student_t975(int64_t dof);
+
+/// One evaluated episode: its seed and outcome.
+struct EpisodeOutcome {
+  uint64_t seed = 0;
+  double accuracy = 0, path_length = 0, observations = 0, team_return = 0;
+  /// PoIs classified right at the end, of how many.
+  int64_t correct = 0, objects = 0;
+};
 
 /// The metrics of docs/design.md#metrics for one policy.
 struct PolicyEvaluation {
@@ -65,6 +80,8 @@ struct PolicyEvaluation {
   /// the reward variant. A figure near it cannot be told from perfect; NaN when not measured.
   double mia_ceiling = 0, mia_reward_ceiling = 0;
   int64_t decisions = 0;
+  /// Every episode, in the order they ended (by seed within a batch of worlds).
+  std::vector<EpisodeOutcome> outcomes;
 };
 
 /// The decisions (int64 [B]) of acting greedily on `scores` [B, I] (−inf or < 0 padding, as in
@@ -92,6 +109,7 @@ class EvaluationMetrics : public RolloutObserver {
   }
   ObserverNeeds needs() const override {
     ObserverNeeds n;
+    if (!options_.decision_metrics()) return n;
     n.belief_gains = true;
     n.privileged_gains = options_.privileged_gains();
     n.belief_lattice = options_.gain_lattice();
@@ -109,6 +127,7 @@ class EvaluationMetrics : public RolloutObserver {
   EvaluationOptions options_;
   PolicyEvaluation result_;
   std::vector<double> accuracy_, path_, observations_, return_;
+  std::vector<EpisodeOutcome> outcomes_;
   int64_t right_ = 0, right_privileged_ = 0, right_reward_ = 0, right_ceiling_ = 0, right_reward_ceiling_ = 0;
 };
 
@@ -140,6 +159,10 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
 /// clairvoyant's), so `sweep` (everything observed) is 1 and `clairvoyant` (the classes known) 0;
 /// nullopt unless `results` holds both policies with different path lengths.
 std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results, const PolicyEvaluation& r);
+
+/// The per-episode rows of evaluations as CSV: policy,episode,seed,team_return,accuracy,
+/// correct,objects,path_length,observations (one row per episode; their means are the JSON's).
+std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results);
 
 /// Markdown table of evaluations.
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results);

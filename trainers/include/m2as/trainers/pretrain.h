@@ -15,6 +15,7 @@
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/distributed.h"
+#include "m2as/trainers/run_folder.h"
 
 namespace m2as::trainers {
 
@@ -72,7 +73,14 @@ torch_modules::M2VAEOptions make_vae_options(const PretrainConfig& config, const
 /// Trains into `out_dir` (created if missing). With `resume`, continues from
 /// `out_dir/checkpoint.pt` up to config.epochs: same seed and threads give the same numbers as
 /// an uninterrupted run. NaN / Inf in the loss stops training with an m2as::Error and keeps
-/// the last good checkpoint.
-void run_pretrain(const PretrainConfig& config, const std::string& out_dir, bool resume);
+/// the last good checkpoint. A folder that holds a run is refused without `resume` or `force`,
+/// and a resume may change the config only in pretrain_resume_keys() (trainers/run_folder.h).
+void run_pretrain(const PretrainConfig& config, const std::string& out_dir, const RunFolderOptions& folder);
+inline void run_pretrain(const PretrainConfig& config, const std::string& out_dir, bool resume) {
+  run_pretrain(config, out_dir, RunFolderOptions().resume(resume));
+}
+/// The keys a --resume may change: threads, train.epochs, train.max_seconds,
+/// train.checkpoint_every and distributed.*.
+const std::vector<std::string>& pretrain_resume_keys();
 
 }  // namespace m2as::trainers

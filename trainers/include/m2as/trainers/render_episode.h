@@ -36,9 +36,13 @@ struct RenderEpisodeOptions {
 /// Plays one episode of the checkpoint's world (its config's `world` and `env` sections; one
 /// world, reset with `seed`) and writes into `out_dir` (created if missing):
 ///  - frame_000.png (the start), frame_001.png … frame_T.png (after each of the T joint steps);
-///  - episode.csv: `step,robot,modality,object,distance,kl,team_reward`, one row per
-///    observation (step from 1, distance in metres, kl the raw KL of the embedding before and
-///    after, team_reward that of the whole joint step);
+///  - episode.csv: `step,robot,modality,action,object,true_class,distance,kl,robot_reward,
+///    team_reward`, one row per observation (action `observe`) and per NOP a robot chose
+///    (action `NOP`, no object): step from 1, true_class the PoI's class, distance in metres,
+///    kl the raw KL of the embedding before and after, robot_reward the robot's own reward
+///    (scale · KL − λ_d · distance, what it learns from with env.team_reward individual),
+///    team_reward that of the whole joint step;
+///  - the last frame marks every PoI [right] or [wrong: c] by the evaluation's classifier;
 ///  - episode.avi, the frames as an MJPG video, where OpenCV can write one (else a note on
 ///    stderr and no video).
 /// Files are written to temporary names and renamed. m2as::Error naming the path for a missing

@@ -51,6 +51,10 @@ class Progress {
 /// Does nothing when the file does not exist.
 void keep_csv_rows_up_to(const std::string& path, int64_t last);
 
+/// The columns of a CSV file of CsvWriter by name, each a value per row (NaN where the row left
+/// it empty); empty when the file does not exist. The plots of a resumed run read every round.
+std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path);
+
 /// `h:mm:ss`.
 std::string format_duration(double seconds);
 

@@ -21,7 +21,7 @@ namespace m2as::trainers {
 void save_rl_checkpoint(const std::string& path, const std::string& config_yaml, const torch_modules::M2VAE& vae,
                         const torch_modules::GaussianNaiveBayes& classifier, const agents::DQNAgent& agent,
                         const agents::ReplayBuffer* replay, int64_t round, const envs::ClassBelief* belief = nullptr,
-                        const std::vector<std::string>& rank_parts = {});
+                        const std::vector<std::string>& rank_parts = {}, bool keep_previous = true);
 
 /// What rank r > 0 of a distributed run adds to the checkpoint (its replay and its agent's
 /// generator; the networks are the same on every rank): the bytes that save_rl_checkpoint's
