@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds the `m2as` command and runs the default
-# pipeline into runs/default (docs/design.md end to end, default configs; about 11 minutes on two
-# cores. README, "What the default pipeline shows": measured 5 min 52 s before the speed work and
-# the class_kl team were added; about 11 minutes with that team's training and evaluation):
+# pipeline into runs/default (docs/design.md end to end, default configs): 9 min 35 s on this
+# two-core machine once the packages are installed and the command is built (README, "What the
+# default pipeline shows", measured at commit 8e539c6):
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
 #   train the multi-headed DQN on the perceived environment twice, the paper's latent_kl team and

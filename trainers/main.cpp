@@ -40,7 +40,7 @@ constexpr int kExitUsageError = 2;  // the command line itself
 const char* const kExitCodesText =
     "Exit status: 0 done; 1 a run error (a file, a config key or a value found wrong: the message names it, nothing "
     "good is overwritten); 2 a usage error (the command line); 128+N stopped by signal N after writing a checkpoint "
-    "(130 Ctrl-C, 143 SIGTERM: run the same command with --resume).";
+    "(130 Ctrl-C, 143 SIGTERM: run the same command with --resume, not --force).";
 
 // Loads a config file and applies --set / --seed / --threads overrides (in that order).
 Config load_config(const std::string& path, const std::vector<std::string>& sets, const std::optional<int64_t>& seed,
@@ -147,8 +147,10 @@ std::optional<std::string> unknown_subcommand(const CLI::App& app, int argc, cha
   return std::nullopt;
 }
 
-// An output path's folder, checked before the work: it must exist (or be creatable) as a folder.
-void check_output_file(const std::string& path, const std::string& option) {
+// An output path's folder, checked before the work: it must exist (or be creatable) as a folder;
+// with `create`, the missing folders are made (the command's folder guard removes them again if
+// it fails).
+void check_output_file(const std::string& path, const std::string& option, bool create = false) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw Error(fmt::format("{} {}: is a folder; give a file name in it", option, path));
@@ -159,6 +161,12 @@ void check_output_file(const std::string& path, const std::string& option) {
       break;
     }
     if (p == p.root_path()) break;
+  }
+  const auto parent = fs::absolute(path, ec).parent_path();
+  if (create && !fs::is_directory(parent, ec)) {
+    fs::create_directories(parent, ec);
+    if (ec)
+      throw Error(fmt::format("{} {}: cannot create its folder {}: {}", option, path, parent.string(), ec.message()));
   }
 }
 
@@ -367,15 +375,13 @@ int main(int argc, char** argv) {
     } else if (*pre) {
       Config c = load_config(pre_config, pre_sets, pre_seed, pre_threads);
       const auto folder = RunFolderOptions().resume(pre_resume).force(pre_force).inputs({{"config", pre_config}});
-      check_run_folder(pre_out, folder, "pretrain");
       run_pretrain(read_pretrain_config(c), pre_out, folder);
     } else if (*exp_pol) {
-      check_output_file(pol_out, "--out");
+      check_output_file(pol_out, "--out", /*create=*/true);
       run_export_policy(pol_ckpt, pol_out);
     } else if (*tr) {
       Config c = load_config(tr_config, tr_sets, tr_seed, tr_threads);
       const auto folder = RunFolderOptions().resume(tr_resume).force(tr_force).inputs({{"config", tr_config}});
-      check_run_folder(tr_out, folder, "train");
       run_train(read_rl_config(c), tr_vae, tr_out, folder);
     } else if (*ev) {
       std::vector<std::string> names;
@@ -404,7 +410,7 @@ int main(int argc, char** argv) {
           re_ckpt, static_cast<uint64_t>(re_seed), re_out,
           RenderEpisodeOptions().policy(re_policy).width(re_width).fps(re_fps).video(!re_no_video).sets(re_sets));
     } else if (*exp_vae) {
-      check_output_file(exp_out, "--out");
+      check_output_file(exp_out, "--out", /*create=*/true);
       run_export_vae(exp_ckpt, exp_out);
     }
     folder_guard.dismiss();

@@ -88,7 +88,7 @@ TEST(EvaluationStats, StudentQuantilesAndTheConfidenceIntervalByHand) {
   EXPECT_DOUBLE_EQ(s.mean, 2.5);
   EXPECT_NEAR(s.sd, std::sqrt(5.0 / 3.0), 1e-12);
   EXPECT_NEAR(s.ci95, 3.182 * std::sqrt(5.0 / 3.0) / 2.0, 1e-12);
-  EXPECT_EQ(stat_of({7}).ci95, 0.0);
+  EXPECT_TRUE(std::isnan(stat_of({7}).ci95));  // one episode: no interval
 }
 
 TEST(EvaluationStats, EpisodeRowsAsCsv) {

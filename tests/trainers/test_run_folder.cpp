@@ -66,6 +66,19 @@ TEST(RunFolder, ForceRemovesTheRunFilesAndNothingElse) {
   EXPECT_TRUE(fs::exists(dir.path / "eval" / "evaluation.json"));
 }
 
+TEST(RunFolder, ForceRefusesToRemoveAnInputOfTheCommand) {
+  TempDir dir;
+  std::ofstream(dir.path / "checkpoint.pt") << "the M2VAE";
+  std::ofstream(dir.path / "metrics.csv") << "epoch\n";
+  const auto msg = error_of([&] {
+    clear_run_folder(dir.path.string(), {{"config", ""}, {"vae", (dir.path / "." / "checkpoint.pt").string()}});
+  });
+  EXPECT_NE(msg.find("--force would remove"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(vae)"), std::string::npos) << msg;
+  EXPECT_TRUE(fs::exists(dir.path / "metrics.csv"));  // refused before removing anything
+  EXPECT_EQ(read_text(dir.path / "checkpoint.pt"), "the M2VAE");
+}
+
 TEST(RunFolder, ConfigChangesNameEveryChangedKeyOutsideTheAllowedOnes) {
   const std::string a =
       "seed: 1\nthreads: 1\ntrain: {rounds: 4, lr: 0.001}\nagent: {hidden: [64, 64]}\n"
@@ -86,6 +99,9 @@ TEST(RunFolder, ConfigChangesNameEveryChangedKeyOutsideTheAllowedOnes) {
       << msg;
   EXPECT_NE(msg.find("seed: 1 -> 2"), std::string::npos) << msg;
   EXPECT_NE(msg.find("only threads, train.rounds may change"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+  const auto prefix = error_of([&] { check_resume_config("c", a, b, {"threads", "distributed."}); });
+  EXPECT_NE(prefix.find("only threads, distributed.* may change"), std::string::npos) << prefix;
   EXPECT_NO_THROW(
       check_resume_config("x", a, b, {"threads", "train.rounds", "distributed.", "seed", "agent.", "env."}));
   EXPECT_NO_THROW(check_resume_config("x", "", b, {}));  // a checkpoint without a stored config
@@ -131,6 +147,14 @@ TEST(RunFolder, ProvenanceRecordsVersionCommandInputsAndMachine) {
   EXPECT_EQ(written["resumes"][1]["threads"], 4);
   write_run_provenance(dir.path.string(), {}, 8, false);  // a new run starts the record again
   EXPECT_FALSE(nlohmann::json::parse(read_text(dir.path / "run.json")).contains("resumes"));
+  // Another command writing into the folder (evaluate into a training run's) adds to "later".
+  const char* evaluate[] = {"m2as", "evaluate", "--out", "x"};
+  set_command_line(4, evaluate);
+  write_run_provenance(dir.path.string(), {}, 1, false);
+  const auto later = nlohmann::json::parse(read_text(dir.path / "run.json"));
+  EXPECT_EQ(later["command"][1], "train");
+  ASSERT_EQ(later["later"].size(), 1u);
+  EXPECT_EQ(later["later"][0]["command"][1], "evaluate");
   set_command_line(0, argv);
 }
 

@@ -477,6 +477,10 @@ TEST(TrainRunFolder, KeepsTheBestCheckpointRecordsWhatMadeItAndGuardsTheFolder) 
   EXPECT_EQ(csv_rows(read_text(dir / "run" / "metrics.csv")).size(), 2u);
   EXPECT_LE(RLCheckpoint::read((dir / "run" / "checkpoint.best.pt").string()).round(), 2);
   EXPECT_FALSE(fs::exists(dir / "run" / "checkpoint.previous.pt"));  // of the old run: removed
+  // A resume of a finished run has nothing to play and leaves the run as it is.
+  const auto finished = read_text(dir / "run" / "summary.json");
+  run_train(read_rl_config(shorter), vae, run, RunFolderOptions().resume(true));
+  EXPECT_TRUE(read_text(dir / "run" / "summary.json") == finished);
 
   // The evaluation's per-episode rows give its means; it names the checkpoint and round.
   const auto best_path = (dir / "run" / "checkpoint.best.pt").string();

@@ -30,7 +30,7 @@ Stat stat_of(const std::vector<double>& v) {
   for (double x : v) ss += (x - s.mean) * (x - s.mean);
   s.sd = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
   const auto n = static_cast<int64_t>(v.size());
-  s.ci95 = n > 1 ? student_t975(n - 1) * s.sd / std::sqrt(static_cast<double>(n)) : 0.0;
+  s.ci95 = n > 1 ? student_t975(n - 1) * s.sd / std::sqrt(static_cast<double>(n)) : std::nan("");
   return s;
 }
 
@@ -201,7 +201,10 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
                                int oracle_samples) {
   auto stat = [](const Stat& s) {
-    return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}, {"ci95", {s.mean - s.ci95, s.mean + s.ci95}}};
+    return nlohmann::json{
+        {"mean", s.mean},
+        {"sd", s.sd},
+        {"ci95", std::isfinite(s.ci95) ? nlohmann::json{s.mean - s.ci95, s.mean + s.ci95} : nlohmann::json(nullptr)}};
   };
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
   nlohmann::json j;

@@ -169,9 +169,14 @@ const std::vector<std::string>& pretrain_resume_keys() {
 
 void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const RunFolderOptions& folder) {
   const bool resume = folder.resume();
-  check_run_folder(out_dir, folder, "pretrain");  // before any work: never over another run by accident
   torch::set_num_threads(cfg.threads);
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
+  // Before any work, on the main rank (the one that holds the folder), its verdict on every rank:
+  // never over another run by accident.
+  read_on_main(group, [&] {
+    check_run_folder(out_dir, folder, "pretrain");
+    return std::string();
+  });
   const bool main = group.is_main();
   const int W = group.world_size();
   const auto t0 = std::chrono::steady_clock::now();
@@ -207,17 +212,18 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
   }
   // Every rank starts from rank 0's parameters (the same seed already gives them; this makes sure).
   group.broadcast(model->parameters());
-  // The run folder only now that every input has been read and checked: a refused command writes nothing.
-  if (main && folder.force()) clear_run_folder(out_dir);
-  prepare_run_folder(group, out_dir, ckpt_path);
+  // The run folder only now that every input has been read and checked: a refused command writes
+  // nothing. The inputs are hashed first, so that --force can neither remove nor change them.
+  nlohmann::json provenance;
   if (main) {
-    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
     auto inputs = folder.inputs();
     if (!cfg.data.dir.empty())
       for (const char* split : {"train.pt", "test.pt"})
         inputs.push_back({std::string("data/") + split, (fs::path(cfg.data.dir) / split).string()});
-    write_run_provenance(out_dir, inputs, cfg.threads, resume);
+    provenance = run_provenance(inputs, cfg.threads);
+    if (folder.force()) clear_run_folder(out_dir, inputs);
   }
+  prepare_run_folder(group, out_dir, ckpt_path);
 
   const auto x_train = model_inputs(model, train), x_test = model_inputs(model, test);
   // Column names from one evaluation of the loss (same terms in every epoch).
@@ -235,6 +241,9 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
   if (main) {
     if (resume) keep_csv_rows_up_to(metrics_path, start_epoch);
     csv.emplace(metrics_path, columns, resume && fs::exists(metrics_path));
+    // After the metrics file opened: a resume it refuses (another header) leaves these as they were.
+    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+    write_run_provenance(out_dir, provenance, resume);
   }
 
   fmt::print(stderr, "{}pretrain: {} on {} ({} train / {} test samples), subsets {}, {} threads{}\n", group.tag(),
@@ -312,7 +321,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
       if (main && epoch % cfg.train.checkpoint_every() != 0)
         save_vae_checkpoint(ckpt_path, model, *optimizer, gen, epoch, cfg.resolved_yaml);
       throw Interrupted(sig, fmt::format("pretrain: stopped by {} after epoch {} of {}; {} holds that epoch: run the "
-                                         "same command with --resume to continue",
+                                         "same command with --resume (not --force) to continue",
                                          signal_name(sig), epoch, cfg.train.epochs(), ckpt_path));
     }
     if (cfg.train.max_seconds() > 0) {  // the main rank's clock decides for every rank

@@ -207,7 +207,6 @@ class EpisodeRecorder : public RolloutObserver {
     const auto pred = gnb_.predict(env.mu(0));
     trace_.final_class.assign(env.num_objects(), -1);
     for (int n = 0; n < env.num_objects(); ++n) trace_.final_class[n] = pred[n].item<int64_t>();
-    std::fill(trace_.kl_this_step.begin(), trace_.kl_this_step.end(), 0.0);
     if (o_.video() && !frames_.empty()) frames_.pop_back();
     int right = 0;
     for (int n = 0; n < env.num_objects(); ++n) right += trace_.final_class[n] == env.world(0).objects[n].class_id;

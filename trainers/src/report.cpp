@@ -166,6 +166,8 @@ std::string format_duration(double seconds) {
   return fmt::format("{}:{:02}:{:02}", total / 3600, (total / 60) % 60, total % 60);
 }
 
+double csv_rounded(double v) { return std::isfinite(v) ? std::stod(format_g9(v)) : v; }
+
 std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path) {
   std::map<std::string, std::vector<double>> out;
   std::ifstream in(path);

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <thread>
 
@@ -103,8 +104,15 @@ void check_run_folder(const std::string& out_dir, const RunFolderOptions& option
                     command, out_dir));
 }
 
-void clear_run_folder(const std::string& out_dir) {
+void clear_run_folder(const std::string& out_dir, const std::vector<RunInput>& inputs) {
   std::error_code ec;
+  for (const auto& in : inputs) {
+    if (in.path.empty() || !fs::exists(in.path, ec)) continue;
+    for (const auto& name : run_file_names())
+      if (fs::exists(fs::path(out_dir) / name, ec) && fs::equivalent(in.path, fs::path(out_dir) / name, ec))
+        throw Error(fmt::format("--force would remove {}, which this command reads ({}); give the run another --out",
+                                in.path, in.role));
+  }
   int removed = 0;
   for (const auto& name : run_file_names()) {
     const fs::path p = fs::path(out_dir) / name;
@@ -139,10 +147,12 @@ void check_resume_config(const std::string& checkpoint, const std::string& store
   if (stored_yaml.empty()) return;  // checkpoints of before the config was stored
   const auto changes = config_changes(stored_yaml, new_yaml, allowed);
   if (changes.empty()) return;
-  throw Error(
-      fmt::format("{}: --resume with a config that differs from the run's in {} key(s):\n  {}\nonly {} may change on "
-                  "--resume; use the run's config (its config.yaml) or start a new run (--force, or another --out)",
-                  checkpoint, changes.size(), fmt::join(changes, "\n  "), fmt::join(allowed, ", ")));
+  std::vector<std::string> keys;
+  for (const auto& k : allowed) keys.push_back(!k.empty() && k.back() == '.' ? k + "*" : k);
+  throw Error(fmt::format(
+      "{}: --resume with a config that differs from the run's in {} key(s): {}; only {} may change on --resume; use "
+      "the run's config (its config.yaml) or start a new run (--force, or another --out)",
+      checkpoint, changes.size(), fmt::join(changes, "; "), fmt::join(keys, ", ")));
 }
 
 void set_command_line(int argc, const char* const* argv) {
@@ -165,9 +175,22 @@ std::string sha256_hex(const std::string& bytes) {
 std::string sha256_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(fmt::format("{}: cannot read the file to record its checksum", path));
-  std::ostringstream s;
-  s << in.rdbuf();
-  return sha256_hex(s.str());
+  // Streamed in blocks: data sets can be hundreds of megabytes.
+  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) throw Error("SHA-256: OpenSSL failed");
+  std::vector<char> block(1 << 20);
+  while (in) {
+    in.read(block.data(), static_cast<std::streamsize>(block.size()));
+    if (in.gcount() > 0 && EVP_DigestUpdate(ctx.get(), block.data(), static_cast<size_t>(in.gcount())) != 1)
+      throw Error("SHA-256: OpenSSL failed");
+  }
+  if (in.bad()) throw Error(fmt::format("{}: reading the file to record its checksum failed", path));
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int size = 0;
+  if (EVP_DigestFinal_ex(ctx.get(), digest, &size) != 1) throw Error("SHA-256: OpenSSL failed");
+  std::string hex;
+  for (unsigned int i = 0; i < size; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
 }
 
 nlohmann::json run_provenance(const std::vector<RunInput>& inputs, int threads) {
@@ -198,17 +221,28 @@ nlohmann::json run_provenance(const std::vector<RunInput>& inputs, int threads) 
 }
 
 void write_run_provenance(const std::string& out_dir, const std::vector<RunInput>& inputs, int threads, bool resumed) {
+  write_run_provenance(out_dir, run_provenance(inputs, threads), resumed);
+}
+
+void write_run_provenance(const std::string& out_dir, const nlohmann::json& record, bool resumed) {
   const std::string path = (fs::path(out_dir) / "run.json").string();
-  auto record = run_provenance(inputs, threads);
+  // The sub-command of a record ("train", "evaluate"); "" for library calls.
+  const auto subcommand = [](const nlohmann::json& r) {
+    return r.is_object() && r.contains("command") && r["command"].is_array() && r["command"].size() > 1 &&
+                   r["command"][1].is_string()
+               ? r["command"][1].get<std::string>()
+               : std::string();
+  };
   nlohmann::json out = record;
   std::error_code ec;
-  if (resumed && fs::exists(path, ec)) {
+  if (fs::exists(path, ec)) {
     try {
       std::ifstream in(path);
       nlohmann::json first = nlohmann::json::parse(in);
-      if (first.is_object()) {
-        if (!first.contains("resumes") || !first["resumes"].is_array()) first["resumes"] = nlohmann::json::array();
-        first["resumes"].push_back(record);
+      const char* list = resumed ? "resumes" : subcommand(first) != subcommand(record) ? "later" : nullptr;
+      if (first.is_object() && list) {
+        if (!first.contains(list) || !first[list].is_array()) first[list] = nlohmann::json::array();
+        first[list].push_back(record);
         out = first;
       }
     } catch (const nlohmann::json::exception& e) {
@@ -221,7 +255,8 @@ void write_run_provenance(const std::string& out_dir, const std::vector<RunInput
 NewFolderGuard::NewFolderGuard(const std::string& path) {
   if (path.empty()) return;
   std::error_code ec;
-  for (fs::path p = fs::absolute(path, ec).lexically_normal(); !p.empty() && p != p.root_path(); p = p.parent_path()) {
+  // Not normalised: "link/../new" is made under the link's target, as the kernel resolves it.
+  for (fs::path p = fs::absolute(path, ec); !p.empty() && p != p.root_path(); p = p.parent_path()) {
     if (p.filename().empty()) continue;  // a trailing '/'
     if (fs::exists(p, ec)) break;
     created_.push_back(p.string());

@@ -167,7 +167,8 @@ std::pair<int64_t, double> best_evaluation(const std::string& metrics_path) {
   if (!columns.count("round") || !columns.count("eval_return")) return best;
   const auto &rounds = columns.at("round"), &returns = columns.at("eval_return");
   for (size_t i = 0; i < rounds.size() && i < returns.size(); ++i)
-    if (std::isfinite(returns[i]) && returns[i] > best.second) best = {static_cast<int64_t>(rounds[i]), returns[i]};
+    if (std::isfinite(rounds[i]) && std::isfinite(returns[i]) && returns[i] > best.second)
+      best = {static_cast<int64_t>(rounds[i]), returns[i]};
   return best;
 }
 
@@ -248,9 +249,14 @@ const std::vector<std::string>& train_resume_keys() {
 void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir,
                const RunFolderOptions& folder) {
   const bool resume = folder.resume();
-  check_run_folder(out_dir, folder, "train");  // before any work: never over another run by accident
   torch::set_num_threads(cfg.threads);
   ProcessGroup group = ProcessGroup::join(cfg.distributed);
+  // Before any work, on the main rank (the one that holds the folder), its verdict on every rank:
+  // never over another run by accident.
+  read_on_main(group, [&] {
+    check_run_folder(out_dir, folder, "train");
+    return std::string();
+  });
   const bool main = group.is_main();
   const int W = group.world_size();
   const auto t0 = std::chrono::steady_clock::now();
@@ -303,6 +309,19 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     ck->restore_agent(agent);
     ck->restore_rank(group.rank(), agent, replay);
     start_round = ck->round();
+    // Every round played: nothing to do when the run's outputs are there; when a kill came between
+    // the last checkpoint and them, they are made again below (the final evaluation is replayed).
+    const bool outputs =
+        read_on_main(group, [&] {
+          return fs::exists(fs::path(out_dir) / "policy.pt") && fs::exists(fs::path(out_dir) / "summary.json")
+                     ? std::string("1")
+                     : std::string("0");
+        }) == "1";
+    if (start_round >= cfg.train.rounds() && outputs) {
+      fmt::print(stderr, "{}train: {} has played all {} rounds; nothing to do (raise train.rounds to go on)\n",
+                 group.tag(), ckpt_path, start_round);
+      return;
+    }
     fmt::print(stderr, "{}train: resuming {} after round {}\n", group.tag(), ckpt_path, start_round);
   }
   if (group.distributed()) {  // one network on every rank: rank 0's, with gradients averaged every update
@@ -311,15 +330,16 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     group.broadcast(networks);
     agent.set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
   }
-  // The run folder only now that every input has been read and checked: a refused command writes nothing.
-  if (main && folder.force()) clear_run_folder(out_dir);
-  prepare_run_folder(group, out_dir, ckpt_path);
+  // The run folder only now that every input has been read and checked: a refused command writes
+  // nothing. The inputs are hashed first, so that --force can neither remove nor change them.
+  nlohmann::json provenance;
   if (main) {
-    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
     auto inputs = folder.inputs();
     if (!resume) inputs.push_back({"vae", vae_checkpoint});
-    write_run_provenance(out_dir, inputs, cfg.threads, resume);
+    provenance = run_provenance(inputs, cfg.threads);
+    if (folder.force()) clear_run_folder(out_dir, inputs);
   }
+  prepare_run_folder(group, out_dir, ckpt_path);
   const std::string best_path = (fs::path(out_dir) / "checkpoint.best.pt").string();
 
   const std::vector<std::string> columns{"round",
@@ -353,6 +373,9 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   if (main) {
     if (resume) keep_csv_rows_up_to(metrics_path, start_round);  // rows the checkpoint has seen
     csv.emplace(metrics_path, columns, resume && fs::exists(metrics_path));
+    // After the metrics file opened: a resume it refuses (another header) leaves these as they were.
+    write_file_atomic((fs::path(out_dir) / "config.yaml").string(), cfg.resolved_yaml);
+    write_run_provenance(out_dir, provenance, resume);
   }
 
   envs::PerceivedEnv eval_env = make_perceived_env(
@@ -374,7 +397,23 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       baseline_returns.emplace_back(name, evaluate_policy(eval_env, *policy, gnb, eo).team_return.mean);
     }
   }
+  // The best evaluation so far, as metrics.csv holds it (so that a resumed run decides as an
+  // uninterrupted one); a best checkpoint of a round after the resumed one was written by the
+  // process that died, and goes (the rounds are played again).
   auto [best_round, best_return] = resume ? best_evaluation(metrics_path) : std::pair<int64_t, double>{0, -INFINITY};
+  if (main && resume && fs::exists(best_path)) {
+    int64_t written = std::numeric_limits<int64_t>::max();
+    try {
+      written = RLCheckpoint::read(best_path).round();
+    } catch (const Error& e) {
+      fmt::print(stderr, "train: {}\n", e.what());
+    }
+    if (written > start_round) {
+      fs::remove(best_path);
+      fmt::print(stderr, "train: removed {}: not of a round up to {}, where this run resumes\n", best_path,
+                 start_round);
+    }
+  }
   std::optional<PolicyEvaluation> last_eval;
   int64_t last_eval_round = 0;
   Progress progress("train", cfg.train.rounds(), "round", "steps");
@@ -472,8 +511,9 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
           fmt::format("greedy evaluation on {} episodes (mean +/- sd over episodes)", eo.episodes());
       last_eval = ev;
       last_eval_round = round + 1;
-      if (ev.team_return.mean > best_return) {  // checkpoint.best.pt: this round's agent, without the replay
-        best_return = ev.team_return.mean;
+      // checkpoint.best.pt: this round's agent, without the replay (compared as metrics.csv keeps it)
+      if (const double value = csv_rounded(ev.team_return.mean); value > best_return) {
+        best_return = value;
         best_round = round + 1;
         if (main)
           save_rl_checkpoint(best_path, cfg.resolved_yaml, vae, gnb, agent, nullptr, round + 1, &belief, {},
@@ -515,9 +555,16 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     if (const int sig = agreed_interrupt(group); sig != 0 && round + 1 < cfg.train.rounds()) {
       if (!saved) save_checkpoint();
       throw Interrupted(sig, fmt::format("train: stopped by {} after round {} of {}; {} holds that round: run the "
-                                         "same command with --resume to continue",
+                                         "same command with --resume (not --force) to continue",
                                          signal_name(sig), round + 1, cfg.train.rounds(), ckpt_path));
     }
+  }
+  if (!last_eval && start_round >= cfg.train.rounds()) {  // a finished run without its outputs
+    agents::DQNPolicy greedy(agent.online());
+    auto eo = cfg.evaluate;
+    eo.episodes(cfg.train.eval_episodes()).privileged_gains(false).gain_check(false);
+    last_eval = evaluate_policy(eval_env, greedy, gnb, eo);
+    last_eval_round = start_round;
   }
   if (!main) {
     fmt::print(stderr, "{}train: done; rank 0 writes {}\n", group.tag(), out_dir);
@@ -538,7 +585,10 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   if (last_eval) {
     const auto& ev = *last_eval;
     const auto stat = [](const Stat& s) {
-      return nlohmann::json{{"mean", s.mean}, {"sd", s.sd}, {"ci95", {s.mean - s.ci95, s.mean + s.ci95}}};
+      return nlohmann::json{
+          {"mean", s.mean},
+          {"sd", s.sd},
+          {"ci95", std::isfinite(s.ci95) ? nlohmann::json{s.mean - s.ci95, s.mean + s.ci95} : nlohmann::json(nullptr)}};
     };
     summary["final_evaluation"] = {{"round", last_eval_round},
                                    {"episodes", ev.episodes},

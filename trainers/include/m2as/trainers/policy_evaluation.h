@@ -47,7 +47,7 @@ struct EvaluationOptions {
 };
 
 /// Mean, standard deviation (n − 1) and the half width of the 95 % confidence interval of the
-/// mean (Student's t with n − 1 degrees of freedom: t · sd / √n; 0 for n < 2) over episodes.
+/// mean (Student's t with n − 1 degrees of freedom: t · sd / √n; NaN for n < 2) over episodes.
 struct Stat {
   double mean = 0, sd = 0, ci95 = 0;
 };

@@ -55,6 +55,10 @@ void keep_csv_rows_up_to(const std::string& path, int64_t last);
 /// it empty); empty when the file does not exist. The plots of a resumed run read every round.
 std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path);
 
+/// `v` as CsvWriter writes it (9 significant digits) and read_csv_columns reads it back: what a
+/// resumed run compares with values of rows written before.
+double csv_rounded(double v);
+
 /// `h:mm:ss`.
 std::string format_duration(double seconds);
 

@@ -21,7 +21,8 @@ struct RunInput {
 /// How `pretrain` and `train` treat their run folder. Example:
 /// `RunFolderOptions().resume(true).inputs({{"config", "configs/mog.yaml"}})`.
 struct RunFolderOptions {
-  /// Continue from OUT/checkpoint.pt (the config may change only in resume_keys()).
+  /// Continue from OUT/checkpoint.pt (the config may change only in train_resume_keys() /
+  /// pretrain_resume_keys()).
   TORCH_ARG(bool, resume) = false;
   /// Start over in a folder that holds a run: its run files are removed first.
   TORCH_ARG(bool, force) = false;
@@ -38,8 +39,10 @@ const std::vector<std::string>& run_file_names();
 /// checkpoint; `command` names the command in the message.
 void check_run_folder(const std::string& out_dir, const RunFolderOptions& options, const std::string& command);
 
-/// --force: removes run_file_names() from `out_dir` (nothing else in it), saying so on stderr.
-void clear_run_folder(const std::string& out_dir);
+/// --force: removes run_file_names() from `out_dir` (nothing else in it), saying so on stderr;
+/// m2as::Error, before removing anything, when one of them is one of the run's `inputs` (say
+/// `--vae OUT/checkpoint.pt`).
+void clear_run_folder(const std::string& out_dir, const std::vector<RunInput>& inputs = {});
 
 /// The keys whose values differ between two resolved configs (YAML text), as
 /// "key: old -> new" lines, in key order, leaving out keys matching `allowed` (exact keys, or
@@ -67,8 +70,11 @@ std::string sha256_file(const std::string& path);
 /// "inputs": [{"role", "path", "bytes", "sha256"}]}.
 nlohmann::json run_provenance(const std::vector<RunInput>& inputs, int threads);
 
-/// Writes run_provenance() as OUT/run.json (atomically). A resumed run keeps the file's first
-/// record and appends its own to its "resumes" list.
+/// Writes a run_provenance() record as OUT/run.json (atomically). A resumed run keeps the file's
+/// first record and appends its own to its "resumes" list; another command writing into a folder
+/// that a different command made (evaluate into a training run's folder) appends to "later".
+void write_run_provenance(const std::string& out_dir, const nlohmann::json& record, bool resumed);
+/// The same for a record made now.
 void write_run_provenance(const std::string& out_dir, const std::vector<RunInput>& inputs, int threads, bool resumed);
 
 /// Removes the folder `path` (and the parents it made) at destruction unless dismiss() was
