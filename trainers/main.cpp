@@ -293,11 +293,16 @@ int main(int argc, char** argv) {
                                 "train and evaluate a grid of settings x seeds, then report over seeds (README)");
   std::string ex_config, ex_out;
   bool ex_report_only = false;
-  ex->add_option("--config", ex_config,
-                 "experiment file, e.g. experiments/learnt_team.yaml (its seeds; threads: each setting's config)")
-      ->required();
+  ex->add_option("--config", ex_config, "experiment file, e.g. experiments/learnt_team.yaml")->required();
   ex->add_option("--out", ex_out, "folder of the runs and the report (finished runs are skipped)")->required();
   ex->add_flag("--report-only", ex_report_only, "only write the report of the runs that have finished");
+  std::vector<int64_t> ex_seeds;
+  std::optional<int> ex_threads;
+  ex->add_option("--seeds", ex_seeds, "training seeds, comma-separated (default: the experiment file's seeds)")
+      ->delimiter(',')
+      ->check(whole_number(0));
+  ex->add_option("--threads", ex_threads, "LibTorch threads of every run (default: each setting's config)")
+      ->check(threads_check);
 
   auto* re =
       app.add_subcommand("render-episode", "frames, episode.csv and a video of one greedy episode of a trained policy");
@@ -399,7 +404,10 @@ int main(int argc, char** argv) {
       if (ev_threads) ev_sets.push_back(fmt::format("threads={}", *ev_threads));
       fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes.value_or(0), ev_out, ev_decisions, ev_sets));
     } else if (*ex) {
-      const auto spec = read_experiment(ex_config);
+      auto spec = read_experiment(ex_config);
+      if (!ex_seeds.empty()) spec.seeds = ex_seeds;
+      if (ex_threads)
+        for (auto& s : spec.settings) s.sets.push_back(fmt::format("threads={}", *ex_threads));
       if (ex_report_only)
         fmt::print("{}", write_experiment_report(spec, ex_out));
       else

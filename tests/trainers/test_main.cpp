@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <torch/torch.h>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <cstdlib>
@@ -311,7 +312,7 @@ TEST(Cli, VersionHelpAndExitStatusSayWhatTheyShould) {
   EXPECT_EQ(train_status, 0);
   EXPECT_NE(train.find("REQUIRED unless --resume"), std::string::npos) << train;
   EXPECT_NE(train.find("--force"), std::string::npos) << train;
-  for (const auto& command : {"evaluate", "render-episode", "train", "pretrain", "generate-data"}) {
+  for (const auto& command : {"evaluate", "render-episode", "train", "pretrain", "generate-data", "experiment"}) {
     const auto [status, help] = run({command, "--help"});
     EXPECT_NE(help.find("--threads"), std::string::npos) << command;
     EXPECT_NE(help.find("--seed"), std::string::npos) << command;
@@ -322,5 +323,25 @@ TEST(Cli, VersionHelpAndExitStatusSayWhatTheyShould) {
   const auto [render_status, render] = run({"render-episode", "--help"});
   for (const auto& name : {"dqn", "random", "nearest", "sweep", "oracle", "greedy", "clairvoyant"})
     EXPECT_NE(render.find(name), std::string::npos) << name;
+  fs::remove_all(dir);
+}
+
+TEST(Cli, ExperimentTakesSeedsAndThreadsFromTheCommandLine) {
+  const auto dir = fresh_dir("cli_experiment");
+  const std::string file = (dir / "experiment.yaml").string(), src = M2AS_SOURCE_DIR;
+  std::ofstream(file) << "vae: " << src << "/tests/fuzz/corpus/vae_checkpoint/env_tiny\nseeds: [1, 2]\nepisodes: 8\n"
+                      << "baselines: [random]\nsettings:\n  a: {config: " << src << "/configs/class_kl.yaml}\n";
+  // The report of no finished run, over the seeds the command line gives, in a folder it makes.
+  const auto [status, output] =
+      run_cli({"experiment", "--config", file, "--out", "OUT", "--seeds", "7,8", "--threads", "2", "--report-only"},
+              dir / "exp", dir / "log.txt");
+  ASSERT_EQ(status, 0) << output;
+  const auto summary = nlohmann::json::parse(read_text(dir / "exp" / "summary.json"));
+  EXPECT_EQ(summary["seeds"], (std::vector<int64_t>{7, 8}));
+  const auto [bad, message] =
+      run_cli({"experiment", "--config", file, "--out", "OUT", "--seeds", "7,-1"}, dir / "bad", dir / "log2.txt");
+  EXPECT_EQ(bad, 2);
+  EXPECT_NE(message.find("--seeds: expected a whole number >= 0, got -1"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
   fs::remove_all(dir);
 }

@@ -219,6 +219,9 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
 }
 
 std::string write_experiment_report(const ExperimentSpec& spec, const std::string& out) {
+  std::error_code ec;
+  fs::create_directories(out, ec);  // --report-only before any run has finished
+  if (!fs::is_directory(out, ec)) throw Error(fmt::format("{}: cannot create the experiment folder", out));
   nlohmann::json summary;
   summary["experiment"] = spec.source;
   summary["seeds"] = spec.seeds;
