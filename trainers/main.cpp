@@ -147,29 +147,6 @@ std::optional<std::string> unknown_subcommand(const CLI::App& app, int argc, cha
   return std::nullopt;
 }
 
-// An output path's folder, checked before the work: it must exist (or be creatable) as a folder;
-// with `create`, the missing folders are made (the command's folder guard removes them again if
-// it fails).
-void check_output_file(const std::string& path, const std::string& option, bool create = false) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw Error(fmt::format("{} {}: is a folder; give a file name in it", option, path));
-  for (fs::path p = fs::absolute(path, ec).parent_path(); !p.empty(); p = p.parent_path()) {
-    if (fs::exists(p, ec)) {
-      if (!fs::is_directory(p, ec))
-        throw Error(fmt::format("{} {}: {} is a file, so the file cannot be written there", option, path, p.string()));
-      break;
-    }
-    if (p == p.root_path()) break;
-  }
-  const auto parent = fs::absolute(path, ec).parent_path();
-  if (create && !fs::is_directory(parent, ec)) {
-    fs::create_directories(parent, ec);
-    if (ec)
-      throw Error(fmt::format("{} {}: cannot create its folder {}: {}", option, path, parent.string(), ec.message()));
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -361,7 +338,6 @@ int main(int argc, char** argv) {
   if (*exp_pol) out_folder = std::filesystem::path(pol_out).parent_path().string();
   NewFolderGuard folder_guard(out_folder);
   try {
-    int status = 0;
     if (*doctor) {
       if (doctor_threads) torch::set_num_threads(*doctor_threads);
       auto report = run_doctor();
@@ -399,7 +375,6 @@ int main(int argc, char** argv) {
         if (std::find(agents::policy_names().begin(), agents::policy_names().end(), n) == agents::policy_names().end())
           return usage_error(
               fmt::format("evaluate: --policies: unknown policy '{}' (known: {})", n, agents::policy_names_text()));
-      if (!ev_decisions.empty()) check_output_file(ev_decisions, "--decisions-out");
       if (ev_seed) ev_sets.push_back(fmt::format("evaluate.seed={}", *ev_seed));
       if (ev_threads) ev_sets.push_back(fmt::format("threads={}", *ev_threads));
       fmt::print("{}", run_evaluate(ev_ckpt, names, ev_episodes.value_or(0), ev_out, ev_decisions, ev_sets));
@@ -422,7 +397,7 @@ int main(int argc, char** argv) {
       run_export_vae(exp_ckpt, exp_out);
     }
     folder_guard.dismiss();
-    return status;
+    return 0;
   } catch (const Interrupted& e) {
     fmt::print(stderr, "m2as: {}\n", e.what());
     return 128 + e.signal();

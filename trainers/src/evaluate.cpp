@@ -22,15 +22,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                          const std::string& out_dir, const std::string& decisions_out,
                          const std::vector<std::string>& sets) {
   // A --decisions-out that cannot be written is refused before the episodes are played.
-  if (!decisions_out.empty()) {
-    std::error_code dec;
-    const fs::path target = fs::absolute(decisions_out, dec), parent = target.parent_path();
-    if (fs::is_directory(target, dec))
-      throw Error(fmt::format("--decisions-out {}: is a folder; give a file name in it", decisions_out));
-    if (!fs::is_directory(parent, dec))
-      throw Error(fmt::format("--decisions-out {}: its folder {} {}", decisions_out, parent.string(),
-                              fs::exists(parent, dec) ? "is a file" : "does not exist"));
-  }
+  if (!decisions_out.empty()) check_output_file(decisions_out, "--decisions-out");
   const auto ckpt = RLCheckpoint::read(checkpoint);
   const auto run = ckpt.restore(sets);
   const auto& cfg = run.config;
@@ -59,21 +51,24 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                         record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
     fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    if (record) data::save_dataset(recorder.dataset(), decisions_out);
+    if (record) {
+      check_output_file(decisions_out, "--decisions-out", /*create=*/true);
+      data::save_dataset(recorder.dataset(), decisions_out);
+    }
   }
   const auto table = evaluation_table(results);
   auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
-  std::error_code cec;
-  const auto absolute = fs::weakly_canonical(checkpoint, cec);
+  const auto provenance = run_provenance({{"checkpoint", checkpoint}}, cfg.threads);  // reads the file once
+  const auto& input = provenance["inputs"][0];
   json["checkpoint"] = {{"path", checkpoint},
-                        {"absolute_path", cec ? checkpoint : absolute.string()},
+                        {"absolute_path", input.value("absolute_path", checkpoint)},
                         {"round", ckpt.round()},
-                        {"sha256", sha256_file(checkpoint)}};
+                        {"sha256", input["sha256"]}};
   json["sets"] = sets;
   json["episodes_csv"] = "evaluation_episodes.csv";
   write_file_atomic((fs::path(out_dir) / "evaluation_episodes.csv").string(), evaluation_episodes_csv(results));
   write_file_atomic((fs::path(out_dir) / "evaluation.json").string(), json.dump(2) + "\n");
-  write_run_provenance(out_dir, {{"checkpoint", checkpoint}}, cfg.threads, false);
+  write_run_provenance(out_dir, provenance, false);
   write_file_atomic(
       (fs::path(out_dir) / "evaluation.md").string(),
       fmt::format("Evaluation of {} (round {}) on {} episodes (seeds from {}), mean ± sd over episodes{}; 95 % "

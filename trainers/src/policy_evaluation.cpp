@@ -9,6 +9,13 @@
 
 namespace m2as::trainers {
 
+nlohmann::json stat_json(const Stat& s) {
+  return nlohmann::json{
+      {"mean", s.mean},
+      {"sd", s.sd},
+      {"ci95", std::isfinite(s.ci95) ? nlohmann::json{s.mean - s.ci95, s.mean + s.ci95} : nlohmann::json(nullptr)}};
+}
+
 double student_t975(int64_t dof) {
   static const double kTable[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
                                   2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
@@ -200,12 +207,7 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 
 nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
                                int oracle_samples) {
-  auto stat = [](const Stat& s) {
-    return nlohmann::json{
-        {"mean", s.mean},
-        {"sd", s.sd},
-        {"ci95", std::isfinite(s.ci95) ? nlohmann::json{s.mean - s.ci95, s.mean + s.ci95} : nlohmann::json(nullptr)}};
-  };
+  const auto stat = stat_json;
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
   nlohmann::json j;
   j["policies"] = nlohmann::json::object();

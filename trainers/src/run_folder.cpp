@@ -56,6 +56,12 @@ bool is_allowed(const std::string& key, const std::vector<std::string>& allowed)
   return false;
 }
 
+std::string hex_digest(const unsigned char* digest, unsigned int size) {
+  std::string hex;
+  for (unsigned int i = 0; i < size; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
+}
+
 std::string utc_now() {
   const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm tm{};
@@ -167,9 +173,7 @@ std::string sha256_hex(const std::string& bytes) {
   unsigned int size = 0;
   if (EVP_Digest(bytes.data(), bytes.size(), digest, &size, EVP_sha256(), nullptr) != 1)
     throw Error("SHA-256: OpenSSL's EVP_Digest failed");
-  std::string hex;
-  for (unsigned int i = 0; i < size; ++i) hex += fmt::format("{:02x}", digest[i]);
-  return hex;
+  return hex_digest(digest, size);
 }
 
 std::string sha256_file(const std::string& path) {
@@ -188,9 +192,7 @@ std::string sha256_file(const std::string& path) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int size = 0;
   if (EVP_DigestFinal_ex(ctx.get(), digest, &size) != 1) throw Error("SHA-256: OpenSSL failed");
-  std::string hex;
-  for (unsigned int i = 0; i < size; ++i) hex += fmt::format("{:02x}", digest[i]);
-  return hex;
+  return hex_digest(digest, size);
 }
 
 nlohmann::json run_provenance(const std::vector<RunInput>& inputs, int threads) {
@@ -250,6 +252,25 @@ void write_run_provenance(const std::string& out_dir, const nlohmann::json& reco
     }
   }
   write_file_atomic(path, out.dump(2) + "\n");
+}
+
+void check_output_file(const std::string& path, const std::string& option, bool create) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error(fmt::format("{} {}: is a folder; give a file name in it", option, path));
+  const fs::path parent = fs::absolute(path, ec).parent_path();
+  for (fs::path p = parent; !p.empty(); p = p.parent_path()) {
+    if (fs::exists(p, ec)) {
+      if (!fs::is_directory(p, ec))
+        throw Error(fmt::format("{} {}: {} is a file, so the file cannot be written there", option, path, p.string()));
+      break;
+    }
+    if (p == p.root_path()) break;
+  }
+  if (create && !fs::is_directory(parent, ec)) {
+    fs::create_directories(parent, ec);
+    if (ec)
+      throw Error(fmt::format("{} {}: cannot create its folder {}: {}", option, path, parent.string(), ec.message()));
+  }
 }
 
 NewFolderGuard::NewFolderGuard(const std::string& path) {

@@ -386,11 +386,15 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       stderr, "{}train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads{}\n",
       group.tag(), cfg.train.rounds(), E, K, env.num_objects(), env.state_dim(), A, cfg.replay.capacity(), cfg.threads,
       group.distributed() ? fmt::format(" per process; {} processes, {} worlds a round", W, W * E) : "");
+  // Training's greedy evaluations: train.eval_episodes on the fixed seeds, without the privileged
+  // gains (not reported in training, and most of an evaluation's time) and without the estimator
+  // check (its precision is measured by m2as evaluate).
+  auto train_eval = cfg.evaluate;
+  train_eval.episodes(cfg.train.eval_episodes()).privileged_gains(false).gain_check(false);
   // The baselines that need no network, once on the evaluation seeds: return.png's reference lines.
   std::vector<std::pair<std::string, double>> baseline_returns;
   {
-    auto eo = cfg.evaluate;
-    eo.episodes(cfg.train.eval_episodes()).privileged_gains(false).gain_check(false).decision_metrics(false);
+    const auto eo = EvaluationOptions(train_eval).decision_metrics(false);
     const auto context = agents::PolicyContext().seed(cfg.seed).travel_cost(cfg.env.travel_cost());
     for (const char* name : {"random", "nearest", "sweep"}) {
       auto policy = agents::make_policy(name, context);
@@ -483,10 +487,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
     // past the collectives' timeout; the main rank writes.
     if ((round + 1) % cfg.train.eval_every() == 0 || round + 1 == cfg.train.rounds()) {
       agents::DQNPolicy greedy(agent.online());
-      auto eo = cfg.evaluate;
-      eo.episodes(cfg.train.eval_episodes());
-      eo.privileged_gains(false);  // not reported in training, and most of an evaluation's time
-      eo.gain_check(false);        // the estimator's precision is measured by m2as evaluate
+      const auto& eo = train_eval;
       auto ev = evaluate_policy(eval_env, greedy, gnb, eo);
       row["eval_return"] = ev.team_return.mean;
       row["eval_return_ci95"] = ev.team_return.ci95;
@@ -561,9 +562,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   }
   if (!last_eval && start_round >= cfg.train.rounds()) {  // a finished run without its outputs
     agents::DQNPolicy greedy(agent.online());
-    auto eo = cfg.evaluate;
-    eo.episodes(cfg.train.eval_episodes()).privileged_gains(false).gain_check(false);
-    last_eval = evaluate_policy(eval_env, greedy, gnb, eo);
+    last_eval = evaluate_policy(eval_env, greedy, gnb, train_eval);
     last_eval_round = start_round;
   }
   if (!main) {
@@ -584,12 +583,7 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
                      {"checkpoint", best_round > 0 ? "checkpoint.best.pt" : ""}};
   if (last_eval) {
     const auto& ev = *last_eval;
-    const auto stat = [](const Stat& s) {
-      return nlohmann::json{
-          {"mean", s.mean},
-          {"sd", s.sd},
-          {"ci95", std::isfinite(s.ci95) ? nlohmann::json{s.mean - s.ci95, s.mean + s.ci95} : nlohmann::json(nullptr)}};
-    };
+    const auto stat = stat_json;
     summary["final_evaluation"] = {{"round", last_eval_round},
                                    {"episodes", ev.episodes},
                                    {"seed", cfg.evaluate.seed()},

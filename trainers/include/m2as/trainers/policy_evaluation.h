@@ -52,6 +52,9 @@ struct Stat {
   double mean = 0, sd = 0, ci95 = 0;
 };
 Stat stat_of(const std::vector<double>& values);
+/// {"mean", "sd", "ci95": [low, high]} (ci95 null for fewer than two episodes): how JSON files
+/// give a Stat.
+nlohmann::json stat_json(const Stat& s);
 /// The 0.975 quantile of Student's t with `dof` degrees of freedom (exact to 3 decimals for
 /// dof <= 30, a Cornish-Fisher expansion above; 1.96 in the limit).
 double student_t975(int64_t dof);

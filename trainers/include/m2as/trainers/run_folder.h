@@ -77,6 +77,11 @@ void write_run_provenance(const std::string& out_dir, const nlohmann::json& reco
 /// The same for a record made now.
 void write_run_provenance(const std::string& out_dir, const std::vector<RunInput>& inputs, int threads, bool resumed);
 
+/// Before the work: m2as::Error naming `option` when the output file `path` is a folder, or when
+/// a file stands where one of its folders would be. With `create`, its missing folders are made
+/// (the `m2as` command's NewFolderGuard removes them again if the command fails).
+void check_output_file(const std::string& path, const std::string& option, bool create = false);
+
 /// Removes the folder `path` (and the parents it made) at destruction unless dismiss() was
 /// called, when this object found it missing and it is empty then: the `m2as` command wraps each
 /// command in one, so that a command that fails leaves no empty folder behind.
