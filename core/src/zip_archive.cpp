@@ -6,6 +6,8 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cctype>
+#include <set>
 #include <vector>
 
 #include "m2as/core/error.h"
@@ -88,15 +90,20 @@ Directory find_directory(const Bytes& b) {
                          : "it does not start like a zip archive (torch::save and Python's torch.save write one)");
   if (b.size() < kEndSize) b.fail("too short for a zip archive: cut short?");
   // The end record is the last 22 bytes unless a comment follows it (at most 65535 bytes).
+  // LibTorch's zip reader (miniz) takes the last end signature with a record's room after it, and
+  // ignores the comment length; that record must be the one whose comment ends the file.
   uint64_t end = b.size();
   const uint64_t lowest = b.size() > kEndSize + 0xffff ? b.size() - kEndSize - 0xffff : 0;
   for (uint64_t pos = b.size() - kEndSize + 1; pos-- > lowest;) {
-    if (b.u32(pos) == kEnd && pos + kEndSize + b.u16(pos + 20) == b.size()) {
+    if (b.u32(pos) == kEnd) {
       end = pos;
       break;
     }
   }
   if (end == b.size()) b.fail("no end-of-archive record: the file was cut short or its end overwritten");
+  if (end + kEndSize + b.u16(end + 20) != b.size())
+    b.fail(fmt::format("the end-of-archive record at offset {} claims a {}-byte comment, but {} bytes follow it", end,
+                       b.u16(end + 20), b.size() - end - kEndSize));
   Directory d;
   d.end = end;
   d.entries = b.u16(end + 10);
@@ -144,11 +151,19 @@ ZipSummary check_zip_archive(const char* data, size_t size, const std::string& w
     const uint64_t next = pos + kCentralSize + name_len + extra_len + comment_len;
     if (next > directory_end) b.fail(fmt::format("central directory entry {} runs past the directory", i + 1));
     const std::string name(b.at(pos + kCentralSize), name_len);
+    // What LibTorch's reader would misread: a name it cuts at a NUL byte, a folder entry (read as
+    // empty), an encrypted or patch entry (refused only once LibTorch opened the archive).
+    if (name.find('\0') != std::string::npos) b.fail(fmt::format("entry {}'s name holds a NUL byte", i + 1));
+    if ((!name.empty() && name.back() == '/') || (b.u32(pos + 38) & 0x10))
+      b.fail(fmt::format("entry '{}' is a folder entry; LibTorch's archives hold none", name));
+    if (flags & (0x1 | 0x20 | 0x40 | 0x2000))
+      b.fail(fmt::format("entry '{}' is encrypted or a patch (flags 0x{:04x})", name, flags));
     // zip64 extra field: the 64-bit forms of the fields that hold 0xffffffff, in this order.
-    for (uint64_t e = pos + kCentralSize + name_len; e + 4 <= pos + kCentralSize + name_len + extra_len;) {
+    const uint64_t extra_end = pos + kCentralSize + name_len + extra_len;
+    for (uint64_t e = pos + kCentralSize + name_len; e < extra_end;) {
+      if (e + 4 > extra_end) b.fail(fmt::format("entry '{}': damaged extra field", name));
       const uint16_t id = b.u16(e), len = b.u16(e + 2);
-      if (e + 4 + len > pos + kCentralSize + name_len + extra_len)
-        b.fail(fmt::format("entry '{}': damaged extra field", name));
+      if (e + 4 + len > extra_end) b.fail(fmt::format("entry '{}': damaged extra field", name));
       if (id == 0x0001) {
         uint64_t f = e + 4;
         auto take = [&](uint64_t& field) {
@@ -163,7 +178,6 @@ ZipSummary check_zip_archive(const char* data, size_t size, const std::string& w
       }
       e += 4 + len;
     }
-    if (flags & 0x1) b.fail(fmt::format("entry '{}' is encrypted", name));
     // torch::save stores tensors and pickles; a TorchScript archive deflates its code files.
     if (method != 0 && method != 8)
       b.fail(
@@ -190,6 +204,15 @@ ZipSummary check_zip_archive(const char* data, size_t size, const std::string& w
     summary.largest_entry = std::max(summary.largest_entry, uncompressed);
     summary.list.push_back({name, start, compressed, method});
     pos = next;
+  }
+  // LibTorch finds an entry by its name in any case, so two names that differ only in case (or not
+  // at all) leave it to chance which one it reads.
+  std::set<std::string> names;
+  for (const auto& e : summary.list) {
+    std::string lower = e.name;
+    for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (!names.insert(lower).second)
+      b.fail(fmt::format("two entries are named '{}' (LibTorch's names ignore case)", e.name));
   }
   summary.entries = d.entries;
   return summary;

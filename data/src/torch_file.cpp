@@ -1,14 +1,17 @@
 // LibTorch files read whole, their container and their tensors checked (data/torch_file.h).
 #include "m2as/data/torch_file.h"
 
+#include <c10/core/CPUAllocator.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 
 #include "m2as/core/error.h"
 
@@ -26,7 +29,8 @@ int64_t extent(const torch::Tensor& t) {
   return static_cast<int64_t>(last + 1);
 }
 
-void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const std::string& where, const std::string& name) {
+void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const ReadBuffers& read, const std::string& where,
+                  const std::string& name) {
   if (!t.defined() || t.is_sparse() || t.is_mkldnn() || t.is_quantized())
     return;  // nothing to check (undefined), or a layout our files never hold: LibTorch's own checks apply
   const uint64_t nbytes = t.storage().nbytes();
@@ -35,6 +39,17 @@ void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const std::string&
         fmt::format("{}: tensor {} claims a storage of {} bytes, more than the file holds ({} bytes in its "
                     "largest entry): a corrupted file?",
                     where, name, nbytes, max_bytes));
+  if (read.recording() && nbytes > 0) {
+    const int64_t buffer = read.size_at(t.storage().data_ptr().get());
+    if (buffer < 0)
+      throw Error(
+          fmt::format("{}: tensor {} has a storage that was not read from the file: a corrupted file?", where, name));
+    if (nbytes > static_cast<uint64_t>(buffer))
+      throw Error(
+          fmt::format("{}: tensor {} claims a storage of {} bytes, but its record in the file holds {} bytes: "
+                      "a corrupted file?",
+                      where, name, nbytes, buffer));
+  }
   for (int64_t d = 0; d < t.dim(); ++d) {
     if (t.stride(d) < 0 || t.size(d) < 0)
       throw Error(fmt::format("{}: tensor {} has a negative size or stride: a corrupted file?", where, name));
@@ -48,29 +63,30 @@ void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const std::string&
                     where, name, fmt::join(t.sizes(), " x "), nbytes));
 }
 
-void walk(const c10::IValue& v, uint64_t max_bytes, const std::string& where, const std::string& name, int depth) {
+void walk(const c10::IValue& v, uint64_t max_bytes, const ReadBuffers& read, const std::string& where,
+          const std::string& name, int depth) {
   if (depth > 64) throw Error(fmt::format("{}: value {} is nested more than 64 levels deep", where, name));
   if (v.isTensor()) {
-    check_tensor(v.toTensor(), max_bytes, where, name);
+    check_tensor(v.toTensor(), max_bytes, read, where, name);
   } else if (v.isTensorList()) {
     int64_t i = 0;
-    for (const auto& t : v.toTensorVector()) check_tensor(t, max_bytes, where, fmt::format("{}[{}]", name, i++));
+    for (const auto& t : v.toTensorVector()) check_tensor(t, max_bytes, read, where, fmt::format("{}[{}]", name, i++));
   } else if (v.isList()) {
     int64_t i = 0;
-    for (const auto& e : v.toListRef()) walk(e, max_bytes, where, fmt::format("{}[{}]", name, i++), depth + 1);
+    for (const auto& e : v.toListRef()) walk(e, max_bytes, read, where, fmt::format("{}[{}]", name, i++), depth + 1);
   } else if (v.isTuple()) {
     int64_t i = 0;
     for (const auto& e : v.toTupleRef().elements())
-      walk(e, max_bytes, where, fmt::format("{}[{}]", name, i++), depth + 1);
+      walk(e, max_bytes, read, where, fmt::format("{}[{}]", name, i++), depth + 1);
   } else if (v.isGenericDict()) {
     for (const auto& e : v.toGenericDict()) {
       const std::string key = e.key().isString() ? e.key().toStringRef() : "?";
-      walk(e.value(), max_bytes, where, fmt::format("{}['{}']", name, key), depth + 1);
+      walk(e.value(), max_bytes, read, where, fmt::format("{}['{}']", name, key), depth + 1);
     }
   } else if (v.isObject()) {
     const auto object = v.toObject();
     for (size_t i = 0; i < object->slots().size(); ++i)
-      walk(object->getSlot(i), max_bytes, where, fmt::format("{}.{}", name, i), depth + 1);
+      walk(object->getSlot(i), max_bytes, read, where, fmt::format("{}.{}", name, i), depth + 1);
   }
 }
 
@@ -218,9 +234,16 @@ ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, 
   if (slash == std::string::npos || slash == 0)
     fail(fmt::format("its first entry '{}' is not in a folder, as LibTorch's archives are", zip.list.front().name));
   const std::string folder = zip.list.front().name.substr(0, slash + 1);
+  // LibTorch looks names up in any case (check_zip_archive refused names equal but for case).
+  const auto same = [](const std::string& a, const std::string& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+             return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+           });
+  };
   const ZipSummary::Entry* version = nullptr;
   for (const auto& e : zip.list) {
-    if (e.name == folder + ".data/version" || (e.name == folder + "version" && version == nullptr)) version = &e;
+    if (same(e.name, folder + ".data/version") || (same(e.name, folder + "version") && version == nullptr))
+      version = &e;
   }
   if (version == nullptr) fail(fmt::format("no version record ('{}version')", folder));
   if (version->method != 0 || version->size == 0 || version->size > 32) fail("its version record is damaged");
@@ -254,16 +277,77 @@ TorchFile read_torch_file(const std::string& path, const std::string& kind) {
   return file;
 }
 
-void check_tensor_storage(const c10::IValue& value, uint64_t max_storage_bytes, const std::string& where) {
-  walk(value, max_storage_bytes, where, "", 0);
+void check_tensor_storage(const c10::IValue& value, uint64_t max_storage_bytes, const ReadBuffers& read,
+                          const std::string& where) {
+  walk(value, max_storage_bytes, read, where, "", 0);
 }
 
-void check_archive_storage(torch::serialize::InputArchive& archive, uint64_t max_storage_bytes,
+void check_archive_storage(torch::serialize::InputArchive& archive, uint64_t max_storage_bytes, const ReadBuffers& read,
                            const std::string& where) {
   for (const auto& key : archive.keys()) {
     c10::IValue v;
-    if (archive.try_read(key, v)) walk(v, max_storage_bytes, where, "'" + key + "'", 0);
+    if (archive.try_read(key, v)) walk(v, max_storage_bytes, read, where, "'" + key + "'", 0);
   }
+}
+
+// Hands every allocation to the CPU allocator it replaced and notes its size in the innermost
+// ReadBuffers of the allocating thread; other threads' allocations pass through unrecorded.
+class RecordingAllocator final : public c10::Allocator {
+ public:
+  c10::DataPtr allocate(size_t n) const override {
+    c10::DataPtr p = base->allocate(n);
+    if (ReadBuffers* r = innermost) r->sizes_[p.get()] = n;
+    return p;
+  }
+  c10::DeleterFnPtr raw_deleter() const override { return base->raw_deleter(); }
+
+  c10::Allocator* base = nullptr;
+  static thread_local ReadBuffers* innermost;
+};
+
+thread_local ReadBuffers* RecordingAllocator::innermost = nullptr;
+
+namespace {
+
+// Never destroyed: storages made while it was installed keep a pointer to it.
+RecordingAllocator& recorder() {
+  static auto* r = new RecordingAllocator;
+  return *r;
+}
+
+std::recursive_mutex& read_mutex() {
+  static auto* m = new std::recursive_mutex;
+  return *m;
+}
+
+int read_depth = 0;  // guarded by read_mutex()
+
+}  // namespace
+
+ReadBuffers::ReadBuffers() {
+  read_mutex().lock();
+  RecordingAllocator& rec = recorder();
+  if (read_depth++ == 0) {
+    c10::Allocator* now = c10::GetCPUAllocator();
+    if (now != &rec) {
+      rec.base = now;
+      c10::SetCPUAllocator(&rec, 0);  // refused if another allocator took a higher priority
+    }
+  }
+  recording_ = c10::GetCPUAllocator() == &rec;
+  outer_ = RecordingAllocator::innermost;
+  RecordingAllocator::innermost = this;
+}
+
+ReadBuffers::~ReadBuffers() {
+  RecordingAllocator::innermost = outer_;
+  if (--read_depth == 0 && c10::GetCPUAllocator() == &recorder()) c10::SetCPUAllocator(recorder().base, 0);
+  read_mutex().unlock();
+}
+
+int64_t ReadBuffers::size_at(const void* data) const {
+  const auto it = sizes_.find(data);
+  return it == sizes_.end() ? -1 : static_cast<int64_t>(it->second);
 }
 
 }  // namespace m2as::data

@@ -212,3 +212,39 @@ TEST(ZipArchive, DeflatedEntriesAreInflatedAndCheckedOtherMethodsRefused) {
   EXPECT_NE(error_for(make_zip({bzip})).find("uses compression method 12"), std::string::npos)
       << error_for(make_zip({bzip}));
 }
+
+TEST(ZipArchive, WhatLibTorchsReaderWouldReadOtherwiseIsRefused) {
+  // Found by fuzz_dataset: LibTorch's zip reader (miniz) finds names in any case, reads a folder
+  // entry as empty, refuses a strongly encrypted entry only after opening the archive (and leaks
+  // it), and takes the last end signature whatever its comment length says.
+  const std::string good = make_zip({{"a/data/0", "abcd"}, {"a/version", "3\n"}});
+  ASSERT_NO_THROW(check_zip_archive(good.data(), good.size(), "f.pt"));
+  const size_t cd = good.find("PK\x01\x02");
+  const size_t second_cd = good.find("PK\x01\x02", cd + 1);
+  ASSERT_NE(second_cd, std::string::npos);
+
+  EXPECT_NE(error_for(make_zip({{"a/data/0", "abcd"}, {"a/DATA/0", "efgh"}}))
+                .find("two entries are named 'a/DATA/0' (LibTorch's names ignore case)"),
+            std::string::npos);
+  EXPECT_NE(error_for(make_zip({{"a/data/0", "abcd"}, {"a/data/0", "efgh"}})).find("two entries are named"),
+            std::string::npos);
+  EXPECT_NE(error_for(make_zip({{"a/", ""}, {"a/version", "3\n"}})).find("entry 'a/' is a folder entry"),
+            std::string::npos);
+  EXPECT_NE(error_for(make_zip({{std::string("a/ver\0x", 7), "3\n"}})).find("entry 1's name holds a NUL byte"),
+            std::string::npos);
+
+  std::string strong = good;
+  strong[second_cd + 8] = 0x40;  // general purpose flags: strong encryption
+  EXPECT_NE(error_for(strong).find("entry 'a/version' is encrypted or a patch (flags 0x0040)"), std::string::npos)
+      << error_for(strong);
+  std::string folder = good;
+  folder[second_cd + 38] = 0x10;  // external attributes: the DOS folder bit
+  EXPECT_NE(error_for(folder).find("entry 'a/version' is a folder entry"), std::string::npos) << error_for(folder);
+
+  // A second end record inside the first one's comment: miniz reads the second.
+  std::string commented = good;
+  commented[commented.size() - 2] = 26;                               // a 26-byte comment ...
+  commented += std::string("PK\x05\x06", 4) + std::string(22, '\0');  // ... holding an end signature
+  EXPECT_NE(error_for(commented).find("claims a 0-byte comment, but 4 bytes follow it"), std::string::npos)
+      << error_for(commented);
+}

@@ -3,12 +3,15 @@
 // touches them: the three defects a sanitizer probe of the data set path found (a truncated file
 // read past the buffer, a label that made the classifier loop over 16.8 M classes, a tensor that
 // claimed 2^62 bytes), with the inputs that showed them.
+#include <c10/core/CPUAllocator.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
+#include <thread>
 
 #include "data/dataset_util.h"
 #include "m2as/core/error.h"
@@ -127,28 +130,83 @@ TEST(TorchFile, AStorageClaimingMoreThanTheFileHoldsIsRefused) {
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path, "tensor ['x'] claims a storage of 1020 bytes");
 }
 
+TEST(TorchFile, AStorageClaimingMoreThanItsOwnRecordIsRefused) {
+  // Found by fuzz_dataset (AddressSanitizer, a heap overflow in index_select): LibTorch 1.13 gives
+  // a storage the size its pickle claims, not the size of the record it read. 26 floats (104
+  // bytes) over the 96-byte record of 'x' pass the largest-entry bound (the pickle is larger).
+  TempDir dir;
+  std::string bytes = stored();
+  const FirstTensor t = locate(bytes);
+  bytes[t.numel] = '\x1a';
+  const std::string path = write(dir, "numel.pt", m2as::testing::repair_zip_crcs(bytes));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
+                        "tensor ['x'] claims a storage of 104 bytes, but its record in the file holds 96 bytes");
+  // The input the fuzzer found: a second entry renamed to 'archive/data/1' (miniz picked it).
+  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
+                                                     "/tests/fuzz/regressions/dataset/crash-storage-past-its-record");
+  ASSERT_FALSE(input.empty());
+  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found, "two entries are named 'archive/data/1'");
+}
+
 TEST(TorchFile, TensorsAreCheckedAgainstTheirStorageThroughEveryContainer) {
   // A tensor whose sizes were set past its storage (as the unpickler does), inside a dict, a list
-  // and a tuple; an honest view (offset, strides) passes.
+  // and a tuple; an honest view (offset, strides) passes; a storage larger than the buffer behind
+  // it, or one not allocated while the buffers were recorded, is refused.
+  std::optional<torch::Tensor> outside = torch::zeros({2});
+  const m2as::data::ReadBuffers read;
+  ASSERT_TRUE(read.recording());
   auto liar = torch::zeros({4});
   liar.unsafeGetTensorImpl()->set_sizes_contiguous({1 << 20});
   const auto view = torch::arange(12, torch::kFloat).reshape({3, 4}).slice(1, 1, 3);
-  EXPECT_NO_THROW(m2as::data::check_tensor_storage(c10::IValue(view), 48, "f"));
+  EXPECT_EQ(read.size_at(view.storage().data_ptr().get()), 48);
+  EXPECT_NO_THROW(m2as::data::check_tensor_storage(c10::IValue(view), 48, read, "f"));
   c10::impl::GenericList list(c10::AnyType::get());
   list.push_back(c10::IValue(view));
   list.push_back(c10::IValue(liar));
   EXPECT_NE(error_of([&] {
-              m2as::data::check_tensor_storage(c10::IValue(list), 1 << 30, "f");
+              m2as::data::check_tensor_storage(c10::IValue(list), 1 << 30, read, "f");
             }).find("f: tensor [1] of sizes 1048576 claims more elements than its storage of 16 bytes"),
             std::string::npos);
   EXPECT_NE(error_of([&] {
-              m2as::data::check_tensor_storage(c10::ivalue::Tuple::create({c10::IValue(liar)}), 1 << 30, "f");
+              m2as::data::check_tensor_storage(c10::ivalue::Tuple::create({c10::IValue(liar)}), 1 << 30, read, "f");
             }).find("claims more elements"),
             std::string::npos);
   EXPECT_NE(error_of([&] {
-              m2as::data::check_tensor_storage(c10::IValue(view), 40, "f");
+              m2as::data::check_tensor_storage(c10::IValue(view), 40, read, "f");
             }).find("claims a storage of 48 bytes, more than the file holds (40 bytes"),
             std::string::npos);
+  auto grown = torch::zeros({4});
+  grown.storage().unsafeGetStorageImpl()->set_nbytes(64);
+  EXPECT_NE(error_of([&] {
+              m2as::data::check_tensor_storage(c10::IValue(grown), 1 << 30, read, "f");
+            }).find("f: tensor  claims a storage of 64 bytes, but its record in the file holds 16 bytes"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              m2as::data::check_tensor_storage(c10::IValue(*outside), 1 << 30, read, "f");
+            }).find("has a storage that was not read from the file"),
+            std::string::npos);
+}
+
+TEST(TorchFile, ReadBuffersRecordOnlyTheirOwnThreadAndRestoreLibTorchsAllocator) {
+  c10::Allocator* const before = c10::GetCPUAllocator();
+  {
+    const m2as::data::ReadBuffers outer;
+    EXPECT_NE(c10::GetCPUAllocator(), before);
+    const auto mine = torch::empty({10});
+    torch::Tensor theirs;
+    std::thread([&] { theirs = torch::empty({10}); }).join();
+    EXPECT_EQ(outer.size_at(mine.storage().data_ptr().get()), 40);
+    EXPECT_EQ(outer.size_at(theirs.storage().data_ptr().get()), -1);
+    {
+      const m2as::data::ReadBuffers inner;  // nested: the innermost records
+      const auto nested = torch::empty({3});
+      EXPECT_EQ(inner.size_at(nested.storage().data_ptr().get()), 12);
+      EXPECT_EQ(outer.size_at(nested.storage().data_ptr().get()), -1);
+    }
+    EXPECT_NE(c10::GetCPUAllocator(), before);
+  }
+  EXPECT_EQ(c10::GetCPUAllocator(), before);
 }
 
 TEST(TorchFile, FoldersDevicesAndMissingFilesAreNamed) {
@@ -185,6 +243,13 @@ TEST(TorchFile, FuzzFindingAnArchiveWithoutItsVersionRecordIsRefusedBeforeLibTor
   bytes[value + 1] = '9';
   const std::string future = write(dir, "future.pt", m2as::testing::repair_zip_crcs(bytes));
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(future), future, "its version record reads '99'");
+  // Found the same way: the version record flagged as strongly encrypted, which LibTorch refuses
+  // only after opening the archive (leaking 495 bytes).
+  const std::string strong = m2as::testing::read_text(
+      std::string(M2AS_SOURCE_DIR) + "/tests/fuzz/regressions/dataset/leak-strongly-encrypted-version-record");
+  ASSERT_FALSE(strong.empty());
+  const std::string flagged = write(dir, "flagged.pt", m2as::testing::repair_zip_crcs(strong));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(flagged), flagged, "is encrypted or a patch (flags 0x0848)");
 }
 
 TEST(TorchFile, FuzzFindingAPickleStringClaimingGigabytesIsRefusedBeforeLibTorchAllocatesIt) {

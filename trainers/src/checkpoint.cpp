@@ -188,8 +188,9 @@ VaeCheckpoint VaeCheckpoint::from_bytes(const std::string& bytes, const std::str
   // The container first, then every tensor against its storage (data/torch_file.h).
   const m2as::ZipSummary zip = data::check_torch_bytes(bytes, name, "checkpoint");
   return load(name, [&](torch::serialize::InputArchive& a) {
+    const data::ReadBuffers read;
     a.load_from(bytes.data(), bytes.size());
-    data::check_archive_storage(a, zip.largest_entry, name);
+    data::check_archive_storage(a, zip.largest_entry, read, name);
   });
 }
 

@@ -90,8 +90,9 @@ RLCheckpoint RLCheckpoint::from_bytes(std::string bytes, const std::string& name
   const m2as::ZipSummary zip = data::check_torch_bytes(bytes, name, "checkpoint");
   auto kept = std::make_shared<const std::string>(std::move(bytes));
   auto ck = load(name, [&](torch::serialize::InputArchive& a) {
+    const data::ReadBuffers read;
     a.load_from(kept->data(), kept->size());
-    data::check_archive_storage(a, zip.largest_entry, name);
+    data::check_archive_storage(a, zip.largest_entry, read, name);
   });
   ck.bytes_ = kept;
   return ck;
@@ -208,8 +209,9 @@ void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::Repla
     const std::string where = fmt::format("{} (rank {}'s part)", path_, rank);
     const m2as::ZipSummary zip = data::check_torch_bytes(part_bytes, where, "checkpoint part");
     torch::serialize::InputArchive part, replay_archive;
+    const data::ReadBuffers read;
     part.load_from(part_bytes.data(), part_bytes.size());
-    data::check_archive_storage(part, zip.largest_entry, where);
+    data::check_archive_storage(part, zip.largest_entry, read, where);
     part.read("replay", replay_archive);
     replay.load(replay_archive);
     part.read("generator", generator);

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <unordered_map>
 
 #include "m2as/core/zip_archive.h"
 
@@ -28,13 +29,38 @@ TorchFile read_torch_file(const std::string& path, const std::string& kind);
 /// messages read "`name`: not a readable `kind` file: <what is wrong> (<size> bytes)".
 ZipSummary check_torch_bytes(const std::string& bytes, const std::string& name, const std::string& kind);
 
+/// Records the size of every CPU buffer that LibTorch allocates on this thread while it lives.
+/// LibTorch reads each stored record of a file into one such buffer, but gives the tensor's storage
+/// the size that the pickle claims (LibTorch 1.13), so a tensor can only be checked against the
+/// bytes really behind it by knowing its buffer's size. Construct it before LibTorch parses the
+/// file; one reader at a time in the process (others wait), nesting allowed.
+class ReadBuffers {
+ public:
+  ReadBuffers();
+  ~ReadBuffers();
+  ReadBuffers(const ReadBuffers&) = delete;
+  ReadBuffers& operator=(const ReadBuffers&) = delete;
+  /// The size of the buffer allocated at `data` while this lived, or -1 if none was.
+  int64_t size_at(const void* data) const;
+  /// False if another CPU allocator of a higher priority kept LibTorch from using the recording one.
+  bool recording() const { return recording_; }
+
+ private:
+  friend class RecordingAllocator;
+  std::unordered_map<const void*, uint64_t> sizes_;
+  ReadBuffers* outer_ = nullptr;
+  bool recording_ = false;
+};
+
 /// Throws m2as::Error naming `where` unless every tensor reachable from `value` (through lists,
-/// tuples, dicts and objects) has non-negative strides, lies inside its storage, and has a
-/// storage of at most `max_storage_bytes` (the file's largest entry).
-void check_tensor_storage(const c10::IValue& value, uint64_t max_storage_bytes, const std::string& where);
+/// tuples, dicts and objects) has non-negative strides and lies inside its storage, every storage
+/// holds at most `max_storage_bytes` (the file's largest entry) and lies inside the buffer that
+/// LibTorch read it into (recorded by `read`).
+void check_tensor_storage(const c10::IValue& value, uint64_t max_storage_bytes, const ReadBuffers& read,
+                          const std::string& where);
 
 /// The same for every attribute of an archive read with InputArchive::load_from.
-void check_archive_storage(torch::serialize::InputArchive& archive, uint64_t max_storage_bytes,
+void check_archive_storage(torch::serialize::InputArchive& archive, uint64_t max_storage_bytes, const ReadBuffers& read,
                            const std::string& where);
 
 }  // namespace m2as::data
