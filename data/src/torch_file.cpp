@@ -93,12 +93,15 @@ void walk(const c10::IValue& v, uint64_t max_bytes, const ReadBuffers& read, con
 // Walks a pickle's opcodes (Python's pickle protocols 0 to 5) and checks that every length it
 // claims fits in the bytes left, and that it ends with STOP. LibTorch's unpickler allocates a
 // claimed length before reading it: a flipped bit in a string's length asked for 4 GB and took
-// seconds to fill (fuzz_dataset, a timeout).
+// seconds to fill (fuzz_dataset, a timeout). The same for a memo index: LibTorch grows its memo
+// to any index LONG_BINPUT names, and 0x2aaaaaab entries asked for 10 GB (fuzz_dataset, an
+// out-of-memory); a pickler numbers its memo entries in order, so an index may not pass the
+// count of entries put so far.
 void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, const std::string& entry) {
   const auto fail = [&](const std::string& what) {
     throw Error(fmt::format("{}: pickle '{}' {}", fail_prefix, entry, what));
   };
-  uint64_t at = 0;
+  uint64_t at = 0, puts = 0;
   const auto need = [&](uint64_t k, unsigned char op) {
     if (k > n - at) fail(fmt::format("claims {} bytes for opcode 0x{:02x} at {} with {} left", k, op, at - 1, n - at));
   };
@@ -149,13 +152,28 @@ void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, con
       case 0x91:
       case 0x92:
       case 0x93:
-      case 0x94:
       case 0x97:
       case 0x98:
         break;
+      case 0x94:  // MEMOIZE
+        ++puts;
+        break;
+      case 'q':  // BINPUT (at most 255: harmless)
+        need(1, op), at += 1, ++puts;
+        break;
+      case 'r': {  // LONG_BINPUT
+        const uint64_t index = length(4, op);
+        if (index > puts)
+          fail(fmt::format("puts memo entry {} at {} after {} entries: a pickler numbers them in order", index, at - 5,
+                           puts));
+        ++puts;
+        break;
+      }
+      case 'p':  // PUT
+        line(op), ++puts;
+        break;
       case 0x80:
       case 'K':
-      case 'q':
       case 'h':
       case 0x82:
         need(1, op), at += 1;
@@ -165,7 +183,6 @@ void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, con
         need(2, op), at += 2;
         break;
       case 'J':
-      case 'r':
       case 'j':
       case 0x84:
         need(4, op), at += 4;
@@ -203,7 +220,6 @@ void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, con
       case 'V':
       case 'F':
       case 'g':
-      case 'p':
       case 'P':
         line(op);
         break;

@@ -271,3 +271,15 @@ TEST(TorchFile, FuzzFindingAPickleStringClaimingGigabytesIsRefusedBeforeLibTorch
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
                         "pickle 'archive/data.pkl' claims 2130706433 bytes for opcode 0x58");
 }
+
+TEST(TorchFile, FuzzFindingAHugeMemoIndexIsRefusedBeforeLibTorchGrowsItsMemo) {
+  // Found by fuzz_dataset (out of memory): a LONG_BINPUT naming memo entry 0x2aaaaaab made
+  // LibTorch's unpickler grow its memo to that many values, 10 GB.
+  TempDir dir;
+  const std::string input =
+      m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) + "/tests/fuzz/regressions/dataset/oom-huge-memo-index");
+  ASSERT_FALSE(input.empty());
+  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found, "pickle 'archive/data.pkl' puts memo entry",
+                        "a pickler numbers them in order");
+}
