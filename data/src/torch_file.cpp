@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <vector>
 
 #include "m2as/core/error.h"
 
@@ -90,130 +91,124 @@ void walk(const c10::IValue& v, uint64_t max_bytes, const ReadBuffers& read, con
   }
 }
 
-// Walks a pickle's opcodes (Python's pickle protocols 0 to 5) and checks that every length it
-// claims fits in the bytes left, and that it ends with STOP. LibTorch's unpickler allocates a
-// claimed length before reading it: a flipped bit in a string's length asked for 4 GB and took
-// seconds to fill (fuzz_dataset, a timeout). The same for a memo index: LibTorch grows its memo
-// to any index LONG_BINPUT names, and 0x2aaaaaab entries asked for 10 GB (fuzz_dataset, an
-// out-of-memory); a pickler numbers its memo entries in order, so an index may not pass the
-// count of entries put so far.
+// Walks a pickle's opcodes (Python's pickle protocols 0 to 5) as Python's unpickler would, with
+// the stack's depth but not its values (docs/design.md#reliability), and refuses:
+// - a length that does not fit in the bytes left: LibTorch's unpickler allocates a claimed length
+//   before reading it, and a flipped bit in a string's length asked for 4 GB (fuzz_dataset, a
+//   timeout);
+// - a memo index past the entries put so far: LibTorch grows its memo to any index LONG_BINPUT
+//   names, and 0x2aaaaaab asked for 10 GB (fuzz_dataset, out of memory); picklers number memo
+//   entries in order;
+// - an opcode that takes more values than the stack holds above the last MARK, or a pop to a MARK
+//   that is not there: LibTorch's unpickler pops without looking, and a REDUCE on a short stack
+//   freed memory twice (fuzz_dataset, AddressSanitizer);
+// - a pickle that does not end with STOP on one value.
 void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, const std::string& entry) {
   const auto fail = [&](const std::string& what) {
     throw Error(fmt::format("{}: pickle '{}' {}", fail_prefix, entry, what));
   };
-  uint64_t at = 0, puts = 0;
-  const auto need = [&](uint64_t k, unsigned char op) {
-    if (k > n - at) fail(fmt::format("claims {} bytes for opcode 0x{:02x} at {} with {} left", k, op, at - 1, n - at));
+  uint64_t at = 0, puts = 0, start = 0;  // start: where the current opcode is
+  uint64_t depth = 0;                    // values above the last MARK
+  std::vector<uint64_t> frames;          // the depth below each open MARK
+  unsigned char op = 0;
+  const auto need = [&](uint64_t k) {
+    if (k > n - at) fail(fmt::format("claims {} bytes for opcode 0x{:02x} at {} with {} left", k, op, start, n - at));
   };
-  const auto length = [&](int bytes, unsigned char op) {
-    need(static_cast<uint64_t>(bytes), op);
+  const auto skip = [&](uint64_t k) { need(k), at += k; };
+  const auto length = [&](int bytes) {
+    need(static_cast<uint64_t>(bytes));
     uint64_t v = 0;
     for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(p[at + i]);
     at += bytes;
     return v;
   };
-  const auto line = [&](unsigned char op) {
+  const auto line = [&] {
     const void* end = std::memchr(p + at, '\n', n - at);
-    if (end == nullptr) fail(fmt::format("has an unterminated argument for opcode 0x{:02x} at {}", op, at - 1));
+    if (end == nullptr) fail(fmt::format("has an unterminated argument for opcode 0x{:02x} at {}", op, start));
     at = static_cast<uint64_t>(static_cast<const char*>(end) - p) + 1;
   };
+  const auto pop = [&](uint64_t k) {  // takes k values, all above the last MARK
+    if (depth < k)
+      fail(fmt::format("takes {} value(s) for opcode 0x{:02x} at {} with {} on the stack", k, op, start, depth));
+    depth -= k;
+  };
+  const auto pop_mark = [&] {  // takes the values down to the last MARK, and the MARK
+    if (frames.empty()) fail(fmt::format("has no MARK for opcode 0x{:02x} at {}", op, start));
+    const uint64_t items = depth;
+    depth = frames.back();
+    frames.pop_back();
+    return items;
+  };
+  const auto put = [&](uint64_t index) {
+    pop(1), ++depth;
+    if (index > puts)
+      fail(fmt::format("puts memo entry {} at {} after {} entries: a pickler numbers them in order", index, start,
+                       puts));
+    ++puts;
+  };
   while (at < n) {
-    const auto op = static_cast<unsigned char>(p[at++]);
+    start = at;
+    op = static_cast<unsigned char>(p[at++]);
     switch (op) {
       case '.':  // STOP
+        if (depth != 1 || !frames.empty())
+          fail(fmt::format("stops at {} with {} value(s) and {} open MARK(s), not one value", start, depth,
+                           frames.size()));
         return;
-      case '(':
-      case '0':
-      case '1':
-      case '2':
+      case '(':  // MARK
+        frames.push_back(depth), depth = 0;
+        break;
+      case 0x80:  // PROTO
+        skip(1);
+        break;
+      case 0x95:  // FRAME
+        skip(8);
+        break;
+      // Values pushed from the opcode's argument.
       case 'N':
-      case 'R':
-      case 'a':
-      case 'b':
-      case 'd':
-      case '}':
-      case 'e':
-      case 'l':
-      case ']':
-      case 'o':
-      case 's':
-      case 't':
       case ')':
-      case 'u':
-      case 'Q':
-      case 0x81:
-      case 0x85:
-      case 0x86:
-      case 0x87:
+      case ']':
+      case '}':
       case 0x88:
       case 0x89:
       case 0x8f:
-      case 0x90:
-      case 0x91:
-      case 0x92:
-      case 0x93:
       case 0x97:
-      case 0x98:
+        ++depth;
         break;
-      case 0x94:  // MEMOIZE
-        ++puts;
-        break;
-      case 'q':  // BINPUT (at most 255: harmless)
-        need(1, op), at += 1, ++puts;
-        break;
-      case 'r': {  // LONG_BINPUT
-        const uint64_t index = length(4, op);
-        if (index > puts)
-          fail(fmt::format("puts memo entry {} at {} after {} entries: a pickler numbers them in order", index, at - 5,
-                           puts));
-        ++puts;
-        break;
-      }
-      case 'p':  // PUT
-        line(op), ++puts;
-        break;
-      case 0x80:
       case 'K':
       case 'h':
       case 0x82:
-        need(1, op), at += 1;
+        skip(1), ++depth;
         break;
       case 'M':
       case 0x83:
-        need(2, op), at += 2;
+        skip(2), ++depth;
         break;
       case 'J':
       case 'j':
       case 0x84:
-        need(4, op), at += 4;
+        skip(4), ++depth;
         break;
       case 'G':
-      case 0x95:
-        need(8, op), at += 8;
+        skip(8), ++depth;
         break;
       case 'C':
       case 'U':
       case 0x8a:
-      case 0x8c: {
-        const uint64_t k = length(1, op);
-        need(k, op), at += k;
+      case 0x8c:
+        skip(length(1)), ++depth;
         break;
-      }
       case 'X':
       case 'B':
       case 'T':
-      case 0x8b: {
-        const uint64_t k = length(4, op);
-        need(k, op), at += k;
+      case 0x8b:
+        skip(length(4)), ++depth;
         break;
-      }
       case 0x8d:
       case 0x8e:
-      case 0x96: {
-        const uint64_t k = length(8, op);
-        need(k, op), at += k;
+      case 0x96:
+        skip(length(8)), ++depth;
         break;
-      }
       case 'I':
       case 'L':
       case 'S':
@@ -221,14 +216,87 @@ void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, con
       case 'F':
       case 'g':
       case 'P':
-        line(op);
+        line(), ++depth;
         break;
-      case 'c':
-      case 'i':
-        line(op), line(op);
+      case 'c':  // GLOBAL
+        line(), line(), ++depth;
+        break;
+      // The memo.
+      case 'q':
+        put(length(1));
+        break;
+      case 'r':
+        put(length(4));
+        break;
+      case 'p': {
+        const uint64_t from = at;
+        line();
+        uint64_t index = 0;
+        for (uint64_t i = from; i + 1 < at && index <= puts; ++i) {
+          if (p[i] < '0' || p[i] > '9') fail(fmt::format("has a PUT at {} without a memo index", from - 1));
+          index = index * 10 + static_cast<uint64_t>(p[i] - '0');
+        }
+        put(index);
+        break;
+      }
+      case 0x94:  // MEMOIZE
+        put(puts);
+        break;
+      // Values taken and made.
+      case '0':  // POP
+        pop(1);
+        break;
+      case '1':  // POP_MARK
+        pop_mark();
+        break;
+      case '2':  // DUP
+        pop(1), depth += 2;
+        break;
+      case 'Q':
+      case 0x85:
+      case 0x98:
+        pop(1), ++depth;
+        break;
+      case 'R':
+      case 0x81:
+      case 0x86:
+      case 0x93:
+        pop(2), ++depth;
+        break;
+      case 0x87:
+      case 0x92:
+        pop(3), ++depth;
+        break;
+      case 'a':  // APPEND: a value onto the list below it
+      case 'b':  // BUILD: a state onto the object below it
+        pop(2), ++depth;
+        break;
+      case 's':  // SETITEM
+        pop(3), ++depth;
+        break;
+      case 't':
+      case 'l':
+      case 'd':
+      case 0x91:
+        pop_mark(), ++depth;
+        break;
+      case 'i':  // INST: module and name on their lines, arguments down to the MARK
+        line(), line(), pop_mark(), ++depth;
+        break;
+      case 'o':  // OBJ: the class and its arguments down to the MARK
+        if (pop_mark() == 0) fail(fmt::format("has an OBJ at {} without its class", start));
+        ++depth;
+        break;
+      case 'e':  // APPENDS, ADDITEMS: values down to the MARK onto the collection below it
+      case 0x90:
+        pop_mark(), pop(1), ++depth;
+        break;
+      case 'u':  // SETITEMS: key-value pairs down to the MARK into the dict below it
+        if (pop_mark() % 2 != 0) fail(fmt::format("has a SETITEMS at {} with a key but no value", start));
+        pop(1), ++depth;
         break;
       default:
-        fail(fmt::format("has an unknown opcode 0x{:02x} at {}", op, at - 1));
+        fail(fmt::format("has an unknown opcode 0x{:02x} at {}", op, start));
     }
   }
   fail("ends before its STOP opcode");

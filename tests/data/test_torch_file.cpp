@@ -6,12 +6,15 @@
 #include <c10/core/CPUAllocator.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+#include <zlib.h>
 
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "data/dataset_util.h"
 #include "m2as/core/error.h"
@@ -70,6 +73,36 @@ FirstTensor locate(const std::string& bytes) {
   EXPECT_EQ(bytes[p], 'K');
   t.rows = p + 1;
   return t;
+}
+
+// A stored zip archive of 'archive/data.pkl' holding `pickle` and 'archive/version' (APPNOTE's
+// layout, without the data descriptors torch::save adds).
+std::string zip_with_pickle(const std::string& pickle) {
+  const std::vector<std::pair<std::string, std::string>> entries{{"archive/data.pkl", pickle},
+                                                                 {"archive/version", "3\n"}};
+  const auto put = [](std::string& s, uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+  };
+  std::string out, directory;
+  for (const auto& [name, data] : entries) {
+    const auto crc = static_cast<uint32_t>(
+        ::crc32(::crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(data.data()), static_cast<uInt>(data.size())));
+    std::string fields;  // version needed .. sizes, shared by both headers
+    put(fields, 0, 2), put(fields, 0, 2), put(fields, 0, 4), put(fields, crc, 4);
+    put(fields, data.size(), 4), put(fields, data.size(), 4), put(fields, name.size(), 2), put(fields, 0, 2);
+    put(directory, 0x02014b50, 4), put(directory, 0, 2), put(directory, 0, 2);
+    directory += fields;
+    put(directory, 0, 2), put(directory, 0, 2), put(directory, 0, 2), put(directory, 0, 4),
+        put(directory, out.size(), 4);
+    directory += name;
+    put(out, 0x04034b50, 4), put(out, 0, 2);
+    out += fields + name + data;
+  }
+  const uint64_t at = out.size();
+  out += directory;
+  put(out, 0x06054b50, 4), put(out, 0, 4), put(out, entries.size(), 2), put(out, entries.size(), 2);
+  put(out, directory.size(), 4), put(out, at, 4), put(out, 0, 2);
+  return out;
 }
 
 }  // namespace
@@ -282,4 +315,32 @@ TEST(TorchFile, FuzzFindingAHugeMemoIndexIsRefusedBeforeLibTorchGrowsItsMemo) {
   const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found, "pickle 'archive/data.pkl' puts memo entry",
                         "a pickler numbers them in order");
+}
+
+TEST(TorchFile, FuzzFindingAnOpcodeTakingMoreValuesThanTheStackHoldsIsRefused) {
+  // Found by fuzz_dataset (AddressSanitizer, a double free in LibTorch's unpickler): a string's
+  // length grew from 1 to 122 and swallowed a tensor's opcodes, so that the REDUCE at the end
+  // found one value on the stack where it takes two (LibTorch pops without looking). The walk
+  // stops it earlier, at a memo index the swallowed opcodes would have put.
+  using namespace std::string_literals;
+  TempDir dir;
+  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
+                                                     "/tests/fuzz/regressions/dataset/crash-reduce-on-a-short-stack");
+  ASSERT_FALSE(input.empty());
+  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found,
+                        "pickle 'archive/data.pkl' puts memo entry 18 at 322 after 10 entries");
+  // By hand: REDUCE on one value, STOP on two, a TUPLE without its MARK, SETITEMS with a key
+  // alone, a memo index out of order; then a pickle that passes ({1: 2}, memoized).
+  const auto refusal = [&](const std::string& pickle) {
+    return error_of([&] { m2as::data::check_torch_bytes(zip_with_pickle(pickle), "f", "data set"); });
+  };
+  const std::string prefix = "f: not a readable data set file: pickle 'archive/data.pkl' ";
+  EXPECT_EQ(refusal("\x80\x02K\x01R."s), prefix + "takes 2 value(s) for opcode 0x52 at 4 with 1 on the stack");
+  EXPECT_EQ(refusal("\x80\x02K\x01K\x02."s), prefix + "stops at 6 with 2 value(s) and 0 open MARK(s), not one value");
+  EXPECT_EQ(refusal("\x80\x02K\x01t."s), prefix + "has no MARK for opcode 0x74 at 4");
+  EXPECT_EQ(refusal("\x80\x02}(K\x01u."s), prefix + "has a SETITEMS at 6 with a key but no value");
+  EXPECT_EQ(refusal("\x80\x02K\x01r\x07\x00\x00\x00."s),
+            prefix + "puts memo entry 7 at 4 after 0 entries: a pickler numbers them in order");
+  EXPECT_EQ(refusal("\x80\x02}(K\x01K\x02uq\x00."s), "(no error)");
 }
