@@ -197,17 +197,19 @@ void save_dataset(const Dataset& ds, const std::string& path) {
 Dataset load_dataset(const std::string& path, const DatasetSchema& schema) {
   const TorchFile file = read_torch_file(path, "data set");
   c10::IValue value;
-  const ReadBuffers read;  // the size of each record LibTorch reads
-  try {
-    value = torch::pickle_load(std::vector<char>(file.bytes.begin(), file.bytes.end()));
-  } catch (const std::exception& e) {
-    std::string why = e.what();
-    why = why.substr(0, why.find('\n'));  // c10::Error appends a C++ backtrace
-    fail(path, fmt::format("not a readable data set file: expected torch::pickle_save / torch.save "
-                           "bytes of a dict of tensors ({} bytes read), got: {}",
-                           file.bytes.size(), why));
+  {
+    const ReadBuffers read;  // the size of each record LibTorch reads, for the check below
+    try {
+      value = torch::pickle_load(std::vector<char>(file.bytes.begin(), file.bytes.end()));
+    } catch (const std::exception& e) {
+      std::string why = e.what();
+      why = why.substr(0, why.find('\n'));  // c10::Error appends a C++ backtrace
+      fail(path, fmt::format("not a readable data set file: expected torch::pickle_save / torch.save "
+                             "bytes of a dict of tensors ({} bytes read), got: {}",
+                             file.bytes.size(), why));
+    }
+    check_tensor_storage(value, file.zip.largest_entry, read, path);
   }
-  check_tensor_storage(value, file.zip.largest_entry, read, path);
   if (!value.isGenericDict()) {
     fail(path, fmt::format("expected a dict of string -> tensor, got a value of type {}", value.tagKind()));
   }

@@ -40,7 +40,8 @@ void check_tensor(const torch::Tensor& t, uint64_t max_bytes, const ReadBuffers&
         fmt::format("{}: tensor {} claims a storage of {} bytes, more than the file holds ({} bytes in its "
                     "largest entry): a corrupted file?",
                     where, name, nbytes, max_bytes));
-  if (read.recording() && nbytes > 0) {
+  // A storage LibTorch moved off the CPU (a CUDA build honouring a 'cuda' location) is a new one.
+  if (read.recording() && nbytes > 0 && t.device().is_cpu()) {
     const int64_t buffer = read.size_at(t.storage().data_ptr().get());
     if (buffer < 0)
       throw Error(

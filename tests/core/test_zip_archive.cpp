@@ -1,6 +1,7 @@
 // Tests of core/src/zip_archive.cpp, the container check of LibTorch files
 // (docs/design.md#reliability): archives built byte by byte here (so each field is known) and
 // archives written by torch::pickle_save, every truncation and every flipped bit of the data.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 #include <zlib.h>
@@ -233,10 +234,19 @@ TEST(ZipArchive, WhatLibTorchsReaderWouldReadOtherwiseIsRefused) {
   EXPECT_NE(error_for(make_zip({{std::string("a/ver\0x", 7), "3\n"}})).find("entry 1's name holds a NUL byte"),
             std::string::npos);
 
-  std::string strong = good;
-  strong[second_cd + 8] = 0x40;  // general purpose flags: strong encryption
-  EXPECT_NE(error_for(strong).find("entry 'a/version' is encrypted or a patch (flags 0x0040)"), std::string::npos)
-      << error_for(strong);
+  // General purpose flags: encrypted, patch data, strong encryption, masked directory.
+  for (const uint16_t flag : {0x1, 0x20, 0x40, 0x2000}) {
+    std::string flagged = good;
+    flagged[second_cd + 8] = static_cast<char>(flag & 0xff);
+    flagged[second_cd + 9] = static_cast<char>(flag >> 8);
+    EXPECT_NE(error_for(flagged).find(fmt::format("entry 'a/version' is encrypted or a patch (flags 0x{:04x})", flag)),
+              std::string::npos)
+        << error_for(flagged);
+  }
+  std::string descriptor = good;  // 0x8 and 0x800 (data descriptor, UTF-8), which LibTorch sets, pass
+  descriptor[second_cd + 8] = 0x08;
+  descriptor[second_cd + 9] = 0x08;
+  EXPECT_NO_THROW(check_zip_archive(descriptor.data(), descriptor.size(), "f.pt"));
   std::string folder = good;
   folder[second_cd + 38] = 0x10;  // external attributes: the DOS folder bit
   EXPECT_NE(error_for(folder).find("entry 'a/version' is a folder entry"), std::string::npos) << error_for(folder);

@@ -209,9 +209,11 @@ void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::Repla
     const std::string where = fmt::format("{} (rank {}'s part)", path_, rank);
     const m2as::ZipSummary zip = data::check_torch_bytes(part_bytes, where, "checkpoint part");
     torch::serialize::InputArchive part, replay_archive;
-    const data::ReadBuffers read;
-    part.load_from(part_bytes.data(), part_bytes.size());
-    data::check_archive_storage(part, zip.largest_entry, read, where);
+    {
+      const data::ReadBuffers read;
+      part.load_from(part_bytes.data(), part_bytes.size());
+      data::check_archive_storage(part, zip.largest_entry, read, where);
+    }
     part.read("replay", replay_archive);
     replay.load(replay_archive);
     part.read("generator", generator);
