@@ -234,7 +234,7 @@ void check_pickle(const char* p, uint64_t n, const std::string& fail_prefix, con
         line();
         uint64_t index = 0;
         for (uint64_t i = from; i + 1 < at && index <= puts; ++i) {
-          if (p[i] < '0' || p[i] > '9') fail(fmt::format("has a PUT at {} without a memo index", from - 1));
+          if (p[i] < '0' || p[i] > '9') fail(fmt::format("has a PUT at {} without a memo index", start));
           index = index * 10 + static_cast<uint64_t>(p[i] - '0');
         }
         put(index);

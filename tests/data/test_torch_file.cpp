@@ -75,6 +75,14 @@ FirstTensor locate(const std::string& bytes) {
   return t;
 }
 
+// A fuzz finding's input (tests/fuzz/regressions/dataset/NAME) with its zip CRCs repaired, as the
+// harness also runs it, written into `dir`; "" when the input is missing.
+std::string found_input(const TempDir& dir, const std::string& name) {
+  const std::string input =
+      m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) + "/tests/fuzz/regressions/dataset/" + name);
+  return input.empty() ? "" : write(dir, name + ".pt", m2as::testing::repair_zip_crcs(input));
+}
+
 // A stored zip archive of 'archive/data.pkl' holding `pickle` and 'archive/version' (APPNOTE's
 // layout, without the data descriptors torch::save adds).
 std::string zip_with_pickle(const std::string& pickle) {
@@ -175,10 +183,8 @@ TEST(TorchFile, AStorageClaimingMoreThanItsOwnRecordIsRefused) {
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
                         "tensor ['x'] claims a storage of 104 bytes, but its record in the file holds 96 bytes");
   // The input the fuzzer found: a second entry renamed to 'archive/data/1' (miniz picked it).
-  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
-                                                     "/tests/fuzz/regressions/dataset/crash-storage-past-its-record");
-  ASSERT_FALSE(input.empty());
-  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  const std::string found = found_input(dir, "crash-storage-past-its-record");
+  ASSERT_FALSE(found.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found, "two entries are named 'archive/data/1'");
 }
 
@@ -260,10 +266,8 @@ TEST(TorchFile, FuzzFindingAnArchiveWithoutItsVersionRecordIsRefusedBeforeLibTor
   // PyTorchStreamReader opened the zip, then threw from its constructor and leaked the reader's
   // state (563 bytes a file). The check now refuses the file before LibTorch opens it.
   TempDir dir;
-  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
-                                                     "/tests/fuzz/regressions/dataset/leak-missing-version-record");
-  ASSERT_FALSE(input.empty());
-  const std::string path = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  const std::string path = found_input(dir, "leak-missing-version-record");
+  ASSERT_FALSE(path.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(path), path,
                         "not a readable data set file: no version record ('archive/version')");
   // A version LibTorch 1.13 does not read, and an entry outside any folder.
@@ -278,10 +282,8 @@ TEST(TorchFile, FuzzFindingAnArchiveWithoutItsVersionRecordIsRefusedBeforeLibTor
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(future), future, "its version record reads '99'");
   // Found the same way: the version record flagged as strongly encrypted, which LibTorch refuses
   // only after opening the archive (leaking 495 bytes).
-  const std::string strong = m2as::testing::read_text(
-      std::string(M2AS_SOURCE_DIR) + "/tests/fuzz/regressions/dataset/leak-strongly-encrypted-version-record");
-  ASSERT_FALSE(strong.empty());
-  const std::string flagged = write(dir, "flagged.pt", m2as::testing::repair_zip_crcs(strong));
+  const std::string flagged = found_input(dir, "leak-strongly-encrypted-version-record");
+  ASSERT_FALSE(flagged.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(flagged), flagged, "is encrypted or a patch (flags 0x0848)");
 }
 
@@ -289,10 +291,8 @@ TEST(TorchFile, FuzzFindingAPickleStringClaimingGigabytesIsRefusedBeforeLibTorch
   // Found by fuzz_dataset (a 20 s timeout): a flipped bit in a string's length in data.pkl made
   // LibTorch's unpickler allocate and fill gigabytes before noticing the pickle was shorter.
   TempDir dir;
-  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
-                                                     "/tests/fuzz/regressions/dataset/timeout-huge-pickle-length");
-  ASSERT_FALSE(input.empty());
-  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  const std::string found = found_input(dir, "timeout-huge-pickle-length");
+  ASSERT_FALSE(found.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found,
                         "not a readable data set file: pickle 'archive/data.pkl'");
   // The same by hand: the key 'x' (BINUNICODE, length 1) claiming 0x7f000001 bytes.
@@ -309,10 +309,8 @@ TEST(TorchFile, FuzzFindingAHugeMemoIndexIsRefusedBeforeLibTorchGrowsItsMemo) {
   // Found by fuzz_dataset (out of memory): a LONG_BINPUT naming memo entry 0x2aaaaaab made
   // LibTorch's unpickler grow its memo to that many values, 10 GB.
   TempDir dir;
-  const std::string input =
-      m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) + "/tests/fuzz/regressions/dataset/oom-huge-memo-index");
-  ASSERT_FALSE(input.empty());
-  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  const std::string found = found_input(dir, "oom-huge-memo-index");
+  ASSERT_FALSE(found.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found, "pickle 'archive/data.pkl' puts memo entry",
                         "a pickler numbers them in order");
 }
@@ -324,10 +322,8 @@ TEST(TorchFile, FuzzFindingAnOpcodeTakingMoreValuesThanTheStackHoldsIsRefused) {
   // stops it earlier, at a memo index the swallowed opcodes would have put.
   using namespace std::string_literals;
   TempDir dir;
-  const std::string input = m2as::testing::read_text(std::string(M2AS_SOURCE_DIR) +
-                                                     "/tests/fuzz/regressions/dataset/crash-reduce-on-a-short-stack");
-  ASSERT_FALSE(input.empty());
-  const std::string found = write(dir, "found.pt", m2as::testing::repair_zip_crcs(input));
+  const std::string found = found_input(dir, "crash-reduce-on-a-short-stack");
+  ASSERT_FALSE(found.empty());
   EXPECT_ERROR_CONTAINS(m2as::data::load_dataset(found), found,
                         "pickle 'archive/data.pkl' puts memo entry 18 at 322 after 10 entries");
   // By hand: REDUCE on one value, STOP on two, a TUPLE without its MARK, SETITEMS with a key
