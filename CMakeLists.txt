@@ -61,13 +61,22 @@ if(M2AS_BUILD_BENCH)
 endif()
 
 # ---- install rules and the exported CMake package ----
-install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers
+set(M2AS_TRAINER_ROOMS run plot evaluation world vae rl experiment cli)
+set(M2AS_TRAINER_TARGETS m2as_trainers)
+foreach(room ${M2AS_TRAINER_ROOMS})
+  list(APPEND M2AS_TRAINER_TARGETS m2as_trainers_${room})
+endforeach()
+install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents ${M2AS_TRAINER_TARGETS}
   EXPORT m2asTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS m2as_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder core data torch_modules envs agents trainers)
+set(M2AS_INCLUDE_FOLDERS core data torch_modules envs agents)
+foreach(room ${M2AS_TRAINER_ROOMS})
+  list(APPEND M2AS_INCLUDE_FOLDERS trainers/${room})
+endforeach()
+foreach(folder ${M2AS_INCLUDE_FOLDERS})
   install(DIRECTORY ${folder}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endforeach()
 install(EXPORT m2asTargets NAMESPACE m2as:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)

@@ -435,4 +435,12 @@ int64_t ReadBuffers::size_at(const void* data) const {
   return it == sizes_.end() ? -1 : static_cast<int64_t>(it->second);
 }
 
+std::string error_text(const std::exception& e, size_t max_chars) {
+  std::string w = e.what();
+  if (auto* c10_error = dynamic_cast<const c10::Error*>(&e)) w = c10_error->what_without_backtrace();
+  const auto nl = w.find('\n');
+  if (nl != std::string::npos) w = w.substr(0, nl);
+  return w.substr(0, max_chars);
+}
+
 }  // namespace m2as::data

@@ -10,7 +10,7 @@
 
 #include "m2as/data/mog.h"
 #include "m2as/torch_modules/m2vae.h"
-#include "m2as/trainers/report.h"
+#include "m2as/trainers/run/progress.h"
 
 int main() {
   torch::manual_seed(1);

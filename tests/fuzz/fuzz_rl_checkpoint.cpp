@@ -1,7 +1,7 @@
 // libFuzzer harness: an RL checkpoint (trainers/rl_checkpoint.h) read from a file and the run
 // rebuilt from it, replay included, as `m2as train --resume`, `evaluate` and `export-policy` do.
 #include "fuzz_util.h"
-#include "m2as/trainers/rl_checkpoint.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   m2as::fuzz::with_and_without_crc_repair("checkpoint.pt", data, size, [](const std::string& path) {

@@ -2,7 +2,7 @@
 // rebuilt and its optimizer and generator state restored, as `m2as pretrain --resume` and
 // `m2as train --vae` do.
 #include "fuzz_util.h"
-#include "m2as/trainers/checkpoint.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   m2as::fuzz::with_and_without_crc_repair("checkpoint.pt", data, size, [](const std::string& path) {

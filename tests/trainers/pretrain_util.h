@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "m2as/trainers/config.h"
+#include "m2as/trainers/run/config.h"
 
 namespace m2as::testing {
 

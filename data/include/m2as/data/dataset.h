@@ -15,6 +15,10 @@ namespace m2as::data {
 /// so a corrupted label (one flipped bit gives 16 777 222) would otherwise cost hours.
 constexpr int64_t kMaxClasses = 65536;
 
+/// The files of a data set folder (what `m2as generate-data` writes and `m2as pretrain` reads).
+inline constexpr const char* kTrainFile = "train.pt";
+inline constexpr const char* kTestFile = "test.pt";
+
 /// One split of a multi-modal data set: per modality a float32 [N, D_m] tensor, and labels.
 struct Dataset {
   /// Modality names in their canonical order (the configuration's order).

@@ -14,6 +14,10 @@
 
 namespace m2as::data {
 
+/// An exception's message for a one-line error: LibTorch's without its backtrace, the first
+/// line only, at most `max_chars` characters.
+std::string error_text(const std::exception& e, size_t max_chars = 300);
+
 /// A LibTorch file read whole, with what its container check found.
 struct TorchFile {
   std::string bytes;

@@ -1,0 +1,104 @@
+// Tests of trainers/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
+// candidate is right, NOP is right only when nothing is informative, padding does not count) and the
+// excess travel between sweep and clairvoyant, in the table and the JSON; the reward variant and
+// greedy decisions on scores.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "m2as/trainers/evaluation/decision_metrics.h"
+#include "m2as/trainers/evaluation/evaluation_report.h"
+#include "m2as/trainers/evaluation/policy_evaluation.h"
+
+using namespace m2as;
+using namespace m2as::trainers;
+
+TEST(MostInformative, RuleByHand) {
+  // Row 0: best 10, chosen 9.6 (>= 0.95 · 10): right. Row 1: chosen 9 < 9.5: wrong.
+  // Row 2: nothing above the threshold, NOP chosen: right. Row 3: same gains, a candidate
+  // chosen: wrong. Row 4: NOP although a candidate is informative: wrong. Row 5: padding (−1).
+  auto gains = torch::tensor({{10.f, 9.6f, -1.f},
+                              {10.f, 9.f, 1.f},
+                              {0.05f, 0.01f, -1.f},
+                              {0.05f, 0.01f, -1.f},
+                              {2.f, 0.f, -1.f},
+                              {3.f, -1.f, -1.f}});
+  auto actions = torch::tensor({1, 1, 3, 0, 3, 0}, torch::kLong);
+  auto right = most_informative(gains, actions, 3, 0.95, 0.1);
+  EXPECT_TRUE(torch::equal(right, torch::tensor({true, false, true, false, false, true})));
+}
+
+TEST(ExcessTravel, SweepIsOneClairvoyantZeroByHandAndAbsentWithoutBoth) {
+  auto eval = [](const std::string& name, double path) {
+    PolicyEvaluation e;
+    e.policy = name;
+    e.path_length.mean = path;
+    return e;
+  };
+  const std::vector<PolicyEvaluation> all{eval("dqn", 71.0), eval("sweep", 62.0), eval("clairvoyant", 34.0)};
+  // (71 − 34) / (62 − 34) = 37 / 28.
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[0]), 37.0 / 28.0);
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[1]), 1.0);
+  EXPECT_DOUBLE_EQ(*excess_travel(all, all[2]), 0.0);
+  const std::vector<PolicyEvaluation> no_clairvoyant{all[0], all[1]};
+  EXPECT_FALSE(excess_travel(no_clairvoyant, all[0]).has_value());
+  const std::vector<PolicyEvaluation> equal{eval("sweep", 40.0), eval("clairvoyant", 40.0)};
+  EXPECT_FALSE(excess_travel(equal, equal[0]).has_value());
+  // The table and the JSON carry it (a dash and null without both ends).
+  const auto table = evaluation_table(all);
+  EXPECT_NE(table.find("| excess travel |"), std::string::npos);
+  EXPECT_NE(table.find("| 71.00 ± 0.00 | 1.321 |"), std::string::npos) << table;
+  EXPECT_NE(evaluation_table(no_clairvoyant).find("| 71.00 ± 0.00 | – |"), std::string::npos);
+  const auto json = evaluation_json(all, EvaluationOptions(), 16);
+  EXPECT_DOUBLE_EQ(json["policies"]["dqn"]["excess_travel"].get<double>(), 37.0 / 28.0);
+  EXPECT_TRUE(evaluation_json(no_clairvoyant, EvaluationOptions(), 16)["policies"]["dqn"]["excess_travel"].is_null());
+}
+
+TEST(MostInformative, RewardScoresAndGreedyDecisionsByHand) {
+  // scale 2, λ 0.5: values 2 · gain − 0.5 · D; padding (gain < 0) is −inf.
+  auto gains = torch::tensor({{1.f, 0.5f, -1.f}, {0.02f, 0.01f, 0.f}});
+  auto distance = torch::tensor({{1.f, 0.2f, 0.f}, {0.1f, 0.f, 0.3f}});
+  auto v = reward_scores(gains, distance, 2.0, 0.5);
+  EXPECT_FLOAT_EQ(v[0][0].item<float>(), 1.5f);
+  EXPECT_FLOAT_EQ(v[0][1].item<float>(), 0.9f);
+  EXPECT_TRUE(std::isinf(v[0][2].item<float>()) && v[0][2].item<float>() < 0);
+  EXPECT_FLOAT_EQ(v[1][2].item<float>(), -0.15f);
+  // Greedy: the best candidate, or NOP (3) when nothing exceeds the threshold 0.1.
+  EXPECT_TRUE(torch::equal(greedy_decisions(v, 3, 0.1), torch::tensor({0, 3}, torch::kLong)));
+  // The reward variant can disagree with the gain variant: a far candidate of the best gain.
+  auto far = torch::tensor({{1.f, 0.9f}}), d = torch::tensor({{1.f, 0.f}});
+  const auto chosen = torch::tensor({1}, torch::kLong);
+  EXPECT_FALSE(most_informative(far, chosen, 2, 0.95, 0.1).item<bool>());
+  EXPECT_TRUE(most_informative(reward_scores(far, d, 1.0, 0.5), chosen, 2, 0.95, 0.1).item<bool>());
+}
+
+TEST(EvaluationStats, StudentQuantilesAndTheConfidenceIntervalByHand) {
+  // Tables of t(0.975): 12.706 (1), 2.228 (10), 2.042 (30), 2.000 (60), 1.980 (120), 1.960 (inf).
+  EXPECT_DOUBLE_EQ(student_t975(1), 12.706);
+  EXPECT_DOUBLE_EQ(student_t975(10), 2.228);
+  EXPECT_DOUBLE_EQ(student_t975(30), 2.042);
+  EXPECT_NEAR(student_t975(31), 2.040, 1e-3);
+  EXPECT_NEAR(student_t975(60), 2.000, 1e-3);
+  EXPECT_NEAR(student_t975(120), 1.980, 1e-3);
+  EXPECT_NEAR(student_t975(1000000), 1.960, 1e-3);
+  EXPECT_TRUE(std::isnan(student_t975(0)));
+  // {1, 2, 3, 4}: mean 2.5, sd sqrt(5/3), half width 3.182 · sd / 2.
+  const Stat s = stat_of({1, 2, 3, 4});
+  EXPECT_DOUBLE_EQ(s.mean, 2.5);
+  EXPECT_NEAR(s.sd, std::sqrt(5.0 / 3.0), 1e-12);
+  EXPECT_NEAR(s.ci95, 3.182 * std::sqrt(5.0 / 3.0) / 2.0, 1e-12);
+  EXPECT_TRUE(std::isnan(stat_of({7}).ci95));  // one episode: no interval
+}
+
+TEST(EvaluationStats, EpisodeRowsAsCsv) {
+  PolicyEvaluation a;
+  a.policy = "sweep";
+  a.outcomes = {{1000000000, 0.75, 3.5, 4, 1.25, 3, 4}, {1000000001, 1.0, 2.0, 5, 2.5, 4, 4}};
+  EXPECT_EQ(evaluation_episodes_csv({a}),
+            "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n"
+            "sweep,1,1000000000,1.25,0.75,3,4,3.5,4\n"
+            "sweep,2,1000000001,2.5,1,4,4,2,5\n");
+}

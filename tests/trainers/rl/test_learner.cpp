@@ -1,0 +1,226 @@
+// Tests of trainers/rl/src/learner.cpp, the Learner of docs/design.md#dqn: what a joint step
+// stores in the replay (one transition per deciding row, the configured reward, n-step returns,
+// slot-permuted copies), when it learns, that an update is the agent's own on that replay, the
+// target copy, ε's clock, what the gradient hook sees, and a failed update named with its round.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "envs/perceived_env_util.h"
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+#include "m2as/core/error.h"
+#include "m2as/trainers/evaluation/rollout.h"
+#include "m2as/trainers/rl/learner.h"
+#include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/run/config.h"
+#include "test_util.h"
+#include "trainers/train_util.h"
+
+using namespace m2as;
+using namespace m2as::trainers;
+using m2as::testing::error_of;
+
+namespace {
+
+// A learner on two small worlds with an untrained M²VAE, and what it stores into and learns with.
+struct Setting {
+  RLConfig cfg;
+  envs::PerceivedEnv env;
+  agents::DQNAgent agent;
+  agents::ReplayBuffer replay;
+  ProcessGroup group;
+  Learner learner;
+
+  explicit Setting(const std::string& extra, int worlds = 2)
+      : cfg(config(extra)),
+        env(cfg.env, m2as::testing::env_vae(), worlds),
+        agent(cfg.agent_options(env.vae())),
+        replay(cfg.replay_options(env)),
+        learner(cfg, agent, replay, env.num_envs() * env.num_robots(), group, "no/checkpoint.pt") {
+    std::vector<uint64_t> seeds;
+    for (int e = 0; e < worlds; ++e) seeds.push_back(11 + e);
+    env.reset_all(seeds);
+    learner.start_round(0);
+  }
+
+  static RLConfig config(const std::string& extra) {
+    auto c = m2as::testing::small_rl(extra);
+    return read_rl_config(c);
+  }
+
+  // One joint step in which every deciding robot takes its first candidate, handed to the learner
+  // as the rollout would; the step as the learner saw it.
+  RolloutStep step(int64_t index) {
+    const auto& b = env.batch();
+    RolloutStep s;
+    s.step = index;
+    s.rows = b.active.nonzero().flatten();
+    s.decision.input = {b.state.index_select(0, s.rows), b.head.index_select(0, s.rows),
+                        b.mask.index_select(0, s.rows)};
+    s.actions = torch::zeros({s.rows.numel()}, torch::kLong);
+    auto all = torch::full({env.num_envs() * env.num_robots()}, env.num_candidates(), torch::kLong);
+    all.index_put_({s.rows}, s.actions);
+    s.result = env.step(all);
+    learner.on_step(env, s);
+    return s;
+  }
+};
+
+}  // namespace
+
+TEST(Learner, StoresOneTransitionPerDecidingRowWithTheRobotsOwnReward) {
+  Setting s("train: {learning_starts: 100000}\nenv: {team_reward: individual}\n");
+  const auto step = s.step(1);
+  const int64_t n = step.rows.numel();
+  ASSERT_EQ(n, 6);  // 2 worlds × 3 robots, all deciding at the start
+  EXPECT_EQ(s.replay.size(), n);
+  EXPECT_EQ(s.learner.transitions(), n);
+  const auto stored = s.replay.get(torch::arange(n));
+  EXPECT_TRUE(torch::equal(stored.state, step.decision.input.state));
+  EXPECT_TRUE(torch::equal(stored.action, step.actions));
+  EXPECT_TRUE(torch::equal(stored.reward, step.result.robot_reward.index_select(0, step.rows)));
+  EXPECT_TRUE(torch::equal(stored.next_state, s.env.batch().state.index_select(0, step.rows)));
+  const auto done = step.result.robot_done.index_select(0, step.rows);
+  EXPECT_TRUE(torch::equal(stored.done, done.to(torch::kFloat)));
+  // A robot that is done has no valid next action.
+  EXPECT_TRUE(torch::equal(stored.next_mask, s.env.batch().mask.index_select(0, step.rows) &
+                                                 done.logical_not().unsqueeze(1)));
+  EXPECT_EQ(s.agent.updates(), 0);  // far below learning_starts
+}
+
+TEST(Learner, WithATeamRewardEveryRobotOfAWorldLearnsTheWorldsReward) {
+  Setting s("train: {learning_starts: 100000}\nenv: {team_reward: mean}\n");
+  const auto step = s.step(1);
+  const auto stored = s.replay.get(torch::arange(step.rows.numel()));
+  const int K = s.env.num_robots();
+  for (int64_t j = 0; j < step.rows.numel(); ++j) {
+    const int64_t world = step.rows[j].item<int64_t>() / K;
+    EXPECT_EQ(stored.reward[j].item<float>(), step.result.team_reward[world].item<float>()) << j;
+  }
+}
+
+TEST(Learner, LearnsOnlyOnceTheReplayHoldsLearningStartsAndABatch) {
+  // 6 rows a step; learning_starts 10 and a batch of 8: the first step (6 stored) does not
+  // learn, the second (12) makes updates_per_step updates, and so does every step after.
+  Setting s("train: {learning_starts: 10, updates_per_step: 3}\nagent: {batch_size: 8}\n");
+  s.step(1);
+  EXPECT_EQ(s.agent.updates(), 0);
+  EXPECT_EQ(s.learner.round_sums().updates, 0);
+  s.step(2);
+  ASSERT_GE(s.replay.size(), 10);
+  EXPECT_EQ(s.agent.updates(), 3);
+  s.step(3);
+  EXPECT_EQ(s.agent.updates(), 6);
+  EXPECT_EQ(s.learner.round_sums().updates, 6);
+  EXPECT_EQ(s.learner.round_sums().steps, 3);
+  // A new round's sums start at zero; the transitions count on.
+  const int64_t stored = s.learner.transitions();
+  s.learner.start_round(1);
+  EXPECT_EQ(s.learner.round_sums().updates, 0);
+  EXPECT_EQ(s.learner.round_sums().loss, 0.0);
+  EXPECT_EQ(s.learner.transitions(), stored);
+  // finish_round of a single process makes no update of its own.
+  s.learner.finish_round();
+  EXPECT_EQ(s.agent.updates(), 6);
+}
+
+TEST(Learner, AnUpdateIsTheAgentsOwnTrainStepOnTheSameReplay) {
+  const std::string yaml = "train: {learning_starts: 8}\nagent: {batch_size: 8}\n";
+  Setting a(yaml), b(yaml);
+  a.step(1);
+  b.step(1);
+  a.step(2);  // 12 stored: one update through the learner
+  ASSERT_EQ(a.agent.updates(), 1);
+  // The same transitions into b's replay by hand, and b's agent's own update on it.
+  b.replay.add(a.replay.get(torch::arange(a.replay.size()).slice(0, b.replay.size())));
+  ASSERT_EQ(b.replay.size(), a.replay.size());
+  const auto update = b.agent.train_step(b.replay);
+  EXPECT_EQ(a.learner.round_sums().loss, update.loss);
+  EXPECT_EQ(a.learner.round_sums().mean_q, update.mean_q);
+  EXPECT_EQ(a.learner.round_sums().mean_abs_td, update.mean_abs_td);
+  EXPECT_EQ(a.learner.round_sums().grad_norm, update.grad_norm);
+  const auto pa = a.agent.online()->parameters(), pb = b.agent.online()->parameters();
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
+}
+
+TEST(Learner, NStepReturnsAreStoredAfterTheirStepsAndSlotCopiesAreStoredButNotCounted) {
+  Setting n_step("train: {learning_starts: 100000}\nreplay: {n_step: 3}\n");
+  n_step.step(1);
+  n_step.step(2);
+  // Rows whose robot is done flush early; the others wait for their third step.
+  const int64_t early = n_step.replay.size();
+  n_step.step(3);
+  EXPECT_GT(n_step.replay.size(), early);
+  EXPECT_EQ(n_step.learner.transitions(), n_step.replay.size());
+
+  Setting copies("train: {learning_starts: 100000, slot_permutations: 2}\n");
+  const auto step = copies.step(1);
+  EXPECT_EQ(copies.replay.size(), 3 * step.rows.numel());  // the step and two reordered copies
+  EXPECT_EQ(copies.learner.transitions(), step.rows.numel());
+}
+
+TEST(Learner, TheTargetNetworkIsTheOnlineOneEveryTargetUpdateEveryUpdates) {
+  Setting s("train: {learning_starts: 6}\nagent: {batch_size: 6, target_update: hard, target_update_every: 2}\n");
+  const auto same = [&] {
+    const auto online = s.agent.online()->parameters(), target = s.agent.target()->parameters();
+    for (size_t i = 0; i < online.size(); ++i)
+      if (!torch::equal(online[i], target[i])) return false;
+    return true;
+  };
+  s.step(1);  // update 1
+  ASSERT_EQ(s.agent.updates(), 1);
+  EXPECT_FALSE(same());
+  s.step(2);  // update 2: copied
+  ASSERT_EQ(s.agent.updates(), 2);
+  EXPECT_TRUE(same());
+}
+
+TEST(Learner, EpsilonFollowsTheDecisionsOfTheExploringPolicy) {
+  Setting s("train: {learning_starts: 100000}\nagent: {epsilon: {start: 1.0, end: 0.2, steps: 100, decay: linear}}\n");
+  agents::ExploringPolicy exploring(s.agent);
+  std::vector<uint64_t> seeds{21, 22};
+  play(s.env, exploring, seeds, 2, {&s.learner});
+  const int64_t decisions = s.agent.decisions();
+  ASSERT_GT(decisions, 0);
+  EXPECT_EQ(decisions, s.learner.transitions());  // one decision, one stored transition
+  EXPECT_DOUBLE_EQ(s.agent.epsilon(), decisions >= 100 ? 0.2 : 1.0 - 0.8 * static_cast<double>(decisions) / 100);
+}
+
+TEST(Learner, TheGradientHookSeesEveryParametersGradientOnceAnUpdate) {
+  Setting s("train: {learning_starts: 6, updates_per_step: 2}\nagent: {batch_size: 6}\n");
+  int calls = 0;
+  size_t tensors = 0;
+  double norm = 0;
+  s.agent.set_gradient_hook([&](const std::vector<torch::Tensor>& grads) {
+    ++calls;
+    tensors = grads.size();
+    for (const auto& g : grads) norm += g.norm().item<double>();
+  });
+  s.step(1);
+  EXPECT_EQ(calls, 2);
+  EXPECT_EQ(tensors, s.agent.online()->parameters().size());
+  EXPECT_GT(norm, 0.0);
+}
+
+TEST(Learner, AFailedUpdateNamesItsRoundAndTheCheckpointKept) {
+  Setting s("train: {learning_starts: 6}\nagent: {batch_size: 6}\nenv: {team_reward: individual}\n");
+  s.learner.start_round(4);
+  const auto& b = s.env.batch();
+  RolloutStep step;
+  step.step = 1;
+  step.rows = b.active.nonzero().flatten();
+  step.decision.input = {b.state.index_select(0, step.rows), b.head.index_select(0, step.rows),
+                         b.mask.index_select(0, step.rows)};
+  step.actions = torch::zeros({step.rows.numel()}, torch::kLong);
+  auto all = torch::full({s.env.num_envs() * s.env.num_robots()}, s.env.num_candidates(), torch::kLong);
+  all.index_put_({step.rows}, step.actions);
+  step.result = s.env.step(all);
+  step.result.robot_reward.fill_(std::numeric_limits<float>::quiet_NaN());
+  const auto msg = error_of([&] { s.learner.on_step(s.env, step); });
+  EXPECT_NE(msg.find("train: round 5: DQN update 1: the loss is nan"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("the last good checkpoint (none yet) is kept"), std::string::npos) << msg;
+}

@@ -1,0 +1,75 @@
+// Tests of trainers/src/rl_config.cpp on the shipped configs: the active-sensing world is the world
+// the M²VAE was pretrained on (configs/env.yaml), and configs/active_sensing.yaml and
+// configs/class_kl.yaml read without unknown keys and differ in their four documented choices.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "m2as/core/error.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/world/world_config.h"
+#include "m2as/trainers/rl/rl_config.h"
+#include "test_util.h"
+
+using namespace m2as;
+using namespace m2as::trainers;
+
+TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
+  // The DQN's world must be the one its M²VAE was pretrained on, for both shipped teams.
+  for (const char* name : {"active_sensing.yaml", "class_kl.yaml"}) {
+    SCOPED_TRACE(name);
+    const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/" + name;
+    auto env = Config::load(m2as::testing::env_config_path());
+    auto rl = Config::load(path);
+    read_world_options(env, "world");
+    read_world_options(rl, "world");
+    EXPECT_EQ(env.resolved_yaml(), rl.resolved_yaml());
+    EXPECT_NE(env.resolved_yaml().find("standoff"), std::string::npos);
+    // And the shipped config reads without unknown keys.
+    auto full = Config::load(path);
+    EXPECT_NO_THROW(read_rl_config(full));
+  }
+  // The recommended team differs from the paper's in its four documented choices.
+  auto paper = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
+  auto recommended = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml");
+  const auto a = read_rl_config(paper), b = read_rl_config(recommended);
+  EXPECT_EQ(a.env.reward_measure(), envs::RewardMeasure::kLatentKl);
+  EXPECT_EQ(b.env.reward_measure(), envs::RewardMeasure::kClassKl);
+  EXPECT_FALSE(a.env.expected_reward());
+  EXPECT_TRUE(b.env.expected_reward());
+  EXPECT_EQ(a.agent.network().architecture(), torch_modules::DQNArchitecture::kConcat);
+  EXPECT_EQ(b.agent.network().architecture(), torch_modules::DQNArchitecture::kEquivariant);
+  EXPECT_EQ(a.replay.n_step(), 1);
+  EXPECT_EQ(b.replay.n_step(), 3);
+}
+
+// The reward head reads from the configuration and is refused, naming the key and the reason,
+// where its targets (every candidate's expected reward, the robot's own) do not exist; with
+// n-step returns R̂ stays the first step's reward.
+TEST(Configs, TheRewardHeadIsReadAndRefusedWhereItHasNoTargets) {
+  const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml";
+  auto ok = Config::load(path, {"agent.reward_head=true", "agent.reward_head_weight=0.5"});
+  const auto r = read_rl_config(ok);
+  EXPECT_TRUE(r.agent.network().reward_head());
+  EXPECT_DOUBLE_EQ(r.agent.reward_head_weight(), 0.5);
+  EXPECT_TRUE(r.replay.candidate_rewards());
+  auto n_step = Config::load(path, {"agent.reward_head=true", "replay.n_step=3"});
+  EXPECT_NO_THROW(read_rl_config(n_step));
+  for (const auto& [bad, why] : std::vector<std::pair<std::string, std::string>>{
+           {"agent.architecture=concat", "needs agent.architecture: equivariant"},
+           {"env.expected_reward=false", "needs env.expected_reward: true"},
+           {"env.team_reward=mean", "needs env.team_reward: individual"}}) {
+    SCOPED_TRACE(bad);
+    auto c = Config::load(path, {"agent.reward_head=true", bad});
+    try {
+      read_rl_config(c);
+      FAIL() << "no error";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("'agent.reward_head'"), std::string::npos) << what;
+      EXPECT_NE(what.find(why), std::string::npos) << what;
+    }
+  }
+}

@@ -1,0 +1,525 @@
+// Tests of trainers/src/train.cpp, `m2as train` (docs/design.md#perceived-environment, #dqn, #evaluation): a
+// small training run beating `random` with a deterministic evaluation, the class-KL reward's
+// belief, slot permutations, resume equality, and checkpoints that do not fit.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+#include "m2as/core/error.h"
+#include "m2as/data/dataset.h"
+#include "m2as/envs/env_data.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/rl/evaluate_run.h"
+#include "m2as/trainers/experiment/experiment.h"
+#include "m2as/trainers/rl/policy_export.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/run/run_folder.h"
+#include "m2as/trainers/rl/train.h"
+#include "trainers/process_util.h"
+#include "test_util.h"
+#include "trainers/train_util.h"
+
+namespace fs = std::filesystem;
+using namespace m2as;
+using namespace m2as::trainers;
+using m2as::testing::csv_rows;
+using m2as::testing::fresh_dir;
+using m2as::testing::kWorld;
+using m2as::testing::read_text;
+using m2as::testing::small_rl;
+using m2as::testing::small_rl_yaml;
+using m2as::testing::tiny_vae;
+
+namespace {
+
+// The mean of `key` for `policy` in an evaluation.json.
+double json_number(const std::string& json, const std::string& policy, const std::string& key) {
+  return nlohmann::json::parse(json).at("policies").at(policy).at(key).at("mean").get<double>();
+}
+
+}  // namespace
+
+TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
+  auto dir = fresh_dir("train");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl();
+  c.apply_override("train.rounds=40");
+  c.apply_override("train.eval_every=20");
+  const auto started = std::chrono::steady_clock::now();
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  for (const char* f :
+       {"config.yaml", "metrics.csv", "checkpoint.pt", "policy.pt", "return.png", "loss.png", "evaluation.png"})
+    EXPECT_TRUE(fs::exists(dir / "run" / f)) << f;
+  // A round's seconds hold its parts, and the rounds together fit in the run's wall time.
+  const auto rows = csv_rows(read_text(dir / "run" / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 40u);
+  double seconds = 0;
+  for (const auto& r : rows) {
+    const double parts = r.at("seconds_worlds") + r.at("seconds_acting") + r.at("seconds_env") +
+                         r.at("seconds_learning") + r.at("seconds_evaluation");
+    EXPECT_GT(r.at("seconds_worlds"), 0.0);
+    EXPECT_LE(parts, r.at("seconds") + 1e-6) << "round " << r.at("round");
+    seconds += r.at("seconds");
+  }
+  EXPECT_LE(seconds, wall);
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  const auto table =
+      run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval").string(), (dir / "decisions.pt").string());
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  const double dqn = json_number(json, "dqn", "team_return"), random = json_number(json, "random", "team_return");
+  EXPECT_GT(dqn, random) << table;
+  // The same evaluation again gives the same file.
+  run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval2").string(), "");
+  EXPECT_EQ(json, read_text(dir / "eval2" / "evaluation.json"));
+  // Every DQN decision was written in the stored data form.
+  auto decisions = data::load_dataset((dir / "decisions.pt").string());
+  EXPECT_EQ(decisions.inputs.at("state").size(1), 12);
+  EXPECT_EQ(decisions.inputs.at("mask").size(1), 5);
+  EXPECT_LE(decisions.labels.max().item<int64_t>(), 4);
+  // The exported policy equals the agent's network.
+  auto module = torch::jit::load((dir / "run" / "policy.pt").string());
+  auto s = decisions.inputs.at("state").slice(0, 0, 16);
+  auto h = decisions.inputs.at("modality").slice(0, 0, 16).squeeze(1).to(torch::kLong);
+  auto ck = RLCheckpoint::read(ckpt);
+  Config cc = Config::parse(ck.config_yaml(), "ck");
+  auto cfg = read_rl_config(cc);
+  agents::DQNAgent agent(cfg.agent_options(12, 5, 3));
+  ck.restore_agent(agent);
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(module.forward({s, h}).toTensor(), agent.online()->forward(s, h)));
+  for (const char* f : {"run", "eval", "eval2", "decisions.pt"}) fs::remove_all(dir / f);
+}
+
+TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformation) {
+  auto dir = fresh_dir("class_kl");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl("");
+  c.apply_override("env.reward_measure=class_kl");
+  c.apply_override("env.candidates=4");
+  c.apply_override("train.rounds=2");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  auto ck = RLCheckpoint::read(ckpt);
+  const auto belief = ck.class_belief();
+  ASSERT_TRUE(belief.defined());
+  EXPECT_EQ(belief.by_subset().size(), 8u);
+  // The joint entry is the evaluation's classifier.
+  EXPECT_TRUE(torch::equal(belief.by_subset()[7].means(), ck.classifier().means()));
+  run_evaluate(ckpt, {"sweep", "clairvoyant", "greedy"}, 16, (dir / "eval").string(), "");
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  // 4 PoIs, 3 robots: sweep observes all 12; the clairvoyant only what identifies each class.
+  EXPECT_EQ(json_number(json, "sweep", "observations"), 12.0);
+  EXPECT_LT(json_number(json, "clairvoyant", "observations"), 12.0);
+  EXPECT_LT(json_number(json, "clairvoyant", "path_length"), json_number(json, "sweep", "path_length"));
+  fs::remove_all(dir / "run");
+  fs::remove_all(dir / "eval");
+}
+
+TEST(Train, SlotPermutationsAugmentTheReplayAndNeedOneStepReturns) {
+  auto dir = fresh_dir("slot_perm");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl();
+  c.apply_override("train.slot_permutations=2");
+  c.apply_override("train.rounds=2");
+  c.apply_override("env.team_reward=individual");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  // Every real transition went in with two reordered copies.
+  auto ck = RLCheckpoint::read((dir / "run" / "checkpoint.pt").string());
+  Config cc = Config::parse(ck.config_yaml(), "ck");
+  auto cfg = read_rl_config(cc);
+  agents::ReplayBuffer replay(agents::ReplayOptions(cfg.replay.capacity(), 12, 5));
+  ck.restore_replay(replay);
+  const auto csv = read_text(dir / "run" / "metrics.csv");
+  std::istringstream lines(csv);
+  std::string header, row, last;
+  std::getline(lines, header);
+  while (std::getline(lines, row)) last = row;
+  const auto transitions = std::stod(last.substr(last.find(',', last.find(',') + 1) + 1));
+  EXPECT_EQ(static_cast<double>(replay.size()), 3 * transitions) << last;
+  auto bad = small_rl();
+  bad.apply_override("train.slot_permutations=1");
+  bad.apply_override("replay.n_step=3");
+  EXPECT_THROW(read_rl_config(bad), Error);
+  fs::remove_all(dir / "run");
+}
+
+TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
+  auto dir = fresh_dir("resume");
+  const auto vae = tiny_vae().path;
+  auto full = small_rl();
+  run_train(read_rl_config(full), vae, (dir / "full").string(), false);
+  auto half = small_rl();
+  half.apply_override("train.rounds=2");
+  run_train(read_rl_config(half), vae, (dir / "split").string(), false);
+  auto rest = small_rl();
+  run_train(read_rl_config(rest), vae, (dir / "split").string(), /*resume=*/true);
+  auto a = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string());
+  auto b = RLCheckpoint::read((dir / "split" / "checkpoint.pt").string());
+  EXPECT_EQ(a.round(), 4);
+  EXPECT_EQ(b.round(), 4);
+  Config cc = Config::parse(a.config_yaml(), "a");
+  auto cfg = read_rl_config(cc);
+  agents::DQNAgent x(cfg.agent_options(12, 5, 3)), y(cfg.agent_options(12, 5, 3));
+  a.restore_agent(x);
+  b.restore_agent(y);
+  EXPECT_GT(x.updates(), 0);
+  EXPECT_EQ(x.updates(), y.updates());
+  for (const auto& p : x.online()->named_parameters())
+    EXPECT_TRUE(torch::equal(p.value(), y.online()->named_parameters()[p.key()])) << p.key();
+  // Metrics agree except the timing columns (seconds, seconds_*, steps_per_second).
+  auto untimed = [](const std::string& csv) {
+    auto rows = csv_rows(csv);
+    for (auto& r : rows) {
+      int timing = 0;
+      for (auto it = r.begin(); it != r.end();) {
+        const bool is_timing = it->first.rfind("seconds", 0) == 0 || it->first == "steps_per_second";
+        timing += is_timing;
+        it = is_timing ? r.erase(it) : std::next(it);
+      }
+      EXPECT_EQ(timing, 7) << "the timing columns";
+    }
+    return rows;
+  };
+  EXPECT_EQ(untimed(read_text(dir / "full" / "metrics.csv")), untimed(read_text(dir / "split" / "metrics.csv")));
+  fs::remove_all(dir / "full");
+  fs::remove_all(dir / "split");
+}
+
+TEST(Train, CheckpointsThatDoNotFitAreRefused) {
+  auto dir = fresh_dir("bad");
+  const auto vae = tiny_vae().path;
+  // An M²VAE checkpoint is not a policy checkpoint.
+  try {
+    RLCheckpoint::read(vae);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not an m2as active-sensing checkpoint"), std::string::npos) << e.what();
+  }
+  auto c = small_rl();
+  c.apply_override("train.rounds=1");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  auto ck = RLCheckpoint::read((dir / "run" / "checkpoint.pt").string());
+  // A config with another state size (I = 3) does not fit the stored agent.
+  auto other = small_rl("");
+  other.apply_override("env.candidates=3");
+  auto cfg = read_rl_config(other);
+  agents::DQNAgent agent(cfg.agent_options(3 * 2 + 3, 4, 3));
+  EXPECT_THROW(ck.restore_agent(agent), Error);
+  // A VAE whose modalities differ from the world's.
+  torch::manual_seed(1);
+  torch_modules::M2VAE wrong(
+      torch_modules::M2VAEOptions({{"camera", 96}, {"lidar", 32}, {"proximity", 64}}).trunk_hidden({8}));
+  torch::optim::Adam opt(wrong->parameters());
+  save_vae_checkpoint((dir / "wrong.pt").string(), wrong, opt, at::make_generator<at::CPUGeneratorImpl>(1), 0,
+                      "data: {dataset: env, dir: " + tiny_vae().data_dir.string() + "}\n");
+  auto c2 = small_rl();
+  try {
+    run_train(read_rl_config(c2), (dir / "wrong.pt").string(), (dir / "run2").string(), false);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'lidar' input has size 32"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir / "run");
+}
+
+TEST(Train, AnEquivariantRunEvaluatesWithOverridesAndRefusesWhatItCannotServe) {
+  auto dir = fresh_dir("equivariant");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl("");
+  c.apply_override("agent.architecture=equivariant");
+  c.apply_override("env.expected_reward=true");
+  c.apply_override("train.rounds=2");
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto ckpt = (dir / "run" / "checkpoint.pt").string();
+  // Evaluated with a judge of random draws and more objects than it was trained with.
+  run_evaluate(ckpt, {"dqn", "nearest"}, 8, (dir / "eval").string(), "",
+               {"evaluate.gain_lattice=0", "world.objects.count=5"});
+  const auto json = nlohmann::json::parse(read_text(dir / "eval" / "evaluation.json"));
+  EXPECT_EQ(json.at("gain_lattice").get<int>(), 0);
+  EXPECT_NE(read_text(dir / "eval" / "evaluation.md").find("--set evaluate.gain_lattice=0 world.objects.count=5"),
+            std::string::npos);
+  auto refused = [&](const std::vector<std::string>& sets, const std::string& words) {
+    try {
+      run_evaluate(ckpt, {"dqn"}, 8, (dir / "eval2").string(), "", sets);
+      ADD_FAILURE() << "accepted " << sets[0];
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  refused({"agent.lr=0.1"}, "'agent.lr' would change what was trained");
+  refused({"env.candidates=3"}, "cannot serve the changed state");
+  refused({"env.candidate=3"}, "unknown key 'env.candidate'");
+  // The export of an equivariant run loads and acts.
+  run_export_policy(ckpt, (dir / "policy.pt").string());
+  auto policy = torch::jit::load((dir / "policy.pt").string());
+  auto q = policy.forward({torch::zeros({2, 12}), torch::tensor({0, 2}, torch::kLong)}).toTensor();
+  EXPECT_EQ(q.sizes(), (std::vector<int64_t>{2, 5}));
+  fs::remove_all(dir);
+}
+
+TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
+  auto dir = fresh_dir("experiment");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1, 2]\nepisodes: 8\n"
+                             << "baselines: [nearest, sweep, clairvoyant]\nsettings:\n"
+                             << "  paper: {config: " << config << "}\n"
+                             << "  equivariant: {config: " << config
+                             << ", set: [agent.architecture=equivariant, train.rounds=2]}\n";
+  }
+  const auto spec = read_experiment(spec_path);
+  ASSERT_EQ(spec.settings.size(), 2u);
+  EXPECT_EQ(spec.settings[1].name, "equivariant");  // file order
+  const auto out = (dir / "out").string();
+  const auto start = std::chrono::steady_clock::now();
+  run_experiment(spec, out);
+  for (const char* setting : {"paper", "equivariant"})
+    for (const char* seed : {"seed-1", "seed-2"})
+      EXPECT_TRUE(fs::exists(dir / "out" / setting / seed / "eval" / "evaluation.json")) << setting << seed;
+  for (const char* file : {"summary.md", "summary.json", "curves.png", "pareto.png"})
+    EXPECT_TRUE(fs::exists(dir / "out" / file)) << file;
+  const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
+  const auto& paper = summary.at("settings").at("paper");
+  EXPECT_EQ(paper.at("seeds").size(), 2u);
+  // The mean over seeds is the mean of the runs' own evaluations.
+  const auto per_seed = paper.at("dqn").at("accuracy").at("per_seed");
+  double mean = 0;
+  for (int s = 1; s <= 2; ++s) {
+    const auto run = nlohmann::json::parse(
+        read_text(dir / "out" / "paper" / fmt::format("seed-{}", s) / "eval" / "evaluation.json"));
+    mean += run.at("policies").at("dqn").at("accuracy").at("mean").get<double>() / 2;
+    EXPECT_EQ(per_seed.at(s - 1).get<double>(), run.at("policies").at("dqn").at("accuracy").at("mean").get<double>());
+  }
+  EXPECT_DOUBLE_EQ(paper.at("dqn").at("accuracy").at("mean").get<double>(), mean);
+  EXPECT_TRUE(paper.at("baselines").contains("sweep"));
+  EXPECT_FALSE(paper.at("dqn").at("excess_travel").is_null());
+  EXPECT_NE(read_text(dir / "out" / "summary.md").find("| equivariant | dqn |"), std::string::npos);
+  // Run again: nothing is trained (the checkpoints stay as they were).
+  const auto stamp = fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt");
+  run_experiment(spec, out);
+  EXPECT_EQ(fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt"), stamp);
+  // A folder holding another configuration's run is refused, not overwritten.
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1]\nepisodes: 8\nsettings:\n"
+                             << "  paper: {config: " << config << ", set: [train.rounds=3]}\n";
+  }
+  EXPECT_THROW(run_experiment(read_experiment(spec_path), out), Error);
+  // Bad experiment files name the problem.
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", sett: []}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", set: [agent.lrr=1]}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "experiment: 2 settings x 2 seeds in " << seconds << " s\n";
+  fs::remove_all(dir);
+}
+
+TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
+  // configs/class_kl.yaml's four choices on the small world: class-KL reward, the expected
+  // reward, the equivariant network, 3-step returns (and its individual rewards and travel cost).
+  auto dir = fresh_dir("class_kl_short");
+  const auto vae = tiny_vae().path;
+  auto c = small_rl();
+  for (const char* set :
+       {"env.reward_measure=class_kl", "env.expected_reward=true", "agent.architecture=equivariant", "replay.n_step=3",
+        "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=40", "train.eval_every=20"})
+    c.apply_override(set);
+  run_train(read_rl_config(c), vae, (dir / "run").string(), false);
+  const auto table = run_evaluate((dir / "run" / "checkpoint.pt").string(), {"dqn", "nearest", "random"}, 48,
+                                  (dir / "eval").string(), "");
+  const auto json = read_text(dir / "eval" / "evaluation.json");
+  EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "nearest", "team_return")) << table;
+  EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "random", "team_return")) << table;
+  std::cout << table;
+  fs::remove_all(dir);
+}
+
+namespace {
+
+// `m2as train` on two processes (RANK / WORLD_SIZE set by hand) with the small config; exit codes.
+std::vector<int> train_two(const fs::path& dir, const std::string& name, const std::vector<std::string>& extra) {
+  const int port = m2as::testing::free_port();
+  std::vector<m2as::testing::Process> p;
+  for (int r = 0; r < 2; ++r) {
+    std::vector<std::string> args{M2AS_CLI, "train",         "--config", (dir / "config.yaml").string(),
+                                  "--vae",  tiny_vae().path, "--out",    (dir / name).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    p.push_back(m2as::testing::spawn(args, m2as::testing::rank_env(r, 2, port),
+                                     (dir / fmt::format("{}_rank{}.log", name, r)).string()));
+  }
+  return {m2as::testing::wait_for(p[0], 300), m2as::testing::wait_for(p[1], 300)};
+}
+
+// A metrics row without its timing columns (which differ between runs).
+std::map<std::string, double> without_times(std::map<std::string, double> row) {
+  for (auto it = row.begin(); it != row.end();)
+    it = it->first.rfind("seconds", 0) == 0 || it->first == "steps_per_second" ? row.erase(it) : std::next(it);
+  return row;
+}
+
+}  // namespace
+
+TEST(DistributedTrain, TwoRanksAgreeResumeExactlyAndTheirCheckpointEvaluates) {
+  const auto dir = fresh_dir("dist_train");
+  std::ofstream(dir / "config.yaml") << small_rl_yaml("distributed: {check_parameters: true, timeout_seconds: 30}\n");
+  const auto log_of = [&](const std::string& name) {
+    return read_text(dir / (name + "_rank0.log")) + read_text(dir / (name + "_rank1.log"));
+  };
+  // check_parameters: both ranks' networks are compared (bitwise) after every round.
+  ASSERT_EQ(train_two(dir, "full", {}), (std::vector<int>{0, 0})) << log_of("full");
+  ASSERT_EQ(train_two(dir, "resumed", {"--set", "train.rounds=2"}), (std::vector<int>{0, 0})) << log_of("resumed");
+  ASSERT_EQ(train_two(dir, "resumed", {"--resume"}), (std::vector<int>{0, 0})) << log_of("resumed");
+  const auto full = csv_rows(read_text(dir / "full" / "metrics.csv"));
+  const auto resumed = csv_rows(read_text(dir / "resumed" / "metrics.csv"));
+  ASSERT_EQ(full.size(), 4u);
+  ASSERT_EQ(resumed.size(), 4u);
+  for (size_t i = 0; i < full.size(); ++i)
+    EXPECT_EQ(without_times(full[i]), without_times(resumed[i])) << "round " << i + 1;
+  // Both ranks' worlds count: 2 × 8 per round, and the updates began.
+  EXPECT_EQ(full.back().at("episodes"), 4 * 16);
+  EXPECT_GT(full.back().at("updates"), 0);
+  EXPECT_TRUE(full.back().count("loss"));
+
+  const auto ck = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string());
+  EXPECT_EQ(ck.world_size(), 2);
+  EXPECT_EQ(ck.round(), 4);
+  EXPECT_EQ(std::system(fmt::format("{} evaluate --checkpoint {} --policies dqn,random --episodes 4 --out {} > {} 2>&1",
+                                    M2AS_CLI, (dir / "full" / "checkpoint.pt").string(), (dir / "eval").string(),
+                                    (dir / "eval.log").string())
+                            .c_str()),
+            0)
+      << read_text(dir / "eval.log");
+  EXPECT_TRUE(fs::exists(dir / "eval" / "evaluation.json"));
+  // One process cannot continue what two wrote: each held its own replay.
+  const auto cmd = fmt::format("{} train --config {} --out {} --resume --set train.rounds=5 > {} 2>&1", M2AS_CLI,
+                               (dir / "config.yaml").string(), (dir / "full").string(), (dir / "one.log").string());
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  EXPECT_NE(read_text(dir / "one.log").find("written by a run of 2 process(es)"), std::string::npos)
+      << read_text(dir / "one.log");
+  EXPECT_NE(read_text(dir / "one.log").find("WORLD_SIZE=2"), std::string::npos);
+  EXPECT_EQ(csv_rows(read_text(dir / "full" / "metrics.csv")).size(), 4u) << "the refused resume wrote nothing";
+}
+
+TEST(TrainRunFolder, KeepsTheBestCheckpointRecordsWhatMadeItAndGuardsTheFolder) {
+  auto dir = fresh_dir("train_folder");
+  const auto vae = tiny_vae().path;
+  const auto run = (dir / "run").string();
+  auto c = small_rl();
+  c.apply_override("train.eval_every=1");
+  run_train(read_rl_config(c), vae, run, RunFolderOptions());
+  const auto rows = csv_rows(read_text(dir / "run" / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 4u);
+  int64_t best_round = 0;
+  double best = -1e300;
+  for (const auto& r : rows) {
+    ASSERT_TRUE(r.count("eval_return") && r.count("eval_return_ci95")) << "columns";
+    EXPECT_EQ(r.count("loss"), r.count("grad_norm"));  // rows with updates have every loss term
+    EXPECT_GT(r.at("eval_return_ci95"), 0.0);
+    if (r.at("eval_return") > best) best = r.at("eval_return"), best_round = static_cast<int64_t>(r.at("round"));
+  }
+  // checkpoint.best.pt: the round of the best greedy evaluation return, without the replay.
+  const auto best_ck = RLCheckpoint::read((dir / "run" / "checkpoint.best.pt").string());
+  EXPECT_EQ(best_ck.round(), best_round);
+  EXPECT_FALSE(best_ck.has_replay());
+  EXPECT_FALSE(fs::exists(dir / "run" / "checkpoint.best.previous.pt"));
+  const auto summary = nlohmann::json::parse(read_text(dir / "run" / "summary.json"));
+  EXPECT_EQ(summary["best"]["round"], best_round);
+  EXPECT_NEAR(summary["best"]["eval_return"].get<double>(), best, 1e-6);  // the CSV keeps 8 digits
+  EXPECT_EQ(summary["final_evaluation"]["round"], 4);
+  EXPECT_NEAR(summary["final_evaluation"]["team_return"]["mean"].get<double>(), rows.back().at("eval_return"), 1e-6);
+  for (const char* b : {"random", "nearest", "sweep"}) EXPECT_TRUE(summary["baselines"].contains(b)) << b;
+  // run.json: what produced the run, with the M²VAE's checksum.
+  const auto prov = nlohmann::json::parse(read_text(dir / "run" / "run.json"));
+  ASSERT_EQ(prov["inputs"].size(), 1u);
+  EXPECT_EQ(prov["inputs"][0]["role"], "vae");
+  EXPECT_EQ(prov["inputs"][0]["sha256"], sha256_file(vae));
+  EXPECT_EQ(prov["threads"], 1);
+  EXPECT_TRUE(prov["m2as"].contains("commit"));
+
+  // Another run into the same folder is refused; --force starts over; --resume keeps the config.
+  const auto refused = m2as::testing::error_of([&] { run_train(read_rl_config(c), vae, run, RunFolderOptions()); });
+  EXPECT_NE(refused.find("already holds a run"), std::string::npos) << refused;
+  const auto before = read_text(dir / "run" / "checkpoint.pt");
+  auto changed = small_rl();
+  changed.apply_override("train.eval_every=1");
+  changed.apply_override("seed=5");
+  changed.apply_override("train.rounds=6");
+  const auto diff =
+      m2as::testing::error_of([&] { run_train(read_rl_config(changed), vae, run, RunFolderOptions().resume(true)); });
+  EXPECT_NE(diff.find("differs from the run's in 1 key(s)"), std::string::npos) << diff;
+  EXPECT_NE(diff.find("seed: 2 -> 5"), std::string::npos) << diff;
+  EXPECT_TRUE(read_text(dir / "run" / "checkpoint.pt") == before);  // nothing written
+  auto shorter = small_rl();
+  shorter.apply_override("train.rounds=2");
+  shorter.apply_override("train.eval_every=1");
+  run_train(read_rl_config(shorter), vae, run, RunFolderOptions().force(true));
+  EXPECT_EQ(csv_rows(read_text(dir / "run" / "metrics.csv")).size(), 2u);
+  EXPECT_LE(RLCheckpoint::read((dir / "run" / "checkpoint.best.pt").string()).round(), 2);
+  EXPECT_FALSE(fs::exists(dir / "run" / "checkpoint.previous.pt"));  // of the old run: removed
+  // A resume of a finished run has nothing to play and leaves the run as it is.
+  const auto finished = read_text(dir / "run" / "summary.json");
+  run_train(read_rl_config(shorter), vae, run, RunFolderOptions().resume(true));
+  EXPECT_TRUE(read_text(dir / "run" / "summary.json") == finished);
+
+  // The evaluation's per-episode rows give its means; it names the checkpoint and round.
+  const auto best_path = (dir / "run" / "checkpoint.best.pt").string();
+  run_evaluate(best_path, {"dqn", "nearest"}, 10, (dir / "eval").string());
+  const auto json = nlohmann::json::parse(read_text(dir / "eval" / "evaluation.json"));
+  EXPECT_EQ(json["checkpoint"]["path"], best_path);
+  EXPECT_EQ(json["checkpoint"]["round"], RLCheckpoint::read(best_path).round());
+  EXPECT_EQ(json["checkpoint"]["sha256"], sha256_file(best_path));
+  std::istringstream csv(read_text(dir / "eval" / "evaluation_episodes.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations");
+  std::string rest;
+  while (std::getline(csv, line)) {
+    const std::string policy = line.substr(0, line.find(','));  // as a number for csv_rows
+    rest += (policy == "dqn" ? "0" : policy == "nearest" ? "1" : "2") + line.substr(line.find(',')) + "\n";
+  }
+  const auto episodes =
+      csv_rows("policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n" + rest);
+  ASSERT_EQ(episodes.size(), 20u);
+  for (size_t p = 0; p < 2; ++p) {
+    const std::string name = p == 0 ? "dqn" : "nearest";
+    std::set<int64_t> seeds;
+    double sum = 0, acc = 0;
+    for (size_t i = 10 * p; i < 10 * p + 10; ++i) {
+      EXPECT_EQ(episodes[i].at("policy"), static_cast<double>(p));
+      seeds.insert(static_cast<int64_t>(episodes[i].at("seed")));
+      sum += episodes[i].at("team_return");
+      acc += episodes[i].at("accuracy");
+      EXPECT_DOUBLE_EQ(episodes[i].at("accuracy"), episodes[i].at("correct") / episodes[i].at("objects"));
+    }
+    EXPECT_EQ(seeds.size(), 10u);
+    EXPECT_EQ(*seeds.begin(), 1000000000);
+    EXPECT_EQ(*seeds.rbegin(), 1000000009);
+    const auto& stat = json["policies"][name]["team_return"];
+    EXPECT_NEAR(stat["mean"].get<double>(), sum / 10, 1e-9) << name;
+    EXPECT_NEAR(json["policies"][name]["accuracy"]["mean"].get<double>(), acc / 10, 1e-9) << name;
+    const double half = 2.262 * stat["sd"].get<double>() / std::sqrt(10.0);  // t(0.975, 9)
+    EXPECT_NEAR(stat["ci95"][1].get<double>() - stat["mean"].get<double>(), half, 1e-9) << name;
+  }
+  fs::remove_all(dir);
+}

@@ -1,0 +1,112 @@
+// The one rollout loop of docs/design.md#evaluation.
+#include "m2as/trainers/evaluation/rollout.h"
+
+#include <algorithm>
+#include <chrono>
+
+namespace m2as::trainers {
+namespace {
+
+// The draws of the gain estimates a policy acts on: independent of the evaluator's (draws 0),
+// so that `greedy` is not scored against its own estimate.
+constexpr uint64_t kPolicyDraws = 1;
+// The draws of the evaluator's second, independent estimate (ObserverNeeds::belief_check).
+constexpr uint64_t kCheckDraws = 3;
+
+// Adds the seconds since the last lap to one part of `times` (nothing without times).
+class Stopwatch {
+ public:
+  explicit Stopwatch(RolloutTimes* times) : times_(times), last_(std::chrono::steady_clock::now()) {}
+  void lap(double RolloutTimes::*part) {
+    if (!times_) return;
+    const auto now = std::chrono::steady_clock::now();
+    times_->*part += std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+  }
+
+ private:
+  RolloutTimes* times_;
+  std::chrono::steady_clock::time_point last_;
+};
+
+}  // namespace
+
+void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
+          const std::vector<RolloutObserver*>& observers, RolloutTimes* times) {
+  const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
+  Stopwatch clock(times);
+  const agents::PolicyNeeds needs = policy.needs();
+  bool belief_gains = false, privileged_gains = false, belief_check = false, candidates = needs.candidates;
+  int lattice = 0;
+  for (const auto* o : observers) {
+    const auto n = o->needs();
+    belief_gains = belief_gains || n.belief_gains;
+    privileged_gains = privileged_gains || n.privileged_gains;
+    belief_check = belief_check || n.belief_check;
+    candidates = candidates || n.candidates;
+    lattice = std::max(lattice, n.belief_lattice);
+  }
+  env.reset_all(seeds);
+  clock.lap(&RolloutTimes::worlds);
+  for (auto* o : observers) o->on_reset(env, used);
+  clock.lap(&RolloutTimes::observers);
+  const auto playing = torch::arange(E * K) < used * K;
+  for (int64_t step = 1;; ++step) {
+    const envs::RobotBatch& b = env.batch();
+    auto rows = (used == E ? b.active : b.active & playing).nonzero().flatten();
+    if (rows.numel() == 0) break;
+    RolloutStep s;
+    agents::PrivilegedInfo privileged;
+    {
+      torch::NoGradGuard no_grad;  // deciding needs no autograd; observers (training) may
+      s.step = step;
+      s.rows = rows;
+      s.decision.input = {b.state.index_select(0, rows), b.head.index_select(0, rows), b.mask.index_select(0, rows)};
+      torch::Tensor privileged_all;
+      if (privileged_gains || needs.privileged) privileged_all = env.expected_gains(envs::GainEstimate::kPrivileged);
+      if (privileged_gains) s.privileged_gain = privileged_all.index_select(0, rows);
+      if (belief_gains)
+        s.belief_gain = env.expected_gains(envs::GainEstimate::kBelief, 0, lattice).index_select(0, rows);
+      if (belief_check)
+        s.belief_gain_check =
+            env.expected_gains(envs::GainEstimate::kBelief, kCheckDraws, lattice).index_select(0, rows);
+      if (candidates) {
+        s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
+        s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
+      }
+      if (needs.belief_gain)
+        s.decision.candidates.belief_gain =
+            env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
+      if (needs.privileged) {
+        privileged.expected_gain =
+            s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
+        privileged.needed = b.candidate_needed.index_select(0, rows);
+        s.decision.privileged = &privileged;
+      }
+      s.actions = policy.act(s.decision);
+      auto joint = torch::full({E * K}, I, torch::kLong);
+      joint.index_put_({rows}, s.actions);
+      clock.lap(&RolloutTimes::decide);
+      s.result = env.step(joint);
+      clock.lap(&RolloutTimes::env_step);
+    }
+    for (auto* o : observers) o->on_step(env, s);
+    clock.lap(&RolloutTimes::observers);
+    s.decision.privileged = nullptr;
+  }
+  for (auto* o : observers) o->on_end(env, used);
+  clock.lap(&RolloutTimes::observers);
+}
+
+void play_episodes(envs::PerceivedEnv& env, agents::Policy& policy, int64_t episodes, uint64_t first_seed,
+                   const std::vector<RolloutObserver*>& observers, RolloutTimes* times) {
+  const int E = env.num_envs();
+  for (int64_t start = 0; start < episodes; start += E) {
+    const int used = static_cast<int>(std::min<int64_t>(E, episodes - start));
+    std::vector<uint64_t> seeds(E);
+    for (int e = 0; e < E; ++e) seeds[e] = first_seed + static_cast<uint64_t>(start + std::min(e, used - 1));
+    play(env, policy, seeds, used, observers, times);
+  }
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,334 @@
+// `m2as experiment`: settings × seeds trained, evaluated and summarised over seeds
+// (docs/design.md#evaluation).
+#include "m2as/trainers/experiment/experiment.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "m2as/agents/policy_registry.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/trainers/evaluation/evaluation_report.h"
+#include "m2as/trainers/evaluation/statistics.h"
+#include "m2as/trainers/plot/plot.h"
+#include "m2as/trainers/rl/evaluate_run.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/rl/train.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/run/metrics_log.h"
+#include "m2as/trainers/run/progress.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+namespace {
+
+// The run's configuration as `m2as train --config C --set … --seed s` would read it.
+RLConfig setting_config(const ExperimentSetting& s, int64_t seed) {
+  Config c = Config::load(s.config, s.sets);
+  c.apply_override(fmt::format("seed={}", seed));
+  return read_rl_config(c);
+}
+
+fs::path run_dir(const std::string& out, const ExperimentSetting& s, int64_t seed) {
+  return fs::path(out) / s.name / fmt::format("seed-{}", seed);
+}
+
+fs::path run_evaluation(const fs::path& dir) { return dir / "eval" / kEvaluationJson; }
+
+bool finished(const fs::path& dir) { return fs::exists(run_evaluation(dir)); }
+
+// A folder that already holds a run must hold this configuration's. The stored configuration is
+// read again by this version, so that a run made before an option existed (its default filled in
+// now) counts as the same.
+void check_same_config(const fs::path& dir, const RLConfig& cfg) {
+  const auto ckpt = dir / run_file_name(RunFile::kCheckpoint);
+  if (!fs::exists(ckpt)) return;
+  Config stored = Config::parse(RLCheckpoint::read(ckpt.string()).config_yaml(), ckpt.string());
+  if (read_rl_config(stored).resolved_yaml != cfg.resolved_yaml)
+    throw Error(
+        fmt::format("{}: holds a run of another configuration than the experiment's (remove the folder or "
+                    "use another --out)",
+                    dir.string()));
+}
+
+nlohmann::json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot be read");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not an evaluation ({})", path.string(), e.what()));
+  }
+}
+
+double number(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : std::nan(""); }
+
+// The figures of one policy in an evaluation.json.
+std::map<std::string, double> figures(const nlohmann::json& p) {
+  return {{"accuracy", number(p.at("accuracy").at("mean"))},
+          {"path_length", number(p.at("path_length").at("mean"))},
+          {"observations", number(p.at("observations").at("mean"))},
+          {"team_return", number(p.at("team_return").at("mean"))},
+          {"mia_gain", number(p.at("most_informative_action_accuracy"))},
+          {"mia_reward", number(p.value("most_informative_action_accuracy_reward", nlohmann::json()))},
+          {"agreement", number(p.value("estimator_agreement", nlohmann::json()))},
+          {"agreement_reward", number(p.value("estimator_agreement_reward", nlohmann::json()))}};
+}
+
+const std::vector<std::string> kFigures{"accuracy", "path_length", "observations", "team_return",
+                                        "mia_gain", "mia_reward",  "agreement",    "agreement_reward"};
+
+// A setting name is a folder name.
+void check_setting_name(const std::string& name, const std::string& where) {
+  if (name.empty() || name == "." || name == ".." ||
+      name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") != std::string::npos)
+    throw Error(where + ": a name is a folder name of letters, digits, '_', '.' and '-'");
+}
+
+// One setting's learnt team over its finished seeds and the baselines of its folder: the report's
+// rows, its entry of summary.json and its points of the plots.
+class SettingReport {
+ public:
+  SettingReport(const ExperimentSpec& spec, const ExperimentSetting& s, const std::string& out) : s_(s) {
+    for (int64_t seed : spec.seeds) {
+      const auto dir = run_dir(out, s, seed);
+      if (!finished(dir)) continue;
+      seeds_.push_back(seed);
+      const auto f = figures(read_json(run_evaluation(dir)).at("policies").at("dqn"));
+      for (const auto& k : kFigures) values_[k].push_back(f.at(k));
+      const auto metrics = (dir / run_file_name(RunFile::kMetrics)).string();
+      for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_return")) ret_[round].push_back(v);
+      for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_accuracy")) acc_[round].push_back(v);
+      for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_mia_accuracy")) mia_[round].push_back(v);
+    }
+    const auto base_json = fs::path(out) / s.name / "baselines" / kEvaluationJson;
+    if (fs::exists(base_json))
+      for (const auto& [name, p] : read_json(base_json).at("policies").items()) base_[name] = figures(p);
+  }
+
+  bool empty() const { return seeds_.empty(); }
+
+  // Excess travel from this setting's sweep and clairvoyant rows, when evaluated.
+  double excess(double path) const {
+    if (!base_.count("sweep") || !base_.count("clairvoyant")) return std::nan("");
+    const auto e = excess_travel(path, base_.at("sweep").at("path_length"), base_.at("clairvoyant").at("path_length"));
+    return e ? *e : std::nan("");
+  }
+
+  // Its rows of summary.md and its entry of summary.json.
+  std::string rows(nlohmann::json& js) const {
+    auto cell = [](const Stat& m, int decimals) {
+      if (std::isnan(m.mean)) return std::string("–");
+      return fmt::format("{:.{}f} ± {:.{}f}", m.mean, decimals, m.sd, decimals);
+    };
+    const auto ex_text = [](double e) { return std::isnan(e) ? std::string("–") : fmt::format("{:.2f}", e); };
+    js["config"] = s_.config;
+    js["set"] = s_.sets;
+    js["seeds"] = seeds_;
+    for (const auto& k : kFigures) {
+      const auto m = stat_of(values_.at(k));
+      js["dqn"][k] = {{"mean", std::isnan(m.mean) ? nlohmann::json(nullptr) : nlohmann::json(m.mean)},
+                      {"sd", std::isnan(m.sd) ? nlohmann::json(nullptr) : nlohmann::json(m.sd)},
+                      {"per_seed", values_.at(k)}};
+    }
+    const auto path = stat_of(values_.at("path_length"));
+    const double ex = excess(path.mean);
+    js["dqn"]["excess_travel"] = std::isnan(ex) ? nlohmann::json(nullptr) : nlohmann::json(ex);
+    const auto lowest = [&](const char* k) { return *std::min_element(values_.at(k).begin(), values_.at(k).end()); };
+    std::string md = fmt::format(
+        "| {} | dqn | {} | {} | {} | {} | {} | {} | {} | {:.3f} / {:.3f} | {} |\n", s_.name,
+        cell(stat_of(values_.at("accuracy")), 3), cell(path, 1), ex_text(ex), cell(stat_of(values_.at("observations")), 2),
+        cell(stat_of(values_.at("team_return")), 3), cell(stat_of(values_.at("mia_gain")), 3),
+        cell(stat_of(values_.at("mia_reward")), 3), lowest("agreement"), lowest("agreement_reward"), fmt::join(seeds_, ", "));
+    for (const auto& [name, f] : base_) {
+      js["baselines"][name] = f;
+      md += fmt::format("| {} | {} | {:.3f} | {:.1f} | {} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} / {:.3f} | |\n",
+                        s_.name, name, f.at("accuracy"), f.at("path_length"), ex_text(excess(f.at("path_length"))),
+                        f.at("observations"), f.at("team_return"), f.at("mia_gain"), f.at("mia_reward"),
+                        f.at("agreement"), f.at("agreement_reward"));
+    }
+    return md;
+  }
+
+  // Its points of pareto.png (a baseline once over all settings: accuracy and path do not depend
+  // on the setting's reward) and its curves of curves.png.
+  void add_points(std::vector<Series>& pareto, std::set<std::string>& baseline_points) const {
+    for (const auto& [name, f] : base_)
+      if (baseline_points.insert(name).second) pareto.push_back({name, {f.at("path_length")}, {f.at("accuracy")}});
+    pareto.push_back(
+        {s_.name + " (dqn)", {stat_of(values_.at("path_length")).mean}, {stat_of(values_.at("accuracy")).mean}});
+  }
+
+  // Team returns are in each setting's own reward (a latent-KL return is ~8x a class-KL one), so
+  // the curves show them as a multiple of the setting's sweep on the evaluation episodes.
+  void add_curves(std::vector<LinePanel>& curves) const {
+    auto add = [&](LinePanel& panel, const std::map<int64_t, std::vector<double>>& by_round) {
+      Series c{s_.name, {}, {}, {}};
+      for (const auto& [round, v] : by_round) {
+        const auto m = stat_of(v);
+        c.x.push_back(static_cast<double>(round));
+        c.y.push_back(m.mean);
+        c.sd.push_back(m.sd);
+      }
+      panel.series.push_back(c);
+    };
+    auto ret = ret_;
+    const bool scaled = base_.count("sweep") && base_.at("sweep").at("team_return") != 0;
+    if (scaled)
+      for (auto& [round, v] : ret)
+        for (double& x : v) x /= base_.at("sweep").at("team_return");
+    add(curves[0], ret);
+    if (!scaled) curves[0].series.back().name += " (unscaled: no sweep baseline)";
+    add(curves[1], acc_);
+    add(curves[2], mia_);
+  }
+
+ private:
+  const ExperimentSetting& s_;
+  std::vector<int64_t> seeds_;
+  std::map<std::string, std::vector<double>> values_;
+  std::map<int64_t, std::vector<double>> ret_, acc_, mia_;
+  std::map<std::string, std::map<std::string, double>> base_;
+};
+
+// curves.png and pareto.png: the whole accuracy-travel plane, and its top (where the accurate
+// policies crowd) with the same x axis.
+void plot_experiment(const std::vector<LinePanel>& curves, const std::vector<Series>& pareto, const std::string& out) {
+  plot_line_panels(curves, "learnt teams: greedy evaluation during training (mean +/- sd over seeds)", "round",
+                   (fs::path(out) / "curves.png").string(), 520, 420);
+  LinePanel plane{"every setting's learnt team (mean over seeds) and the baselines", "PoI accuracy", pareto};
+  plane.point_labels = true;
+  LinePanel top{"the same, accuracy above 0.93", "PoI accuracy", {}, 0.93, 1.0};
+  top.point_labels = true;
+  for (const auto& p : pareto)
+    if (p.y[0] >= 0.93) top.series.push_back(p);
+  plot_line_panels({plane, top}, "accuracy against travel", "path length (m)", (fs::path(out) / "pareto.png").string(),
+                   900, 520, 1);
+}
+
+}  // namespace
+
+ExperimentSpec read_experiment(const std::string& path) {
+  ExperimentSpec spec;
+  spec.source = path;
+  Config c = Config::load(path);
+  spec.vae = c.get_string("vae", "");
+  if (spec.vae.empty()) throw Error(path + ": key 'vae': the M2VAE checkpoint every run trains on is missing");
+  spec.seeds = c.get_int_list("seeds", {}, 0);
+  if (spec.seeds.empty()) throw Error(path + ": key 'seeds': give at least one seed");
+  spec.episodes = c.get_int("episodes", spec.episodes, 1);
+  spec.baselines = c.get_string_list("baselines", {});
+  for (const auto& b : spec.baselines) {
+    const auto& names = agents::policy_names();
+    if (b == "dqn" || std::find(names.begin(), names.end(), b) == names.end())
+      throw Error(fmt::format("{}: key 'baselines': '{}' is not a baseline (one of {})", path, b,
+                              agents::policy_names_text()));
+  }
+  const auto names = c.map_keys("settings");
+  if (names.empty()) throw Error(path + ": key 'settings': a map of name: {config: FILE, set: [key=value, ...]}");
+  for (const auto& name : names) {
+    ExperimentSetting s;
+    s.name = name;
+    const auto where = fmt::format("{}: setting '{}'", path, s.name);
+    check_setting_name(s.name, where);
+    s.config = c.get_string("settings." + name + ".config", "");
+    if (s.config.empty() || !fs::exists(s.config))
+      throw Error(fmt::format("{}: config '{}' does not exist", where, s.config));
+    s.sets = c.get_string_list("settings." + name + ".set", {});
+    spec.settings.push_back(s);
+  }
+  c.check_no_unknown_keys();
+  // Every setting reads (unknown keys, ranges) before anything runs.
+  for (const auto& s : spec.settings) {
+    try {
+      setting_config(s, spec.seeds[0]);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: setting '{}': {}", path, s.name, e.what()));
+    }
+  }
+  return spec;
+}
+
+void run_experiment(const ExperimentSpec& spec, const std::string& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const size_t total = spec.settings.size() * spec.seeds.size();
+  size_t done = 0, trained = 0;
+  double trained_seconds = 0;
+  for (const auto& s : spec.settings) {
+    for (int64_t seed : spec.seeds) {
+      const auto dir = run_dir(out, s, seed);
+      const auto cfg = setting_config(s, seed);
+      check_same_config(dir, cfg);
+      ++done;
+      if (finished(dir)) {
+        fmt::print(stderr, "experiment: run {}/{}: {} seed {} finished before, skipped\n", done, total, s.name, seed);
+        continue;
+      }
+      const size_t left = total - done + 1;
+      fmt::print(stderr, "experiment: run {}/{}: {} seed {} (elapsed {:.0f} s{})\n", done, total, s.name, seed,
+                 seconds_since(t0),
+                 trained > 0 ? fmt::format(", about {:.0f} s left", trained_seconds / trained * left) : "");
+      const auto start = std::chrono::steady_clock::now();
+      // A run killed before its first checkpoint starts over (--force); one with a checkpoint resumes.
+      const auto checkpoint = dir / run_file_name(RunFile::kCheckpoint);
+      const bool resume = fs::exists(checkpoint);
+      run_train(cfg, spec.vae, dir.string(), RunFolderOptions().resume(resume).force(!resume));
+      run_evaluate(checkpoint.string(), {"dqn"}, spec.episodes, (dir / "eval").string());
+      trained_seconds += seconds_since(start);
+      ++trained;
+    }
+    const auto baselines = fs::path(out) / s.name / "baselines";
+    if (!spec.baselines.empty() && !fs::exists(baselines / kEvaluationJson)) {
+      fmt::print(stderr, "experiment: {}: the baselines on the runs' episodes\n", s.name);
+      run_evaluate((run_dir(out, s, spec.seeds[0]) / run_file_name(RunFile::kCheckpoint)).string(), spec.baselines,
+                   spec.episodes, baselines.string());
+    }
+  }
+  fmt::print("{}", write_experiment_report(spec, out));
+}
+
+std::string write_experiment_report(const ExperimentSpec& spec, const std::string& out) {
+  std::error_code ec;
+  fs::create_directories(out, ec);  // --report-only before any run has finished
+  if (!fs::is_directory(out, ec)) throw Error(fmt::format("{}: cannot create the experiment folder", out));
+  nlohmann::json summary;
+  summary["experiment"] = spec.source;
+  summary["seeds"] = spec.seeds;
+  summary["episodes"] = spec.episodes;
+  std::string md = fmt::format(
+      "Experiment {} into {}: {} settings × {} seeds, {} evaluation episodes per run. The learnt team's figures are "
+      "mean ± sd over the seeds; team returns and most-informative actions are in each setting's own reward; the "
+      "baselines (one evaluation per setting, on the same episodes) do not depend on the training seed.\n\n"
+      "| setting | policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
+      "most-informative: gain | reward | estimator agreement (lowest) | seeds |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n",
+      spec.source, out, spec.settings.size(), spec.seeds.size(), spec.episodes);
+  std::vector<LinePanel> curves{{"", "team return / sweep's", {}},
+                                {"", "PoI accuracy", {}, 0.0, 1.0},
+                                {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
+  std::vector<Series> pareto;
+  std::set<std::string> baseline_points;
+  for (const auto& s : spec.settings) {
+    const SettingReport report(spec, s, out);
+    if (report.empty()) continue;
+    md += report.rows(summary["settings"][s.name]);
+    report.add_points(pareto, baseline_points);
+    report.add_curves(curves);
+  }
+  write_file_atomic((fs::path(out) / "summary.json").string(), summary.dump(2) + "\n");
+  write_file_atomic((fs::path(out) / "summary.md").string(), md);
+  plot_experiment(curves, pareto, out);
+  return md;
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,72 @@
+// What `m2as train` learns from (docs/design.md#dqn, #replay, #distributed): a rollout observer
+// that stores every joint step's transitions (1-step, n-step, slot-permuted copies) in the
+// replay and runs the updates that follow the step, in lockstep with the other ranks of a
+// distributed run.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/n_step.h"
+#include "m2as/agents/replay.h"
+#include "m2as/trainers/evaluation/rollout.h"
+#include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/run/process_group.h"
+
+namespace m2as::trainers {
+
+/// What one round's updates add up to on this rank (sums over the updates; their means go to
+/// metrics.csv).
+struct LearningSums {
+  int64_t steps = 0;    ///< joint steps of the round's episodes
+  int64_t updates = 0;  ///< gradient updates of the round
+  double loss = 0, mean_q = 0, mean_abs_td = 0, reward_loss = 0, grad_norm = 0;
+};
+
+/// Observer of the training rollout. Per joint step: the deciding rows' transitions, with the
+/// reward the config names (the robot's own, or its world's team reward), into the replay;
+/// n-step returns through one accumulator per row of the batch; `train.slot_permutations`
+/// reordered copies (stored, not counted); then, once the replay holds `train.learning_starts`
+/// transitions and a batch, `train.updates_per_step` updates.
+///
+/// In a distributed run every joint step is one global step at which all ranks agree (one small
+/// allreduce) whether each replay is ready and whether any rank still plays; a rank whose worlds
+/// are done keeps taking part in the updates (on its own replay) until every rank's are, and
+/// ε's clock counts every rank's decisions. Single process: it learns when the replay is ready.
+class Learner : public RolloutObserver {
+ public:
+  /// `num_rows` is E · K, the rows of the environment's batch; `checkpoint` is the file a failed
+  /// update names as the last good one.
+  Learner(const RLConfig& config, agents::DQNAgent& agent, agents::ReplayBuffer& replay, int num_rows,
+          ProcessGroup& group, std::string checkpoint);
+
+  /// Before round `round` (from 0): the round's sums start at zero.
+  void start_round(int64_t round);
+  void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
+  /// After this rank's rollout: the updates of the global steps at which other ranks still play.
+  void finish_round();
+
+  /// The sums of the round so far.
+  const LearningSums& round_sums() const { return sums_; }
+  /// Transitions stored (slot-permuted copies aside) since the replay was empty: the replay's
+  /// size when the learner was made (a resumed run's) plus what it stored since.
+  int64_t transitions() const { return transitions_; }
+
+ private:
+  /// One global step: whether to learn now.
+  bool sync(bool playing);
+  void learn();
+
+  const RLConfig& cfg_;
+  agents::DQNAgent& agent_;
+  agents::ReplayBuffer& replay_;
+  ProcessGroup& group_;
+  std::string checkpoint_;
+  std::vector<agents::NStepAccumulator> accumulators_;
+  int64_t round_ = 0, transitions_ = 0, synced_decisions_ = 0;
+  LearningSums sums_;
+};
+
+}  // namespace m2as::trainers

@@ -1,0 +1,77 @@
+// What `m2as train` reads from configs/active_sensing.yaml, mapped onto the library's own Options
+// structs in this one place (docs/design.md#interfaces): an absent key keeps the Options' default,
+// so every default has one home, and the resolved config a run writes shows every value used.
+#pragma once
+
+#include <torch/arg.h>
+
+#include <cstdint>
+#include <string>
+
+#include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/replay.h"
+#include "m2as/envs/perceived_env.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/run/process_group.h"
+#include "m2as/trainers/evaluation/policy_evaluation.h"
+
+namespace m2as::trainers {
+
+/// The training loop of `m2as train` (docs/design.md#dqn): rounds in which every world plays one
+/// episode. Example: `TrainOptions().rounds(50).updates_per_step(4)`.
+struct TrainOptions {
+  /// Rounds (each: one episode in each of the E worlds, seeds never used for evaluation).
+  TORCH_ARG(int64_t, rounds) = 200;
+  /// Stored transitions before the first update.
+  TORCH_ARG(int64_t, learning_starts) = 1000;
+  /// Gradient steps per joint step of the E worlds.
+  TORCH_ARG(int64_t, updates_per_step) = 1;
+  /// Extra copies of every 1-step transition with its candidate slots reordered
+  /// (docs/design.md#replay; 0: none). Not combined with n-step returns.
+  TORCH_ARG(int64_t, slot_permutations) = 0;
+  /// A quick greedy evaluation every so many rounds, on `eval_episodes` evaluation seeds.
+  TORCH_ARG(int64_t, eval_every) = 20;
+  TORCH_ARG(int64_t, eval_episodes) = 32;
+  /// Rounds between checkpoints (and always after the last).
+  TORCH_ARG(int64_t, checkpoint_every) = 10;
+};
+
+/// Everything of an active-sensing run.
+struct RLConfig {
+  uint64_t seed = 1;
+  int threads = 1;
+  /// Worlds stepped side by side during training.
+  int num_envs = 16;
+  envs::PerceivedEnvOptions env;
+  /// The agent; the network's sizes (state, actions, heads) come from the environment
+  /// (agent_options()), its seed is `seed`.
+  agents::DQNAgentOptions agent{torch_modules::MultiHeadDQNOptions(0, 0, 0)};
+  /// The replay (capacity, prioritisation, n-step); sizes, γ and β's schedule are filled in by
+  /// replay_options().
+  agents::ReplayOptions replay{100000, 0, 0};
+  TrainOptions train;
+  /// The evaluation of `m2as evaluate` (and at the end of `m2as train`).
+  EvaluationOptions evaluate;
+  /// Several processes (docs/design.md#distributed): the rendezvous timeout and network interface.
+  DistributedOptions distributed;
+  /// The configuration as read, defaults included.
+  std::string resolved_yaml;
+
+  /// The agent's options for an environment with these sizes.
+  agents::DQNAgentOptions agent_options(int64_t state_dim, int64_t num_actions, int64_t num_heads) const;
+  /// The agent's options for this environment on `vae`: its state and action sizes, one head per
+  /// modality, and the candidate blocks of the state that the equivariant network reads.
+  agents::DQNAgentOptions agent_options(const torch_modules::M2VAE& vae) const;
+  /// The replay's options for `env`: its sizes, the agent's γ, β annealed over the whole run.
+  agents::ReplayOptions replay_options(const envs::PerceivedEnv& env) const;
+};
+
+/// E worlds of the perceived environment of `config` on `vae`, with the class belief when it is
+/// defined (docs/design.md#class-belief).
+envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
+                                      const envs::ClassBelief& belief, int num_envs);
+
+/// Reads every key (range checks, choices from the enums' name tables) and rejects unknown ones.
+RLConfig read_rl_config(Config& config);
+
+}  // namespace m2as::trainers

@@ -1,0 +1,90 @@
+// `m2as evaluate` (docs/design.md#evaluation): a trained run against the baselines, into an evaluation folder.
+#include "m2as/trainers/rl/evaluate_run.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "m2as/agents/policy_registry.h"
+#include "m2as/core/atomic_file.h"
+#include "m2as/core/error.h"
+#include "m2as/data/dataset.h"
+#include "m2as/trainers/evaluation/evaluation_report.h"
+#include "m2as/trainers/evaluation/policy_evaluation.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/run/provenance.h"
+#include "m2as/trainers/run/run_folder.h"
+
+namespace fs = std::filesystem;
+
+namespace m2as::trainers {
+
+std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
+                         const std::string& out_dir, const std::string& decisions_out,
+                         const std::vector<std::string>& sets) {
+  // A --decisions-out that cannot be written is refused before the episodes are played.
+  if (!decisions_out.empty()) check_output_file(decisions_out, "--decisions-out");
+  const auto ckpt = RLCheckpoint::read(checkpoint);
+  const auto run = ckpt.restore(sets);
+  const auto& cfg = run.config;
+  torch::set_num_threads(cfg.threads);
+  const auto context = agents::PolicyContext()
+                           .network(run.agent->online())
+                           .seed(cfg.seed)
+                           .threshold(cfg.evaluate.mia_threshold())
+                           .travel_cost(cfg.env.travel_cost());
+  std::vector<std::unique_ptr<agents::Policy>> made;
+  for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw Error(fmt::format("{}: cannot create the folder: {}", out_dir, ec ? ec.message() : "not a folder"));
+  auto env = run.make_env(cfg.evaluate.num_envs());
+  auto eo = cfg.evaluate;
+  if (episodes > 0) eo.episodes(episodes);
+  std::vector<PolicyEvaluation> results;
+  for (auto& policy : made) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool record = policy->name() == "dqn" && !decisions_out.empty();
+    DecisionRecorder recorder;
+    results.push_back(
+        evaluate_policy(env, *policy, run.classifier, eo,
+                        record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
+    fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (record) {
+      check_output_file(decisions_out, "--decisions-out", /*create=*/true);
+      data::save_dataset(recorder.dataset(), decisions_out);
+    }
+  }
+  const auto table = evaluation_table(results);
+  auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
+  const auto provenance = run_provenance({{"checkpoint", checkpoint}}, cfg.threads);  // reads the file once
+  const auto& input = provenance["inputs"][0];
+  json["checkpoint"] = {{"path", checkpoint},
+                        {"absolute_path", input.value("absolute_path", checkpoint)},
+                        {"round", ckpt.round()},
+                        {"sha256", input["sha256"]}};
+  json["sets"] = sets;
+  json["episodes_csv"] = kEvaluationEpisodes;
+  write_file_atomic((fs::path(out_dir) / kEvaluationEpisodes).string(), evaluation_episodes_csv(results));
+  write_file_atomic((fs::path(out_dir) / kEvaluationJson).string(), json.dump(2) + "\n");
+  write_run_provenance(out_dir, provenance, false);
+  write_file_atomic(
+      (fs::path(out_dir) / kEvaluationTable).string(),
+      fmt::format("Evaluation of {} (round {}) on {} episodes (seeds from {}), mean ± sd over episodes{}; 95 % "
+                  "confidence intervals of the means are in evaluation.json, every episode in "
+                  "evaluation_episodes.csv.\n"
+                  "Decisions are judged by belief gains from {}; the estimator agreement is the share "
+                  "of decisions where greedy on a second estimate ({}) is most informative by them.\n\n{}",
+                  checkpoint, ckpt.round(), eo.episodes(), eo.seed(),
+                  sets.empty() ? "" : fmt::format(", with --set {}", fmt::join(sets, " ")),
+                  eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
+                                        : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
+                  eo.gain_lattice() > 0 ? std::string("another shift of the lattice") : std::string("other draws"),
+                  table));
+  return table;
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,105 @@
+// The learner of `m2as train` (docs/design.md#dqn, #replay, #distributed).
+#include "m2as/trainers/rl/learner.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "m2as/core/error.h"
+#include "m2as/core/random.h"
+#include "m2as/trainers/rl/slot_permutation.h"
+
+namespace m2as::trainers {
+
+Learner::Learner(const RLConfig& config, agents::DQNAgent& agent, agents::ReplayBuffer& replay, int num_rows,
+                 ProcessGroup& group, std::string checkpoint)
+    : cfg_(config), agent_(agent), replay_(replay), group_(group), checkpoint_(std::move(checkpoint)) {
+  for (int r = 0; r < num_rows; ++r) accumulators_.emplace_back(replay.options());
+  transitions_ = replay.size();
+  synced_decisions_ = agent.decisions();
+}
+
+void Learner::start_round(int64_t round) {
+  round_ = round;
+  sums_ = LearningSums{};
+}
+
+void Learner::finish_round() {
+  while (sync(false)) learn();
+}
+
+void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
+  sums_.steps = s.step;
+  const int K = env.num_robots();
+  const auto& rows = s.rows;
+  const auto& res = s.result;
+  const auto& next = env.batch();
+  agents::Transitions t;
+  t.state = s.decision.input.state;
+  t.head = s.decision.input.head;
+  t.action = s.actions;
+  t.reward = cfg_.env.team_reward() == envs::TeamReward::kIndividual
+                 ? res.robot_reward.index_select(0, rows)
+                 : res.team_reward.index_select(0, torch::div(rows, K, "floor"));
+  auto done = res.robot_done.index_select(0, rows);
+  t.next_state = next.state.index_select(0, rows);
+  t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
+  t.done = done.to(torch::kFloat);
+  if (cfg_.replay.candidate_rewards()) {  // the reward head's targets (read_rl_config checks the env makes them)
+    t.candidate_reward = res.candidate_reward.index_select(0, rows);
+    t.candidate_valid = res.candidate_valid.index_select(0, rows);
+  }
+  if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
+    replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
+                                derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + s.step))));
+  if (cfg_.replay.n_step() == 1) {
+    replay_.add(t);
+    transitions_ += rows.numel();
+  } else {
+    std::vector<agents::Transitions> ready;
+    const auto rows_cpu = rows.accessor<int64_t, 1>();
+    for (int64_t j = 0; j < rows.numel(); ++j) {
+      auto out = accumulators_[rows_cpu[j]].push(t.index_select(torch::tensor({j})));
+      if (out.size() > 0) ready.push_back(out);
+    }
+    auto batch = agents::cat(ready);
+    if (batch.size() > 0) {
+      replay_.add(batch);
+      transitions_ += batch.size();
+    }
+  }
+  if (sync(true)) learn();
+}
+
+bool Learner::sync(bool playing) {
+  const bool ready = replay_.size() >= std::max<int64_t>(cfg_.train.learning_starts(), cfg_.agent.batch_size());
+  if (!group_.distributed()) return playing && ready;
+  auto v = torch::tensor(
+      {playing ? 1.0 : 0.0, ready ? 1.0 : 0.0, static_cast<double>(agent_.decisions() - synced_decisions_)},
+      torch::kDouble);
+  group_.allreduce_sum({v});
+  synced_decisions_ += static_cast<int64_t>(v[2].item<double>());
+  agent_.set_decisions(synced_decisions_);
+  return v[0].item<double>() > 0 && v[1].item<double>() == group_.world_size();
+}
+
+void Learner::learn() {
+  for (int64_t u = 0; u < cfg_.train.updates_per_step(); ++u) {
+    agents::DQNUpdate upd;
+    try {
+      upd = agent_.train_step(replay_);
+    } catch (const Error& e) {
+      throw Error(fmt::format("train: round {}: {}; stopped, the last good checkpoint {} is kept", round_ + 1, e.what(),
+                              std::filesystem::exists(checkpoint_) ? checkpoint_ : std::string("(none yet)")));
+    }
+    sums_.loss += upd.loss;
+    sums_.mean_q += upd.mean_q;
+    sums_.mean_abs_td += upd.mean_abs_td;
+    sums_.reward_loss += upd.reward_loss;
+    sums_.grad_norm += upd.grad_norm;
+    ++sums_.updates;
+  }
+}
+
+}  // namespace m2as::trainers

@@ -1,0 +1,135 @@
+// configs/active_sensing.yaml onto the library's Options (docs/design.md#interfaces).
+#include "m2as/trainers/rl/rl_config.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "m2as/core/error.h"
+#include "m2as/trainers/world/world_config.h"
+
+namespace m2as::trainers {
+
+agents::DQNAgentOptions RLConfig::agent_options(int64_t state_dim, int64_t num_actions, int64_t num_heads) const {
+  agents::DQNAgentOptions o = agent;
+  o.network().state_dim(state_dim).num_actions(num_actions).num_heads(num_heads);
+  return o;
+}
+
+agents::DQNAgentOptions RLConfig::agent_options(const torch_modules::M2VAE& vae) const {
+  const auto M = vae->num_modalities();
+  const auto D = static_cast<int>(vae->options().latent_dim());
+  auto o = agent_options(env.state_dim(D, static_cast<int>(M)), env.num_actions(), M);
+  o.network().candidate_blocks(env.candidate_blocks(D, static_cast<int>(M)));
+  return o;
+}
+
+envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
+                                      const envs::ClassBelief& belief, int num_envs) {
+  envs::PerceivedEnv env(config.env, vae, num_envs);  // checks the M2VAE against the world
+  if (belief.defined()) env.set_class_belief(belief);
+  return env;
+}
+
+agents::ReplayOptions RLConfig::replay_options(const envs::PerceivedEnv& env) const {
+  agents::ReplayOptions o = replay;
+  return o.state_dim(env.state_dim())
+      .num_actions(env.num_actions())
+      .gamma(agent.gamma())
+      .beta_steps(std::max<int64_t>(1, train.rounds() * env.num_envs() * env.max_steps() * train.updates_per_step()));
+}
+
+RLConfig read_rl_config(Config& c) {
+  RLConfig r;
+  r.seed = static_cast<uint64_t>(c.get_int("seed", static_cast<int64_t>(r.seed), 0));
+  r.threads = static_cast<int>(c.get_int("threads", r.threads, 1, 256));
+
+  auto& e = r.env;
+  e.world(read_world_options(c, "world"));
+  r.num_envs = static_cast<int>(c.get_int("env.num_envs", r.num_envs, 1, 4096));
+  e.candidates(static_cast<int>(c.get_int("env.candidates", e.candidates(), 1, 64)));
+  e.include_sigma(c.get_bool("env.include_sigma", e.include_sigma()));
+  e.include_visits(c.get_bool("env.include_visits", e.include_visits()));
+  e.kl_direction(c.get_enum("env.kl_direction", e.kl_direction()));
+  e.reward_measure(c.get_enum("env.reward_measure", e.reward_measure()));
+  e.travel_cost(c.get_double("env.travel_cost", e.travel_cost(), 0.0));
+  e.reward_scale(c.get_double("env.reward_scale", e.reward_scale(), 0.0));
+  e.team_reward(c.get_enum("env.team_reward", e.team_reward()));
+  e.max_steps(static_cast<int>(c.get_int("env.max_steps", e.max_steps(), 0, 1 << 20)));
+  e.oracle_samples(static_cast<int>(c.get_int("env.oracle_samples", e.oracle_samples(), 1, 4096)));
+  e.expected_reward(c.get_bool("env.expected_reward", e.expected_reward()));
+
+  auto& a = r.agent;
+  auto& net = a.network();
+  net.trunk_hidden(c.get_int_list("agent.trunk_hidden", net.trunk_hidden(), 1, 65536));
+  net.head_hidden(c.get_int_list("agent.head_hidden", net.head_hidden(), 1, 65536));
+  net.architecture(c.get_enum("agent.architecture", net.architecture()));
+  net.reward_head(c.get_bool("agent.reward_head", net.reward_head()));
+  a.reward_head_weight(c.get_double("agent.reward_head_weight", a.reward_head_weight(), 0.0));
+  a.gamma(c.get_double("agent.gamma", a.gamma(), 0.0, 1.0));
+  a.lr(c.get_double("agent.lr", a.lr(), 1e-12, 10.0));
+  a.batch_size(c.get_int("agent.batch_size", a.batch_size(), 1));
+  a.double_dqn(c.get_bool("agent.double_dqn", a.double_dqn()));
+  a.target_update(c.get_enum("agent.target_update", a.target_update()));
+  a.target_update_every(c.get_int("agent.target_update_every", a.target_update_every(), 1));
+  a.tau(c.get_double("agent.tau", a.tau(), 0.0, 1.0));
+  a.huber_delta(c.get_double("agent.huber_delta", a.huber_delta(), 1e-12));
+  a.grad_clip_norm(c.get_double("agent.grad_clip_norm", a.grad_clip_norm(), 0.0));
+  a.fused_update(c.get_bool("agent.fused_update", a.fused_update()));
+  auto& eps = a.epsilon();
+  eps.start(c.get_double("agent.epsilon.start", eps.start(), 0.0, 1.0));
+  eps.end(c.get_double("agent.epsilon.end", eps.end(), 0.0, 1.0));
+  eps.steps(c.get_int("agent.epsilon.steps", eps.steps(), 1));
+  eps.decay(c.get_enum("agent.epsilon.decay", eps.decay()));
+  a.seed(r.seed);
+
+  auto& rp = r.replay;
+  rp.capacity(c.get_int("replay.capacity", rp.capacity(), 1));
+  rp.prioritized(c.get_bool("replay.prioritized", rp.prioritized()));
+  rp.alpha(c.get_double("replay.alpha", rp.alpha(), 0.0));
+  rp.beta_start(c.get_double("replay.beta_start", rp.beta_start(), 0.0, 1.0));
+  rp.beta_end(c.get_double("replay.beta_end", rp.beta_end(), 0.0, 1.0));
+  rp.n_step(c.get_int("replay.n_step", rp.n_step(), 1, 100));
+
+  auto& t = r.train;
+  t.rounds(c.get_int("train.rounds", t.rounds(), 1));
+  t.learning_starts(c.get_int("train.learning_starts", t.learning_starts(), 0));
+  t.updates_per_step(c.get_int("train.updates_per_step", t.updates_per_step(), 0, 1000));
+  t.slot_permutations(c.get_int("train.slot_permutations", t.slot_permutations(), 0, 64));
+  if (t.slot_permutations() > 0 && rp.n_step() > 1)
+    throw Error(fmt::format("{}: key 'train.slot_permutations': only for 1-step replay (replay.n_step is {})",
+                            c.source(), rp.n_step()));
+  if (net.reward_head()) {  // its targets: every candidate's expected reward, each robot's own
+    auto refuse = [&](const std::string& why) {
+      throw Error(fmt::format("{}: key 'agent.reward_head': {}", c.source(), why));
+    };
+    if (net.architecture() != torch_modules::DQNArchitecture::kEquivariant)
+      refuse("needs agent.architecture: equivariant");
+    if (!e.expected_reward())
+      refuse("needs env.expected_reward: true (the candidates' expected rewards are its targets)");
+    if (e.team_reward() != envs::TeamReward::kIndividual)
+      refuse("needs env.team_reward: individual (a team reward is not a function of the robot's own choice)");
+    if (t.slot_permutations() > 0) refuse("not with train.slot_permutations (the equivariant network needs none)");
+  }
+  rp.candidate_rewards(net.reward_head());
+  t.eval_every(c.get_int("train.eval_every", t.eval_every(), 1));
+  // Training keeps the evaluation's worlds (about 1.1 MB each for the default 8 m x 8 m map).
+  t.eval_episodes(c.get_int("train.eval_episodes", t.eval_episodes(), 1, 4096));
+  t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
+
+  auto& v = r.evaluate;
+  v.episodes(c.get_int("evaluate.episodes", v.episodes(), 1));
+  v.seed(
+      static_cast<uint64_t>(c.get_int("evaluate.seed", static_cast<int64_t>(v.seed()), 1000000000, int64_t{1} << 62)));
+  v.num_envs(static_cast<int>(c.get_int("evaluate.num_envs", v.num_envs(), 1, 4096)));
+  v.mia_ratio(c.get_double("evaluate.mia_ratio", v.mia_ratio(), 0.0, 1.0));
+  v.mia_threshold(c.get_double("evaluate.mia_threshold", v.mia_threshold(), 0.0));
+  v.gain_lattice(static_cast<int>(c.get_int("evaluate.gain_lattice", v.gain_lattice(), 0, 1 << 20)));
+  v.gain_check(c.get_bool("evaluate.gain_check", v.gain_check()));
+  r.distributed = read_distributed_options(c);
+  c.check_no_unknown_keys();
+  r.resolved_yaml = c.resolved_yaml();
+  return r;
+}
+
+}  // namespace m2as::trainers
