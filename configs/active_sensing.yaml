@@ -87,13 +87,13 @@ env:                    # the perceived environment (docs/design.md#perceived-en
   include_sigma: false  # the paper's state: (mu_1..mu_I, D_1..D_I)
   include_visits: false
   kl_direction: forward # reward KL(z_t || z_t+1)
-  reward_measure: latent_kl  # the paper; class_kl: the KL of the PoI's class beliefs (README)
-  travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in the README
+  reward_measure: latent_kl  # the paper; class_kl: the KL of the PoI's class beliefs (docs/design.md#reward)
+  travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in docs/design.md#team-reward
   reward_scale: 1.0     # r = KL - 0.7 D
-  team_reward: individual  # each robot learns from its own reward (the paper: mean; README, 'Active sensing')
+  team_reward: individual  # each robot learns from its own reward (the paper: mean; docs/design.md#team-reward)
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
-  expected_reward: false  # true: reward the chosen candidate's expected gain under the belief (README)
+  expected_reward: false  # true: reward the chosen candidate's expected gain under the belief (docs/design.md#reward)
 
 agent:                  # docs/design.md#dqn / §9
   architecture: concat  # the paper's MLP on the whole state; equivariant: one network shared by the candidate slots
@@ -136,4 +136,4 @@ evaluate:               # m2as evaluate (seeds from 10^9 on are never used in tr
   mia_ratio: 0.95
   mia_threshold: 0.1
   gain_lattice: 144     # decisions are judged by belief gains on a 144-point lattice rule (0: oracle_samples random draws)
-  gain_check: true      # and its precision: greedy on another shift of the lattice, judged by the first (README)
+  gain_check: true      # and its precision: greedy on another shift of the lattice, judged by the first (docs/active_sensing.md#evaluation)

@@ -1,9 +1,10 @@
-# The recommended active-sensing configuration (README, "Experiments"): the multi-headed DQN
-# trained on the class information of an observation (class_kl), rewarded with the chosen
-# candidate's expected gain (expected_reward), with one network shared by the candidate slots
-# (agent.architecture: equivariant), learning from 3-step returns (replay.n_step: 3; measured in the
-# README, "Experiments"). Everything else is configs/active_sensing.yaml's, the paper's
-# faithful reproduction (the test Configs.ShippedRLConfigsShareTheEnvWorld keeps their worlds equal).
+# The recommended active-sensing configuration (docs/active_sensing.md#recommended-team): the
+# multi-headed DQN trained on the class information of an observation (class_kl), rewarded with
+# the chosen candidate's expected gain (expected_reward), with one network shared by the candidate
+# slots (agent.architecture: equivariant), learning from 3-step returns (replay.n_step: 3;
+# measured in docs/active_sensing.md#experiments). Everything else is
+# configs/active_sensing.yaml's, the paper's faithful reproduction (the test
+# Configs.ShippedRLConfigsShareTheEnvWorld keeps their worlds equal).
 #   m2as train --config configs/class_kl.yaml --vae runs/env-vae/checkpoint.pt --out runs/class_kl
 seed: 1
 threads: 1
@@ -89,9 +90,9 @@ env:                    # the perceived environment (docs/design.md#perceived-en
   include_visits: false
   kl_direction: forward # reward KL(z_t || z_t+1)
   reward_measure: class_kl   # the KL of the PoI's class beliefs (the paper: latent_kl)
-  travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in the README
+  travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in docs/active_sensing.md#trade-off
   reward_scale: 1.0     # r = KL - 0.7 D
-  team_reward: individual  # each robot learns from its own reward (the paper: mean; README, 'Active sensing')
+  team_reward: individual  # each robot learns from its own reward (the paper: mean; docs/design.md#team-reward)
   max_steps: 0          # 0: N + 1
   oracle_samples: 16    # simulated observations per candidate for the expected gains
   expected_reward: true   # reward the chosen candidate's expected gain under the belief (the paper: the realised one)
@@ -137,4 +138,4 @@ evaluate:               # m2as evaluate (seeds from 10^9 on are never used in tr
   mia_ratio: 0.95
   mia_threshold: 0.1
   gain_lattice: 144     # decisions are judged by belief gains on a 144-point lattice rule (0: oracle_samples random draws)
-  gain_check: true      # and its precision: greedy on another shift of the lattice, judged by the first (README)
+  gain_check: true      # and its precision: greedy on another shift of the lattice, judged by the first (docs/active_sensing.md#evaluation)

@@ -7,7 +7,7 @@
 #                                                   it ignores world and data.generate)
 # Every world key is written out; angles in radians, lengths in metres. Values marked
 # "tuned" differ from envs::WorldOptions' defaults: they make docs/design.md#world's identifiability show in
-# a 2-D latent space (README, "Environment"): every sensor looks at the object only (no
+# a 2-D latent space (docs/m2vae.md#tuned-world): every sensor looks at the object only (no
 # background to model), and the three attributes differ by similar amounts in squared error
 # (the Gaussian likelihood sums squared errors, so a colour contrast 100x the lidar's shape
 # contrast would leave shape out of the latent space).

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The mnist-fashion figures of the README: test ELBO and coherence per subset for the M²VAE
-# with derived and uniform weighting, PoE and MoPoE, all with the same seed and epochs.
+# The mnist-fashion figures of docs/m2vae.md#mnist-fashion: test ELBO and coherence per subset for
+# the M²VAE with derived and uniform weighting, PoE and MoPoE, all with the same seed and epochs.
 # Usage: scripts/compare_mnist_fashion.sh [OUT_DIR=runs/mnist-fashion] [extra m2as --set args...]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Data-parallel pretraining's speed-up on this machine (README, "More than one process"): the env
+# Data-parallel pretraining's speed-up on this machine (docs/distributed.md#figures): the env
 # M²VAE of configs/env.yaml for 3 epochs as 1 process x 1 thread and as 2 processes x 1 thread
 # (RANK / WORLD_SIZE set by hand), for each global batch size given (default: 128 512 2048).
 # Prints the training samples per second of epochs 2-3 and their ratio. Needs the env data set of
