@@ -1,5 +1,5 @@
-# The reinforcement-learning levers of issue 10 on the recommended class-KL team (README,
-# "Experiments"): n-step returns, prioritised replay, σ and the visit bits in the state, and a
+# The reinforcement-learning levers of issue 10 on the recommended class-KL team (docs/active_sensing.md#experiments):
+# n-step returns, prioritised replay, σ and the visit bits in the state, and a
 # finely sampled learning curve (an evaluation every second round, the first before any update),
 # and the ceiling of the most-informative share: no travel cost and no bootstrapping (γ = 0, a bandit),
 # with and without the reward head (agent.reward_head), and the reward head without travel cost.

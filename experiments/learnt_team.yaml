@@ -1,4 +1,4 @@
-# The learnt teams of issue 10 (README, "Experiments"): the paper's latent-KL team and the
+# The learnt teams of issue 10 (docs/active_sensing.md#experiments): the paper's latent-KL team and the
 # recommended class-KL team over travel costs λ_d (the accuracy-travel trade-off), the class-KL
 # team with the paper's concatenated network, and with the reward head (agent.reward_head) over
 # three travel costs; three training seeds each. All with one-step returns (replay.n_step=1, which

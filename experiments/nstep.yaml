@@ -1,4 +1,4 @@
-# n-step returns on the recommended class-KL team (README, "Experiments"): the lever of
+# n-step returns on the recommended class-KL team (docs/active_sensing.md#experiments): the lever of
 # experiments/dqn_levers.yaml that moved the team closest to dominating sweep, over n and the
 # travel cost, with the reward head (agent.reward_head) and with σ and the visit bits in the state;
 # three training seeds each.

@@ -3,13 +3,27 @@
 # and UndefinedBehaviorSanitizer (docs/design.md#reliability). Needs clang and libclang-rt-14-dev
 # (scripts/setup.sh installs them); builds build-sanitize/ first.
 #   bash scripts/fuzz.sh [SECONDS] [HARNESS...]     e.g. bash scripts/fuzz.sh 600 dataset
+#   bash scripts/fuzz.sh --ci [HARNESS...]          what .ci/run runs: a verdict of the commit alone
 # Each harness starts from its seed corpus (tests/fuzz/corpus/NAME, real files) and the inputs of
 # past findings (tests/fuzz/regressions/NAME); new inputs go to build-sanitize/fuzz/NAME/corpus,
 # a crash to build-sanitize/fuzz/NAME/ (crash-*, leak-*, timeout-*). Exit status 1 on any finding.
+# A timed run draws its seed at random (long runs find new inputs; docs/reliability.md records
+# them). --ci runs a fixed number of inputs per harness from a fixed seed, starting from the seed
+# corpus and the regressions only (a fresh work corpus), so the same commit gets the same verdict.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=${1:-60}
-shift || true
+ci=0
+if [ "${1:-}" = "--ci" ]; then
+  ci=1
+  shift
+  seconds=ci
+else
+  seconds=${1:-60}
+  shift || true
+fi
+# --ci: executions per harness (each about 30 s or less under the sanitizers on two cores) and the seed.
+declare -A ci_runs=([config]=1500 [ros_map]=40000 [dataset]=40000 [vae_checkpoint]=4000 [rl_checkpoint]=4000)
+ci_seed=24
 harnesses=("$@")
 [ ${#harnesses[@]} -gt 0 ] || harnesses=(config ros_map dataset vae_checkpoint rl_checkpoint)
 bash scripts/setup.sh
@@ -21,13 +35,20 @@ failed=0
 summary=""
 for h in "${harnesses[@]}"; do
   work=build-sanitize/fuzz/$h
+  [ $ci -eq 1 ] && rm -rf "$work/corpus"
   mkdir -p "$work/corpus"
   regressions=tests/fuzz/regressions/$h
   dirs=("$work/corpus" "tests/fuzz/corpus/$h")
   [ -d "$regressions" ] && dirs+=("$regressions")
-  echo "fuzz: $h for ${seconds} s"
+  if [ $ci -eq 1 ]; then
+    length=(-runs="${ci_runs[$h]}" -seed="$ci_seed")
+    echo "fuzz: $h, ${ci_runs[$h]} inputs from seed $ci_seed"
+  else
+    length=(-max_total_time="$seconds")
+    echo "fuzz: $h for ${seconds} s"
+  fi
   set +e
-  build-sanitize/bin/fuzz_$h -max_total_time="$seconds" -timeout=20 -rss_limit_mb=6144 -print_final_stats=1 \
+  build-sanitize/bin/fuzz_$h "${length[@]}" -timeout=20 -rss_limit_mb=6144 -print_final_stats=1 \
     -artifact_prefix="$work/" "${dirs[@]}" > "$work/log" 2>&1
   rc=$?
   set -e
@@ -41,5 +62,9 @@ for h in "${harnesses[@]}"; do
     summary+=$(printf '%-16s %10s executions  coverage %6s  no finding' "$h" "${runs:-?}" "${cov:-?}")$'\n'
   fi
 done
-printf '\nfuzz: %s s per harness\n%s' "$seconds" "$summary"
+if [ $ci -eq 1 ]; then
+  printf '\nfuzz: a fixed number of inputs per harness from seed %s\n%s' "$ci_seed" "$summary"
+else
+  printf '\nfuzz: %s s per harness\n%s' "$seconds" "$summary"
+fi
 exit $failed

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The quick start (README): a small tri-modal data set of the 2D world, a short M²VAE pretraining,
+# The quick start (README, "Quick start"): a small tri-modal data set of the 2D world, a short M²VAE pretraining,
 # a few rounds of the multi-headed DQN and one evaluation beside three baselines, into
 # runs/quickstart (or $1). About a minute on two cores once the command is built; every stage
 # starts over (--force), so it can be run again.
@@ -16,4 +16,4 @@ $m2as train --config configs/active_sensing.yaml --vae "$out/vae/checkpoint.pt" 
   --set train.eval_every=5 --out "$out/rl" --force
 $m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep --episodes 40 \
   --out "$out/eval"
-echo "quickstart: done in $(( $(date +%s) - start )) s; the run folders are in $out (README, \"Run folders\")"
+echo "quickstart: done in $(( $(date +%s) - start )) s; the run folders are in $out (docs/run_folders.md)"

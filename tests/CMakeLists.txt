@@ -1,9 +1,9 @@
 # One GoogleTest executable from every tests/**/test_*.cpp, registered with CTest one test per
 # GoogleTest *suite*: LibTorch takes about a second to load, so one process per suite (not per
 # test) keeps the suite's wall time down and lets a suite's fixtures be built once. The tests
-# mirror the sources: tests/<folder>/test_<source>.cpp tests <folder>/src/<source>.cpp (folders
-# core, data, torch_modules, envs, agents, trainers; trainers/test_main.cpp the command line);
-# tests/test_package.cpp the installed CMake package. A suite lives in one file.
+# mirror the sources: tests/<folder>/[<room>/]test_<source>.cpp tests <folder>/[<room>/]src/<source>.cpp
+# (folders core, data, torch_modules, envs, agents, trainers and their rooms; trainers/cli/ the
+# command line); tests/test_package.cpp the installed CMake package. A suite lives in one file.
 find_package(GTest REQUIRED)
 # M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp; it
 # matches in every folder below tests/).

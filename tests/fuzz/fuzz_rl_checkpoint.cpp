@@ -1,4 +1,4 @@
-// libFuzzer harness: an RL checkpoint (trainers/rl_checkpoint.h) read from a file and the run
+// libFuzzer harness: an RL checkpoint (trainers/rl/rl_checkpoint.h) read from a file and the run
 // rebuilt from it, replay included, as `m2as train --resume`, `evaluate` and `export-policy` do.
 #include "fuzz_util.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"

@@ -1,4 +1,4 @@
-// libFuzzer harness: a pretraining checkpoint (trainers/checkpoint.h) read from a file, its model
+// libFuzzer harness: a pretraining checkpoint (trainers/vae/vae_checkpoint.h) read from a file, its model
 // rebuilt and its optimizer and generator state restored, as `m2as pretrain --resume` and
 // `m2as train --vae` do.
 #include "fuzz_util.h"

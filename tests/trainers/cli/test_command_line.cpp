@@ -1,6 +1,6 @@
-// Tests of trainers/main.cpp, the `m2as` command line: a bad config key or a corrupt checkpoint exits
+// Tests of trainers/cli, the `m2as` command line: a bad config key or a corrupt checkpoint exits
 // non-zero naming it and writes nothing; render-world writes its PNG; generate-data writes both
-// splits (and nothing for a bad config); the README's table of bad inputs, case by case.
+// splits (and nothing for a bad config); docs/reliability.md#bad-input's table of bad inputs, case by case.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -109,7 +109,7 @@ TEST(EnvCli, GenerateDataWritesBothSplitsAndABadConfigWritesNothing) {
 namespace {
 
 struct BadCase {
-  std::string what;               // the README table's row
+  std::string what;               // the row of docs/reliability.md#bad-input
   std::vector<std::string> args;  // after `m2as`; OUT stands for the case's output path
   std::string expected;           // in the error line
   int status;                     // 1: the input is wrong, 2: the command line is
@@ -128,7 +128,7 @@ std::pair<int, std::string> run_cli(std::vector<std::string> args, const fs::pat
 
 }  // namespace
 
-TEST(BadInput, EveryCaseOfTheReadmeTableGetsOneLineAnExitStatusAndWritesNothing) {
+TEST(BadInput, EveryCaseOfTheBadInputTableGetsOneLineAnExitStatusAndWritesNothing) {
   const auto dir = fresh_dir("bad_input");
   const std::string src = M2AS_SOURCE_DIR;
   const std::string dataset = src + "/tests/fuzz/corpus/dataset/mog_train";

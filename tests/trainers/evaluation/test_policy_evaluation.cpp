@@ -1,4 +1,4 @@
-// Tests of trainers/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
+// Tests of trainers/evaluation/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
 // candidate is right, NOP is right only when nothing is informative, padding does not count) and the
 // excess travel between sweep and clairvoyant, in the table and the JSON; the reward variant and
 // greedy decisions on scores.

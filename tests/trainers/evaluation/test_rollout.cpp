@@ -1,4 +1,4 @@
-// Tests of trainers/src/rollout.cpp, the one rollout loop of docs/design.md#evaluation: what observers
+// Tests of trainers/evaluation/src/rollout.cpp, the one rollout loop of docs/design.md#evaluation: what observers
 // see (one reset, one step per joint step with the rows and actions the policy decided on, one
 // end), what a policy is given for each of its needs (and nothing more), and play_episodes'
 // chunks of E worlds.

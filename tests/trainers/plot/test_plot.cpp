@@ -1,4 +1,4 @@
-// Tests of trainers/src/plot.cpp, the PNG plots of a run folder: class colours, scatter panels and line
+// Tests of trainers/plot/src/plot.cpp, the PNG plots of a run folder: class colours, scatter panels and line
 // plots drawn where their points are, edge cases that must not crash, errors naming the path.
 #include <gtest/gtest.h>
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-// Tests of trainers/src/export_policy.cpp: the TorchScript export of the M-headed DQN equals the C++
+// Tests of trainers/rl/src/policy_export.cpp: the TorchScript export of the M-headed DQN equals the C++
 // module (both dispatches, both architectures) and loads in Python with the same Q-values and actions.
 #include <gtest/gtest.h>
 #include <torch/script.h>

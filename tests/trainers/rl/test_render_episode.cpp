@@ -1,4 +1,4 @@
-// Tests of trainers/src/render_episode.cpp, `m2as render-episode` (docs/design.md#rendering on the perceived
+// Tests of trainers/rl/src/render_episode.cpp, `m2as render-episode` (docs/design.md#rendering on the perceived
 // environment of docs/design.md#perceived-environment): the frames and the CSV log of one greedy episode of a
 // tiny checkpoint built here, every baseline, its errors, and determinism.
 #include <gtest/gtest.h>

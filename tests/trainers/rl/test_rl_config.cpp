@@ -1,4 +1,4 @@
-// Tests of trainers/src/rl_config.cpp on the shipped configs: the active-sensing world is the world
+// Tests of trainers/rl/src/rl_config.cpp on the shipped configs: the active-sensing world is the world
 // the M²VAE was pretrained on (configs/env.yaml), and configs/active_sensing.yaml and
 // configs/class_kl.yaml read without unknown keys and differ in their four documented choices.
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // Tests of trainers/rl/src/round_metrics.cpp, a training round as metrics.csv holds it
-// (docs/design.md#dqn, #run-folders): the header in the README's order, means from totals by hand,
+// (docs/design.md#dqn, #run-folders): the header in docs/run_folders.md's order, means from totals by hand,
 // empty cells for what a round did not have, the reduction by field and the progress fields.
 #include <gtest/gtest.h>
 

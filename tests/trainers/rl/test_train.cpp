@@ -1,4 +1,4 @@
-// Tests of trainers/src/train.cpp, `m2as train` (docs/design.md#perceived-environment, #dqn, #evaluation): a
+// Tests of trainers/rl/src/train.cpp, `m2as train` (docs/design.md#perceived-environment, #dqn, #evaluation): a
 // small training run beating `random` with a deterministic evaluation, the class-KL reward's
 // belief, slot permutations, resume equality, and checkpoints that do not fit.
 #include <fmt/format.h>

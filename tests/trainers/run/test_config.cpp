@@ -1,4 +1,4 @@
-// Tests of trainers/src/config.cpp, the YAML configs of docs/design.md#interfaces: unknown keys, wrong types
+// Tests of trainers/run/src/config.cpp, the YAML configs of docs/design.md#interfaces: unknown keys, wrong types
 // and ranges named with the file, overrides of nested keys, missing or broken files.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Tests of trainers/src/distributed.cpp and of data-parallel `m2as pretrain`
+// Tests of trainers/run/src/process_group.cpp and of data-parallel `m2as pretrain`
 // (docs/design.md#distributed): shards, the launcher's variables, shared noise, the collectives
 // of two ranks in one process, and two-process pretraining started with variables set by hand and
 // with torchrun: equal to one process, ranks bitwise equal, a killed rank named and resumed from.

@@ -1,4 +1,4 @@
-// Tests of trainers/src/doctor.cpp, `m2as doctor` (docs/design.md#numerics): what the process runs on, the
+// Tests of trainers/run/src/machine.cpp, `m2as doctor` (docs/design.md#numerics): what the process runs on, the
 // kind of BLAS it reports for each of Debian's BLAS alternatives and the warning for a slow one,
 // and the report's text.
 #include <ATen/Parallel.h>

@@ -1,4 +1,4 @@
-// Tests of trainers/src/run_folder.cpp: the overwrite guard, --force, the resume config diff,
+// Tests of trainers/run/src/run_folder.cpp: the overwrite guard, --force, the resume config diff,
 // SHA-256 against the FIPS 180-2 vectors, the provenance record and the empty-folder guard.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Tests of trainers/src/pretrain.cpp, the M²VAE pretraining of docs/design.md#m2vae: resume equal to an
+// Tests of trainers/vae/src/pretrain.cpp, the M²VAE pretraining of docs/design.md#m2vae: resume equal to an
 // uninterrupted run, a resume with another model refused, a non-finite loss keeping the last good
 // checkpoint, the `mog` coherence figures, and the identifiability pattern of docs/design.md#world on a
 // short run on generated `env` data.
@@ -284,7 +284,7 @@ TEST(EnvPretrain, EachEncoderSeparatesExactlyTheClassesItsModalitiesIdentify) {
   fs::remove_all(dir);
 }
 
-// The full run of configs/env.yaml (README, "Environment"), when given: prints its confusion
+// The full run of configs/env.yaml (docs/m2vae.md#world-figures), when given: prints its confusion
 // matrices and checks the identifiability strictly (M2AS_ENV_RUN=runs/env M2AS_ENV_DATA=data/env
 // build/bin/m2as_tests --gtest_filter=EnvPretrain.PerClass*); skipped otherwise.
 TEST(EnvPretrain, PerClassCoherenceOfARun) {

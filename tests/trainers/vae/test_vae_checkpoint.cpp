@@ -1,4 +1,4 @@
-// Tests of trainers/src/checkpoint.cpp, the M²VAE checkpoints: an exact round trip of model, optimiser and
+// Tests of trainers/vae/src/vae_checkpoint.cpp, the M²VAE checkpoints: an exact round trip of model, optimiser and
 // generator, corrupt, missing or foreign files named in the error, the previous checkpoint kept
 // beside the latest and the resume's fallback to it (docs/design.md#reliability).
 #include <gtest/gtest.h>

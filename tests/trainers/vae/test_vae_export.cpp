@@ -1,4 +1,4 @@
-// Tests of trainers/src/export.cpp: the TorchScript export of the M²VAE equals the C++ module for every
+// Tests of trainers/vae/src/vae_export.cpp: the TorchScript export of the M²VAE equals the C++ module for every
 // fusion and loads in Python with the same outputs.
 #include <gtest/gtest.h>
 #include <torch/script.h>

@@ -1,4 +1,4 @@
-// Tests of trainers/src/env_config.cpp, the environment's configuration (configs/env.yaml): every world
+// Tests of trainers/world/src/world_config.cpp, the environment's configuration (configs/env.yaml): every world
 // key written out, the class table of docs/design.md#world, overrides and custom class tables, errors that
 // name the file and the key, and real maps relative to the working directory.
 #include <gtest/gtest.h>

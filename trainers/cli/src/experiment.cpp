@@ -21,7 +21,7 @@ struct Options {
 }  // namespace
 
 Command experiment_command() {
-  return {"experiment", "train and evaluate a grid of settings x seeds, then report over seeds (README)",
+  return {"experiment", "train and evaluate a grid of settings x seeds, then report over seeds (docs/active_sensing.md#experiments)",
           [](CLI::App& app) {
             auto o = std::make_shared<Options>();
             app.add_option("--config", o->config, "experiment file, e.g. experiments/learnt_team.yaml")->required();

@@ -17,7 +17,6 @@
 
 #include "m2as/core/error.h"
 #include "m2as/core/image.h"
-#include "m2as/trainers/run/metrics_log.h"
 
 namespace m2as::trainers {
 

@@ -53,7 +53,7 @@ PretrainConfig read_pretrain_config(Config& c) {
   t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
   t.elbo_samples(c.get_int("eval.elbo_samples", t.elbo_samples(), 1, 1000));
   p.distributed = read_distributed_options(c);
-  c.ignore({"world", "data.generate"});  // read by generate-data / render-world (trainers/env_config.h)
+  c.ignore({"world", "data.generate"});  // read by generate-data / render-world (trainers/world/world_config.h)
   c.check_no_unknown_keys();
   p.resolved_yaml = c.resolved_yaml();
   return p;

@@ -245,7 +245,7 @@ void read_generator(Reader& r, envs::WorldOptions& o) {
            fmt::format("expected at least 10 cells (10 x resolution metres), got '{}'", g.height()));
   g.wall_thickness(r.positive("generator.wall_thickness", g.wall_thickness()));
   g.min_room_size(r.non_negative("generator.min_room_size", g.min_room_size()));
-  g.robot_radius(r.non_negative("generator.robot_radius", rb.radius()));
+  g.robot_radius(r.non_negative("generator.robot_radius", o.robots().radius()));
   g.door_width(r.positive("generator.door_width", g.door_width()));
   if (!(g.door_width() > 2.0 * g.robot_radius() + g.resolution()))
     r.fail("generator.door_width",

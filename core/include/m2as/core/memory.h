@@ -13,7 +13,7 @@ namespace m2as {
 /// top. Call once at the start of a program (the `m2as` command and the benchmarks do; a library
 /// never changes it behind its caller). Returns false where the C library has no such setting
 /// (not glibc). Measured: the M2VAE step at batch 1024 about 1.4x faster, no effect on the
-/// numbers (README, "Threads, BLAS and benchmarks").
+/// numbers (docs/benchmarks.md#threads).
 bool keep_freed_memory(std::size_t mmap_threshold = std::size_t{32} << 20,
                        std::size_t trim_threshold = std::size_t{1} << 30);
 

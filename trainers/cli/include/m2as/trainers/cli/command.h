@@ -13,7 +13,7 @@
 
 namespace m2as::trainers::cli {
 
-/// Exit statuses of every command (README, "Exit status"): 0 done, 1 a run error (a file, a key
+/// Exit statuses of every command (docs/commands.md#exit-status): 0 done, 1 a run error (a file, a key
 /// or a value found wrong while running), 2 a usage error (the command line itself), 128 + N
 /// stopped by signal N after writing a checkpoint.
 inline constexpr int kExitRunError = 1;

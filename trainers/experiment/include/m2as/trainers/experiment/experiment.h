@@ -1,4 +1,4 @@
-// `m2as experiment` (README, "Experiments"): a grid of training settings × seeds, each trained and
+// `m2as experiment` (docs/active_sensing.md#experiments): a grid of training settings × seeds, each trained and
 // evaluated into its own run folder (finished runs are skipped, so an interrupted experiment
 // resumes), then one report over seeds: summary.md / summary.json, curves.png, pareto.png.
 #pragma once

@@ -37,10 +37,11 @@ struct TrainedRun {
 
 /// What a checkpoint holds besides the run. Example: `RLCheckpointSave().round(12).replay(&replay)`.
 struct RLCheckpointSave {
+  using ReplayPointer = const agents::ReplayBuffer*;
   /// Rounds played.
   TORCH_ARG(int64_t, round) = 0;
   /// The replay's contents (the last checkpoint); checkpoint.best.pt holds none.
-  TORCH_ARG(const agents::ReplayBuffer*, replay) = nullptr;
+  TORCH_ARG(ReplayPointer, replay) = nullptr;
   /// What ranks r > 0 of a distributed run add (rank_part_bytes), in rank order.
   TORCH_ARG(std::vector<std::string>, rank_parts) = std::vector<std::string>{};
   /// Keep the checkpoint it replaces as checkpoint.previous.pt (trainers/run/checkpoint_file.h).

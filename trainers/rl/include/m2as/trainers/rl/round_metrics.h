@@ -52,7 +52,7 @@ struct RoundEvaluation {
   static RoundEvaluation of(const PolicyEvaluation& evaluation);
 };
 
-/// One row of train's metrics.csv (README's column table).
+/// One row of train's metrics.csv (docs/run_folders.md#metrics-train).
 struct RoundMetrics {
   int64_t round = 0, episodes = 0, transitions = 0, updates = 0;
   double epsilon = 0;

@@ -16,7 +16,7 @@ namespace m2as::trainers {
 /// `resume`). With `resume`, continues from out_dir/checkpoint.pt with the same numbers as an
 /// uninterrupted run of the same seed and threads; the config may then change only in
 /// train_resume_keys(). A folder that holds a run is refused without `resume` or `force`
-/// (trainers/run_folder.h). Beside the last checkpoint, checkpoint.best.pt (without the replay)
+/// (trainers/run/run_folder.h). Beside the last checkpoint, checkpoint.best.pt (without the replay)
 /// holds the round of the best greedy evaluation return; run.json records what produced the run.
 void run_train(const RLConfig& config, const std::string& vae_checkpoint, const std::string& out_dir,
                const RunFolderOptions& folder);

@@ -27,7 +27,7 @@ struct DoctorReport {
 };
 
 /// The BLAS shared object in use and its kind (DoctorReport's blas_library and blas_kind),
-/// without the GEMM measurement: what run folders record (trainers/run_folder.h).
+/// without the GEMM measurement: what run folders record (trainers/run/provenance.h).
 std::pair<std::string, std::string> blas_in_use();
 /// The LibTorch version really loaded (DoctorReport::torch_version).
 std::string torch_version_in_use();

@@ -12,7 +12,7 @@
 
 namespace m2as::trainers {
 
-/// The files `pretrain` and `train` write into their run folder (README's run-folder table);
+/// The files `pretrain` and `train` write into their run folder (docs/run_folders.md#files);
 /// run_file_name() is the one place their names are spelled.
 enum class RunFile {
   kCheckpoint,          ///< checkpoint.pt: the last checkpoint

@@ -14,7 +14,7 @@ namespace m2as::trainers {
 /// `out_dir/checkpoint.pt` up to config.epochs: same seed and threads give the same numbers as
 /// an uninterrupted run. NaN / Inf in the loss stops training with an m2as::Error and keeps
 /// the last good checkpoint. A folder that holds a run is refused without `resume` or `force`,
-/// and a resume may change the config only in pretrain_resume_keys() (trainers/run_folder.h).
+/// and a resume may change the config only in pretrain_resume_keys() (trainers/run/run_folder.h).
 void run_pretrain(const PretrainConfig& config, const std::string& out_dir, const RunFolderOptions& folder);
 inline void run_pretrain(const PretrainConfig& config, const std::string& out_dir, bool resume) {
   run_pretrain(config, out_dir, RunFolderOptions().resume(resume));
