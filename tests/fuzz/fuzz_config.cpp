@@ -1,10 +1,10 @@
 // libFuzzer harness: a YAML config (trainers/run/config.h) parsed and read by each command's reader
 // with its validation and unknown-key check: pretraining, data generation and RL training.
 #include "fuzz_util.h"
-#include "m2as/trainers/run/config.h"
-#include "m2as/trainers/world/world_config.h"
-#include "m2as/trainers/vae/pretrain_config.h"
 #include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/vae/pretrain_config.h"
+#include "m2as/trainers/world/world_config.h"
 
 namespace {
 

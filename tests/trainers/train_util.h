@@ -12,9 +12,9 @@
 
 #include "m2as/data/dataset.h"
 #include "m2as/envs/env_data.h"
-#include "m2as/trainers/vae/vae_checkpoint.h"
-#include "m2as/trainers/run/config.h"
 #include "m2as/trainers/rl/rl_config.h"
+#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "test_util.h"
 
 namespace m2as::testing {

@@ -18,10 +18,10 @@
 #include <thread>
 #include <vector>
 
-#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
-#include "trainers/process_util.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "test_util.h"
+#include "trainers/process_util.h"
 #include "trainers/train_util.h"
 
 namespace fs = std::filesystem;

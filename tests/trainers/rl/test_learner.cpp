@@ -35,8 +35,8 @@ struct Setting {
   ProcessGroup group;
   Learner learner;
 
-  explicit Setting(const std::string& extra, int worlds = 2)
-      : cfg(config(extra)),
+  explicit Setting(const std::vector<std::string>& sets, int worlds = 2)
+      : cfg(config(sets)),
         env(cfg.env, m2as::testing::env_vae(), worlds),
         agent(cfg.agent_options(env.vae())),
         replay(cfg.replay_options(env)),
@@ -47,8 +47,10 @@ struct Setting {
     learner.start_round(0);
   }
 
-  static RLConfig config(const std::string& extra) {
-    auto c = m2as::testing::small_rl(extra);
+  // The small config of the training tests with `sets` applied as --set overrides.
+  static RLConfig config(const std::vector<std::string>& sets) {
+    auto c = m2as::testing::small_rl();
+    for (const auto& s : sets) c.apply_override(s);
     return read_rl_config(c);
   }
 
@@ -73,7 +75,7 @@ struct Setting {
 }  // namespace
 
 TEST(Learner, StoresOneTransitionPerDecidingRowWithTheRobotsOwnReward) {
-  Setting s("train: {learning_starts: 100000}\nenv: {team_reward: individual}\n");
+  Setting s({"train.learning_starts=100000", "env.team_reward=individual"});
   const auto step = s.step(1);
   const int64_t n = step.rows.numel();
   ASSERT_EQ(n, 6);  // 2 worlds × 3 robots, all deciding at the start
@@ -87,13 +89,13 @@ TEST(Learner, StoresOneTransitionPerDecidingRowWithTheRobotsOwnReward) {
   const auto done = step.result.robot_done.index_select(0, step.rows);
   EXPECT_TRUE(torch::equal(stored.done, done.to(torch::kFloat)));
   // A robot that is done has no valid next action.
-  EXPECT_TRUE(torch::equal(stored.next_mask, s.env.batch().mask.index_select(0, step.rows) &
-                                                 done.logical_not().unsqueeze(1)));
+  EXPECT_TRUE(
+      torch::equal(stored.next_mask, s.env.batch().mask.index_select(0, step.rows) & done.logical_not().unsqueeze(1)));
   EXPECT_EQ(s.agent.updates(), 0);  // far below learning_starts
 }
 
 TEST(Learner, WithATeamRewardEveryRobotOfAWorldLearnsTheWorldsReward) {
-  Setting s("train: {learning_starts: 100000}\nenv: {team_reward: mean}\n");
+  Setting s({"train.learning_starts=100000", "env.team_reward=mean"});
   const auto step = s.step(1);
   const auto stored = s.replay.get(torch::arange(step.rows.numel()));
   const int K = s.env.num_robots();
@@ -106,7 +108,7 @@ TEST(Learner, WithATeamRewardEveryRobotOfAWorldLearnsTheWorldsReward) {
 TEST(Learner, LearnsOnlyOnceTheReplayHoldsLearningStartsAndABatch) {
   // 6 rows a step; learning_starts 10 and a batch of 8: the first step (6 stored) does not
   // learn, the second (12) makes updates_per_step updates, and so does every step after.
-  Setting s("train: {learning_starts: 10, updates_per_step: 3}\nagent: {batch_size: 8}\n");
+  Setting s({"train.learning_starts=10", "train.updates_per_step=3", "agent.batch_size=8"});
   s.step(1);
   EXPECT_EQ(s.agent.updates(), 0);
   EXPECT_EQ(s.learner.round_sums().updates, 0);
@@ -129,8 +131,8 @@ TEST(Learner, LearnsOnlyOnceTheReplayHoldsLearningStartsAndABatch) {
 }
 
 TEST(Learner, AnUpdateIsTheAgentsOwnTrainStepOnTheSameReplay) {
-  const std::string yaml = "train: {learning_starts: 8}\nagent: {batch_size: 8}\n";
-  Setting a(yaml), b(yaml);
+  const std::vector<std::string> sets{"train.learning_starts=8", "agent.batch_size=8"};
+  Setting a(sets), b(sets);
   a.step(1);
   b.step(1);
   a.step(2);  // 12 stored: one update through the learner
@@ -148,7 +150,7 @@ TEST(Learner, AnUpdateIsTheAgentsOwnTrainStepOnTheSameReplay) {
 }
 
 TEST(Learner, NStepReturnsAreStoredAfterTheirStepsAndSlotCopiesAreStoredButNotCounted) {
-  Setting n_step("train: {learning_starts: 100000}\nreplay: {n_step: 3}\n");
+  Setting n_step({"train.learning_starts=100000", "replay.n_step=3"});
   n_step.step(1);
   n_step.step(2);
   // Rows whose robot is done flush early; the others wait for their third step.
@@ -157,14 +159,15 @@ TEST(Learner, NStepReturnsAreStoredAfterTheirStepsAndSlotCopiesAreStoredButNotCo
   EXPECT_GT(n_step.replay.size(), early);
   EXPECT_EQ(n_step.learner.transitions(), n_step.replay.size());
 
-  Setting copies("train: {learning_starts: 100000, slot_permutations: 2}\n");
+  Setting copies({"train.learning_starts=100000", "train.slot_permutations=2"});
   const auto step = copies.step(1);
   EXPECT_EQ(copies.replay.size(), 3 * step.rows.numel());  // the step and two reordered copies
   EXPECT_EQ(copies.learner.transitions(), step.rows.numel());
 }
 
 TEST(Learner, TheTargetNetworkIsTheOnlineOneEveryTargetUpdateEveryUpdates) {
-  Setting s("train: {learning_starts: 6}\nagent: {batch_size: 6, target_update: hard, target_update_every: 2}\n");
+  Setting s(
+      {"train.learning_starts=6", "agent.batch_size=6", "agent.target_update=hard", "agent.target_update_every=2"});
   const auto same = [&] {
     const auto online = s.agent.online()->parameters(), target = s.agent.target()->parameters();
     for (size_t i = 0; i < online.size(); ++i)
@@ -180,7 +183,8 @@ TEST(Learner, TheTargetNetworkIsTheOnlineOneEveryTargetUpdateEveryUpdates) {
 }
 
 TEST(Learner, EpsilonFollowsTheDecisionsOfTheExploringPolicy) {
-  Setting s("train: {learning_starts: 100000}\nagent: {epsilon: {start: 1.0, end: 0.2, steps: 100, decay: linear}}\n");
+  Setting s({"train.learning_starts=100000", "agent.epsilon.start=1.0", "agent.epsilon.end=0.2",
+             "agent.epsilon.steps=100", "agent.epsilon.decay=linear"});
   agents::ExploringPolicy exploring(s.agent);
   std::vector<uint64_t> seeds{21, 22};
   play(s.env, exploring, seeds, 2, {&s.learner});
@@ -191,23 +195,30 @@ TEST(Learner, EpsilonFollowsTheDecisionsOfTheExploringPolicy) {
 }
 
 TEST(Learner, TheGradientHookSeesEveryParametersGradientOnceAnUpdate) {
-  Setting s("train: {learning_starts: 6, updates_per_step: 2}\nagent: {batch_size: 6}\n");
-  int calls = 0;
-  size_t tensors = 0;
-  double norm = 0;
-  s.agent.set_gradient_hook([&](const std::vector<torch::Tensor>& grads) {
-    ++calls;
-    tensors = grads.size();
-    for (const auto& g : grads) norm += g.norm().item<double>();
-  });
-  s.step(1);
-  EXPECT_EQ(calls, 2);
-  EXPECT_EQ(tensors, s.agent.online()->parameters().size());
-  EXPECT_GT(norm, 0.0);
+  // What a distributed run averages over the ranks: every gradient element of the online
+  // network (the fused update hands them over as one flat tensor), once per update.
+  for (const char* fused : {"true", "false"}) {
+    Setting s({"train.learning_starts=6", "train.updates_per_step=2", "agent.batch_size=6",
+               std::string("agent.fused_update=") + fused});
+    int calls = 0;
+    int64_t elements = 0;
+    double norm = 0;
+    s.agent.set_gradient_hook([&](const std::vector<torch::Tensor>& grads) {
+      ++calls;
+      elements = 0;
+      for (const auto& g : grads) elements += g.numel(), norm += g.norm().item<double>();
+    });
+    s.step(1);
+    int64_t parameters = 0;
+    for (const auto& p : s.agent.online()->parameters()) parameters += p.numel();
+    EXPECT_EQ(calls, 2) << fused;
+    EXPECT_EQ(elements, parameters) << fused;
+    EXPECT_GT(norm, 0.0) << fused;
+  }
 }
 
 TEST(Learner, AFailedUpdateNamesItsRoundAndTheCheckpointKept) {
-  Setting s("train: {learning_starts: 6}\nagent: {batch_size: 6}\nenv: {team_reward: individual}\n");
+  Setting s({"train.learning_starts=6", "agent.batch_size=6", "env.team_reward=individual"});
   s.learner.start_round(4);
   const auto& b = s.env.batch();
   RolloutStep step;

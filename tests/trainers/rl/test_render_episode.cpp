@@ -16,11 +16,11 @@
 #include "envs/perceived_env_util.h"
 #include "m2as/agents/policy.h"
 #include "m2as/core/error.h"
-#include "m2as/trainers/run/config.h"
+#include "m2as/trainers/evaluation/rollout.h"
 #include "m2as/trainers/rl/render_episode.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/rl/rl_config.h"
-#include "m2as/trainers/evaluation/rollout.h"
+#include "m2as/trainers/run/config.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "m2as/core/error.h"
+#include "m2as/trainers/rl/rl_config.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/world/world_config.h"
-#include "m2as/trainers/rl/rl_config.h"
 #include "test_util.h"
 
 using namespace m2as;

@@ -11,14 +11,33 @@
 using namespace m2as::trainers;
 
 TEST(RoundMetrics, TheHeaderIsTheRowsNamesInTheReadmesOrder) {
-  EXPECT_EQ(RoundMetrics::header(),
-            (std::vector<std::string>{
-                "round",          "episodes",           "transitions",      "updates",          "epsilon",
-                "seconds",        "seconds_worlds",     "seconds_acting",   "seconds_env",      "seconds_learning",
-                "seconds_evaluation", "steps_per_second", "train_return",  "train_observations", "train_path_length",
-                "loss",           "reward_loss",        "grad_norm",        "mean_q",           "mean_abs_td",
-                "eval_return",    "eval_return_ci95",   "eval_accuracy",    "eval_path_length", "eval_observations",
-                "eval_mia_accuracy", "eval_mia_reward"}));
+  EXPECT_EQ(RoundMetrics::header(), (std::vector<std::string>{"round",
+                                                              "episodes",
+                                                              "transitions",
+                                                              "updates",
+                                                              "epsilon",
+                                                              "seconds",
+                                                              "seconds_worlds",
+                                                              "seconds_acting",
+                                                              "seconds_env",
+                                                              "seconds_learning",
+                                                              "seconds_evaluation",
+                                                              "steps_per_second",
+                                                              "train_return",
+                                                              "train_observations",
+                                                              "train_path_length",
+                                                              "loss",
+                                                              "reward_loss",
+                                                              "grad_norm",
+                                                              "mean_q",
+                                                              "mean_abs_td",
+                                                              "eval_return",
+                                                              "eval_return_ci95",
+                                                              "eval_accuracy",
+                                                              "eval_path_length",
+                                                              "eval_observations",
+                                                              "eval_mia_accuracy",
+                                                              "eval_mia_reward"}));
 }
 
 TEST(RoundMetrics, MeansComeFromTheTotalsOverEveryRanksWorldsAndUpdates) {

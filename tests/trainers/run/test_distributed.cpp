@@ -16,10 +16,10 @@
 
 #include "m2as/core/error.h"
 #include "m2as/torch_modules/gaussian.h"
-#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "m2as/trainers/run/process_group.h"
-#include "trainers/process_util.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "test_util.h"
+#include "trainers/process_util.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;

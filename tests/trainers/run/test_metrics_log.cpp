@@ -28,11 +28,11 @@ TEST(Csv, WritesHeaderAndRowsExactly) {
   {
     CsvWriter csv(path, {"epoch", "loss", "acc"});
     EXPECT_EQ(csv.columns(), (std::vector<std::string>{"epoch", "loss", "acc"}));
-    csv.write_row({{"epoch", 1}, {"loss", 0.5}, {"acc", 0.25}});
-    csv.write_row({{"loss", 1.0 / 3.0}, {"epoch", 2}});  // acc missing: empty field
+    csv.write_row(CsvRow{{"epoch", 1.0}, {"loss", 0.5}, {"acc", 0.25}});
+    csv.write_row(CsvRow{{"epoch", 2.0}, {"loss", 1.0 / 3.0}, {"acc", std::nullopt}});  // acc: an empty field
     // Each row is flushed: readable while the writer is still open.
     EXPECT_EQ(read_text(path), "epoch,loss,acc\n1,0.5,0.25\n2,0.333333333,\n");
-    csv.write_row({{"epoch", 3}, {"loss", 1.25e-7}, {"acc", kNaN}});
+    csv.write_row(CsvRow{{"epoch", 3.0}, {"loss", 1.25e-7}, {"acc", kNaN}});
   }
   EXPECT_EQ(read_text(path), "epoch,loss,acc\n1,0.5,0.25\n2,0.333333333,\n3,1.25e-07,nan\n");
 }
@@ -40,16 +40,16 @@ TEST(Csv, WritesHeaderAndRowsExactly) {
 TEST(Csv, WithoutAppendStartsAFreshFile) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
-  CsvWriter(path, {"step", "reward"}).write_row({{"step", 1}, {"reward", -2}});
-  CsvWriter(path, {"step", "reward"}).write_row({{"step", 7}});
+  CsvWriter(path, {"step", "reward"}).write_row(CsvRow{{"step", 1.0}, {"reward", -2.0}});
+  CsvWriter(path, {"step", "reward"}).write_row(CsvRow{{"step", 7.0}, {"reward", std::nullopt}});
   EXPECT_EQ(read_text(path), "step,reward\n7,\n");
 }
 
 TEST(Csv, AppendKeepsRowsAndHeaderOnce) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
-  CsvWriter(path, {"step", "reward"}, true).write_row({{"step", 1}, {"reward", 0.125}});
-  CsvWriter(path, {"step", "reward"}, true).write_row({{"step", 2}, {"reward", -3.5}});
+  CsvWriter(path, {"step", "reward"}, true).write_row(CsvRow{{"step", 1.0}, {"reward", 0.125}});
+  CsvWriter(path, {"step", "reward"}, true).write_row(CsvRow{{"step", 2.0}, {"reward", -3.5}});
   EXPECT_EQ(read_text(path), "step,reward\n1,0.125\n2,-3.5\n");
 }
 
@@ -57,14 +57,14 @@ TEST(Csv, AppendAfterATruncatedRowStartsANewLine) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
   write_file_atomic(path, "step,reward\n1,0.5\n2,0.");  // a run killed mid-row
-  CsvWriter(path, {"step", "reward"}, true).write_row({{"step", 3}, {"reward", 1}});
+  CsvWriter(path, {"step", "reward"}, true).write_row(CsvRow{{"step", 3.0}, {"reward", 1.0}});
   EXPECT_EQ(read_text(path), "step,reward\n1,0.5\n2,0.\n3,1\n");
 }
 
 TEST(Csv, AppendChecksHeader) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
-  CsvWriter(path, {"step", "reward"}).write_row({{"step", 1}});
+  CsvWriter(path, {"step", "reward"}).write_row(CsvRow{{"step", 1.0}, {"reward", std::nullopt}});
   const auto msg = error_of([&] { CsvWriter(path, {"step", "loss"}, true); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
   EXPECT_NE(msg.find("'step,loss'"), std::string::npos) << msg;    // expected
@@ -76,9 +76,9 @@ TEST(Csv, UnknownColumnThrows) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
   CsvWriter csv(path, {"step", "reward"});
-  const auto msg = error_of([&] { csv.write_row({{"step", 1}, {"rewrad", 2}}); });
+  const auto msg = error_of([&] { csv.write_row(CsvRow{{"step", 1.0}, {"rewrad", 2.0}}); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
-  EXPECT_NE(msg.find("'rewrad'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'step,rewrad'"), std::string::npos) << msg;
   EXPECT_EQ(read_text(path), "step,reward\n");  // nothing half written
 }
 
@@ -106,12 +106,12 @@ TEST(Resume, MetricsRowsAfterTheCheckpointAreDropped) {
 TEST(Csv, ARowOfARowTypeIsWrittenInItsOrderWithEmptyCellsForWhatItLacks) {
   TempDir dir;
   const auto path = dir.file("metrics.csv");
-  const trainers::CsvRow row{{"round", 1.0}, {"loss", std::nullopt}, {"eval_return", 0.25}};
+  const CsvRow row{{"round", 1.0}, {"loss", std::nullopt}, {"eval_return", 0.25}};
   EXPECT_EQ(csv_header(row), (std::vector<std::string>{"round", "loss", "eval_return"}));
   {
     CsvWriter csv(path, csv_header(row));
     csv.write_row(row);
-    csv.write_row(trainers::CsvRow{{"round", 2.0}, {"loss", 0.125}, {"eval_return", std::nullopt}});
+    csv.write_row(CsvRow{{"round", 2.0}, {"loss", 0.125}, {"eval_return", std::nullopt}});
   }
   EXPECT_EQ(read_text(path), "round,loss,eval_return\n1,,0.25\n2,0.125,\n");
 }
@@ -119,13 +119,12 @@ TEST(Csv, ARowOfARowTypeIsWrittenInItsOrderWithEmptyCellsForWhatItLacks) {
 TEST(Csv, ARowWhoseColumnsDifferFromTheHeaderIsRefusedNamingBoth) {
   TempDir dir;
   CsvWriter csv(dir.file("metrics.csv"), {"round", "loss"});
-  const auto other_order = error_of([&] { csv.write_row(trainers::CsvRow{{"loss", 1.0}, {"round", 1.0}}); });
+  const auto other_order = error_of([&] { csv.write_row(CsvRow{{"loss", 1.0}, {"round", 1.0}}); });
   EXPECT_NE(other_order.find("a row of columns 'loss,round' does not match the CSV header 'round,loss'"),
             std::string::npos)
       << other_order;
-  EXPECT_FALSE(error_of([&] { csv.write_row(trainers::CsvRow{{"round", 1.0}}); }).empty());
-  EXPECT_FALSE(
-      error_of([&] { csv.write_row(trainers::CsvRow{{"round", 1.0}, {"loss", 1.0}, {"extra", 1.0}}); }).empty());
+  EXPECT_FALSE(error_of([&] { csv.write_row(CsvRow{{"round", 1.0}}); }).empty());
+  EXPECT_FALSE(error_of([&] { csv.write_row(CsvRow{{"round", 1.0}, {"loss", 1.0}, {"extra", 1.0}}); }).empty());
 }
 
 TEST(Csv, AColumnByRowLeavesOutEmptyCellsAndCutOffRows) {

@@ -26,11 +26,7 @@ using m2as::testing::TempDir;
 namespace {
 
 RunSessionOptions options(const fs::path& out, RunFolderOptions folder = {}) {
-  return RunSessionOptions("train", out.string())
-      .folder(folder)
-      .unit("round")
-      .total(3)
-      .resume_keys({"train.rounds"});
+  return RunSessionOptions("train", out.string()).folder(folder).unit("round").total(3).resume_keys({"train.rounds"});
 }
 
 const CsvRow row(int64_t round, double loss) { return {{"round", static_cast<double>(round)}, {"loss", loss}}; }
@@ -149,7 +145,7 @@ TEST(RunSessionSignal, ASignalSavesTheUnitOnceAndStopsSayingHowToResume) {
         << e.what();
     EXPECT_NE(std::string(e.what()).find("run the same command with --resume (not --force)"), std::string::npos);
   }
-  EXPECT_EQ(saves, 1);  // due: saved once, not again for the stop
+  EXPECT_EQ(saves, 1);                           // due: saved once, not again for the stop
   session.end_unit(3, false, [&] { ++saves; });  // the last unit: no stop, nothing to save
   EXPECT_EQ(saves, 1);
   try {

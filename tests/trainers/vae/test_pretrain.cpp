@@ -21,11 +21,11 @@
 #include "m2as/data/mog.h"
 #include "m2as/envs/env_data.h"
 #include "m2as/torch_modules/naive_bayes.h"
-#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "m2as/trainers/run/config.h"
-#include "m2as/trainers/world/world_config.h"
 #include "m2as/trainers/vae/pretrain.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 #include "m2as/trainers/vae/vae_evaluation.h"
+#include "m2as/trainers/world/world_config.h"
 #include "test_util.h"
 #include "trainers/pretrain_util.h"
 

@@ -13,8 +13,8 @@
 
 #include "m2as/envs/world.h"
 #include "m2as/trainers/run/config.h"
-#include "m2as/trainers/world/world_config.h"
 #include "m2as/trainers/vae/pretrain.h"
+#include "m2as/trainers/world/world_config.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;

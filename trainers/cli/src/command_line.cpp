@@ -91,8 +91,8 @@ std::shared_ptr<CLI::App> make_app() {
       "m2as: learning active sensing with a perceived environment (M2VAE + multi-headed DQN)");
   app->require_subcommand(1);
   app->option_defaults()->always_capture_default();
-  app->set_version_flag("--version", fmt::format("m2as {} (commit {}), LibTorch {}", m2as::version(),
-                                                 m2as::git_commit(), TORCH_VERSION));
+  app->set_version_flag(
+      "--version", fmt::format("m2as {} (commit {}), LibTorch {}", m2as::version(), m2as::git_commit(), TORCH_VERSION));
   app->footer(kExitCodesText);
   return app;
 }

@@ -5,9 +5,9 @@
 #include <memory>
 #include <sstream>
 
+#include "commands.h"
 #include "m2as/agents/policy_registry.h"
 #include "m2as/trainers/cli/command.h"
-#include "commands.h"
 #include "m2as/trainers/cli/options.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/rl/evaluate_run.h"
@@ -43,34 +43,36 @@ std::string policies_error(const Options& o) {
 }  // namespace
 
 Command evaluate_command() {
-  return {"evaluate", "compare the learnt policy with the baselines (docs/design.md#evaluation)", [](CLI::App& app) {
-            auto o = std::make_shared<Options>();
-            app.add_option("--checkpoint", o->checkpoint, "checkpoint.pt (or checkpoint.best.pt) of `m2as train`")
-                ->required();
-            app.add_option("--policies", o->policies, "comma-separated, of: " + agents::policy_names_text());
-            app.add_option("--episodes", o->episodes, "episodes per policy (default: the run's evaluate.episodes)")
-                ->check(whole_number(1, 1000000));
-            app.add_option("--seed", o->seed, fmt::format("seed of the first episode (default: the run's evaluate.seed, {})", kFirstEvaluationSeed))
-                ->check(whole_number(0));
-            app.add_option("--threads", o->threads, "LibTorch threads (default: the run's)")->check(thread_count());
-            app.add_option("--out", o->out, "folder for evaluation.json, evaluation.md and evaluation_episodes.csv")
-                ->required();
-            app.add_option("--decisions-out", o->decisions,
-                           "also write every DQN decision (stored data form) to this .pt");
-            app.add_option("--set", o->sets,
-                           "override a world.*, env.* or evaluate.* key of the run: --set world.map=maps/office.yaml");
-            CommandAction a;
-            a.usage_error = [o] { return policies_error(*o); };
-            a.out_folder = [o] { return o->out; };
-            a.run = [o] {
-              auto sets = o->sets;
-              if (o->seed) sets.push_back(fmt::format("evaluate.seed={}", *o->seed));
-              if (o->threads) sets.push_back(fmt::format("threads={}", *o->threads));
-              fmt::print("{}", run_evaluate(o->checkpoint, o->policy_list(), o->episodes.value_or(0), o->out,
-                                            o->decisions, sets));
-            };
-            return a;
-          }};
+  return {
+      "evaluate", "compare the learnt policy with the baselines (docs/design.md#evaluation)", [](CLI::App& app) {
+        auto o = std::make_shared<Options>();
+        app.add_option("--checkpoint", o->checkpoint, "checkpoint.pt (or checkpoint.best.pt) of `m2as train`")
+            ->required();
+        app.add_option("--policies", o->policies, "comma-separated, of: " + agents::policy_names_text());
+        app.add_option("--episodes", o->episodes, "episodes per policy (default: the run's evaluate.episodes)")
+            ->check(whole_number(1, 1000000));
+        app.add_option(
+               "--seed", o->seed,
+               fmt::format("seed of the first episode (default: the run's evaluate.seed, {})", kFirstEvaluationSeed))
+            ->check(whole_number(0));
+        app.add_option("--threads", o->threads, "LibTorch threads (default: the run's)")->check(thread_count());
+        app.add_option("--out", o->out, "folder for evaluation.json, evaluation.md and evaluation_episodes.csv")
+            ->required();
+        app.add_option("--decisions-out", o->decisions, "also write every DQN decision (stored data form) to this .pt");
+        app.add_option("--set", o->sets,
+                       "override a world.*, env.* or evaluate.* key of the run: --set world.map=maps/office.yaml");
+        CommandAction a;
+        a.usage_error = [o] { return policies_error(*o); };
+        a.out_folder = [o] { return o->out; };
+        a.run = [o] {
+          auto sets = o->sets;
+          if (o->seed) sets.push_back(fmt::format("evaluate.seed={}", *o->seed));
+          if (o->threads) sets.push_back(fmt::format("threads={}", *o->threads));
+          fmt::print(
+              "{}", run_evaluate(o->checkpoint, o->policy_list(), o->episodes.value_or(0), o->out, o->decisions, sets));
+        };
+        return a;
+      }};
 }
 
 }  // namespace m2as::trainers::cli

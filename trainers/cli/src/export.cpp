@@ -1,8 +1,8 @@
 // `m2as export vae` and `m2as export policy`: TorchScript exports (docs/design.md#interfaces).
 #include <memory>
 
-#include "m2as/trainers/cli/command.h"
 #include "commands.h"
+#include "m2as/trainers/cli/command.h"
 #include "m2as/trainers/cli/options.h"
 #include "m2as/trainers/rl/policy_export.h"
 #include "m2as/trainers/run/run_folder.h"
@@ -36,8 +36,8 @@ Command export_command(const std::string& name, const std::string& help, const s
 
 Command export_commands() {
   Command exp{"export", "TorchScript exports", nullptr};
-  exp.subcommands.push_back(
-      export_command("vae", "export a pretrained M2VAE checkpoint", "checkpoint.pt of `m2as pretrain`", run_export_vae));
+  exp.subcommands.push_back(export_command("vae", "export a pretrained M2VAE checkpoint",
+                                           "checkpoint.pt of `m2as pretrain`", run_export_vae));
   exp.subcommands.push_back(export_command("policy", "export a trained multi-headed DQN (forward, act)",
                                            "checkpoint.pt of `m2as train`", run_export_policy));
   return exp;

@@ -3,9 +3,9 @@
 
 #include <memory>
 
+#include "commands.h"
 #include "m2as/agents/policy_registry.h"
 #include "m2as/trainers/cli/command.h"
-#include "commands.h"
 #include "m2as/trainers/cli/options.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/rl/render_episode.h"
@@ -47,9 +47,9 @@ Command render_episode_command() {
             a.run = [o] {
               auto sets = o->sets;
               if (o->threads) sets.push_back(fmt::format("threads={}", *o->threads));
-              render_episode(o->checkpoint, static_cast<uint64_t>(o->seed), o->out,
-                             RenderEpisodeOptions().policy(o->policy).width(o->width).fps(o->fps).video(!o->no_video).sets(
-                                 sets));
+              render_episode(
+                  o->checkpoint, static_cast<uint64_t>(o->seed), o->out,
+                  RenderEpisodeOptions().policy(o->policy).width(o->width).fps(o->fps).video(!o->no_video).sets(sets));
             };
             return a;
           }};

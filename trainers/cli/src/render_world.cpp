@@ -1,8 +1,8 @@
 // `m2as render-world`: one world of a config drawn as PNG (docs/design.md#rendering).
 #include <memory>
 
-#include "m2as/trainers/cli/command.h"
 #include "commands.h"
+#include "m2as/trainers/cli/command.h"
 #include "m2as/trainers/cli/options.h"
 #include "m2as/trainers/run/run_folder.h"
 #include "m2as/trainers/world/render_world.h"

@@ -1,8 +1,8 @@
 // `m2as train`: the multi-headed DQN on the perceived environment (docs/design.md#perceived-environment, #dqn).
 #include <memory>
 
-#include "m2as/trainers/cli/command.h"
 #include "commands.h"
+#include "m2as/trainers/cli/command.h"
 #include "m2as/trainers/cli/options.h"
 #include "m2as/trainers/rl/rl_config.h"
 #include "m2as/trainers/rl/train.h"
@@ -41,8 +41,9 @@ Command train_command() {
         CommandAction a;
         a.usage_error = [o] {
           return !o->resume && o->vae.empty()
-                     ? std::string("train: --vae is required (the M2VAE of `m2as pretrain`), unless --resume "
-                                   "continues a run")
+                     ? std::string(
+                           "train: --vae is required (the M2VAE of `m2as pretrain`), unless --resume "
+                           "continues a run")
                      : std::string();
         };
         a.out_folder = [o] { return o->out; };

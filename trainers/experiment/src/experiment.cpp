@@ -112,8 +112,10 @@ class SettingReport {
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_mia_accuracy")) mia_[round].push_back(v);
     }
     const auto base_json = fs::path(out) / s.name / "baselines" / kEvaluationJson;
-    if (fs::exists(base_json))
-      for (const auto& [name, p] : read_json(base_json).at("policies").items()) base_[name] = figures(p);
+    if (fs::exists(base_json)) {
+      const auto evaluation = read_json(base_json);  // the loop below runs over a part of it
+      for (const auto& [name, p] : evaluation.at("policies").items()) base_[name] = figures(p);
+    }
   }
 
   bool empty() const { return seeds_.empty(); }
@@ -145,11 +147,12 @@ class SettingReport {
     const double ex = excess(path.mean);
     js["dqn"]["excess_travel"] = std::isnan(ex) ? nlohmann::json(nullptr) : nlohmann::json(ex);
     const auto lowest = [&](const char* k) { return *std::min_element(values_.at(k).begin(), values_.at(k).end()); };
-    std::string md = fmt::format(
-        "| {} | dqn | {} | {} | {} | {} | {} | {} | {} | {:.3f} / {:.3f} | {} |\n", s_.name,
-        cell(stat_of(values_.at("accuracy")), 3), cell(path, 1), ex_text(ex), cell(stat_of(values_.at("observations")), 2),
-        cell(stat_of(values_.at("team_return")), 3), cell(stat_of(values_.at("mia_gain")), 3),
-        cell(stat_of(values_.at("mia_reward")), 3), lowest("agreement"), lowest("agreement_reward"), fmt::join(seeds_, ", "));
+    std::string md =
+        fmt::format("| {} | dqn | {} | {} | {} | {} | {} | {} | {} | {:.3f} / {:.3f} | {} |\n", s_.name,
+                    cell(stat_of(values_.at("accuracy")), 3), cell(path, 1), ex_text(ex),
+                    cell(stat_of(values_.at("observations")), 2), cell(stat_of(values_.at("team_return")), 3),
+                    cell(stat_of(values_.at("mia_gain")), 3), cell(stat_of(values_.at("mia_reward")), 3),
+                    lowest("agreement"), lowest("agreement_reward"), fmt::join(seeds_, ", "));
     for (const auto& [name, f] : base_) {
       js["baselines"][name] = f;
       md += fmt::format("| {} | {} | {:.3f} | {:.1f} | {} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} / {:.3f} | |\n",
@@ -231,8 +234,8 @@ ExperimentSpec read_experiment(const std::string& path) {
   for (const auto& b : spec.baselines) {
     const auto& names = agents::policy_names();
     if (b == "dqn" || std::find(names.begin(), names.end(), b) == names.end())
-      throw Error(fmt::format("{}: key 'baselines': '{}' is not a baseline (one of {})", path, b,
-                              agents::policy_names_text()));
+      throw Error(
+          fmt::format("{}: key 'baselines': '{}' is not a baseline (one of {})", path, b, agents::policy_names_text()));
   }
   const auto names = c.map_keys("settings");
   if (names.empty()) throw Error(path + ": key 'settings': a map of name: {config: FILE, set: [key=value, ...]}");

@@ -226,8 +226,7 @@ void draw_scatter_panel(cv::Mat& img, const PanelData& d, const ScatterAxes& a, 
     cv::line(img, cv::Point(x0 - 4, py), cv::Point(x0, py), kBlack, 1);
     draw_text(img, tick_text(t, a.yt.step), x0 - 6, py, 0.4, kDark, L - 10, Align::kRight);
   }
-  if (d.labels.empty())
-    draw_text(img, "no points", (x0 + x1) / 2, (y0 + y1) / 2, 0.45, kDark, x1 - x0, Align::kCenter);
+  if (d.labels.empty()) draw_text(img, "no points", (x0 + x1) / 2, (y0 + y1) / 2, 0.45, kDark, x1 - x0, Align::kCenter);
   const int radius = std::max(2, S / 150);
   for (size_t i = 0; i < d.labels.size(); ++i) {
     const float x = d.xy[2 * i], y = d.xy[2 * i + 1];

@@ -11,8 +11,8 @@
 
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
-#include "m2as/trainers/run/checkpoint_file.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/run/checkpoint_file.h"
 
 namespace m2as::trainers {
 namespace {

@@ -17,10 +17,10 @@
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
 #include "m2as/envs/render.h"
+#include "m2as/trainers/evaluation/rollout.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/provenance.h"
-#include "m2as/trainers/rl/rl_checkpoint.h"
-#include "m2as/trainers/evaluation/rollout.h"
 #include "m2as/trainers/run/run_folder.h"
 
 namespace fs = std::filesystem;

@@ -45,8 +45,7 @@ RoundEvaluation RoundEvaluation::of(const PolicyEvaluation& ev) {
   return r;
 }
 
-RoundMetrics RoundMetrics::of(const RoundTotals& all, int64_t round, int64_t worlds, int64_t updates,
-                              int world_size) {
+RoundMetrics RoundMetrics::of(const RoundTotals& all, int64_t round, int64_t worlds, int64_t updates, int world_size) {
   RoundMetrics m;
   m.round = round;
   m.transitions = static_cast<int64_t>(all.transitions);

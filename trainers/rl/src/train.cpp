@@ -72,12 +72,12 @@ TrainedRun resumed_run(RunSession& session, const RLConfig& cfg, std::optional<R
 // checkpoint and the outputs, they are made again: the final evaluation is replayed.)
 bool finished_before(RunSession& session, const TrainedRun& run) {
   if (run.round < run.config.train.rounds()) return false;
-  const bool outputs = read_on_main(session.group(), [&] {
-                         return fs::exists(session.path(RunFile::kPolicy)) &&
-                                        fs::exists(session.path(RunFile::kSummary))
-                                    ? std::string("1")
-                                    : std::string("0");
-                       }) == "1";
+  const bool outputs =
+      read_on_main(session.group(), [&] {
+        return fs::exists(session.path(RunFile::kPolicy)) && fs::exists(session.path(RunFile::kSummary))
+                   ? std::string("1")
+                   : std::string("0");
+      }) == "1";
   if (outputs)
     fmt::print(stderr, "{}train: {} has played all {} rounds; nothing to do (raise train.rounds to go on)\n",
                session.group().tag(), session.path(RunFile::kCheckpoint), run.round);
@@ -108,8 +108,9 @@ std::vector<std::pair<std::string, double>> baseline_returns(envs::PerceivedEnv&
   const auto context = agents::PolicyContext().seed(run.config.seed).travel_cost(run.config.env.travel_cost());
   for (const char* name : {"random", "nearest", "sweep"}) {
     auto policy = agents::make_policy(name, context);
-    returns.emplace_back(name, evaluate_policy(eval_env, *policy, run.classifier, EvaluationOptions(eo).decision_metrics(false))
-                                   .team_return.mean);
+    returns.emplace_back(
+        name, evaluate_policy(eval_env, *policy, run.classifier, EvaluationOptions(eo).decision_metrics(false))
+                  .team_return.mean);
   }
   return returns;
 }
@@ -120,7 +121,8 @@ class BestCheckpoint {
  public:
   // A resumed run starts from the best of metrics.csv up to the resumed round; a best checkpoint
   // of a later round was written by the process that died, and goes (the rounds are played again).
-  BestCheckpoint(RunSession& session, int64_t resumed_at) : session_(session), path_(session.path(RunFile::kBestCheckpoint)) {
+  BestCheckpoint(RunSession& session, int64_t resumed_at)
+      : session_(session), path_(session.path(RunFile::kBestCheckpoint)) {
     if (!session.resuming()) return;
     for (const auto& [round, value] : read_csv_column_by_row(session.path(RunFile::kMetrics), "eval_return"))
       if (std::isfinite(value) && value > return_) round_ = round, return_ = value;
@@ -227,9 +229,11 @@ class TrainingRounds {
     learner_.finish_round();
     times.observers += seconds_since(learn_start);
     // The round over every rank's worlds (a single process: its own).
-    const RoundTotals all = reduce_round_totals(group, round_totals(env_, learner_.round_sums(), learner_.transitions()));
+    const RoundTotals all =
+        reduce_round_totals(group, round_totals(env_, learner_.round_sums(), learner_.transitions()));
     if (cfg_.distributed.check_parameters())
-      group.check_equal(run_.agent->online()->parameters(), fmt::format("the online network after round {}", round + 1));
+      group.check_equal(run_.agent->online()->parameters(),
+                        fmt::format("the online network after round {}", round + 1));
     RoundMetrics m = RoundMetrics::of(all, round + 1, static_cast<int64_t>(W) * E, learner_.round_sums().updates, W);
     m.episodes = (round + 1) * E * W;
     m.updates = run_.agent->updates();
@@ -372,11 +376,11 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
       run.make_env(static_cast<int>(std::min<int64_t>(cfg.evaluate.num_envs(), cfg.train.eval_episodes())));
   eval_env.keep_worlds(static_cast<size_t>(cfg.train.eval_episodes()));
   const int E = env.num_envs(), W = group.world_size();
-  fmt::print(
-      stderr, "{}train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads{}\n",
-      group.tag(), cfg.train.rounds(), E, env.num_robots(), env.num_objects(), env.state_dim(), env.num_actions(),
-      cfg.replay.capacity(), cfg.threads,
-      group.distributed() ? fmt::format(" per process; {} processes, {} worlds a round", W, W * E) : "");
+  fmt::print(stderr,
+             "{}train: {} rounds of {} worlds ({} robots, {} PoIs, state {}, {} actions), replay {}, {} threads{}\n",
+             group.tag(), cfg.train.rounds(), E, env.num_robots(), env.num_objects(), env.state_dim(),
+             env.num_actions(), cfg.replay.capacity(), cfg.threads,
+             group.distributed() ? fmt::format(" per process; {} processes, {} worlds a round", W, W * E) : "");
   TrainingRounds rounds(session, run, env, eval_env, replay);
   const TrainingOutcome outcome = rounds.play_all();
   if (!session.is_main()) {

@@ -54,8 +54,7 @@ void save_archive(torch::serialize::OutputArchive& archive, const std::string& p
   try {
     archive.save_to(out);
   } catch (const c10::Error& e) {
-    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path,
-                            data::error_text(e)));
+    throw Error(fmt::format("{}: cannot write the checkpoint: {}", path, data::error_text(e)));
   }
   if (keep_previous_file) keep_previous(path);
   write_file_atomic(path, out.str());

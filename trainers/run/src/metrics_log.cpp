@@ -87,23 +87,6 @@ CsvWriter::CsvWriter(std::string path, std::vector<std::string> columns, bool ap
   if (!out_) throw Error(fmt::format("{}: writing the CSV header failed: {}", path_, errno_text()));
 }
 
-void CsvWriter::write_row(const std::map<std::string, double>& values) {
-  for (const auto& [name, v] : values) {
-    (void)v;
-    bool known = false;
-    for (const auto& c : columns_) known = known || c == name;
-    if (!known)
-      throw Error(fmt::format("{}: column '{}' is not in the CSV header '{}'", path_, name, join(columns_, ",")));
-  }
-  std::string line;
-  for (size_t i = 0; i < columns_.size(); ++i) {
-    if (i) line += ',';
-    auto it = values.find(columns_[i]);
-    if (it != values.end()) line += format_g9(it->second);
-  }
-  write_line(line);
-}
-
 void CsvWriter::write_row(const CsvRow& row) {
   std::string line;
   for (size_t i = 0; i < std::max(row.size(), columns_.size()); ++i) {

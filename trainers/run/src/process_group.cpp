@@ -21,8 +21,8 @@
 #include <thread>
 
 #include "m2as/core/error.h"
-#include "m2as/data/torch_file.h"
 #include "m2as/core/interrupt.h"
+#include "m2as/data/torch_file.h"
 
 namespace m2as::trainers {
 namespace {

@@ -56,8 +56,7 @@ std::vector<torch::Tensor> rows(const std::vector<torch::Tensor>& x, const torch
 // Mean of every loss term over a whole split (no gradient), in chunks. Each rank of `group` takes
 // its rows of every chunk with the noise the whole chunk would draw (NoiseRows), so the means
 // equal a single process's up to rounding.
-Terms split_loss(torch_modules::M2VAE& model, const std::vector<torch::Tensor>& x, uint64_t seed,
-                 ProcessGroup& group) {
+Terms split_loss(torch_modules::M2VAE& model, const std::vector<torch::Tensor>& x, uint64_t seed, ProcessGroup& group) {
   torch::NoGradGuard no_grad;
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   const int64_t N = x[0].size(0), chunk = 4096;
@@ -121,19 +120,18 @@ void resume_pretraining(RunSession& session, const PretrainConfig& cfg, const to
       session.pick_checkpoint([](const std::string& b, const std::string& n) { VaeCheckpoint::from_bytes(b, n); });
   auto ck = VaeCheckpoint::from_bytes(picked.bytes, picked.path);
   if (vae_options_to_yaml(ck.options()) != vae_options_to_yaml(options))
-    throw Error(
-        fmt::format("{}: --resume with a different model: the checkpoint holds\n{}\nthe "
-                    "config asks for\n{}",
-                    session.path(RunFile::kCheckpoint), vae_options_to_yaml(ck.options()),
-                    vae_options_to_yaml(options)));
+    throw Error(fmt::format(
+        "{}: --resume with a different model: the checkpoint holds\n{}\nthe "
+        "config asks for\n{}",
+        session.path(RunFile::kCheckpoint), vae_options_to_yaml(ck.options()), vae_options_to_yaml(options)));
   session.check_resumed_config(picked, ck.config_yaml(), cfg.resolved_yaml);
   p.model = ck.make_model();
   p.optimizer = std::make_unique<torch::optim::Adam>(p.model->parameters(), torch::optim::AdamOptions(cfg.train.lr()));
   ck.restore_optimizer(*p.optimizer);
   ck.restore_generator(p.gen);
   p.epoch = ck.epoch();
-  fmt::print(stderr, "{}pretrain: resuming {} at epoch {}\n", session.group().tag(),
-             session.path(RunFile::kCheckpoint), p.epoch);
+  fmt::print(stderr, "{}pretrain: resuming {} at epoch {}\n", session.group().tag(), session.path(RunFile::kCheckpoint),
+             p.epoch);
 }
 
 // One epoch over a fresh permutation of the training rows; the sums of every loss term over its
@@ -193,11 +191,10 @@ Terms train_epoch(Pretraining& p, const std::vector<torch::Tensor>& x_train, con
 // train.max_seconds: whether to stop after this epoch; the main rank's clock decides for every rank.
 bool out_of_time(RunSession& session, const PretrainConfig& cfg, int64_t epoch) {
   if (cfg.train.max_seconds() <= 0) return false;
-  auto stop = torch::tensor({session.is_main() && session.seconds_since_commit() > cfg.train.max_seconds() &&
-                                     epoch < cfg.train.epochs()
-                                 ? 1
-                                 : 0},
-                            torch::kInt);
+  auto stop = torch::tensor(
+      {session.is_main() && session.seconds_since_commit() > cfg.train.max_seconds() && epoch < cfg.train.epochs() ? 1
+                                                                                                                   : 0},
+      torch::kInt);
   session.group().broadcast({stop});
   if (stop.item<int>() != 0 && session.is_main())
     fmt::print(stderr, "pretrain: train.max_seconds = {} reached after epoch {}\n", cfg.train.max_seconds(), epoch);
@@ -306,8 +303,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
   const int64_t N = train.size();
   const auto save = [&] {
     if (session.is_main())
-      save_vae_checkpoint(session.path(RunFile::kCheckpoint), p.model, *p.optimizer, p.gen, p.epoch,
-                          cfg.resolved_yaml);
+      save_vae_checkpoint(session.path(RunFile::kCheckpoint), p.model, *p.optimizer, p.gen, p.epoch, cfg.resolved_yaml);
   };
   while (p.epoch < cfg.train.epochs()) {
     p.model->train();
@@ -316,8 +312,8 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
     ++p.epoch;
     const double seconds = seconds_since(epoch_start);
     p.model->eval();
-    const auto test_loss = split_loss(p.model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(p.epoch),
-                                      session.group());
+    const auto test_loss =
+        split_loss(p.model, x_test, cfg.seed * 1000003u + static_cast<uint64_t>(p.epoch), session.group());
     for (auto& [k, v] : sums) v /= static_cast<double>(N);
     const CsvRow row = epoch_row(terms, p.epoch, seconds, N / seconds, sums, test_loss);
     session.log(row);

@@ -145,8 +145,7 @@ torch_modules::M2VAE VaeCheckpoint::make_model() const {
     archive_->read("model", model_archive);
     model->load(model_archive);
   } catch (const c10::Error& e) {
-    throw Error(fmt::format("{}: model weights do not fit the stored options ({})", path_,
-                            data::error_text(e)));
+    throw Error(fmt::format("{}: model weights do not fit the stored options ({})", path_, data::error_text(e)));
   }
   return model;
 }
@@ -157,8 +156,7 @@ void VaeCheckpoint::restore_optimizer(torch::optim::Optimizer& optimizer) const 
     archive_->read("optimizer", optimizer_archive);
     load_optimizer(optimizer, optimizer_archive);
   } catch (const c10::Error& e) {
-    throw Error(fmt::format("{}: optimizer state is missing or does not fit ({})", path_,
-                            data::error_text(e)));
+    throw Error(fmt::format("{}: optimizer state is missing or does not fit ({})", path_, data::error_text(e)));
   }
 }
 
@@ -168,8 +166,7 @@ void VaeCheckpoint::restore_generator(at::Generator& generator) const {
     archive_->read("rng", state);
     generator.set_state(state);
   } catch (const c10::Error& e) {
-    throw Error(fmt::format("{}: RNG state is missing or malformed ({})", path_,
-                            data::error_text(e)));
+    throw Error(fmt::format("{}: RNG state is missing or malformed ({})", path_, data::error_text(e)));
   }
 }
 

@@ -13,9 +13,9 @@
 #include "m2as/data/mog.h"
 #include "m2as/envs/env_data.h"
 #include "m2as/trainers/run/config.h"
-#include "m2as/trainers/world/world_config.h"
 #include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"
+#include "m2as/trainers/world/world_config.h"
 
 namespace fs = std::filesystem;
 

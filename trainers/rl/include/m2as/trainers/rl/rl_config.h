@@ -11,9 +11,9 @@
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
 #include "m2as/envs/perceived_env.h"
+#include "m2as/trainers/evaluation/policy_evaluation.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/process_group.h"
-#include "m2as/trainers/evaluation/policy_evaluation.h"
 
 namespace m2as::trainers {
 

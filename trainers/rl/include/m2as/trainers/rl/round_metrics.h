@@ -70,8 +70,7 @@ struct RoundMetrics {
 
   /// The round from the totals over every rank (`worlds` = W · E of them, `updates` of the
   /// round per rank, `world_size` ranks); the times and the evaluation are filled in after.
-  static RoundMetrics of(const RoundTotals& all_ranks, int64_t round, int64_t worlds, int64_t updates,
-                         int world_size);
+  static RoundMetrics of(const RoundTotals& all_ranks, int64_t round, int64_t worlds, int64_t updates, int world_size);
 
   /// The row: every column with its value, in the file's order (empty cells for what the round
   /// did not have). Its names are the header.

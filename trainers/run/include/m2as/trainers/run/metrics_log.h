@@ -25,9 +25,8 @@ std::vector<std::string> csv_header(const CsvRow& row);
 class CsvWriter {
  public:
   CsvWriter(std::string path, std::vector<std::string> columns, bool append = false);
-  /// Missing columns are left empty; a column not in the header throws m2as::Error.
-  void write_row(const std::map<std::string, double>& values);
-  /// A row of exactly the header's columns, in its order (m2as::Error naming the first that differs).
+  /// A row of exactly the header's columns, in its order (m2as::Error naming both when they
+  /// differ); nothing is written of a refused row.
   void write_row(const CsvRow& row);
   const std::vector<std::string>& columns() const { return columns_; }
 

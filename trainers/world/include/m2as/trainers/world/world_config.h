@@ -1,6 +1,6 @@
 // The YAML of the 2D environment (docs/design.md#world) and of its data set (docs/design.md#data-sets `env`), mapped
-// onto envs::WorldOptions and envs::EnvDataOptions in this one place (docs/design.md#interfaces: library users never need YAML). Keys,
-// under `world` (defaults are the option structs' defaults; configs/env.yaml writes them all out):
+// onto envs::WorldOptions and envs::EnvDataOptions in this one place (docs/design.md#interfaces: library users never
+// need YAML). Keys, under `world` (defaults are the option structs' defaults; configs/env.yaml writes them all out):
 //
 //   map: ""                          ROS map_server YAML; empty: a procedural map. A relative
 //                                    path is relative to the working directory (not to the
