@@ -27,13 +27,18 @@ add_executable(m2as_pch_exe cmake/pch_main.cpp)
 target_link_libraries(m2as_pch_exe PRIVATE torch)
 target_precompile_headers(m2as_pch_exe PRIVATE <torch/torch.h>)
 
+# m2as_library(name folder [NO_TORCH_PCH] sources...): a library whose headers are folder/include. NO_TORCH_PCH: without
+# the precompiled torch/torch.h, for a library without LibTorch (m2as_world), whose sources must then not see it.
 function(m2as_library name folder)
-  add_library(${name} ${ARGN})
+  cmake_parse_arguments(PARSE_ARGV 2 arg "NO_TORCH_PCH" "" "")
+  add_library(${name} ${arg_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${folder}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${name} PUBLIC cxx_std_17)  # exported: consumers need C++17 too
-  target_precompile_headers(${name} REUSE_FROM m2as_pch)
+  if(NOT arg_NO_TORCH_PCH)
+    target_precompile_headers(${name} REUSE_FROM m2as_pch)
+  endif()
   target_compile_options(${name} PRIVATE -Wall -Wextra)
 endfunction()
 

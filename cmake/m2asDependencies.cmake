@@ -20,3 +20,11 @@ if(NOT TARGET m2as_opencv)
   endforeach()
 endif()
 find_package(ZLIB REQUIRED)
+
+# <torch/arg.h> alone: the TORCH_ARG macro of the options structs, a standalone header. A library without LibTorch
+# (m2as_world) links this for torch/arg.h's include folder, and neither the torch library nor its other headers.
+if(NOT TARGET m2as_torch_arg)
+  find_path(M2AS_TORCH_ARG_INCLUDE_DIR torch/arg.h HINTS ${TORCH_INCLUDE_DIRS} NO_DEFAULT_PATH REQUIRED)
+  add_library(m2as_torch_arg INTERFACE IMPORTED)
+  set_target_properties(m2as_torch_arg PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${M2AS_TORCH_ARG_INCLUDE_DIR})
+endif()
