@@ -16,5 +16,10 @@ m2as_library(m2as_envs envs
   src/world.cpp
   src/env_data.cpp
   src/render.cpp
-  src/perceived_env.cpp)
+  src/state_layout.cpp
+  src/class_belief.cpp
+  src/world_cache.cpp
+  src/lattice.cpp
+  src/perceived_env.cpp
+  src/expected_gains.cpp)
 target_link_libraries(m2as_envs PUBLIC m2as_torch_modules m2as_data Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)

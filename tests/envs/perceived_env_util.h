@@ -1,5 +1,5 @@
 // Helpers of the tests that play the perceived environment: a small untrained M²VAE with the
-// world's modalities and small environment options (a 5 m × 5 m procedural map).
+// world's modalities, small environment options (a 5 m × 5 m procedural map) and a candidate's slot.
 #pragma once
 
 #include <torch/torch.h>
@@ -26,6 +26,13 @@ inline envs::PerceivedEnvOptions small_env_options(int objects = 5) {
                  .objects(envs::ObjectOptions().count(objects))
                  .generator(envs::MapGeneratorOptions().width(5).height(5)))
       .candidates(4);
+}
+
+/// Action index of `object` among robot row r's candidates (−1 if absent).
+inline int slot_of(const envs::RobotBatch& b, int r, int object) {
+  for (int i = 0; i < b.candidate_object.size(1); ++i)
+    if (b.candidate_object[r][i].item<int64_t>() == object) return i;
+  return -1;
 }
 
 }  // namespace m2as::testing

@@ -2,23 +2,28 @@
 // robots and N PoIs, whose observations are embedded by a pretrained, frozen M²VAE through in-place fusion. Internal
 // state S = (Z, V, T): per PoI its embedding (μ, log σ²) — the prior (0, 0) before any observation — and visit bits,
 // and the robot poses. Robot k's policy state holds the I nearest PoIs its modality has not seen (quasi-myopic),
-// (μ_1..μ_I, D_1..D_I), padded and masked. Actions a_1..a_I (drive to candidate i, observe, fuse) and NOP (done).
-// Reward: the KL between a PoI's embedding before and after the observation. Every network call is batched across the E
-// worlds (one fuse per robot index and step, one encoder call per subset in it).
+// (μ_1..μ_I, D_1..D_I) as StateLayout writes it, padded and masked. Actions a_1..a_I (drive to candidate i, observe,
+// fuse) and NOP (done). Reward: the KL between a PoI's embedding before and after the observation. Every network call
+// is batched across the E worlds (one fuse per robot index and step, one encoder call per subset in it); a step and
+// the expected gains share that fusion (fuse_rows). The class belief, the world cache and the lattice rule have files
+// of their own.
 #pragma once
 
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <string>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
 #include "m2as/core/enum_names.h"
+#include "m2as/envs/class_belief.h"
+#include "m2as/envs/state_layout.h"
 #include "m2as/envs/world.h"
+#include "m2as/envs/world_cache.h"
 #include "m2as/torch_modules/m2vae.h"
-#include "m2as/torch_modules/naive_bayes.h"
 
 namespace m2as::envs {
 
@@ -43,13 +48,6 @@ enum class RewardMeasure { kLatentKl, kClassKl };
 /// a shared belief the robots' own gains add up to the team's, and a robot's own reward is
 /// not blurred by what the others happened to find in the same step.
 enum class TeamReward { kMean, kSum, kIndividual };
-
-/// The shifted Fibonacci lattice rule for the 2-D standard normal: n points (n a Fibonacci
-/// number) of a rank-1 lattice in the unit square, shifted by `shift` [2] mod 1 and mapped through
-/// the normal quantile, double [n, 2]. Their mean of f estimates E[f(ε)], ε ~ N(0, I₂), with an
-/// error that falls faster than random draws' 1/√n, also for the near piecewise-constant gains of
-/// docs/design.md#expected-gains; another shift gives an independent estimate of the same size.
-torch::Tensor lattice_normal(int n, const torch::Tensor& shift);
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
@@ -81,44 +79,17 @@ struct PerceivedEnvOptions {
   TORCH_ARG(bool, expected_reward) = false;
 
  public:
-  /// Size of a robot's policy state for a latent size and modality count.
-  int state_dim(int latent_dim, int num_modalities) const;
+  /// The layout of a robot's policy state for a latent size and modality count.
+  StateLayout layout(int latent_dim, int num_modalities) const;
+  /// Size of a robot's policy state: layout(·).dim().
+  int state_dim(int latent_dim, int num_modalities) const { return layout(latent_dim, num_modalities).dim(); }
   /// Widths of the per-candidate blocks of the state, in its order: {latent, 1 [, latent] [, M]}
-  /// (what the equivariant DQN reads per slot; Σ widths · I = state_dim).
-  std::vector<int64_t> candidate_blocks(int latent_dim, int num_modalities) const;
+  /// (what the equivariant DQN reads per slot; Σ widths · I = state_dim): layout(·).block_widths().
+  std::vector<int64_t> candidate_blocks(int latent_dim, int num_modalities) const {
+    return layout(latent_dim, num_modalities).block_widths();
+  }
   /// Number of actions of a robot: a_1..a_I and NOP.
   int num_actions() const { return candidates() + 1; }
-};
-
-/// The perceived environment's belief about a PoI's class, p(c | μ_n, V_n): the class prior
-/// before any observation, afterwards a Gaussian naive Bayes for the subset of modalities that
-/// have observed the PoI, fit on that subset encoder's means of the pretraining data (so a
-/// camera-only embedding of a red object is read as "red: class 1, 2 or 3", not as the joint
-/// classifier's single guess). A naive Bayes on near-deterministic embeddings is
-/// overconfident, so its posterior is mixed with the prior: (1 − ε) p + ε p(c), which bounds
-/// the information of one observation by log(1 / (ε min p(c))).
-class ClassBelief {
- public:
-  ClassBelief() = default;
-  /// `by_subset[s]` is the classifier of subset mask s (bit m: VAE modality m) for
-  /// s = 1 .. 2^M − 1; entry 0 is unused. `log_prior` [C]: log p(c) before any observation.
-  ClassBelief(std::vector<torch_modules::GaussianNaiveBayes> by_subset, torch::Tensor log_prior,
-              double smoothing = 0.01);
-  bool defined() const { return log_prior_.defined(); }
-  int64_t num_classes() const { return log_prior_.size(0); }
-  int num_modalities() const;
-  /// log p(c | μ, v), double [R, C], for means μ [R, D] and visit masks v (one per row).
-  torch::Tensor log_posterior(const torch::Tensor& mu, const std::vector<int64_t>& visits) const;
-  /// KL(after ‖ before) per row, float [R]: the class information an observation added.
-  torch::Tensor information(const torch::Tensor& mu_before, const std::vector<int64_t>& visits_before,
-                            const torch::Tensor& mu_after, const std::vector<int64_t>& visits_after) const;
-  const std::vector<torch_modules::GaussianNaiveBayes>& by_subset() const { return by_subset_; }
-  const torch::Tensor& log_prior() const { return log_prior_; }
-
- private:
-  std::vector<torch_modules::GaussianNaiveBayes> by_subset_;
-  torch::Tensor log_prior_;
-  double smoothing_ = 0.01;
 };
 
 /// What the agent sees of every robot of every world at once; row r = env · K + robot.
@@ -191,8 +162,8 @@ class PerceivedEnv {
   /// fixed for this object), so only the time changes: for evaluations that play the same seeds
   /// again. A kept world holds its distance fields, about 1.1 MB at the default sizes. 0 (the
   /// default) keeps none and forgets those kept.
-  void keep_worlds(size_t capacity);
-  size_t kept_worlds() const { return kept_.size(); }
+  void keep_worlds(size_t capacity) { worlds_.keep(capacity); }
+  size_t kept_worlds() const { return worlds_.size(); }
 
   /// Current policy states, masks and candidate info of every robot.
   const RobotBatch& batch() const { return batch_; }
@@ -229,7 +200,9 @@ class PerceivedEnv {
   int num_objects() const { return options_.world().objects().count(); }
   int num_candidates() const { return options_.candidates(); }
   int num_actions() const { return options_.num_actions(); }
-  int state_dim() const { return state_dim_; }
+  int state_dim() const { return layout_.dim(); }
+  /// The layout of the policy states (docs/design.md#policy-state).
+  const StateLayout& layout() const { return layout_; }
   int latent_dim() const { return latent_dim_; }
   int max_steps() const { return max_steps_; }
   /// The VAE modality index (= DQN head) of robot k.
@@ -264,33 +237,63 @@ class PerceivedEnv {
     std::vector<RobotEvent> events;
   };
 
-  World build_world(uint64_t seed) const;
-  /// The worlds of `seeds`: copies of kept ones, the others built side by side on LibTorch's
-  /// threads (each distinct seed once) and kept while there is room.
-  std::vector<World> worlds_for(const std::vector<uint64_t>& seeds);
+  /// The rows of one batched fusion: row j is PoI object[j] of world env[j].
+  struct FusionRows {
+    std::vector<int64_t> env, object;
+  };
+  /// What fuse_rows gives for its rows.
+  struct Fusion {
+    torch_modules::Gaussian before, after;  // [R, D_z]: the embeddings before and after the observation
+    torch::Tensor gain;                     // float [R], contiguous: the information gain (RewardMeasure)
+    torch::Tensor env, object;              // int64 [R]: the rows, indices into mu_ and logvar_
+  };
+  /// The readings a fusion fuses, float [R, x], given the rows' embeddings before.
+  using Readings = std::function<torch::Tensor(const torch_modules::Gaussian& before)>;
+  struct GainGroups;  // expected_gains.cpp
+
   /// reset() with its world built, without the batch rebuild.
   void start_episode(int env, uint64_t seed, World world);
   void update_candidates(int env);
   void rebuild_batch();
+
+  /// One batched fusion, what step() and expected_gains() share (docs/design.md#fusion): gathers the
+  /// rows' embeddings and observed bits, fuses `readings` of modality `head` into them (one VAE call)
+  /// and measures each row's information gain.
+  Fusion fuse_rows(const FusionRows& rows, int head, const Readings& readings);
+  /// The same for readings already taken, `readings` row-major [R, x].
+  Fusion fuse_rows(const FusionRows& rows, int head, const std::vector<float>& readings);
   /// Information gain (RewardMeasure) of fusing rows whose visit masks were `seen` with one
   /// observation of modality `head`: before → after.
   torch::Tensor information_gain(const torch_modules::Gaussian& before, const torch_modules::Gaussian& after,
                                  const std::vector<int64_t>& seen, int head) const;
+  /// r = scale · gain − λ_d · D (docs/design.md#reward).
+  float reward_of(double gain, double distance) const;
+
+  // step()'s phases (perceived_env.cpp).
+  StepResult begin_step(std::vector<bool>& was_done);
+  void candidate_rewards(const float* expected_gain, StepResult& out) const;
+  void robots_act(int robot, const int64_t* actions, const float* expected_gain, StepResult& out);
+  double drive_and_observe(int env, int robot, int object, std::vector<float>& readings);
+  void end_step(const std::vector<bool>& was_done, StepResult& out);
+
+  // expected_gains()'s phases (expected_gains.cpp).
+  torch::Tensor lattice_nodes(int lattice, uint64_t draws) const;
+  GainGroups gain_groups(int robot, GainEstimate estimate, uint64_t draws, int samples, bool rule) const;
+  torch::Tensor belief_readings(int robot, const torch_modules::Gaussian& before, const FusionRows& rows, int samples,
+                                uint64_t draws, const torch::Tensor& rule_nodes);
 
   PerceivedEnvOptions options_;
   torch_modules::M2VAE vae_;
-  std::optional<GridMap> map_;
-  int num_robots_ = 0, latent_dim_ = 0, state_dim_ = 0, max_steps_ = 0;
+  int num_robots_ = 0, latent_dim_ = 0, max_steps_ = 0;
   std::vector<int> heads_;
-  std::vector<unsigned> identifying_;                                     // per class: identifying_modalities
-  torch::Tensor layout_slot_, layout_base_, layout_stride_, layout_off_;  // [S]: permute_candidates' column map
+  std::vector<unsigned> identifying_;  // per class: identifying_modalities
+  StateLayout layout_;
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
   RobotBatch batch_;
   ClassBelief belief_;
   bool record_paths_ = false;
-  std::unordered_map<uint64_t, World> kept_;  // keep_worlds: pristine worlds by seed
-  size_t keep_capacity_ = 0;
+  WorldCache worlds_;  // reset's worlds, built side by side and kept by seed (keep_worlds)
 };
 
 }  // namespace m2as::envs

@@ -1,0 +1,62 @@
+// The policy state's layout of docs/design.md#policy-state, written once: robot k's state is
+// (μ_1..μ_I, D_1..D_I [, σ_1..σ_I] [, v_1..v_I]), a block per field, each holding the I candidate
+// slots side by side. Its size, the per-slot block widths the equivariant DQN reads, the writer of
+// one slot and the column map of a slot permutation all derive from the one list of blocks.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace m2as::envs {
+
+/// What one candidate slot of a policy state holds, the entries of every block.
+struct SlotValues {
+  const float* mu = nullptr;      ///< [D_z]: the PoI's mean μ
+  const float* logvar = nullptr;  ///< [D_z]: its log-variance (read only when σ is in the state)
+  double distance = 0;            ///< D: the normalised path distance
+  int64_t observed = 0;           ///< bit m: modality m has observed the PoI (read only with visit bits)
+};
+
+/// Example: `StateLayout(4, 2, 3, /*include_sigma=*/true, /*include_visits=*/false).dim()` is
+/// 4 · 2 + 4 + 4 · 2 = 20.
+class StateLayout {
+ public:
+  /// What a block holds for each slot: μ (D_z values), D (1), σ = exp(½ log σ²) (D_z), visit bits (M).
+  enum class Field { kMean, kDistance, kSigma, kVisits };
+  /// Slot i's entries of a block are the columns start + i · width + o, o < width.
+  struct Block {
+    Field field;
+    int64_t width;
+    int64_t start;
+  };
+
+  StateLayout() = default;
+  /// I = `candidates` slots, latent size D_z = `latent_dim`, M = `num_modalities` visit bits.
+  StateLayout(int candidates, int latent_dim, int num_modalities, bool include_sigma, bool include_visits);
+
+  /// I: the candidate slots.
+  int candidates() const { return candidates_; }
+  /// S: the size of a state, Σ I · width over the blocks.
+  int dim() const { return dim_; }
+  /// The blocks in their order in the state.
+  const std::vector<Block>& blocks() const { return blocks_; }
+  /// The blocks' widths, {D_z, 1 [, D_z] [, M]}: what the equivariant DQN reads per slot.
+  std::vector<int64_t> block_widths() const;
+
+  /// Writes slot `slot`'s entries into `row`, a state of dim() floats (padding: leave it 0).
+  void write_slot(float* row, int slot, const SlotValues& values) const;
+
+  /// The columns of the states with their slots reordered, int64 [B, S]: column c of row b reads
+  /// column base(c) + stride(c) · perm[b][slot(c)] + offset(c) of the original, so that slot i takes
+  /// what slot perm[b][i] held (perm int64 [B, I], one permutation per row; state.gather(1, ·)).
+  torch::Tensor permutation_columns(const torch::Tensor& perm) const;
+
+ private:
+  int candidates_ = 0, dim_ = 0;
+  std::vector<Block> blocks_;
+  torch::Tensor slot_, base_, stride_, offset_;  // int64 [S]: column c = base + stride · slot + offset
+};
+
+}  // namespace m2as::envs
