@@ -1,0 +1,422 @@
+// The perceived environment of docs/design.md#perceived-environment: episodes, the policy states (StateLayout), and
+// joint steps with in-place fusion and the information-gain reward. The expected gains are in expected_gains.cpp.
+#include "m2as/envs/perceived/perceived_env.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "episode_streams.h"
+#include "m2as/core/error.h"
+#include "m2as/core/random.h"
+
+namespace m2as {
+template <>
+const EnumNames<envs::KlDirection>& enum_names<envs::KlDirection>() {
+  static const EnumNames<envs::KlDirection> n{{envs::KlDirection::kForward, "forward"},
+                                              {envs::KlDirection::kReverse, "reverse"}};
+  return n;
+}
+template <>
+const EnumNames<envs::GainEstimate>& enum_names<envs::GainEstimate>() {
+  static const EnumNames<envs::GainEstimate> n{{envs::GainEstimate::kPrivileged, "privileged"},
+                                               {envs::GainEstimate::kBelief, "belief"}};
+  return n;
+}
+template <>
+const EnumNames<envs::RewardMeasure>& enum_names<envs::RewardMeasure>() {
+  static const EnumNames<envs::RewardMeasure> n{{envs::RewardMeasure::kLatentKl, "latent_kl"},
+                                                {envs::RewardMeasure::kClassKl, "class_kl"}};
+  return n;
+}
+template <>
+const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
+  static const EnumNames<envs::TeamReward> n{{envs::TeamReward::kMean, "mean"},
+                                             {envs::TeamReward::kSum, "sum"},
+                                             {envs::TeamReward::kIndividual, "individual"}};
+  return n;
+}
+}  // namespace m2as
+
+namespace m2as::envs {
+
+StateLayout PerceivedEnvOptions::layout(int latent_dim, int num_modalities) const {
+  return StateLayout(candidates(), latent_dim, num_modalities, include_sigma(), include_visits());
+}
+
+PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae, int num_envs,
+                           std::optional<GridMap> map)
+    : options_(std::move(options)), vae_(std::move(vae)), worlds_(options_.world(), std::move(map)) {
+  options_.world().validate("perceived environment: world");
+  if (options_.candidates() < 1)
+    throw Error(fmt::format("perceived environment: key 'candidates': expected a positive integer, got {}",
+                            options_.candidates()));
+  if (num_envs < 1) throw Error(fmt::format("perceived environment: need at least one world, got {}", num_envs));
+  if (options_.oracle_samples() < 1) throw Error("perceived environment: key 'oracle_samples' must be positive");
+  vae_->eval();
+  for (auto& p : vae_->parameters()) p.set_requires_grad(false);
+  latent_dim_ = static_cast<int>(vae_->options().latent_dim());
+  const auto& names = vae_->modality_names();
+  const auto& robots = options_.world().robots().modalities();
+  num_robots_ = static_cast<int>(robots.size());
+  for (Modality m : robots) {
+    const auto it = std::find(names.begin(), names.end(), modality_name(m));
+    if (it == names.end()) {
+      std::ostringstream msg;
+      msg << "perceived environment: a robot carries '" << modality_name(m) << "' but the M2VAE's modalities are";
+      for (const auto& n : names) msg << " '" << n << "'";
+      throw Error(msg.str());
+    }
+    const int head = static_cast<int>(it - names.begin());
+    const int64_t vae_dim = vae_->options().modalities()[head].size;
+    const int sensor_dim = options_.world().sensors().dim(m);
+    if (vae_dim != sensor_dim)
+      throw Error(
+          fmt::format("perceived environment: the M2VAE's '{}' input has size {} but the world's {} gives {} values",
+                      modality_name(m), vae_dim, modality_name(m), sensor_dim));
+    heads_.push_back(head);
+  }
+  layout_ = options_.layout(latent_dim_, static_cast<int>(names.size()));
+  for (int c = 0; c < options_.world().classes().size(); ++c)
+    identifying_.push_back(identifying_modalities(options_.world().classes(), c));
+  const int N = options_.world().objects().count();
+  max_steps_ = options_.max_steps() > 0 ? options_.max_steps() : N + 1;
+  envs_.resize(num_envs);
+  mu_ = torch::zeros({num_envs, N, latent_dim_});
+  logvar_ = torch::zeros({num_envs, N, latent_dim_});
+  rebuild_batch();
+}
+
+// ---- episodes and the policy state ----
+
+void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
+  auto& s = envs_.at(env);
+  s.world = std::move(world);
+  s.seed = seed;
+  s.rng = Rng(derive_seed(seed, streams::kObservationNoise));
+  s.visits.assign(s.world.num_objects(), 0);
+  s.observed.assign(s.world.num_objects(), 0);
+  s.active.assign(num_robots_, true);
+  s.done = false;
+  s.stats = EpisodeStats{};
+  s.events.clear();
+  mu_[env].zero_();
+  logvar_[env].zero_();
+  update_candidates(env);
+}
+
+void PerceivedEnv::reset(int env, uint64_t seed) {
+  envs_.at(env);  // range check before the work
+  start_episode(env, seed, std::move(worlds_.worlds_for({seed})[0]));
+  rebuild_batch();
+}
+
+void PerceivedEnv::reset_all(const std::vector<uint64_t>& seeds) {
+  const int E = num_envs();
+  if (static_cast<int>(seeds.size()) != E)
+    throw Error(fmt::format("perceived environment: reset_all needs {} seeds, got {}", E, seeds.size()));
+  auto worlds = worlds_.worlds_for(seeds);
+  for (int e = 0; e < E; ++e) start_episode(e, seeds[e], std::move(worlds[e]));
+  rebuild_batch();
+}
+
+// The I nearest PoIs (by path distance) that robot k's modality has not seen; a robot without
+// any is idle; a world whose robots are all idle, or that ran max_steps, is done.
+void PerceivedEnv::update_candidates(int env) {
+  auto& s = envs_[env];
+  s.candidates.assign(num_robots_, {});
+  s.distance.assign(num_robots_, {});
+  bool any_active = false;
+  for (int k = 0; k < num_robots_; ++k) {
+    if (!s.active[k]) continue;
+    const int64_t bit = int64_t{1} << heads_[k];
+    std::vector<std::pair<double, int>> open;
+    for (int n = 0; n < s.world.num_objects(); ++n) {
+      if (s.visits[n] & bit) continue;
+      const auto d = normalised_path_distance(s.world, s.world.robots[k].pose.position, n);
+      if (d) open.emplace_back(*d, n);
+    }
+    std::sort(open.begin(), open.end());
+    for (int i = 0; i < std::min<int>(options_.candidates(), static_cast<int>(open.size())); ++i) {
+      s.candidates[k].push_back(open[i].second);
+      s.distance[k].push_back(open[i].first);
+    }
+    if (s.candidates[k].empty()) s.active[k] = false;
+    any_active = any_active || s.active[k];
+  }
+  if (!any_active || s.stats.steps >= max_steps_) {
+    s.done = true;
+    std::fill(s.active.begin(), s.active.end(), false);
+  }
+}
+
+void PerceivedEnv::rebuild_batch() {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates(), S = layout_.dim();
+  const int B = E * K;
+  batch_.state = torch::zeros({B, S});
+  batch_.head = torch::empty({B}, torch::kLong);
+  batch_.mask = torch::zeros({B, I + 1}, torch::kBool);
+  batch_.active = torch::zeros({B}, torch::kBool);
+  batch_.candidate_object = torch::full({B, I}, -1, torch::kLong);
+  batch_.candidate_visits = torch::zeros({B, I}, torch::kLong);
+  batch_.candidate_distance = torch::zeros({B, I});
+  batch_.candidate_needed = torch::zeros({B, I}, torch::kBool);
+  float* state = batch_.state.data_ptr<float>();
+  auto head = batch_.head.accessor<int64_t, 1>();
+  auto mask = batch_.mask.accessor<bool, 2>();
+  auto active = batch_.active.accessor<bool, 1>();
+  auto object = batch_.candidate_object.accessor<int64_t, 2>();
+  auto visits = batch_.candidate_visits.accessor<int64_t, 2>();
+  auto distance = batch_.candidate_distance.accessor<float, 2>();
+  auto needed = batch_.candidate_needed.accessor<bool, 2>();
+  TORCH_INTERNAL_ASSERT(mu_.is_contiguous() && logvar_.is_contiguous());
+  const float* mu = mu_.data_ptr<float>();
+  const float* logvar = logvar_.data_ptr<float>();
+  const int64_t N = mu_.size(1), D = latent_dim_;
+  for (int e = 0; e < E; ++e) {
+    const auto& s = envs_[e];
+    for (int k = 0; k < K; ++k) {
+      const int r = e * K + k;
+      head[r] = heads_[k];
+      if (s.done || s.active.empty() || !s.active[k]) continue;
+      active[r] = true;
+      mask[r][I] = true;  // NOP
+      const unsigned robot_bit = 1u << static_cast<int>(options_.world().robots().modalities()[k]);
+      for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+        const int n = s.candidates[k][i];
+        mask[r][i] = true;
+        object[r][i] = n;
+        visits[r][i] = s.observed[n];
+        distance[r][i] = static_cast<float>(s.distance[k][i]);
+        needed[r][i] = (identifying_[s.world.objects[n].class_id] & robot_bit) != 0;
+        const int64_t at = (e * N + n) * D;
+        layout_.write_slot(state + static_cast<int64_t>(r) * S, static_cast<int>(i),
+                           SlotValues{mu + at, logvar + at, s.distance[k][i], s.observed[n]});
+      }
+    }
+  }
+}
+
+torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const torch::Tensor& perm) const {
+  const int64_t I = options_.candidates(), S = layout_.dim();
+  if (state.dim() != 2 || state.size(1) != S || perm.dim() != 2 || perm.size(0) != state.size(0) || perm.size(1) != I)
+    throw Error(
+        fmt::format("perceived environment: permute_candidates needs states [B, {}] and permutations [B, {}]", S, I));
+  return state.gather(1, layout_.permutation_columns(perm));
+}
+
+void PerceivedEnv::set_class_belief(ClassBelief belief) {
+  if (!belief.defined()) throw Error("perceived environment: the class belief is empty");
+  if (belief.num_modalities() != vae_->num_modalities())
+    throw Error(fmt::format("perceived environment: the class belief covers {} modalities, the M2VAE has {}",
+                            belief.num_modalities(), vae_->num_modalities()));
+  const auto D = belief.by_subset()[1].means().size(1);
+  if (D != latent_dim_)
+    throw Error(
+        fmt::format("perceived environment: the class belief is for embeddings of size {}, the M2VAE's latent "
+                    "size is {}",
+                    D, latent_dim_));
+  belief_ = std::move(belief);
+}
+
+// ---- fusion and its information gain (step and expected_gains) ----
+
+PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, const Readings& readings) {
+  const auto R = static_cast<int64_t>(rows.env.size());
+  Fusion f;
+  f.env = torch::tensor(rows.env);
+  f.object = torch::tensor(rows.object);
+  f.before = {mu_.index({f.env, f.object}), logvar_.index({f.env, f.object})};
+  std::vector<int64_t> seen(R);
+  for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows.env[j]].observed[rows.object[j]];
+  const auto x = readings(f.before);
+  f.after = vae_->fuse(f.before.mu, torch::tensor(seen), head, x);
+  f.gain = information_gain(f.before, f.after, seen, head).contiguous();
+  return f;
+}
+
+PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, const std::vector<float>& readings) {
+  return fuse_rows(rows, head, [&](const torch_modules::Gaussian&) {
+    const auto R = static_cast<int64_t>(rows.env.size());
+    // A copy: from_blob only views the vector.
+    return torch::from_blob(const_cast<float*>(readings.data()), {R, static_cast<int64_t>(readings.size()) / R})
+        .clone();
+  });
+}
+
+torch::Tensor PerceivedEnv::information_gain(const torch_modules::Gaussian& before,
+                                             const torch_modules::Gaussian& after, const std::vector<int64_t>& seen,
+                                             int head) const {
+  if (options_.reward_measure() == RewardMeasure::kClassKl) {
+    if (!belief_.defined())
+      throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
+    std::vector<int64_t> now(seen);
+    for (auto& v : now) v |= int64_t{1} << head;
+    return belief_.information(before.mu, seen, after.mu, now);
+  }
+  return options_.kl_direction() == KlDirection::kForward ? torch_modules::kl_divergence(before, after)
+                                                          : torch_modules::kl_divergence(after, before);
+}
+
+float PerceivedEnv::reward_of(double gain, double distance) const {
+  return static_cast<float>(options_.reward_scale() * gain - options_.travel_cost() * distance);
+}
+
+// ---- a joint step ----
+
+StepResult PerceivedEnv::step(const torch::Tensor& actions) {
+  torch::NoGradGuard no_grad;
+  const int E = num_envs(), K = num_robots_;
+  if (actions.dim() != 1 || actions.size(0) != E * K)
+    throw Error(fmt::format("perceived environment: step needs one action per robot and world, int64 [{}]", E * K));
+  const auto act = actions.to(torch::kLong).contiguous();
+  std::vector<bool> was_done;
+  StepResult out = begin_step(was_done);
+  // expected_reward: every candidate's belief gain in the state the robots decided on, float [E·K, I], contiguous
+  // (expected_gains fills a fresh tensor), and every action's reward from it, before anything moves.
+  torch::Tensor expected;
+  if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, streams::kRewardDraws);
+  const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
+  if (expected_gain) candidate_rewards(expected_gain, out);
+  // Robots act in index order; within one robot index all worlds are fused in one batch.
+  for (int k = 0; k < K; ++k) robots_act(k, act.data_ptr<int64_t>(), expected_gain, out);
+  end_step(was_done, out);
+  rebuild_batch();
+  return out;
+}
+
+// The step's outputs, zero, and its events cleared; `was_done`: the worlds whose episode was over before it.
+StepResult PerceivedEnv::begin_step(std::vector<bool>& was_done) {
+  const int E = num_envs(), K = num_robots_;
+  StepResult out;
+  out.team_reward = torch::zeros({E});
+  out.robot_reward = torch::zeros({E * K});
+  out.kl = torch::zeros({E * K});
+  out.distance = torch::zeros({E * K});
+  out.robot_done = torch::zeros({E * K}, torch::kBool);
+  out.done = torch::zeros({E}, torch::kBool);
+  was_done.resize(E);
+  for (int e = 0; e < E; ++e) {
+    was_done[e] = envs_[e].done;
+    envs_[e].events.assign(K, RobotEvent{});
+    for (int k = 0; k < K; ++k) envs_[e].events[k].robot = k;
+  }
+  return out;
+}
+
+// expected_reward: the reward of every action of every acting robot (scale · expected gain − λ_d · D; NOP 0).
+void PerceivedEnv::candidate_rewards(const float* expected_gain, StepResult& out) const {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  const int64_t A = I + 1;
+  out.candidate_reward = torch::zeros({E * K, A});
+  out.candidate_valid = torch::zeros({E * K, A}, torch::kBool);
+  auto cr = out.candidate_reward.accessor<float, 2>();
+  auto cv = out.candidate_valid.accessor<bool, 2>();
+  for (int e = 0; e < E; ++e)
+    for (int k = 0; k < K; ++k) {
+      const auto& s = envs_[e];
+      if (s.done || !s.active[k]) continue;
+      const int row = e * K + k;
+      for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+        cr[row][i] = reward_of(expected_gain[row * I + i], s.distance[k][i]);
+        cv[row][i] = true;
+      }
+      cv[row][I] = true;  // NOP earns 0
+    }
+}
+
+// Robot k of every world acts: a NOP makes it idle and closes every PoI for its modality; a candidate is driven to
+// and observed, and the observations of all worlds are fused in one batch, which gives their gains and rewards.
+void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expected_gain, StepResult& out) {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  const int64_t bit = int64_t{1} << heads_[k];
+  FusionRows rows;
+  std::vector<double> rows_dist, rows_gain;  // rows_gain: the expected reward's gain
+  std::vector<float> readings;
+  auto dist_out = out.distance.accessor<float, 1>();
+  for (int e = 0; e < E; ++e) {
+    auto& s = envs_[e];
+    if (s.done || !s.active[k]) continue;
+    const int64_t choice = actions[e * K + k];
+    const int available = static_cast<int>(s.candidates[k].size());
+    if (choice == I) {  // NOP: done; PoIs still open for this modality count as visited
+      s.active[k] = false;
+      for (auto& v : s.visits) v |= bit;
+      continue;
+    }
+    if (choice < 0 || choice >= available)
+      throw Error(
+          fmt::format("perceived environment: world {}, robot {}: action {} is masked ({} candidates, NOP = {})", e, k,
+                      choice, available, I));
+    const int n = s.candidates[k][choice];
+    dist_out[e * K + k] = static_cast<float>(drive_and_observe(e, k, n, readings));
+    rows.env.push_back(e);
+    rows.object.push_back(n);
+    rows_dist.push_back(s.distance[k][choice]);
+    if (expected_gain) rows_gain.push_back(expected_gain[(e * K + k) * I + choice]);
+  }
+  if (rows.env.empty()) return;
+  const auto fused = fuse_rows(rows, heads_[k], readings);
+  mu_.index_put_({fused.env, fused.object}, fused.after.mu);
+  logvar_.index_put_({fused.env, fused.object}, fused.after.logvar);
+  auto reward = out.robot_reward.accessor<float, 1>();
+  auto kl_out = out.kl.accessor<float, 1>();
+  const float* gain = fused.gain.data_ptr<float>();
+  for (size_t j = 0; j < rows.env.size(); ++j) {
+    const int e = static_cast<int>(rows.env[j]);
+    envs_[e].visits[rows.object[j]] |= bit;
+    envs_[e].observed[rows.object[j]] |= bit;
+    envs_[e].events[k].kl = gain[j];
+    kl_out[e * K + k] = gain[j];
+    reward[e * K + k] = reward_of(expected_gain ? rows_gain[j] : static_cast<double>(gain[j]), rows_dist[j]);
+  }
+}
+
+// Robot k of world `env` drives to PoI n and observes it (observe_by_robot's draws from the episode's stream, with
+// the path to the object descended once), appending the reading; returns the metres driven.
+double PerceivedEnv::drive_and_observe(int env, int k, int n, std::vector<float>& readings) {
+  auto& s = envs_[env];
+  auto& robot = s.world.robots[k];
+  const auto metres = path_distance(s.world, robot.pose.position, n);
+  const auto stop = approach_pose(s.world, robot.pose.position, n);
+  if (!metres || !stop) throw Error(fmt::format("perceived environment: object {} became unreachable", n));
+  if (record_paths_) s.events[k].path = path_to_object(s.world, robot.pose.position, n);
+  const auto obs =
+      observe_from(s.world, robot.modality,
+                   perturb_pose(observation_pose(s.world, n, stop->position), s.world.observation, s.rng), s.rng);
+  robot.pose = *stop;
+  readings.insert(readings.end(), obs.reading.begin(), obs.reading.end());
+  s.events[k].object = n;
+  s.events[k].distance = *metres;
+  s.stats.path_length += *metres;
+  s.stats.observations += 1;
+  return *metres;
+}
+
+// The team rewards and episode totals, the next candidates and who is done.
+void PerceivedEnv::end_step(const std::vector<bool>& was_done, StepResult& out) {
+  const int E = num_envs(), K = num_robots_;
+  auto reward = out.robot_reward.accessor<float, 1>();
+  auto team = out.team_reward.accessor<float, 1>();
+  auto robot_done = out.robot_done.accessor<bool, 1>();
+  auto done = out.done.accessor<bool, 1>();
+  for (int e = 0; e < E; ++e) {
+    auto& s = envs_[e];
+    if (was_done[e]) {
+      done[e] = true;
+      for (int k = 0; k < K; ++k) robot_done[e * K + k] = true;
+      continue;
+    }
+    double sum = 0;
+    for (int k = 0; k < K; ++k) sum += reward[e * K + k];
+    team[e] = static_cast<float>(options_.team_reward() == TeamReward::kSum ? sum : sum / K);
+    s.stats.steps += 1;
+    s.stats.team_return += team[e];
+    update_candidates(e);
+    done[e] = s.done;
+    for (int k = 0; k < K; ++k) robot_done[e * K + k] = s.done || !s.active[k];
+  }
+}
+
+}  // namespace m2as::envs
