@@ -48,27 +48,9 @@ void validate(const MapGeneratorOptions& o) {
     bad("round_obstacle_fraction", "a number in [0, 1]", o.round_obstacle_fraction());
 }
 
-}  // namespace
-
-GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
-  validate(o);
-  const double res = o.resolution();
-  const int W = static_cast<int>(std::lround(o.width() / res));
-  const int H = static_cast<int>(std::lround(o.height() / res));
-  const int t = std::max(1, static_cast<int>(std::lround(o.wall_thickness() / res)));
-  const int min_room = static_cast<int>(std::lround(o.min_room_size() / res));
-  const int door = std::max(1, static_cast<int>(std::lround(o.door_width() / res)));
-  const int margin = static_cast<int>(std::ceil(o.robot_radius() / res)) + 1;
-  Rng rng(seed);
-
-  GridMap map(W, H, res, Eigen::Vector2d::Zero(), CellState::kFree);
-  fill(map, {0, 0, W, t}, CellState::kOccupied);
-  fill(map, {0, H - t, W, H}, CellState::kOccupied);
-  fill(map, {0, 0, t, H}, CellState::kOccupied);
-  fill(map, {W - t, 0, W, H}, CellState::kOccupied);
-
-  // Rooms: recursive binary splits; each split wall gets one door; a wall may not be placed
-  // where it would touch an existing door.
+// Rooms: recursive binary splits of the inner area (walls `t` cells thick); each split wall gets one door; a wall
+// may not be placed where it would touch an existing door (within `margin` cells). Returns the doors.
+std::vector<Rect> add_rooms(GridMap& map, int t, int min_room, int door, int margin, Rng& rng) {
   std::vector<Rect> doors;
   std::function<void(const Rect&)> split = [&](const Rect& r) {
     if (min_room <= 0) return;
@@ -105,9 +87,14 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
       return;
     }
   };
-  split({t, t, W - t, H - t});
+  split({t, t, map.width() - t, map.height() - t});
+  return doors;
+}
 
-  // Obstacles: discs and rotated rectangles, kept away from doors.
+// Obstacles: discs and rotated rectangles inside the outer walls (`t` cells), kept away from the doors.
+void add_obstacles(GridMap& map, const MapGeneratorOptions& o, int t, const std::vector<Rect>& doors, Rng& rng) {
+  const double res = o.resolution();
+  const int W = map.width(), H = map.height();
   const double door_gap = 2.0 * o.robot_radius() + res;
   int placed = 0;
   for (int attempt = 0; attempt < 30 * o.obstacles() && placed < o.obstacles(); ++attempt) {
@@ -139,9 +126,13 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
       }
     ++placed;
   }
+}
 
-  // Connected free space: keep the largest traversable component K, the free cells within
-  // robot_radius + one cell of it, and of those the 8-connected free component containing K.
+// Connected free space: keep the largest traversable component K, the free cells within
+// robot_radius + one cell of it, and of those the 8-connected free component containing K.
+void keep_connected_free_space(GridMap& map, const MapGeneratorOptions& o) {
+  const double res = o.resolution();
+  const int W = map.width(), H = map.height();
   const NavGrid nav = make_nav_grid(map, o.robot_radius());
   const Components comps = connected_components(nav.traversable, W, H);
   const int main = comps.largest();
@@ -169,6 +160,30 @@ GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
   const int keep_label = free_comps.labels[seed_cell];
   for (int i = 0; i < W * H; ++i)
     if (free_comps.labels[i] != keep_label) map.cells()[i] = static_cast<uint8_t>(CellState::kOccupied);
+}
+
+}  // namespace
+
+GridMap generate_map(const MapGeneratorOptions& o, uint64_t seed) {
+  validate(o);
+  const double res = o.resolution();
+  const int W = static_cast<int>(std::lround(o.width() / res));
+  const int H = static_cast<int>(std::lround(o.height() / res));
+  const int t = std::max(1, static_cast<int>(std::lround(o.wall_thickness() / res)));
+  const int min_room = static_cast<int>(std::lround(o.min_room_size() / res));
+  const int door = std::max(1, static_cast<int>(std::lround(o.door_width() / res)));
+  const int margin = static_cast<int>(std::ceil(o.robot_radius() / res)) + 1;
+  Rng rng(seed);
+
+  GridMap map(W, H, res, Eigen::Vector2d::Zero(), CellState::kFree);
+  fill(map, {0, 0, W, t}, CellState::kOccupied);  // the outer walls
+  fill(map, {0, H - t, W, H}, CellState::kOccupied);
+  fill(map, {0, 0, t, H}, CellState::kOccupied);
+  fill(map, {W - t, 0, W, H}, CellState::kOccupied);
+  // One stream, in this order: the rooms' draws, then the obstacles'.
+  const std::vector<Rect> doors = add_rooms(map, t, min_room, door, margin, rng);
+  add_obstacles(map, o, t, doors, rng);
+  keep_connected_free_space(map, o);
   std::ostringstream src;
   src << "procedural map (seed " << seed << ")";
   map.set_source(src.str());

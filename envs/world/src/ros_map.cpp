@@ -55,9 +55,37 @@ std::string format(double v) {
   return s.str();
 }
 
-}  // namespace
+// The keys of a map_server YAML, checked.
+struct MapYaml {
+  fs::path image;  // relative to the YAML's folder made absolute
+  double resolution = 0, origin_x = 0, origin_y = 0;
+  bool negate = false;
+  double occupied_thresh = 0, free_thresh = 0;
+};
 
-GridMap load_ros_map(const std::string& yaml_path) {
+// negate: 0 / 1 or a boolean.
+bool read_negate(const YAML::Node& root, const std::string& file) {
+  const YAML::Node negate_node = require(root, file, "negate");
+  bool negate = false;
+  bool ok = negate_node.IsScalar();
+  if (ok) {
+    try {
+      const int v = negate_node.as<int>();
+      ok = v == 0 || v == 1;
+      negate = v == 1;
+    } catch (const YAML::Exception&) {
+      try {
+        negate = negate_node.as<bool>();
+      } catch (const YAML::Exception&) {
+        ok = false;
+      }
+    }
+  }
+  if (!ok) fail(file, "negate", "expected 0 or 1, got " + show(negate_node));
+  return negate;
+}
+
+MapYaml read_map_yaml(const std::string& yaml_path) {
   const std::string& file = yaml_path;
   if (!fs::exists(yaml_path)) throw Error(file + ": map YAML file not found");
   YAML::Node root;
@@ -67,67 +95,52 @@ GridMap load_ros_map(const std::string& yaml_path) {
     throw Error(file + ": cannot read the map YAML: " + e.what());
   }
   if (!root.IsMap()) throw Error(file + ": expected a YAML mapping of map_server keys, got " + show(root));
+  MapYaml y;
 
   // image
   const YAML::Node image_node = require(root, file, "image");
   if (!image_node.IsScalar() || image_node.Scalar().empty())
     fail(file, "image", "expected an image file name, got " + show(image_node));
-  fs::path image_path = image_node.Scalar();
-  if (image_path.is_relative()) image_path = fs::path(yaml_path).parent_path() / image_path;
+  y.image = image_node.Scalar();
+  if (y.image.is_relative()) y.image = fs::path(yaml_path).parent_path() / y.image;
 
   // resolution
-  const double resolution = number(require(root, file, "resolution"), file, "resolution", "a positive number");
-  if (!(resolution > 0.0)) fail(file, "resolution", "expected a positive number, got " + format(resolution));
+  y.resolution = number(require(root, file, "resolution"), file, "resolution", "a positive number");
+  if (!(y.resolution > 0.0)) fail(file, "resolution", "expected a positive number, got " + format(y.resolution));
 
   // origin [x, y, yaw]
   const YAML::Node origin_node = require(root, file, "origin");
   if (!origin_node.IsSequence() || (origin_node.size() != 3 && origin_node.size() != 2))
     fail(file, "origin", "expected a list [x, y, yaw] of numbers, got " + show(origin_node));
-  const double ox = number(origin_node[0], file, "origin", "a list [x, y, yaw] of numbers");
-  const double oy = number(origin_node[1], file, "origin", "a list [x, y, yaw] of numbers");
+  y.origin_x = number(origin_node[0], file, "origin", "a list [x, y, yaw] of numbers");
+  y.origin_y = number(origin_node[1], file, "origin", "a list [x, y, yaw] of numbers");
   if (origin_node.size() == 3) {
     const double yaw = number(origin_node[2], file, "origin", "a list [x, y, yaw] of numbers");
     if (yaw != 0.0) fail(file, "origin", "a rotated map (yaw " + format(yaw) + ") is not supported; expected yaw 0");
   }
 
-  // negate: 0 / 1 or a boolean
-  const YAML::Node negate_node = require(root, file, "negate");
-  bool negate = false;
-  {
-    bool ok = negate_node.IsScalar();
-    if (ok) {
-      try {
-        const int v = negate_node.as<int>();
-        ok = v == 0 || v == 1;
-        negate = v == 1;
-      } catch (const YAML::Exception&) {
-        try {
-          negate = negate_node.as<bool>();
-        } catch (const YAML::Exception&) {
-          ok = false;
-        }
-      }
-    }
-    if (!ok) fail(file, "negate", "expected 0 or 1, got " + show(negate_node));
-  }
+  y.negate = read_negate(root, file);
 
-  const double occupied_thresh =
-      number(require(root, file, "occupied_thresh"), file, "occupied_thresh", "a number in [0, 1]");
-  if (occupied_thresh < 0.0 || occupied_thresh > 1.0)
-    fail(file, "occupied_thresh", "expected a number in [0, 1], got " + format(occupied_thresh));
-  const double free_thresh = number(require(root, file, "free_thresh"), file, "free_thresh", "a number in [0, 1]");
-  if (free_thresh < 0.0 || free_thresh > 1.0)
-    fail(file, "free_thresh", "expected a number in [0, 1], got " + format(free_thresh));
-  if (free_thresh > occupied_thresh)
+  y.occupied_thresh = number(require(root, file, "occupied_thresh"), file, "occupied_thresh", "a number in [0, 1]");
+  if (y.occupied_thresh < 0.0 || y.occupied_thresh > 1.0)
+    fail(file, "occupied_thresh", "expected a number in [0, 1], got " + format(y.occupied_thresh));
+  y.free_thresh = number(require(root, file, "free_thresh"), file, "free_thresh", "a number in [0, 1]");
+  if (y.free_thresh < 0.0 || y.free_thresh > 1.0)
+    fail(file, "free_thresh", "expected a number in [0, 1], got " + format(y.free_thresh));
+  if (y.free_thresh > y.occupied_thresh)
     fail(file, "free_thresh",
-         "expected a number not above occupied_thresh (" + format(occupied_thresh) + "), got " + format(free_thresh));
+         "expected a number not above occupied_thresh (" + format(y.occupied_thresh) + "), got " +
+             format(y.free_thresh));
 
   if (const YAML::Node mode = root["mode"]; mode && !mode.IsNull()) {
     if (!mode.IsScalar() || (mode.Scalar() != "trinary" && mode.Scalar() != "scale"))
       fail(file, "mode", "expected 'trinary' or 'scale', got " + show(mode));
   }
+  return y;
+}
 
-  // The image.
+// The map image, 8-bit with 1, 3 or 4 channels (16-bit images scaled down).
+cv::Mat read_map_image(const std::string& file, const fs::path& image_path) {
   const std::string image_str = image_path.string();
   if (!fs::exists(image_path)) fail(file, "image", "image file '" + image_str + "' not found");
   cv::Mat img;
@@ -142,11 +155,17 @@ GridMap load_ros_map(const std::string& yaml_path) {
   const int channels = img.channels();
   if (channels != 1 && channels != 3 && channels != 4)
     fail(file, "image", "image '" + image_str + "': expected 1, 3 or 4 channels, got " + std::to_string(channels));
+  return img;
+}
 
-  GridMap map(img.cols, img.rows, resolution, Eigen::Vector2d(ox, oy), CellState::kUnknown);
+// Trinary semantics: occupancy p = (255 − v) / 255 (v / 255 negated) above occupied_thresh is occupied, below
+// free_thresh free, else unknown; a fully transparent pixel is unknown.
+GridMap trinary_map(const cv::Mat& img, const MapYaml& y) {
+  const int channels = img.channels();
+  GridMap map(img.cols, img.rows, y.resolution, Eigen::Vector2d(y.origin_x, y.origin_y), CellState::kUnknown);
   for (int r = 0; r < img.rows; ++r) {
     const uint8_t* row = img.ptr<uint8_t>(r);
-    const int y = img.rows - 1 - r;  // image top row is the map's top
+    const int map_y = img.rows - 1 - r;  // image top row is the map's top
     for (int x = 0; x < img.cols; ++x) {
       const uint8_t* px = row + x * channels;
       double v;
@@ -155,23 +174,32 @@ GridMap load_ros_map(const std::string& yaml_path) {
       } else {
         v = (px[0] + px[1] + px[2]) / 3.0;
         if (channels == 4 && px[3] == 0) {  // fully transparent: unknown
-          map.set(x, y, CellState::kUnknown);
+          map.set(x, map_y, CellState::kUnknown);
           continue;
         }
       }
-      const double p = negate ? v / 255.0 : (255.0 - v) / 255.0;
+      const double p = y.negate ? v / 255.0 : (255.0 - v) / 255.0;
       CellState s = CellState::kUnknown;
-      if (p > occupied_thresh)
+      if (p > y.occupied_thresh)
         s = CellState::kOccupied;
-      else if (p < free_thresh)
+      else if (p < y.free_thresh)
         s = CellState::kFree;
-      map.set(x, y, s);
+      map.set(x, map_y, s);
     }
   }
+  return map;
+}
+
+}  // namespace
+
+GridMap load_ros_map(const std::string& yaml_path) {
+  const std::string& file = yaml_path;
+  const MapYaml y = read_map_yaml(yaml_path);
+  GridMap map = trinary_map(read_map_image(file, y.image), y);
   if (map.count(CellState::kFree) == 0)
     fail(file, "image",
-         "image '" + image_str + "' has no free cell (with free_thresh " + format(free_thresh) + ", negate " +
-             (negate ? "1" : "0") + "); a map needs free space");
+         "image '" + y.image.string() + "' has no free cell (with free_thresh " + format(y.free_thresh) + ", negate " +
+             (y.negate ? "1" : "0") + "); a map needs free space");
   map.set_source(yaml_path);
   return map;
 }
