@@ -51,7 +51,8 @@ add_subdirectory(trainers)
 
 # m2as::m2as: everything a LibTorch user links.
 add_library(m2as INTERFACE)
-target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers)
+target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_world m2as_perceived_env m2as_agents
+  m2as_trainers)
 add_library(m2as::m2as ALIAS m2as)
 
 if(M2AS_BUILD_TESTS)
@@ -66,13 +67,13 @@ if(M2AS_BUILD_BENCH)
 endif()
 
 # ---- install rules and the exported CMake package ----
-install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers
+install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_world m2as_perceived_env m2as_agents m2as_trainers
   EXPORT m2asTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS m2as_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder core data torch_modules envs agents trainers)
+foreach(folder core data torch_modules envs/world envs/perceived agents trainers)
   install(DIRECTORY ${folder}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endforeach()
 install(EXPORT m2asTargets NAMESPACE m2as:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/m2as)

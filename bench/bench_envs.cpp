@@ -8,8 +8,8 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "m2as/envs/env_data.h"
-#include "m2as/envs/world.h"
+#include "m2as/envs/perceived/env_data.h"
+#include "m2as/envs/world/world.h"
 
 using namespace m2as::envs;
 

@@ -11,7 +11,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 
 using namespace m2as;
 using namespace m2as::envs;

@@ -2,7 +2,7 @@
 # GoogleTest *suite*: LibTorch takes about a second to load, so one process per suite (not per
 # test) keeps the suite's wall time down and lets a suite's fixtures be built once. The tests
 # mirror the sources: tests/<folder>/test_<source>.cpp tests <folder>/src/<source>.cpp (folders
-# core, data, torch_modules, envs, agents, trainers; trainers/test_main.cpp the command line);
+# core, data, torch_modules, envs/world, envs/perceived, agents, trainers; trainers/test_main.cpp the command line);
 # tests/test_package.cpp the installed CMake package. A suite lives in one file.
 find_package(GTest REQUIRED)
 # M2AS_TEST_GLOB narrows the files while developing (e.g. -DM2AS_TEST_GLOB=test_m2vae.cpp; it
@@ -12,7 +12,7 @@ list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIAB
 file(GLOB_RECURSE M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
 target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv ZLIB::ZLIB GTest::gtest GTest::gtest_main)
-# The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived_env_util.h").
+# The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived/perceived_env_util.h").
 target_include_directories(m2as_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)
 target_compile_definitions(m2as_tests PRIVATE

@@ -3,7 +3,7 @@
 // a small valid PGM. The image is written as map.pgm and map.png, so either name exercises a
 // decoder.
 #include "fuzz_util.h"
-#include "m2as/envs/ros_map.h"
+#include "m2as/envs/world/ros_map.h"
 
 namespace {
 

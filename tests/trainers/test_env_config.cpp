@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "m2as/envs/world.h"
+#include "m2as/envs/world/world.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/env_config.h"
 #include "m2as/trainers/pretrain.h"

@@ -19,7 +19,7 @@
 
 #include "m2as/data/dataset.h"
 #include "m2as/data/mog.h"
-#include "m2as/envs/env_data.h"
+#include "m2as/envs/perceived/env_data.h"
 #include "m2as/torch_modules/naive_bayes.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"

@@ -13,7 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "envs/perceived_env_util.h"
+#include "envs/perceived/perceived_env_util.h"
 #include "m2as/agents/policy.h"
 #include "m2as/core/error.h"
 #include "m2as/trainers/config.h"

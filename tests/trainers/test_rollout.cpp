@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "envs/perceived_env_util.h"
+#include "envs/perceived/perceived_env_util.h"
 #include "m2as/agents/policy.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/naive_bayes.h"
 #include "m2as/trainers/policy_evaluation.h"
 #include "m2as/trainers/rollout.h"

@@ -23,7 +23,7 @@
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"
 #include "m2as/data/dataset.h"
-#include "m2as/envs/env_data.h"
+#include "m2as/envs/perceived/env_data.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/evaluate.h"

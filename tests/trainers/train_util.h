@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "m2as/data/dataset.h"
-#include "m2as/envs/env_data.h"
+#include "m2as/envs/perceived/env_data.h"
 #include "m2as/trainers/checkpoint.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/rl_config.h"

@@ -16,7 +16,7 @@
 #include "m2as/agents/policy_registry.h"
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
-#include "m2as/envs/render.h"
+#include "m2as/envs/world/render.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/report.h"
 #include "m2as/trainers/rl_checkpoint.h"

@@ -3,7 +3,7 @@
 // means of the pretraining (train) split; the joint one is also the evaluation's classifier.
 #pragma once
 
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/checkpoint.h"
 

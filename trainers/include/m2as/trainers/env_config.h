@@ -29,8 +29,8 @@
 
 #include <string>
 
-#include "m2as/envs/env_data.h"
-#include "m2as/envs/world.h"
+#include "m2as/envs/perceived/env_data.h"
+#include "m2as/envs/world/world.h"
 #include "m2as/trainers/config.h"
 
 namespace m2as::trainers {

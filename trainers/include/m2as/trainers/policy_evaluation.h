@@ -13,7 +13,7 @@
 
 #include "m2as/agents/policy.h"
 #include "m2as/data/dataset.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/naive_bayes.h"
 #include "m2as/trainers/rollout.h"
 

@@ -12,7 +12,7 @@
 
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/rl_config.h"
 

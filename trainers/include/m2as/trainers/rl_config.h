@@ -10,7 +10,7 @@
 
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/trainers/config.h"
 #include "m2as/trainers/distributed.h"
 #include "m2as/trainers/policy_evaluation.h"

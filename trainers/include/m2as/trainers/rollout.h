@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "m2as/agents/policy.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 
 namespace m2as::trainers {
 

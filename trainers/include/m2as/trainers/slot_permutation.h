@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "m2as/agents/transitions.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 
 namespace m2as::trainers {
 
