@@ -27,13 +27,18 @@ add_executable(m2as_pch_exe cmake/pch_main.cpp)
 target_link_libraries(m2as_pch_exe PRIVATE torch)
 target_precompile_headers(m2as_pch_exe PRIVATE <torch/torch.h>)
 
+# m2as_library(name folder [NO_TORCH_PCH] sources...): a library whose headers are folder/include. NO_TORCH_PCH: without
+# the precompiled torch/torch.h, for a library without LibTorch (m2as_world), whose sources must then not see it.
 function(m2as_library name folder)
-  add_library(${name} ${ARGN})
+  cmake_parse_arguments(PARSE_ARGV 2 arg "NO_TORCH_PCH" "" "")
+  add_library(${name} ${arg_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${folder}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${name} PUBLIC cxx_std_17)  # exported: consumers need C++17 too
-  target_precompile_headers(${name} REUSE_FROM m2as_pch)
+  if(NOT arg_NO_TORCH_PCH)
+    target_precompile_headers(${name} REUSE_FROM m2as_pch)
+  endif()
   target_compile_options(${name} PRIVATE -Wall -Wextra)
 endfunction()
 
@@ -46,7 +51,7 @@ add_subdirectory(trainers)
 
 # m2as::m2as: everything a LibTorch user links.
 add_library(m2as INTERFACE)
-target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents m2as_trainers)
+target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_world m2as_perceived_env m2as_agents m2as_trainers)
 add_library(m2as::m2as ALIAS m2as)
 
 if(M2AS_BUILD_TESTS)
@@ -66,13 +71,13 @@ set(M2AS_TRAINER_TARGETS m2as_trainers)
 foreach(room ${M2AS_TRAINER_ROOMS})
   list(APPEND M2AS_TRAINER_TARGETS m2as_trainers_${room})
 endforeach()
-install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_envs m2as_agents ${M2AS_TRAINER_TARGETS}
+install(TARGETS m2as m2as_core m2as_data m2as_torch_modules m2as_world m2as_perceived_env m2as_agents ${M2AS_TRAINER_TARGETS}
   EXPORT m2asTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS m2as_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-set(M2AS_INCLUDE_FOLDERS core data torch_modules envs agents)
+set(M2AS_INCLUDE_FOLDERS core data torch_modules envs/world envs/perceived agents)
 foreach(room ${M2AS_TRAINER_ROOMS})
   list(APPEND M2AS_INCLUDE_FOLDERS trainers/${room})
 endforeach()

@@ -12,7 +12,7 @@ list(TRANSFORM M2AS_TEST_GLOB PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIAB
 file(GLOB_RECURSE M2AS_TEST_SOURCES CONFIGURE_DEPENDS ${M2AS_TEST_PATTERNS})
 add_executable(m2as_tests ${M2AS_TEST_SOURCES})
 target_link_libraries(m2as_tests PRIVATE m2as m2as_opencv ZLIB::ZLIB GTest::gtest GTest::gtest_main)
-# The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived_env_util.h").
+# The shared helpers: "test_util.h", "torch_util.h" and the folders' ("envs/perceived/perceived_env_util.h").
 target_include_directories(m2as_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(m2as_tests REUSE_FROM m2as_pch_exe)
 target_compile_definitions(m2as_tests PRIVATE

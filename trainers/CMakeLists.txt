@@ -26,16 +26,16 @@ target_link_libraries(m2as_trainers_plot PUBLIC torch PRIVATE m2as_core m2as_ope
 m2as_room(m2as_trainers_evaluation evaluation
   evaluation/src/episode_seeds.cpp evaluation/src/rollout.cpp evaluation/src/statistics.cpp
   evaluation/src/decision_metrics.cpp evaluation/src/policy_evaluation.cpp evaluation/src/evaluation_report.cpp)
-target_link_libraries(m2as_trainers_evaluation PUBLIC m2as_agents m2as_envs m2as_data nlohmann_json::nlohmann_json
+target_link_libraries(m2as_trainers_evaluation PUBLIC m2as_agents m2as_perceived_env m2as_data nlohmann_json::nlohmann_json
   PRIVATE m2as_core fmt::fmt)
 
 m2as_room(m2as_trainers_world world world/src/world_config.cpp world/src/generate_data.cpp world/src/render_world.cpp)
-target_link_libraries(m2as_trainers_world PUBLIC m2as_trainers_run m2as_envs PRIVATE m2as_opencv)
+target_link_libraries(m2as_trainers_world PUBLIC m2as_trainers_run m2as_perceived_env PRIVATE m2as_opencv)
 
 m2as_room(m2as_trainers_vae vae
   vae/src/pretrain_config.cpp vae/src/pretrain.cpp vae/src/vae_checkpoint.cpp vae/src/vae_evaluation.cpp
   vae/src/class_belief_fit.cpp vae/src/vae_export.cpp)
-target_link_libraries(m2as_trainers_vae PUBLIC m2as_trainers_run m2as_torch_modules m2as_envs m2as_data
+target_link_libraries(m2as_trainers_vae PUBLIC m2as_trainers_run m2as_torch_modules m2as_perceived_env m2as_data
   PRIVATE m2as_trainers_plot)
 
 m2as_room(m2as_trainers_rl rl

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "m2as/data/dataset.h"
-#include "m2as/envs/env_data.h"
+#include "m2as/envs/perceived/env_data.h"
 #include "m2as/trainers/rl/rl_config.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/vae/vae_checkpoint.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "envs/perceived_env_util.h"
+#include "envs/perceived/perceived_env_util.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"

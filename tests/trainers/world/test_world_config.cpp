@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "m2as/envs/world.h"
+#include "m2as/envs/world/world.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/vae/pretrain.h"
 #include "m2as/trainers/world/world_config.h"

@@ -11,7 +11,7 @@
 #include "m2as/data/dataset.h"
 #include "m2as/data/mnist_fashion.h"
 #include "m2as/data/mog.h"
-#include "m2as/envs/env_data.h"
+#include "m2as/envs/perceived/env_data.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"

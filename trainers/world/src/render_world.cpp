@@ -4,7 +4,7 @@
 #include <fmt/format.h>
 
 #include "m2as/core/image.h"
-#include "m2as/envs/render.h"
+#include "m2as/envs/world/render.h"
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/run_folder.h"
 #include "m2as/trainers/world/world_config.h"

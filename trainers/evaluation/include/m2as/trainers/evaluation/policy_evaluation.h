@@ -11,7 +11,7 @@
 
 #include "m2as/agents/policy.h"
 #include "m2as/data/dataset.h"
-#include "m2as/envs/perceived_env.h"
+#include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/naive_bayes.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/evaluation/rollout.h"
