@@ -75,7 +75,7 @@ struct PerceivedEnvOptions {
   /// Reward an observation with the chosen candidate's expected gain under the belief before it
   /// (expected_gains(kBelief), draws of their own) instead of the realised gain; the real
   /// observation is still fused. Off in the paper. The realised gain scatters around its
-  /// expectation with the object's hidden class (README, 'Why the Q-network learns so little').
+  /// expectation with the object's hidden class (docs/design.md#reward).
   TORCH_ARG(bool, expected_reward) = false;
 
  public:
