@@ -56,6 +56,24 @@ Config load_config(const std::string& path, const std::vector<std::string>& sets
   return c;
 }
 
+Config RunCommandOptions::load() const { return load_config(config, sets, seed, threads); }
+
+RunFolderOptions RunCommandOptions::folder() const {
+  return RunFolderOptions().resume(resume).force(force).inputs({{"config", config}});
+}
+
+void add_run_options(CLI::App& app, RunCommandOptions& o, const std::string& config_help,
+                     const std::string& set_example, const std::string& resume_help) {
+  app.add_option("--config", o.config, config_help)->required()->check(CLI::ExistingFile);
+  app.add_option("--out", o.out, "run folder")->required();
+  app.add_option("--set", o.sets, "override a config key: " + set_example);
+  app.add_option("--seed", o.seed, "seed (default: the config's)")->check(whole_number(0));
+  app.add_option("--threads", o.threads, "LibTorch threads (default: the config's)")->check(thread_count());
+  auto* resume = app.add_flag("--resume", o.resume, resume_help);
+  app.add_flag("--force", o.force, "start over in a folder that holds a run (its run files are replaced)")
+      ->excludes(resume);
+}
+
 std::string parent_folder(const std::string& file) { return std::filesystem::path(file).parent_path().string(); }
 
 }  // namespace m2as::trainers::cli

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "m2as/trainers/run/config.h"
+#include "m2as/trainers/run/run_folder.h"
 
 namespace m2as::trainers::cli {
 
@@ -22,6 +23,25 @@ CLI::Validator whole_number(int64_t lo, int64_t hi = std::numeric_limits<int64_t
 CLI::Validator real_number(double lo, double hi, bool open_low);
 /// --threads: LibTorch threads, 1 to 256.
 CLI::Validator thread_count();
+
+/// The options of a command that trains into a run folder (pretrain, train): --config, --out,
+/// --set, --seed, --threads, --resume | --force.
+struct RunCommandOptions {
+  std::string config, out;
+  std::vector<std::string> sets;
+  std::optional<int64_t> seed;
+  std::optional<int> threads;
+  bool resume = false, force = false;
+
+  /// Its config file with the command line's overrides (load_config).
+  Config load() const;
+  /// --resume, --force and the config file as the run's first input.
+  RunFolderOptions folder() const;
+};
+/// Adds RunCommandOptions' options to `app`: `config_help` names the config it takes,
+/// `set_example` shows a --set, `resume_help` says what --resume continues from.
+void add_run_options(CLI::App& app, RunCommandOptions& o, const std::string& config_help,
+                     const std::string& set_example, const std::string& resume_help);
 
 /// Loads a config file and applies --set / --seed / --threads overrides (in that order).
 Config load_config(const std::string& path, const std::vector<std::string>& sets, const std::optional<int64_t>& seed,
