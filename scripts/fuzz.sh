@@ -8,8 +8,10 @@
 # past findings (tests/fuzz/regressions/NAME); new inputs go to build-sanitize/fuzz/NAME/corpus,
 # a crash to build-sanitize/fuzz/NAME/ (crash-*, leak-*, timeout-*). Exit status 1 on any finding.
 # A timed run draws its seed at random (long runs find new inputs; docs/reliability.md records
-# them). --ci runs a fixed number of inputs per harness from a fixed seed, starting from the seed
-# corpus and the regressions only (a fresh work corpus), so the same commit gets the same verdict.
+# them). --ci replays every kept input once (the seed corpus and the regressions; no mutation), so
+# the same commit always gets the same verdict: libFuzzer's mutations are not repeatable here even
+# from a fixed seed (two 40 000-input runs of `dataset` from seed 24 and the same corpus ended at
+# 950 and 924 covered edges), because the harnesses' coverage differs from run to run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ci=0
@@ -21,9 +23,6 @@ else
   seconds=${1:-60}
   shift || true
 fi
-# --ci: executions per harness (each about 30 s or less under the sanitizers on two cores) and the seed.
-declare -A ci_runs=([config]=1500 [ros_map]=40000 [dataset]=40000 [vae_checkpoint]=4000 [rl_checkpoint]=4000)
-ci_seed=24
 harnesses=("$@")
 [ ${#harnesses[@]} -gt 0 ] || harnesses=(config ros_map dataset vae_checkpoint rl_checkpoint)
 bash scripts/setup.sh
@@ -41,8 +40,8 @@ for h in "${harnesses[@]}"; do
   dirs=("$work/corpus" "tests/fuzz/corpus/$h")
   [ -d "$regressions" ] && dirs+=("$regressions")
   if [ $ci -eq 1 ]; then
-    length=(-runs="${ci_runs[$h]}" -seed="$ci_seed")
-    echo "fuzz: $h, ${ci_runs[$h]} inputs from seed $ci_seed"
+    length=(-runs=0)  # the inputs of the folders once each, then stop
+    echo "fuzz: $h, every kept input once"
   else
     length=(-max_total_time="$seconds")
     echo "fuzz: $h for ${seconds} s"
@@ -63,7 +62,7 @@ for h in "${harnesses[@]}"; do
   fi
 done
 if [ $ci -eq 1 ]; then
-  printf '\nfuzz: a fixed number of inputs per harness from seed %s\n%s' "$ci_seed" "$summary"
+  printf '\nfuzz: every kept input once per harness\n%s' "$summary"
 else
   printf '\nfuzz: %s s per harness\n%s' "$seconds" "$summary"
 fi
