@@ -6,7 +6,7 @@ find_package(fmt REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of a run's inputs (trainers/run_folder.h)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of a run's inputs (trainers/run/provenance.h)
 
 # Debian ships OpenCV's CMake package only with the meta package libopencv-dev; we install just
 # the component packages we use, so find those components by hand.

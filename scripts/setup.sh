@@ -15,7 +15,7 @@ PACKAGES=(
   libgloo-dev             # c10d Gloo backend for multi-process training
   clang-format            # the formatting check of the test command (scripts/format.sh)
   clang libclang-rt-14-dev  # the sanitizer and libFuzzer build (scripts/build_sanitize.sh, fuzz.sh)
-  libssl-dev              # SHA-256 of the inputs a run folder records (trainers/run_folder.h)
+  libssl-dev              # SHA-256 of the inputs a run folder records (trainers/run/provenance.h)
   nlohmann-json3-dev      # JSON summaries, reports and the digits files of mnist-fashion
   python3-torch           # tests: Python reads our files; torchrun launches the multi-process tests
   "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)

@@ -1,4 +1,4 @@
-// libFuzzer harness: the ROS map_server loader (envs/ros_map.h). The input is the map's YAML,
+// libFuzzer harness: the ROS map_server loader (envs/world/ros_map.h). The input is the map's YAML,
 // optionally followed by a line "#image" and the image's bytes; without it the YAML's image is
 // a small valid PGM. The image is written as map.pgm and map.png, so either name exercises a
 // decoder.

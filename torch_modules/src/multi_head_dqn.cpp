@@ -61,7 +61,7 @@ int64_t MultiHeadDQNImpl::trunk_out() const {
 }
 
 torch::Tensor MultiHeadDQNImpl::equivariant_features(const torch::Tensor& state) {
-  // Mirrored op for op by the TorchScript export (trainers/src/export_policy.cpp): 2-D Linear calls only.
+  // Mirrored op for op by the TorchScript export (trainers/rl/src/policy_export.cpp): 2-D Linear calls only.
   TORCH_CHECK(state.dim() == 2 && state.size(1) == options_.state_dim(), "MultiHeadDQN: state must be [B, ",
               options_.state_dim(), "], got ", state.sizes());
   const int64_t B = state.size(0), I = options_.num_actions() - 1, H = trunk_out();

@@ -126,10 +126,8 @@ std::pair<int, std::string> run_cli(std::vector<std::string> args, const fs::pat
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc), read_text(log)};
 }
 
-}  // namespace
-
-TEST(BadInput, EveryCaseOfTheBadInputTableGetsOneLineAnExitStatusAndWritesNothing) {
-  const auto dir = fresh_dir("bad_input");
+// The rows of docs/reliability.md#bad-input, with the inputs they need made in `dir`.
+std::vector<BadCase> bad_cases(const fs::path& dir) {
   const std::string src = M2AS_SOURCE_DIR;
   const std::string dataset = src + "/tests/fuzz/corpus/dataset/mog_train";
   const std::string rl = src + "/tests/fuzz/corpus/rl_checkpoint/class_kl_tiny";
@@ -279,6 +277,14 @@ TEST(BadInput, EveryCaseOfTheBadInputTableGetsOneLineAnExitStatusAndWritesNothin
        "excludes",
        2},
   };
+  return cases;
+}
+
+}  // namespace
+
+TEST(BadInput, EveryCaseOfTheBadInputTableGetsOneLineAnExitStatusAndWritesNothing) {
+  const auto dir = fresh_dir("bad_input");
+  const auto cases = bad_cases(dir);
   for (size_t i = 0; i < cases.size(); ++i) {
     const auto& c = cases[i];
     const fs::path out = dir / fmt::format("out{}", i);

@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <functional>
+#include <limits>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,8 +58,8 @@ struct Setting {
   }
 
   // One joint step in which every deciding robot takes its first candidate, handed to the learner
-  // as the rollout would; the step as the learner saw it.
-  RolloutStep step(int64_t index) {
+  // as the rollout would (after `edit` changed its result); the step as the learner saw it.
+  RolloutStep step(int64_t index, const std::function<void(envs::StepResult&)>& edit = {}) {
     const auto& b = env.batch();
     RolloutStep s;
     s.step = index;
@@ -67,6 +70,7 @@ struct Setting {
     auto all = torch::full({env.num_envs() * env.num_robots()}, env.num_candidates(), torch::kLong);
     all.index_put_({s.rows}, s.actions);
     s.result = env.step(all);
+    if (edit) edit(s.result);
     learner.on_step(env, s);
     return s;
   }
@@ -150,13 +154,24 @@ TEST(Learner, AnUpdateIsTheAgentsOwnTrainStepOnTheSameReplay) {
 }
 
 TEST(Learner, NStepReturnsAreStoredAfterTheirStepsAndSlotCopiesAreStoredButNotCounted) {
+  // A row's oldest step leaves its accumulator as a 3-step transition once three are pending, and
+  // every pending one leaves when the robot is done.
   Setting n_step({"train.learning_starts=100000", "replay.n_step=3"});
-  n_step.step(1);
-  n_step.step(2);
-  // Rows whose robot is done flush early; the others wait for their third step.
-  const int64_t early = n_step.replay.size();
-  n_step.step(3);
-  EXPECT_GT(n_step.replay.size(), early);
+  int64_t expected = 0;
+  std::map<int64_t, int> pending;  // row -> steps held
+  for (int64_t k = 1; k <= 4; ++k) {
+    const auto step = n_step.step(k);
+    for (int64_t j = 0; j < step.rows.numel(); ++j) {
+      const int64_t row = step.rows[j].item<int64_t>();
+      ++pending[row];
+      if (step.result.robot_done[row].item<bool>())
+        expected += pending[row], pending[row] = 0;
+      else if (pending[row] == 3)
+        ++expected, --pending[row];
+    }
+    EXPECT_EQ(n_step.replay.size(), expected) << "after step " << k;
+  }
+  EXPECT_GT(expected, 0);
   EXPECT_EQ(n_step.learner.transitions(), n_step.replay.size());
 
   Setting copies({"train.learning_starts=100000", "train.slot_permutations=2"});
@@ -220,18 +235,8 @@ TEST(Learner, TheGradientHookSeesEveryParametersGradientOnceAnUpdate) {
 TEST(Learner, AFailedUpdateNamesItsRoundAndTheCheckpointKept) {
   Setting s({"train.learning_starts=6", "agent.batch_size=6", "env.team_reward=individual"});
   s.learner.start_round(4);
-  const auto& b = s.env.batch();
-  RolloutStep step;
-  step.step = 1;
-  step.rows = b.active.nonzero().flatten();
-  step.decision.input = {b.state.index_select(0, step.rows), b.head.index_select(0, step.rows),
-                         b.mask.index_select(0, step.rows)};
-  step.actions = torch::zeros({step.rows.numel()}, torch::kLong);
-  auto all = torch::full({s.env.num_envs() * s.env.num_robots()}, s.env.num_candidates(), torch::kLong);
-  all.index_put_({step.rows}, step.actions);
-  step.result = s.env.step(all);
-  step.result.robot_reward.fill_(std::numeric_limits<float>::quiet_NaN());
-  const auto msg = error_of([&] { s.learner.on_step(s.env, step); });
+  const auto msg = error_of(
+      [&] { s.step(1, [](envs::StepResult& r) { r.robot_reward.fill_(std::numeric_limits<float>::quiet_NaN()); }); });
   EXPECT_NE(msg.find("train: round 5: DQN update 1: the loss is nan"), std::string::npos) << msg;
   EXPECT_NE(msg.find("the last good checkpoint (none yet) is kept"), std::string::npos) << msg;
 }

@@ -7,10 +7,11 @@
 #include <vector>
 
 #include "m2as/trainers/rl/round_metrics.h"
+#include "trainers/two_ranks.h"
 
 using namespace m2as::trainers;
 
-TEST(RoundMetrics, TheHeaderIsTheRowsNamesInTheReadmesOrder) {
+TEST(RoundMetrics, TheHeaderIsTheRowsNamesInTheDocumentedOrder) {
   EXPECT_EQ(RoundMetrics::header(), (std::vector<std::string>{"round",
                                                               "episodes",
                                                               "transitions",
@@ -94,17 +95,26 @@ TEST(RoundMetrics, TheRowLeavesEmptyWhatTheRoundDidNotHave) {
   EXPECT_EQ(names, (std::vector<std::string>{"eps", "return", "eval_return", "eval_acc", "eval_mia", "loss"}));
 }
 
-TEST(RoundMetrics, AReductionWalksEveryFieldAndASingleProcessKeepsItsTotals) {
-  RoundTotals t;
+TEST(RoundMetrics, AReductionSumsEveryFieldIntoItselfOverTheRanks) {
+  // Rank r's field i holds (i + 1) · 10^r: the sum of field i over two ranks is 11 (i + 1), and a
+  // field summed into another's place would show.
+  const auto totals_of = [](int rank) {
+    RoundTotals t;
+    double i = 1;
+    t.for_each_field([&](double& v) { v = i++ * (rank == 0 ? 1.0 : 10.0); });
+    return t;
+  };
   int fields = 0;
-  double value = 1;
-  t.for_each_field([&](double& v) {
-    ++fields;
-    v = value++;
-  });
+  totals_of(0).for_each_field([&](double&) { ++fields; });
   EXPECT_EQ(fields, 10);
-  ProcessGroup single;
-  const auto r = reduce_round_totals(single, t);
-  EXPECT_EQ(r.team_return, 1.0);
-  EXPECT_EQ(r.grad_norm, 10.0);
+  std::vector<RoundTotals> reduced(2);
+  m2as::testing::two_ranks([&](ProcessGroup& g) { reduced[g.rank()] = reduce_round_totals(g, totals_of(g.rank())); });
+  for (auto& r : reduced) {
+    double i = 1;
+    r.for_each_field([&](double& v) { EXPECT_EQ(v, 11.0 * i++); });
+    EXPECT_EQ(r.team_return, 11.0);
+    EXPECT_EQ(r.grad_norm, 110.0);
+  }
+  ProcessGroup single;  // one process: its own totals
+  EXPECT_EQ(reduce_round_totals(single, totals_of(1)).transitions, 50.0);
 }

@@ -24,7 +24,6 @@
 #include "m2as/core/error.h"
 #include "m2as/data/dataset.h"
 #include "m2as/envs/perceived/env_data.h"
-#include "m2as/trainers/experiment/experiment.h"
 #include "m2as/trainers/rl/evaluate_run.h"
 #include "m2as/trainers/rl/policy_export.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
@@ -276,65 +275,6 @@ TEST(Train, AnEquivariantRunEvaluatesWithOverridesAndRefusesWhatItCannotServe) {
   fs::remove_all(dir);
 }
 
-TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
-  auto dir = fresh_dir("experiment");
-  const auto config = (dir / "rl.yaml").string();
-  { std::ofstream(config) << small_rl_yaml(); }
-  const auto spec_path = (dir / "grid.yaml").string();
-  {
-    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1, 2]\nepisodes: 8\n"
-                             << "baselines: [nearest, sweep, clairvoyant]\nsettings:\n"
-                             << "  paper: {config: " << config << "}\n"
-                             << "  equivariant: {config: " << config
-                             << ", set: [agent.architecture=equivariant, train.rounds=2]}\n";
-  }
-  const auto spec = read_experiment(spec_path);
-  ASSERT_EQ(spec.settings.size(), 2u);
-  EXPECT_EQ(spec.settings[1].name, "equivariant");  // file order
-  const auto out = (dir / "out").string();
-  const auto start = std::chrono::steady_clock::now();
-  run_experiment(spec, out);
-  for (const char* setting : {"paper", "equivariant"})
-    for (const char* seed : {"seed-1", "seed-2"})
-      EXPECT_TRUE(fs::exists(dir / "out" / setting / seed / "eval" / "evaluation.json")) << setting << seed;
-  for (const char* file : {"summary.md", "summary.json", "curves.png", "pareto.png"})
-    EXPECT_TRUE(fs::exists(dir / "out" / file)) << file;
-  const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
-  const auto& paper = summary.at("settings").at("paper");
-  EXPECT_EQ(paper.at("seeds").size(), 2u);
-  // The mean over seeds is the mean of the runs' own evaluations.
-  const auto per_seed = paper.at("dqn").at("accuracy").at("per_seed");
-  double mean = 0;
-  for (int s = 1; s <= 2; ++s) {
-    const auto run = nlohmann::json::parse(
-        read_text(dir / "out" / "paper" / fmt::format("seed-{}", s) / "eval" / "evaluation.json"));
-    mean += run.at("policies").at("dqn").at("accuracy").at("mean").get<double>() / 2;
-    EXPECT_EQ(per_seed.at(s - 1).get<double>(), run.at("policies").at("dqn").at("accuracy").at("mean").get<double>());
-  }
-  EXPECT_DOUBLE_EQ(paper.at("dqn").at("accuracy").at("mean").get<double>(), mean);
-  EXPECT_TRUE(paper.at("baselines").contains("sweep"));
-  EXPECT_FALSE(paper.at("dqn").at("excess_travel").is_null());
-  EXPECT_NE(read_text(dir / "out" / "summary.md").find("| equivariant | dqn |"), std::string::npos);
-  // Run again: nothing is trained (the checkpoints stay as they were).
-  const auto stamp = fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt");
-  run_experiment(spec, out);
-  EXPECT_EQ(fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt"), stamp);
-  // A folder holding another configuration's run is refused, not overwritten.
-  {
-    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1]\nepisodes: 8\nsettings:\n"
-                             << "  paper: {config: " << config << ", set: [train.rounds=3]}\n";
-  }
-  EXPECT_THROW(run_experiment(read_experiment(spec_path), out), Error);
-  // Bad experiment files name the problem.
-  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", sett: []}}\n"; }
-  EXPECT_THROW(read_experiment(spec_path), Error);
-  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", set: [agent.lrr=1]}}\n"; }
-  EXPECT_THROW(read_experiment(spec_path), Error);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << "experiment: 2 settings x 2 seeds in " << seconds << " s\n";
-  fs::remove_all(dir);
-}
-
 TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
   // configs/class_kl.yaml's four choices on the small world: class-KL reward, the expected
   // reward, the equivariant network, 3-step returns (and its individual rewards and travel cost).
@@ -421,6 +361,48 @@ TEST(DistributedTrain, TwoRanksAgreeResumeExactlyAndTheirCheckpointEvaluates) {
   EXPECT_EQ(csv_rows(read_text(dir / "full" / "metrics.csv")).size(), 4u) << "the refused resume wrote nothing";
 }
 
+// `dqn` and `nearest` evaluated on 10 episodes of `best_path`: evaluation.json names the checkpoint
+// and its round, and its means, sd and 95 % CI are those of the per-episode rows.
+void expect_episode_rows_give_the_means(const std::string& best_path, const fs::path& eval_dir) {
+  run_evaluate(best_path, {"dqn", "nearest"}, 10, eval_dir.string());
+  const auto json = nlohmann::json::parse(read_text(eval_dir / "evaluation.json"));
+  EXPECT_EQ(json["checkpoint"]["path"], best_path);
+  EXPECT_EQ(json["checkpoint"]["round"], RLCheckpoint::read(best_path).round());
+  EXPECT_EQ(json["checkpoint"]["sha256"], sha256_file(best_path));
+  std::istringstream csv(read_text(eval_dir / "evaluation_episodes.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations");
+  std::string rest;
+  while (std::getline(csv, line)) {
+    const std::string policy = line.substr(0, line.find(','));  // as a number for csv_rows
+    rest += (policy == "dqn" ? "0" : policy == "nearest" ? "1" : "2") + line.substr(line.find(',')) + "\n";
+  }
+  const auto episodes =
+      csv_rows("policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n" + rest);
+  ASSERT_EQ(episodes.size(), 20u);
+  for (size_t p = 0; p < 2; ++p) {
+    const std::string name = p == 0 ? "dqn" : "nearest";
+    std::set<int64_t> seeds;
+    double sum = 0, acc = 0;
+    for (size_t i = 10 * p; i < 10 * p + 10; ++i) {
+      EXPECT_EQ(episodes[i].at("policy"), static_cast<double>(p));
+      seeds.insert(static_cast<int64_t>(episodes[i].at("seed")));
+      sum += episodes[i].at("team_return");
+      acc += episodes[i].at("accuracy");
+      EXPECT_DOUBLE_EQ(episodes[i].at("accuracy"), episodes[i].at("correct") / episodes[i].at("objects"));
+    }
+    EXPECT_EQ(seeds.size(), 10u);
+    EXPECT_EQ(*seeds.begin(), 1000000000);
+    EXPECT_EQ(*seeds.rbegin(), 1000000009);
+    const auto& stat = json["policies"][name]["team_return"];
+    EXPECT_NEAR(stat["mean"].get<double>(), sum / 10, 1e-9) << name;
+    EXPECT_NEAR(json["policies"][name]["accuracy"]["mean"].get<double>(), acc / 10, 1e-9) << name;
+    const double half = 2.262 * stat["sd"].get<double>() / std::sqrt(10.0);  // t(0.975, 9)
+    EXPECT_NEAR(stat["ci95"][1].get<double>() - stat["mean"].get<double>(), half, 1e-9) << name;
+  }
+}
+
 TEST(TrainRunFolder, KeepsTheBestCheckpointRecordsWhatMadeItAndGuardsTheFolder) {
   auto dir = fresh_dir("train_folder");
   const auto vae = tiny_vae().path;
@@ -483,43 +465,6 @@ TEST(TrainRunFolder, KeepsTheBestCheckpointRecordsWhatMadeItAndGuardsTheFolder) 
   EXPECT_TRUE(read_text(dir / "run" / "summary.json") == finished);
 
   // The evaluation's per-episode rows give its means; it names the checkpoint and round.
-  const auto best_path = (dir / "run" / "checkpoint.best.pt").string();
-  run_evaluate(best_path, {"dqn", "nearest"}, 10, (dir / "eval").string());
-  const auto json = nlohmann::json::parse(read_text(dir / "eval" / "evaluation.json"));
-  EXPECT_EQ(json["checkpoint"]["path"], best_path);
-  EXPECT_EQ(json["checkpoint"]["round"], RLCheckpoint::read(best_path).round());
-  EXPECT_EQ(json["checkpoint"]["sha256"], sha256_file(best_path));
-  std::istringstream csv(read_text(dir / "eval" / "evaluation_episodes.csv"));
-  std::string line;
-  std::getline(csv, line);
-  EXPECT_EQ(line, "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations");
-  std::string rest;
-  while (std::getline(csv, line)) {
-    const std::string policy = line.substr(0, line.find(','));  // as a number for csv_rows
-    rest += (policy == "dqn" ? "0" : policy == "nearest" ? "1" : "2") + line.substr(line.find(',')) + "\n";
-  }
-  const auto episodes =
-      csv_rows("policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n" + rest);
-  ASSERT_EQ(episodes.size(), 20u);
-  for (size_t p = 0; p < 2; ++p) {
-    const std::string name = p == 0 ? "dqn" : "nearest";
-    std::set<int64_t> seeds;
-    double sum = 0, acc = 0;
-    for (size_t i = 10 * p; i < 10 * p + 10; ++i) {
-      EXPECT_EQ(episodes[i].at("policy"), static_cast<double>(p));
-      seeds.insert(static_cast<int64_t>(episodes[i].at("seed")));
-      sum += episodes[i].at("team_return");
-      acc += episodes[i].at("accuracy");
-      EXPECT_DOUBLE_EQ(episodes[i].at("accuracy"), episodes[i].at("correct") / episodes[i].at("objects"));
-    }
-    EXPECT_EQ(seeds.size(), 10u);
-    EXPECT_EQ(*seeds.begin(), 1000000000);
-    EXPECT_EQ(*seeds.rbegin(), 1000000009);
-    const auto& stat = json["policies"][name]["team_return"];
-    EXPECT_NEAR(stat["mean"].get<double>(), sum / 10, 1e-9) << name;
-    EXPECT_NEAR(json["policies"][name]["accuracy"]["mean"].get<double>(), acc / 10, 1e-9) << name;
-    const double half = 2.262 * stat["sd"].get<double>() / std::sqrt(10.0);  // t(0.975, 9)
-    EXPECT_NEAR(stat["ci95"][1].get<double>() - stat["mean"].get<double>(), half, 1e-9) << name;
-  }
+  expect_episode_rows_give_the_means((dir / "run" / "checkpoint.best.pt").string(), dir / "eval");
   fs::remove_all(dir);
 }

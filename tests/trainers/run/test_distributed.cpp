@@ -20,6 +20,7 @@
 #include "m2as/trainers/vae/vae_checkpoint.h"
 #include "test_util.h"
 #include "trainers/process_util.h"
+#include "trainers/two_ranks.h"
 
 namespace fs = std::filesystem;
 using namespace m2as;
@@ -27,6 +28,7 @@ using namespace m2as::trainers;
 using m2as::testing::fresh_dir;
 using m2as::testing::read_text;
 using m2as::testing::spawn;
+using m2as::testing::two_ranks;
 using m2as::testing::wait_for;
 
 namespace {
@@ -62,21 +64,6 @@ class ScopedEnv {
  private:
   std::map<std::string, std::string> saved_;
 };
-
-// Runs `body(group)` on ranks 0 and 1 of a group joined by two threads of this process.
-template <class Body>
-void two_ranks(Body body, double timeout = 20) {
-  const int port = m2as::testing::free_port();
-  auto run = [&](int rank) {
-    LaunchInfo l;
-    l.rank = rank, l.world_size = 2, l.master_port = port, l.launcher = "environment";
-    auto g = ProcessGroup::join(DistributedOptions().timeout_seconds(timeout), l);
-    body(g);
-  };
-  auto r1 = std::async(std::launch::async, run, 1);
-  run(0);
-  r1.get();
-}
 
 }  // namespace
 

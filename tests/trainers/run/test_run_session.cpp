@@ -29,7 +29,7 @@ RunSessionOptions options(const fs::path& out, RunFolderOptions folder = {}) {
   return RunSessionOptions("train", out.string()).folder(folder).unit("round").total(3).resume_keys({"train.rounds"});
 }
 
-const CsvRow row(int64_t round, double loss) { return {{"round", static_cast<double>(round)}, {"loss", loss}}; }
+CsvRow row(int64_t round, double loss) { return {{"round", static_cast<double>(round)}, {"loss", loss}}; }
 
 }  // namespace
 
@@ -117,7 +117,7 @@ TEST(RunSession, ForceRemovesTheOldRunsFilesButNeverAnInput) {
   EXPECT_TRUE(fs::exists(out / "notes.txt"));  // not a run file
 }
 
-TEST(RunSession, ACheckpointIsSavedWhenDueAndTheLastUnitNeverStops) {
+TEST(RunSession, ACheckpointIsSavedWhenDueAndOnlyThen) {
   TempDir dir;
   RunSession session(options(dir.file("run")));
   session.commit({}, "", {"round"}, 0);

@@ -1,5 +1,5 @@
-// The table of `m2as` sub-commands (docs/design.md#interfaces): a new command is one file and one
-// line here.
+// The table of `m2as` sub-commands (docs/design.md#interfaces): a new command is one file in
+// trainers/cli/src (listed in trainers/CMakeLists.txt), its factory in commands.h and one line here.
 #include "commands.h"
 
 namespace m2as::trainers::cli {

@@ -63,8 +63,10 @@ RunFolderOptions RunCommandOptions::folder() const {
 }
 
 void add_run_options(CLI::App& app, RunCommandOptions& o, const std::string& config_help,
-                     const std::string& set_example, const std::string& resume_help) {
+                     const std::string& set_example, const std::string& resume_help,
+                     const std::function<void(CLI::App&)>& after_config) {
   app.add_option("--config", o.config, config_help)->required()->check(CLI::ExistingFile);
+  if (after_config) after_config(app);
   app.add_option("--out", o.out, "run folder")->required();
   app.add_option("--set", o.sets, "override a config key: " + set_example);
   app.add_option("--seed", o.seed, "seed (default: the config's)")->check(whole_number(0));

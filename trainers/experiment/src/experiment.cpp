@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -226,31 +227,36 @@ ExperimentSpec read_experiment(const std::string& path) {
   spec.source = path;
   Config c = Config::load(path);
   spec.vae = c.get_string("vae", "");
-  if (spec.vae.empty()) throw Error(path + ": key 'vae': the M2VAE checkpoint every run trains on is missing");
-  spec.seeds = c.get_int_list("seeds", {}, 0);
-  if (spec.seeds.empty()) throw Error(path + ": key 'seeds': give at least one seed");
+  spec.seeds = c.get_int_list("seeds", {}, std::numeric_limits<int64_t>::min());
   spec.episodes = c.get_int("episodes", spec.episodes, 1);
   spec.baselines = c.get_string_list("baselines", {});
+  const auto names = c.map_keys("settings");
+  for (const auto& name : names) {
+    ExperimentSetting s;
+    s.name = name;
+    s.config = c.get_string("settings." + name + ".config", "");
+    s.sets = c.get_string_list("settings." + name + ".set", {});
+    spec.settings.push_back(s);
+  }
+  c.check_no_unknown_keys();  // a typo (`vea:`) is named as such before a key is missed
+  if (spec.vae.empty()) throw Error(path + ": key 'vae': the M2VAE checkpoint every run trains on is missing");
+  if (spec.seeds.empty()) throw Error(path + ": key 'seeds': give at least one seed");
+  for (int64_t s : spec.seeds)
+    if (s < 0) throw Error(fmt::format("{}: key 'seeds': {} is negative", path, s));
   for (const auto& b : spec.baselines) {
     const auto& names = agents::policy_names();
     if (b == "dqn" || std::find(names.begin(), names.end(), b) == names.end())
       throw Error(
           fmt::format("{}: key 'baselines': '{}' is not a baseline (one of {})", path, b, agents::policy_names_text()));
   }
-  const auto names = c.map_keys("settings");
-  if (names.empty()) throw Error(path + ": key 'settings': a map of name: {config: FILE, set: [key=value, ...]}");
-  for (const auto& name : names) {
-    ExperimentSetting s;
-    s.name = name;
+  if (spec.settings.empty())
+    throw Error(path + ": key 'settings': a map of name: {config: FILE, set: [key=value, ...]}");
+  for (const auto& s : spec.settings) {
     const auto where = fmt::format("{}: setting '{}'", path, s.name);
     check_setting_name(s.name, where);
-    s.config = c.get_string("settings." + name + ".config", "");
     if (s.config.empty() || !fs::exists(s.config))
       throw Error(fmt::format("{}: config '{}' does not exist", where, s.config));
-    s.sets = c.get_string_list("settings." + name + ".set", {});
-    spec.settings.push_back(s);
   }
-  c.check_no_unknown_keys();
   // Every setting reads (unknown keys, ranges) before anything runs.
   for (const auto& s : spec.settings) {
     try {
@@ -301,9 +307,7 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
 }
 
 std::string write_experiment_report(const ExperimentSpec& spec, const std::string& out) {
-  std::error_code ec;
-  fs::create_directories(out, ec);  // --report-only before any run has finished
-  if (!fs::is_directory(out, ec)) throw Error(fmt::format("{}: cannot create the experiment folder", out));
+  make_folder(out);  // --report-only before any run has finished
   nlohmann::json summary;
   summary["experiment"] = spec.source;
   summary["seeds"] = spec.seeds;

@@ -13,6 +13,7 @@
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"
 #include "m2as/trainers/run/run_folder.h"
 
@@ -36,10 +37,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                            .travel_cost(cfg.env.travel_cost());
   std::vector<std::unique_ptr<agents::Policy>> made;
   for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec || !fs::is_directory(out_dir))
-    throw Error(fmt::format("{}: cannot create the folder: {}", out_dir, ec ? ec.message() : "not a folder"));
+  make_folder(out_dir);
   auto env = run.make_env(cfg.evaluate.num_envs());
   auto eo = cfg.evaluate;
   if (episodes > 0) eo.episodes(episodes);
@@ -51,8 +49,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
     results.push_back(
         evaluate_policy(env, *policy, run.classifier, eo,
                         record ? std::vector<RolloutObserver*>{&recorder} : std::vector<RolloutObserver*>{}));
-    fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(),
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    fmt::print(stderr, "evaluate: {} on {} episodes in {:.1f} s\n", policy->name(), eo.episodes(), seconds_since(t0));
     if (record) {
       check_output_file(decisions_out, "--decisions-out", /*create=*/true);
       data::save_dataset(recorder.dataset(), decisions_out);

@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "m2as/core/error.h"
+#include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/world/world_config.h"
 
 namespace m2as::trainers {
@@ -119,8 +120,8 @@ RLConfig read_rl_config(Config& c) {
 
   auto& v = r.evaluate;
   v.episodes(c.get_int("evaluate.episodes", v.episodes(), 1));
-  v.seed(
-      static_cast<uint64_t>(c.get_int("evaluate.seed", static_cast<int64_t>(v.seed()), 1000000000, int64_t{1} << 62)));
+  v.seed(static_cast<uint64_t>(c.get_int("evaluate.seed", static_cast<int64_t>(v.seed()),
+                                         static_cast<int64_t>(kFirstEvaluationSeed), int64_t{1} << 62)));
   v.num_envs(static_cast<int>(c.get_int("evaluate.num_envs", v.num_envs(), 1, 4096)));
   v.mia_ratio(c.get_double("evaluate.mia_ratio", v.mia_ratio(), 0.0, 1.0));
   v.mia_threshold(c.get_double("evaluate.mia_threshold", v.mia_threshold(), 0.0));

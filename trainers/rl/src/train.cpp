@@ -182,6 +182,7 @@ class TrainingRounds {
                  session.path(RunFile::kCheckpoint)) {}
 
   TrainingOutcome play_all() {
+    session_.begin_units();
     auto round_start = std::chrono::steady_clock::now();
     for (int64_t round = run_.round; round < cfg_.train.rounds(); ++round) {
       RoundMetrics m = play_round(round);

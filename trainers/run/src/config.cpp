@@ -24,13 +24,6 @@ std::vector<std::string> split_key(const std::string& key) {
   return parts;
 }
 
-std::string describe(const YAML::Node& n) {
-  if (!n.IsDefined() || n.IsNull()) return "nothing";
-  if (n.IsScalar()) return "'" + n.Scalar() + "'";
-  if (n.IsSequence()) return "a list";
-  return "a map";
-}
-
 // yaml-cpp keeps both entries of a key given twice and reads the first: a second `train:` map
 // would be silently ignored. Refused here, at any depth, with the line of the second one.
 void refuse_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& prefix) {
@@ -53,6 +46,13 @@ void refuse_duplicate_keys(const YAML::Node& node, const std::string& source, co
 }
 
 }  // namespace
+
+std::string Config::describe(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  return "a map";
+}
 
 Config Config::load(const std::string& path) {
   std::ifstream in(path);

@@ -5,6 +5,7 @@
 
 #include "m2as/core/error.h"
 #include "m2as/trainers/run/process_group.h"
+#include "m2as/trainers/run/progress.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
@@ -115,7 +116,7 @@ double measure_gemm_gflops() {
   auto seconds_of_mm = [&](at::Tensor& out) {
     const auto start = std::chrono::steady_clock::now();
     torch::mm_out(out, a, b);
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return seconds_since(start);
   };
   auto c = torch::empty({n, n}, torch::kFloat32);
   const double warm_up = seconds_of_mm(c);  // loads the BLAS, starts its threads

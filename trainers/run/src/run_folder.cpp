@@ -115,6 +115,13 @@ void clear_run_folder(const std::string& out_dir, const std::vector<RunInput>& i
   if (removed > 0) fmt::print(stderr, "m2as: --force: removed the {} file(s) of the run in {}\n", removed, out_dir);
 }
 
+void make_folder(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir, ec))
+    throw Error(fmt::format("{}: cannot create the folder: {}", dir, ec ? ec.message() : "a file stands there"));
+}
+
 void make_run_folder(const std::string& out_dir) {
   std::error_code ec;
   fs::create_directories(out_dir, ec);

@@ -13,7 +13,7 @@
 namespace m2as::trainers {
 
 RunSession::RunSession(RunSessionOptions options)
-    : options_(std::move(options)), start_(std::chrono::steady_clock::now()), committed_(start_) {
+    : options_(std::move(options)), start_(std::chrono::steady_clock::now()), units_start_(start_) {
   torch::set_num_threads(options_.threads());
   group_ = ProcessGroup::join(options_.distributed());
   // Before any work, on the main rank (the one that holds the folder), its verdict on every rank:
@@ -46,7 +46,6 @@ void RunSession::commit(const std::vector<RunInput>& inputs, const std::string& 
   }
   group_.set_failure_note(
       fmt::format("the last good checkpoint {} is kept; start every rank again with --resume", checkpoint));
-  committed_ = std::chrono::steady_clock::now();
   if (!is_main()) return;
   make_run_folder(options_.out_dir());
   if (resuming()) keep_csv_rows_up_to(metrics, resumed_at);  // rows the checkpoint has seen
@@ -54,7 +53,11 @@ void RunSession::commit(const std::vector<RunInput>& inputs, const std::string& 
   // After the metrics file opened: a resume it refuses (another header) leaves these as they were.
   write_file_atomic(path(RunFile::kConfig), resolved_yaml);
   write_run_provenance(options_.out_dir(), provenance_, resuming());
-  progress_.emplace(options_.command(), options_.total(), options_.unit(), options_.item());
+}
+
+void RunSession::begin_units() {
+  units_start_ = std::chrono::steady_clock::now();
+  if (is_main()) progress_.emplace(options_.command(), options_.total(), options_.unit(), options_.item());
 }
 
 void RunSession::log(const CsvRow& row) {

@@ -192,8 +192,7 @@ Terms train_epoch(Pretraining& p, const std::vector<torch::Tensor>& x_train, con
 bool out_of_time(RunSession& session, const PretrainConfig& cfg, int64_t epoch) {
   if (cfg.train.max_seconds() <= 0) return false;
   auto stop = torch::tensor(
-      {session.is_main() && session.seconds_since_commit() > cfg.train.max_seconds() && epoch < cfg.train.epochs() ? 1
-                                                                                                                   : 0},
+      {session.is_main() && session.unit_seconds() > cfg.train.max_seconds() && epoch < cfg.train.epochs() ? 1 : 0},
       torch::kInt);
   session.group().broadcast({stop});
   if (stop.item<int>() != 0 && session.is_main())
@@ -305,6 +304,7 @@ void run_pretrain(const PretrainConfig& cfg, const std::string& out_dir, const R
     if (session.is_main())
       save_vae_checkpoint(session.path(RunFile::kCheckpoint), p.model, *p.optimizer, p.gen, p.epoch, cfg.resolved_yaml);
   };
+  session.begin_units();
   while (p.epoch < cfg.train.epochs()) {
     p.model->train();
     const auto epoch_start = std::chrono::steady_clock::now();

@@ -15,21 +15,12 @@
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"
+#include "m2as/trainers/run/run_folder.h"
 #include "m2as/trainers/world/world_config.h"
 
 namespace fs = std::filesystem;
 
 namespace m2as::trainers {
-namespace {
-
-void make_dir(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", dir, ec.message()));
-}
-
-}  // namespace
-
 void run_generate_data(const GenerateDataOptions& o) {
   std::pair<data::Dataset, data::Dataset> splits;
   std::string resolved, dataset = o.dataset();
@@ -64,7 +55,7 @@ void run_generate_data(const GenerateDataOptions& o) {
   } else {
     throw Error(fmt::format("generate-data: unknown data set '{}' (mog, mnist-fashion, or --config for env)", dataset));
   }
-  make_dir(o.out());
+  make_folder(o.out());
   data::save_dataset(splits.first, (fs::path(o.out()) / data::kTrainFile).string());
   data::save_dataset(splits.second, (fs::path(o.out()) / data::kTestFile).string());
   if (!resolved.empty()) write_file_atomic((fs::path(o.out()) / "generate.yaml").string(), resolved);

@@ -68,11 +68,7 @@ class Reader {
       fail(k, expected + ", got " + describe(n));
     }
   }
-  static std::string describe(const YAML::Node& n) {
-    if (!n.IsDefined() || n.IsNull()) return "nothing";
-    if (n.IsScalar()) return "'" + n.Scalar() + "'";
-    return n.IsSequence() ? "a list" : "a map";
-  }
+  static std::string describe(const YAML::Node& n) { return Config::describe(n); }
 
   Config& config() { return c_; }
 

@@ -1,6 +1,6 @@
 // What build this is: the project version and the git commit it was built from
 // (cmake/m2asVersion.cmake writes them at every build). `m2as --version` and every run
-// folder's run.json (trainers/run_folder.h) report them.
+// folder's run.json (trainers/run/provenance.h) report them.
 #pragma once
 
 namespace m2as {

@@ -1,6 +1,6 @@
 // The classifier of docs/design.md#evaluation on M²VAE embeddings: Gaussian naive Bayes. The evaluation scores
 // PoI classification with it and the perceived environment turns embeddings into class
-// beliefs with it (one per subset of modalities: envs::ClassBelief in envs/perceived_env.h).
+// beliefs with it (one per subset of modalities: envs::ClassBelief in envs/perceived/class_belief.h).
 #pragma once
 
 #include <torch/torch.h>

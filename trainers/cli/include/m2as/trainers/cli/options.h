@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -39,9 +40,11 @@ struct RunCommandOptions {
   RunFolderOptions folder() const;
 };
 /// Adds RunCommandOptions' options to `app`: `config_help` names the config it takes,
-/// `set_example` shows a --set, `resume_help` says what --resume continues from.
+/// `set_example` shows a --set, `resume_help` says what --resume continues from, and
+/// `after_config` adds the command's own options after --config (where --help lists them).
 void add_run_options(CLI::App& app, RunCommandOptions& o, const std::string& config_help,
-                     const std::string& set_example, const std::string& resume_help);
+                     const std::string& set_example, const std::string& resume_help,
+                     const std::function<void(CLI::App&)>& after_config = {});
 
 /// Loads a config file and applies --set / --seed / --threads overrides (in that order).
 Config load_config(const std::string& path, const std::vector<std::string>& sets, const std::optional<int64_t>& seed,

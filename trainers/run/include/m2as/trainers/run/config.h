@@ -70,6 +70,8 @@ class Config {
   /// The configuration as read, defaults included (written to the run folder as config.yaml).
   std::string resolved_yaml() const;
   const std::string& source() const { return source_; }
+  /// What a YAML value is, for messages: "nothing", "'text'", "a list" or "a map".
+  static std::string describe(const YAML::Node& node);
 
  private:
   Config(YAML::Node root, std::string source) : root_(root), source_(std::move(source)) {}

@@ -60,6 +60,10 @@ void check_run_folder(const std::string& out_dir, const RunFolderOptions& option
 /// `--vae OUT/checkpoint.pt`).
 void clear_run_folder(const std::string& out_dir, const std::vector<RunInput>& inputs = {});
 
+/// Makes the folder `dir` and its parents (m2as::Error naming it when it cannot, or when a file
+/// stands there): the output folder of a command that is not a run (generate-data, evaluate).
+void make_folder(const std::string& dir);
+
 /// Makes the run folder (m2as::Error naming it when it cannot) and removes the temporary files
 /// that a killed writer left in it (core/atomic_file.h).
 void make_run_folder(const std::string& out_dir);

@@ -63,9 +63,9 @@ class RunSession {
   bool resuming() const { return options_.folder().resume(); }
   /// OUT/name of one of the run's files.
   std::string path(RunFile file) const { return run_file(options_.out_dir(), file); }
-  /// Seconds since the session opened, and since commit() (the first unit's start).
+  /// Seconds since the session opened, and since begin_units().
   double seconds() const { return seconds_since(start_); }
-  double seconds_since_commit() const { return seconds_since(committed_); }
+  double unit_seconds() const { return seconds_since(units_start_); }
 
   /// --resume: the checkpoint to continue from, the latest or the previous one when the latest
   /// does not `parse` (pick_resume_checkpoint), picked by the main rank and broadcast.
@@ -84,6 +84,9 @@ class RunSession {
   void commit(const std::vector<RunInput>& inputs, const std::string& resolved_yaml,
               const std::vector<std::string>& header, int64_t resumed_at);
 
+  /// Right before the first epoch or round: the progress line's clock (its rate and ETA) and
+  /// unit_seconds() start now, after the set-up that follows commit (the baselines' evaluation).
+  void begin_units();
   /// The row of a finished epoch or round into metrics.csv (main rank; a no-op elsewhere).
   void log(const CsvRow& row);
   /// Its progress line on stderr (main rank): `items` done since the last line, and `fields`.
@@ -99,7 +102,7 @@ class RunSession {
  private:
   RunSessionOptions options_;
   ProcessGroup group_;
-  std::chrono::steady_clock::time_point start_, committed_;
+  std::chrono::steady_clock::time_point start_, units_start_;
   nlohmann::json provenance_;
   std::optional<CsvWriter> metrics_;
   std::optional<Progress> progress_;

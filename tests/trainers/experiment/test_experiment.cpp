@@ -1,0 +1,106 @@
+// Tests of trainers/experiment/src/experiment.cpp, `m2as experiment` (docs/active_sensing.md#experiments):
+// a tiny grid of settings x seeds trained, evaluated and reported over seeds, finished runs
+// skipped, a folder of another configuration refused, bad experiment files named.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "m2as/core/error.h"
+#include "m2as/trainers/experiment/experiment.h"
+#include "test_util.h"
+#include "trainers/train_util.h"
+
+namespace fs = std::filesystem;
+using namespace m2as;
+using namespace m2as::trainers;
+using m2as::testing::error_of;
+using m2as::testing::fresh_dir;
+using m2as::testing::read_text;
+using m2as::testing::small_rl_yaml;
+using m2as::testing::tiny_vae;
+
+TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
+  auto dir = fresh_dir("experiment");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1, 2]\nepisodes: 8\n"
+                             << "baselines: [nearest, sweep, clairvoyant]\nsettings:\n"
+                             << "  paper: {config: " << config << "}\n"
+                             << "  equivariant: {config: " << config
+                             << ", set: [agent.architecture=equivariant, train.rounds=2]}\n";
+  }
+  const auto spec = read_experiment(spec_path);
+  ASSERT_EQ(spec.settings.size(), 2u);
+  EXPECT_EQ(spec.settings[1].name, "equivariant");  // file order
+  const auto out = (dir / "out").string();
+  const auto start = std::chrono::steady_clock::now();
+  run_experiment(spec, out);
+  for (const char* setting : {"paper", "equivariant"})
+    for (const char* seed : {"seed-1", "seed-2"})
+      EXPECT_TRUE(fs::exists(dir / "out" / setting / seed / "eval" / "evaluation.json")) << setting << seed;
+  for (const char* file : {"summary.md", "summary.json", "curves.png", "pareto.png"})
+    EXPECT_TRUE(fs::exists(dir / "out" / file)) << file;
+  const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
+  const auto& paper = summary.at("settings").at("paper");
+  EXPECT_EQ(paper.at("seeds").size(), 2u);
+  // The mean over seeds is the mean of the runs' own evaluations.
+  const auto per_seed = paper.at("dqn").at("accuracy").at("per_seed");
+  double mean = 0;
+  for (int s = 1; s <= 2; ++s) {
+    const auto run = nlohmann::json::parse(
+        read_text(dir / "out" / "paper" / fmt::format("seed-{}", s) / "eval" / "evaluation.json"));
+    mean += run.at("policies").at("dqn").at("accuracy").at("mean").get<double>() / 2;
+    EXPECT_EQ(per_seed.at(s - 1).get<double>(), run.at("policies").at("dqn").at("accuracy").at("mean").get<double>());
+  }
+  EXPECT_DOUBLE_EQ(paper.at("dqn").at("accuracy").at("mean").get<double>(), mean);
+  EXPECT_TRUE(paper.at("baselines").contains("sweep"));
+  EXPECT_FALSE(paper.at("dqn").at("excess_travel").is_null());
+  EXPECT_NE(read_text(dir / "out" / "summary.md").find("| equivariant | dqn |"), std::string::npos);
+  // Run again: nothing is trained (the checkpoints stay as they were).
+  const auto stamp = fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt");
+  run_experiment(spec, out);
+  EXPECT_EQ(fs::last_write_time(dir / "out" / "paper" / "seed-1" / "checkpoint.pt"), stamp);
+  // A folder holding another configuration's run is refused, not overwritten.
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path << "\nseeds: [1]\nepisodes: 8\nsettings:\n"
+                             << "  paper: {config: " << config << ", set: [train.rounds=3]}\n";
+  }
+  EXPECT_THROW(run_experiment(read_experiment(spec_path), out), Error);
+  // Bad experiment files name the problem.
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", sett: []}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << ", set: [agent.lrr=1]}}\n"; }
+  EXPECT_THROW(read_experiment(spec_path), Error);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "experiment: 2 settings x 2 seeds in " << seconds << " s\n";
+  fs::remove_all(dir);
+}
+
+TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
+  auto dir = fresh_dir("experiment_file");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  const auto spec_path = (dir / "grid.yaml").string();
+  { std::ofstream(spec_path) << "vea: x\nseeds: [1]\nsettings: {a: {config: " << config << "}}\n"; }
+  const auto typo = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(typo.find("unknown key 'vea'"), std::string::npos) << typo;
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1, -2]\nsettings: {a: {config: " << config << "}}\n"; }
+  const auto negative = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(negative.find("key 'seeds': -2 is negative"), std::string::npos) << negative;
+  { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << "}}\n"; }
+  const auto spec = read_experiment(spec_path);
+  EXPECT_EQ(spec.vae, "x");
+  EXPECT_EQ(spec.seeds, (std::vector<int64_t>{1}));
+  EXPECT_EQ(spec.episodes, 200);
+  ASSERT_EQ(spec.settings.size(), 1u);
+  EXPECT_EQ(spec.settings[0].config, config);
+  fs::remove_all(dir);
+}
