@@ -45,6 +45,17 @@ torch::Tensor SweepPolicy::act(const Decision& d) {
   return first_true_or(d.input.mask.slice(1, 0, I), I);
 }
 
+torch::Tensor TourPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const auto& tour = need(d.candidates.tour, "CandidateInfo::tour", name());
+  const int64_t I = num_candidates(d.input);
+  auto valid = d.input.mask.slice(1, 0, I);
+  auto length =
+      torch::where(valid, tour.to(torch::kFloat), torch::full_like(tour, std::numeric_limits<float>::infinity()));
+  auto best = std::get<1>(length.min(1));
+  return torch::where(valid.any(1), best, torch::full_like(best, I));
+}
+
 torch::Tensor ClairvoyantPolicy::act(const Decision& d) {
   check_policy_input(d.input);
   const auto& needed = need(privileged(d, name()).needed, "PrivilegedInfo::needed", name());
@@ -56,10 +67,16 @@ torch::Tensor OraclePolicy::choose(const Decision& d, const torch::Tensor& expec
   const int64_t I = num_candidates(d.input);
   auto valid = d.input.mask.slice(1, 0, I);
   auto gain = expected.to(torch::kFloat);
+  const float neg = -std::numeric_limits<float>::infinity();
+  if (paying_) {
+    const auto& distance = need(d.candidates.distance, "CandidateInfo::distance", name());
+    auto reward = reward_scale_ * gain - travel_cost_ * distance.to(torch::kFloat);
+    auto [best_reward, best] = torch::where(valid, reward, torch::full_like(reward, neg)).max(1);
+    return torch::where(best_reward > 0, best, torch::full_like(best, I));
+  }
   auto score = gain;
   if (travel_cost_ > 0)
     score = gain - travel_cost_ * need(d.candidates.distance, "CandidateInfo::distance", name()).to(torch::kFloat);
-  const float neg = -std::numeric_limits<float>::infinity();
   auto best = std::get<1>(torch::where(valid, score, torch::full_like(score, neg)).max(1));
   auto best_gain = torch::where(valid, gain, torch::full_like(gain, neg)).amax(1);
   return torch::where(best_gain > threshold_, best, torch::full_like(best, I));

@@ -24,8 +24,13 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"random", [](const PolicyContext& c) { return std::make_unique<RandomPolicy>(c.seed() + 17); }},
       {"nearest", [](const PolicyContext&) { return std::make_unique<NearestPolicy>(); }},
       {"sweep", [](const PolicyContext&) { return std::make_unique<SweepPolicy>(); }},
+      {"tour", [](const PolicyContext&) { return std::make_unique<TourPolicy>(); }},
       {"oracle", [](const PolicyContext& c) { return std::make_unique<OraclePolicy>(c.threshold(), c.travel_cost()); }},
       {"greedy", [](const PolicyContext& c) { return std::make_unique<GreedyPolicy>(c.threshold(), c.travel_cost()); }},
+      {"greedy_stop",
+       [](const PolicyContext& c) {
+         return std::make_unique<GreedyPolicy>(OraclePolicy::paying(c.reward_scale(), c.travel_cost()));
+       }},
       {"clairvoyant", [](const PolicyContext&) { return std::make_unique<ClairvoyantPolicy>(); }},
   };
   return r;

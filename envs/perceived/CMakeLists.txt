@@ -8,5 +8,6 @@ m2as_library(m2as_perceived_env envs/perceived
   src/world_cache.cpp
   src/lattice.cpp
   src/perceived_env.cpp
-  src/expected_gains.cpp)
+  src/expected_gains.cpp
+  src/tour_lengths.cpp)
 target_link_libraries(m2as_perceived_env PUBLIC m2as_world m2as_torch_modules m2as_data)

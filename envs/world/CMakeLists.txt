@@ -15,5 +15,6 @@ m2as_library(m2as_world envs/world NO_TORCH_PCH
   src/ray_cast.cpp
   src/sensors.cpp
   src/world.cpp
-  src/render.cpp)
+  src/render.cpp
+  src/tour.cpp)
 target_link_libraries(m2as_world PUBLIC m2as_core m2as_torch_arg Eigen3::Eigen m2as_opencv PRIVATE yaml-cpp)

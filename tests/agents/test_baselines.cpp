@@ -58,3 +58,34 @@ TEST_F(Baselines, DecideByHand) {
   EXPECT_FALSE(SweepPolicy().needs().privileged || SweepPolicy().needs().candidates ||
                SweepPolicy().needs().belief_gain);
 }
+
+TEST_F(Baselines, TourTakesTheCandidateThatStartsTheShortestRoute) {
+  auto mask = torch::tensor({{true, true, true, true}, {true, false, true, true}, {false, false, false, true}});
+  Decision d{PolicyInput{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask}};
+  // Row 0: slot 1 starts the shortest route although slot 0 is nearer; row 1: the shortest (slot 1) is masked.
+  d.candidates.tour = torch::tensor({{2.0f, 1.5f, 3.0f}, {2.5f, 1.0f, 2.0f}, {0.f, 0.f, 0.f}});
+  TourPolicy tour;
+  EXPECT_EQ(tour.name(), "tour");
+  EXPECT_TRUE(torch::equal(tour.act(d), torch::tensor({1, 2, 3}, torch::kLong)));  // row 2: only NOP is left
+  EXPECT_TRUE(tour.needs().tour);
+  EXPECT_FALSE(tour.needs().privileged || tour.needs().belief_gain);
+  EXPECT_THROW(tour.act(Decision{d.input}), Error);
+}
+
+TEST_F(Baselines, GreedyStopTakesNOPWhenNoCandidatePaysForTheDrive) {
+  auto mask = torch::tensor({{true, true, true, true}, {true, true, true, true}, {true, true, false, true}});
+  Decision d{PolicyInput{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask}};
+  d.candidates.distance = torch::tensor({{0.1f, 0.5f, 0.9f}, {0.5f, 0.6f, 0.7f}, {0.2f, 0.3f, 0.1f}});
+  d.candidates.belief_gain = torch::tensor({{0.2f, 0.9f, 0.1f}, {0.3f, 0.4f, 0.45f}, {0.2f, 0.1f, 0.9f}});
+  // λ_d = 0.7, scale 1. Row 0: rewards 0.13, 0.55, −0.53 → slot 1. Row 1: −0.05, −0.02, −0.04 → NOP, where
+  // `greedy` (its gains all above the 0.1 threshold) drives to slot 1. Row 2: 0.06, −0.11 and the masked 0.83 → 0.
+  GreedyPolicy stop(OraclePolicy::paying(1.0, 0.7));
+  EXPECT_EQ(stop.name(), "greedy_stop");
+  EXPECT_TRUE(torch::equal(stop.act(d), torch::tensor({1, 3, 0}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(GreedyPolicy(0.1, 0.7).act(d), torch::tensor({1, 1, 0}, torch::kLong)));
+  // The reward scale counts: at scale 2 row 1 pays (0.6 − 0.35 = 0.25, 0.8 − 0.42 = 0.38, 0.9 − 0.49 = 0.41).
+  EXPECT_TRUE(
+      torch::equal(GreedyPolicy(OraclePolicy::paying(2.0, 0.7)).act(d), torch::tensor({1, 2, 0}, torch::kLong)));
+  EXPECT_TRUE(stop.needs().candidates && stop.needs().belief_gain);
+  EXPECT_FALSE(stop.needs().privileged);
+}

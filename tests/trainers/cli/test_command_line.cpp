@@ -327,7 +327,8 @@ TEST(Cli, VersionHelpAndExitStatusSayWhatTheyShould) {
   EXPECT_EQ(main_status, 0);
   EXPECT_NE(main_help.find("Exit status: 0 done; 1 a run error"), std::string::npos) << main_help;
   const auto [render_status, render] = run({"render-episode", "--help"});
-  for (const auto& name : {"dqn", "random", "nearest", "sweep", "oracle", "greedy", "clairvoyant"})
+  for (const auto& name :
+       {"dqn", "random", "nearest", "sweep", "tour", "oracle", "greedy", "greedy_stop", "clairvoyant"})
     EXPECT_NE(render.find(name), std::string::npos) << name;
   fs::remove_all(dir);
 }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "m2as/core/error.h"
 #include "m2as/trainers/evaluation/decision_metrics.h"
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
@@ -101,4 +102,42 @@ TEST(EvaluationStats, EpisodeRowsAsCsv) {
             "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n"
             "sweep,1,1000000000,1.25,0.75,3,4,3.5,4\n"
             "sweep,2,1000000001,2.5,1,4,4,2,5\n");
+}
+
+TEST(PairedComparisons, DifferencesOnTheSameEpisodesByHand) {
+  // Three episodes; dqn is 0.1 more accurate and 5 m shorter in every one, its observations differ by −1, +1, 0 and
+  // its return by a constant 0.5.
+  auto eval = [](const std::string& name, std::vector<EpisodeOutcome> outcomes) {
+    PolicyEvaluation e;
+    e.policy = name;
+    e.outcomes = std::move(outcomes);
+    return e;
+  };
+  const std::vector<PolicyEvaluation> results{
+      eval("sweep", {{7, 0.8, 60, 24, 2.0}, {8, 0.7, 62, 24, 2.5}, {9, 0.9, 58, 24, 1.5}}),
+      eval("dqn", {{7, 0.9, 55, 23, 2.5}, {8, 0.8, 57, 25, 3.0}, {9, 1.0, 53, 24, 2.0}})};
+  const auto paired = paired_comparisons(results, "dqn", 2000);
+  ASSERT_EQ(paired.size(), 1u);
+  EXPECT_EQ(paired[0].policy, "sweep");
+  ASSERT_EQ(paired[0].differences.size(), kPairedMetrics.size());
+  EXPECT_NEAR(paired[0].differences[0].mean, 0.1, 1e-12);
+  EXPECT_NEAR(paired[0].differences[0].low, 0.1, 1e-12);
+  EXPECT_NEAR(paired[0].differences[1].high, -5.0, 1e-12);
+  EXPECT_NEAR(paired[0].differences[2].mean, 0.0, 1e-12);
+  EXPECT_LT(paired[0].differences[2].low, 0.0);  // −1, +1, 0: the interval holds 0
+  const auto text = paired_sentences(paired);
+  EXPECT_NE(text.find("- dqn − sweep: accuracy +0.100 [+0.100, +0.100], path -5.00 m [-5.00, -5.00], observations "
+                      "+0.00 ["),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("; shown: accuracy, path, return; not shown: observations"), std::string::npos) << text;
+  const auto json = paired_json(paired, 2000);
+  EXPECT_EQ(json["reference"], "dqn");
+  EXPECT_EQ(json["policies"]["sweep"]["path_length"]["ci95"][0].get<double>(), paired[0].differences[1].low);
+  EXPECT_FALSE(json["policies"]["sweep"]["observations"]["shown"].get<bool>());
+  // Another episode order, or an unknown reference, is refused.
+  auto shifted = results;
+  shifted[0].outcomes[2].seed = 10;
+  EXPECT_THROW(paired_comparisons(shifted, "dqn"), m2as::Error);
+  EXPECT_THROW(paired_comparisons(results, "greedy"), m2as::Error);
 }

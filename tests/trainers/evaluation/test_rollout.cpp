@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "envs/perceived/perceived_env_util.h"
+#include "m2as/agents/baselines.h"
 #include "m2as/agents/policy.h"
 #include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/naive_bayes.h"
@@ -327,4 +328,27 @@ TEST(Rollout, TheLatticeJudgeAgreesWithAnotherShiftOfItself) {
             << draws.mia_reward_ceiling << ")\n";
   // Without the check nothing is measured.
   EXPECT_TRUE(std::isnan(evaluate_policy(env, a, gnb, eo.gain_check(false)).mia_ceiling));
+}
+
+TEST(Rollout, TourObservesWhatSweepDoesOnAShorterPath) {
+  // The same 12 episodes on 5 m maps: both visit every PoI with every modality; the routed one drives less in all
+  // (measured: 217.8 against 223.2 m).
+  envs::PerceivedEnv env(small_env_options(6), env_vae(), 4);
+  const auto play_all = [&](agents::Policy& policy) {
+    struct Totals : RolloutObserver {
+      double path = 0;
+      int observations = 0;
+      void on_end(const envs::PerceivedEnv& e, int used) override {
+        for (int w = 0; w < used; ++w) path += e.stats(w).path_length, observations += e.stats(w).observations;
+      }
+    } totals;
+    play_episodes(env, policy, 12, 300, {&totals});
+    return totals;
+  };
+  agents::TourPolicy tour;
+  agents::SweepPolicy sweep;
+  const auto routed = play_all(tour), nearest_first = play_all(sweep);
+  EXPECT_EQ(routed.observations, 12 * 6 * 3);
+  EXPECT_EQ(nearest_first.observations, 12 * 6 * 3);
+  EXPECT_LT(routed.path, nearest_first.path) << "tour " << routed.path << " m, sweep " << nearest_first.path << " m";
 }

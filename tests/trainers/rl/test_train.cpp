@@ -86,6 +86,12 @@ TEST(Train, SmallRunBeatsRandomAndEvaluationIsDeterministic) {
   const auto json = read_text(dir / "eval" / "evaluation.json");
   const double dqn = json_number(json, "dqn", "team_return"), random = json_number(json, "random", "team_return");
   EXPECT_GT(dqn, random) << table;
+  // The paired differences to dqn, on the same 24 episodes, in the JSON and after the table.
+  const auto paired = nlohmann::json::parse(json)["paired"];
+  EXPECT_EQ(paired["reference"], "dqn");
+  EXPECT_EQ(paired["policies"]["random"]["team_return"]["episodes"], 24);
+  EXPECT_NEAR(paired["policies"]["random"]["team_return"]["mean"].get<double>(), dqn - random, 1e-9);
+  EXPECT_NE(table.find("- dqn − random: accuracy "), std::string::npos) << table;
   // The same evaluation again gives the same file.
   run_evaluate(ckpt, {"dqn", "random"}, 24, (dir / "eval2").string(), "");
   EXPECT_EQ(json, read_text(dir / "eval2" / "evaluation.json"));

@@ -16,7 +16,8 @@ namespace m2as::trainers::cli {
 namespace {
 
 struct Options {
-  std::string checkpoint, out, policies = fmt::format("{}", fmt::join(agents::policy_names(), ",")), decisions;
+  std::string checkpoint, out, policies = fmt::format("{}", fmt::join(agents::policy_names(), ",")), decisions,
+                               reference;
   std::optional<int64_t> episodes, seed;
   std::optional<int> threads;
   std::vector<std::string> sets;
@@ -37,6 +38,8 @@ std::string policies_error(const Options& o) {
   for (const auto& n : names)
     if (std::find(agents::policy_names().begin(), agents::policy_names().end(), n) == agents::policy_names().end())
       return fmt::format("evaluate: --policies: unknown policy '{}' (known: {})", n, agents::policy_names_text());
+  if (!o.reference.empty() && std::find(names.begin(), names.end(), o.reference) == names.end())
+    return fmt::format("evaluate: --reference '{}' is not among --policies ({})", o.reference, o.policies);
   return "";
 }
 
@@ -58,6 +61,9 @@ Command evaluate_command() {
         app.add_option("--threads", o->threads, "LibTorch threads (default: the run's)")->check(thread_count());
         app.add_option("--out", o->out, "folder for evaluation.json, evaluation.md and evaluation_episodes.csv")
             ->required();
+        app.add_option("--reference", o->reference,
+                       "the policy every other one is compared with on the same episodes (default: dqn when "
+                       "evaluated, else the first of --policies)");
         app.add_option("--decisions-out", o->decisions, "also write every DQN decision (stored data form) to this .pt");
         app.add_option("--set", o->sets,
                        "override a world.*, env.* or evaluate.* key of the run: --set world.map=maps/office.yaml");
@@ -68,8 +74,8 @@ Command evaluate_command() {
           auto sets = o->sets;
           if (o->seed) sets.push_back(fmt::format("evaluate.seed={}", *o->seed));
           if (o->threads) sets.push_back(fmt::format("threads={}", *o->threads));
-          fmt::print(
-              "{}", run_evaluate(o->checkpoint, o->policy_list(), o->episodes.value_or(0), o->out, o->decisions, sets));
+          fmt::print("{}", run_evaluate(o->checkpoint, o->policy_list(), o->episodes.value_or(0), o->out, o->decisions,
+                                        sets, o->reference));
         };
         return a;
       }};

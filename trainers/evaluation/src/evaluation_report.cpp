@@ -3,7 +3,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+
+#include "m2as/core/error.h"
 
 #include "m2as/trainers/evaluation/statistics.h"
 
@@ -34,6 +38,66 @@ std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results
                          o.objects, o.path_length, o.observations);
     }
   return csv;
+}
+
+std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluation>& results,
+                                                 const std::string& reference, int resamples) {
+  const auto ref = std::find_if(results.begin(), results.end(), [&](const auto& r) { return r.policy == reference; });
+  if (ref == results.end())
+    throw Error(fmt::format("paired differences: the reference '{}' was not evaluated", reference));
+  const auto column = [](const PolicyEvaluation& r, size_t metric) {
+    std::vector<double> v;
+    for (const auto& o : r.outcomes)
+      v.push_back(metric == 0   ? o.accuracy
+                  : metric == 1 ? o.path_length
+                  : metric == 2 ? o.observations
+                                : o.team_return);
+    return v;
+  };
+  std::vector<PairedComparison> out;
+  for (const auto& r : results) {
+    if (r.policy == reference) continue;
+    bool same = r.outcomes.size() == ref->outcomes.size();
+    for (size_t i = 0; same && i < r.outcomes.size(); ++i) same = r.outcomes[i].seed == ref->outcomes[i].seed;
+    if (!same)
+      throw Error(fmt::format("paired differences: '{}' and '{}' did not play the same episodes", r.policy, reference));
+    PairedComparison c{reference, r.policy, {}};
+    for (size_t m = 0; m < kPairedMetrics.size(); ++m)
+      c.differences.push_back(paired_bootstrap(column(*ref, m), column(r, m), resamples, /*seed=*/m));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+nlohmann::json paired_json(const std::vector<PairedComparison>& comparisons, int resamples) {
+  nlohmann::json j{{"resamples", resamples}, {"policies", nlohmann::json::object()}};
+  if (!comparisons.empty()) j["reference"] = comparisons.front().reference;
+  for (const auto& c : comparisons)
+    for (size_t m = 0; m < kPairedMetrics.size(); ++m) {
+      const auto& d = c.differences[m];
+      j["policies"][c.policy][kPairedMetrics[m]] = {
+          {"mean", d.mean}, {"ci95", {d.low, d.high}}, {"shown", d.shown()}, {"episodes", d.pairs}};
+    }
+  return j;
+}
+
+std::string paired_sentences(const std::vector<PairedComparison>& comparisons) {
+  static const char* kLabel[] = {"accuracy", "path", "observations", "return"};
+  static const char* kFormat[] = {"{} {:+.3f} [{:+.3f}, {:+.3f}]", "{} {:+.2f} m [{:+.2f}, {:+.2f}]",
+                                  "{} {:+.2f} [{:+.2f}, {:+.2f}]", "{} {:+.3f} [{:+.3f}, {:+.3f}]"};
+  std::string text;
+  for (const auto& c : comparisons) {
+    std::vector<std::string> parts, shown, not_shown;
+    for (size_t m = 0; m < c.differences.size(); ++m) {
+      const auto& d = c.differences[m];
+      parts.push_back(fmt::format(fmt::runtime(kFormat[m]), kLabel[m], d.mean, d.low, d.high));
+      (d.shown() ? shown : not_shown).push_back(kLabel[m]);
+    }
+    text += fmt::format("- {} − {}: {}; shown: {}; not shown: {}\n", c.reference, c.policy, fmt::join(parts, ", "),
+                        shown.empty() ? "none" : fmt::format("{}", fmt::join(shown, ", ")),
+                        not_shown.empty() ? "none" : fmt::format("{}", fmt::join(not_shown, ", ")));
+  }
+  return text;
 }
 
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {

@@ -77,6 +77,7 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
       if (needs.belief_gain)
         s.decision.candidates.belief_gain =
             env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
+      if (needs.tour) s.decision.candidates.tour = env.tour_lengths().index_select(0, rows);
       if (needs.privileged) {
         privileged.expected_gain =
             s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);

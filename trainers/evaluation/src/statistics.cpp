@@ -1,8 +1,15 @@
-// Mean, sd and Student-t confidence intervals (docs/design.md#metrics).
+// Mean, sd and Student-t confidence intervals, and paired bootstrap intervals (docs/design.md#metrics).
 #include "m2as/trainers/evaluation/statistics.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
+
+#include "m2as/core/error.h"
+#include "m2as/core/random.h"
 
 namespace m2as::trainers {
 
@@ -36,6 +43,74 @@ Stat stat_of(const std::vector<double>& v) {
   const auto n = static_cast<int64_t>(v.size());
   s.ci95 = n > 1 ? student_t975(n - 1) * s.sd / std::sqrt(static_cast<double>(n)) : std::nan("");
   return s;
+}
+
+namespace {
+
+// Uniform indices in [0, n) from a splitmix64 sequence (Lemire's multiply-shift; its bias, below n / 2^64, is far
+// below the bootstrap's own error): the same on every platform, unlike std::uniform_int_distribution.
+class Indices {
+ public:
+  explicit Indices(uint64_t seed) : state_(seed) {}
+  size_t operator()(size_t n) {
+    state_ = splitmix64(state_);
+    return static_cast<size_t>((static_cast<unsigned __int128>(state_) * n) >> 64);
+  }
+
+ private:
+  uint64_t state_;
+};
+
+// The q-quantile of sorted values, linear between order statistics (Hyndman & Fan's type 7).
+double quantile(const std::vector<double>& sorted, double q) {
+  const double h = q * static_cast<double>(sorted.size() - 1);
+  const auto lo = static_cast<size_t>(std::floor(h));
+  const size_t hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (h - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+}  // namespace
+
+PairedDifference paired_bootstrap(const std::vector<double>& a, const std::vector<double>& b, int resamples,
+                                  uint64_t seed, const std::vector<int64_t>& cluster) {
+  if (a.size() != b.size() || a.empty())
+    throw Error(fmt::format("paired bootstrap: need pairs, got {} and {} values", a.size(), b.size()));
+  if (!cluster.empty() && cluster.size() != a.size())
+    throw Error(fmt::format("paired bootstrap: {} cluster ids for {} pairs", cluster.size(), a.size()));
+  if (resamples < 1) throw Error(fmt::format("paired bootstrap: {} resamples", resamples));
+  std::vector<double> d(a.size());
+  for (size_t i = 0; i < a.size(); ++i) d[i] = a[i] - b[i];
+  PairedDifference out;
+  out.pairs = static_cast<int64_t>(d.size());
+  out.mean = std::accumulate(d.begin(), d.end(), 0.0) / static_cast<double>(d.size());
+  // The pairs of each cluster (one cluster of all pairs without ids).
+  std::vector<std::vector<double>> groups;
+  if (cluster.empty()) {
+    groups.push_back(d);
+  } else {
+    std::map<int64_t, size_t> index;
+    for (size_t i = 0; i < d.size(); ++i) {
+      const auto [it, fresh] = index.emplace(cluster[i], groups.size());
+      if (fresh) groups.emplace_back();
+      groups[it->second].push_back(d[i]);
+    }
+  }
+  Indices draw(derive_seed(seed, 0x626f6f74));  // "boot"
+  std::vector<double> means(static_cast<size_t>(resamples));
+  for (auto& m : means) {
+    double sum = 0;
+    size_t count = 0;
+    for (size_t c = 0; c < groups.size(); ++c) {
+      const auto& g = groups.size() == 1 ? groups[0] : groups[draw(groups.size())];
+      for (size_t j = 0; j < g.size(); ++j) sum += g[draw(g.size())];
+      count += g.size();
+    }
+    m = sum / static_cast<double>(count);
+  }
+  std::sort(means.begin(), means.end());
+  out.low = quantile(means, 0.025);
+  out.high = quantile(means, 0.975);
+  return out;
 }
 
 }  // namespace m2as::trainers

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 
@@ -21,9 +22,17 @@ namespace fs = std::filesystem;
 
 namespace m2as::trainers {
 
+std::string default_reference(const std::vector<std::string>& policies) {
+  if (std::find(policies.begin(), policies.end(), "dqn") != policies.end()) return "dqn";
+  return policies.empty() ? std::string() : policies.front();
+}
+
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
                          const std::string& out_dir, const std::string& decisions_out,
-                         const std::vector<std::string>& sets) {
+                         const std::vector<std::string>& sets, const std::string& reference_name) {
+  const std::string reference = reference_name.empty() ? default_reference(policies) : reference_name;
+  if (std::find(policies.begin(), policies.end(), reference) == policies.end())
+    throw Error(fmt::format("evaluate: the reference '{}' is not among the policies evaluated", reference));
   // A --decisions-out that cannot be written is refused before the episodes are played.
   if (!decisions_out.empty()) check_output_file(decisions_out, "--decisions-out");
   const auto ckpt = RLCheckpoint::read(checkpoint);
@@ -34,7 +43,8 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                            .network(run.agent->online())
                            .seed(cfg.seed)
                            .threshold(cfg.evaluate.mia_threshold())
-                           .travel_cost(cfg.env.travel_cost());
+                           .travel_cost(cfg.env.travel_cost())
+                           .reward_scale(cfg.env.reward_scale());
   std::vector<std::unique_ptr<agents::Policy>> made;
   for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
   make_folder(out_dir);
@@ -57,6 +67,15 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   }
   const auto table = evaluation_table(results);
   auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
+  const auto paired = paired_comparisons(results, reference);
+  std::string paired_text;
+  if (!paired.empty()) {
+    json["paired"] = paired_json(paired);
+    paired_text = fmt::format(
+        "\nPaired differences on the same {} episodes, {} − policy: mean [95 % bootstrap interval, 10 000 resamples "
+        "of the episodes]. A difference whose interval holds 0 is not shown.\n\n{}",
+        eo.episodes(), reference, paired_sentences(paired));
+  }
   const auto provenance = run_provenance({{"checkpoint", checkpoint}}, cfg.threads);  // reads the file once
   const auto& input = provenance["inputs"][0];
   json["checkpoint"] = {{"path", checkpoint},
@@ -80,8 +99,9 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                   eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
                                         : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
                   eo.gain_lattice() > 0 ? std::string("another shift of the lattice") : std::string("other draws"),
-                  table));
-  return table;
+                  table) +
+          paired_text);
+  return table + paired_text;
 }
 
 }  // namespace m2as::trainers

@@ -251,7 +251,8 @@ void render_episode(const std::string& checkpoint, uint64_t seed, const std::str
                                                     .network(run.agent->online())
                                                     .seed(cfg.seed)
                                                     .threshold(cfg.evaluate.mia_threshold())
-                                                    .travel_cost(cfg.env.travel_cost()));
+                                                    .travel_cost(cfg.env.travel_cost())
+                                                    .reward_scale(cfg.env.reward_scale()));
   auto env = run.make_env(1);
 
   std::error_code ec;

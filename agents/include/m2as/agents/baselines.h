@@ -25,6 +25,21 @@ class SweepPolicy : public Policy {
   std::string name() const override { return "sweep"; }
 };
 
+/// `tour`: `sweep` on a shortest route. Every robot visits every PoI, taking the candidate that
+/// starts the shortest route through all the PoIs its modality has left (CandidateInfo::tour,
+/// planned again at every decision from where the robot is). A class-blind policy that needs only
+/// the object positions: what a sweep's travel is when it is routed well.
+class TourPolicy : public Policy {
+ public:
+  torch::Tensor act(const Decision& decision) override;
+  std::string name() const override { return "tour"; }
+  PolicyNeeds needs() const override {
+    PolicyNeeds n;
+    n.tour = true;
+    return n;
+  }
+};
+
 /// `clairvoyant`: knows every PoI's class (privileged) and takes only the observations a
 /// smallest identifying set of modalities of that class needs (PrivilegedInfo::needed),
 /// nearest first; NOP when none is left. Full information at the least number of observations:
@@ -43,6 +58,13 @@ class OraclePolicy : public Policy {
  public:
   explicit OraclePolicy(double threshold, double travel_cost = 0.0)
       : threshold_(threshold), travel_cost_(travel_cost) {}
+  /// The stop-aware rule instead: the candidate with the largest reward scale · gain − λ_d · D,
+  /// NOP when none is positive (nothing pays for the drive); `threshold` is not used.
+  static OraclePolicy paying(double reward_scale, double travel_cost) {
+    OraclePolicy p(0.0, travel_cost);
+    p.paying_ = true, p.reward_scale_ = reward_scale;
+    return p;
+  }
   torch::Tensor act(const Decision& decision) override;
   std::string name() const override { return "oracle"; }
   PolicyNeeds needs() const override { return {travel_cost_ > 0, false, /*privileged=*/true}; }
@@ -50,21 +72,29 @@ class OraclePolicy : public Policy {
  protected:
   /// The look-ahead rule on `gain` [B, I] (distances from the decision when λ_d > 0).
   torch::Tensor choose(const Decision& decision, const torch::Tensor& gain) const;
+  bool paying() const { return paying_; }
 
  private:
   double threshold_, travel_cost_;
+  bool paying_ = false;
+  double reward_scale_ = 1.0;
 };
 
 /// `greedy`: the oracle's one-step look-ahead on the agent's own belief instead of the
 /// simulator (CandidateInfo::belief_gain): the best myopic policy that sees only the perceived
 /// environment. The rollout gives it draws of its own, so its most-informative-action accuracy
 /// is what one estimate of the gains scores against another.
+/// Built from OraclePolicy::paying it is `greedy_stop`: greedy that stops when no candidate's
+/// expected reward is positive, the strongest myopic policy at a travel cost.
 class GreedyPolicy : public OraclePolicy {
  public:
   explicit GreedyPolicy(double threshold, double travel_cost = 0.0) : OraclePolicy(threshold, travel_cost) {}
+  explicit GreedyPolicy(const OraclePolicy& rule) : OraclePolicy(rule) {}
   torch::Tensor act(const Decision& decision) override;
-  std::string name() const override { return "greedy"; }
-  PolicyNeeds needs() const override { return {OraclePolicy::needs().candidates, /*belief_gain=*/true, false}; }
+  std::string name() const override { return paying() ? "greedy_stop" : "greedy"; }
+  PolicyNeeds needs() const override {
+    return {OraclePolicy::needs().candidates || paying(), /*belief_gain=*/true, false};
+  }
 };
 
 }  // namespace m2as::agents

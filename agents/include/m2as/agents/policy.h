@@ -31,6 +31,9 @@ struct CandidateInfo {
   /// float [B, I]: the expected information gain under the agent's own belief
   /// (docs/design.md#expected-gains), from the policy's own draws.
   torch::Tensor belief_gain;
+  /// float [B, I]: the normalised length of the shortest route that starts with this candidate and
+  /// then visits every other PoI the robot's modality has left (PerceivedEnv::tour_lengths).
+  torch::Tensor tour;
 };
 
 /// What only the simulator knows about each of the I candidates.
@@ -46,6 +49,7 @@ struct PolicyNeeds {
   bool candidates = false;   ///< CandidateInfo::visits and ::distance
   bool belief_gain = false;  ///< CandidateInfo::belief_gain (costs a simulation per candidate)
   bool privileged = false;   ///< PrivilegedInfo (only baselines with a privileged look)
+  bool tour = false;         ///< CandidateInfo::tour (a shortest-route search per candidate)
 };
 
 /// One batch of decisions as a policy receives it. `privileged` is null unless needs().privileged.

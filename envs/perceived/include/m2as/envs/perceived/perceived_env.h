@@ -185,6 +185,14 @@ class PerceivedEnv {
   /// what the evaluator judges decisions by (docs/design.md#expected-gains).
   torch::Tensor expected_gains(GainEstimate estimate = GainEstimate::kPrivileged, uint64_t draws = 0, int lattice = 0);
 
+  /// For every candidate of every active robot, float [E·K, I] (0 for padding and idle robots): the normalised length
+  /// of the shortest route that drives to that candidate first and then visits every other PoI the robot's modality
+  /// has not visited yet (shortest_path_through: exact up to kExactTourPlaces PoIs). The robot stops on the side of a
+  /// PoI it comes from, so a leg from PoI a starts where it would stop at a coming from the PoI before (that one's
+  /// stop reached from where the robot is now): the first three legs are the driven ones, later ones close to them.
+  /// What the `tour` baseline acts on (docs/design.md#baselines); it reads only the object positions.
+  torch::Tensor tour_lengths() const;
+
   /// The policy states `state` [B, S] with their candidate slots reordered: slot i of row b
   /// takes what slot perm[b][i] held (perm int64 [B, I], one permutation per row). The decision
   /// problem is symmetric under such reorderings (each candidate's distance is in the state), so

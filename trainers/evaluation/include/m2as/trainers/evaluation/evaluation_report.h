@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "m2as/trainers/evaluation/policy_evaluation.h"
+#include "m2as/trainers/evaluation/statistics.h"
 
 namespace m2as::trainers {
 
@@ -29,6 +30,25 @@ std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results
 /// The per-episode rows of evaluations as CSV: policy,episode,seed,team_return,accuracy,
 /// correct,objects,path_length,observations (one row per episode; their means are the JSON's).
 std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results);
+
+/// One policy against a reference on the same episodes: paired_bootstrap of reference − policy for
+/// each metric of kPairedMetrics (docs/design.md#metrics).
+struct PairedComparison {
+  std::string reference, policy;
+  std::vector<PairedDifference> differences;  ///< in the order of kPairedMetrics
+};
+/// The metrics a PairedComparison holds, as evaluation.json names them.
+inline const std::vector<std::string> kPairedMetrics{"accuracy", "path_length", "observations", "team_return"};
+
+/// Every policy of `results` but `reference` against it; m2as::Error when `reference` is not among
+/// them or two policies did not play the same episodes (seeds).
+std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluation>& results,
+                                                 const std::string& reference, int resamples = 10000);
+/// {"reference", "resamples", "policies": {name: {metric: {"mean", "ci95": [low, high], "shown"}}}}.
+nlohmann::json paired_json(const std::vector<PairedComparison>& comparisons, int resamples = 10000);
+/// One sentence per comparison: "dqn − greedy: accuracy +0.012 [+0.004, +0.020], path −6.20 m
+/// [−7.90, −4.50], …; shown: …; not shown: …" (a difference whose interval holds 0 is not shown).
+std::string paired_sentences(const std::vector<PairedComparison>& comparisons);
 
 /// Markdown table of evaluations.
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results);

@@ -1,5 +1,6 @@
 // Statistics of evaluations over episodes and seeds (docs/design.md#metrics): the mean, sd and
-// the 95 % confidence interval of the mean by Student's t.
+// the 95 % confidence interval of the mean by Student's t, and the paired bootstrap interval of
+// the difference between two policies that played the same episodes.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -22,5 +23,23 @@ nlohmann::json stat_json(const Stat& s);
 /// The 0.975 quantile of Student's t with `dof` degrees of freedom (exact to 3 decimals for
 /// dof <= 30, a Cornish-Fisher expansion above; 1.96 in the limit).
 double student_t975(int64_t dof);
+
+/// The mean of a − b over pairs (two policies on the same episodes) and its 95 % interval.
+struct PairedDifference {
+  double mean = 0, low = 0, high = 0;
+  int64_t pairs = 0;
+  /// The interval excludes 0: the sign of the difference is shown.
+  bool shown() const { return low > 0 || high < 0; }
+};
+
+/// The percentile bootstrap of the mean paired difference (Efron & Tibshirani 1993, ch. 13):
+/// `resamples` times the pairs are drawn with replacement and the mean of their differences
+/// taken; the interval is the 2.5 % and 97.5 % quantiles of those means. With `cluster` (one id
+/// per pair, e.g. the seed of the run that played it) the draw has two stages: clusters with
+/// replacement, then pairs with replacement within each drawn cluster, so the interval also
+/// holds the spread between runs (docs/design.md#metrics). The same arguments give the same
+/// interval. m2as::Error for no pairs, or sizes that differ.
+PairedDifference paired_bootstrap(const std::vector<double>& a, const std::vector<double>& b, int resamples = 10000,
+                                  uint64_t seed = 0, const std::vector<int64_t>& cluster = {});
 
 }  // namespace m2as::trainers

@@ -13,8 +13,13 @@ namespace m2as::trainers {
 /// returns the table. With `decisions_out`, every decision of `dqn` is written there as a data
 /// set (PolicyEvaluation's DecisionRecorder). Every name and path is checked before any episode.
 /// `sets` override the checkpoint's world.*, env.* and evaluate.* keys (RLCheckpoint::restore).
+/// With two policies or more, every other policy is compared with `reference` on the same
+/// episodes (paired bootstrap intervals, in both files; default_reference when empty).
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
                          const std::string& out_dir, const std::string& decisions_out = "",
-                         const std::vector<std::string>& sets = {});
+                         const std::vector<std::string>& sets = {}, const std::string& reference = "");
+
+/// The reference of the paired differences: `dqn` when it is among `policies`, else the first.
+std::string default_reference(const std::vector<std::string>& policies);
 
 }  // namespace m2as::trainers
