@@ -43,7 +43,8 @@ torch::Tensor PerceivedEnv::tour_lengths() const {
           const auto via = approach_pose(s.world, stop[b], open[a]);  // at a, coming from b
           if (!via) continue;
           for (int c = 0; c < P; ++c)
-            if (c != a) legs(b + 1, a + 1, c + 1) = normalised_path_distance(s.world, via->position, open[c]).value_or(kInf);
+            if (c != a)
+              legs(b + 1, a + 1, c + 1) = normalised_path_distance(s.world, via->position, open[c]).value_or(kInf);
         }
       for (size_t i = 0; i < s.candidates[k].size(); ++i) {
         const int a = static_cast<int>(std::find(open.begin(), open.end(), s.candidates[k][i]) - open.begin());

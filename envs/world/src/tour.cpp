@@ -66,8 +66,8 @@ Route held_karp(const LegLengths& legs, int before, int start, const std::vector
 Route nearest_then_two_opt(const LegLengths& legs, int before, int start, std::vector<int> left) {
   Route route;
   for (int prev = before, at = start; !left.empty();) {
-    auto next = std::min_element(left.begin(), left.end(),
-                                 [&](int a, int b) { return legs(prev, at, a) < legs(prev, at, b); });
+    auto next =
+        std::min_element(left.begin(), left.end(), [&](int a, int b) { return legs(prev, at, a) < legs(prev, at, b); });
     prev = at, at = *next;
     route.order.push_back(at);
     left.erase(next);
@@ -99,8 +99,7 @@ void check_places(const LegLengths& legs, int before, int start, const std::vect
 
 }  // namespace
 
-LegLengths::LegLengths(int places)
-    : places_(places), length_(static_cast<size_t>(places) * places * places, kInf) {}
+LegLengths::LegLengths(int places) : places_(places), length_(static_cast<size_t>(places) * places * places, kInf) {}
 
 LegLengths::LegLengths(const Eigen::MatrixXd& distance) : LegLengths(static_cast<int>(distance.rows())) {
   if (distance.cols() != distance.rows())
@@ -123,7 +122,7 @@ Route heuristic_path_through(const LegLengths& legs, int before, int start, cons
 
 Route shortest_path_through(const LegLengths& legs, int before, int start, const std::vector<int>& through) {
   return static_cast<int>(through.size()) <= kExactTourPlaces ? exact_path_through(legs, before, start, through)
-                                                               : heuristic_path_through(legs, before, start, through);
+                                                              : heuristic_path_through(legs, before, start, through);
 }
 
 Route shortest_path_through(const Eigen::MatrixXd& distance, int start, const std::vector<int>& through) {

@@ -1,6 +1,6 @@
-// Tests of envs/perceived/src/tour_lengths.cpp, the route lengths the `tour` baseline acts on (docs/design.md#baselines):
-// every candidate's route against the best of every order on the world's own path distances and stops, and the zeros of
-// idle rows.
+// Tests of envs/perceived/src/tour_lengths.cpp, the route lengths the `tour` baseline acts on
+// (docs/design.md#baselines): every candidate's route against the best of every order on the world's own path distances
+// and stops, and the zeros of idle rows.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -151,7 +151,8 @@ TEST(Tour, TheHeuristicIsAValidRouteNearTheOptimumOnThePlane) {
     EXPECT_LE(heuristic.length, 1.15 * exact.length) << "trial " << trial << ": " << heuristic.length / exact.length;
     // Up to the limit, the exact route.
     const std::vector<int> twelve(through.begin(), through.begin() + kExactTourPlaces);
-    EXPECT_DOUBLE_EQ(shortest_path_through(d, 0, twelve).length, exact_path_through(LegLengths(d), 0, 0, twelve).length);
+    EXPECT_DOUBLE_EQ(shortest_path_through(d, 0, twelve).length,
+                     exact_path_through(LegLengths(d), 0, 0, twelve).length);
   }
 }
 

@@ -175,14 +175,15 @@ TEST(RenderEpisode, SameSeedGivesTheSameEpisode) {
 TEST(RenderEpisode, EveryBaselinePlays) {
   const auto dir = fresh_dir("baselines");
   const TinyCheckpoint& ck = tiny_checkpoint();
-  for (const std::string policy : {"nearest", "sweep", "random", "oracle", "greedy", "clairvoyant"}) {
+  for (const std::string policy :
+       {"nearest", "sweep", "tour", "random", "oracle", "greedy", "greedy_stop", "clairvoyant"}) {
     const auto out = dir / policy;
     render_episode(ck.path, kSeed, out.string(),
                    RenderEpisodeOptions().policy(policy).width(400).video(false).progress(false));
     EXPECT_TRUE(fs::exists(out / "frame_000.png")) << policy;
     EXPECT_TRUE(fs::exists(out / "frame_001.png")) << policy;
-    // sweep: every robot sees every PoI, so 3 × 3 observations.
-    if (policy == "sweep") {
+    // sweep and tour: every robot sees every PoI, so 3 × 3 observations.
+    if (policy == "sweep" || policy == "tour") {
       const auto rows = lines_of(read_text(out / "episode.csv"));
       EXPECT_EQ(std::count_if(rows.begin(), rows.end(),
                               [](const std::string& r) { return r.find(",observe,") != std::string::npos; }),
