@@ -2,7 +2,7 @@
 # The main job: installs what is missing, builds the `m2as` command and runs the default
 # pipeline into runs/default (docs/design.md end to end, default configs): 9 min 14 s on this
 # two-core machine once the packages are installed and the command is built (measured at commit
-# 67913c0; docs/active_sensing.md#default-pipeline, the tables also in the README's "Results"):
+# 2c74039; docs/active_sensing.md#default-pipeline, the tables also in the README's "Results"):
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
 #   train the multi-headed DQN on the perceived environment twice, the paper's latent_kl team and
