@@ -132,7 +132,7 @@ TEST(Tour, LegsThatDependOnThePlaceBeforeEqualEveryPermutation) {
 }
 
 TEST(Tour, TheHeuristicIsAValidRouteNearTheOptimumOnThePlane) {
-  // 13 places beyond the exact limit of 12: shortest_path_through takes the heuristic; on uniform points in the plane
+  // 13 places, beyond the exact limit of 9: shortest_path_through takes the heuristic; on uniform points in the plane
   // nearest neighbour + 2-opt stays within 15 % of Held–Karp (measured on these seeds: 0.0 to 7.8 % above it).
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(0.0, 10.0);
@@ -150,9 +150,8 @@ TEST(Tour, TheHeuristicIsAValidRouteNearTheOptimumOnThePlane) {
     EXPECT_GE(heuristic.length, exact.length - 1e-9);
     EXPECT_LE(heuristic.length, 1.15 * exact.length) << "trial " << trial << ": " << heuristic.length / exact.length;
     // Up to the limit, the exact route.
-    const std::vector<int> twelve(through.begin(), through.begin() + kExactTourPlaces);
-    EXPECT_DOUBLE_EQ(shortest_path_through(d, 0, twelve).length,
-                     exact_path_through(LegLengths(d), 0, 0, twelve).length);
+    const std::vector<int> limit(through.begin(), through.begin() + kExactTourPlaces);
+    EXPECT_DOUBLE_EQ(shortest_path_through(d, 0, limit).length, exact_path_through(LegLengths(d), 0, 0, limit).length);
   }
 }
 

@@ -85,7 +85,8 @@ class OraclePolicy : public Policy {
 /// environment. The rollout gives it draws of its own, so its most-informative-action accuracy
 /// is what one estimate of the gains scores against another.
 /// Built from OraclePolicy::paying it is `greedy_stop`: greedy that stops when no candidate's
-/// expected reward is positive, the strongest myopic policy at a travel cost.
+/// expected reward is positive (measured weaker than `greedy`: a one-step stop is final and gives
+/// up PoIs that pay only together; docs/active_sensing.md#default-pipeline).
 class GreedyPolicy : public OraclePolicy {
  public:
   explicit GreedyPolicy(double threshold, double travel_cost = 0.0) : OraclePolicy(threshold, travel_cost) {}

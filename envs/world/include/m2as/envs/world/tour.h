@@ -10,9 +10,9 @@
 namespace m2as::envs {
 
 /// Up to this many places to visit, shortest_path_through is exact (Held–Karp over (set, last, the one before),
-/// O(2^n n³) time: 7.7 million steps at 12); beyond, it is the nearest-neighbour path improved by 2-opt until no
-/// reversal shortens it.
-inline constexpr int kExactTourPlaces = 12;
+/// O(2^n n³) time: 0.4 million steps at 9, 7.7 million at 12, and `tour` solves one per candidate, robot and world
+/// at every step); beyond, it is the nearest-neighbour path improved by 2-opt until no reversal shortens it.
+inline constexpr int kExactTourPlaces = 9;
 
 /// Leg lengths of `places` places that depend on the place before: (before, from, to) is the length from `from` to
 /// `to` when `from` was reached from `before`. +inf (the default): no way.
