@@ -25,30 +25,82 @@ struct PerceivedEnv::GainGroups {
 };
 
 torch::Tensor PerceivedEnv::expected_gains(GainEstimate estimate, uint64_t draws, int lattice) {
+  auto gains = torch::full({num_envs() * num_robots_, options_.candidates()}, -1.0f);
+  for (int k = 0; k < num_robots_; ++k) robot_gains(k, estimate, draws, lattice, gains);
+  return gains;
+}
+
+void PerceivedEnv::robot_gains(int k, GainEstimate estimate, uint64_t draws, int lattice, torch::Tensor& gains) {
   torch::NoGradGuard no_grad;
   const bool rule = lattice > 0 && estimate == GainEstimate::kBelief;
   const torch::Tensor rule_nodes = rule ? lattice_nodes(lattice, draws) : torch::Tensor();  // float [S, 2]
-  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  const int K = num_robots_;
   const int S = rule ? lattice : options_.oracle_samples();
-  auto gains = torch::full({E * K, I}, -1.0f);
+  if (options_.reward_measure() == RewardMeasure::kClassKl) return class_gains(k, estimate, draws, S, rule_nodes, gains);
   auto g = gains.accessor<float, 2>();
-  for (int k = 0; k < K; ++k) {
-    const GainGroups groups = gain_groups(k, estimate, draws, S, rule);
-    if (groups.rows.env.empty()) continue;
-    const auto fused = estimate == GainEstimate::kPrivileged
-                           ? fuse_rows(groups.rows, heads_[k], groups.readings)
-                           : fuse_rows(groups.rows, heads_[k], [&](const torch_modules::Gaussian& before) {
-                               return belief_readings(k, before, groups.rows, S, draws, rule_nodes);
-                             });
-    // A group's gain: the mean of its S rows'.
-    const float* gain = fused.gain.data_ptr<float>();
-    for (size_t u = 0; u < groups.members.size(); ++u) {
-      double mean = 0;
-      for (int t = 0; t < S; ++t) mean += gain[static_cast<int64_t>(u) * S + t];
-      for (const auto& [e, slot] : groups.members[u]) g[e * K + k][slot] = static_cast<float>(mean / S);
+  const GainGroups groups = gain_groups(k, estimate, draws, S, rule);
+  if (groups.rows.env.empty()) return;
+  const auto fused = estimate == GainEstimate::kPrivileged
+                         ? fuse_rows(groups.rows, heads_[k], groups.readings)
+                         : fuse_rows(groups.rows, heads_[k], [&](const torch_modules::Gaussian& before) {
+                             return belief_readings(k, before, groups.rows, S, draws, rule_nodes);
+                           });
+  // A group's gain: the mean of its S rows'.
+  const float* gain = fused.gain.data_ptr<float>();
+  for (size_t u = 0; u < groups.members.size(); ++u) {
+    double mean = 0;
+    for (int t = 0; t < S; ++t) mean += gain[static_cast<int64_t>(u) * S + t];
+    for (const auto& [e, slot] : groups.members[u]) g[e * K + k][slot] = static_cast<float>(mean / S);
+  }
+}
+
+// class_kl: privileged, the mean class information of S simulated real readings per candidate; belief, the class
+// filter's expected information (its mutual information with the next reading) at S nodes per class, the lattice
+// rule's or, per world, S standard-normal draws shared by its candidates (common random numbers).
+void PerceivedEnv::class_gains(int k, GainEstimate estimate, uint64_t draws, int S, const torch::Tensor& rule_nodes,
+                               torch::Tensor& gains) {
+  const int K = num_robots_;
+  auto g = gains.accessor<float, 2>();
+  if (estimate == GainEstimate::kPrivileged) {
+    const GainGroups groups = gain_groups(k, estimate, draws, S, /*rule=*/false);
+    if (groups.rows.env.empty()) return;
+    const auto R = static_cast<int64_t>(groups.members.size());
+    auto env = torch::tensor(groups.rows.env).slice(0, 0, R * S, S), object = torch::tensor(groups.rows.object);
+    object = object.slice(0, 0, R * S, S);
+    auto x = torch::from_blob(const_cast<float*>(groups.readings.data()),
+                              {R * S, static_cast<int64_t>(groups.readings.size()) / (R * S)});
+    const auto info = class_update(env, object, heads_[k], x, S).second.view({R, S}).mean(1).contiguous();
+    const double* p = info.data_ptr<double>();
+    for (int64_t u = 0; u < R; ++u)
+      for (const auto& [e, slot] : groups.members[u]) g[e * K + k][slot] = static_cast<float>(p[u]);
+    return;
+  }
+  std::vector<int64_t> env, object, slot;
+  std::vector<torch::Tensor> nodes;
+  for (int e = 0; e < num_envs(); ++e) {
+    const auto& s = envs_[e];
+    if (s.done || !s.active[k]) continue;
+    torch::Tensor world_nodes = rule_nodes;
+    if (!world_nodes.defined()) {
+      auto gen = at::make_generator<at::CPUGeneratorImpl>(
+          streams::gain_stream(s.seed, streams::kBeliefGains, s.stats.steps, k, 0, draws));
+      world_nodes = at::randn({S, latent_dim_}, gen);
+    }
+    for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+      env.push_back(e);
+      object.push_back(s.candidates[k][i]);
+      slot.push_back(static_cast<int64_t>(i));
+      if (!rule_nodes.defined()) nodes.push_back(world_nodes);
     }
   }
-  return gains;
+  if (env.empty()) return;
+  const auto lb = log_belief_.defined() ? log_belief_.index({torch::tensor(env), torch::tensor(object)}) : torch::Tensor();
+  if (!lb.defined()) throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
+  const auto info = belief_.expected_information(lb, heads_[k], rule_nodes.defined() ? rule_nodes : torch::stack(nodes))
+                        .to(torch::kFloat)
+                        .contiguous();
+  const float* p = info.data_ptr<float>();
+  for (size_t j = 0; j < env.size(); ++j) g[env[j] * K + k][slot[j]] = p[j];
 }
 
 // The lattice rule's S nodes, float [S, 2], shifted by the shift `draws` names.

@@ -103,6 +103,7 @@ void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
   s.events.clear();
   mu_[env].zero_();
   logvar_[env].zero_();
+  if (log_belief_.defined()) log_belief_[env].copy_(belief_.prior(s.world.num_objects()));
   update_candidates(env);
 }
 
@@ -211,13 +212,15 @@ void PerceivedEnv::set_class_belief(ClassBelief belief) {
   if (belief.num_modalities() != vae_->num_modalities())
     throw Error(fmt::format("perceived environment: the class belief covers {} modalities, the M2VAE has {}",
                             belief.num_modalities(), vae_->num_modalities()));
-  const auto D = belief.by_subset()[1].means().size(1);
+  const auto D = belief.reading_dim();
   if (D != latent_dim_)
     throw Error(
         fmt::format("perceived environment: the class belief is for embeddings of size {}, the M2VAE's latent "
                     "size is {}",
                     D, latent_dim_));
   belief_ = std::move(belief);
+  const int64_t E = num_envs(), N = num_objects();
+  log_belief_ = belief_.prior(E * N).view({E, N, belief_.num_classes()}).contiguous();
 }
 
 // ---- fusion and its information gain (step and expected_gains) ----
@@ -230,9 +233,11 @@ PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, c
   f.before = {mu_.index({f.env, f.object}), logvar_.index({f.env, f.object})};
   std::vector<int64_t> seen(R);
   for (int64_t j = 0; j < R; ++j) seen[j] = envs_[rows.env[j]].observed[rows.object[j]];
-  const auto x = readings(f.before);
-  f.after = vae_->fuse(f.before.mu, torch::tensor(seen), head, x);
-  f.gain = information_gain(f.before, f.after, seen, head).contiguous();
+  f.readings = readings(f.before);
+  f.after = vae_->fuse(f.before.mu, torch::tensor(seen), head, f.readings);
+  f.gain = (options_.kl_direction() == KlDirection::kForward ? torch_modules::kl_divergence(f.before, f.after)
+                                                               : torch_modules::kl_divergence(f.after, f.before))
+               .contiguous();
   return f;
 }
 
@@ -245,18 +250,18 @@ PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, c
   });
 }
 
-torch::Tensor PerceivedEnv::information_gain(const torch_modules::Gaussian& before,
-                                             const torch_modules::Gaussian& after, const std::vector<int64_t>& seen,
-                                             int head) const {
-  if (options_.reward_measure() == RewardMeasure::kClassKl) {
-    if (!belief_.defined())
-      throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
-    std::vector<int64_t> now(seen);
-    for (auto& v : now) v |= int64_t{1} << head;
-    return belief_.information(before.mu, seen, after.mu, now);
-  }
-  return options_.kl_direction() == KlDirection::kForward ? torch_modules::kl_divergence(before, after)
-                                                          : torch_modules::kl_divergence(after, before);
+std::pair<torch::Tensor, torch::Tensor> PerceivedEnv::class_update(const torch::Tensor& env, const torch::Tensor& object,
+                                                                   int head, const torch::Tensor& x, int64_t repeat) {
+  if (!belief_.defined())
+    throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
+  std::vector<torch::Tensor> inputs(vae_->num_modalities());
+  inputs[head] = x;
+  // y: the mean of the single-modality encoder q(z | {m}), what the class likelihoods were fitted on.
+  const auto y = vae_->encode(torch_modules::SubsetMask{1u << head}, inputs).mu;
+  auto before = log_belief_.index({env, object});
+  if (repeat > 1) before = before.repeat_interleave(repeat, 0);
+  auto after = belief_.update(before, head, y);
+  return {after, ClassBelief::information(after, before)};
 }
 
 float PerceivedEnv::reward_of(double gain, double distance) const {
@@ -270,17 +275,28 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   const int E = num_envs(), K = num_robots_;
   if (actions.dim() != 1 || actions.size(0) != E * K)
     throw Error(fmt::format("perceived environment: step needs one action per robot and world, int64 [{}]", E * K));
+  if (options_.reward_measure() == RewardMeasure::kClassKl && !belief_.defined())
+    throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
   const auto act = actions.to(torch::kLong).contiguous();
   std::vector<bool> was_done;
   StepResult out = begin_step(was_done);
-  // expected_reward: every candidate's belief gain in the state the robots decided on, float [E·K, I], contiguous
-  // (expected_gains fills a fresh tensor), and every action's reward from it, before anything moves.
+  // expected_reward: every candidate's belief gain, float [E·K, I], contiguous, and every action's reward from it.
   torch::Tensor expected;
-  if (options_.expected_reward()) expected = expected_gains(GainEstimate::kBelief, streams::kRewardDraws);
+  if (options_.expected_reward()) {
+    expected = torch::full({E * K, options_.candidates()}, -1.0f);
+    out.candidate_reward = torch::zeros({E * K, num_actions()});
+    out.candidate_valid = torch::zeros({E * K, num_actions()}, torch::kBool);
+  }
   const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
-  if (expected_gain) candidate_rewards(expected_gain, out);
-  // Robots act in index order; within one robot index all worlds are fused in one batch.
-  for (int k = 0; k < K; ++k) robots_act(k, act.data_ptr<int64_t>(), expected_gain, out);
+  // Robots act in index order; within one robot index all worlds are fused in one batch. Robot k's expected gains are
+  // those of the beliefs the robots before it left (docs/design.md#reward): what its own observation adds.
+  for (int k = 0; k < K; ++k) {
+    if (expected_gain) {
+      robot_gains(k, GainEstimate::kBelief, streams::kRewardDraws, 0, expected);
+      candidate_rewards(k, expected_gain, out);
+    }
+    robots_act(k, act.data_ptr<int64_t>(), expected_gain, out);
+  }
   end_step(was_done, out);
   rebuild_batch();
   return out;
@@ -293,6 +309,7 @@ StepResult PerceivedEnv::begin_step(std::vector<bool>& was_done) {
   out.team_reward = torch::zeros({E});
   out.robot_reward = torch::zeros({E * K});
   out.kl = torch::zeros({E * K});
+  out.class_information = torch::zeros({E * K});
   out.distance = torch::zeros({E * K});
   out.robot_done = torch::zeros({E * K}, torch::kBool);
   out.done = torch::zeros({E}, torch::kBool);
@@ -305,25 +322,21 @@ StepResult PerceivedEnv::begin_step(std::vector<bool>& was_done) {
   return out;
 }
 
-// expected_reward: the reward of every action of every acting robot (scale · expected gain − λ_d · D; NOP 0).
-void PerceivedEnv::candidate_rewards(const float* expected_gain, StepResult& out) const {
+// expected_reward: the reward of every action of robot k in every world (scale · expected gain − λ_d · D; NOP 0).
+void PerceivedEnv::candidate_rewards(int k, const float* expected_gain, StepResult& out) const {
   const int E = num_envs(), K = num_robots_, I = options_.candidates();
-  const int64_t A = I + 1;
-  out.candidate_reward = torch::zeros({E * K, A});
-  out.candidate_valid = torch::zeros({E * K, A}, torch::kBool);
   auto cr = out.candidate_reward.accessor<float, 2>();
   auto cv = out.candidate_valid.accessor<bool, 2>();
-  for (int e = 0; e < E; ++e)
-    for (int k = 0; k < K; ++k) {
-      const auto& s = envs_[e];
-      if (s.done || !s.active[k]) continue;
-      const int row = e * K + k;
-      for (size_t i = 0; i < s.candidates[k].size(); ++i) {
-        cr[row][i] = reward_of(expected_gain[row * I + i], s.distance[k][i]);
-        cv[row][i] = true;
-      }
-      cv[row][I] = true;  // NOP earns 0
+  for (int e = 0; e < E; ++e) {
+    const auto& s = envs_[e];
+    if (s.done || !s.active[k]) continue;
+    const int row = e * K + k;
+    for (size_t i = 0; i < s.candidates[k].size(); ++i) {
+      cr[row][i] = reward_of(expected_gain[row * I + i], s.distance[k][i]);
+      cv[row][i] = true;
     }
+    cv[row][I] = true;  // NOP earns 0
+  }
 }
 
 // Robot k of every world acts: a NOP makes it idle and closes every PoI for its modality; a candidate is driven to
@@ -360,15 +373,27 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
   const auto fused = fuse_rows(rows, heads_[k], readings);
   mu_.index_put_({fused.env, fused.object}, fused.after.mu);
   logvar_.index_put_({fused.env, fused.object}, fused.after.logvar);
+  // The class filter takes the same readings; its information is the class_kl reward's gain.
+  torch::Tensor class_info;
+  if (belief_.defined()) {
+    auto [after, info] = class_update(fused.env, fused.object, heads_[k], fused.readings);
+    log_belief_.index_put_({fused.env, fused.object}, after);
+    class_info = info.to(torch::kFloat).contiguous();
+  }
   auto reward = out.robot_reward.accessor<float, 1>();
   auto kl_out = out.kl.accessor<float, 1>();
-  const float* gain = fused.gain.data_ptr<float>();
+  auto class_out = out.class_information.accessor<float, 1>();
+  const float* gain = options_.reward_measure() == RewardMeasure::kClassKl
+                          ? (class_info.defined() ? class_info.data_ptr<float>() : nullptr)
+                          : fused.gain.data_ptr<float>();
+  TORCH_INTERNAL_ASSERT(gain, "step() checks for the class belief first");
   for (size_t j = 0; j < rows.env.size(); ++j) {
     const int e = static_cast<int>(rows.env[j]);
     envs_[e].visits[rows.object[j]] |= bit;
     envs_[e].observed[rows.object[j]] |= bit;
     envs_[e].events[k].kl = gain[j];
     kl_out[e * K + k] = gain[j];
+    if (class_info.defined()) class_out[e * K + k] = class_info.data_ptr<float>()[j];
     reward[e * K + k] = reward_of(expected_gain ? rows_gain[j] : static_cast<double>(gain[j]), rows_dist[j]);
   }
 }

@@ -1,5 +1,8 @@
-// Tests of envs/perceived/src/class_belief.cpp, the class belief of docs/design.md#class-belief, in closed form on a
-// hand-made belief, and of the perceived environment's class_kl reward that reads it.
+// Tests of envs/perceived/src/class_belief.cpp, the class filter of docs/design.md#class-belief, in closed form on
+// hand-made likelihoods (the first observation, the order of observations, the information of a step, the expected
+// information against a quadrature of the mutual information, a sweep's expected gains against I(C; readings) and
+// H(C)), and of the perceived environment that carries one filter per PoI (the class_kl reward, credit within a step).
+#include <ATen/CPUGeneratorImpl.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -20,48 +23,146 @@ using m2as::testing::small_env_options;
 
 namespace {
 
-// A hand-made class belief for M = 3 modalities, C = 2 classes, D_z = 2: subset s's classifier
-// has class means (−s, 0) and (s, 0), unit variances; prior 1/4, 3/4.
+// One Gaussian likelihood per class: means [C, D], standard deviations [C, D].
+torch_modules::GaussianNaiveBayes likelihood(const torch::Tensor& means, const torch::Tensor& sd) {
+  torch_modules::GaussianNaiveBayes nb;
+  nb.set_state(means.to(torch::kDouble), sd.to(torch::kDouble).pow(2),
+               torch::zeros({means.size(0)}, torch::kDouble));  // the filter does not read this prior
+  return nb;
+}
+
+// M = 3 modalities, C = 2 classes, D = 2: modality m's class means (−(m + 1), 0) and (m + 1, 0), unit variances;
+// prior 1/4, 3/4.
 ClassBelief hand_belief(double smoothing = 0.0) {
-  std::vector<torch_modules::GaussianNaiveBayes> by(8);
-  for (int s = 1; s < 8; ++s)
-    by[s].set_state(torch::tensor({{-1.0 * s, 0.0}, {1.0 * s, 0.0}}, torch::kDouble),
-                    torch::ones({2, 2}, torch::kDouble), torch::log(torch::tensor({0.5, 0.5}, torch::kDouble)));
+  std::vector<torch_modules::GaussianNaiveBayes> by;
+  for (int m = 0; m < 3; ++m)
+    by.push_back(likelihood(torch::tensor({{-1.0 * (m + 1), 0.0}, {1.0 * (m + 1), 0.0}}), torch::ones({2, 2})));
   return ClassBelief(std::move(by), torch::log(torch::tensor({0.25, 0.75}, torch::kDouble)), smoothing);
+}
+
+// M = 3 modalities, C = 3 classes, D = 1, with overlapping likelihoods (no modality alone identifies a class).
+ClassBelief three_class_belief(double smoothing) {
+  std::vector<torch_modules::GaussianNaiveBayes> by;
+  by.push_back(likelihood(torch::tensor({{-1.0}, {0.0}, {1.0}}), torch::full({3, 1}, 0.8)));
+  by.push_back(likelihood(torch::tensor({{0.5}, {-1.0}, {0.5}}), torch::full({3, 1}, 0.7)));
+  by.push_back(likelihood(torch::tensor({{0.0}, {1.0}, {-1.0}}), torch::tensor({{0.6}, {0.9}, {0.7}})));
+  return ClassBelief(std::move(by), torch::log(torch::tensor({0.5, 0.3, 0.2}, torch::kDouble)), smoothing);
+}
+
+// S standard-normal nodes [S, D] at the midpoint quantiles (every dimension the same: enough for D = 1).
+torch::Tensor quantile_nodes(int S, int D = 1) {
+  auto u = (torch::arange(S, torch::kDouble) + 0.5) / S;
+  return (std::sqrt(2.0) * torch::erfinv(2 * u - 1)).unsqueeze(1).expand({S, D}).contiguous();
+}
+
+// I(C; Y_m) under belief b (one row, [1, C]), D = 1, by the trapezoid rule on a fine grid of y:
+// ∫ Σ_c b(c) L(y | c) log(L(y | c) / Σ_c' b(c') L(y | c')) dy.
+double quadrature_information(const ClassBelief& belief, const torch::Tensor& log_b, int m) {
+  auto y = torch::linspace(-12, 12, 24001, torch::kDouble).unsqueeze(1);
+  auto ll = belief.log_likelihood(m, y);                                // [G, C]
+  auto log_joint = ll + log_b;                                          // log b(c) L(y | c)
+  auto log_marginal = torch::logsumexp(log_joint, 1, /*keepdim=*/true);  // log p(y)
+  auto integrand = (log_joint.exp() * (ll - log_marginal)).sum(1);
+  return torch::trapezoid(integrand, y.squeeze(1)).item<double>();
 }
 
 }  // namespace
 
-TEST(ClassBelief, PriorBeforeAnyObservationThenTheObservingSubsetsClassifier) {
+TEST(ClassBelief, FirstObservationIsTheSmoothedNaiveBayesPosterior) {
   const auto belief = hand_belief();
-  auto mu = torch::tensor({{0.5f, 3.0f}, {0.5f, 3.0f}, {0.5f, 3.0f}});
-  auto lp = belief.log_posterior(mu, {0, 1, 5});
-  EXPECT_NEAR(std::exp(lp[0][0].item<double>()), 0.25, 1e-12);
-  // Subset s: log p(1)/p(0) = [−(x − s)² + (x + s)²] / 2 = 2 s x (the y terms cancel).
-  for (auto [row, s] : {std::pair{1, 1}, std::pair{2, 5}}) {
-    const double p1 = 1.0 / (1.0 + std::exp(-2.0 * s * 0.5));
-    EXPECT_NEAR(std::exp(lp[row][1].item<double>()), p1, 1e-9) << "subset " << s;
-  }
-  EXPECT_THROW(belief.log_posterior(mu, {0, 8, 1}), Error);  // no such subset
-  // Smoothing mixes in the prior: (1 − ε) p + ε p(c).
-  const double p1 = 1.0 / (1.0 + std::exp(-1.0));
-  EXPECT_NEAR(std::exp(hand_belief(0.1).log_posterior(mu.slice(0, 0, 1), {1})[0][1].item<double>()),
-              0.9 * p1 + 0.1 * 0.75, 1e-9);
+  auto y = torch::tensor({{0.5, 3.0}, {0.5, 3.0}});
+  auto lp = belief.update(belief.prior(2), 0, y);
+  // Modality 0, means ±1: log p(1)/p(0) = log 3 + [(y + 1)² − (y − 1)²] / 2 = log 3 + 2 y (the second axis cancels).
+  const double odds = 3.0 * std::exp(2 * 0.5), p1 = odds / (1 + odds);
+  EXPECT_NEAR(std::exp(lp[0][1].item<double>()), p1, 1e-12);
+  // Smoothing: L = (1 − ε) N + ε p(y) gives (1 − ε) p(c | y) + ε p(c) after one observation.
+  const auto smooth = hand_belief(0.1);
+  EXPECT_NEAR(std::exp(smooth.update(smooth.prior(1), 0, y.slice(0, 0, 1))[0][1].item<double>()),
+              0.9 * p1 + 0.1 * 0.75, 1e-12);
   EXPECT_THROW(hand_belief(1.0), Error);
+  EXPECT_THROW(belief.update(belief.prior(1), 3, y.slice(0, 0, 1)), Error);  // no modality 3
 }
 
-TEST(ClassBelief, InformationIsTheKlOfTheClassBeliefsAfterAndBefore) {
-  const auto belief = hand_belief();
-  auto before = torch::tensor({{0.f, 0.f}, {0.3f, 0.f}, {0.3f, 0.f}});
-  auto after = torch::tensor({{-0.4f, 0.f}, {0.3f, 0.f}, {0.3f, 0.f}});
-  auto info = belief.information(before, {0, 2, 2}, after, {1, 2, 3});
-  // Row 0: prior (1/4, 3/4) → subset 1 at x = −0.4: p1 = σ(−0.8).
-  const double a1 = 1.0 / (1.0 + std::exp(0.8)), a0 = 1.0 - a1;
-  EXPECT_NEAR(info[0].item<float>(), a0 * std::log(a0 / 0.25) + a1 * std::log(a1 / 0.75), 1e-6);
-  EXPECT_NEAR(info[1].item<float>(), 0.f, 1e-7);  // same subset, same embedding: nothing learnt
-  // Row 2: subset 2 → 3 at x = 0.3: p1 = σ(1.2) → σ(1.8).
-  const double b1 = 1.0 / (1.0 + std::exp(-1.2)), c1 = 1.0 / (1.0 + std::exp(-1.8));
-  EXPECT_NEAR(info[2].item<float>(), (1 - c1) * std::log((1 - c1) / (1 - b1)) + c1 * std::log(c1 / b1), 1e-6);
+TEST(ClassBelief, TheOrderOfTwoObservationsDoesNotChangeTheBelief) {
+  const auto belief = three_class_belief(0.05);
+  auto y0 = torch::tensor({{0.3}}), y2 = torch::tensor({{-0.8}});
+  auto a = belief.update(belief.update(belief.prior(1), 0, y0), 2, y2);
+  auto b = belief.update(belief.update(belief.prior(1), 2, y2), 0, y0);
+  EXPECT_TRUE(torch::allclose(a, b, 0, 1e-12)) << a << b;
+  // And it is the prior times both likelihoods, normalised.
+  auto joint = belief.log_prior() + belief.log_likelihood(0, y0)[0] + belief.log_likelihood(2, y2)[0];
+  EXPECT_TRUE(torch::allclose(a[0], joint - torch::logsumexp(joint, 0), 0, 1e-12));
+}
+
+TEST(ClassBelief, InformationIsTheKlOfTheBeliefsAfterAndBefore) {
+  const auto before = torch::log(torch::tensor({{0.25, 0.75}, {0.5, 0.5}}, torch::kDouble));
+  const auto after = torch::log(torch::tensor({{0.6, 0.4}, {0.5, 0.5}}, torch::kDouble));
+  auto info = ClassBelief::information(after, before);
+  EXPECT_NEAR(info[0].item<double>(), 0.6 * std::log(0.6 / 0.25) + 0.4 * std::log(0.4 / 0.75), 1e-12);
+  EXPECT_NEAR(info[1].item<double>(), 0.0, 1e-15);
+}
+
+TEST(ClassBelief, ExpectedInformationIsTheMutualInformationOfClassAndReading) {
+  for (double eps : {0.0, 0.05}) {
+    const auto belief = three_class_belief(eps);
+    const auto b = torch::log(torch::tensor({{0.5, 0.3, 0.2}, {0.1, 0.6, 0.3}}, torch::kDouble));
+    const auto nodes = quantile_nodes(4000);
+    const auto got = belief.expected_information(b, 1, nodes);
+    for (int r = 0; r < 2; ++r)
+      EXPECT_NEAR(got[r].item<double>(), quadrature_information(belief, b.slice(0, r, r + 1), 1), 2e-4)
+          << "row " << r << ", eps " << eps;
+    // One set of nodes per row gives the same.
+    EXPECT_TRUE(torch::allclose(belief.expected_information(b, 1, nodes.unsqueeze(0).expand({2, 4000, 1})), got));
+  }
+  // A belief that is certain learns nothing.
+  const auto certain = torch::log(torch::tensor({{1.0, 0.0, 0.0}}, torch::kDouble));
+  EXPECT_NEAR(three_class_belief(0.05).expected_information(certain, 0, quantile_nodes(64))[0].item<double>(), 0.0,
+              1e-12);
+}
+
+// A sweep (every modality once) under the filter's own model: the expected gains at each step, averaged over the
+// histories the model draws, add up to I(C; Y_0, Y_1, Y_2) (the chain rule), which a 3-D quadrature gives, and stay
+// below H(C). The realised gains' mean is the same quantity.
+TEST(ClassBelief, ExpectedGainsOfASweepSumToTheMutualInformationAndStayBelowTheEntropy) {
+  const double eps = 0.02;
+  const auto belief = three_class_belief(eps);
+  const auto prior = belief.log_prior().exp();
+  // I(C; Y_0, Y_1, Y_2) by quadrature: H(C) − H(C | Y).
+  const auto g = torch::linspace(-6, 6, 101, torch::kDouble);
+  const double h = (g[1] - g[0]).item<double>();
+  auto l0 = belief.log_likelihood(0, g.unsqueeze(1)), l1 = belief.log_likelihood(1, g.unsqueeze(1)),
+       l2 = belief.log_likelihood(2, g.unsqueeze(1));  // [G, C]
+  auto log_joint = belief.log_prior().view({1, 1, 1, 3}) + l0.view({-1, 1, 1, 3}) + l1.view({1, -1, 1, 3}) +
+                   l2.view({1, 1, -1, 3});  // log p(c) p(y | c), [G, G, G, C]
+  auto log_post = log_joint - torch::logsumexp(log_joint, 3, /*keepdim=*/true);
+  const double entropy = -(prior * prior.log()).sum().item<double>();
+  const double conditional = -(log_joint.exp() * log_post).sum().item<double>() * h * h * h;
+  const double mutual = entropy - conditional;
+  ASSERT_GT(mutual, 0.3);  // the modalities say something about the class …
+  ASSERT_LT(mutual, entropy - 0.05);  // … but not everything
+
+  // Histories from the filter's model: c ~ p(c), y_m ~ L_m(· | c) (the ε part: y from the marginal p_m(y)).
+  const int H = 6000;
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(11);
+  auto classes = torch::multinomial(prior, H, /*replacement=*/true, gen);
+  const auto nodes = quantile_nodes(64);
+  auto log_b = belief.prior(H);
+  double expected_sum = 0, realised_sum = 0;
+  for (int m = 0; m < 3; ++m) {
+    expected_sum += belief.expected_information(log_b, m, nodes).mean().item<double>();
+    const auto& nb = belief.by_modality()[m];
+    auto from_marginal = torch::rand({H}, gen, torch::kDouble) < eps;
+    auto drawn = torch::where(from_marginal, torch::multinomial(prior, H, true, gen), classes);
+    auto y = nb.means().index_select(0, drawn) +
+             nb.variances().sqrt().index_select(0, drawn) * torch::randn({H, 1}, gen, torch::kDouble);
+    auto after = belief.update(log_b, m, y);
+    realised_sum += ClassBelief::information(after, log_b).mean().item<double>();
+    log_b = after;
+  }
+  EXPECT_NEAR(expected_sum, mutual, 0.01) << "quadrature " << mutual;
+  EXPECT_LT(expected_sum, entropy);
+  // The realised gains scatter more (sd about 0.6 per history), so a wider band.
+  EXPECT_NEAR(realised_sum, mutual, 0.04);
 }
 
 TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
@@ -69,41 +170,73 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
   PerceivedEnv env(opts, env_vae(), 1);
   env.reset(0, 5);
   EXPECT_THROW(env.step(torch::tensor({0, 4, 4}, torch::kLong)), Error);  // no belief yet
-  env.set_class_belief(hand_belief());
+  EXPECT_EQ(env.stats(0).steps, 0);                                      // and nothing moved
+  env.set_class_belief(hand_belief(0.01));
+  env.reset(0, 5);
+  const auto prior = env.class_log_belief(0).clone();
+  EXPECT_TRUE(torch::allclose(prior[0], hand_belief().log_prior()));
+  const int target = static_cast<int>(env.batch().candidate_object[0][0].item<int64_t>());
+  auto r = env.step(torch::tensor({0, 4, 4}, torch::kLong));  // the camera observes; the others stop
+  const auto after = env.class_log_belief(0);
+  const double info = ClassBelief::information(after[target].unsqueeze(0), prior[target].unsqueeze(0)).item<double>();
+  EXPECT_GT(info, 0.0);
+  EXPECT_NEAR(r.robot_reward[0].item<float>(), info, 1e-6);
+  EXPECT_NEAR(r.class_information[0].item<float>(), info, 1e-6);
+  EXPECT_EQ(r.robot_reward[1].item<float>(), 0.f);  // NOP
+  for (int n = 0; n < env.num_objects(); ++n)       // only the observed PoI's belief moved
+    if (n != target) EXPECT_TRUE(torch::equal(after[n], prior[n])) << n;
+  // The gains of the remaining candidates are the filter's expected information (non-negative, padding −1).
+  auto g = env.expected_gains(GainEstimate::kBelief);
+  EXPECT_TRUE((g.select(0, 0).slice(0, 0, 4) >= 0).all().item<bool>());
+  // A belief for another latent size or modality count is refused.
+  std::vector<torch_modules::GaussianNaiveBayes> two(2, likelihood(torch::zeros({2, 2}), torch::ones({2, 2})));
+  EXPECT_THROW(env.set_class_belief(ClassBelief(two, torch::zeros({2}, torch::kDouble))), Error);
+  std::vector<torch_modules::GaussianNaiveBayes> wide(3, likelihood(torch::zeros({2, 3}), torch::ones({2, 3})));
+  EXPECT_THROW(env.set_class_belief(ClassBelief(wide, torch::zeros({2}, torch::kDouble))), Error);
+}
+
+TEST(ClassBelief, UnderLatentKlTheFilterStillFollowsEveryObservation) {
+  PerceivedEnv env(small_env_options(5), env_vae(), 1);  // latent_kl reward
+  env.set_class_belief(hand_belief(0.01));
+  env.reset(0, 5);
+  const int n = static_cast<int>(env.batch().candidate_object[1][0].item<int64_t>());
+  const auto prior = env.class_log_belief(0).clone();
+  auto r = env.step(torch::tensor({4, 0, 4}, torch::kLong));  // the lidar observes n
+  const double info =
+      ClassBelief::information(env.class_log_belief(0)[n].unsqueeze(0), prior[n].unsqueeze(0)).item<double>();
+  EXPECT_NEAR(r.class_information[1].item<float>(), info, 1e-6);
+  EXPECT_NE(r.kl[1].item<float>(), r.class_information[1].item<float>());  // the reward's gain is the latent KL
+  EXPECT_EQ(env.visits(0)[n], 0b111);                                      // NOPs mark PoIs done …
+  EXPECT_EQ(env.observed(0)[n], 0b010);                                    // … but only the lidar observed
+}
+
+// Two robots observing one PoI in the same joint step: with expected_reward the second is paid the expected
+// information of the belief the first left, not of the belief both decided on.
+TEST(ClassBelief, TheSecondRobotOnAPoIIsPaidWhatItAddsAfterTheFirst) {
+  // The camera's likelihood separates the two classes almost surely; the lidar's is as in hand_belief.
+  std::vector<torch_modules::GaussianNaiveBayes> by{
+      likelihood(torch::tensor({{-200.0, 0.0}, {200.0, 0.0}}), torch::ones({2, 2})),
+      likelihood(torch::tensor({{-1.0, 0.0}, {1.0, 0.0}}), torch::ones({2, 2})),
+      likelihood(torch::tensor({{-1.0, 0.0}, {1.0, 0.0}}), torch::ones({2, 2}))};
+  const ClassBelief belief(by, torch::log(torch::tensor({0.25, 0.75}, torch::kDouble)), 0.0);
+  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl).expected_reward(true);
+  PerceivedEnv env(opts, env_vae(), 1);
+  env.set_class_belief(belief);
   env.reset(0, 5);
   const auto b = env.batch();
   const int target = static_cast<int>(b.candidate_object[0][0].item<int64_t>());
   const int lidar_slot = slot_of(b, 1, target);
   ASSERT_GE(lidar_slot, 0);
-  auto r = env.step(torch::tensor({0, 4, 4}, torch::kLong));  // the camera observes; the others stop
-  auto mu_cam = env.mu(0)[target].unsqueeze(0).clone();
-  const auto belief = hand_belief();
-  EXPECT_NEAR(r.robot_reward[0].item<float>(),
-              belief.information(torch::zeros({1, 2}), {0}, mu_cam, {1})[0].item<float>(), 1e-6);
-  EXPECT_EQ(r.robot_reward[1].item<float>(), 0.f);  // NOP
-  // And the gains of the remaining candidates use the same measure (non-negative, padding −1).
-  auto g = env.expected_gains(GainEstimate::kBelief);
-  EXPECT_TRUE((g.select(0, 0).slice(0, 0, 4) >= 0).all().item<bool>());
-  // A belief for another latent size or modality count is refused.
-  std::vector<torch_modules::GaussianNaiveBayes> by(4);
-  for (int s = 1; s < 4; ++s)
-    by[s].set_state(torch::zeros({2, 2}, torch::kDouble), torch::ones({2, 2}, torch::kDouble),
-                    torch::zeros({2}, torch::kDouble));
-  EXPECT_THROW(env.set_class_belief(ClassBelief(by, torch::zeros({2}, torch::kDouble))), Error);
-}
-
-TEST(ClassBelief, ANopMarksPoIsDoneButOnlyRealObservationsCountAsObserved) {
-  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl);
-  PerceivedEnv env(opts, env_vae(), 1);
-  env.set_class_belief(hand_belief());
-  env.reset(0, 5);
-  const int n = static_cast<int>(env.batch().candidate_object[1][0].item<int64_t>());
-  // Camera and proximity stop (marking every PoI done for them) before the lidar observes n.
-  auto r = env.step(torch::tensor({4, 0, 4}, torch::kLong));
-  EXPECT_EQ(env.visits(0)[n], 0b111);
-  EXPECT_EQ(env.observed(0)[n], 0b010);
-  // The reward reads the lidar's classifier (subset 2), not the camera + lidar one.
-  auto mu = env.mu(0)[n].unsqueeze(0).clone();
-  EXPECT_NEAR(r.robot_reward[1].item<float>(),
-              hand_belief().information(torch::zeros({1, 2}), {0}, mu, {2})[0].item<float>(), 1e-6);
+  // The lidar's expected gain on the prior, what it was paid before the filter credited robots in turn.
+  const double unsequenced = env.expected_gains(GainEstimate::kBelief, 2)[1][lidar_slot].item<float>();
+  ASSERT_GT(unsequenced, 0.05);
+  auto r = env.step(torch::tensor({0, lidar_slot, 4}, torch::kLong));
+  const double certainty = env.class_log_belief(0)[target].exp().max().item<double>();
+  ASSERT_GT(certainty, 1 - 1e-6) << "the camera's reading did not settle the class";
+  // The camera is paid its gain on the prior; the lidar almost nothing, as the camera left nothing to learn.
+  const double lambda = opts.travel_cost();
+  const double cam_expected = r.candidate_reward[0][0].item<float>() + lambda * b.candidate_distance[0][0].item<float>();
+  EXPECT_GT(cam_expected, 0.3);
+  EXPECT_LT(r.robot_reward[1].item<float>(), 1e-4);
+  EXPECT_NEAR(r.candidate_reward[1][lidar_slot].item<float>(), r.robot_reward[1].item<float>(), 1e-7);
 }

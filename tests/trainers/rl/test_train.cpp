@@ -126,15 +126,20 @@ TEST(Train, ClassKlRunStoresItsBeliefAndTheClairvoyantIsTheCheapestFullInformati
   auto ck = RLCheckpoint::read(ckpt);
   const auto belief = ck.class_belief();
   ASSERT_TRUE(belief.defined());
-  EXPECT_EQ(belief.by_subset().size(), 8u);
-  // The joint entry is the evaluation's classifier.
-  EXPECT_TRUE(torch::equal(belief.by_subset()[7].means(), ck.classifier().means()));
+  EXPECT_EQ(belief.num_modalities(), 3);
+  // One class likelihood per modality, on its single-modality encoder's means, not the joint classifier's.
+  EXPECT_FALSE(torch::equal(belief.by_modality()[0].means(), ck.classifier().means()));
+  EXPECT_TRUE(torch::allclose(belief.log_prior(), ck.classifier().log_prior()));
+  // The calibration of the final beliefs, per policy, in the JSON and as a reliability diagram.
   run_evaluate(ckpt, {"sweep", "clairvoyant", "greedy"}, 16, (dir / "eval").string(), "");
   const auto json = read_text(dir / "eval" / "evaluation.json");
   // 4 PoIs, 3 robots: sweep observes all 12; the clairvoyant only what identifies each class.
   EXPECT_EQ(json_number(json, "sweep", "observations"), 12.0);
   EXPECT_LT(json_number(json, "clairvoyant", "observations"), 12.0);
   EXPECT_LT(json_number(json, "clairvoyant", "path_length"), json_number(json, "sweep", "path_length"));
+  EXPECT_TRUE(fs::exists(dir / "eval" / "calibration.png"));
+  EXPECT_NE(json.find("\"log_loss\""), std::string::npos);
+  EXPECT_NE(json.find("\"ece\""), std::string::npos);
   fs::remove_all(dir / "run");
   fs::remove_all(dir / "eval");
 }

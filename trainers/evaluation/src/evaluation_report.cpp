@@ -12,6 +12,16 @@
 #include "m2as/trainers/evaluation/statistics.h"
 
 namespace m2as::trainers {
+namespace {
+
+// A bin's mean, null when the bin is empty.
+nlohmann::json calibration_numbers(const std::vector<double>& v) {
+  auto j = nlohmann::json::array();
+  for (double x : v) j.push_back(std::isnan(x) ? nlohmann::json(nullptr) : nlohmann::json(x));
+  return j;
+}
+
+}  // namespace
 
 std::optional<double> excess_travel(double path, double sweep_path, double clairvoyant_path) {
   const double span = sweep_path - clairvoyant_path;
@@ -30,12 +40,15 @@ std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results
 }
 
 std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results) {
-  std::string csv = "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n";
+  std::string csv =
+      "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations,joint_accuracy,log_loss,"
+      "brier,class_information\n";
   for (const auto& r : results)
     for (size_t i = 0; i < r.outcomes.size(); ++i) {
       const auto& o = r.outcomes[i];
-      csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", r.policy, i + 1, o.seed, o.team_return, o.accuracy, o.correct,
-                         o.objects, o.path_length, o.observations);
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.policy, i + 1, o.seed, o.team_return, o.accuracy,
+                         o.correct, o.objects, o.path_length, o.observations, o.joint_accuracy, o.log_loss, o.brier,
+                         o.class_information);
     }
   return csv;
 }
@@ -45,13 +58,13 @@ std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluat
   const auto ref = std::find_if(results.begin(), results.end(), [&](const auto& r) { return r.policy == reference; });
   if (ref == results.end())
     throw Error(fmt::format("paired differences: the reference '{}' was not evaluated", reference));
+  static const double EpisodeOutcome::*kField[] = {&EpisodeOutcome::accuracy, &EpisodeOutcome::path_length,
+                                                   &EpisodeOutcome::observations, &EpisodeOutcome::team_return,
+                                                   &EpisodeOutcome::log_loss};
+  static_assert(sizeof(kField) / sizeof(kField[0]) == 5, "one field per kPairedMetrics entry");
   const auto column = [](const PolicyEvaluation& r, size_t metric) {
     std::vector<double> v;
-    for (const auto& o : r.outcomes)
-      v.push_back(metric == 0   ? o.accuracy
-                  : metric == 1 ? o.path_length
-                  : metric == 2 ? o.observations
-                                : o.team_return);
+    for (const auto& o : r.outcomes) v.push_back(o.*kField[metric]);
     return v;
   };
   std::vector<PairedComparison> out;
@@ -82,9 +95,10 @@ nlohmann::json paired_json(const std::vector<PairedComparison>& comparisons, int
 }
 
 std::string paired_sentences(const std::vector<PairedComparison>& comparisons) {
-  static const char* kLabel[] = {"accuracy", "path", "observations", "return"};
+  static const char* kLabel[] = {"accuracy", "path", "observations", "return", "log-loss"};
   static const char* kFormat[] = {"{} {:+.3f} [{:+.3f}, {:+.3f}]", "{} {:+.2f} m [{:+.2f}, {:+.2f}]",
-                                  "{} {:+.2f} [{:+.2f}, {:+.2f}]", "{} {:+.3f} [{:+.3f}, {:+.3f}]"};
+                                  "{} {:+.2f} [{:+.2f}, {:+.2f}]", "{} {:+.3f} [{:+.3f}, {:+.3f}]",
+                                  "{} {:+.3f} [{:+.3f}, {:+.3f}]"};
   std::string text;
   for (const auto& c : comparisons) {
     std::vector<std::string> parts, shown, not_shown;
@@ -120,6 +134,18 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
   return t;
 }
 
+std::string calibration_table(const std::vector<PolicyEvaluation>& results) {
+  std::string t =
+      "| policy | class information per PoI (nats) | log-loss | Brier score | calibration error (ECE) | "
+      "joint-classifier accuracy |\n"
+      "|---|---|---|---|---|---|\n";
+  for (const auto& r : results)
+    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.4f} | {:.3f} ± {:.3f} |\n", r.policy,
+                     r.class_information.mean, r.class_information.sd, r.log_loss.mean, r.log_loss.sd, r.brier.mean,
+                     r.brier.sd, r.calibration.ece, r.joint_accuracy.mean, r.joint_accuracy.sd);
+  return t;
+}
+
 nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, const EvaluationOptions& o,
                                int oracle_samples) {
   const auto stat = stat_json;
@@ -139,7 +165,16 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
                                {"estimator_agreement", number(r.mia_ceiling)},
                                {"estimator_agreement_reward", number(r.mia_reward_ceiling)},
                                {"decisions", r.decisions},
-                               {"excess_travel", excess ? nlohmann::json(*excess) : nlohmann::json(nullptr)}};
+                               {"excess_travel", excess ? nlohmann::json(*excess) : nlohmann::json(nullptr)},
+                               {"joint_accuracy", stat(r.joint_accuracy)},
+                               {"log_loss", stat(r.log_loss)},
+                               {"brier", stat(r.brier)},
+                               {"class_information", stat(r.class_information)},
+                               {"calibration",
+                                {{"ece", r.calibration.ece},
+                                 {"count", r.calibration.count},
+                                 {"confidence", calibration_numbers(r.calibration.confidence)},
+                                 {"accuracy", calibration_numbers(r.calibration.accuracy)}}}};
   }
   j["evaluation_seed"] = o.seed();
   j["mia_ratio"] = o.mia_ratio();

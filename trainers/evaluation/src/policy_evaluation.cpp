@@ -1,13 +1,22 @@
 // The evaluation of docs/design.md#metrics: the metrics observer, the decision recorder, the evaluator.
 #include "m2as/trainers/evaluation/policy_evaluation.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
 
+#include "m2as/core/error.h"
 #include "m2as/trainers/evaluation/decision_metrics.h"
 
 namespace m2as::trainers {
 
+void EvaluationMetrics::on_reset(const envs::PerceivedEnv& env, int) { information_.assign(env.num_envs(), 0.0); }
+
 void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
+  const int K = env.num_robots();
+  const auto info = s.result.class_information.contiguous();
+  for (int64_t r = 0; r < info.numel(); ++r) information_.at(r / K) += info.data_ptr<float>()[r];
   if (!options_.decision_metrics()) {
     result_.decisions += s.rows.numel();
     return;
@@ -33,27 +42,81 @@ void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep
 
 void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
   for (int e = 0; e < used; ++e) {
-    // Fraction of the world's PoIs whose final embedding the classifier assigns to their class.
-    const auto pred = classifier_.predict(env.mu(e));
+    // The final class beliefs (without a class belief: the joint classifier's posteriors on the final embeddings).
+    const auto belief = env.class_log_belief(e);
+    const auto log_p = (belief.defined() ? belief : torch::log_softmax(classifier_.joint_log_likelihood(env.mu(e)), 1))
+                           .to(torch::kDouble)
+                           .clamp_min(std::log(1e-15))
+                           .contiguous();
+    const auto joint = classifier_.predict(env.mu(e));
     const auto& objects = env.world(e).objects;
-    int right = 0;
-    for (size_t n = 0; n < objects.size(); ++n) right += pred[n].item<int64_t>() == objects[n].class_id;
-    accuracy_.push_back(static_cast<double>(right) / static_cast<double>(objects.size()));
-    path_.push_back(env.stats(e).path_length);
-    observations_.push_back(env.stats(e).observations);
-    return_.push_back(env.stats(e).team_return);
-    outcomes_.push_back({env.seed(e), accuracy_.back(), path_.back(), observations_.back(), return_.back(), right,
-                         static_cast<int64_t>(objects.size())});
+    const auto lp = log_p.accessor<double, 2>();
+    const int64_t C = log_p.size(1);
+    EpisodeOutcome o;
+    o.seed = env.seed(e);
+    o.objects = static_cast<int64_t>(objects.size());
+    int64_t joint_right = 0;
+    for (size_t n = 0; n < objects.size(); ++n) {
+      const int64_t truth = objects[n].class_id;
+      if (truth >= C)
+        throw Error(fmt::format("evaluation: PoI {} is of class {} but the class belief knows {} classes", n, truth, C));
+      int64_t best = 0;
+      double brier = 0;
+      for (int64_t c = 0; c < C; ++c) {
+        if (lp[n][c] > lp[n][best]) best = c;
+        const double p = std::exp(lp[n][c]);
+        brier += (p - (c == truth)) * (p - (c == truth));
+      }
+      const double confidence = std::exp(lp[n][best]);
+      const int bin = std::min(kCalibrationBins - 1, static_cast<int>(confidence * kCalibrationBins));
+      bin_count_[bin] += 1;
+      bin_confidence_[bin] += confidence;
+      bin_right_[bin] += best == truth;
+      o.correct += best == truth;
+      o.log_loss -= lp[n][truth];
+      o.brier += brier;
+      joint_right += joint[static_cast<int64_t>(n)].item<int64_t>() == truth;
+    }
+    const auto N = static_cast<double>(objects.size());
+    o.accuracy = static_cast<double>(o.correct) / N;
+    o.joint_accuracy = static_cast<double>(joint_right) / N;
+    o.log_loss /= N;
+    o.brier /= N;
+    o.class_information = information_.at(e) / N;
+    o.path_length = env.stats(e).path_length;
+    o.observations = env.stats(e).observations;
+    o.team_return = env.stats(e).team_return;
+    outcomes_.push_back(o);
   }
 }
 
 PolicyEvaluation EvaluationMetrics::result() const {
   PolicyEvaluation out = result_;
-  out.episodes = static_cast<int64_t>(accuracy_.size());
-  out.accuracy = stat_of(accuracy_);
-  out.path_length = stat_of(path_);
-  out.observations = stat_of(observations_);
-  out.team_return = stat_of(return_);
+  out.episodes = static_cast<int64_t>(outcomes_.size());
+  auto column = [&](double EpisodeOutcome::*field) {
+    std::vector<double> v;
+    for (const auto& o : outcomes_) v.push_back(o.*field);
+    return stat_of(v);
+  };
+  out.accuracy = column(&EpisodeOutcome::accuracy);
+  out.path_length = column(&EpisodeOutcome::path_length);
+  out.observations = column(&EpisodeOutcome::observations);
+  out.team_return = column(&EpisodeOutcome::team_return);
+  out.joint_accuracy = column(&EpisodeOutcome::joint_accuracy);
+  out.log_loss = column(&EpisodeOutcome::log_loss);
+  out.brier = column(&EpisodeOutcome::brier);
+  out.class_information = column(&EpisodeOutcome::class_information);
+  int64_t total = 0;
+  for (auto n : bin_count_) total += n;
+  for (int b = 0; b < kCalibrationBins; ++b) {
+    const auto n = bin_count_[b];
+    out.calibration.count.push_back(n);
+    out.calibration.confidence.push_back(n > 0 ? bin_confidence_[b] / static_cast<double>(n) : std::nan(""));
+    out.calibration.accuracy.push_back(n > 0 ? bin_right_[b] / static_cast<double>(n) : std::nan(""));
+    if (n > 0)
+      out.calibration.ece += static_cast<double>(n) / static_cast<double>(total) *
+                             std::abs(out.calibration.accuracy.back() - out.calibration.confidence.back());
+  }
   out.outcomes = outcomes_;
   const auto d = static_cast<double>(out.decisions);
   auto share = [&](int64_t right, bool measured) {

@@ -13,6 +13,7 @@
 #include "m2as/data/dataset.h"
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
+#include "m2as/trainers/plot/plot.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"
@@ -26,6 +27,27 @@ std::string default_reference(const std::vector<std::string>& policies) {
   if (std::find(policies.begin(), policies.end(), "dqn") != policies.end()) return "dqn";
   return policies.empty() ? std::string() : policies.front();
 }
+
+namespace {
+
+// The reliability diagram of every policy's final class beliefs (docs/design.md#metrics).
+void plot_calibration(const std::vector<PolicyEvaluation>& results, const std::string& path) {
+  LinePanel panel{"share right against confidence, per bin of 0.1", "share of PoIs right", {}, 0.0, 1.0};
+  panel.series.push_back({"calibrated", {0.0, 1.0}, {0.0, 1.0}});
+  for (const auto& r : results) {
+    Series s{fmt::format("{} (ECE {:.3f})", r.policy, r.calibration.ece), {}, {}};
+    for (size_t b = 0; b < r.calibration.count.size(); ++b)
+      if (r.calibration.count[b] > 0) {
+        s.x.push_back(r.calibration.confidence[b]);
+        s.y.push_back(r.calibration.accuracy[b]);
+      }
+    panel.series.push_back(std::move(s));
+  }
+  plot_line_panels({panel}, "Calibration of the final class beliefs", "confidence: the belief of the arg max class",
+                   path, 720, 480, 1);
+}
+
+}  // namespace
 
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
                          const std::string& out_dir, const std::string& decisions_out,
@@ -65,7 +87,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
       data::save_dataset(recorder.dataset(), decisions_out);
     }
   }
-  const auto table = evaluation_table(results);
+  const auto table = evaluation_table(results) + "\n" + calibration_table(results);
   auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
   const auto paired = paired_comparisons(results, reference);
   std::string paired_text;
@@ -86,6 +108,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   json["episodes_csv"] = kEvaluationEpisodes;
   write_file_atomic((fs::path(out_dir) / kEvaluationEpisodes).string(), evaluation_episodes_csv(results));
   write_file_atomic((fs::path(out_dir) / kEvaluationJson).string(), json.dump(2) + "\n");
+  plot_calibration(results, (fs::path(out_dir) / kEvaluationCalibration).string());
   write_run_provenance(out_dir, provenance, false);
   write_file_atomic(
       (fs::path(out_dir) / kEvaluationTable).string(),

@@ -37,21 +37,18 @@ struct EpisodeTrace {
   std::vector<int64_t> observed;                    // per PoI: bit m = modality m observed it
   std::vector<double> kl_this_step;                 // per PoI
   std::vector<std::optional<envs::Pose2>> sensor_poses;
-  /// At the end only: per PoI, the classifier's class of its final embedding (−1 before the end).
+  /// At the end only: per PoI, its final class (the belief's arg max; −1 before the end).
   std::vector<int64_t> final_class;
 };
 
 // Class posteriors of the PoIs, one vector per PoI sized as the class table (classes the
 // classifier never saw get 0); empty when the classifier has more classes. The environment's
-// class belief when it has one (prior before any observation, the observing subset's classifier
-// after), else the joint classifier on the current means.
+// class belief when it has one (each PoI's class filter: the prior before any observation), else the joint classifier
+// on the current means.
 std::vector<std::vector<double>> class_probabilities(const envs::PerceivedEnv& env,
                                                      const torch_modules::GaussianNaiveBayes& gnb) {
-  const auto& belief = env.class_belief();
-  const auto p =
-      (belief.defined() ? belief.log_posterior(env.mu(0), env.observed(0)).exp() : gnb.predict_proba(env.mu(0)))
-          .to(torch::kDouble)
-          .contiguous();
+  const auto belief = env.class_log_belief(0);
+  const auto p = (belief.defined() ? belief.exp() : gnb.predict_proba(env.mu(0))).to(torch::kDouble).contiguous();
   const int N = static_cast<int>(p.size(0)), C = static_cast<int>(p.size(1));
   const int classes = env.world(0).classes.size();
   std::vector<std::vector<double>> out(N);
@@ -201,10 +198,11 @@ class EpisodeRecorder : public RolloutObserver {
     emit(env, steps_, fmt::format("step {}: {}; team reward {:.3f}", s.step, what.empty() ? "all NOP" : what, team));
   }
 
-  // The last frame again, marking which PoIs ended classified right (the evaluation's classifier
-  // on the final embeddings, as docs/design.md#metrics scores them).
+  // The last frame again, marking which PoIs ended classified right (the arg max of the final class belief, as
+  // docs/design.md#metrics scores them; the joint classifier on the final embeddings without a belief).
   void on_end(const envs::PerceivedEnv& env, int) override {
-    const auto pred = gnb_.predict(env.mu(0));
+    const auto belief = env.class_log_belief(0);
+    const auto pred = belief.defined() ? belief.argmax(1) : gnb_.predict(env.mu(0));
     trace_.final_class.assign(env.num_objects(), -1);
     for (int n = 0; n < env.num_objects(); ++n) trace_.final_class[n] = pred[n].item<int64_t>();
     if (o_.video() && !frames_.empty()) frames_.pop_back();

@@ -32,19 +32,15 @@ void save_rl_checkpoint(const std::string& path, const TrainedRun& run, const RL
   archive.write("classifier_variances", run.classifier.variances());
   archive.write("classifier_log_prior", run.classifier.log_prior());
   if (run.belief.defined()) {
-    // [2^M, C, D]: entry s is the classifier of subset mask s (entry 0, no observation, unused).
-    const auto& by = run.belief.by_subset();
-    const auto shape = by[1].means().sizes();
-    std::vector<torch::Tensor> means{torch::zeros(shape, torch::kDouble)}, vars{torch::ones(shape, torch::kDouble)},
-        priors{run.belief.log_prior()};
-    for (size_t s = 1; s < by.size(); ++s) {
-      means.push_back(by[s].means());
-      vars.push_back(by[s].variances());
-      priors.push_back(by[s].log_prior());
+    // The class filter: per modality its class likelihood, [M, C, D], and the class prior [C].
+    std::vector<torch::Tensor> means, vars;
+    for (const auto& nb : run.belief.by_modality()) {
+      means.push_back(nb.means());
+      vars.push_back(nb.variances());
     }
-    archive.write("belief_means", torch::stack(means));
-    archive.write("belief_variances", torch::stack(vars));
-    archive.write("belief_log_priors", torch::stack(priors));
+    archive.write("class_likelihood_means", torch::stack(means));
+    archive.write("class_likelihood_variances", torch::stack(vars));
+    archive.write("class_log_prior", run.belief.log_prior());
   }
   run.agent->save(agent_archive);
   archive.write("agent", agent_archive);
@@ -149,17 +145,32 @@ torch_modules::GaussianNaiveBayes RLCheckpoint::classifier() const {
 }
 
 envs::ClassBelief RLCheckpoint::class_belief() const {
-  torch::Tensor means, variances, priors;
-  if (!archive_->try_read("belief_means", means)) return {};
+  torch::Tensor means, variances, prior;
   try {
-    archive_->read("belief_variances", variances);
-    archive_->read("belief_log_priors", priors);
-    if (means.dim() != 3 || variances.sizes() != means.sizes() || priors.dim() != 2 ||
-        priors.size(0) != means.size(0) || priors.size(1) != means.size(1))
+    if (archive_->try_read("class_likelihood_means", means)) {
+      archive_->read("class_likelihood_variances", variances);
+      archive_->read("class_log_prior", prior);
+    } else {
+      // Checkpoints before the filter stored a classifier per subset mask, [2^M, C, D] and [2^M, C]; the filter's
+      // likelihoods are its single-modality ones (masks 1, 2, 4, ...) and the prior is entry 0.
+      torch::Tensor priors;
+      if (!archive_->try_read("belief_means", means)) return {};
+      archive_->read("belief_variances", variances);
+      archive_->read("belief_log_priors", priors);
+      if (means.dim() != 3 || priors.dim() != 2 || priors.size(0) != means.size(0) || variances.sizes() != means.sizes())
+        throw Error("the shapes do not match");
+      std::vector<int64_t> singles;
+      for (int64_t s = 1; s < means.size(0); s <<= 1) singles.push_back(s);
+      auto idx = torch::tensor(singles);
+      means = means.index_select(0, idx);
+      variances = variances.index_select(0, idx);
+      prior = priors[0];
+    }
+    if (means.dim() != 3 || variances.sizes() != means.sizes() || prior.dim() != 1 || prior.size(0) != means.size(1))
       throw Error("the shapes do not match");
     std::vector<torch_modules::GaussianNaiveBayes> by(static_cast<size_t>(means.size(0)));
-    for (int64_t s = 1; s < means.size(0); ++s) by[s].set_state(means[s], variances[s], priors[s]);
-    return envs::ClassBelief(std::move(by), priors[0]);
+    for (int64_t m = 0; m < means.size(0); ++m) by[m].set_state(means[m], variances[m], prior);
+    return envs::ClassBelief(std::move(by), prior);
   } catch (const std::exception& e) {
     throw Error(fmt::format("{}: the class belief is damaged ({})", path_, data::error_text(e)));
   }

@@ -45,8 +45,9 @@ TrainedRun new_run(const RLConfig& cfg, const std::string& vae_checkpoint) {
   } catch (const Error& e) {
     throw Error(fmt::format("{}: this M2VAE does not fit the config's world: {}", vae_checkpoint, e.what()));
   }
-  run.belief = fit_class_belief(run.vae, vck);
-  run.classifier = run.belief.by_subset().back();
+  auto fitted = fit_class_belief(run.vae, vck);
+  run.belief = std::move(fitted.belief);
+  run.classifier = std::move(fitted.joint);
   run.agent = std::make_unique<agents::DQNAgent>(cfg.agent_options(run.vae));
   return run;
 }

@@ -31,16 +31,17 @@ namespace m2as::envs {
 enum class KlDirection { kForward, kReverse };
 /// How expected_gains() simulates the S observations of a candidate: `privileged` reads the
 /// real object with the simulator (the oracle's look-ahead: it knows what is there);
-/// `belief` draws them from the perceived environment's own generative model, z ~ q(z_n),
-/// x̂ = dec_m(z) (the epistemic value of active inference: what the agent can expect to learn,
-/// the same for every PoI it holds the same belief about).
+/// `belief` draws them from the perceived environment's own generative model (the epistemic
+/// value of active inference: what the agent can expect to learn, the same for every PoI it
+/// holds the same belief about): for latent_kl z ~ q(z_n), x̂ = dec_m(z); for class_kl the class
+/// filter's predictive, c ~ b_n, y ~ L_m(· | c) (ClassBelief::expected_information).
 enum class GainEstimate { kPrivileged, kBelief };
 /// What an observation's information gain (its reward, before travel cost) measures.
 /// `latent_kl` (the paper, §5): the KL between the PoI's embedding before and after, in the
-/// direction of KlDirection. `class_kl`: the KL(p_{t+1} ‖ p_t) between the PoI's class
-/// beliefs after and before (ClassBelief); its expectation over the observation is the mutual
-/// information between class and observation, so it is 0 for an observation that cannot
-/// change what the PoI is (e.g. a second modality on an object the first one identified).
+/// direction of KlDirection. `class_kl`: the KL(b_{t+1} ‖ b_t) between the PoI's class
+/// beliefs after and before (ClassBelief, one Bayesian filter per PoI); its expectation over the
+/// observation is the mutual information between class and observation, so it is 0 for an
+/// observation that cannot change what the PoI is, and a PoI's gains add up to at most H(C).
 enum class RewardMeasure { kLatentKl, kClassKl };
 /// What reward a robot's transition carries: the team reward as the mean of the K robots'
 /// rewards (the paper) or their sum, or `individual`: the robot's own reward (its own
@@ -75,7 +76,9 @@ struct PerceivedEnvOptions {
   /// Reward an observation with the chosen candidate's expected gain under the belief before it
   /// (expected_gains(kBelief), draws of their own) instead of the realised gain; the real
   /// observation is still fused. Off in the paper. The realised gain scatters around its
-  /// expectation with the object's hidden class (docs/design.md#reward).
+  /// expectation with the object's hidden class (docs/design.md#reward). Robots act in index
+  /// order, so robot k's expected gains are those of the belief the robots before it left in the
+  /// same step: two robots observing one PoI together are paid what each adds, not both the first's.
   TORCH_ARG(bool, expected_reward) = false;
 
  public:
@@ -111,6 +114,9 @@ struct StepResult {
   torch::Tensor team_reward;   ///< float [E]; 0 for worlds that were already done
   torch::Tensor robot_reward;  ///< float [E·K]: scale · KL − λ_d · D; 0 for NOP and idle robots
   torch::Tensor kl;            ///< float [E·K]: each observation's information gain (RewardMeasure; 0 if none)
+  /// float [E·K]: each observation's class information KL(b_{t+1} ‖ b_t) whatever the reward
+  /// measures (0 without a class belief or observation).
+  torch::Tensor class_information;
   torch::Tensor distance;      ///< float [E·K]: metres driven in this step
   torch::Tensor robot_done;    ///< bool [E·K]: the robot is idle from now on (or the episode ended)
   torch::Tensor done;          ///< bool [E]: the episode is over
@@ -147,7 +153,9 @@ class PerceivedEnv {
                std::optional<GridMap> map = std::nullopt);
 
   /// The class belief RewardMeasure::kClassKl needs (m2as::Error when its modality count or
-  /// latent size differ from the M²VAE's).
+  /// latent size differ from the M²VAE's). With one set, every PoI carries its class filter
+  /// whatever the reward (class_log_belief): the evaluation reads the class from it. It applies
+  /// from the next reset on.
   void set_class_belief(ClassBelief belief);
   const ClassBelief& class_belief() const { return belief_; }
 
@@ -229,6 +237,10 @@ class PerceivedEnv {
   /// Per PoI, bit m: modality m has really observed it (visits also holds the NOPs). Fusion,
   /// the class belief, the state's visit bits and RobotBatch::candidate_visits use these.
   const std::vector<int64_t>& observed(int env) const { return envs_[env].observed; }
+  /// World `env`'s class beliefs, log b_n(c), double [N, C] (undefined without a class belief).
+  torch::Tensor class_log_belief(int env) const {
+    return log_belief_.defined() ? log_belief_[env] : torch::Tensor();
+  }
 
  private:
   struct EnvState {
@@ -252,8 +264,9 @@ class PerceivedEnv {
   /// What fuse_rows gives for its rows.
   struct Fusion {
     torch_modules::Gaussian before, after;  // [R, D_z]: the embeddings before and after the observation
-    torch::Tensor gain;                     // float [R], contiguous: the information gain (RewardMeasure)
+    torch::Tensor gain;                     // float [R], contiguous: the latent information gain (KlDirection)
     torch::Tensor env, object;              // int64 [R]: the rows, indices into mu_ and logvar_
+    torch::Tensor readings;                 // float [R, x]: what was fused
   };
   /// The readings a fusion fuses, float [R, x], given the rows' embeddings before.
   using Readings = std::function<torch::Tensor(const torch_modules::Gaussian& before)>;
@@ -266,20 +279,27 @@ class PerceivedEnv {
 
   /// One batched fusion, what step() and expected_gains() share (docs/design.md#fusion): gathers the
   /// rows' embeddings and observed bits, fuses `readings` of modality `head` into them (one VAE call)
-  /// and measures each row's information gain.
+  /// and measures each row's latent information gain (KlDirection).
   Fusion fuse_rows(const FusionRows& rows, int head, const Readings& readings);
   /// The same for readings already taken, `readings` row-major [R, x].
   Fusion fuse_rows(const FusionRows& rows, int head, const std::vector<float>& readings);
-  /// Information gain (RewardMeasure) of fusing rows whose visit masks were `seen` with one
-  /// observation of modality `head`: before → after.
-  torch::Tensor information_gain(const torch_modules::Gaussian& before, const torch_modules::Gaussian& after,
-                                 const std::vector<int64_t>& seen, int head) const;
+  /// The class filter's step for rows (env, object) observed by modality `head` with readings x
+  /// [R, x] (repeated `repeat` times per row): the beliefs after, double [R·repeat, C], and the class
+  /// information of each, double [R·repeat].
+  std::pair<torch::Tensor, torch::Tensor> class_update(const torch::Tensor& env, const torch::Tensor& object, int head,
+                                                       const torch::Tensor& x, int64_t repeat = 1);
+  /// Robot k's expected gains into rows k, K + k, … of `gains` [E·K, I].
+  void robot_gains(int robot, GainEstimate estimate, uint64_t draws, int lattice, torch::Tensor& gains);
+  /// robot_gains for class_kl: the class filter's expected information (belief) or the mean class
+  /// information of simulated real readings (privileged).
+  void class_gains(int robot, GainEstimate estimate, uint64_t draws, int samples, const torch::Tensor& rule_nodes,
+                   torch::Tensor& gains);
   /// r = scale · gain − λ_d · D (docs/design.md#reward).
   float reward_of(double gain, double distance) const;
 
   // step()'s phases (perceived_env.cpp).
   StepResult begin_step(std::vector<bool>& was_done);
-  void candidate_rewards(const float* expected_gain, StepResult& out) const;
+  void candidate_rewards(int robot, const float* expected_gain, StepResult& out) const;
   void robots_act(int robot, const int64_t* actions, const float* expected_gain, StepResult& out);
   double drive_and_observe(int env, int robot, int object, std::vector<float>& readings);
   void end_step(const std::vector<bool>& was_done, StepResult& out);
@@ -298,6 +318,7 @@ class PerceivedEnv {
   StateLayout layout_;
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
+  torch::Tensor log_belief_;   // [E, N, C] double: each PoI's class filter (with a class belief)
   RobotBatch batch_;
   ClassBelief belief_;
   bool record_paths_ = false;

@@ -18,6 +18,7 @@ namespace m2as::trainers {
 inline constexpr const char* kEvaluationJson = "evaluation.json";
 inline constexpr const char* kEvaluationTable = "evaluation.md";
 inline constexpr const char* kEvaluationEpisodes = "evaluation_episodes.csv";
+inline constexpr const char* kEvaluationCalibration = "calibration.png";
 
 /// Excess travel of a path (docs/design.md#metrics): (path − clairvoyant's) / (sweep's −
 /// clairvoyant's), so `sweep` (everything observed) is 1 and `clairvoyant` (the classes known) 0;
@@ -28,7 +29,8 @@ std::optional<double> excess_travel(double path, double sweep_path, double clair
 std::optional<double> excess_travel(const std::vector<PolicyEvaluation>& results, const PolicyEvaluation& r);
 
 /// The per-episode rows of evaluations as CSV: policy,episode,seed,team_return,accuracy,
-/// correct,objects,path_length,observations (one row per episode; their means are the JSON's).
+/// correct,objects,path_length,observations,joint_accuracy,log_loss,brier,class_information (one
+/// row per episode; their means are the JSON's).
 std::string evaluation_episodes_csv(const std::vector<PolicyEvaluation>& results);
 
 /// One policy against a reference on the same episodes: paired_bootstrap of reference − policy for
@@ -38,7 +40,8 @@ struct PairedComparison {
   std::vector<PairedDifference> differences;  ///< in the order of kPairedMetrics
 };
 /// The metrics a PairedComparison holds, as evaluation.json names them.
-inline const std::vector<std::string> kPairedMetrics{"accuracy", "path_length", "observations", "team_return"};
+inline const std::vector<std::string> kPairedMetrics{"accuracy", "path_length", "observations", "team_return",
+                                                     "log_loss"};
 
 /// Every policy of `results` but `reference` against it; m2as::Error when `reference` is not among
 /// them or two policies did not play the same episodes (seeds).
@@ -52,6 +55,9 @@ std::string paired_sentences(const std::vector<PairedComparison>& comparisons);
 
 /// Markdown table of evaluations.
 std::string evaluation_table(const std::vector<PolicyEvaluation>& results);
+/// Markdown table of the final class beliefs: class information per PoI, log-loss, Brier score,
+/// expected calibration error and the joint classifier's accuracy.
+std::string calibration_table(const std::vector<PolicyEvaluation>& results);
 
 /// {"policies": {name: {episodes, accuracy: {mean, sd}, …}}, "evaluation_seed", "mia_ratio",
 /// "mia_threshold", "oracle_samples"}.

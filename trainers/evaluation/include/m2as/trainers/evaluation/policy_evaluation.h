@@ -1,6 +1,7 @@
 // The evaluation of a policy on the perceived environment (docs/design.md#metrics): fixed seeds
-// never used in training, PoI classification accuracy, path length, observations, team return
-// and the most-informative-action accuracy, measured by rollout observers.
+// never used in training, PoI classification accuracy and calibration of the final class beliefs,
+// path length, observations, team return and the most-informative-action accuracy, measured by
+// rollout observers.
 #pragma once
 
 #include <torch/arg.h>
@@ -49,9 +50,26 @@ struct EvaluationOptions {
 /// One evaluated episode: its seed and outcome.
 struct EpisodeOutcome {
   uint64_t seed = 0;
-  double accuracy = 0, path_length = 0, observations = 0, team_return = 0;
+  /// Share of PoIs whose final class belief's arg max is their class (the joint classifier on the
+  /// final embeddings without a belief).
+  double accuracy = 0;
+  double path_length = 0, observations = 0, team_return = 0;
+  /// The joint classifier's share on the final embeddings (docs/design.md#metrics).
+  double joint_accuracy = 0;
+  /// Per PoI, means over the world's PoIs: −log b(true class), Σ_c (b(c) − [c = true])², and the
+  /// class information its observations added up to (nats; at most H(C) in expectation).
+  double log_loss = 0, brier = 0, class_information = 0;
   /// PoIs classified right at the end, of how many.
   int64_t correct = 0, objects = 0;
+};
+
+/// The reliability diagram of the final class beliefs: PoIs binned by confidence (the arg max's
+/// belief) into equal bins of [0, 1], each bin's count, mean confidence and share right.
+struct Calibration {
+  std::vector<int64_t> count;
+  std::vector<double> confidence, accuracy;
+  /// Expected calibration error: Σ_b n_b / n · |accuracy_b − confidence_b|.
+  double ece = 0;
 };
 
 /// The metrics of docs/design.md#metrics for one policy.
@@ -59,6 +77,8 @@ struct PolicyEvaluation {
   std::string policy;
   int64_t episodes = 0;
   Stat accuracy, path_length, observations, team_return;
+  Stat joint_accuracy, log_loss, brier, class_information;
+  Calibration calibration;
   /// Fraction of decisions that were most informative by the expected gains under the agent's
   /// belief (the headline figure), and by the privileged gains (a reference no policy that sees
   /// only its state can reach; NaN when not estimated), and how many decisions there were.
@@ -74,8 +94,8 @@ struct PolicyEvaluation {
   std::vector<EpisodeOutcome> outcomes;
 };
 
-/// Observer: the metrics of the episodes it sees (classification by `classifier` on the final
-/// embeddings).
+/// Observer: the metrics of the episodes it sees (classification by the final class beliefs, and
+/// by the joint `classifier` on the final embeddings).
 class EvaluationMetrics : public RolloutObserver {
  public:
   EvaluationMetrics(std::string policy, const torch_modules::GaussianNaiveBayes& classifier,
@@ -93,8 +113,11 @@ class EvaluationMetrics : public RolloutObserver {
     n.candidates = true;
     return n;
   }
+  void on_reset(const envs::PerceivedEnv& env, int used) override;
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   void on_end(const envs::PerceivedEnv& env, int used) override;
+  /// Bins of the reliability diagram.
+  static constexpr int kCalibrationBins = 10;
   /// The metrics so far.
   PolicyEvaluation result() const;
 
@@ -102,8 +125,11 @@ class EvaluationMetrics : public RolloutObserver {
   const torch_modules::GaussianNaiveBayes& classifier_;
   EvaluationOptions options_;
   PolicyEvaluation result_;
-  std::vector<double> accuracy_, path_, observations_, return_;
   std::vector<EpisodeOutcome> outcomes_;
+  std::vector<double> information_;  // per world of the current batch: class information so far
+  std::vector<int64_t> bin_count_ = std::vector<int64_t>(kCalibrationBins);
+  std::vector<double> bin_confidence_ = std::vector<double>(kCalibrationBins),
+                      bin_right_ = std::vector<double>(kCalibrationBins);
   int64_t right_ = 0, right_privileged_ = 0, right_reward_ = 0, right_ceiling_ = 0, right_reward_ceiling_ = 0;
 };
 

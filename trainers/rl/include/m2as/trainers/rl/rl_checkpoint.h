@@ -1,6 +1,6 @@
 // What an active-sensing checkpoint holds, in one place: the resolved config (world,
 // environment, agent), the frozen M²VAE (options and weights) and the naive-Bayes classifiers
-// fit on its pretraining data (the joint one and one per subset, the class belief), so the file alone evaluates,
+// fit on its pretraining data (the joint one and one per modality, the class belief), so the file alone evaluates,
 // exports and renders; the agent (online and target networks, Adam, counters, generator), the replay contents, and the
 // round. Written to a temporary file and renamed.
 #pragma once
@@ -25,8 +25,8 @@ namespace m2as::trainers {
 struct TrainedRun {
   RLConfig config;
   torch_modules::M2VAE vae{nullptr};
-  /// The evaluation's classifier (on the joint encoder's means) and the class belief (one
-  /// classifier per subset; undefined for checkpoints without one).
+  /// The joint classifier (on the joint encoder's means) and the class belief (one class
+  /// likelihood per modality; undefined for checkpoints without one).
   torch_modules::GaussianNaiveBayes classifier;
   envs::ClassBelief belief;
   std::unique_ptr<agents::DQNAgent> agent;
@@ -73,7 +73,8 @@ class RLCheckpoint {
   const std::string& path() const { return path_; }
   torch_modules::M2VAE make_vae() const;
   torch_modules::GaussianNaiveBayes classifier() const;
-  /// The per-subset class belief (envs::ClassBelief); undefined for checkpoints without one.
+  /// The class belief (envs::ClassBelief); undefined for checkpoints without one. A checkpoint
+  /// of the per-subset form before it gives its single-modality classifiers.
   envs::ClassBelief class_belief() const;
   /// m2as::Error naming the sizes when the stored agent does not fit `agent`'s architecture.
   void restore_agent(agents::DQNAgent& agent) const;
