@@ -72,7 +72,7 @@ torch::Tensor ClassBelief::expected_information(const torch::Tensor& log_belief,
   const auto n = nodes.to(torch::kDouble);
   // Readings of each class at each node: [C, S, D] (shared nodes) or [R, C, S, D].
   auto y = nb.means().unsqueeze(1) + nb.variances().sqrt().unsqueeze(1) * (n.dim() == 2 ? n : n.unsqueeze(1));
-  auto ll = log_likelihood(modality, y);                      // [(R,) C, S, C']
+  auto ll = log_likelihood(modality, y);                        // [(R,) C, S, C']
   auto lb = log_belief.to(torch::kDouble).view({R, 1, 1, -1});  // [R, 1, 1, C']
   auto joint = lb + ll;
   auto post = joint - torch::logsumexp(joint, -1, /*keepdim=*/true);

@@ -36,7 +36,8 @@ void PerceivedEnv::robot_gains(int k, GainEstimate estimate, uint64_t draws, int
   const torch::Tensor rule_nodes = rule ? lattice_nodes(lattice, draws) : torch::Tensor();  // float [S, 2]
   const int K = num_robots_;
   const int S = rule ? lattice : options_.oracle_samples();
-  if (options_.reward_measure() == RewardMeasure::kClassKl) return class_gains(k, estimate, draws, S, rule_nodes, gains);
+  if (options_.reward_measure() == RewardMeasure::kClassKl)
+    return class_gains(k, estimate, draws, S, rule_nodes, gains);
   auto g = gains.accessor<float, 2>();
   const GainGroups groups = gain_groups(k, estimate, draws, S, rule);
   if (groups.rows.env.empty()) return;
@@ -94,8 +95,10 @@ void PerceivedEnv::class_gains(int k, GainEstimate estimate, uint64_t draws, int
     }
   }
   if (env.empty()) return;
-  const auto lb = log_belief_.defined() ? log_belief_.index({torch::tensor(env), torch::tensor(object)}) : torch::Tensor();
-  if (!lb.defined()) throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
+  const auto lb =
+      log_belief_.defined() ? log_belief_.index({torch::tensor(env), torch::tensor(object)}) : torch::Tensor();
+  if (!lb.defined())
+    throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
   const auto info = belief_.expected_information(lb, heads_[k], rule_nodes.defined() ? rule_nodes : torch::stack(nodes))
                         .to(torch::kFloat)
                         .contiguous();

@@ -236,7 +236,7 @@ PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, c
   f.readings = readings(f.before);
   f.after = vae_->fuse(f.before.mu, torch::tensor(seen), head, f.readings);
   f.gain = (options_.kl_direction() == KlDirection::kForward ? torch_modules::kl_divergence(f.before, f.after)
-                                                               : torch_modules::kl_divergence(f.after, f.before))
+                                                             : torch_modules::kl_divergence(f.after, f.before))
                .contiguous();
   return f;
 }
@@ -250,8 +250,9 @@ PerceivedEnv::Fusion PerceivedEnv::fuse_rows(const FusionRows& rows, int head, c
   });
 }
 
-std::pair<torch::Tensor, torch::Tensor> PerceivedEnv::class_update(const torch::Tensor& env, const torch::Tensor& object,
-                                                                   int head, const torch::Tensor& x, int64_t repeat) {
+std::pair<torch::Tensor, torch::Tensor> PerceivedEnv::class_update(const torch::Tensor& env,
+                                                                   const torch::Tensor& object, int head,
+                                                                   const torch::Tensor& x, int64_t repeat) {
   if (!belief_.defined())
     throw Error("perceived environment: reward_measure class_kl needs a class belief (set_class_belief)");
   std::vector<torch::Tensor> inputs(vae_->num_modalities());

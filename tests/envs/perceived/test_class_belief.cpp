@@ -59,8 +59,8 @@ torch::Tensor quantile_nodes(int S, int D = 1) {
 // ∫ Σ_c b(c) L(y | c) log(L(y | c) / Σ_c' b(c') L(y | c')) dy.
 double quadrature_information(const ClassBelief& belief, const torch::Tensor& log_b, int m) {
   auto y = torch::linspace(-12, 12, 24001, torch::kDouble).unsqueeze(1);
-  auto ll = belief.log_likelihood(m, y);                                // [G, C]
-  auto log_joint = ll + log_b;                                          // log b(c) L(y | c)
+  auto ll = belief.log_likelihood(m, y);                                 // [G, C]
+  auto log_joint = ll + log_b;                                           // log b(c) L(y | c)
   auto log_marginal = torch::logsumexp(log_joint, 1, /*keepdim=*/true);  // log p(y)
   auto integrand = (log_joint.exp() * (ll - log_marginal)).sum(1);
   return torch::trapezoid(integrand, y.squeeze(1)).item<double>();
@@ -77,8 +77,8 @@ TEST(ClassBelief, FirstObservationIsTheSmoothedNaiveBayesPosterior) {
   EXPECT_NEAR(std::exp(lp[0][1].item<double>()), p1, 1e-12);
   // Smoothing: L = (1 − ε) N + ε p(y) gives (1 − ε) p(c | y) + ε p(c) after one observation.
   const auto smooth = hand_belief(0.1);
-  EXPECT_NEAR(std::exp(smooth.update(smooth.prior(1), 0, y.slice(0, 0, 1))[0][1].item<double>()),
-              0.9 * p1 + 0.1 * 0.75, 1e-12);
+  EXPECT_NEAR(std::exp(smooth.update(smooth.prior(1), 0, y.slice(0, 0, 1))[0][1].item<double>()), 0.9 * p1 + 0.1 * 0.75,
+              1e-12);
   EXPECT_THROW(hand_belief(1.0), Error);
   EXPECT_THROW(belief.update(belief.prior(1), 3, y.slice(0, 0, 1)), Error);  // no modality 3
 }
@@ -138,7 +138,7 @@ TEST(ClassBelief, ExpectedGainsOfASweepSumToTheMutualInformationAndStayBelowTheE
   const double entropy = -(prior * prior.log()).sum().item<double>();
   const double conditional = -(log_joint.exp() * log_post).sum().item<double>() * h * h * h;
   const double mutual = entropy - conditional;
-  ASSERT_GT(mutual, 0.3);  // the modalities say something about the class …
+  ASSERT_GT(mutual, 0.3);             // the modalities say something about the class …
   ASSERT_LT(mutual, entropy - 0.05);  // … but not everything
 
   // Histories from the filter's model: c ~ p(c), y_m ~ L_m(· | c) (the ε part: y from the marginal p_m(y)).
@@ -170,7 +170,7 @@ TEST(ClassBelief, ClassKlRewardIsTheClassInformationOfTheObservation) {
   PerceivedEnv env(opts, env_vae(), 1);
   env.reset(0, 5);
   EXPECT_THROW(env.step(torch::tensor({0, 4, 4}, torch::kLong)), Error);  // no belief yet
-  EXPECT_EQ(env.stats(0).steps, 0);                                      // and nothing moved
+  EXPECT_EQ(env.stats(0).steps, 0);                                       // and nothing moved
   env.set_class_belief(hand_belief(0.01));
   env.reset(0, 5);
   const auto prior = env.class_log_belief(0).clone();
@@ -235,7 +235,8 @@ TEST(ClassBelief, TheSecondRobotOnAPoIIsPaidWhatItAddsAfterTheFirst) {
   ASSERT_GT(certainty, 1 - 1e-6) << "the camera's reading did not settle the class";
   // The camera is paid its gain on the prior; the lidar almost nothing, as the camera left nothing to learn.
   const double lambda = opts.travel_cost();
-  const double cam_expected = r.candidate_reward[0][0].item<float>() + lambda * b.candidate_distance[0][0].item<float>();
+  const double cam_expected =
+      r.candidate_reward[0][0].item<float>() + lambda * b.candidate_distance[0][0].item<float>();
   EXPECT_GT(cam_expected, 0.3);
   EXPECT_LT(r.robot_reward[1].item<float>(), 1e-4);
   EXPECT_NEAR(r.candidate_reward[1][lidar_slot].item<float>(), r.robot_reward[1].item<float>(), 1e-7);

@@ -130,9 +130,12 @@ TEST(PerceivedEnv, TravelCostScaleAndSumAreConfiguration) {
 
 TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeIsUnchanged) {
   // expected_reward pays scale · (the belief gain of the chosen candidate, on draws of its own) −
-  // λ_d · D; the observations, the fusion and the realised KL stay those of the plain env.
+  // λ_d · D; the observations, the fusion and the realised KL stay those of the plain env. Robots are
+  // credited in turn: a candidate an earlier robot observed in the same step has the gain of the
+  // belief that robot left, every other one the gain of the belief all decided on.
   auto opts = small_env_options(5).travel_cost(0.5).reward_scale(2.0).team_reward(TeamReward::kIndividual);
   PerceivedEnv plain(opts, env_vae(), 1), expected(opts.expected_reward(true), env_vae(), 1);
+  int shared_total = 0;
   for (uint64_t seed : {8, 9}) {
     plain.reset(0, seed);
     expected.reset(0, seed);
@@ -145,7 +148,14 @@ TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeI
       // The evaluator's draws (0) and greedy's (1) differ from the reward's own.
       const auto own = expected.expected_gains(GainEstimate::kBelief, 2);
       const auto D = b.candidate_distance.clone();
-      const auto mask = b.mask.clone(), active = b.active.clone();
+      const auto mask = b.mask.clone(), active = b.active.clone(), object = b.candidate_object.clone();
+      // Per robot, whether candidate i is a PoI a robot before it observes in this step.
+      auto touched = [&](int k, int64_t i) {
+        for (int j = 0; j < k; ++j)
+          if (active[j].item<bool>() && object[j][0].item<int64_t>() == object[k][i].item<int64_t>()) return true;
+        return false;
+      };
+      int shared = 0;
       auto rp = plain.step(actions);
       auto re = expected.step(actions);
       EXPECT_TRUE(torch::equal(rp.kl, re.kl)) << "seed " << seed << " step " << t;
@@ -156,10 +166,16 @@ TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeI
       for (int k = 0; k < 3; ++k) {
         const bool acting = active[k].item<bool>();
         EXPECT_TRUE(torch::equal(re.candidate_valid[k], acting ? mask[k] : torch::zeros_like(mask[k])));
-        for (int64_t i = 0; acting && i < expected.num_candidates(); ++i)
-          if (mask[k][i].item<bool>())
-            EXPECT_NEAR(re.candidate_reward[k][i].item<float>(),
-                        2.0f * own[k][i].item<float>() - 0.5f * D[k][i].item<float>(), 1e-5);
+        for (int64_t i = 0; acting && i < expected.num_candidates(); ++i) {
+          if (!mask[k][i].item<bool>()) continue;
+          const float before = 2.0f * own[k][i].item<float>() - 0.5f * D[k][i].item<float>();
+          if (touched(k, i)) {
+            EXPECT_NE(re.candidate_reward[k][i].item<float>(), before);
+            ++shared;
+          } else {
+            EXPECT_NEAR(re.candidate_reward[k][i].item<float>(), before, 1e-5);
+          }
+        }
         if (acting) {
           EXPECT_EQ(re.candidate_reward[k][expected.num_candidates()].item<float>(), 0.0f);
           EXPECT_EQ(re.candidate_reward[k][actions[k].item<int64_t>()].item<float>(), re.robot_reward[k].item<float>());
@@ -167,14 +183,16 @@ TEST(PerceivedEnv, AnExpectedRewardIsTheChosenCandidatesBeliefGainAndTheEpisodeI
       }
       EXPECT_TRUE(torch::equal(plain.mu(0), expected.mu(0)));
       for (int k = 0; k < 3; ++k) {
-        if (actions[k].item<int64_t>() != 0) continue;
+        if (actions[k].item<int64_t>() != 0 || touched(k, 0)) continue;
         EXPECT_NEAR(re.robot_reward[k].item<float>(), 2.0f * own[k][0].item<float>() - 0.5f * D[k][0].item<float>(),
                     1e-5)
             << "seed " << seed << " step " << t << " robot " << k;
         EXPECT_NE(re.robot_reward[k].item<float>(), rp.robot_reward[k].item<float>());
       }
+      shared_total += shared;
     }
   }
+  EXPECT_GT(shared_total, 0) << "no step had two robots on one PoI: the in-turn credit went untested";
 }
 
 TEST(PerceivedEnv, ReverseKlDirection) {

@@ -97,11 +97,13 @@ TEST(EvaluationStats, StudentQuantilesAndTheConfidenceIntervalByHand) {
 TEST(EvaluationStats, EpisodeRowsAsCsv) {
   PolicyEvaluation a;
   a.policy = "sweep";
-  a.outcomes = {{1000000000, 0.75, 3.5, 4, 1.25, 3, 4}, {1000000001, 1.0, 2.0, 5, 2.5, 4, 4}};
+  a.outcomes = {{1000000000, 0.75, 3.5, 4, 1.25, 3, 4, 0.5, 0.25, 0.125, 1.5},
+                {1000000001, 1.0, 2.0, 5, 2.5, 4, 4, 1.0, 0.0625, 0.03125, 1.25}};
   EXPECT_EQ(evaluation_episodes_csv({a}),
-            "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n"
-            "sweep,1,1000000000,1.25,0.75,3,4,3.5,4\n"
-            "sweep,2,1000000001,2.5,1,4,4,2,5\n");
+            "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations,joint_accuracy,"
+            "log_loss,brier,class_information\n"
+            "sweep,1,1000000000,1.25,0.75,3,4,3.5,4,0.5,0.25,0.125,1.5\n"
+            "sweep,2,1000000001,2.5,1,4,4,2,5,1,0.0625,0.03125,1.25\n");
 }
 
 TEST(PairedComparisons, DifferencesOnTheSameEpisodesByHand) {

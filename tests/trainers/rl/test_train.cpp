@@ -383,14 +383,18 @@ void expect_episode_rows_give_the_means(const std::string& best_path, const fs::
   std::istringstream csv(read_text(eval_dir / "evaluation_episodes.csv"));
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations");
+  EXPECT_EQ(line,
+            "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations,joint_accuracy,log_loss,"
+            "brier,class_information");
   std::string rest;
   while (std::getline(csv, line)) {
     const std::string policy = line.substr(0, line.find(','));  // as a number for csv_rows
     rest += (policy == "dqn" ? "0" : policy == "nearest" ? "1" : "2") + line.substr(line.find(',')) + "\n";
   }
-  const auto episodes =
-      csv_rows("policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations\n" + rest);
+  const auto episodes = csv_rows(
+      "policy,episode,seed,team_return,accuracy,correct,objects,path_length,observations,joint_accuracy,"
+      "log_loss,brier,class_information\n" +
+      rest);
   ASSERT_EQ(episodes.size(), 20u);
   for (size_t p = 0; p < 2; ++p) {
     const std::string name = p == 0 ? "dqn" : "nearest";

@@ -140,9 +140,9 @@ std::string calibration_table(const std::vector<PolicyEvaluation>& results) {
       "joint-classifier accuracy |\n"
       "|---|---|---|---|---|---|\n";
   for (const auto& r : results)
-    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.4f} | {:.3f} ± {:.3f} |\n", r.policy,
-                     r.class_information.mean, r.class_information.sd, r.log_loss.mean, r.log_loss.sd, r.brier.mean,
-                     r.brier.sd, r.calibration.ece, r.joint_accuracy.mean, r.joint_accuracy.sd);
+    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.4f} | {:.3f} ± {:.3f} |\n",
+                     r.policy, r.class_information.mean, r.class_information.sd, r.log_loss.mean, r.log_loss.sd,
+                     r.brier.mean, r.brier.sd, r.calibration.ece, r.joint_accuracy.mean, r.joint_accuracy.sd);
   return t;
 }
 

@@ -59,7 +59,8 @@ void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
     for (size_t n = 0; n < objects.size(); ++n) {
       const int64_t truth = objects[n].class_id;
       if (truth >= C)
-        throw Error(fmt::format("evaluation: PoI {} is of class {} but the class belief knows {} classes", n, truth, C));
+        throw Error(
+            fmt::format("evaluation: PoI {} is of class {} but the class belief knows {} classes", n, truth, C));
       int64_t best = 0;
       double brier = 0;
       for (int64_t c = 0; c < C; ++c) {

@@ -157,7 +157,8 @@ envs::ClassBelief RLCheckpoint::class_belief() const {
       if (!archive_->try_read("belief_means", means)) return {};
       archive_->read("belief_variances", variances);
       archive_->read("belief_log_priors", priors);
-      if (means.dim() != 3 || priors.dim() != 2 || priors.size(0) != means.size(0) || variances.sizes() != means.sizes())
+      if (means.dim() != 3 || priors.dim() != 2 || priors.size(0) != means.size(0) ||
+          variances.sizes() != means.sizes())
         throw Error("the shapes do not match");
       std::vector<int64_t> singles;
       for (int64_t s = 1; s < means.size(0); s <<= 1) singles.push_back(s);

@@ -117,9 +117,9 @@ struct StepResult {
   /// float [E·K]: each observation's class information KL(b_{t+1} ‖ b_t) whatever the reward
   /// measures (0 without a class belief or observation).
   torch::Tensor class_information;
-  torch::Tensor distance;      ///< float [E·K]: metres driven in this step
-  torch::Tensor robot_done;    ///< bool [E·K]: the robot is idle from now on (or the episode ended)
-  torch::Tensor done;          ///< bool [E]: the episode is over
+  torch::Tensor distance;    ///< float [E·K]: metres driven in this step
+  torch::Tensor robot_done;  ///< bool [E·K]: the robot is idle from now on (or the episode ended)
+  torch::Tensor done;        ///< bool [E]: the episode is over
   /// expected_reward only (undefined otherwise): float [E·K, A], every action's reward in the
   /// state the robots decided on (scale · expected gain − λ_d · D for each candidate, 0 for NOP),
   /// the chosen one's being robot_reward; and bool [E·K, A], the actions it holds (an acting
@@ -238,9 +238,7 @@ class PerceivedEnv {
   /// the class belief, the state's visit bits and RobotBatch::candidate_visits use these.
   const std::vector<int64_t>& observed(int env) const { return envs_[env].observed; }
   /// World `env`'s class beliefs, log b_n(c), double [N, C] (undefined without a class belief).
-  torch::Tensor class_log_belief(int env) const {
-    return log_belief_.defined() ? log_belief_[env] : torch::Tensor();
-  }
+  torch::Tensor class_log_belief(int env) const { return log_belief_.defined() ? log_belief_[env] : torch::Tensor(); }
 
  private:
   struct EnvState {

@@ -54,13 +54,13 @@ struct EpisodeOutcome {
   /// final embeddings without a belief).
   double accuracy = 0;
   double path_length = 0, observations = 0, team_return = 0;
+  /// PoIs classified right at the end, of how many.
+  int64_t correct = 0, objects = 0;
   /// The joint classifier's share on the final embeddings (docs/design.md#metrics).
   double joint_accuracy = 0;
   /// Per PoI, means over the world's PoIs: −log b(true class), Σ_c (b(c) − [c = true])², and the
   /// class information its observations added up to (nats; at most H(C) in expectation).
   double log_loss = 0, brier = 0, class_information = 0;
-  /// PoIs classified right at the end, of how many.
-  int64_t correct = 0, objects = 0;
 };
 
 /// The reliability diagram of the final class beliefs: PoIs binned by confidence (the arg max's
