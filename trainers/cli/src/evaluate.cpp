@@ -17,7 +17,7 @@ namespace {
 
 struct Options {
   std::string checkpoint, out, policies = fmt::format("{}", fmt::join(agents::policy_names(), ",")), decisions,
-                               reference;
+                               reference, split = "test";
   std::optional<int64_t> episodes, seed;
   std::optional<int> threads;
   std::vector<std::string> sets;
@@ -54,9 +54,12 @@ Command evaluate_command() {
         app.add_option("--policies", o->policies, "comma-separated, of: " + agents::policy_names_text());
         app.add_option("--episodes", o->episodes, "episodes per policy (default: the run's evaluate.episodes)")
             ->check(whole_number(1, 1000000));
-        app.add_option(
-               "--seed", o->seed,
-               fmt::format("seed of the first episode (default: the run's evaluate.seed, {})", kFirstEvaluationSeed))
+        app.add_option("--split", o->split,
+                       fmt::format("the block of episodes: test (seeds from {}, what results report) or validation "
+                                   "(from {}, what training chose its best checkpoint on)",
+                                   kFirstTestSeed, kFirstValidationSeed))
+            ->check(CLI::IsMember(enum_choices<EvaluationSplit>()));
+        app.add_option("--seed", o->seed, "seed of the first episode, instead of the first of --split's block")
             ->check(whole_number(0));
         app.add_option("--threads", o->threads, "LibTorch threads (default: the run's)")->check(thread_count());
         app.add_option("--out", o->out, "folder for evaluation.json, evaluation.md and evaluation_episodes.csv")
@@ -71,7 +74,9 @@ Command evaluate_command() {
         a.usage_error = [o] { return policies_error(*o); };
         a.out_folder = [o] { return o->out; };
         a.run = [o] {
-          auto sets = o->sets;
+          std::vector<std::string> sets{
+              fmt::format("evaluate.seed={}", first_seed(parse_enum<EvaluationSplit>(o->split, "evaluate: --split")))};
+          sets.insert(sets.end(), o->sets.begin(), o->sets.end());
           if (o->seed) sets.push_back(fmt::format("evaluate.seed={}", *o->seed));
           if (o->threads) sets.push_back(fmt::format("threads={}", *o->threads));
           fmt::print("{}", run_evaluate(o->checkpoint, o->policy_list(), o->episodes.value_or(0), o->out, o->decisions,

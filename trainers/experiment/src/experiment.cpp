@@ -220,6 +220,11 @@ void plot_experiment(const std::vector<LinePanel>& curves, const std::vector<Ser
                    900, 520, 1);
 }
 
+// The evaluations' override that puts them on the spec's block of episodes.
+std::vector<std::string> split_sets(const ExperimentSpec& spec) {
+  return {fmt::format("evaluate.seed={}", first_seed(spec.split))};
+}
+
 }  // namespace
 
 ExperimentSpec read_experiment(const std::string& path) {
@@ -229,6 +234,7 @@ ExperimentSpec read_experiment(const std::string& path) {
   spec.vae = c.get_string("vae", "");
   spec.seeds = c.get_int_list("seeds", {}, std::numeric_limits<int64_t>::min());
   spec.episodes = c.get_int("episodes", spec.episodes, 1);
+  spec.split = parse_enum<EvaluationSplit>(c.get_string("split", "validation"), path + ": key 'split'");
   spec.baselines = c.get_string_list("baselines", {});
   const auto names = c.map_keys("settings");
   for (const auto& name : names) {
@@ -292,7 +298,7 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
       const auto checkpoint = dir / run_file_name(RunFile::kCheckpoint);
       const bool resume = fs::exists(checkpoint);
       run_train(cfg, spec.vae, dir.string(), RunFolderOptions().resume(resume).force(!resume));
-      run_evaluate(checkpoint.string(), {"dqn"}, spec.episodes, (dir / "eval").string());
+      run_evaluate(checkpoint.string(), {"dqn"}, spec.episodes, (dir / "eval").string(), "", split_sets(spec));
       trained_seconds += seconds_since(start);
       ++trained;
     }
@@ -300,7 +306,7 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
     if (!spec.baselines.empty() && !fs::exists(baselines / kEvaluationJson)) {
       fmt::print(stderr, "experiment: {}: the baselines on the runs' episodes\n", s.name);
       run_evaluate((run_dir(out, s, spec.seeds[0]) / run_file_name(RunFile::kCheckpoint)).string(), spec.baselines,
-                   spec.episodes, baselines.string());
+                   spec.episodes, baselines.string(), "", split_sets(spec));
     }
   }
   fmt::print("{}", write_experiment_report(spec, out));
@@ -312,14 +318,17 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
   summary["experiment"] = spec.source;
   summary["seeds"] = spec.seeds;
   summary["episodes"] = spec.episodes;
+  summary["split"] = enum_name(spec.split);
   std::string md = fmt::format(
-      "Experiment {} into {}: {} settings × {} seeds, {} evaluation episodes per run. The learnt team's figures are "
+      "Experiment {} into {}: {} settings × {} seeds, {} evaluation episodes per run ({} block, seeds from {}). The "
+      "learnt team's figures are "
       "mean ± sd over the seeds; team returns and most-informative actions are in each setting's own reward; the "
       "baselines (one evaluation per setting, on the same episodes) do not depend on the training seed.\n\n"
       "| setting | policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
       "most-informative: gain | reward | estimator agreement (lowest) | seeds |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|\n",
-      spec.source, out, spec.settings.size(), spec.seeds.size(), spec.episodes);
+      spec.source, out, spec.settings.size(), spec.seeds.size(), spec.episodes, enum_name(spec.split),
+      first_seed(spec.split));
   std::vector<LinePanel> curves{{"", "team return / sweep's", {}},
                                 {"", "PoI accuracy", {}, 0.0, 1.0},
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};

@@ -11,6 +11,7 @@
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
 #include "m2as/data/dataset.h"
+#include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
 #include "m2as/trainers/plot/plot.h"
@@ -89,6 +90,10 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   }
   const auto table = evaluation_table(results) + "\n" + calibration_table(results);
   auto json = evaluation_json(results, eo, cfg.env.oracle_samples());
+  if (run.belief.defined()) {
+    const auto p = run.belief.log_prior().exp();
+    json["class_entropy"] = -(p * run.belief.log_prior()).nan_to_num(0.0).sum().item<double>();
+  }
   const auto paired = paired_comparisons(results, reference);
   std::string paired_text;
   if (!paired.empty()) {
@@ -98,6 +103,13 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
         "of the episodes]. A difference whose interval holds 0 is not shown.\n\n{}",
         eo.episodes(), reference, paired_sentences(paired));
   }
+  const std::string entropy_text =
+      json.contains("class_entropy")
+          ? fmt::format(
+                "\nA PoI's class holds H(C) = {:.3f} nats under the prior: the most its observations can add, "
+                "in expectation.\n",
+                json["class_entropy"].get<double>())
+          : std::string();
   const auto provenance = run_provenance({{"checkpoint", checkpoint}}, cfg.threads);  // reads the file once
   const auto& input = provenance["inputs"][0];
   json["checkpoint"] = {{"path", checkpoint},
@@ -105,6 +117,15 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                         {"round", ckpt.round()},
                         {"sha256", input["sha256"]}};
   json["sets"] = sets;
+  // The block the episodes lie in (docs/design.md#episode-blocks).
+  const uint64_t last_seed = eo.seed() + static_cast<uint64_t>(eo.episodes()) - 1;
+  const std::string block = seed_block(eo.seed()) == seed_block(last_seed) ? seed_block(eo.seed()) : "mixed";
+  json["split"] = {{"block", block},
+                   {"first_seed", eo.seed()},
+                   {"last_seed", last_seed},
+                   {"training_below", kFirstEvaluationSeed},
+                   {"validation_from", kFirstValidationSeed},
+                   {"test_from", kFirstTestSeed}};
   json["episodes_csv"] = kEvaluationEpisodes;
   write_file_atomic((fs::path(out_dir) / kEvaluationEpisodes).string(), evaluation_episodes_csv(results));
   write_file_atomic((fs::path(out_dir) / kEvaluationJson).string(), json.dump(2) + "\n");
@@ -112,18 +133,19 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   write_run_provenance(out_dir, provenance, false);
   write_file_atomic(
       (fs::path(out_dir) / kEvaluationTable).string(),
-      fmt::format("Evaluation of {} (round {}) on {} episodes (seeds from {}), mean ± sd over episodes{}; 95 % "
+      fmt::format("Evaluation of {} (round {}) on {} episodes of the {} block (seeds from {}), mean ± sd over "
+                  "episodes{}; 95 % "
                   "confidence intervals of the means are in evaluation.json, every episode in "
                   "evaluation_episodes.csv.\n"
                   "Decisions are judged by belief gains from {}; the estimator agreement is the share "
                   "of decisions where greedy on a second estimate ({}) is most informative by them.\n\n{}",
-                  checkpoint, ckpt.round(), eo.episodes(), eo.seed(),
+                  checkpoint, ckpt.round(), eo.episodes(), block, eo.seed(),
                   sets.empty() ? "" : fmt::format(", with --set {}", fmt::join(sets, " ")),
                   eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
                                         : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
                   eo.gain_lattice() > 0 ? std::string("another shift of the lattice") : std::string("other draws"),
                   table) +
-          paired_text);
+          entropy_text + paired_text);
   return table + paired_text;
 }
 

@@ -3,6 +3,8 @@
 // resumes), then one report over seeds: summary.md / summary.json, curves.png, pareto.png.
 #pragma once
 
+#include "m2as/trainers/evaluation/episode_seeds.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -23,6 +25,9 @@ struct ExperimentSpec {
   std::string vae;
   std::vector<int64_t> seeds;
   int64_t episodes = 200;
+  /// The block of episodes every run and the baselines are evaluated on (docs/design.md#episode-blocks): validation
+  /// when the experiment chooses settings, test when it reports chosen ones.
+  EvaluationSplit split = EvaluationSplit::kValidation;
   std::vector<std::string> baselines;
   std::vector<ExperimentSetting> settings;
 };
