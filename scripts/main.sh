@@ -45,11 +45,11 @@ $m2as export policy --checkpoint "$out/rl-class_kl/checkpoint.pt" --out "$out/rl
 # Each team beside the baselines, on the same 200 episodes; team returns and most-informative
 # actions are in each run's own reward measure.
 stage "evaluation of the paper's team on 200 episodes never used in training"
-$m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,clairvoyant \
+$m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,lookahead,clairvoyant \
   --episodes 200 --out "$out/evaluation"
 stage "evaluation of the recommended team on the same episodes"
 $m2as evaluate --checkpoint "$out/rl-class_kl/checkpoint.pt" \
-  --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,clairvoyant --episodes 200 --out "$out/evaluation-class_kl"
+  --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,lookahead,clairvoyant --episodes 200 --out "$out/evaluation-class_kl"
 echo
 echo "latent_kl (the paper's reward):"
 cat "$out/evaluation/evaluation.md"

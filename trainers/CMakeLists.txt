@@ -51,7 +51,7 @@ target_link_libraries(m2as_trainers_experiment PUBLIC m2as_trainers_rl PRIVATE m
 m2as_room(m2as_trainers_cli cli
   cli/src/options.cpp cli/src/command_table.cpp cli/src/command_line.cpp cli/src/doctor.cpp
   cli/src/generate_data.cpp cli/src/render_world.cpp cli/src/pretrain.cpp cli/src/export.cpp cli/src/train.cpp
-  cli/src/evaluate.cpp cli/src/experiment.cpp cli/src/render_episode.cpp)
+  cli/src/evaluate.cpp cli/src/compare.cpp cli/src/experiment.cpp cli/src/render_episode.cpp)
 target_link_libraries(m2as_trainers_cli PUBLIC m2as_trainers_experiment CLI11::CLI11)
 
 # m2as_trainers: every room, for LibTorch users who link the whole layer.

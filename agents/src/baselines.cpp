@@ -1,7 +1,11 @@
 // Baselines of docs/design.md#baselines.
 #include "m2as/agents/baselines.h"
 
+#include <fmt/format.h>
+
+#include <functional>
 #include <limits>
+#include <vector>
 
 #include "m2as/core/error.h"
 
@@ -90,6 +94,49 @@ torch::Tensor OraclePolicy::act(const Decision& d) {
 torch::Tensor GreedyPolicy::act(const Decision& d) {
   check_policy_input(d.input);
   return choose(d, need(d.candidates.belief_gain, "CandidateInfo::belief_gain", name()));
+}
+
+LookaheadPolicy::LookaheadPolicy(int depth, double reward_scale, double travel_cost)
+    : depth_(depth), reward_scale_(reward_scale), travel_cost_(travel_cost) {
+  if (depth < 1 || depth > 8) throw Error(fmt::format("lookahead: depth must be in [1, 8], got {}", depth));
+}
+
+torch::Tensor LookaheadPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const int64_t B = d.input.state.size(0), I = num_candidates(d.input);
+  const auto gain =
+      need(d.candidates.belief_gain, "CandidateInfo::belief_gain", name()).to(torch::kDouble).contiguous();
+  const auto dist = need(d.candidates.distance, "CandidateInfo::distance", name()).to(torch::kDouble).contiguous();
+  const auto legs = need(d.candidates.legs, "CandidateInfo::legs", name()).to(torch::kDouble).contiguous();
+  const auto mask = d.input.mask.contiguous();
+  auto g = gain.accessor<double, 2>();
+  auto D = dist.accessor<double, 2>();
+  auto L = legs.accessor<double, 3>();
+  auto m = mask.accessor<bool, 2>();
+  auto out = torch::full({B}, I, torch::kLong);
+  auto o = out.accessor<int64_t, 1>();
+  std::vector<bool> used(static_cast<size_t>(I));
+  for (int64_t b = 0; b < B; ++b) {
+    double best = 0.0;  // a route must pay
+    // Depth-first over the routes from the last PoI `at` with `value` so far and `left` PoIs to add.
+    std::function<void(int64_t, int64_t, double, int)> extend = [&](int64_t first, int64_t at, double value, int left) {
+      if (value > best) best = value, o[b] = first;
+      if (left == 0) return;
+      for (int64_t j = 0; j < I; ++j) {
+        if (!m[b][j] || used[j]) continue;
+        used[j] = true;
+        extend(first, j, value + reward_scale_ * g[b][j] - travel_cost_ * L[b][at][j], left - 1);
+        used[j] = false;
+      }
+    };
+    for (int64_t i = 0; i < I; ++i) {
+      if (!m[b][i]) continue;
+      used[i] = true;
+      extend(i, i, reward_scale_ * g[b][i] - travel_cost_ * D[b][i], depth_ - 1);
+      used[i] = false;
+    }
+  }
+  return out;
 }
 
 }  // namespace m2as::agents

@@ -31,6 +31,10 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
        [](const PolicyContext& c) {
          return std::make_unique<GreedyPolicy>(OraclePolicy::paying(c.reward_scale(), c.travel_cost()));
        }},
+      {"lookahead",
+       [](const PolicyContext& c) {
+         return std::make_unique<LookaheadPolicy>(c.lookahead_depth(), c.reward_scale(), c.travel_cost());
+       }},
       {"clairvoyant", [](const PolicyContext&) { return std::make_unique<ClairvoyantPolicy>(); }},
   };
   return r;

@@ -89,3 +89,31 @@ TEST_F(Baselines, GreedyStopTakesNOPWhenNoCandidatePaysForTheDrive) {
   EXPECT_TRUE(stop.needs().candidates && stop.needs().belief_gain);
   EXPECT_FALSE(stop.needs().privileged);
 }
+
+TEST_F(Baselines, LookaheadDrivesWhereARouteOfPoIsPaysAndDepthOneIsGreedyStop) {
+  auto mask = torch::tensor({{true, true, true, true}, {true, true, true, true}, {true, true, false, true}});
+  Decision d{PolicyInput{torch::zeros({3, 6}), torch::zeros({3}, torch::kLong), mask}};
+  d.candidates.distance = torch::tensor({{0.5f, 0.55f, 0.9f}, {0.1f, 0.9f, 0.9f}, {0.2f, 0.3f, 0.1f}});
+  d.candidates.belief_gain = torch::tensor({{0.3f, 0.3f, 0.1f}, {0.2f, 0.5f, 0.5f}, {0.2f, 0.1f, 0.9f}});
+  d.candidates.legs = torch::full({3, 3, 3}, 0.5f);
+  // Row 0: slots 0 and 1 lie 0.05 apart; row 1: slots 1 and 2 lie 0.01 apart, 0.9 from slot 0; row 2: all 0.1 apart.
+  d.candidates.legs[0][0][1] = d.candidates.legs[0][1][0] = 0.05f;
+  d.candidates.legs[1].fill_(0.9f);
+  d.candidates.legs[1][1][2] = d.candidates.legs[1][2][1] = 0.01f;
+  d.candidates.legs[2].fill_(0.1f);
+  // λ_d = 0.7, scale 1. Row 0: alone every slot loses (−0.05, −0.085, −0.53): NOP; 0 → 1 pays −0.05 + 0.3 − 0.035 =
+  // 0.215. Row 1: alone slot 0 pays 0.13; 1 → 2 pays −0.13 + 0.5 − 0.007 = 0.363; 0 → 1 → 2 pays 0.13 − 0.13 + 0.493
+  // = 0.493. Row 2: the masked 0.9 is never planned; 0 → 1 pays 0.06 + 0.1 − 0.07 = 0.09, more than 1 → 0 (0.02).
+  const std::vector<std::vector<int64_t>> want{{3, 0, 0}, {0, 1, 0}, {0, 0, 0}};
+  for (int depth = 1; depth <= 3; ++depth) {
+    LookaheadPolicy plan(depth, 1.0, 0.7);
+    EXPECT_TRUE(torch::equal(plan.act(d), torch::tensor(want[depth - 1], torch::kLong))) << "depth " << depth;
+  }
+  EXPECT_TRUE(torch::equal(LookaheadPolicy(1, 1.0, 0.7).act(d), GreedyPolicy(OraclePolicy::paying(1.0, 0.7)).act(d)));
+  const auto needs = LookaheadPolicy(3, 1.0, 0.7).needs();
+  EXPECT_TRUE(needs.candidates && needs.belief_gain && needs.legs);
+  EXPECT_FALSE(needs.privileged);
+  EXPECT_THROW(LookaheadPolicy(0, 1.0, 0.7), Error);
+  d.candidates.legs = torch::Tensor();
+  EXPECT_THROW(LookaheadPolicy(2, 1.0, 0.7).act(d), Error);  // the routes need the legs
+}

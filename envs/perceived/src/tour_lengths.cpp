@@ -64,3 +64,32 @@ torch::Tensor PerceivedEnv::tour_lengths() const {
 }
 
 }  // namespace m2as::envs
+
+namespace m2as::envs {
+
+torch::Tensor PerceivedEnv::candidate_legs() const {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  auto out = torch::zeros({E * K, I, I});
+  auto o = out.accessor<float, 3>();
+  for (int e = 0; e < E; ++e) {
+    const auto& s = envs_[e];
+    if (s.done) continue;
+    for (int k = 0; k < K; ++k) {
+      if (!s.active[k]) continue;
+      const Eigen::Vector2d from = s.world.robots[k].pose.position;
+      const auto& cand = s.candidates[k];
+      for (size_t i = 0; i < cand.size(); ++i) {
+        const auto at = approach_pose(s.world, from, cand[i]);
+        if (!at) throw Error(fmt::format("perceived environment: candidate {} of robot {} is unreachable", cand[i], k));
+        for (size_t j = 0; j < cand.size(); ++j)
+          if (j != i)
+            o[e * K + k][static_cast<int64_t>(i)][static_cast<int64_t>(j)] =
+                static_cast<float>(normalised_path_distance(s.world, at->position, cand[j])
+                                       .value_or(std::numeric_limits<double>::infinity()));
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace m2as::envs

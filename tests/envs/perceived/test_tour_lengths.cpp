@@ -75,3 +75,33 @@ TEST(TourLengths, IdleRobotsAndPaddingAreZero) {
   while (!env.done(0)) env.step(torch::zeros({env.num_robots()}, torch::kLong));
   EXPECT_TRUE((env.tour_lengths() == 0).all().item<bool>());
 }
+
+// The legs the `lookahead` baseline plans on: from where each robot stops at candidate i (coming from where it is) to
+// candidate j, by the world's own distances; zeros on the diagonal, for padding and after NOP.
+TEST(CandidateLegs, FromEachCandidatesStopToEveryOtherCandidate) {
+  PerceivedEnv env(small_env_options(5), env_vae(), 1);
+  env.reset(0, 21);
+  for (int t = 0; t < 2; ++t) {
+    const auto legs = env.candidate_legs();
+    const auto& b = env.batch();
+    const auto& w = env.world(0);
+    ASSERT_EQ(legs.sizes(), (std::vector<int64_t>{3, 4, 4}));
+    int checked = 0;
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+          const int64_t a = b.candidate_object[k][i].item<int64_t>(), c = b.candidate_object[k][j].item<int64_t>();
+          const float got = legs[k][i][j].item<float>();
+          if (a < 0 || c < 0 || i == j || !b.active[k].item<bool>()) {
+            EXPECT_EQ(got, 0.f) << k << " " << i << " " << j;
+            continue;
+          }
+          const auto stop = approach_pose(w, w.robots[k].pose.position, static_cast<int>(a))->position;
+          EXPECT_NEAR(got, *normalised_path_distance(w, stop, static_cast<int>(c)), 1e-6);
+          ++checked;
+        }
+    EXPECT_GT(checked, 0);
+    env.step(torch::tensor({0, 4, 0}, torch::kLong));  // the lidar stops: its rows are zero from now on
+  }
+  EXPECT_TRUE(env.candidate_legs()[1].eq(0).all().item<bool>());
+}

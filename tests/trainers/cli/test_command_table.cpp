@@ -39,7 +39,7 @@ TEST(CommandTable, HoldsEveryCommandInTheOrderOfTheHelpEachWithItsLine) {
     EXPECT_EQ(c.subcommands.empty(), static_cast<bool>(c.define)) << c.name;
   }
   EXPECT_EQ(names, (std::vector<std::string>{"doctor", "generate-data", "render-world", "pretrain", "export", "train",
-                                             "evaluate", "experiment", "render-episode"}));
+                                             "evaluate", "experiment", "compare", "render-episode"}));
   const auto& exp = command_table()[4];
   ASSERT_EQ(exp.subcommands.size(), 2u);
   EXPECT_EQ(exp.subcommands[0].name, "vae");

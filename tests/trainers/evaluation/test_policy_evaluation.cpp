@@ -1,11 +1,12 @@
 // Tests of trainers/evaluation/src/policy_evaluation.cpp: the most-informative-action rule by hand (a near-best
 // candidate is right, NOP is right only when nothing is informative, padding does not count) and the
 // excess travel between sweep and clairvoyant, in the table and the JSON; the reward variant and
-// greedy decisions on scores.
+// greedy decisions on scores; the final beliefs' accuracy, log-loss, Brier score and calibration by hand.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <cmath>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -142,4 +143,79 @@ TEST(PairedComparisons, DifferencesOnTheSameEpisodesByHand) {
   shifted[0].outcomes[2].seed = 10;
   EXPECT_THROW(paired_comparisons(shifted, "dqn"), m2as::Error);
   EXPECT_THROW(paired_comparisons(results, "greedy"), m2as::Error);
+}
+
+TEST(BeliefScores, AccuracyLogLossAndBrierByHand) {
+  // PoI 0: (0.7, 0.2, 0.1), class 0: right, −log 0.7, (0.3² + 0.2² + 0.1²). PoI 1: (0.5, 0.25, 0.25), class 2: wrong,
+  // −log 0.25, (0.5² + 0.25² + 0.75²).
+  const auto lb = torch::log(torch::tensor({{0.7, 0.2, 0.1}, {0.5, 0.25, 0.25}}, torch::kDouble));
+  const auto s = score_beliefs(lb, {0, 2});
+  EXPECT_EQ(s.correct, 1);
+  EXPECT_NEAR(s.log_loss, -std::log(0.7) - std::log(0.25), 1e-12);
+  EXPECT_NEAR(s.brier, 0.09 + 0.04 + 0.01 + 0.25 + 0.0625 + 0.5625, 1e-12);
+  EXPECT_NEAR(s.confidence[0], 0.7, 1e-12);
+  EXPECT_NEAR(s.confidence[1], 0.5, 1e-12);
+  EXPECT_EQ(s.right, (std::vector<bool>{true, false}));
+  EXPECT_THROW(score_beliefs(lb, {0, 3}), Error);  // a class the belief does not know
+  EXPECT_THROW(score_beliefs(lb, {0}), Error);     // one class per PoI
+}
+
+TEST(BeliefScores, CalibrationErrorAndBinsByHand) {
+  // Bin 9 ([0.9, 1]): 0.95, 0.95, 0.95, 0.95 with 3 right: conf 0.95, acc 0.75. Bin 5: 0.55, 0.55 with 1 right:
+  // conf 0.55, acc 0.5. ECE = 4/6 · 0.2 + 2/6 · 0.05. A confidence of exactly 1 falls in the last bin.
+  const auto c = calibration_of({0.95, 0.95, 0.95, 0.95, 0.55, 0.55}, {true, true, true, false, true, false});
+  EXPECT_EQ(c.count, (std::vector<int64_t>{0, 0, 0, 0, 0, 2, 0, 0, 0, 4}));
+  EXPECT_NEAR(c.confidence[9], 0.95, 1e-12);
+  EXPECT_NEAR(c.accuracy[9], 0.75, 1e-12);
+  EXPECT_NEAR(c.accuracy[5], 0.5, 1e-12);
+  EXPECT_TRUE(std::isnan(c.accuracy[0]));
+  EXPECT_NEAR(c.ece, 4.0 / 6 * 0.2 + 2.0 / 6 * 0.05, 1e-12);
+  EXPECT_EQ(calibration_of({1.0}, {true}).count[9], 1);
+  EXPECT_NEAR(calibration_of({1.0}, {true}).ece, 0.0, 1e-15);  // certain and right: calibrated
+}
+
+TEST(PairedComparisons, PooledOverRunsByHandAndThroughTheEpisodeFile) {
+  auto eval = [](const std::string& name, std::vector<EpisodeOutcome> outcomes) {
+    PolicyEvaluation e;
+    e.policy = name;
+    e.outcomes = std::move(outcomes);
+    return e;
+  };
+  // Run 1: dqn 0.1 more accurate on both episodes; run 2: 0.3 on its three. Pooled: the mean of the five pairs,
+  // (2 · 0.1 + 3 · 0.3) / 5 = 0.22; every resample lies between the runs' own differences.
+  const std::vector<std::vector<PolicyEvaluation>> runs{
+      {eval("dqn", {{1, 0.9, 50, 20, 2}, {2, 0.8, 50, 20, 2}}),
+       eval("tour", {{1, 0.8, 55, 24, 2}, {2, 0.7, 55, 24, 2}})},
+      {eval("tour", {{1, 0.5, 60, 24, 2}, {2, 0.5, 60, 24, 2}, {3, 0.6, 60, 24, 2}}),
+       eval("dqn", {{1, 0.8, 50, 20, 2}, {2, 0.8, 50, 20, 2}, {3, 0.9, 50, 20, 2}})}};
+  const auto pooled = pooled_comparisons(runs, "dqn", 2000);
+  ASSERT_EQ(pooled.size(), 1u);
+  EXPECT_EQ(pooled[0].policy, "tour");
+  EXPECT_NEAR(pooled[0].differences[0].mean, 0.22, 1e-12);
+  EXPECT_GE(pooled[0].differences[0].low, 0.1 - 1e-12);
+  EXPECT_LE(pooled[0].differences[0].high, 0.3 + 1e-12);
+  EXPECT_LT(pooled[0].differences[0].low, 0.2);  // the runs differ: the interval is wide
+  EXPECT_NEAR(pooled[0].differences[1].mean, (2 * -5.0 + 3 * -10.0) / 5, 1e-12);
+  // A run without the reference, or with episodes that differ, is refused.
+  EXPECT_THROW(pooled_comparisons({{runs[0][1]}, runs[1]}, "dqn"), Error);
+  auto shifted = runs;
+  shifted[1][0].outcomes[2].seed = 4;
+  EXPECT_THROW(pooled_comparisons(shifted, "dqn"), Error);
+  // The per-episode file reads back what it was written from.
+  const auto path = std::string(::testing::TempDir()) + "pooled_episodes.csv";
+  {
+    std::ofstream out(path);
+    out << evaluation_episodes_csv(runs[1]);
+  }
+  const auto back = read_evaluation_episodes(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].policy, "dqn");
+  ASSERT_EQ(back[1].outcomes.size(), 3u);
+  EXPECT_EQ(back[1].outcomes[2].seed, 3u);
+  EXPECT_DOUBLE_EQ(back[1].outcomes[2].accuracy, 0.9);
+  {
+    std::ofstream out(path);
+    out << "policy,seed,accuracy\ndqn,1,0.5\n";
+  }
+  EXPECT_THROW(read_evaluation_episodes(path), Error);  // columns missing
 }

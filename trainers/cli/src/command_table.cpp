@@ -5,9 +5,9 @@
 namespace m2as::trainers::cli {
 
 const std::vector<Command>& command_table() {
-  static const std::vector<Command> table{doctor_command(),   generate_data_command(), render_world_command(),
-                                          pretrain_command(), export_commands(),       train_command(),
-                                          evaluate_command(), experiment_command(),    render_episode_command()};
+  static const std::vector<Command> table{
+      doctor_command(), generate_data_command(), render_world_command(), pretrain_command(), export_commands(),
+      train_command(),  evaluate_command(),      experiment_command(),   compare_command(),  render_episode_command()};
   return table;
 }
 

@@ -13,6 +13,7 @@ Command export_commands();  ///< export vae, export policy
 Command train_command();
 Command evaluate_command();
 Command experiment_command();
+Command compare_command();
 Command render_episode_command();
 
 }  // namespace m2as::trainers::cli

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <utility>
 
 #include "m2as/core/error.h"
@@ -13,6 +15,11 @@
 
 namespace m2as::trainers {
 namespace {
+
+// The episode fields of kPairedMetrics, in its order.
+const double EpisodeOutcome::*const kPairedField[] = {&EpisodeOutcome::accuracy, &EpisodeOutcome::path_length,
+                                                      &EpisodeOutcome::observations, &EpisodeOutcome::team_return,
+                                                      &EpisodeOutcome::log_loss};
 
 // A bin's mean, null when the bin is empty.
 nlohmann::json calibration_numbers(const std::vector<double>& v) {
@@ -58,13 +65,9 @@ std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluat
   const auto ref = std::find_if(results.begin(), results.end(), [&](const auto& r) { return r.policy == reference; });
   if (ref == results.end())
     throw Error(fmt::format("paired differences: the reference '{}' was not evaluated", reference));
-  static const double EpisodeOutcome::*kField[] = {&EpisodeOutcome::accuracy, &EpisodeOutcome::path_length,
-                                                   &EpisodeOutcome::observations, &EpisodeOutcome::team_return,
-                                                   &EpisodeOutcome::log_loss};
-  static_assert(sizeof(kField) / sizeof(kField[0]) == 5, "one field per kPairedMetrics entry");
   const auto column = [](const PolicyEvaluation& r, size_t metric) {
     std::vector<double> v;
-    for (const auto& o : r.outcomes) v.push_back(o.*kField[metric]);
+    for (const auto& o : r.outcomes) v.push_back(o.*kPairedField[metric]);
     return v;
   };
   std::vector<PairedComparison> out;
@@ -77,6 +80,107 @@ std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluat
     PairedComparison c{reference, r.policy, {}};
     for (size_t m = 0; m < kPairedMetrics.size(); ++m)
       c.differences.push_back(paired_bootstrap(column(*ref, m), column(r, m), resamples, /*seed=*/m));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::vector<PolicyEvaluation> read_evaluation_episodes(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot be read");
+  std::string line;
+  if (!std::getline(in, line)) throw Error(path + ": empty (an evaluation_episodes.csv has a header line)");
+  std::vector<std::string> names;
+  {
+    std::stringstream header(line);
+    for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+  }
+  const auto column = [&](const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) throw Error(fmt::format("{}: no column '{}'", path, name));
+    return static_cast<size_t>(it - names.begin());
+  };
+  const size_t policy = column("policy"), seed = column("seed");
+  static const std::vector<std::pair<const char*, double EpisodeOutcome::*>> kColumns{
+      {"accuracy", &EpisodeOutcome::accuracy},
+      {"path_length", &EpisodeOutcome::path_length},
+      {"observations", &EpisodeOutcome::observations},
+      {"team_return", &EpisodeOutcome::team_return},
+      {"log_loss", &EpisodeOutcome::log_loss},
+      {"brier", &EpisodeOutcome::brier},
+      {"class_information", &EpisodeOutcome::class_information},
+      {"joint_accuracy", &EpisodeOutcome::joint_accuracy}};
+  std::vector<size_t> at;
+  for (const auto& [name, field] : kColumns) at.push_back(column(name));
+  std::vector<PolicyEvaluation> out;
+  for (int64_t row = 2; std::getline(in, line); ++row) {
+    if (line.empty()) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell);
+    if (cells.size() != names.size())
+      throw Error(fmt::format("{}:{}: {} fields, the header has {}", path, row, cells.size(), names.size()));
+    auto number = [&](size_t c) {
+      try {
+        size_t used = 0;
+        const double v = std::stod(cells[c], &used);
+        if (used != cells[c].size()) throw std::invalid_argument("trailing characters");
+        return v;
+      } catch (const std::exception&) {
+        throw Error(fmt::format("{}:{}: column '{}': '{}' is not a number", path, row, names[c], cells[c]));
+      }
+    };
+    if (out.empty() || out.back().policy != cells[policy]) {
+      out.emplace_back();
+      out.back().policy = cells[policy];
+    }
+    EpisodeOutcome o;
+    o.seed = static_cast<uint64_t>(number(seed));
+    for (size_t k = 0; k < kColumns.size(); ++k) o.*(kColumns[k].second) = number(at[k]);
+    out.back().outcomes.push_back(o);
+  }
+  for (auto& r : out) r.episodes = static_cast<int64_t>(r.outcomes.size());
+  return out;
+}
+
+std::vector<PairedComparison> pooled_comparisons(const std::vector<std::vector<PolicyEvaluation>>& runs,
+                                                 const std::string& reference, int resamples) {
+  if (runs.empty()) throw Error("pooled differences: no runs");
+  const auto find = [](const std::vector<PolicyEvaluation>& run, const std::string& name) {
+    const auto it = std::find_if(run.begin(), run.end(), [&](const auto& r) { return r.policy == name; });
+    return it == run.end() ? nullptr : &*it;
+  };
+  std::vector<PairedComparison> out;
+  for (const auto& candidate : runs.front()) {
+    if (candidate.policy == reference) continue;
+    std::vector<std::vector<double>> a(kPairedMetrics.size()), b(kPairedMetrics.size());
+    std::vector<int64_t> cluster;
+    bool everywhere = true;
+    for (size_t r = 0; r < runs.size() && everywhere; ++r) {
+      const auto* ref = find(runs[r], reference);
+      if (!ref) throw Error(fmt::format("pooled differences: run {} has no '{}'", r + 1, reference));
+      const auto* other = find(runs[r], candidate.policy);
+      if (!other) {
+        everywhere = false;
+        break;
+      }
+      bool same = ref->outcomes.size() == other->outcomes.size();
+      for (size_t i = 0; same && i < ref->outcomes.size(); ++i) same = ref->outcomes[i].seed == other->outcomes[i].seed;
+      if (!same)
+        throw Error(fmt::format("pooled differences: in run {}, '{}' and '{}' did not play the same episodes", r + 1,
+                                candidate.policy, reference));
+      for (size_t i = 0; i < ref->outcomes.size(); ++i) {
+        for (size_t m = 0; m < kPairedMetrics.size(); ++m) {
+          a[m].push_back(ref->outcomes[i].*kPairedField[m]);
+          b[m].push_back(other->outcomes[i].*kPairedField[m]);
+        }
+        cluster.push_back(static_cast<int64_t>(r));
+      }
+    }
+    if (!everywhere) continue;
+    PairedComparison c{reference, candidate.policy, {}};
+    for (size_t m = 0; m < kPairedMetrics.size(); ++m)
+      c.differences.push_back(paired_bootstrap(a[m], b[m], resamples, /*seed=*/m, cluster));
     out.push_back(std::move(c));
   }
   return out;
@@ -137,12 +241,13 @@ std::string evaluation_table(const std::vector<PolicyEvaluation>& results) {
 std::string calibration_table(const std::vector<PolicyEvaluation>& results) {
   std::string t =
       "| policy | class information per PoI (nats) | log-loss | Brier score | calibration error (ECE) | "
-      "joint-classifier accuracy |\n"
-      "|---|---|---|---|---|---|\n";
+      "joint-classifier accuracy | compute per decision (ms) |\n"
+      "|---|---|---|---|---|---|---|\n";
   for (const auto& r : results)
-    t += fmt::format("| {} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.4f} | {:.3f} ± {:.3f} |\n",
-                     r.policy, r.class_information.mean, r.class_information.sd, r.log_loss.mean, r.log_loss.sd,
-                     r.brier.mean, r.brier.sd, r.calibration.ece, r.joint_accuracy.mean, r.joint_accuracy.sd);
+    t += fmt::format(
+        "| {} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.3f} ± {:.3f} | {:.4f} | {:.3f} ± {:.3f} | {:.3f} |\n", r.policy,
+        r.class_information.mean, r.class_information.sd, r.log_loss.mean, r.log_loss.sd, r.brier.mean, r.brier.sd,
+        r.calibration.ece, r.joint_accuracy.mean, r.joint_accuracy.sd, r.decision_ms);
   return t;
 }
 

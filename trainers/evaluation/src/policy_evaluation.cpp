@@ -40,49 +40,77 @@ void EvaluationMetrics::on_step(const envs::PerceivedEnv& env, const RolloutStep
   result_.decisions += s.rows.numel();
 }
 
+BeliefScores score_beliefs(const torch::Tensor& log_belief, const std::vector<int64_t>& truth) {
+  const auto lp_t = log_belief.to(torch::kDouble).contiguous();
+  if (lp_t.dim() != 2 || lp_t.size(0) != static_cast<int64_t>(truth.size()))
+    throw Error(
+        fmt::format("evaluation: {} class beliefs for {} PoIs", lp_t.dim() == 2 ? lp_t.size(0) : -1, truth.size()));
+  const auto lp = lp_t.accessor<double, 2>();
+  const int64_t C = lp_t.size(1);
+  BeliefScores out;
+  for (size_t n = 0; n < truth.size(); ++n) {
+    const int64_t c_true = truth[n];
+    if (c_true < 0 || c_true >= C)
+      throw Error(fmt::format("evaluation: PoI {} is of class {} but the class belief knows {} classes", n, c_true, C));
+    int64_t best = 0;
+    for (int64_t c = 0; c < C; ++c) {
+      if (lp[n][c] > lp[n][best]) best = c;
+      const double p = std::exp(lp[n][c]), miss = p - (c == c_true ? 1.0 : 0.0);
+      out.brier += miss * miss;
+    }
+    out.log_loss -= lp[n][c_true];
+    out.confidence.push_back(std::exp(lp[n][best]));
+    out.right.push_back(best == c_true);
+    out.correct += best == c_true;
+  }
+  return out;
+}
+
+Calibration calibration_of(const std::vector<double>& confidence, const std::vector<bool>& right, int bins) {
+  Calibration out;
+  out.count.assign(bins, 0);
+  std::vector<double> conf(bins, 0.0), hits(bins, 0.0);
+  for (size_t i = 0; i < confidence.size(); ++i) {
+    const int b = std::clamp(static_cast<int>(confidence[i] * bins), 0, bins - 1);
+    out.count[b] += 1;
+    conf[b] += confidence[i];
+    hits[b] += right[i] ? 1.0 : 0.0;
+  }
+  const auto total = static_cast<double>(confidence.size());
+  for (int b = 0; b < bins; ++b) {
+    const auto n = static_cast<double>(out.count[b]);
+    out.confidence.push_back(n > 0 ? conf[b] / n : std::nan(""));
+    out.accuracy.push_back(n > 0 ? hits[b] / n : std::nan(""));
+    if (n > 0) out.ece += n / total * std::abs(out.accuracy.back() - out.confidence.back());
+  }
+  return out;
+}
+
 void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
   for (int e = 0; e < used; ++e) {
     // The final class beliefs (without a class belief: the joint classifier's posteriors on the final embeddings).
     const auto belief = env.class_log_belief(e);
-    const auto log_p = (belief.defined() ? belief : torch::log_softmax(classifier_.joint_log_likelihood(env.mu(e)), 1))
-                           .to(torch::kDouble)
-                           .clamp_min(std::log(1e-15))
-                           .contiguous();
-    const auto joint = classifier_.predict(env.mu(e));
+    const auto log_p = belief.defined() ? belief
+                                        : torch::log_softmax(classifier_.joint_log_likelihood(env.mu(e)), 1)
+                                              .clamp_min(std::log(1e-15));  // a classifier's 0 as a finite loss
     const auto& objects = env.world(e).objects;
-    const auto lp = log_p.accessor<double, 2>();
-    const int64_t C = log_p.size(1);
+    std::vector<int64_t> truth;
+    for (const auto& object : objects) truth.push_back(object.class_id);
+    const auto scores = score_beliefs(log_p, truth);
+    confidence_.insert(confidence_.end(), scores.confidence.begin(), scores.confidence.end());
+    right_poi_.insert(right_poi_.end(), scores.right.begin(), scores.right.end());
+    const auto joint = classifier_.predict(env.mu(e)).contiguous();
+    int64_t joint_right = 0;
+    for (size_t n = 0; n < truth.size(); ++n) joint_right += joint.data_ptr<int64_t>()[n] == truth[n];
+    const auto N = static_cast<double>(objects.size());
     EpisodeOutcome o;
     o.seed = env.seed(e);
     o.objects = static_cast<int64_t>(objects.size());
-    int64_t joint_right = 0;
-    for (size_t n = 0; n < objects.size(); ++n) {
-      const int64_t truth = objects[n].class_id;
-      if (truth >= C)
-        throw Error(
-            fmt::format("evaluation: PoI {} is of class {} but the class belief knows {} classes", n, truth, C));
-      int64_t best = 0;
-      double brier = 0;
-      for (int64_t c = 0; c < C; ++c) {
-        if (lp[n][c] > lp[n][best]) best = c;
-        const double p = std::exp(lp[n][c]);
-        brier += (p - (c == truth)) * (p - (c == truth));
-      }
-      const double confidence = std::exp(lp[n][best]);
-      const int bin = std::min(kCalibrationBins - 1, static_cast<int>(confidence * kCalibrationBins));
-      bin_count_[bin] += 1;
-      bin_confidence_[bin] += confidence;
-      bin_right_[bin] += best == truth;
-      o.correct += best == truth;
-      o.log_loss -= lp[n][truth];
-      o.brier += brier;
-      joint_right += joint[static_cast<int64_t>(n)].item<int64_t>() == truth;
-    }
-    const auto N = static_cast<double>(objects.size());
-    o.accuracy = static_cast<double>(o.correct) / N;
+    o.correct = scores.correct;
+    o.accuracy = static_cast<double>(scores.correct) / N;
     o.joint_accuracy = static_cast<double>(joint_right) / N;
-    o.log_loss /= N;
-    o.brier /= N;
+    o.log_loss = scores.log_loss / N;
+    o.brier = scores.brier / N;
     o.class_information = information_.at(e) / N;
     o.path_length = env.stats(e).path_length;
     o.observations = env.stats(e).observations;
@@ -107,17 +135,7 @@ PolicyEvaluation EvaluationMetrics::result() const {
   out.log_loss = column(&EpisodeOutcome::log_loss);
   out.brier = column(&EpisodeOutcome::brier);
   out.class_information = column(&EpisodeOutcome::class_information);
-  int64_t total = 0;
-  for (auto n : bin_count_) total += n;
-  for (int b = 0; b < kCalibrationBins; ++b) {
-    const auto n = bin_count_[b];
-    out.calibration.count.push_back(n);
-    out.calibration.confidence.push_back(n > 0 ? bin_confidence_[b] / static_cast<double>(n) : std::nan(""));
-    out.calibration.accuracy.push_back(n > 0 ? bin_right_[b] / static_cast<double>(n) : std::nan(""));
-    if (n > 0)
-      out.calibration.ece += static_cast<double>(n) / static_cast<double>(total) *
-                             std::abs(out.calibration.accuracy.back() - out.calibration.confidence.back());
-  }
+  out.calibration = calibration_of(confidence_, right_poi_);
   out.outcomes = outcomes_;
   const auto d = static_cast<double>(out.decisions);
   auto share = [&](int64_t right, bool measured) {
@@ -168,8 +186,11 @@ PolicyEvaluation evaluate_policy(envs::PerceivedEnv& env, agents::Policy& policy
   EvaluationMetrics metrics(policy.name(), classifier, o);
   std::vector<RolloutObserver*> observers{&metrics};
   observers.insert(observers.end(), extra.begin(), extra.end());
-  play_episodes(env, policy, o.episodes(), o.seed(), observers);
-  return metrics.result();
+  RolloutTimes times;
+  play_episodes(env, policy, o.episodes(), o.seed(), observers, &times);
+  auto out = metrics.result();
+  out.decision_ms = out.decisions > 0 ? 1000.0 * times.policy / static_cast<double>(out.decisions) : 0.0;
+  return out;
 }
 
 }  // namespace m2as::trainers

@@ -70,6 +70,7 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
       if (belief_check)
         s.belief_gain_check =
             env.expected_gains(envs::GainEstimate::kBelief, kCheckDraws, lattice).index_select(0, rows);
+      const auto policy_start = std::chrono::steady_clock::now();
       if (candidates) {
         s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
         s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
@@ -78,6 +79,7 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
         s.decision.candidates.belief_gain =
             env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
       if (needs.tour) s.decision.candidates.tour = env.tour_lengths().index_select(0, rows);
+      if (needs.legs) s.decision.candidates.legs = env.candidate_legs().index_select(0, rows);
       if (needs.privileged) {
         privileged.expected_gain =
             s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
@@ -85,6 +87,8 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
         s.decision.privileged = &privileged;
       }
       s.actions = policy.act(s.decision);
+      if (times)
+        times->policy += std::chrono::duration<double>(std::chrono::steady_clock::now() - policy_start).count();
       auto joint = torch::full({E * K}, I, torch::kLong);
       joint.index_put_({rows}, s.actions);
       clock.lap(&RolloutTimes::decide);

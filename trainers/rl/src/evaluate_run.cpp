@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <set>
 
 #include "m2as/agents/policy_registry.h"
 #include "m2as/core/atomic_file.h"
@@ -67,7 +69,8 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                            .seed(cfg.seed)
                            .threshold(cfg.evaluate.mia_threshold())
                            .travel_cost(cfg.env.travel_cost())
-                           .reward_scale(cfg.env.reward_scale());
+                           .reward_scale(cfg.env.reward_scale())
+                           .lookahead_depth(cfg.evaluate.lookahead_depth());
   std::vector<std::unique_ptr<agents::Policy>> made;
   for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
   make_folder(out_dir);
@@ -147,6 +150,88 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                   table) +
           entropy_text + paired_text);
   return table + paired_text;
+}
+
+std::string run_compare(const std::vector<std::string>& evaluations, const std::string& reference,
+                        const std::string& out_dir,
+                        const std::vector<std::pair<std::string, std::vector<std::string>>>& others) {
+  if (evaluations.size() < 2) throw Error("compare: give at least two evaluation folders (--evaluations A,B,...)");
+  for (const auto& [name, dirs] : others)
+    if (dirs.size() != evaluations.size())
+      throw Error(fmt::format("compare: --add {}: {} folders for {} runs (one per run, in the same order)", name,
+                              dirs.size(), evaluations.size()));
+  std::vector<std::vector<PolicyEvaluation>> runs;
+  nlohmann::json sources = nlohmann::json::array();
+  std::set<std::string> blocks;
+  for (const auto& dir : evaluations) {
+    runs.push_back(read_evaluation_episodes((fs::path(dir) / kEvaluationEpisodes).string()));
+    nlohmann::json e;
+    try {
+      std::ifstream in(fs::path(dir) / kEvaluationJson);
+      e = nlohmann::json::parse(in);
+    } catch (const std::exception& ex) {
+      throw Error(fmt::format("compare: {}: no readable {} ({})", dir, kEvaluationJson, ex.what()));
+    }
+    const std::string block = e.contains("split") ? e["split"].value("block", "?") : "?";
+    blocks.insert(block);
+    sources.push_back({{"folder", dir}, {"checkpoint", e.value("checkpoint", nlohmann::json())}, {"block", block}});
+  }
+  // Each added name: the reference policy of its folder for that run, renamed.
+  for (const auto& [name, dirs] : others)
+    for (size_t r = 0; r < dirs.size(); ++r) {
+      const auto path = (fs::path(dirs[r]) / kEvaluationEpisodes).string();
+      auto theirs = read_evaluation_episodes(path);
+      const auto it = std::find_if(theirs.begin(), theirs.end(), [&](const auto& p) { return p.policy == reference; });
+      if (it == theirs.end()) throw Error(fmt::format("compare: {}: no '{}' rows", path, reference));
+      it->policy = name;
+      runs[r].push_back(*it);
+    }
+  const auto pooled = pooled_comparisons(runs, reference);
+  make_folder(out_dir);
+  // Per policy, the mean over runs of each run's mean, ± the sd over runs.
+  std::string table =
+      "| policy | runs | PoI accuracy | path length (m) | observations | team return | log-loss | class information "
+      "per PoI (nats) |\n|---|---|---|---|---|---|---|---|\n";
+  nlohmann::json means;
+  for (const auto& first : runs.front()) {
+    std::vector<std::vector<double>> per_run(6);
+    for (const auto& run : runs)
+      for (const auto& r : run) {
+        if (r.policy != first.policy) continue;
+        double sums[6] = {0, 0, 0, 0, 0, 0};
+        for (const auto& o : r.outcomes) {
+          sums[0] += o.accuracy, sums[1] += o.path_length, sums[2] += o.observations;
+          sums[3] += o.team_return, sums[4] += o.log_loss, sums[5] += o.class_information;
+        }
+        for (int k = 0; k < 6; ++k) per_run[k].push_back(sums[k] / static_cast<double>(r.outcomes.size()));
+      }
+    std::vector<Stat> st;
+    for (const auto& v : per_run) st.push_back(stat_of(v));
+    static const char* kNames[] = {"accuracy",    "path_length", "observations",
+                                   "team_return", "log_loss",    "class_information"};
+    for (int k = 0; k < 6; ++k) means[first.policy][kNames[k]] = {{"mean", st[k].mean}, {"sd_over_runs", st[k].sd}};
+    means[first.policy]["runs"] = per_run[0].size();
+    table += fmt::format(
+        "| {} | {} | {:.3f} ± {:.3f} | {:.2f} ± {:.2f} | {:.2f} ± {:.2f} | {:.3f} ± {:.3f} | {:.3f} ± "
+        "{:.3f} | {:.3f} ± {:.3f} |\n",
+        first.policy, per_run[0].size(), st[0].mean, st[0].sd, st[1].mean, st[1].sd, st[2].mean, st[2].sd, st[3].mean,
+        st[3].sd, st[4].mean, st[4].sd, st[5].mean, st[5].sd);
+  }
+  nlohmann::json json{{"reference", reference},
+                      {"runs", sources},
+                      {"blocks", std::vector<std::string>(blocks.begin(), blocks.end())},
+                      {"means", means},
+                      {"paired", paired_json(pooled)}};
+  const std::string md = fmt::format(
+      "Comparison over {} runs ({} block{}): each policy's mean over runs ± the sd over runs, then the paired "
+      "differences {} − policy on the same episodes, pooled over the runs, with 95 % two-stage bootstrap intervals "
+      "(10 000 resamples: runs with replacement, then episodes within each drawn run). A difference whose interval "
+      "holds 0 is not shown.\n\n{}\n{}",
+      runs.size(), fmt::join(blocks, ", "), blocks.size() > 1 ? "s: mixed" : "", reference, table,
+      paired_sentences(pooled));
+  write_file_atomic((fs::path(out_dir) / "comparison.json").string(), json.dump(2) + "\n");
+  write_file_atomic((fs::path(out_dir) / "comparison.md").string(), md);
+  return md;
 }
 
 }  // namespace m2as::trainers

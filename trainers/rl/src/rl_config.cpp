@@ -127,6 +127,7 @@ RLConfig read_rl_config(Config& c) {
   v.mia_threshold(c.get_double("evaluate.mia_threshold", v.mia_threshold(), 0.0));
   v.gain_lattice(static_cast<int>(c.get_int("evaluate.gain_lattice", v.gain_lattice(), 0, 1 << 20)));
   v.gain_check(c.get_bool("evaluate.gain_check", v.gain_check()));
+  v.lookahead_depth(static_cast<int>(c.get_int("evaluate.lookahead_depth", v.lookahead_depth(), 1, 8)));
   r.distributed = read_distributed_options(c);
   c.check_no_unknown_keys();
   r.resolved_yaml = c.resolved_yaml();

@@ -98,4 +98,30 @@ class GreedyPolicy : public OraclePolicy {
   }
 };
 
+/// `lookahead`: a planner on the agent's own belief model, `greedy_stop` looking `depth` PoIs
+/// ahead. Each robot scores every route of up to `depth` of its candidates (in any order) by
+/// Σ_t (scale · ĝ_t − λ_d · D_t): ĝ the expected gains under the perceived environment's own
+/// generative model (CandidateInfo::belief_gain, exact for one robot: observing one PoI does not
+/// change another's belief), D_1 the distance to the first, D_t the leg between consecutive ones
+/// (CandidateInfo::legs, each from where the robot stops at the PoI before when it comes from
+/// where it is). It drives to the first PoI of the best route, NOP when no route pays (value ≤ 0),
+/// and plans again at the next decision (receding horizon). Depth 1 is `greedy_stop`. The robots
+/// plan alone: a teammate's observation of the same PoI in the same step is not foreseen.
+class LookaheadPolicy : public Policy {
+ public:
+  LookaheadPolicy(int depth, double reward_scale, double travel_cost);
+  torch::Tensor act(const Decision& decision) override;
+  std::string name() const override { return "lookahead"; }
+  PolicyNeeds needs() const override {
+    PolicyNeeds n;
+    n.candidates = n.belief_gain = n.legs = true;
+    return n;
+  }
+  int depth() const { return depth_; }
+
+ private:
+  int depth_;
+  double reward_scale_, travel_cost_;
+};
+
 }  // namespace m2as::agents

@@ -34,6 +34,10 @@ struct CandidateInfo {
   /// float [B, I]: the normalised length of the shortest route that starts with this candidate and
   /// then visits every other PoI the robot's modality has left (PerceivedEnv::tour_lengths).
   torch::Tensor tour;
+  /// float [B, I, I]: entry (i, j) the normalised path distance from where the robot stops at
+  /// candidate i (coming from where it is) to candidate j; 0 on the diagonal and for padding
+  /// (PerceivedEnv::candidate_legs).
+  torch::Tensor legs;
 };
 
 /// What only the simulator knows about each of the I candidates.
@@ -50,6 +54,7 @@ struct PolicyNeeds {
   bool belief_gain = false;  ///< CandidateInfo::belief_gain (costs a simulation per candidate)
   bool privileged = false;   ///< PrivilegedInfo (only baselines with a privileged look)
   bool tour = false;         ///< CandidateInfo::tour (a shortest-route search per candidate)
+  bool legs = false;         ///< CandidateInfo::legs (I² path distances per robot)
 };
 
 /// One batch of decisions as a policy receives it. `privileged` is null unless needs().privileged.

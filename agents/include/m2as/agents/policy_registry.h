@@ -25,10 +25,12 @@ struct PolicyContext {
   TORCH_ARG(double, travel_cost) = 0.0;
   /// The environment's reward scale: `greedy_stop` stops when no scale · gain − λ_d · D is positive.
   TORCH_ARG(double, reward_scale) = 1.0;
+  /// PoIs `lookahead` plans ahead (its routes have up to this many).
+  TORCH_ARG(int, lookahead_depth) = 3;
 };
 
 /// Every registered name, in the order of evaluation tables: dqn, random, nearest, sweep, tour,
-/// oracle, greedy, greedy_stop, clairvoyant.
+/// oracle, greedy, greedy_stop, lookahead, clairvoyant.
 const std::vector<std::string>& policy_names();
 /// The names joined with ", " (for help texts and messages).
 std::string policy_names_text();

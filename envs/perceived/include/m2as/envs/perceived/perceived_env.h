@@ -200,6 +200,10 @@ class PerceivedEnv {
   /// stop reached from where the robot is now): the first three legs are the driven ones, later ones close to them.
   /// What the `tour` baseline acts on (docs/design.md#baselines); it reads only the object positions.
   torch::Tensor tour_lengths() const;
+  /// For every active robot, float [E·K, I, I]: entry (i, j) the normalised path distance from where the robot stops at
+  /// candidate i (coming from where it is now) to candidate j; 0 on the diagonal, for padding and idle robots. With the
+  /// candidates' distances these are the legs of every route of up to three of them (the `lookahead` baseline).
+  torch::Tensor candidate_legs() const;
 
   /// The policy states `state` [B, S] with their candidate slots reordered: slot i of row b
   /// takes what slot perm[b][i] held (perm int64 [B, I], one permutation per row). The decision

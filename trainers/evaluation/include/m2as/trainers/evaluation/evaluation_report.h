@@ -47,6 +47,17 @@ inline const std::vector<std::string> kPairedMetrics{"accuracy", "path_length", 
 /// them or two policies did not play the same episodes (seeds).
 std::vector<PairedComparison> paired_comparisons(const std::vector<PolicyEvaluation>& results,
                                                  const std::string& reference, int resamples = 10000);
+/// The rows of an evaluation_episodes.csv as evaluations holding only their outcomes, in the file's
+/// order of policies (m2as::Error naming the file and line for a missing column or a bad number).
+std::vector<PolicyEvaluation> read_evaluation_episodes(const std::string& path);
+/// `reference` against every other policy over several runs (each run: its policies on the same
+/// episodes; e.g. one per training seed and M²VAE): the paired differences of all runs' episodes
+/// with the two-stage bootstrap, runs with replacement and then episodes within each drawn run
+/// (paired_bootstrap's clusters), so the interval holds the spread between runs. A policy is
+/// compared when every run has it; m2as::Error when a run lacks the reference or two of its
+/// policies did not play the same episodes.
+std::vector<PairedComparison> pooled_comparisons(const std::vector<std::vector<PolicyEvaluation>>& runs,
+                                                 const std::string& reference, int resamples = 10000);
 /// {"reference", "resamples", "policies": {name: {metric: {"mean", "ci95": [low, high], "shown"}}}}.
 nlohmann::json paired_json(const std::vector<PairedComparison>& comparisons, int resamples = 10000);
 /// One sentence per comparison: "dqn − greedy: accuracy +0.012 [+0.004, +0.020], path −6.20 m

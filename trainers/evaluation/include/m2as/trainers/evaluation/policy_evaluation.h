@@ -45,6 +45,8 @@ struct EvaluationOptions {
   /// Judge the decisions at all (the most-informative-action figures); without, only the
   /// episodes' outcomes are measured and the decision figures are NaN (training's baseline lines).
   TORCH_ARG(bool, decision_metrics) = true;
+  /// PoIs the `lookahead` baseline plans ahead (agents::LookaheadPolicy).
+  TORCH_ARG(int, lookahead_depth) = 3;
 };
 
 /// One evaluated episode: its seed and outcome.
@@ -64,13 +66,26 @@ struct EpisodeOutcome {
 };
 
 /// The reliability diagram of the final class beliefs: PoIs binned by confidence (the arg max's
-/// belief) into equal bins of [0, 1], each bin's count, mean confidence and share right.
+/// belief) into equal bins of [0, 1], each bin's count, mean confidence and share right (NaN for
+/// an empty bin).
 struct Calibration {
   std::vector<int64_t> count;
   std::vector<double> confidence, accuracy;
   /// Expected calibration error: Σ_b n_b / n · |accuracy_b − confidence_b|.
   double ece = 0;
 };
+
+/// What one world's final class beliefs score against the true classes (docs/design.md#metrics).
+struct BeliefScores {
+  int64_t correct = 0;             ///< PoIs whose arg max is their class
+  double log_loss = 0, brier = 0;  ///< sums over the PoIs of −log b(c*) and Σ_c (b(c) − [c = c*])²
+  std::vector<double> confidence;  ///< per PoI: max_c b(c)
+  std::vector<bool> right;         ///< per PoI: the arg max is its class
+};
+/// Scores log beliefs [N, C] (each row normalised) against `truth` (N classes in [0, C); m2as::Error otherwise).
+BeliefScores score_beliefs(const torch::Tensor& log_belief, const std::vector<int64_t>& truth);
+/// The reliability diagram and ECE of (confidence, right) pairs in `bins` equal bins of [0, 1].
+Calibration calibration_of(const std::vector<double>& confidence, const std::vector<bool>& right, int bins = 10);
 
 /// The metrics of docs/design.md#metrics for one policy.
 struct PolicyEvaluation {
@@ -90,6 +105,10 @@ struct PolicyEvaluation {
   /// the reward variant. A figure near it cannot be told from perfect; NaN when not measured.
   double mia_ceiling = 0, mia_reward_ceiling = 0;
   int64_t decisions = 0;
+  /// Compute per decision, milliseconds: the policy's own inputs (the gain estimates, routes it
+  /// asks for) and its act(), over its decisions (RolloutTimes::policy). A wall time: in
+  /// evaluation.md, not in evaluation.json, whose numbers depend only on the seeds.
+  double decision_ms = 0;
   /// Every episode, in the order they ended (by seed within a batch of worlds).
   std::vector<EpisodeOutcome> outcomes;
 };
@@ -116,8 +135,6 @@ class EvaluationMetrics : public RolloutObserver {
   void on_reset(const envs::PerceivedEnv& env, int used) override;
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& step) override;
   void on_end(const envs::PerceivedEnv& env, int used) override;
-  /// Bins of the reliability diagram.
-  static constexpr int kCalibrationBins = 10;
   /// The metrics so far.
   PolicyEvaluation result() const;
 
@@ -127,9 +144,8 @@ class EvaluationMetrics : public RolloutObserver {
   PolicyEvaluation result_;
   std::vector<EpisodeOutcome> outcomes_;
   std::vector<double> information_;  // per world of the current batch: class information so far
-  std::vector<int64_t> bin_count_ = std::vector<int64_t>(kCalibrationBins);
-  std::vector<double> bin_confidence_ = std::vector<double>(kCalibrationBins),
-                      bin_right_ = std::vector<double>(kCalibrationBins);
+  std::vector<double> confidence_;   // per PoI of every episode: max_c b(c) …
+  std::vector<bool> right_poi_;      // … and whether its arg max is its class
   int64_t right_ = 0, right_privileged_ = 0, right_reward_ = 0, right_ceiling_ = 0, right_reward_ceiling_ = 0;
 };
 

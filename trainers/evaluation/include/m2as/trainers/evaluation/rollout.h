@@ -62,9 +62,12 @@ struct RolloutTimes {
   double decide = 0;     ///< the policy's inputs (gain estimates included) and its act()
   double env_step = 0;   ///< env.step: driving, ray casting, embedding, fusion and reward
   double observers = 0;  ///< the observers (in training: storing transitions and the updates)
+  /// The part of `decide` that is the policy's own: the inputs its needs() ask for and its act()
+  /// (not the observers' gain estimates); not added again in total().
+  double policy = 0;
   double total() const { return worlds + decide + env_step + observers; }
   RolloutTimes& operator+=(const RolloutTimes& o) {
-    worlds += o.worlds, decide += o.decide, env_step += o.env_step, observers += o.observers;
+    worlds += o.worlds, decide += o.decide, env_step += o.env_step, observers += o.observers, policy += o.policy;
     return *this;
   }
 };

@@ -19,6 +19,17 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                          const std::string& out_dir, const std::string& decisions_out = "",
                          const std::vector<std::string>& sets = {}, const std::string& reference = "");
 
+/// `m2as compare` (docs/design.md#metrics): `reference` against every other policy over several
+/// evaluation folders of `m2as evaluate` (runs: e.g. training seeds × M²VAEs, each on the same
+/// episodes), the paired differences with two-stage bootstrap intervals (runs, then episodes), and
+/// each policy's mean over runs ± their sd; written to out_dir as comparison.json and
+/// comparison.md. `others` adds, per name, the reference policy of other evaluation folders, one
+/// per run in the same order (e.g. the learnt team of a control setting on the same episodes),
+/// under that name. Returns the Markdown.
+std::string run_compare(const std::vector<std::string>& evaluations, const std::string& reference,
+                        const std::string& out_dir,
+                        const std::vector<std::pair<std::string, std::vector<std::string>>>& others = {});
+
 /// The reference of the paired differences: `dqn` when it is among `policies`, else the first.
 std::string default_reference(const std::vector<std::string>& policies);
 
