@@ -33,3 +33,15 @@ TEST(EpisodeSeeds, ASeedIsTheRunsStreamOfItsRoundAndWorldFolded) {
   EXPECT_EQ(training_episode_seed(1, 3, 5, 16), derive_seed(1, 53) % 1000000000ull);
   EXPECT_EQ(training_episode_seed(1, 3, 1 * 8 + 2, 2 * 8), training_episode_seed(1, 3, 10, 16));
 }
+
+TEST(EpisodeSeeds, BlocksAreDisjointAndARangeAcrossTwoIsMixed) {
+  EXPECT_EQ(seed_block(kFirstValidationSeed - 1), "training");
+  EXPECT_EQ(seed_block(kFirstValidationSeed), "validation");
+  EXPECT_EQ(seed_block(kFirstTestSeed - 1), "validation");
+  EXPECT_EQ(seed_block(kFirstTestSeed), "test");
+  EXPECT_EQ(first_seed(EvaluationSplit::kTest), kFirstTestSeed);
+  EXPECT_EQ(episodes_block(kFirstValidationSeed, 200), "validation");
+  EXPECT_EQ(episodes_block(kFirstTestSeed - 200, 200), "validation");
+  EXPECT_EQ(episodes_block(kFirstTestSeed - 200, 201), "mixed");
+  EXPECT_EQ(episodes_block(kFirstTestSeed, 200), "test");
+}

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "m2as/core/error.h"
@@ -17,6 +18,18 @@
 
 using namespace m2as;
 using namespace m2as::trainers;
+
+namespace {
+
+// An evaluation holding only its episodes (what the paired comparisons read).
+PolicyEvaluation eval(const std::string& name, std::vector<EpisodeOutcome> outcomes) {
+  PolicyEvaluation e;
+  e.policy = name;
+  e.outcomes = std::move(outcomes);
+  return e;
+}
+
+}  // namespace
 
 TEST(MostInformative, RuleByHand) {
   // Row 0: best 10, chosen 9.6 (>= 0.95 · 10): right. Row 1: chosen 9 < 9.5: wrong.
@@ -110,12 +123,6 @@ TEST(EvaluationStats, EpisodeRowsAsCsv) {
 TEST(PairedComparisons, DifferencesOnTheSameEpisodesByHand) {
   // Three episodes; dqn is 0.1 more accurate and 5 m shorter in every one, its observations differ by −1, +1, 0 and
   // its return by a constant 0.5.
-  auto eval = [](const std::string& name, std::vector<EpisodeOutcome> outcomes) {
-    PolicyEvaluation e;
-    e.policy = name;
-    e.outcomes = std::move(outcomes);
-    return e;
-  };
   const std::vector<PolicyEvaluation> results{
       eval("sweep", {{7, 0.8, 60, 24, 2.0}, {8, 0.7, 62, 24, 2.5}, {9, 0.9, 58, 24, 1.5}}),
       eval("dqn", {{7, 0.9, 55, 23, 2.5}, {8, 0.8, 57, 25, 3.0}, {9, 1.0, 53, 24, 2.0}})};
@@ -175,12 +182,6 @@ TEST(BeliefScores, CalibrationErrorAndBinsByHand) {
 }
 
 TEST(PairedComparisons, PooledOverRunsByHandAndThroughTheEpisodeFile) {
-  auto eval = [](const std::string& name, std::vector<EpisodeOutcome> outcomes) {
-    PolicyEvaluation e;
-    e.policy = name;
-    e.outcomes = std::move(outcomes);
-    return e;
-  };
   // Run 1: dqn 0.1 more accurate on both episodes; run 2: 0.3 on its three. Pooled: the mean of the five pairs,
   // (2 · 0.1 + 3 · 0.3) / 5 = 0.22; every resample lies between the runs' own differences.
   const std::vector<std::vector<PolicyEvaluation>> runs{

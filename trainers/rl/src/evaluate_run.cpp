@@ -122,7 +122,7 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   json["sets"] = sets;
   // The block the episodes lie in (docs/design.md#episode-blocks).
   const uint64_t last_seed = eo.seed() + static_cast<uint64_t>(eo.episodes()) - 1;
-  const std::string block = seed_block(eo.seed()) == seed_block(last_seed) ? seed_block(eo.seed()) : "mixed";
+  const std::string block = episodes_block(eo.seed(), eo.episodes());
   json["split"] = {{"block", block},
                    {"first_seed", eo.seed()},
                    {"last_seed", last_seed},

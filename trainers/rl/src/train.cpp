@@ -350,8 +350,7 @@ const std::vector<std::string>& train_resume_keys() {
 void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir,
                const RunFolderOptions& folder) {
   // Training's evaluation chooses the best checkpoint: it plays validation episodes, never the test block.
-  if (seed_block(cfg.evaluate.seed() + static_cast<uint64_t>(cfg.train.eval_episodes()) - 1) != "validation" ||
-      seed_block(cfg.evaluate.seed()) != "validation")
+  if (episodes_block(cfg.evaluate.seed(), cfg.train.eval_episodes()) != "validation")
     throw Error(fmt::format(
         "train: key 'evaluate.seed': {} with {} episodes leaves the validation block [{}, {}); training chooses its "
         "best checkpoint on these episodes, so the test block is kept for reporting (docs/design.md#episode-blocks)",

@@ -23,6 +23,8 @@ enum class EvaluationSplit { kValidation, kTest };
 uint64_t first_seed(EvaluationSplit split);
 /// "training", "validation" or "test": the block `seed` lies in.
 std::string seed_block(uint64_t seed);
+/// The block `episodes` episodes from `first_seed` on lie in, "mixed" when they span two.
+std::string episodes_block(uint64_t first_seed, int64_t episodes);
 
 /// The seed of training world `world` (of `worlds` per round, all processes) in round `round` of
 /// a run of seed `seed`: a derived stream folded below kFirstEvaluationSeed.
