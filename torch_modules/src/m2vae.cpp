@@ -295,14 +295,18 @@ Gaussian M2VAEImpl::fuse(const torch::Tensor& mu, const torch::Tensor& seen, int
       inputs[v] = x_m;
     else if ((seen_by_some_row >> v) & 1)
       inputs[v] = decode(v, mu);
+  // Each modality's trunk runs once on all rows; each union subset's head on its own rows.
+  std::vector<torch::Tensor> features(M);
+  for (int64_t v = 0; v < M; ++v)
+    if (inputs[v].defined()) features[v] = trunk_features(v, inputs[v]);
   auto out_mu = torch::empty_like(mu), out_logvar = torch::empty_like(mu);
   for (SubsetMask s : subsets_) {
     if (!((s >> modality) & 1u)) continue;
     auto rows = (unions == static_cast<int64_t>(s)).nonzero().flatten().to(mu.device());
     if (rows.numel() == 0) continue;
-    std::vector<torch::Tensor> xs(M);
-    for (int m : subset_members(s)) xs[m] = inputs[m].index_select(0, rows);
-    auto q = encode(s, xs);
+    std::vector<torch::Tensor> fs(M);
+    for (int m : subset_members(s)) fs[m] = features[m].index_select(0, rows);
+    auto q = posterior(s, fs);
     out_mu = out_mu.index_copy(0, rows, q.mu);
     out_logvar = out_logvar.index_copy(0, rows, q.logvar);
   }
