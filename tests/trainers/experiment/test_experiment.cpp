@@ -4,11 +4,13 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "m2as/core/error.h"
@@ -50,7 +52,7 @@ TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
     EXPECT_TRUE(fs::exists(dir / "out" / file)) << file;
   const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
   const auto& paper = summary.at("settings").at("paper");
-  EXPECT_EQ(paper.at("seeds").size(), 2u);
+  EXPECT_EQ(paper.at("runs"), (nlohmann::json{"1", "2"}));
   // The mean over seeds is the mean of the runs' own evaluations.
   const auto per_seed = paper.at("dqn").at("accuracy").at("per_seed");
   double mean = 0;
@@ -84,6 +86,73 @@ TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
   fs::remove_all(dir);
 }
 
+// The mean of a column of the learnt team's (dqn) rows in a run's evaluation_episodes.csv.
+double team_episodes_mean(const fs::path& run, const std::string& column) {
+  std::ifstream in(run / "eval" / "evaluation_episodes.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::stringstream head(line); std::getline(head, line, ',');) names.push_back(line);
+  const auto at = std::find(names.begin(), names.end(), column) - names.begin();
+  double sum = 0;
+  int n = 0;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    for (std::stringstream row(line); std::getline(row, line, ',');) cells.push_back(line);
+    if (cells.at(0) != "dqn") continue;
+    sum += std::stod(cells.at(at));
+    ++n;
+  }
+  EXPECT_GT(n, 0) << run;
+  return sum / n;
+}
+
+TEST(Experiment, SeveralM2VAEsGetTheirOwnFoldersAndTheReportPairsEverySettingWithTheReference) {
+  auto dir = fresh_dir("experiment_vaes");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  fs::copy_file(tiny_vae().path, dir / "second_vae.pt");
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream(spec_path) << "vaes: [" << tiny_vae().path << ", " << (dir / "second_vae.pt").string()
+                             << "]\nseeds: [3]\nepisodes: 6\nbaselines: [nearest]\nreference: base\nsettings:\n"
+                             << "  base: {config: " << config << "}\n"
+                             << "  short: {config: " << config << ", set: [train.rounds=2]}\n";
+  }
+  const auto spec = read_experiment(spec_path);
+  ASSERT_EQ(spec.vaes.size(), 2u);
+  EXPECT_EQ(spec.reference, "base");
+  const auto out = dir / "out";
+  run_experiment(spec, out.string());
+  for (const char* setting : {"base", "short"})
+    for (const char* vae : {"vae-0", "vae-1"}) {
+      EXPECT_TRUE(fs::exists(out / setting / vae / "seed-3" / "eval" / "evaluation.json")) << setting << vae;
+      EXPECT_TRUE(fs::exists(out / setting / vae / "baselines" / "evaluation.json")) << setting << vae;
+    }
+  const auto summary = nlohmann::json::parse(read_text(out / "summary.json"));
+  EXPECT_EQ(summary.at("settings").at("short").at("runs"), (nlohmann::json{"0/3", "1/3"}));
+  // short − base over both runs' episodes: the pooled mean of the paired differences, which with
+  // equal episodes per run is the difference of the teams' means.
+  double expected = 0;
+  for (const char* vae : {"vae-0", "vae-1"})
+    expected += (team_episodes_mean(out / "short" / vae / "seed-3", "path_length") -
+                 team_episodes_mean(out / "base" / vae / "seed-3", "path_length")) /
+                2;
+  const auto& vs = summary.at("paired").at("reference").at("short").at("policies").at("base");
+  EXPECT_NEAR(vs.at("path_length").at("mean").get<double>(), expected, 1e-9);
+  EXPECT_TRUE(summary.at("paired").at("baselines").at("base").at("policies").contains("nearest"));
+  const auto md = read_text(out / "summary.md");
+  EXPECT_NE(md.find("- short − base: accuracy"), std::string::npos) << md;
+  EXPECT_NE(md.find("- base − nearest: accuracy"), std::string::npos) << md;
+  // A reference that is not a setting, and a list given twice, are refused by name.
+  { std::ofstream(spec_path) << "vaes: [a, a]\nseeds: [1]\nsettings: {s: {config: " << config << "}}\n"; }
+  EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("'a' is listed twice"), std::string::npos);
+  { std::ofstream(spec_path) << "vae: a\nreference: t\nseeds: [1]\nsettings: {s: {config: " << config << "}}\n"; }
+  EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("key 'reference': 't' is not one of the settings"),
+            std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   auto dir = fresh_dir("experiment_file");
   const auto config = (dir / "rl.yaml").string();
@@ -97,7 +166,7 @@ TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   EXPECT_NE(negative.find("key 'seeds': -2 is negative"), std::string::npos) << negative;
   { std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config << "}}\n"; }
   const auto spec = read_experiment(spec_path);
-  EXPECT_EQ(spec.vae, "x");
+  EXPECT_EQ(spec.vaes, (std::vector<std::string>{"x"}));
   EXPECT_EQ(spec.seeds, (std::vector<int64_t>{1}));
   EXPECT_EQ(spec.episodes, 200);
   ASSERT_EQ(spec.settings.size(), 1u);

@@ -40,8 +40,33 @@ RLConfig setting_config(const ExperimentSetting& s, int64_t seed) {
   return read_rl_config(c);
 }
 
-fs::path run_dir(const std::string& out, const ExperimentSetting& s, int64_t seed) {
-  return fs::path(out) / s.name / fmt::format("seed-{}", seed);
+// One training run of a setting: the M²VAE (index into spec.vaes) and the seed.
+struct RunKey {
+  size_t vae = 0;
+  int64_t seed = 0;
+};
+
+// A setting's runs, M²VAE by M²VAE, seeds in file order.
+std::vector<RunKey> run_keys(const ExperimentSpec& spec) {
+  std::vector<RunKey> keys;
+  for (size_t j = 0; j < spec.vaes.size(); ++j)
+    for (int64_t seed : spec.seeds) keys.push_back({j, seed});
+  return keys;
+}
+
+// out/<setting>, or out/<setting>/vae-<j> with several M²VAEs: the folder of one M²VAE's seeds
+// and baselines.
+fs::path vae_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, size_t vae) {
+  const auto dir = fs::path(out) / s.name;
+  return spec.vaes.size() == 1 ? dir : dir / fmt::format("vae-{}", vae);
+}
+
+fs::path run_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, const RunKey& k) {
+  return vae_dir(spec, out, s, k.vae) / fmt::format("seed-{}", k.seed);
+}
+
+fs::path baselines_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, size_t vae) {
+  return vae_dir(spec, out, s, vae) / "baselines";
 }
 
 fs::path run_evaluation(const fs::path& dir) { return dir / "eval" / kEvaluationJson; }
@@ -101,10 +126,10 @@ void check_setting_name(const std::string& name, const std::string& where) {
 class SettingReport {
  public:
   SettingReport(const ExperimentSpec& spec, const ExperimentSetting& s, const std::string& out) : s_(s) {
-    for (int64_t seed : spec.seeds) {
-      const auto dir = run_dir(out, s, seed);
+    for (const auto& key : run_keys(spec)) {
+      const auto dir = run_dir(spec, out, s, key);
       if (!finished(dir)) continue;
-      seeds_.push_back(seed);
+      runs_.push_back(spec.vaes.size() == 1 ? fmt::format("{}", key.seed) : fmt::format("{}/{}", key.vae, key.seed));
       const auto f = figures(read_json(run_evaluation(dir)).at("policies").at("dqn"));
       for (const auto& k : kFigures) values_[k].push_back(f.at(k));
       const auto metrics = (dir / run_file_name(RunFile::kMetrics)).string();
@@ -112,14 +137,23 @@ class SettingReport {
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_accuracy")) acc_[round].push_back(v);
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_mia_accuracy")) mia_[round].push_back(v);
     }
-    const auto base_json = fs::path(out) / s.name / "baselines" / kEvaluationJson;
-    if (fs::exists(base_json)) {
+    // The baselines' figures, averaged over the M²VAEs whose baselines have been evaluated.
+    std::map<std::string, int> count;
+    for (size_t j = 0; j < spec.vaes.size(); ++j) {
+      const auto base_json = baselines_dir(spec, out, s, j) / kEvaluationJson;
+      if (!fs::exists(base_json)) continue;
       const auto evaluation = read_json(base_json);  // the loop below runs over a part of it
-      for (const auto& [name, p] : evaluation.at("policies").items()) base_[name] = figures(p);
+      for (const auto& [name, p] : evaluation.at("policies").items()) {
+        auto& sum = base_[name];
+        for (const auto& [k, v] : figures(p)) sum[k] += v;
+        ++count[name];
+      }
     }
+    for (auto& [name, f] : base_)
+      for (auto& [k, v] : f) v /= count.at(name);
   }
 
-  bool empty() const { return seeds_.empty(); }
+  bool empty() const { return runs_.empty(); }
 
   // Excess travel from this setting's sweep and clairvoyant rows, when evaluated.
   double excess(double path) const {
@@ -137,7 +171,7 @@ class SettingReport {
     const auto ex_text = [](double e) { return std::isnan(e) ? std::string("–") : fmt::format("{:.2f}", e); };
     js["config"] = s_.config;
     js["set"] = s_.sets;
-    js["seeds"] = seeds_;
+    js["runs"] = runs_;
     for (const auto& k : kFigures) {
       const auto m = stat_of(values_.at(k));
       js["dqn"][k] = {{"mean", std::isnan(m.mean) ? nlohmann::json(nullptr) : nlohmann::json(m.mean)},
@@ -153,7 +187,7 @@ class SettingReport {
                     cell(stat_of(values_.at("accuracy")), 3), cell(path, 1), ex_text(ex),
                     cell(stat_of(values_.at("observations")), 2), cell(stat_of(values_.at("team_return")), 3),
                     cell(stat_of(values_.at("mia_gain")), 3), cell(stat_of(values_.at("mia_reward")), 3),
-                    lowest("agreement"), lowest("agreement_reward"), fmt::join(seeds_, ", "));
+                    lowest("agreement"), lowest("agreement_reward"), fmt::join(runs_, ", "));
     for (const auto& [name, f] : base_) {
       js["baselines"][name] = f;
       md += fmt::format("| {} | {} | {:.3f} | {:.1f} | {} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} / {:.3f} | |\n",
@@ -199,11 +233,68 @@ class SettingReport {
 
  private:
   const ExperimentSetting& s_;
-  std::vector<int64_t> seeds_;
+  std::vector<std::string> runs_;  // "seed" or "vae/seed"
   std::map<std::string, std::vector<double>> values_;
   std::map<int64_t, std::vector<double>> ret_, acc_, mia_;
   std::map<std::string, std::map<std::string, double>> base_;
 };
+
+// The per-episode outcomes of one run's learnt team, named `name`.
+PolicyEvaluation team_episodes(const fs::path& dir, const std::string& name) {
+  for (auto& e : read_evaluation_episodes((dir / "eval" / kEvaluationEpisodes).string()))
+    if (e.policy == "dqn") {
+      e.policy = name;
+      return e;
+    }
+  throw Error((dir / "eval" / kEvaluationEpisodes).string() + ": holds no episodes of the learnt team (dqn)");
+}
+
+// The paired differences of the report: each setting's team against its baselines (runs: the
+// team's evaluation with its M²VAE's baselines) and every setting against the reference (runs:
+// both teams of one M²VAE and seed), pooled over the runs both have finished.
+std::string paired_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
+  std::string md;
+  for (const auto& s : spec.settings) {
+    std::vector<std::vector<PolicyEvaluation>> runs;
+    for (const auto& key : run_keys(spec)) {
+      const auto dir = run_dir(spec, out, s, key);
+      const auto base = baselines_dir(spec, out, s, key.vae) / kEvaluationEpisodes;
+      if (!finished(dir) || !fs::exists(base)) continue;
+      runs.push_back({team_episodes(dir, s.name)});
+      for (auto& b : read_evaluation_episodes(base.string())) runs.back().push_back(std::move(b));
+    }
+    if (runs.empty()) continue;
+    const auto comparisons = pooled_comparisons(runs, s.name);
+    js["baselines"][s.name] = paired_json(comparisons);
+    md += fmt::format("{} runs:\n{}", runs.size(), paired_sentences(comparisons));
+  }
+  if (!md.empty()) md = "Each setting's learnt team against its baselines, paired on the same episodes:\n\n" + md;
+  if (!spec.reference.empty()) {
+    const auto& ref = *std::find_if(spec.settings.begin(), spec.settings.end(),
+                                    [&](const ExperimentSetting& s) { return s.name == spec.reference; });
+    std::string vs;
+    for (const auto& s : spec.settings) {
+      if (s.name == ref.name) continue;
+      std::vector<std::vector<PolicyEvaluation>> runs;
+      for (const auto& key : run_keys(spec)) {
+        const auto dir = run_dir(spec, out, s, key), ref_dir = run_dir(spec, out, ref, key);
+        if (finished(dir) && finished(ref_dir))
+          runs.push_back({team_episodes(dir, s.name), team_episodes(ref_dir, ref.name)});
+      }
+      if (runs.empty()) continue;
+      const auto comparisons = pooled_comparisons(runs, s.name);
+      js["reference"][s.name] = paired_json(comparisons);
+      vs += fmt::format("{} runs:\n{}", runs.size(), paired_sentences(comparisons));
+    }
+    if (!vs.empty())
+      md += fmt::format(
+          "\nEvery setting's learnt team against the reference `{}`, paired by M²VAE and seed on the same "
+          "episodes (team returns of settings with another reward or travel cost are in different units):\n\n{}",
+          ref.name, vs);
+  }
+  if (md.empty()) return md;
+  return "\n## Paired differences (bootstrap 95 % intervals: runs resampled, then episodes within each run)\n\n" + md;
+}
 
 // curves.png and pareto.png: the whole accuracy-travel plane, and its top (where the accurate
 // policies crowd) with the same x axis.
@@ -231,11 +322,16 @@ ExperimentSpec read_experiment(const std::string& path) {
   ExperimentSpec spec;
   spec.source = path;
   Config c = Config::load(path);
-  spec.vae = c.get_string("vae", "");
+  const auto vae = c.get_string("vae", "");
+  spec.vaes = c.get_string_list("vaes", {});
+  if (!vae.empty() && !spec.vaes.empty())
+    throw Error(path + ": keys 'vae' and 'vaes': give one M2VAE checkpoint (vae) or a list (vaes), not both");
+  if (!vae.empty()) spec.vaes = {vae};
   spec.seeds = c.get_int_list("seeds", {}, std::numeric_limits<int64_t>::min());
   spec.episodes = c.get_int("episodes", spec.episodes, 1);
   spec.split = parse_enum<EvaluationSplit>(c.get_string("split", "validation"), path + ": key 'split'");
   spec.baselines = c.get_string_list("baselines", {});
+  spec.reference = c.get_string("reference", "");
   const auto names = c.map_keys("settings");
   for (const auto& name : names) {
     ExperimentSetting s;
@@ -245,7 +341,11 @@ ExperimentSpec read_experiment(const std::string& path) {
     spec.settings.push_back(s);
   }
   c.check_no_unknown_keys();  // a typo (`vea:`) is named as such before a key is missed
-  if (spec.vae.empty()) throw Error(path + ": key 'vae': the M2VAE checkpoint every run trains on is missing");
+  if (spec.vaes.empty())
+    throw Error(path + ": key 'vae' (or 'vaes'): the M2VAE checkpoint every run trains on is missing");
+  for (const auto& v : spec.vaes)
+    if (std::count(spec.vaes.begin(), spec.vaes.end(), v) > 1)
+      throw Error(fmt::format("{}: key 'vaes': '{}' is listed twice", path, v));
   if (spec.seeds.empty()) throw Error(path + ": key 'seeds': give at least one seed");
   for (int64_t s : spec.seeds)
     if (s < 0) throw Error(fmt::format("{}: key 'seeds': {} is negative", path, s));
@@ -257,6 +357,9 @@ ExperimentSpec read_experiment(const std::string& path) {
   }
   if (spec.settings.empty())
     throw Error(path + ": key 'settings': a map of name: {config: FILE, set: [key=value, ...]}");
+  if (!spec.reference.empty() && std::none_of(spec.settings.begin(), spec.settings.end(),
+                                              [&](const ExperimentSetting& s) { return s.name == spec.reference; }))
+    throw Error(fmt::format("{}: key 'reference': '{}' is not one of the settings", path, spec.reference));
   for (const auto& s : spec.settings) {
     const auto where = fmt::format("{}: setting '{}'", path, s.name);
     check_setting_name(s.name, where);
@@ -276,37 +379,41 @@ ExperimentSpec read_experiment(const std::string& path) {
 
 void run_experiment(const ExperimentSpec& spec, const std::string& out) {
   const auto t0 = std::chrono::steady_clock::now();
-  const size_t total = spec.settings.size() * spec.seeds.size();
+  const auto keys = run_keys(spec);
+  const size_t total = spec.settings.size() * keys.size();
   size_t done = 0, trained = 0;
   double trained_seconds = 0;
   for (const auto& s : spec.settings) {
-    for (int64_t seed : spec.seeds) {
-      const auto dir = run_dir(out, s, seed);
-      const auto cfg = setting_config(s, seed);
+    for (const auto& key : keys) {
+      const auto dir = run_dir(spec, out, s, key);
+      const auto cfg = setting_config(s, key.seed);
       check_same_config(dir, cfg);
       ++done;
+      const auto what = spec.vaes.size() == 1 ? fmt::format("{} seed {}", s.name, key.seed)
+                                              : fmt::format("{} vae {} seed {}", s.name, key.vae, key.seed);
       if (finished(dir)) {
-        fmt::print(stderr, "experiment: run {}/{}: {} seed {} finished before, skipped\n", done, total, s.name, seed);
+        fmt::print(stderr, "experiment: run {}/{}: {} finished before, skipped\n", done, total, what);
         continue;
       }
       const size_t left = total - done + 1;
-      fmt::print(stderr, "experiment: run {}/{}: {} seed {} (elapsed {:.0f} s{})\n", done, total, s.name, seed,
-                 seconds_since(t0),
+      fmt::print(stderr, "experiment: run {}/{}: {} (elapsed {:.0f} s{})\n", done, total, what, seconds_since(t0),
                  trained > 0 ? fmt::format(", about {:.0f} s left", trained_seconds / trained * left) : "");
       const auto start = std::chrono::steady_clock::now();
       // A run killed before its first checkpoint starts over (--force); one with a checkpoint resumes.
       const auto checkpoint = dir / run_file_name(RunFile::kCheckpoint);
       const bool resume = fs::exists(checkpoint);
-      run_train(cfg, spec.vae, dir.string(), RunFolderOptions().resume(resume).force(!resume));
+      run_train(cfg, spec.vaes[key.vae], dir.string(), RunFolderOptions().resume(resume).force(!resume));
       run_evaluate(checkpoint.string(), {"dqn"}, spec.episodes, (dir / "eval").string(), "", split_sets(spec));
       trained_seconds += seconds_since(start);
       ++trained;
     }
-    const auto baselines = fs::path(out) / s.name / "baselines";
-    if (!spec.baselines.empty() && !fs::exists(baselines / kEvaluationJson)) {
-      fmt::print(stderr, "experiment: {}: the baselines on the runs' episodes\n", s.name);
-      run_evaluate((run_dir(out, s, spec.seeds[0]) / run_file_name(RunFile::kCheckpoint)).string(), spec.baselines,
-                   spec.episodes, baselines.string(), "", split_sets(spec));
+    for (size_t j = 0; j < spec.vaes.size(); ++j) {
+      const auto baselines = baselines_dir(spec, out, s, j);
+      if (spec.baselines.empty() || fs::exists(baselines / kEvaluationJson)) continue;
+      fmt::print(stderr, "experiment: {}: the baselines on the runs' episodes{}\n", s.name,
+                 spec.vaes.size() == 1 ? "" : fmt::format(" (vae {})", j));
+      run_evaluate((run_dir(spec, out, s, {j, spec.seeds[0]}) / run_file_name(RunFile::kCheckpoint)).string(),
+                   spec.baselines, spec.episodes, baselines.string(), "", split_sets(spec));
     }
   }
   fmt::print("{}", write_experiment_report(spec, out));
@@ -316,19 +423,20 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
   make_folder(out);  // --report-only before any run has finished
   nlohmann::json summary;
   summary["experiment"] = spec.source;
+  summary["vaes"] = spec.vaes;
   summary["seeds"] = spec.seeds;
   summary["episodes"] = spec.episodes;
   summary["split"] = enum_name(spec.split);
   std::string md = fmt::format(
-      "Experiment {} into {}: {} settings × {} seeds, {} evaluation episodes per run ({} block, seeds from {}). The "
-      "learnt team's figures are "
-      "mean ± sd over the seeds; team returns and most-informative actions are in each setting's own reward; the "
-      "baselines (one evaluation per setting, on the same episodes) do not depend on the training seed.\n\n"
+      "Experiment {} into {}: {} settings × {} M²VAE{} × {} seeds, {} evaluation episodes per run ({} block, seeds "
+      "from {}). The learnt team's figures are mean ± sd over the runs; team returns and most-informative actions "
+      "are in each setting's own reward; the baselines (one evaluation per setting and M²VAE, on the same episodes, "
+      "averaged over the M²VAEs) do not depend on the training seed.\n\n"
       "| setting | policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
-      "most-informative: gain | reward | estimator agreement (lowest) | seeds |\n"
+      "most-informative: gain | reward | estimator agreement (lowest) | runs ({}seed) |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|\n",
-      spec.source, out, spec.settings.size(), spec.seeds.size(), spec.episodes, enum_name(spec.split),
-      first_seed(spec.split));
+      spec.source, out, spec.settings.size(), spec.vaes.size(), spec.vaes.size() == 1 ? "" : "s", spec.seeds.size(),
+      spec.episodes, enum_name(spec.split), first_seed(spec.split), spec.vaes.size() == 1 ? "" : "M²VAE/");
   std::vector<LinePanel> curves{{"", "team return / sweep's", {}},
                                 {"", "PoI accuracy", {}, 0.0, 1.0},
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
@@ -341,6 +449,7 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
     report.add_points(pareto, baseline_points);
     report.add_curves(curves);
   }
+  md += paired_report(spec, out, summary["paired"]);
   write_file_atomic((fs::path(out) / "summary.json").string(), summary.dump(2) + "\n");
   write_file_atomic((fs::path(out) / "summary.md").string(), md);
   plot_experiment(curves, pareto, out);

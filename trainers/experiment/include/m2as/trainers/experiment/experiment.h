@@ -18,17 +18,22 @@ struct ExperimentSetting {
   std::vector<std::string> sets;
 };
 
-/// An experiment file (experiments/learnt_team.yaml): the M²VAE, seeds, evaluation episodes,
-/// the baselines evaluated once per setting, and the settings in file order.
+/// An experiment file (experiments/learnt_team.yaml): the M²VAEs, seeds, evaluation episodes,
+/// the baselines evaluated once per setting and M²VAE, the reference setting of the paired
+/// differences, and the settings in file order.
 struct ExperimentSpec {
   std::string source;
-  std::string vae;
+  /// `vae: FILE` or `vaes: [FILE, ...]`: every setting trains on each of them with each seed.
+  std::vector<std::string> vaes;
   std::vector<int64_t> seeds;
   int64_t episodes = 200;
   /// The block of episodes every run and the baselines are evaluated on (docs/design.md#episode-blocks): validation
   /// when the experiment chooses settings, test when it reports chosen ones.
   EvaluationSplit split = EvaluationSplit::kValidation;
   std::vector<std::string> baselines;
+  /// `reference:` a setting's name or empty: every other setting's learnt team against it, paired
+  /// by M²VAE and seed on the same episodes (docs/design.md#metrics).
+  std::string reference;
   std::vector<ExperimentSetting> settings;
 };
 
@@ -36,14 +41,17 @@ struct ExperimentSpec {
 /// duplicate or unsafe setting names, unknown baselines and missing config files are refused).
 ExperimentSpec read_experiment(const std::string& path);
 
-/// Trains and evaluates every setting × seed into out/<setting>/seed-<s> (evaluation in its
-/// eval/), the baselines on each setting's first run into out/<setting>/baselines, skipping what
+/// Trains and evaluates every setting × M²VAE × seed into out/<setting>/seed-<s> (with several
+/// M²VAEs out/<setting>/vae-<j>/seed-<s>; evaluation in its eval/), the baselines on each
+/// setting's and M²VAE's first run into the baselines/ beside the seeds, skipping what
 /// has finished with the same configuration (and refusing a folder that holds another one), then
 /// writes the report. Progress on stderr: runs done, the current run, time left.
 void run_experiment(const ExperimentSpec& spec, const std::string& out);
 
-/// The report of finished runs alone (what run_experiment ends with): summary.json, summary.md,
-/// curves.png (greedy evaluation during training, mean ± sd over seeds) and pareto.png
+/// The report of finished runs alone (what run_experiment ends with): summary.json, summary.md
+/// (mean ± sd over the runs; paired differences with bootstrap 95 % intervals of each setting's
+/// team against its baselines and against the reference setting, runs resampled and then
+/// episodes), curves.png (greedy evaluation during training, mean ± sd over runs) and pareto.png
 /// (accuracy against path of every setting and baseline). Returns summary.md's text.
 std::string write_experiment_report(const ExperimentSpec& spec, const std::string& out);
 
