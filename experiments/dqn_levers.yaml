@@ -1,22 +1,21 @@
-# The reinforcement-learning levers of issue 10 on the recommended class-KL team (docs/active_sensing.md#experiments):
-# n-step returns, prioritised replay, σ and the visit bits in the state, and a
-# finely sampled learning curve (an evaluation every second round, the first before any update),
-# and the ceiling of the most-informative share: no travel cost and no bootstrapping (γ = 0, a bandit),
-# with and without the reward head (agent.reward_head), and the reward head without travel cost.
-# Each lever on one-step returns (replay.n_step=1) but the n-step one.
+# The learning levers around the recommended class-KL team (configs/class_kl.yaml: λ_d 0.7, 3-step
+# returns) on the validation block (docs/active_sensing.md#experiments): n-step returns (1 and 5),
+# no planning in the DQN (γ = 0), σ and the visit bits in the state, and the reward head; each
+# setting one change from the reference, 2 M²VAEs × 5 training seeds, every setting paired with
+# the reference on the same episodes.
+#   bash scripts/headline.sh   # once: the two M²VAEs (runs/headline/vae-{1,2})
 #   m2as experiment --config experiments/dqn_levers.yaml --out runs/dqn_levers
-# Paths are relative to the working directory (the repository's root); the M²VAE is the default
-# pipeline's (bash scripts/main.sh).
-vae: runs/default/vae-env/checkpoint.pt
-seeds: [1, 2, 3]
+# Paths are relative to the working directory (the repository's root).
+vaes: [runs/headline/vae-1/checkpoint.pt, runs/headline/vae-2/checkpoint.pt]
+seeds: [1, 2, 3, 4, 5]
 episodes: 200
-baselines: [sweep, greedy]
+split: validation
+baselines: [sweep, greedy_stop, lookahead]
+reference: recommended
 settings:
-  class_kl_curve: {config: configs/class_kl.yaml, set: [replay.n_step=1, train.eval_every=2]}
-  class_kl_nstep3: {config: configs/class_kl.yaml, set: [replay.n_step=3]}
-  class_kl_per: {config: configs/class_kl.yaml, set: [replay.n_step=1, replay.prioritized=true]}
-  class_kl_state: {config: configs/class_kl.yaml, set: [replay.n_step=1, env.include_sigma=true, env.include_visits=true]}
-  class_kl_rh_bandit: {config: configs/class_kl.yaml,
-                       set: [replay.n_step=1, env.travel_cost=0.0, agent.gamma=0.0, agent.reward_head=true]}
-  class_kl_rh_l0: {config: configs/class_kl.yaml, set: [replay.n_step=1, env.travel_cost=0.0, agent.reward_head=true]}
-  class_kl_bandit: {config: configs/class_kl.yaml, set: [replay.n_step=1, env.travel_cost=0.0, agent.gamma=0.0]}
+  recommended: {config: configs/class_kl.yaml}
+  nstep1: {config: configs/class_kl.yaml, set: [replay.n_step=1]}
+  nstep5: {config: configs/class_kl.yaml, set: [replay.n_step=5]}
+  gamma0: {config: configs/class_kl.yaml, set: [agent.gamma=0.0]}
+  state: {config: configs/class_kl.yaml, set: [env.include_sigma=true, env.include_visits=true]}
+  reward_head: {config: configs/class_kl.yaml, set: [agent.reward_head=true]}
