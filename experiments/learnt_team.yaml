@@ -10,9 +10,9 @@ seeds: [1, 2, 3, 4, 5]
 episodes: 200
 split: validation
 baselines: [sweep, tour, greedy_stop, lookahead, clairvoyant]
-reference: l0.7
+reference: l0_7
 settings:
-  l0.4: {config: configs/class_kl.yaml, set: [env.travel_cost=0.4]}
-  l0.7: {config: configs/class_kl.yaml}
-  l1.0: {config: configs/class_kl.yaml, set: [env.travel_cost=1.0]}
-  l1.5: {config: configs/class_kl.yaml, set: [env.travel_cost=1.5]}
+  l0_4: {config: configs/class_kl.yaml, set: [env.travel_cost=0.4]}
+  l0_7: {config: configs/class_kl.yaml}
+  l1_0: {config: configs/class_kl.yaml, set: [env.travel_cost=1.0]}
+  l1_5: {config: configs/class_kl.yaml, set: [env.travel_cost=1.5]}

@@ -150,6 +150,10 @@ TEST(Experiment, SeveralM2VAEsGetTheirOwnFoldersAndTheReportPairsEverySettingWit
   { std::ofstream(spec_path) << "vae: a\nreference: t\nseeds: [1]\nsettings: {s: {config: " << config << "}}\n"; }
   EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("key 'reference': 't' is not one of the settings"),
             std::string::npos);
+  // A dotted name would be read as two levels of keys: refused by name, before its config is looked up.
+  { std::ofstream(spec_path) << "vae: a\nseeds: [1]\nsettings: {l0.4: {config: " << config << "}}\n"; }
+  EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("setting 'l0.4': a name is a folder name"),
+            std::string::npos);
   fs::remove_all(dir);
 }
 

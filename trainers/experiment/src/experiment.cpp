@@ -114,11 +114,11 @@ std::map<std::string, double> figures(const nlohmann::json& p) {
 const std::vector<std::string> kFigures{"accuracy", "path_length", "observations", "team_return",
                                         "mia_gain", "mia_reward",  "agreement",    "agreement_reward"};
 
-// A setting name is a folder name.
+// A setting name is a folder name and one level of the file's dotted keys (settings.NAME.config).
 void check_setting_name(const std::string& name, const std::string& where) {
-  if (name.empty() || name == "." || name == ".." ||
-      name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") != std::string::npos)
-    throw Error(where + ": a name is a folder name of letters, digits, '_', '.' and '-'");
+  if (name.empty() || name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
+                          std::string::npos)
+    throw Error(where + ": a name is a folder name of letters, digits, '_' and '-' (no '.': l0_4, not l0.4)");
 }
 
 // One setting's learnt team over its finished seeds and the baselines of its folder: the report's
@@ -334,6 +334,7 @@ ExperimentSpec read_experiment(const std::string& path) {
   spec.reference = c.get_string("reference", "");
   const auto names = c.map_keys("settings");
   for (const auto& name : names) {
+    check_setting_name(name, fmt::format("{}: setting '{}'", path, name));
     ExperimentSetting s;
     s.name = name;
     s.config = c.get_string("settings." + name + ".config", "");
@@ -362,7 +363,6 @@ ExperimentSpec read_experiment(const std::string& path) {
     throw Error(fmt::format("{}: key 'reference': '{}' is not one of the settings", path, spec.reference));
   for (const auto& s : spec.settings) {
     const auto where = fmt::format("{}: setting '{}'", path, s.name);
-    check_setting_name(s.name, where);
     if (s.config.empty() || !fs::exists(s.config))
       throw Error(fmt::format("{}: config '{}' does not exist", where, s.config));
   }
