@@ -2,14 +2,14 @@
 # docs/design.md#reward): the class-KL reward paid as the chosen candidate's expected gain
 # (configs/class_kl.yaml) against the realised class KL, the expected latent KL (the paper's
 # measure), and the team-mean reward instead of each robot's own; the rest as shipped (equivariant
-# network, 3-step returns, λ_d 0.7), 2 M²VAEs × 5 training seeds on the validation block, every
+# network, 3-step returns, λ_d 0.7), 2 M²VAEs × 3 training seeds on the validation block, every
 # setting paired with the reference on the same episodes (accuracy and path compare across
 # rewards; team returns are each setting's own).
 #   bash scripts/headline.sh   # once: the two M²VAEs (runs/headline/vae-{1,2})
 #   m2as experiment --config experiments/reward.yaml --out runs/reward
 # Paths are relative to the working directory (the repository's root).
 vaes: [runs/headline/vae-1/checkpoint.pt, runs/headline/vae-2/checkpoint.pt]
-seeds: [1, 2, 3, 4, 5]
+seeds: [1, 2, 3]
 episodes: 200
 split: validation
 reference: recommended
