@@ -116,8 +116,8 @@ const std::vector<std::string> kFigures{"accuracy", "path_length", "observations
 
 // A setting name is a folder name and one level of the file's dotted keys (settings.NAME.config).
 void check_setting_name(const std::string& name, const std::string& where) {
-  if (name.empty() || name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
-                          std::string::npos)
+  if (name.empty() ||
+      name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") != std::string::npos)
     throw Error(where + ": a name is a folder name of letters, digits, '_' and '-' (no '.': l0_4, not l0.4)");
 }
 
