@@ -9,7 +9,7 @@ vaes: [runs/headline/vae-1/checkpoint.pt, runs/headline/vae-2/checkpoint.pt]
 seeds: [1, 2, 3, 4, 5]
 episodes: 200
 split: validation
-baselines: [sweep, tour, greedy_stop, lookahead, clairvoyant]
+baselines: [sweep, greedy_stop, lookahead, clairvoyant]
 reference: l0_7
 settings:
   l0_4: {config: configs/class_kl.yaml, set: [env.travel_cost=0.4]}
