@@ -45,11 +45,11 @@ std::string describe_architecture(const torch::Tensor& a) {
                      fmt::join(head, ", "));
 }
 
-// The equivariant architecture as a tensor (1, candidate block widths…); undefined for concat, so
-// that concat checkpoints keep their old form.
+// The equivariant architecture as a tensor (1 [+ 1 reward head] [+ 2 set layer], candidate block widths…); undefined
+// for concat, so that concat checkpoints keep their old form.
 torch::Tensor network_kind(const torch_modules::MultiHeadDQNOptions& o) {
   if (o.architecture() == torch_modules::DQNArchitecture::kConcat) return {};
-  std::vector<int64_t> v{o.reward_head() ? 2 : 1};
+  std::vector<int64_t> v{1 + (o.reward_head() ? 1 : 0) + (o.pairwise() ? 2 : 0)};
   v.insert(v.end(), o.candidate_blocks().begin(), o.candidate_blocks().end());
   return torch::tensor(v, torch::kLong);
 }
@@ -58,9 +58,9 @@ std::string describe_kind(const torch::Tensor& kind) {
   if (!kind.defined()) return "'concat'";
   auto v = kind.to(torch::kLong).contiguous();
   std::vector<int64_t> blocks(v.data_ptr<int64_t>() + 1, v.data_ptr<int64_t>() + v.numel());
-  return fmt::format("'equivariant'{} (candidate blocks [{}])",
-                     v.numel() > 0 && v.data_ptr<int64_t>()[0] == 2 ? " with the reward head" : "",
-                     fmt::join(blocks, ", "));
+  const int64_t code = v.numel() > 0 ? v.data_ptr<int64_t>()[0] - 1 : 0;
+  return fmt::format("'equivariant'{}{} (candidate blocks [{}])", code & 1 ? " with the reward head" : "",
+                     code & 2 ? " with the set layer" : "", fmt::join(blocks, ", "));
 }
 
 torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& key) {

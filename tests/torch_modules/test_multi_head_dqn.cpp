@@ -264,3 +264,51 @@ TEST_F(MultiHeadDQNTest, TheRewardHeadsTwoPartsAddUpToQAndPermuteWithTheSlots) {
       torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(24, 5, 3).trunk_hidden({16}).reward_head(true)),
       c10::Error);
 }
+
+// The set layer (docs/design.md#set-layer): a last, pairwise block of legs L_ij read by one message-passing layer.
+// Q permutes with the slots when the legs are permuted as P L Pᵀ, depends on the legs, and its parameters are counted.
+TEST_F(MultiHeadDQNTest, TheSetLayerKeepsTheSymmetryAndReadsTheLegs) {
+  // I = 4 slots of (μ ∈ R², D) and a 4 × 4 leg matrix: S = 4 · 3 + 16 = 28.
+  auto options = [] {
+    return torch_modules::MultiHeadDQNOptions(28, 5, 3)
+        .trunk_hidden({16, 8})
+        .head_hidden({6})
+        .architecture(torch_modules::DQNArchitecture::kEquivariant)
+        .candidate_blocks({2, 1, 4})
+        .pairwise(true);
+  };
+  torch_modules::MultiHeadDQN net(options());
+  int64_t n = 0;
+  for (const auto& p : net->parameters()) n += p.numel();
+  // Trunk on the 3 per-slot values 3·16+16 + 16·8+8, NOP 8, set layer U, V 8·8 each + w, b 8, heads on 4·8 = 32.
+  EXPECT_EQ(n, (3 * 16 + 16 + 16 * 8 + 8) + 8 + (2 * 64 + 2 * 8) + 3 * (32 * 6 + 6 + 6 * 1 + 1));
+  EXPECT_EQ(net->slot_width(), 3);
+  net->reset_parameters(generator(13));
+  auto gen = generator(14);
+  const int64_t B = 16;
+  auto state = at::randn({B, 28}, gen);
+  auto head = at::randint(3, {B}, gen, torch::kLong);
+  std::vector<torch::Tensor> rows;
+  for (int64_t b = 0; b < B; ++b) rows.push_back(at::randperm(4, gen, torch::kLong));
+  auto perm = torch::stack(rows);
+  auto permuted = permute_slots(state.narrow(1, 0, 12), perm, {2, 1});
+  auto legs = state.narrow(1, 12, 16).view({B, 4, 4});
+  std::vector<torch::Tensor> plp;
+  for (int64_t b = 0; b < B; ++b) plp.push_back(legs[b].index_select(0, perm[b]).index_select(1, perm[b]).flatten());
+  permuted = torch::cat({permuted, torch::stack(plp)}, 1);
+  torch::NoGradGuard no_grad;
+  auto q = net->forward(state, head), qp = net->forward(permuted, head);
+  EXPECT_TRUE(torch::allclose(qp.narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(qp.select(1, 4), q.select(1, 4), 1e-5, 1e-6));
+  // Permuting the slots but not the legs breaks it: the legs are read as pairs, not as per-slot features.
+  auto wrong = torch::cat({permuted.narrow(1, 0, 12), state.narrow(1, 12, 16)}, 1);
+  EXPECT_FALSE(
+      torch::allclose(net->forward(wrong, head).narrow(1, 0, 4), q.narrow(1, 0, 4).gather(1, perm), 1e-3, 1e-3));
+  // The head input is [φ_i, m_i, mean φ, max φ]; NOP's message is the mean of the slots'.
+  auto f = net->features(state);
+  EXPECT_EQ(f.sizes(), (std::vector<int64_t>{B, 5, 32}));
+  EXPECT_TRUE(torch::allclose(f.select(1, 4).narrow(1, 8, 8), f.narrow(1, 0, 4).narrow(2, 8, 8).mean(1), 1e-5, 1e-6));
+  // Refused: a pairwise block of the wrong width, and the option on the concat network.
+  EXPECT_THROW(torch_modules::MultiHeadDQN(options().state_dim(24).candidate_blocks({2, 1, 3})), c10::Error);
+  EXPECT_THROW(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(28, 5, 3).pairwise(true)), c10::Error);
+}

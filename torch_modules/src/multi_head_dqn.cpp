@@ -39,25 +39,43 @@ MultiHeadDQNImpl::MultiHeadDQNImpl(MultiHeadDQNOptions options) : options_(std::
     TORCH_CHECK(I > 0 && !blocks.empty() && width * I == options_.state_dim(),
                 "MultiHeadDQN: the equivariant architecture needs candidate_blocks whose widths times the ", I,
                 " candidates add up to state_dim ", options_.state_dim());
-    trunk_ = register_module("trunk", make_mlp(width, options_.trunk_hidden(), 0));
-    nop_ = register_parameter("nop", torch::zeros({trunk_out()}));
+    TORCH_CHECK(!options_.pairwise() || (blocks.size() > 1 && blocks.back() == I),
+                "MultiHeadDQN: pairwise needs a last candidate block of width I = ", I, " after the per-slot ones");
+    trunk_ = register_module("trunk", make_mlp(slot_width(), options_.trunk_hidden(), 0));
+    const int64_t H = trunk_out();
+    nop_ = register_parameter("nop", torch::zeros({H}));
+    if (options_.pairwise()) {
+      set_self_ = register_parameter("set_self", torch::zeros({H, H}));
+      set_other_ = register_parameter("set_other", torch::zeros({H, H}));
+      set_leg_ = register_parameter("set_leg", torch::zeros({H}));
+      set_bias_ = register_parameter("set_bias", torch::zeros({H}));
+      torch::NoGradGuard no_grad;  // as a Linear layer on [φ_i, φ_j, L_ij] (fan-in 2H + 1) initialises itself
+      const double bound = 1.0 / std::sqrt(static_cast<double>(2 * H + 1));
+      for (auto* p : {&set_self_, &set_other_, &set_leg_, &set_bias_}) p->uniform_(-bound, bound);
+    }
+    const int64_t head_in = (options_.pairwise() ? 4 : 3) * H;
     for (int64_t m = 0; m < options_.num_heads(); ++m)
-      heads_.push_back(register_module("head" + std::to_string(m),
-                                       make_mlp(3 * trunk_out(), options_.head_hidden(), outputs_per_action())));
+      heads_.push_back(
+          register_module("head" + std::to_string(m), make_mlp(head_in, options_.head_hidden(), outputs_per_action())));
     return;
   }
   TORCH_CHECK(!options_.reward_head(), "MultiHeadDQN: reward_head needs the equivariant architecture");
+  TORCH_CHECK(!options_.pairwise(), "MultiHeadDQN: pairwise needs the equivariant architecture");
   trunk_ = register_module("trunk", make_mlp(options_.state_dim(), options_.trunk_hidden(), 0));
   for (int64_t m = 0; m < options_.num_heads(); ++m)
     heads_.push_back(register_module("head" + std::to_string(m),
                                      make_mlp(trunk_out(), options_.head_hidden(), options_.num_actions())));
 }
 
+int64_t MultiHeadDQNImpl::slot_width() const {
+  const auto& b = options_.candidate_blocks();
+  return std::accumulate(b.begin(), b.end() - (options_.pairwise() ? 1 : 0), int64_t{0});
+}
+
 int64_t MultiHeadDQNImpl::trunk_out() const {
   if (!options_.trunk_hidden().empty()) return options_.trunk_hidden().back();
   if (!equivariant()) return options_.state_dim();
-  const auto& b = options_.candidate_blocks();
-  return std::accumulate(b.begin(), b.end(), int64_t{0});
+  return slot_width();
 }
 
 torch::Tensor MultiHeadDQNImpl::equivariant_features(const torch::Tensor& state) {
@@ -65,16 +83,27 @@ torch::Tensor MultiHeadDQNImpl::equivariant_features(const torch::Tensor& state)
   TORCH_CHECK(state.dim() == 2 && state.size(1) == options_.state_dim(), "MultiHeadDQN: state must be [B, ",
               options_.state_dim(), "], got ", state.sizes());
   const int64_t B = state.size(0), I = options_.num_actions() - 1, H = trunk_out();
+  const auto& blocks = options_.candidate_blocks();
+  const size_t per_slot = blocks.size() - (options_.pairwise() ? 1 : 0);
   std::vector<torch::Tensor> parts;
   int64_t offset = 0;
-  for (int64_t w : options_.candidate_blocks()) {
-    parts.push_back(state.narrow(1, offset, I * w).reshape({B, I, w}));
-    offset += I * w;
+  for (size_t b = 0; b < per_slot; ++b) {
+    parts.push_back(state.narrow(1, offset, I * blocks[b]).reshape({B, I, blocks[b]}));
+    offset += I * blocks[b];
   }
-  auto x = torch::cat(parts, 2).reshape({B * I, offset / I});
-  auto phi = mlp_forward(trunk_, x, /*activate_last=*/true).view({B, I, H});
+  auto x = torch::cat(parts, 2).reshape({B * I, slot_width()});
+  auto flat = mlp_forward(trunk_, x, /*activate_last=*/true);
+  auto phi = flat.view({B, I, H});
   auto context = torch::cat({phi.mean(1), phi.amax(1)}, 1);
   auto tokens = torch::cat({phi, nop_.view({1, 1, H}).expand({B, 1, H})}, 1);
+  if (options_.pairwise()) {  // the set layer: e_ij = ReLU(U φ_i + b + V φ_j + w L_ij), m_i = mean_j e_ij
+    auto legs = state.narrow(1, offset, I * I).reshape({B, I, I, 1});
+    auto self = at::addmm(set_bias_, flat, set_self_.t()).view({B, I, 1, H});
+    auto other = at::mm(flat, set_other_.t()).view({B, 1, I, H});
+    auto message = torch::relu(self + other + legs * set_leg_.view({1, 1, 1, H})).mean(2);
+    auto messages = torch::cat({message, message.mean(1, /*keepdim=*/true)}, 1);
+    tokens = torch::cat({tokens, messages}, 2);
+  }
   return torch::cat({tokens, context.unsqueeze(1).expand({B, I + 1, 2 * H})}, 2);
 }
 
@@ -249,6 +278,10 @@ void MultiHeadDQNImpl::reset_parameters(at::Generator gen) {
   if (nop_.defined())
     nop_.uniform_(-1.0 / std::sqrt(static_cast<double>(nop_.size(0))),
                   1.0 / std::sqrt(static_cast<double>(nop_.size(0))), gen);
+  if (set_self_.defined()) {  // one Linear layer on [φ_i, φ_j, L_ij]: fan-in 2H + 1
+    const double bound = 1.0 / std::sqrt(static_cast<double>(2 * set_self_.size(0) + 1));
+    for (auto* p : {&set_self_, &set_other_, &set_leg_, &set_bias_}) p->uniform_(-bound, bound, gen);
+  }
 }
 
 void copy_parameters(const MultiHeadDQN& from, MultiHeadDQN& to) {

@@ -3,6 +3,7 @@
 #include "m2as/envs/perceived/perceived_env.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -42,7 +43,8 @@ const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
 namespace m2as::envs {
 
 StateLayout PerceivedEnvOptions::layout(int latent_dim, int num_modalities) const {
-  return StateLayout(candidates(), latent_dim, num_modalities, include_sigma(), include_visits());
+  return StateLayout(candidates(), latent_dim, num_modalities, include_sigma(), include_visits(), include_entropy(),
+                     include_legs());
 }
 
 PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae, int num_envs,
@@ -91,6 +93,8 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
 // ---- episodes and the policy state ----
 
 void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
+  if (options_.include_entropy() && !belief_.defined())
+    throw Error("perceived environment: key 'include_entropy' needs a class belief (set_class_belief)");
   auto& s = envs_.at(env);
   s.world = std::move(world);
   s.seed = seed;
@@ -175,6 +179,12 @@ void PerceivedEnv::rebuild_batch() {
   const float* mu = mu_.data_ptr<float>();
   const float* logvar = logvar_.data_ptr<float>();
   const int64_t N = mu_.size(1), D = latent_dim_;
+  const bool entropy = options_.include_entropy() && log_belief_.defined();
+  const double log_c = entropy ? std::log(static_cast<double>(belief_.num_classes())) : 1.0;
+  const double* log_b = entropy ? log_belief_.data_ptr<double>() : nullptr;
+  const int64_t C = entropy ? log_belief_.size(2) : 0;
+  TORCH_INTERNAL_ASSERT(!entropy || log_belief_.is_contiguous());
+  std::vector<float> legs(options_.include_legs() ? static_cast<size_t>(I) * I : 0);
   for (int e = 0; e < E; ++e) {
     const auto& s = envs_[e];
     for (int k = 0; k < K; ++k) {
@@ -184,6 +194,10 @@ void PerceivedEnv::rebuild_batch() {
       active[r] = true;
       mask[r][I] = true;  // NOP
       const unsigned robot_bit = 1u << static_cast<int>(options_.world().robots().modalities()[k]);
+      if (!legs.empty()) {
+        std::fill(legs.begin(), legs.end(), 0.f);
+        robot_legs(e, k, legs.data());
+      }
       for (size_t i = 0; i < s.candidates[k].size(); ++i) {
         const int n = s.candidates[k][i];
         mask[r][i] = true;
@@ -192,8 +206,14 @@ void PerceivedEnv::rebuild_batch() {
         distance[r][i] = static_cast<float>(s.distance[k][i]);
         needed[r][i] = (identifying_[s.world.objects[n].class_id] & robot_bit) != 0;
         const int64_t at = (e * N + n) * D;
+        double h = 0;  // H(b_n) / log C
+        for (int64_t c = 0; entropy && c < C; ++c) {
+          const double lb = log_b[(e * N + n) * C + c];
+          if (std::isfinite(lb)) h -= std::exp(lb) * lb;
+        }
         layout_.write_slot(state + static_cast<int64_t>(r) * S, static_cast<int>(i),
-                           SlotValues{mu + at, logvar + at, s.distance[k][i], s.observed[n]});
+                           SlotValues{mu + at, logvar + at, s.distance[k][i], s.observed[n], h / log_c,
+                                      legs.empty() ? nullptr : legs.data() + i * static_cast<size_t>(I)});
       }
     }
   }

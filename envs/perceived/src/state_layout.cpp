@@ -9,7 +9,8 @@
 
 namespace m2as::envs {
 
-StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, bool include_sigma, bool include_visits)
+StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, bool include_sigma, bool include_visits,
+                         bool include_entropy, bool include_legs)
     : candidates_(candidates) {
   const int64_t I = candidates;
   auto add = [&](Field field, int64_t width) {
@@ -20,14 +21,20 @@ StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, boo
   add(Field::kDistance, 1);
   if (include_sigma) add(Field::kSigma, latent_dim);
   if (include_visits) add(Field::kVisits, num_modalities);
+  if (include_entropy) add(Field::kEntropy, 1);
+  if (include_legs) add(Field::kLegs, I);
   std::vector<int64_t> slot, base, stride, offset;
+  std::vector<uint8_t> pairwise;
   for (const Block& b : blocks_)
     for (int64_t i = 0; i < I; ++i)
-      for (int64_t o = 0; o < b.width; ++o)
+      for (int64_t o = 0; o < b.width; ++o) {
         slot.push_back(i), base.push_back(b.start), stride.push_back(b.width), offset.push_back(o);
+        pairwise.push_back(b.field == Field::kLegs);
+      }
   dim_ = static_cast<int>(slot.size());
   slot_ = torch::tensor(slot), base_ = torch::tensor(base);
   stride_ = torch::tensor(stride), offset_ = torch::tensor(offset);
+  pairwise_ = torch::tensor(std::vector<int64_t>(pairwise.begin(), pairwise.end())).to(torch::kBool);
 }
 
 std::vector<int64_t> StateLayout::block_widths() const {
@@ -52,6 +59,12 @@ void StateLayout::write_slot(float* row, int slot, const SlotValues& values) con
       case Field::kVisits:
         for (int64_t m = 0; m < b.width; ++m) out[m] = (values.observed >> m) & 1 ? 1.f : 0.f;
         break;
+      case Field::kEntropy:
+        out[0] = static_cast<float>(values.entropy);
+        break;
+      case Field::kLegs:
+        for (int64_t j = 0; j < b.width; ++j) out[j] = values.legs[j];
+        break;
     }
   }
 }
@@ -62,7 +75,11 @@ torch::Tensor StateLayout::permutation_columns(const torch::Tensor& perm) const 
                             candidates_));
   const int64_t B = perm.size(0);
   auto expand = [&](const torch::Tensor& row) { return row.unsqueeze(0).expand({B, dim_}); };
-  return expand(base_) + expand(stride_) * perm.to(torch::kLong).gather(1, expand(slot_)) + expand(offset_);
+  const auto p = perm.to(torch::kLong);
+  // In the legs block the offset names a slot as well: entry (i, j) takes what (perm[i], perm[j]) held.
+  const auto offset =
+      torch::where(expand(pairwise_), p.gather(1, expand(offset_.clamp_max(candidates_ - 1))), expand(offset_));
+  return expand(base_) + expand(stride_) * p.gather(1, expand(slot_)) + offset;
 }
 
 }  // namespace m2as::envs

@@ -67,27 +67,29 @@ torch::Tensor PerceivedEnv::tour_lengths() const {
 
 namespace m2as::envs {
 
+void PerceivedEnv::robot_legs(int e, int k, float* out) const {
+  const auto& s = envs_[e];
+  const int I = options_.candidates();
+  const Eigen::Vector2d from = s.world.robots[k].pose.position;
+  const auto& cand = s.candidates[k];
+  for (size_t i = 0; i < cand.size(); ++i) {
+    const auto at = approach_pose(s.world, from, cand[i]);
+    if (!at) throw Error(fmt::format("perceived environment: candidate {} of robot {} is unreachable", cand[i], k));
+    for (size_t j = 0; j < cand.size(); ++j)
+      if (j != i)
+        out[i * I + j] = static_cast<float>(
+            normalised_path_distance(s.world, at->position, cand[j]).value_or(std::numeric_limits<double>::infinity()));
+  }
+}
+
 torch::Tensor PerceivedEnv::candidate_legs() const {
   const int E = num_envs(), K = num_robots_, I = options_.candidates();
   auto out = torch::zeros({E * K, I, I});
-  auto o = out.accessor<float, 3>();
+  float* o = out.data_ptr<float>();
   for (int e = 0; e < E; ++e) {
-    const auto& s = envs_[e];
-    if (s.done) continue;
-    for (int k = 0; k < K; ++k) {
-      if (!s.active[k]) continue;
-      const Eigen::Vector2d from = s.world.robots[k].pose.position;
-      const auto& cand = s.candidates[k];
-      for (size_t i = 0; i < cand.size(); ++i) {
-        const auto at = approach_pose(s.world, from, cand[i]);
-        if (!at) throw Error(fmt::format("perceived environment: candidate {} of robot {} is unreachable", cand[i], k));
-        for (size_t j = 0; j < cand.size(); ++j)
-          if (j != i)
-            o[e * K + k][static_cast<int64_t>(i)][static_cast<int64_t>(j)] =
-                static_cast<float>(normalised_path_distance(s.world, at->position, cand[j])
-                                       .value_or(std::numeric_limits<double>::infinity()));
-      }
-    }
+    if (envs_[e].done) continue;
+    for (int k = 0; k < K; ++k)
+      if (envs_[e].active[k]) robot_legs(e, k, o + static_cast<int64_t>(e * K + k) * I * I);
   }
   return out;
 }

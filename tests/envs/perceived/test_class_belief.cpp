@@ -241,3 +241,46 @@ TEST(ClassBelief, TheSecondRobotOnAPoIIsPaidWhatItAddsAfterTheFirst) {
   EXPECT_LT(r.robot_reward[1].item<float>(), 1e-4);
   EXPECT_NEAR(r.candidate_reward[1][lidar_slot].item<float>(), r.robot_reward[1].item<float>(), 1e-7);
 }
+
+// The team's features (docs/design.md#policy-state): each candidate's class-belief entropy H(b_n) / log C, whoever
+// observed it, and the legs between the candidates, equal to candidate_legs().
+TEST(ClassBelief, EntropyAndLegsInTheStateAreTheTeamsBeliefAndTheCandidateLegs) {
+  auto opts = small_env_options(5).include_entropy(true).include_legs(true);
+  PerceivedEnv env(opts, env_vae(), 1);
+  EXPECT_THROW(env.reset(0, 5), Error);  // the entropy needs a class belief
+  env.set_class_belief(hand_belief(0.01));
+  env.reset(0, 5);
+  // I = 4, D_z = 2: μ 0..7, D 8..11, H 12..15, legs 16..31 (slot i's row at 16 + 4i).
+  ASSERT_EQ(env.state_dim(), 32);
+  const double prior_entropy = -(0.25 * std::log(0.25) + 0.75 * std::log(0.75)) / std::log(2.0);
+  auto check = [&](const char* when) {
+    SCOPED_TRACE(when);
+    const auto& b = env.batch();
+    const auto legs = env.candidate_legs();
+    for (int r = 0; r < 3; ++r)
+      for (int i = 0; i < 4; ++i) {
+        const int64_t n = b.candidate_object[r][i].item<int64_t>();
+        if (n < 0) continue;
+        const auto p = env.class_log_belief(0)[n].exp();
+        const double h = -(p * p.log()).sum().item<double>() / std::log(2.0);
+        EXPECT_NEAR(b.state[r][12 + i].item<float>(), h, 1e-6) << "robot " << r << ", slot " << i;
+        for (int j = 0; j < 4; ++j)
+          EXPECT_EQ(b.state[r][16 + 4 * i + j].item<float>(), legs[r][i][j].item<float>()) << r << " " << i << " " << j;
+      }
+    return b;
+  };
+  const auto first = check("at the start");
+  EXPECT_NEAR(first.state[1][12].item<float>(), prior_entropy, 1e-6);
+  EXPECT_GT(first.state[1][16 + 1].item<float>(), 0.f);  // slot 0 → slot 1 is a real leg
+  // The camera observes the lidar's first candidate: the lidar's state shows the entropy the camera's reading left
+  // (checked against the filter by check()).
+  const int target = static_cast<int>(first.candidate_object[1][0].item<int64_t>());
+  const int camera_slot = slot_of(first, 0, target);
+  ASSERT_GE(camera_slot, 0);
+  env.step(torch::tensor({camera_slot, 1, 0}, torch::kLong));  // the lidar and the proximity robot look elsewhere
+  const auto after = check("after the camera's observation");
+  const int lidar_slot = slot_of(after, 1, target);
+  ASSERT_GE(lidar_slot, 0);
+  // (With this untrained M²VAE the reading may as well make the belief less certain: it moved, whichever way.)
+  EXPECT_GT(std::abs(after.state[1][12 + lidar_slot].item<float>() - prior_entropy), 0.01);
+}

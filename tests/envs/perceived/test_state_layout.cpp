@@ -100,3 +100,47 @@ TEST(StateLayout, PermutingWithTheIdentityReturnsTheState) {
           << "sigma " << sigma << ", visits " << visits;
     }
 }
+
+TEST(StateLayout, EntropyAndLegsBlocksComeLastAndTheirSlotWriterFillsThem) {
+  // I = 3, D_z = 2, M = 2, entropy and legs: μ at 0..5, D at 6..8, H at 9..11, legs at 12..20 (slot i's row at 12 +
+  // 3i).
+  const StateLayout layout(3, 2, 2, false, false, true, true);
+  ASSERT_EQ(layout.dim(), 21);
+  EXPECT_EQ(layout.block_widths(), (std::vector<int64_t>{2, 1, 1, 3}));
+  EXPECT_EQ(fields_of(layout), (std::vector<Field>{Field::kMean, Field::kDistance, Field::kEntropy, Field::kLegs}));
+  EXPECT_EQ(starts_of(layout), (std::vector<int64_t>{0, 6, 9, 12}));
+  EXPECT_TRUE(layout.has_legs());
+  EXPECT_FALSE(StateLayout(3, 2, 2, true, true, true, false).has_legs());
+  std::vector<float> row(21, 0.f);
+  const float mu[] = {0.5f, -1.f}, legs[] = {0.1f, 0.f, 0.3f};
+  layout.write_slot(row.data(), 1, SlotValues{mu, nullptr, 0.25, 0, 0.75, legs});
+  std::vector<float> expected(21, 0.f);
+  expected[2] = 0.5f, expected[3] = -1.f;                        // μ of slot 1
+  expected[7] = 0.25f;                                           // D
+  expected[10] = 0.75f;                                          // H
+  expected[15] = 0.1f, expected[16] = 0.f, expected[17] = 0.3f;  // slot 1's legs to slots 0, 1, 2
+  for (int c = 0; c < 21; ++c) EXPECT_FLOAT_EQ(row[c], expected[c]) << "column " << c;
+  // The options carry both into the layout and the block widths.
+  const auto options = PerceivedEnvOptions().candidates(3).include_entropy(true).include_legs(true);
+  EXPECT_EQ(options.state_dim(2, 2), 21);
+  EXPECT_EQ(options.candidate_blocks(2, 2), (std::vector<int64_t>{2, 1, 1, 3}));
+}
+
+TEST(StateLayout, PermutingTheLegsReordersRowsAndColumnsAlike) {
+  // I = 3, D_z = 1, legs: μ at 0..2, D at 3..5, legs at 6..14 (entry (i, j) at 6 + 3i + j). perm (2, 0, 1): slot i
+  // takes slot perm[i]'s entries, and its leg to slot j is what the leg (perm[i], perm[j]) was.
+  const StateLayout layout(3, 1, 1, false, false, false, true);
+  const auto columns = layout.permutation_columns(torch::tensor({{2, 0, 1}}, torch::kLong));
+  std::vector<int64_t> expected{2, 0, 1, 5, 3, 4};
+  const int perm[] = {2, 0, 1};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) expected.push_back(6 + 3 * perm[i] + perm[j]);
+  EXPECT_TRUE(torch::equal(columns, torch::tensor(expected, torch::kLong).unsqueeze(0))) << columns;
+  // A hand-written leg matrix, permuted through the layout, is P L Pᵀ.
+  torch::manual_seed(4);
+  auto legs = torch::rand({3, 3});
+  auto state = torch::cat({torch::zeros({6}), legs.flatten()}).unsqueeze(0);
+  auto permuted = state.gather(1, columns).narrow(1, 6, 9).view({3, 3});
+  auto p = torch::tensor({2, 0, 1}, torch::kLong);
+  EXPECT_TRUE(torch::equal(permuted, legs.index_select(0, p).index_select(1, p)));
+}

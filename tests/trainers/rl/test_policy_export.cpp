@@ -33,22 +33,29 @@ TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatchesAndArchitectu
   auto dir = fresh_dir("export");
   using torch_modules::DQNArchitecture;
   using torch_modules::HeadDispatch;
-  for (auto [dispatch, architecture, reward_head] :
-       {std::tuple{HeadDispatch::kSelect, DQNArchitecture::kConcat, false},
-        std::tuple{HeadDispatch::kGather, DQNArchitecture::kConcat, false},
-        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, false},
-        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, false},
-        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, true},
-        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, true}}) {
-    SCOPED_TRACE(std::string(enum_name(architecture)) + (reward_head ? " with the reward head" : ""));
+  for (auto [dispatch, architecture, reward_head, pairwise] :
+       {std::tuple{HeadDispatch::kSelect, DQNArchitecture::kConcat, false, false},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kConcat, false, false},
+        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, false, false},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, false, false},
+        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, true, false},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, true, false},
+        std::tuple{HeadDispatch::kSelect, DQNArchitecture::kEquivariant, false, true},
+        std::tuple{HeadDispatch::kGather, DQNArchitecture::kEquivariant, true, true}}) {
+    SCOPED_TRACE(std::string(enum_name(architecture)) + (reward_head ? " with the reward head" : "") +
+                 (pairwise ? " with the set layer" : ""));
     torch::manual_seed(21);
-    // The equivariant net reads I = 4 slots of (μ ∈ R², D): blocks {2, 1}.
-    torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(12, 5, 3)
-                                        .dispatch(dispatch)
-                                        .architecture(architecture)
-                                        .candidate_blocks({2, 1})
-                                        .reward_head(reward_head)
-                                        .trunk_hidden({16, 8}));
+    const int64_t S = pairwise ? 24 : 12;
+    // The equivariant net reads I = 4 slots of (μ ∈ R², D): blocks {2, 1}; with the set layer 4 slots of
+    // (μ ∈ R¹, D) and their 4 × 4 legs: blocks {1, 1, 4}, S = 24.
+    torch_modules::MultiHeadDQN net(
+        torch_modules::MultiHeadDQNOptions(S, 5, 3)
+            .dispatch(dispatch)
+            .architecture(architecture)
+            .candidate_blocks(pairwise ? std::vector<int64_t>{1, 1, 4} : std::vector<int64_t>{2, 1})
+            .reward_head(reward_head)
+            .pairwise(pairwise)
+            .trunk_hidden({16, 8}));
     if (architecture == DQNArchitecture::kEquivariant) net->reset_parameters(generator(3));  // the NOP token too
     const auto path = (dir / "policy.pt").string();
     trainers::export_policy(net, path, {"camera", "lidar", "proximity"});
@@ -56,7 +63,7 @@ TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatchesAndArchitectu
     torch::NoGradGuard no_grad;
     auto gen = generator(6);
     for (int64_t B : {1, 7, 64}) {
-      auto state = at::randn({B, 12}, gen);
+      auto state = at::randn({B, S}, gen);
       auto head = at::randint(3, {B}, gen, torch::kLong);
       auto mask = at::rand({B, 5}, gen) < 0.5;
       mask.select(1, 4).fill_(true);
@@ -68,13 +75,13 @@ TEST_F(PolicyExport, TorchScriptEqualsTheCppModuleForBothDispatchesAndArchitectu
       EXPECT_TRUE(torch::equal(loaded.get_method("forward_all")({state}).toTensor(), net->forward_all(state)));
     }
     // All rows through one head, and an empty batch.
-    auto state = at::randn({5, 12}, gen);
+    auto state = at::randn({5, S}, gen);
     auto head = torch::full({5}, 2, torch::kLong);
     EXPECT_TRUE(torch::equal(loaded.forward({state, head}).toTensor(), net->forward(state, head)));
-    EXPECT_EQ(loaded.forward({torch::zeros({0, 12}), torch::zeros({0}, torch::kLong)}).toTensor().sizes(),
+    EXPECT_EQ(loaded.forward({torch::zeros({0, S}), torch::zeros({0}, torch::kLong)}).toTensor().sizes(),
               (std::vector<int64_t>{0, 5}));
     EXPECT_EQ(loaded.get_method("num_heads")({}).toInt(), 3);
-    EXPECT_EQ(loaded.get_method("state_dim")({}).toInt(), 12);
+    EXPECT_EQ(loaded.get_method("state_dim")({}).toInt(), S);
     EXPECT_EQ(loaded.get_method("num_actions")({}).toInt(), 5);
     EXPECT_EQ(loaded.get_method("modality_names")({}).toList().get(1).toStringRef(), "lidar");
   }

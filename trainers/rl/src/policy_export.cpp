@@ -53,24 +53,35 @@ std::string policy_script_source(const torch_modules::MultiHeadDQN& net,
            "        return x\n";
   } else {  // MultiHeadDQNImpl::equivariant_features
     const int64_t I = A - 1, H = net->trunk_out();
+    const auto& blocks = o.candidate_blocks();
+    const size_t per_slot = blocks.size() - (o.pairwise() ? 1 : 0);
     std::vector<std::string> parts;
     int64_t offset = 0;
-    for (int64_t w : o.candidate_blocks()) {
-      parts.push_back(fmt::format("state.narrow(1, {}, {}).reshape([B, {}, {}])", offset, I * w, I, w));
-      offset += I * w;
+    for (size_t b = 0; b < per_slot; ++b) {
+      parts.push_back(fmt::format("state.narrow(1, {}, {}).reshape([B, {}, {}])", offset, I * blocks[b], I, blocks[b]));
+      offset += I * blocks[b];
     }
     src += fmt::format(
                "    def features(self, state: Tensor) -> Tensor:\n"
                "        B = state.size(0)\n"
                "        x = torch.cat([{}], 2).reshape([B * {}, {}])\n",
-               fmt::join(parts, ", "), I, offset / I) +
+               fmt::join(parts, ", "), I, net->slot_width()) +
            mlp_lines("trunk", net->trunk(), "x", true) +
            fmt::format(
                "        phi = x.view([B, {0}, {1}])\n"
                "        context = torch.cat([phi.mean(1), phi.amax(1)], 1)\n"
-               "        tokens = torch.cat([phi, self.nop.view([1, 1, {1}]).expand([B, 1, {1}])], 1)\n"
-               "        return torch.cat([tokens, context.unsqueeze(1).expand([B, {2}, {3}])], 2)\n",
-               I, H, A, 2 * H);
+               "        tokens = torch.cat([phi, self.nop.view([1, 1, {1}]).expand([B, 1, {1}])], 1)\n",
+               I, H);
+    if (o.pairwise())  // the set layer
+      src += fmt::format(
+          "        legs = state.narrow(1, {0}, {1}).reshape([B, {2}, {2}, 1])\n"
+          "        s = torch.addmm(self.set_bias, x, self.set_self.t()).view([B, {2}, 1, {3}])\n"
+          "        o = torch.mm(x, self.set_other.t()).view([B, 1, {2}, {3}])\n"
+          "        message = torch.relu(s + o + legs * self.set_leg.view([1, 1, 1, {3}])).mean(2)\n"
+          "        messages = torch.cat([message, message.mean(1, keepdim=True)], 1)\n"
+          "        tokens = torch.cat([tokens, messages], 2)\n",
+          offset, I * I, I, H);
+    src += fmt::format("        return torch.cat([tokens, context.unsqueeze(1).expand([B, {}, {}])], 2)\n", A, 2 * H);
   }
   std::vector<std::string> all;
   for (int64_t m = 0; m < M; ++m) {

@@ -22,6 +22,9 @@ agents::DQNAgentOptions RLConfig::agent_options(const torch_modules::M2VAE& vae)
   const auto D = static_cast<int>(vae->options().latent_dim());
   auto o = agent_options(env.state_dim(D, static_cast<int>(M)), env.num_actions(), M);
   o.network().candidate_blocks(env.candidate_blocks(D, static_cast<int>(M)));
+  // The legs are pairwise: the equivariant network reads them with its set layer, not slot by slot.
+  o.network().pairwise(env.include_legs() &&
+                       o.network().architecture() == torch_modules::DQNArchitecture::kEquivariant);
   return o;
 }
 
@@ -51,6 +54,8 @@ RLConfig read_rl_config(Config& c) {
   e.candidates(static_cast<int>(c.get_int("env.candidates", e.candidates(), 1, 64)));
   e.include_sigma(c.get_bool("env.include_sigma", e.include_sigma()));
   e.include_visits(c.get_bool("env.include_visits", e.include_visits()));
+  e.include_entropy(c.get_bool("env.include_entropy", e.include_entropy()));
+  e.include_legs(c.get_bool("env.include_legs", e.include_legs()));
   e.kl_direction(c.get_enum("env.kl_direction", e.kl_direction()));
   e.reward_measure(c.get_enum("env.reward_measure", e.reward_measure()));
   e.travel_cost(c.get_double("env.travel_cost", e.travel_cost(), 0.0));

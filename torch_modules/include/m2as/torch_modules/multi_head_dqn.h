@@ -62,6 +62,11 @@ struct MultiHeadDQNOptions {
   /// reward R̂ (which the agent regresses on every candidate's known expected reward) and the
   /// rest Ĉ (learnt by TD from the taken action); docs/design.md#reward-head. forward() gives Q.
   TORCH_ARG(bool, reward_head) = false;
+  /// kEquivariant only: the last candidate block is pairwise (width I: slot i's entry j relates slot i to slot j,
+  /// the perceived environment's legs). The per-slot trunk does not read it; one set layer (docs/design.md#set-layer)
+  /// passes messages between the slots along it, e_ij = ReLU(U φ_i + V φ_j + w L_ij + b), m_i = mean_j e_ij, and
+  /// every action's head input gains the slot's message (NOP's: mean_i m_i).
+  TORCH_ARG(bool, pairwise) = false;
 };
 
 /// The layer inputs of a forward_sorted pass, what backward_sorted needs (docs/design.md#dqn-update).
@@ -85,7 +90,8 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   torch::Tensor forward_all(const torch::Tensor& state);
 
   /// Shared trunk features [B, trunk_out]; kEquivariant: every action's head input
-  /// [B, A, 3·trunk_out] (the slot's or NOP's encoding, then the context).
+  /// [B, A, 3·trunk_out] (the slot's or NOP's encoding, then the context), [B, A, 4·trunk_out] with
+  /// `pairwise` (the encoding, the set layer's message, the context).
   torch::Tensor features(const torch::Tensor& state);
   /// Head m on trunk features: [B, A].
   torch::Tensor head_forward(int64_t m, const torch::Tensor& features);
@@ -119,6 +125,8 @@ class MultiHeadDQNImpl : public torch::nn::Module {
   torch::nn::ModuleList trunk() const { return trunk_; }
   torch::nn::ModuleList head(int64_t m) const { return heads_[m]; }
   const torch::Tensor& nop_token() const { return nop_; }
+  /// Size of the per-slot input of the equivariant trunk (the non-pairwise blocks' widths).
+  int64_t slot_width() const;
   /// Size of the trunk's output (per slot for kEquivariant).
   int64_t trunk_out() const;
 
@@ -129,6 +137,8 @@ class MultiHeadDQNImpl : public torch::nn::Module {
 
   MultiHeadDQNOptions options_;
   torch::Tensor nop_;
+  // The set layer of `pairwise` (undefined otherwise): U, V [H, H], w, b [H].
+  torch::Tensor set_self_, set_other_, set_leg_, set_bias_;
   torch::nn::ModuleList trunk_;
   std::vector<torch::nn::ModuleList> heads_;
 };

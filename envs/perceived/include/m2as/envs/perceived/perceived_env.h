@@ -60,6 +60,13 @@ struct PerceivedEnvOptions {
   TORCH_ARG(bool, include_sigma) = false;
   /// Also put each candidate's visit bits (one per modality) into the state (off in the paper).
   TORCH_ARG(bool, include_visits) = false;
+  /// Also put each candidate's class-belief entropy H(b_n) / log C into the state: what the team's observations left
+  /// unresolved (needs a class belief; off in the paper; docs/design.md#policy-state).
+  TORCH_ARG(bool, include_entropy) = false;
+  /// Also put the legs into the state: per candidate the normalised path distances from where the robot would stop at
+  /// it to every other candidate (I values per slot, the last block), what a route over the set is made of (off in the
+  /// paper; docs/design.md#policy-state).
+  TORCH_ARG(bool, include_legs) = false;
   TORCH_ARG(KlDirection, kl_direction) = KlDirection::kForward;
   /// What the reward measures (the paper: the latent KL; class_kl needs a ClassBelief).
   TORCH_ARG(RewardMeasure, reward_measure) = RewardMeasure::kLatentKl;
@@ -86,7 +93,7 @@ struct PerceivedEnvOptions {
   StateLayout layout(int latent_dim, int num_modalities) const;
   /// Size of a robot's policy state: layout(·).dim().
   int state_dim(int latent_dim, int num_modalities) const { return layout(latent_dim, num_modalities).dim(); }
-  /// Widths of the per-candidate blocks of the state, in its order: {latent, 1 [, latent] [, M]}
+  /// Widths of the per-candidate blocks of the state, in its order: {latent, 1 [, latent] [, M] [, 1] [, I]}
   /// (what the equivariant DQN reads per slot; Σ widths · I = state_dim): layout(·).block_widths().
   std::vector<int64_t> candidate_blocks(int latent_dim, int num_modalities) const {
     return layout(latent_dim, num_modalities).block_widths();
@@ -278,6 +285,9 @@ class PerceivedEnv {
   void start_episode(int env, uint64_t seed, World world);
   void update_candidates(int env);
   void rebuild_batch();
+  /// The legs of robot k's candidates in world `env` into `out` (I × I, row-major, rows and columns beyond its
+  /// candidates and the diagonal left as they are): candidate_legs() for one robot.
+  void robot_legs(int env, int k, float* out) const;
 
   /// One batched fusion, what step() and expected_gains() share (docs/design.md#fusion): gathers the
   /// rows' embeddings and observed bits, fuses `readings` of modality `head` into them (one VAE call)
