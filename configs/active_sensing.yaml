@@ -88,6 +88,7 @@ env:                    # the perceived environment (docs/design.md#perceived-en
   include_visits: false
   include_entropy: false # each candidate's class-belief entropy (the team's belief; docs/design.md#policy-state)
   include_legs: false   # the legs between candidates, read by the set layer (docs/design.md#set-layer)
+  decide_in_turn: false # robots decide in index order, seeing their teammates' choices (docs/design.md#in-turn)
   kl_direction: forward # reward KL(z_t || z_t+1)
   reward_measure: latent_kl  # the paper; class_kl: the KL of the PoI's class beliefs (docs/design.md#reward)
   travel_cost: 0.7      # lambda_d (the library default is the paper's 0); measured trade-off in docs/design.md#team-reward

@@ -44,7 +44,7 @@ namespace m2as::envs {
 
 StateLayout PerceivedEnvOptions::layout(int latent_dim, int num_modalities) const {
   return StateLayout(candidates(), latent_dim, num_modalities, include_sigma(), include_visits(), include_entropy(),
-                     include_legs());
+                     include_legs(), decide_in_turn());
 }
 
 PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae, int num_envs,
@@ -225,6 +225,34 @@ torch::Tensor PerceivedEnv::permute_candidates(const torch::Tensor& state, const
     throw Error(
         fmt::format("perceived environment: permute_candidates needs states [B, {}] and permutations [B, {}]", S, I));
   return state.gather(1, layout_.permutation_columns(perm));
+}
+
+torch::Tensor PerceivedEnv::claimed_states(const torch::Tensor& rows, const torch::Tensor& joint) const {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  if (rows.dim() != 1 || joint.dim() != 1 || joint.size(0) != E * K)
+    throw Error(
+        fmt::format("perceived environment: claimed_states needs rows int64 [R] and a joint action int64 [{}]", E * K));
+  const auto r = rows.to(torch::kLong).contiguous();
+  auto out = batch_.state.index_select(0, r);
+  const auto* claims = layout_.block(StateLayout::Field::kClaims);
+  if (!claims) return out;
+  const auto a = joint.to(torch::kLong).contiguous();
+  const int64_t* act = a.data_ptr<int64_t>();
+  const int64_t* row = r.data_ptr<int64_t>();
+  auto object = batch_.candidate_object.accessor<int64_t, 2>();
+  auto o = out.accessor<float, 2>();
+  for (int64_t j = 0; j < r.numel(); ++j) {
+    const int64_t e = row[j] / K, k = row[j] % K;
+    for (int64_t t = 0; t < k; ++t) {  // the teammates before robot k
+      const int64_t choice = act[e * K + t];
+      if (choice < 0 || choice >= I) continue;
+      const int64_t n = object[e * K + t][choice];
+      if (n < 0) continue;
+      for (int i = 0; i < I; ++i)
+        if (object[row[j]][i] == n) o[j][claims->start + i * claims->width + heads_[t]] = 1.f;
+    }
+  }
+  return out;
 }
 
 void PerceivedEnv::set_class_belief(ClassBelief belief) {

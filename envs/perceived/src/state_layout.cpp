@@ -10,7 +10,7 @@
 namespace m2as::envs {
 
 StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, bool include_sigma, bool include_visits,
-                         bool include_entropy, bool include_legs)
+                         bool include_entropy, bool include_legs, bool include_claims)
     : candidates_(candidates) {
   const int64_t I = candidates;
   auto add = [&](Field field, int64_t width) {
@@ -22,6 +22,7 @@ StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, boo
   if (include_sigma) add(Field::kSigma, latent_dim);
   if (include_visits) add(Field::kVisits, num_modalities);
   if (include_entropy) add(Field::kEntropy, 1);
+  if (include_claims) add(Field::kClaims, num_modalities);
   if (include_legs) add(Field::kLegs, I);
   std::vector<int64_t> slot, base, stride, offset;
   std::vector<uint8_t> pairwise;
@@ -35,6 +36,12 @@ StateLayout::StateLayout(int candidates, int latent_dim, int num_modalities, boo
   slot_ = torch::tensor(slot), base_ = torch::tensor(base);
   stride_ = torch::tensor(stride), offset_ = torch::tensor(offset);
   pairwise_ = torch::tensor(std::vector<int64_t>(pairwise.begin(), pairwise.end())).to(torch::kBool);
+}
+
+const StateLayout::Block* StateLayout::block(Field field) const {
+  for (const Block& b : blocks_)
+    if (b.field == field) return &b;
+  return nullptr;
 }
 
 std::vector<int64_t> StateLayout::block_widths() const {
@@ -61,6 +68,8 @@ void StateLayout::write_slot(float* row, int slot, const SlotValues& values) con
         break;
       case Field::kEntropy:
         out[0] = static_cast<float>(values.entropy);
+        break;
+      case Field::kClaims:  // 0 when the batch is built; PerceivedEnv::claimed_states writes them
         break;
       case Field::kLegs:
         for (int64_t j = 0; j < b.width; ++j) out[j] = values.legs[j];

@@ -402,3 +402,37 @@ TEST(BeliefGains, EqualBeliefsGiveEqualGainsAndStreamsAreUntouched) {
   auto ra = a.step(actions), rb = b.step(actions);
   EXPECT_TRUE(torch::equal(ra.robot_reward, rb.robot_reward));
 }
+
+// decide_in_turn (docs/design.md#in-turn): the claims block of robot k's state holds, per candidate, the modality bits
+// of the robots before it in the same world that chose that PoI; robot 0 sees none, other worlds do not count.
+TEST(PerceivedEnv, InTurnClaimsShowWhatTheTeammatesBeforeChose) {
+  PerceivedEnv env(small_env_options(5).decide_in_turn(true), env_vae(), 2);
+  env.reset_all({9, 10});
+  // I = 4, D_z = 2, M = 3: μ 0..7, D 8..11, claims 12..23 (slot i's bits at 12 + 3i).
+  ASSERT_EQ(env.state_dim(), 24);
+  const auto& b = env.batch();
+  EXPECT_EQ(b.state.narrow(1, 12, 12).abs().sum().item<float>(), 0.f);  // the batch holds no claims
+  auto joint = torch::full({6}, 4, torch::kLong);
+  joint[0] = 1, joint[1] = 2, joint[3] = 0;  // world 0: camera slot 1, lidar slot 2; world 1: camera slot 0
+  const auto claimed = env.claimed_states(torch::arange(6, torch::kLong), joint);
+  auto expected = b.state.clone();
+  auto claim = [&](int row, int64_t object, int teammate) {
+    const int slot = slot_of(b, row, static_cast<int>(object));
+    if (slot >= 0) expected[row][12 + 3 * slot + env.head_of(teammate)] = 1.f;
+  };
+  const int64_t cam0 = b.candidate_object[0][1].item<int64_t>(), lidar0 = b.candidate_object[1][2].item<int64_t>();
+  const int64_t cam1 = b.candidate_object[3][0].item<int64_t>();
+  claim(1, cam0, 0);                       // world 0's lidar sees the camera's choice
+  claim(2, cam0, 0), claim(2, lidar0, 1);  // its proximity robot sees both
+  claim(4, cam1, 0), claim(5, cam1, 0);    // world 1's robots see only world 1's camera
+  EXPECT_TRUE(torch::equal(claimed, expected));
+  EXPECT_GT(claimed.narrow(1, 12, 12).sum().item<float>(), 1.f);  // some claim is in view: the test can fail
+  EXPECT_TRUE(torch::equal(claimed[0], b.state[0]));              // robot 0 decides first
+  // Rows in any order and subset; without the option the states are the batch's.
+  EXPECT_TRUE(torch::equal(env.claimed_states(torch::tensor({5, 2}, torch::kLong), joint),
+                           expected.index_select(0, torch::tensor({5, 2}, torch::kLong))));
+  PerceivedEnv plain(small_env_options(5), env_vae(), 2);
+  plain.reset_all({9, 10});
+  EXPECT_TRUE(torch::equal(plain.claimed_states(torch::arange(6, torch::kLong), joint), plain.batch().state));
+  EXPECT_THROW(env.claimed_states(torch::arange(6, torch::kLong), torch::zeros({5}, torch::kLong)), Error);
+}

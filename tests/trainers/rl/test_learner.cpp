@@ -240,3 +240,62 @@ TEST(Learner, AFailedUpdateNamesItsRoundAndTheCheckpointKept) {
   EXPECT_NE(msg.find("train: round 5: DQN update 1: the loss is nan"), std::string::npos) << msg;
   EXPECT_NE(msg.find("the last good checkpoint (none yet) is kept"), std::string::npos) << msg;
 }
+
+namespace {
+
+// Takes the first candidate a teammate claimed (the claims block of decide_in_turn), else the first valid one.
+class Follower : public agents::Policy {
+ public:
+  Follower(const envs::StateLayout::Block& claims, int candidates) : claims_(claims), candidates_(candidates) {}
+  torch::Tensor act(const agents::Decision& d) override {
+    const auto& s = d.input.state;
+    const auto& mask = d.input.mask;
+    auto out = torch::empty({s.size(0)}, torch::kLong);
+    for (int64_t r = 0; r < s.size(0); ++r) {
+      int64_t pick = -1;
+      for (int i = 0; i < candidates_ && pick < 0; ++i)
+        if (mask[r][i].item<bool>() &&
+            s[r].narrow(0, claims_.start + i * claims_.width, claims_.width).sum().item<float>() > 0)
+          pick = i;
+      for (int i = 0; i <= candidates_ && pick < 0; ++i)
+        if (mask[r][i].item<bool>()) pick = i;
+      out[r] = pick;
+    }
+    return out;
+  }
+  std::string name() const override { return "follower"; }
+
+ private:
+  envs::StateLayout::Block claims_;
+  int candidates_;
+};
+
+}  // namespace
+
+// decide_in_turn (docs/design.md#in-turn): a stored transition's next state is the state its robot decided on at its
+// next decision, with the claims of that step, not the batch's state after the step.
+TEST(Learner, InTurnTransitionsEndInTheStatesTheRobotsDecidedOnNext) {
+  Setting s({"train.learning_starts=100000", "env.decide_in_turn=true"});
+  const auto* claims = s.env.layout().block(envs::StateLayout::Field::kClaims);
+  ASSERT_NE(claims, nullptr);
+  Follower follower(*claims, s.env.num_candidates());
+  int64_t decisions = 0;
+  struct Count : RolloutObserver {
+    int64_t* n;
+    explicit Count(int64_t* n) : n(n) {}
+    void on_step(const envs::PerceivedEnv&, const RolloutStep& st) override { *n += st.rows.numel(); }
+  } count(&decisions);
+  play(s.env, follower, {11, 12}, 2, {&s.learner, &count});
+  ASSERT_EQ(s.replay.size(), decisions);  // every decision stored once, the waiting ones too
+  const auto stored = s.replay.get(torch::arange(s.replay.size()));
+  const auto claim_columns = stored.state.narrow(1, claims->start, s.env.num_candidates() * claims->width);
+  EXPECT_GT(claim_columns.sum().item<float>(), 0.f) << "no robot saw a claim: the test would prove nothing";
+  // Every next state of a robot that went on is one of the states decided on (its own next one).
+  const auto going_on = (stored.done == 0).nonzero().flatten();
+  ASSERT_GT(going_on.numel(), 0);
+  const auto next = stored.next_state.index_select(0, going_on);
+  const auto found = (next.unsqueeze(1) == stored.state.unsqueeze(0)).all(2).any(1);
+  EXPECT_TRUE(found.all().item<bool>()) << found;
+  const auto next_claims = next.narrow(1, claims->start, s.env.num_candidates() * claims->width);
+  EXPECT_GT(next_claims.sum().item<float>(), 0.f);  // and some of them hold claims
+}

@@ -29,6 +29,44 @@ class Stopwatch {
   std::chrono::steady_clock::time_point last_;
 };
 
+// The rows of `d` at `positions` (int64 [P]): every defined tensor of the decision; the privileged part into `p`.
+agents::Decision rows_of(const agents::Decision& d, const torch::Tensor& positions, agents::PrivilegedInfo& p) {
+  auto pick = [&](const torch::Tensor& t) { return t.defined() ? t.index_select(0, positions) : t; };
+  agents::Decision out;
+  out.input = {pick(d.input.state), pick(d.input.head), pick(d.input.mask)};
+  out.candidates = {pick(d.candidates.visits), pick(d.candidates.distance), pick(d.candidates.belief_gain),
+                    pick(d.candidates.tour), pick(d.candidates.legs)};
+  if (d.privileged) {
+    p = {pick(d.privileged->expected_gain), pick(d.privileged->needed)};
+    out.privileged = &p;
+  }
+  return out;
+}
+
+// decide_in_turn (docs/design.md#in-turn): robot 0 of every world decides first, then robot 1 on a state that holds
+// robot 0's choice, and so on; `s.decision.input.state` becomes the states the robots decided on.
+torch::Tensor act_in_turn(const envs::PerceivedEnv& env, agents::Policy& policy, RolloutStep& s) {
+  const int E = env.num_envs(), K = env.num_robots();
+  auto chosen = torch::full({E * K}, env.num_candidates(), torch::kLong);
+  auto actions = torch::empty({s.rows.numel()}, torch::kLong);
+  auto state = s.decision.input.state.clone();
+  const auto robot = s.rows.remainder(K);
+  for (int k = 0; k < K; ++k) {
+    const auto positions = (robot == k).nonzero().flatten();
+    if (positions.numel() == 0) continue;
+    const auto rows = s.rows.index_select(0, positions);
+    agents::PrivilegedInfo privileged;
+    auto d = rows_of(s.decision, positions, privileged);
+    d.input.state = env.claimed_states(rows, chosen);
+    const auto a = policy.act(d);
+    chosen.index_put_({rows}, a);
+    actions.index_put_({positions}, a);
+    state.index_put_({positions}, d.input.state);
+  }
+  s.decision.input.state = state;
+  return actions;
+}
+
 }  // namespace
 
 void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
@@ -86,7 +124,7 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
         privileged.needed = b.candidate_needed.index_select(0, rows);
         s.decision.privileged = &privileged;
       }
-      s.actions = policy.act(s.decision);
+      s.actions = env.options().decide_in_turn() ? act_in_turn(env, policy, s) : policy.act(s.decision);
       if (times)
         times->policy += std::chrono::duration<double>(std::chrono::steady_clock::now() - policy_start).count();
       auto joint = torch::full({E * K}, I, torch::kLong);

@@ -50,9 +50,33 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
     t.candidate_reward = res.candidate_reward.index_select(0, rows);
     t.candidate_valid = res.candidate_valid.index_select(0, rows);
   }
+  if (!env.options().decide_in_turn()) {
+    store(env, t, rows, s.step);
+  } else {
+    // The last step's waiting transitions get the states their robots decided on now (with this step's claims).
+    if (pending_.size() > 0) {
+      auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
+      position.index_put_({rows}, torch::arange(rows.numel()));
+      const auto at = position.index_select(0, pending_rows_);
+      if ((at < 0).any().item<bool>())
+        throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
+      pending_.next_state = s.decision.input.state.index_select(0, at);
+      pending_.next_mask = s.decision.input.mask.index_select(0, at);
+      store(env, pending_, pending_rows_, s.step - 1);
+    }
+    const auto ends = done.nonzero().flatten(), goes_on = done.logical_not().nonzero().flatten();
+    if (ends.numel() > 0) store(env, t.index_select(ends), rows.index_select(0, ends), s.step);
+    pending_ = goes_on.numel() > 0 ? t.index_select(goes_on) : agents::Transitions{};
+    pending_rows_ = rows.index_select(0, goes_on);
+  }
+  if (sync(true)) learn();
+}
+
+void Learner::store(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows,
+                    int64_t step) {
   if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
     replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
-                                derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + s.step))));
+                                derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + step))));
   if (cfg_.replay.n_step() == 1) {
     replay_.add(t);
     transitions_ += rows.numel();
@@ -69,7 +93,6 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
       transitions_ += batch.size();
     }
   }
-  if (sync(true)) learn();
 }
 
 bool Learner::sync(bool playing) {

@@ -56,6 +56,7 @@ RLConfig read_rl_config(Config& c) {
   e.include_visits(c.get_bool("env.include_visits", e.include_visits()));
   e.include_entropy(c.get_bool("env.include_entropy", e.include_entropy()));
   e.include_legs(c.get_bool("env.include_legs", e.include_legs()));
+  e.decide_in_turn(c.get_bool("env.decide_in_turn", e.decide_in_turn()));
   e.kl_direction(c.get_enum("env.kl_direction", e.kl_direction()));
   e.reward_measure(c.get_enum("env.reward_measure", e.reward_measure()));
   e.travel_cost(c.get_double("env.travel_cost", e.travel_cost(), 0.0));

@@ -67,6 +67,10 @@ struct PerceivedEnvOptions {
   /// it to every other candidate (I values per slot, the last block), what a route over the set is made of (off in the
   /// paper; docs/design.md#policy-state).
   TORCH_ARG(bool, include_legs) = false;
+  /// Robots decide in turn within a joint step, in index order, each seeing which PoIs the teammates before it chose:
+  /// a claims block of M bits per candidate (bit m: a teammate of modality m chose it), written by claimed_states()
+  /// (0 in batch().state; docs/design.md#in-turn).
+  TORCH_ARG(bool, decide_in_turn) = false;
   TORCH_ARG(KlDirection, kl_direction) = KlDirection::kForward;
   /// What the reward measures (the paper: the latent KL; class_kl needs a ClassBelief).
   TORCH_ARG(RewardMeasure, reward_measure) = RewardMeasure::kLatentKl;
@@ -182,6 +186,11 @@ class PerceivedEnv {
 
   /// Current policy states, masks and candidate info of every robot.
   const RobotBatch& batch() const { return batch_; }
+  /// decide_in_turn: the states of batch rows `rows` (int64 [R], world · K + robot) with their claims block filled from
+  /// `joint` (int64 [E·K], the actions chosen so far; I, NOP, for robots that have not chosen): bit m of slot i is set
+  /// when a robot of modality m with a lower index in the same world chose that slot's PoI. Without the option, the
+  /// rows' states as they are. float [R, S].
+  torch::Tensor claimed_states(const torch::Tensor& rows, const torch::Tensor& joint) const;
   /// Applies the joint action (int64 [E·K]; entries of idle robots and finished worlds are
   /// ignored). m2as::Error for an action that the mask forbids.
   StepResult step(const torch::Tensor& actions);

@@ -33,9 +33,11 @@ struct ObserverNeeds {
 
 /// One joint step as observers see it.
 struct RolloutStep {
-  int64_t step = 0;                 ///< joint steps of these episodes so far, this one included
-  torch::Tensor rows;               ///< int64 [B]: rows of the batch (world · K + robot) that decided
-  agents::Decision decision;        ///< what the policy was given (privileged only when it needed it)
+  int64_t step = 0;    ///< joint steps of these episodes so far, this one included
+  torch::Tensor rows;  ///< int64 [B]: rows of the batch (world · K + robot) that decided
+  /// What the policy was given (privileged only when it needed it); with decide_in_turn the states hold the claims
+  /// each robot saw (PerceivedEnv::claimed_states).
+  agents::Decision decision;
   torch::Tensor actions;            ///< int64 [B]: the actions chosen for `rows`
   torch::Tensor belief_gain;        ///< float [B, I]: the evaluator's belief gains (ObserverNeeds::belief_gains)
   torch::Tensor privileged_gain;    ///< float [B, I]: the privileged gains (ObserverNeeds::privileged_gains)

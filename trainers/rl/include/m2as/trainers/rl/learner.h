@@ -29,7 +29,9 @@ struct LearningSums {
 /// reward the config names (the robot's own, or its world's team reward), into the replay;
 /// n-step returns through one accumulator per row of the batch; `train.slot_permutations`
 /// reordered copies (stored, not counted); then, once the replay holds `train.learning_starts`
-/// transitions and a batch, `train.updates_per_step` updates.
+/// transitions and a batch, `train.updates_per_step` updates. With `env.decide_in_turn` a robot's next state is
+/// the one it decides on at its next decision, which holds that step's claims: a transition whose robot goes on waits
+/// for the next step (docs/design.md#in-turn).
 ///
 /// In a distributed run every joint step is one global step at which all ranks agree (one small
 /// allreduce) whether each replay is ready and whether any rank still plays; a rank whose worlds
@@ -58,6 +60,8 @@ class Learner : public RolloutObserver {
   /// One global step: whether to learn now.
   bool sync(bool playing);
   void learn();
+  /// Stores transitions `t` of batch rows `rows` (1-step, n-step, permuted copies).
+  void store(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows, int64_t step);
 
   const RLConfig& cfg_;
   agents::DQNAgent& agent_;
@@ -65,6 +69,8 @@ class Learner : public RolloutObserver {
   ProcessGroup& group_;
   std::string checkpoint_;
   std::vector<agents::NStepAccumulator> accumulators_;
+  agents::Transitions pending_;  // decide_in_turn: the last step's transitions of robots that go on …
+  torch::Tensor pending_rows_;   // … and their batch rows
   int64_t round_ = 0, transitions_ = 0, synced_decisions_ = 0;
   LearningSums sums_;
 };
