@@ -86,9 +86,10 @@ TEST(Experiment, ATinyGridWritesItsReportAndSkipsFinishedRunsWhenRunAgain) {
   fs::remove_all(dir);
 }
 
-// The mean of a column of the learnt team's (dqn) rows in a run's evaluation_episodes.csv.
-double team_episodes_mean(const fs::path& run, const std::string& column) {
-  std::ifstream in(run / "eval" / "evaluation_episodes.csv");
+// The mean of a column of the learnt team's (dqn) rows in a run's evaluation_episodes.csv (of its eval/, or of
+// another evaluation folder in the run).
+double team_episodes_mean(const fs::path& run, const std::string& column, const std::string& eval = "eval") {
+  std::ifstream in(run / eval / "evaluation_episodes.csv");
   std::string line;
   std::getline(in, line);
   std::vector<std::string> names;
@@ -154,6 +155,64 @@ TEST(Experiment, SeveralM2VAEsGetTheirOwnFoldersAndTheReportPairsEverySettingWit
   { std::ofstream(spec_path) << "vae: a\nseeds: [1]\nsettings: {l0.4: {config: " << config << "}}\n"; }
   EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("setting 'l0.4': a name is a folder name"),
             std::string::npos);
+  fs::remove_all(dir);
+}
+
+// Zero-shot transfer (docs/active_sensing.md#experiments): the trained teams and the baselines evaluated again with a
+// block's overrides, without retraining, into folders of their own, with a table and pairs of their own.
+TEST(Experiment, ATransferBlockEvaluatesTheSameTeamsElsewhereAndIsReportedOnItsOwn) {
+  auto dir = fresh_dir("experiment_transfer");
+  const auto config = (dir / "rl.yaml").string();
+  { std::ofstream(config) << small_rl_yaml(); }
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream(spec_path) << "vae: " << tiny_vae().path
+                             << "\nseeds: [3]\nepisodes: 6\nbaselines: [nearest]\nreference: base\n"
+                             << "transfer: {more: [world.objects.count=7]}\nsettings:\n"
+                             << "  base: {config: " << config << "}\n"
+                             << "  short: {config: " << config << ", set: [train.rounds=2]}\n";
+  }
+  const auto spec = read_experiment(spec_path);
+  ASSERT_EQ(spec.transfers.size(), 1u);
+  EXPECT_EQ(spec.transfers[0].sets, (std::vector<std::string>{"world.objects.count=7"}));
+  const auto out = dir / "out";
+  run_experiment(spec, out.string());
+  for (const char* setting : {"base", "short"}) {
+    EXPECT_TRUE(fs::exists(out / setting / "seed-3" / "transfer-more" / "evaluation.json")) << setting;
+    EXPECT_TRUE(fs::exists(out / setting / "baselines-more" / "evaluation.json")) << setting;
+  }
+  // Seven objects, not the four trained on: the team makes more observations there than at home (at most 3 · 4 + 3).
+  const auto run = out / "base" / "seed-3";
+  const double home = team_episodes_mean(run, "observations"),
+               away = team_episodes_mean(run, "observations", "transfer-more");
+  EXPECT_GT(away, home);
+  const auto summary = nlohmann::json::parse(read_text(out / "summary.json"));
+  const auto& block = summary.at("transfer").at("more");
+  EXPECT_EQ(block.at("set"), (nlohmann::json{"world.objects.count=7"}));
+  EXPECT_NEAR(block.at("settings").at("base").at("dqn").at("observations").at("mean").get<double>(), away, 1e-9);
+  const auto& vs = block.at("paired").at("reference").at("short").at("policies").at("base");
+  EXPECT_NEAR(vs.at("path_length").at("mean").get<double>(),
+              team_episodes_mean(out / "short" / "seed-3", "path_length", "transfer-more") -
+                  team_episodes_mean(run, "path_length", "transfer-more"),
+              1e-9);
+  EXPECT_TRUE(block.at("paired").at("baselines").at("base").at("policies").contains("nearest"));
+  const auto md = read_text(out / "summary.md");
+  const auto at = md.find("## Transfer block `more`");
+  ASSERT_NE(at, std::string::npos) << md;
+  EXPECT_NE(md.find("- short − base: accuracy", at), std::string::npos) << md;
+  // A block that overrides training keys, or a key the config does not have, is refused before anything runs.
+  {
+    std::ofstream(spec_path) << "vae: a\nseeds: [1]\ntransfer: {t: [train.rounds=3]}\nsettings: {s: {config: " << config
+                             << "}}\n";
+  }
+  EXPECT_NE(error_of([&] { read_experiment(spec_path); }).find("transfer block 't': 'train.rounds=3'"),
+            std::string::npos);
+  {
+    std::ofstream(spec_path) << "vae: a\nseeds: [1]\ntransfer: {t: [world.objekts.count=3]}\nsettings: {s: {config: "
+                             << config << "}}\n";
+  }
+  const auto typo = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(typo.find("transfer block 't'"), std::string::npos) << typo;
   fs::remove_all(dir);
 }
 

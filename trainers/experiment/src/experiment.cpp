@@ -65,11 +65,21 @@ fs::path run_dir(const ExperimentSpec& spec, const std::string& out, const Exper
   return vae_dir(spec, out, s, k.vae) / fmt::format("seed-{}", k.seed);
 }
 
-fs::path baselines_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, size_t vae) {
-  return vae_dir(spec, out, s, vae) / "baselines";
+// The episodes an evaluation is on: the experiment's own (a run's eval/, the baselines/ beside the seeds) or a
+// transfer block's (transfer-NAME/, baselines-NAME/, with its --set overrides).
+struct Block {
+  std::string name;  // empty: the experiment's own
+  std::vector<std::string> sets;
+  std::string eval() const { return name.empty() ? "eval" : "transfer-" + name; }
+  std::string baselines() const { return name.empty() ? "baselines" : "baselines-" + name; }
+};
+
+fs::path baselines_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, size_t vae,
+                       const Block& block = {}) {
+  return vae_dir(spec, out, s, vae) / block.baselines();
 }
 
-fs::path run_evaluation(const fs::path& dir) { return dir / "eval" / kEvaluationJson; }
+fs::path run_evaluation(const fs::path& dir, const Block& block = {}) { return dir / block.eval() / kEvaluationJson; }
 
 bool finished(const fs::path& dir) { return fs::exists(run_evaluation(dir)); }
 
@@ -125,12 +135,13 @@ void check_setting_name(const std::string& name, const std::string& where) {
 // rows, its entry of summary.json and its points of the plots.
 class SettingReport {
  public:
-  SettingReport(const ExperimentSpec& spec, const ExperimentSetting& s, const std::string& out) : s_(s) {
+  SettingReport(const ExperimentSpec& spec, const ExperimentSetting& s, const std::string& out, const Block& block = {})
+      : s_(s) {
     for (const auto& key : run_keys(spec)) {
       const auto dir = run_dir(spec, out, s, key);
-      if (!finished(dir)) continue;
+      if (!fs::exists(run_evaluation(dir, block))) continue;
       runs_.push_back(spec.vaes.size() == 1 ? fmt::format("{}", key.seed) : fmt::format("{}/{}", key.vae, key.seed));
-      const auto f = figures(read_json(run_evaluation(dir)).at("policies").at("dqn"));
+      const auto f = figures(read_json(run_evaluation(dir, block)).at("policies").at("dqn"));
       for (const auto& k : kFigures) values_[k].push_back(f.at(k));
       const auto metrics = (dir / run_file_name(RunFile::kMetrics)).string();
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_return")) ret_[round].push_back(v);
@@ -140,7 +151,7 @@ class SettingReport {
     // The baselines' figures, averaged over the M²VAEs whose baselines have been evaluated.
     std::map<std::string, int> count;
     for (size_t j = 0; j < spec.vaes.size(); ++j) {
-      const auto base_json = baselines_dir(spec, out, s, j) / kEvaluationJson;
+      const auto base_json = baselines_dir(spec, out, s, j, block) / kEvaluationJson;
       if (!fs::exists(base_json)) continue;
       const auto evaluation = read_json(base_json);  // the loop below runs over a part of it
       for (const auto& [name, p] : evaluation.at("policies").items()) {
@@ -240,27 +251,30 @@ class SettingReport {
 };
 
 // The per-episode outcomes of one run's learnt team, named `name`.
-PolicyEvaluation team_episodes(const fs::path& dir, const std::string& name) {
-  for (auto& e : read_evaluation_episodes((dir / "eval" / kEvaluationEpisodes).string()))
+PolicyEvaluation team_episodes(const fs::path& dir, const std::string& name, const Block& block = {}) {
+  const auto file = dir / block.eval() / kEvaluationEpisodes;
+  for (auto& e : read_evaluation_episodes(file.string()))
     if (e.policy == "dqn") {
       e.policy = name;
       return e;
     }
-  throw Error((dir / "eval" / kEvaluationEpisodes).string() + ": holds no episodes of the learnt team (dqn)");
+  throw Error(file.string() + ": holds no episodes of the learnt team (dqn)");
 }
 
 // The paired differences of the report: each setting's team against its baselines (runs: the
 // team's evaluation with its M²VAE's baselines) and every setting against the reference (runs:
 // both teams of one M²VAE and seed), pooled over the runs both have finished.
-std::string paired_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
+std::string paired_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js,
+                          const Block& block = {}) {
   std::string md;
+  const auto done = [&](const fs::path& dir) { return fs::exists(run_evaluation(dir, block)); };
   for (const auto& s : spec.settings) {
     std::vector<std::vector<PolicyEvaluation>> runs;
     for (const auto& key : run_keys(spec)) {
       const auto dir = run_dir(spec, out, s, key);
-      const auto base = baselines_dir(spec, out, s, key.vae) / kEvaluationEpisodes;
-      if (!finished(dir) || !fs::exists(base)) continue;
-      runs.push_back({team_episodes(dir, s.name)});
+      const auto base = baselines_dir(spec, out, s, key.vae, block) / kEvaluationEpisodes;
+      if (!done(dir) || !fs::exists(base)) continue;
+      runs.push_back({team_episodes(dir, s.name, block)});
       for (auto& b : read_evaluation_episodes(base.string())) runs.back().push_back(std::move(b));
     }
     if (runs.empty()) continue;
@@ -278,8 +292,8 @@ std::string paired_report(const ExperimentSpec& spec, const std::string& out, nl
       std::vector<std::vector<PolicyEvaluation>> runs;
       for (const auto& key : run_keys(spec)) {
         const auto dir = run_dir(spec, out, s, key), ref_dir = run_dir(spec, out, ref, key);
-        if (finished(dir) && finished(ref_dir))
-          runs.push_back({team_episodes(dir, s.name), team_episodes(ref_dir, ref.name)});
+        if (done(dir) && done(ref_dir))
+          runs.push_back({team_episodes(dir, s.name, block), team_episodes(ref_dir, ref.name, block)});
       }
       if (runs.empty()) continue;
       const auto comparisons = pooled_comparisons(runs, s.name);
@@ -311,9 +325,26 @@ void plot_experiment(const std::vector<LinePanel>& curves, const std::vector<Ser
                    900, 520, 1);
 }
 
-// The evaluations' override that puts them on the spec's block of episodes.
-std::vector<std::string> split_sets(const ExperimentSpec& spec) {
-  return {fmt::format("evaluate.seed={}", first_seed(spec.split))};
+// The evaluations' overrides that put them on the spec's block of episodes (and a transfer block's world).
+std::vector<std::string> split_sets(const ExperimentSpec& spec, const Block& block = {}) {
+  std::vector<std::string> sets = block.sets;
+  sets.push_back(fmt::format("evaluate.seed={}", first_seed(spec.split)));
+  return sets;
+}
+
+std::vector<Block> transfer_blocks(const ExperimentSpec& spec) {
+  std::vector<Block> blocks;
+  for (const auto& t : spec.transfers) blocks.push_back({t.name, t.sets});
+  return blocks;
+}
+
+// The table's head of summary.md.
+std::string table_head(const ExperimentSpec& spec) {
+  return fmt::format(
+      "| setting | policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
+      "most-informative: gain | reward | estimator agreement (lowest) | runs ({}seed) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n",
+      spec.vaes.size() == 1 ? "" : "M²VAE/");
 }
 
 }  // namespace
@@ -341,6 +372,13 @@ ExperimentSpec read_experiment(const std::string& path) {
     s.sets = c.get_string_list("settings." + name + ".set", {});
     spec.settings.push_back(s);
   }
+  for (const auto& name : c.map_keys("transfer")) {
+    check_setting_name(name, fmt::format("{}: transfer block '{}'", path, name));
+    TransferBlock t{name, c.get_string_list("transfer." + name, {})};
+    if (t.sets.empty())
+      throw Error(fmt::format("{}: transfer block '{}': give its overrides, [key=value, ...]", path, name));
+    spec.transfers.push_back(t);
+  }
   c.check_no_unknown_keys();  // a typo (`vea:`) is named as such before a key is missed
   if (spec.vaes.empty())
     throw Error(path + ": key 'vae' (or 'vaes'): the M2VAE checkpoint every run trains on is missing");
@@ -366,10 +404,26 @@ ExperimentSpec read_experiment(const std::string& path) {
     if (s.config.empty() || !fs::exists(s.config))
       throw Error(fmt::format("{}: config '{}' does not exist", where, s.config));
   }
-  // Every setting reads (unknown keys, ranges) before anything runs.
+  // Every setting reads (unknown keys, ranges) before anything runs, and with every transfer block's overrides, which
+  // are those `m2as evaluate --set` takes.
+  for (const auto& t : spec.transfers)
+    for (const auto& set : t.sets)
+      if (set.rfind("world.", 0) != 0 && set.rfind("env.", 0) != 0 && set.rfind("evaluate.", 0) != 0)
+        throw Error(
+            fmt::format("{}: transfer block '{}': '{}': an evaluation overrides world.*, env.* or evaluate.* keys",
+                        path, t.name, set));
   for (const auto& s : spec.settings) {
     try {
       setting_config(s, spec.seeds[0]);
+      for (const auto& t : spec.transfers) {
+        auto with = s;
+        with.sets.insert(with.sets.end(), t.sets.begin(), t.sets.end());
+        try {
+          setting_config(with, spec.seeds[0]);
+        } catch (const Error& e) {
+          throw Error(fmt::format("transfer block '{}': {}", t.name, e.what()));
+        }
+      }
     } catch (const Error& e) {
       throw Error(fmt::format("{}: setting '{}': {}", path, s.name, e.what()));
     }
@@ -416,6 +470,25 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
                    spec.baselines, spec.episodes, baselines.string(), "", split_sets(spec));
     }
   }
+  // Zero-shot: every finished run and the baselines again on each transfer block's episodes.
+  for (const auto& block : transfer_blocks(spec))
+    for (const auto& s : spec.settings) {
+      for (const auto& key : keys) {
+        const auto dir = run_dir(spec, out, s, key);
+        if (!finished(dir) || fs::exists(run_evaluation(dir, block))) continue;
+        fmt::print(stderr, "experiment: transfer {}: {} vae {} seed {}\n", block.name, s.name, key.vae, key.seed);
+        run_evaluate((dir / run_file_name(RunFile::kCheckpoint)).string(), {"dqn"}, spec.episodes,
+                     (dir / block.eval()).string(), "", split_sets(spec, block));
+      }
+      for (size_t j = 0; j < spec.vaes.size(); ++j) {
+        const auto baselines = baselines_dir(spec, out, s, j, block);
+        const auto first = run_dir(spec, out, s, {j, spec.seeds[0]});
+        if (spec.baselines.empty() || !finished(first) || fs::exists(baselines / kEvaluationJson)) continue;
+        fmt::print(stderr, "experiment: transfer {}: {}: the baselines (vae {})\n", block.name, s.name, j);
+        run_evaluate((first / run_file_name(RunFile::kCheckpoint)).string(), spec.baselines, spec.episodes,
+                     baselines.string(), "", split_sets(spec, block));
+      }
+    }
   fmt::print("{}", write_experiment_report(spec, out));
 }
 
@@ -431,12 +504,9 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
       "Experiment {} into {}: {} settings × {} M²VAE{} × {} seeds, {} evaluation episodes per run ({} block, seeds "
       "from {}). The learnt team's figures are mean ± sd over the runs; team returns and most-informative actions "
       "are in each setting's own reward; the baselines (one evaluation per setting and M²VAE, on the same episodes, "
-      "averaged over the M²VAEs) do not depend on the training seed.\n\n"
-      "| setting | policy | PoI accuracy | path length (m) | excess travel | observations | team return | "
-      "most-informative: gain | reward | estimator agreement (lowest) | runs ({}seed) |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|\n",
+      "averaged over the M²VAEs) do not depend on the training seed.\n\n{}",
       spec.source, out, spec.settings.size(), spec.vaes.size(), spec.vaes.size() == 1 ? "" : "s", spec.seeds.size(),
-      spec.episodes, enum_name(spec.split), first_seed(spec.split), spec.vaes.size() == 1 ? "" : "M²VAE/");
+      spec.episodes, enum_name(spec.split), first_seed(spec.split), table_head(spec));
   std::vector<LinePanel> curves{{"", "team return / sweep's", {}},
                                 {"", "PoI accuracy", {}, 0.0, 1.0},
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
@@ -450,6 +520,19 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
     report.add_curves(curves);
   }
   md += paired_report(spec, out, summary["paired"]);
+  for (const auto& block : transfer_blocks(spec)) {
+    auto& js = summary["transfer"][block.name];
+    js["set"] = block.sets;
+    std::string rows;
+    for (const auto& s : spec.settings) {
+      const SettingReport report(spec, s, out, block);
+      if (!report.empty()) rows += report.rows(js["settings"][s.name]);
+    }
+    if (rows.empty()) continue;
+    md += fmt::format("\n## Transfer block `{}`: the same teams, not retrained, with --set {} ({} block)\n\n{}{}",
+                      block.name, fmt::join(block.sets, " "), enum_name(spec.split), table_head(spec), rows);
+    md += paired_report(spec, out, js["paired"], block);
+  }
   write_file_atomic((fs::path(out) / "summary.json").string(), summary.dump(2) + "\n");
   write_file_atomic((fs::path(out) / "summary.md").string(), md);
   plot_experiment(curves, pareto, out);

@@ -18,6 +18,13 @@ struct ExperimentSetting {
   std::vector<std::string> sets;
 };
 
+/// A block of episodes elsewhere: every trained team and the baselines evaluated again, without retraining, with
+/// `--set` overrides (e.g. `world.objects.count=24`, `world.map=maps/office.yaml`): zero-shot transfer.
+struct TransferBlock {
+  std::string name;
+  std::vector<std::string> sets;
+};
+
 /// An experiment file (experiments/learnt_team.yaml): the M²VAEs, seeds, evaluation episodes,
 /// the baselines evaluated once per setting and M²VAE, the reference setting of the paired
 /// differences, and the settings in file order.
@@ -35,6 +42,9 @@ struct ExperimentSpec {
   /// by M²VAE and seed on the same episodes (docs/design.md#metrics).
   std::string reference;
   std::vector<ExperimentSetting> settings;
+  /// `transfer: {NAME: [key=value, ...], ...}`: each run is also evaluated into its transfer-NAME/, the baselines into
+  /// the baselines-NAME/ beside its seeds, on the same split; the report gives each block its own table and pairs.
+  std::vector<TransferBlock> transfers;
 };
 
 /// Reads and checks an experiment file (m2as::Error naming the file and the key; unknown keys,
@@ -44,8 +54,9 @@ ExperimentSpec read_experiment(const std::string& path);
 /// Trains and evaluates every setting × M²VAE × seed into out/<setting>/seed-<s> (with several
 /// M²VAEs out/<setting>/vae-<j>/seed-<s>; evaluation in its eval/), the baselines on each
 /// setting's and M²VAE's first run into the baselines/ beside the seeds, skipping what
-/// has finished with the same configuration (and refusing a folder that holds another one), then
-/// writes the report. Progress on stderr: runs done, the current run, time left.
+/// has finished with the same configuration (and refusing a folder that holds another one), then each transfer
+/// block's evaluations (also of runs finished before), then writes the report. Progress on stderr: runs done, the
+/// current run, time left.
 void run_experiment(const ExperimentSpec& spec, const std::string& out);
 
 /// The report of finished runs alone (what run_experiment ends with): summary.json, summary.md
