@@ -84,7 +84,35 @@ void BM_DQNForwardBackward(benchmark::State& state) {
   torch::set_num_threads(threads_before);
 }
 
+// Acting with the equivariant network at I = 8 candidates (docs/design.md#set-layer): per slot (μ ∈ R², D, H), and with
+// the set layer the 8 × 8 legs as well; trunk 128 → 128, heads 64; 24 rows (8 worlds × 3 robots), one thread,
+// inference (NoGradGuard). Items = decisions. Arg: the set layer (0 / 1).
+void BM_EquivariantAct(benchmark::State& state) {
+  const bool pairwise = state.range(0) == 1;
+  const int64_t I = 8, rows = 24;
+  std::vector<int64_t> blocks{2, 1, 1};
+  if (pairwise) blocks.push_back(I);
+  int64_t S = 0;
+  for (int64_t w : blocks) S += w * I;
+  const int threads_before = at::get_num_threads();
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  torch_modules::MultiHeadDQN net(torch_modules::MultiHeadDQNOptions(S, I + 1, kHeads)
+                                      .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                                      .candidate_blocks(blocks)
+                                      .pairwise(pairwise));
+  const auto s = torch::rand({rows, S});
+  const auto head = torch::arange(rows, torch::kLong).remainder(kHeads);
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) benchmark::DoNotOptimize(net->forward(s, head));
+  state.SetItemsProcessed(state.iterations() * rows);
+  state.counters["threads"] = at::get_num_threads();
+  torch::set_num_threads(threads_before);
+}
+
 }  // namespace
+
+BENCHMARK(BM_EquivariantAct)->ArgNames({"set_layer"})->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 BENCHMARK(BM_DQNForwardBackward)->ArgNames({"batch"})->Arg(64)->Arg(256)->Unit(benchmark::kMicrosecond)->UseRealTime();
 

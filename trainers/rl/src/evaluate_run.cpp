@@ -13,6 +13,7 @@
 #include "m2as/core/atomic_file.h"
 #include "m2as/core/error.h"
 #include "m2as/data/dataset.h"
+#include "m2as/envs/world/modality.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
@@ -120,6 +121,11 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                         {"round", ckpt.round()},
                         {"sha256", input["sha256"]}};
   json["sets"] = sets;
+  // decide_in_turn (docs/design.md#in-turn): the order in which the robots decide within a joint step.
+  std::vector<std::string> order;
+  if (cfg.env.decide_in_turn())
+    for (auto m : cfg.env.world().robots().modalities()) order.push_back(envs::modality_name(m));
+  if (!order.empty()) json["decide_in_turn"] = order;
   // The block the episodes lie in (docs/design.md#episode-blocks).
   const uint64_t last_seed = eo.seed() + static_cast<uint64_t>(eo.episodes()) - 1;
   const std::string block = episodes_block(eo.seed(), eo.episodes());
@@ -148,6 +154,10 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                                         : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
                   eo.gain_lattice() > 0 ? std::string("another shift of the lattice") : std::string("other draws"),
                   table) +
+          (order.empty() ? std::string()
+                         : fmt::format("\nThe robots decide in turn within each joint step ({}), each seeing the PoIs "
+                                       "the robots before it chose.\n",
+                                       fmt::join(order, ", "))) +
           entropy_text + paired_text);
   return table + paired_text;
 }
