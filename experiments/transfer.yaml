@@ -1,5 +1,6 @@
-# Zero-shot transfer (docs/active_sensing.md#transfer): the recommended team (configs/class_kl.yaml, I = 4) and the
-# same team with every object in view (I = 8), trained on 8 objects and 3 robots on generated 8 m maps, evaluated
+# Zero-shot transfer (docs/active_sensing.md#transfer): the recommended team (configs/class_kl.yaml, I = 4), the
+# same team with every object in view (I = 8) and the coordinating team (I = 8, the class belief's entropy, deciding in
+# turn), trained on 8 objects and 3 robots on generated 8 m maps, evaluated
 # without retraining on 16 and 24 objects and on the office map of maps/, on the test block, against the strongest
 # baselines of each block; 2 M²VAEs × 3 training seeds, 100 episodes per block.
 #   bash scripts/headline.sh   # once: the two M²VAEs (runs/headline/vae-{1,2})
@@ -18,3 +19,4 @@ transfer:
 settings:
   i4: {config: configs/class_kl.yaml}
   i8: {config: configs/class_kl.yaml, set: [env.candidates=8]}
+  i8_turn: {config: configs/class_kl.yaml, set: [env.candidates=8, env.include_entropy=true, env.decide_in_turn=true]}
