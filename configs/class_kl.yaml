@@ -116,6 +116,7 @@ agent:                  # docs/design.md#dqn / §9
   fused_update: true    # the written-out update on flat buffers (docs/design.md#dqn-update); false: autograd
   reward_head: false    # equivariant + expected_reward only: Q = R^ + C^, R^ fit to every candidate's expected reward (docs/design.md#reward-head)
   reward_head_weight: 1.0   # w_R, the weight of R^'s loss
+  vdn: false            # value decomposition: Q_team = sum of the robots' Qs on the team reward (needs env.team_reward sum or mean; docs/design.md#vdn)
   epsilon: {start: 1.0, end: 0.02, steps: 30000, decay: linear}
 
 replay:

@@ -6,9 +6,10 @@
 #   doctor -> mog: generate, pretrain, export (the FUSION paper's check) ->
 #   env: generate the tri-modal data of the 2D world, pretrain the M²VAE on it, export it ->
 #   train the multi-headed DQN on the perceived environment twice, the paper's latent_kl team and
-#   the recommended class_kl team -> export the policies -> render one episode -> evaluate each
-#   team against the baselines on 200 unseen episodes.
-# It ends with the two evaluation tables (runs/default/evaluation{,-class_kl}/evaluation.md).
+#   the recommended team (configs/team.yaml: class_kl with every object in view and deciding in turn)
+#   -> export the policies -> render one episode each -> evaluate each team against the baselines on
+#   200 unseen episodes.
+# It ends with the two evaluation tables (runs/default/evaluation{,-team}/evaluation.md).
 # Every stage starts over (--force): a second run replaces the first one's results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,9 +39,10 @@ $m2as train --config configs/active_sensing.yaml --vae "$out/vae-env/checkpoint.
 $m2as export policy --checkpoint "$out/rl/checkpoint.pt" --out "$out/rl/policy.pt"
 $m2as render-episode --checkpoint "$out/rl/checkpoint.pt" --seed 1000000000 --out "$out/episode"
 
-stage "active sensing: the recommended team (class_kl, expected reward, equivariant network, 3-step returns)"
-$m2as train --config configs/class_kl.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-class_kl" --force
-$m2as export policy --checkpoint "$out/rl-class_kl/checkpoint.pt" --out "$out/rl-class_kl/policy.pt"
+stage "active sensing: the recommended team (class_kl, every object in view, deciding in turn)"
+$m2as train --config configs/team.yaml --vae "$out/vae-env/checkpoint.pt" --out "$out/rl-team" --force
+$m2as export policy --checkpoint "$out/rl-team/checkpoint.pt" --out "$out/rl-team/policy.pt"
+$m2as render-episode --checkpoint "$out/rl-team/checkpoint.pt" --seed 1000000000 --out "$out/episode-team"
 
 # Each team beside the baselines, on the same 200 episodes; team returns and most-informative
 # actions are in each run's own reward measure.
@@ -48,12 +50,12 @@ stage "evaluation of the paper's team on 200 episodes never used in training"
 $m2as evaluate --checkpoint "$out/rl/checkpoint.pt" --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,lookahead,clairvoyant \
   --episodes 200 --out "$out/evaluation"
 stage "evaluation of the recommended team on the same episodes"
-$m2as evaluate --checkpoint "$out/rl-class_kl/checkpoint.pt" \
-  --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,lookahead,clairvoyant --episodes 200 --out "$out/evaluation-class_kl"
+$m2as evaluate --checkpoint "$out/rl-team/checkpoint.pt" \
+  --policies dqn,random,nearest,sweep,tour,oracle,greedy,greedy_stop,lookahead,clairvoyant --episodes 200 --out "$out/evaluation-team"
 echo
 echo "latent_kl (the paper's reward):"
 cat "$out/evaluation/evaluation.md"
 echo
-echo "class_kl (the recommended configuration):"
-cat "$out/evaluation-class_kl/evaluation.md"
+echo "the recommended team (configs/team.yaml):"
+cat "$out/evaluation-team/evaluation.md"
 stage "done: results in $out"

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "m2as/agents/joint_transitions.h"
 #include "m2as/core/error.h"
 #include "m2as/torch_modules/adam_state.h"
 
@@ -129,11 +130,15 @@ DQNAgent::DQNAgent(DQNAgentOptions options)
   require(o.tau() > 0 && o.tau() <= 1, fmt::format("tau must be in (0, 1], got {}", o.tau()));
   require(o.huber_delta() > 0, fmt::format("huber_delta must be positive, got {}", o.huber_delta()));
   require(o.reward_head_weight() >= 0, fmt::format("reward_head_weight must be >= 0, got {}", o.reward_head_weight()));
+  require(o.vdn_robots() >= 0, fmt::format("vdn_robots must be >= 0, got {}", o.vdn_robots()));
+  require(o.vdn_robots() == 0 || !o.network().reward_head(),
+          "value decomposition (vdn_robots) does not take the reward head (its targets are per robot)");
   online_->reset_parameters(gen_);
   sync_target();
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   optimizer_ = std::make_unique<torch::optim::Adam>(online_->parameters(), torch::optim::AdamOptions(o.lr()));
-  fused_ = o.fused_update() && o.network().architecture() == torch_modules::DQNArchitecture::kConcat;
+  fused_ =
+      o.fused_update() && o.network().architecture() == torch_modules::DQNArchitecture::kConcat && o.vdn_robots() == 0;
   if (fused_) {
     online_flat_ = torch_modules::FlatParameters(online_->parameters());
     target_flat_ = torch_modules::FlatParameters(target_->parameters(), /*gradients=*/false);
@@ -199,6 +204,7 @@ torch::Tensor DQNAgent::act(const PolicyInput& input) {
 torch::Tensor DQNAgent::greedy(const PolicyInput& input) { return act(input, 0.0); }
 
 torch::Tensor DQNAgent::targets(const Transitions& b) {
+  if (options_.vdn_robots() > 0) return team_targets(b);
   torch::NoGradGuard no_grad;
   return bootstrap_targets(b, target_->forward(b.next_state, b.head),
                            options_.double_dqn() ? online_->forward(b.next_state, b.head) : torch::Tensor());
@@ -220,8 +226,56 @@ torch::Tensor DQNAgent::bootstrap_targets(const Transitions& b, const torch::Ten
   return b.reward + discount * next_value;
 }
 
+// VDN: the team rows as B · K robot rows (robot k of row b at b · K + k), their heads and actions (−1: not acting).
+namespace {
+struct TeamRows {
+  torch::Tensor state, next_state, next_mask, head, action, acting;
+};
+TeamRows split_team(const Transitions& b, int64_t K, int64_t S, int64_t A, int64_t M) {
+  const int64_t B = b.size();
+  TeamRows r;
+  r.state = b.state.reshape({B * K, S});
+  r.next_state = b.next_state.reshape({B * K, S});
+  r.next_mask = b.next_mask.reshape({B * K, A});
+  const auto head = decode_team(b.head, K, M + 1), action = decode_team(b.action, K, A + 1);
+  r.acting = (head >= 0).logical_and(action >= 0).to(torch::kFloat);  // [B, K]
+  r.head = head.clamp_min(0).flatten();
+  r.action = action.clamp_min(0).flatten();
+  return r;
+}
+}  // namespace
+
+torch::Tensor DQNAgent::team_q(const Transitions& b) {
+  const auto& n = options_.network();
+  const int64_t K = options_.vdn_robots();
+  const auto r = split_team(b, K, n.state_dim(), n.num_actions(), n.num_heads());
+  auto q = online_->forward(r.state, r.head).gather(1, r.action.unsqueeze(1)).view({b.size(), K});
+  return (q * r.acting).sum(1);
+}
+
+torch::Tensor DQNAgent::team_targets(const Transitions& b) {
+  torch::NoGradGuard no_grad;
+  const auto& n = options_.network();
+  const int64_t K = options_.vdn_robots(), B = b.size();
+  const auto r = split_team(b, K, n.state_dim(), n.num_actions(), n.num_heads());
+  // Each robot's bootstrap value max Q⁻(s'_k) as a 1-step target with reward 0 and discount 1 (0 where its next
+  // state has no valid action or the episode ended), summed over the team and discounted once.
+  Transitions robots;
+  robots.next_mask = r.next_mask;
+  robots.done = b.done.repeat_interleave(K);
+  robots.reward = torch::zeros({B * K});
+  robots.discount = torch::ones({B * K});
+  const auto value = bootstrap_targets(robots, target_->forward(r.next_state, r.head),
+                                       options_.double_dqn() ? online_->forward(r.next_state, r.head) : torch::Tensor())
+                         .view({B, K})
+                         .sum(1);
+  const auto discount = b.discount.defined() ? b.discount : torch::full_like(b.reward, options_.gamma());
+  return b.reward + discount * value;
+}
+
 DQNUpdate DQNAgent::update(const Transitions& batch, const torch::Tensor& weights) {
-  check_batch(batch, options_.network().state_dim(), options_.network().num_actions());
+  const int64_t K = std::max<int64_t>(1, options_.vdn_robots());
+  check_batch(batch, K * options_.network().state_dim(), K * options_.network().num_actions());
   if (weights.defined() && weights.sizes() != c10::IntArrayRef({batch.size()}))
     throw Error(fmt::format("DQN update: importance weights must be [{}], got [{}]", batch.size(),
                             fmt::join(weights.sizes(), ", ")));
@@ -234,7 +288,9 @@ DQNUpdate DQNAgent::update_autograd(const Transitions& batch, const torch::Tenso
   auto y = targets(batch);
   const bool reward_head = options_.network().reward_head();
   torch::Tensor q, reward_loss;
-  if (!reward_head) {
+  if (options_.vdn_robots() > 0) {
+    q = team_q(batch);
+  } else if (!reward_head) {
     q = online_->forward(batch.state, batch.head).gather(1, batch.action.unsqueeze(1)).squeeze(1);
   } else {  // Q = R̂ + Ĉ: TD moves Ĉ only, R̂ is regressed on every valid action's expected reward
     const int64_t B = batch.size(), A = options_.network().num_actions();

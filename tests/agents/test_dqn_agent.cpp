@@ -11,9 +11,11 @@
 #include <sstream>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/joint_transitions.h"
 #include "m2as/agents/policy.h"
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"
@@ -248,6 +250,64 @@ TEST_F(DQNTargets, HuberLossWeightedByImportanceWeightsAndTdErrorsByHand) {
   EXPECT_NEAR(result.mean_abs_td, mean_abs, 1e-6);
   EXPECT_NEAR(result.mean_q, mean_q, 1e-6);
   EXPECT_EQ(agent.updates(), 1);
+}
+
+// ---- value decomposition (VDN) by hand ----
+
+TEST_F(DQNTargets, TeamCodesRoundTripAndMarkRobotsThatDoNotAct) {
+  const auto values = torch::tensor({{0, 2, -1}, {-1, -1, -1}, {3, 0, 1}}, torch::kLong);
+  const auto codes = encode_team(values, 5);
+  EXPECT_EQ(codes[0].item<int64_t>(), 1 + 3 * 5 + 0 * 25);
+  EXPECT_EQ(codes[1].item<int64_t>(), 0);
+  EXPECT_TRUE(torch::equal(decode_team(codes, 3, 5), values));
+}
+
+// Four worlds of K = 2 robots from the rows of hand_batch: world 0 (rows 0, 3), world 1 (row 1; robot 1 does not
+// act), world 2 (rows 4, 5), world 3 (rows 0, 1, ended). Per robot, the hand values of the tests above:
+//   row 0: Q 0.5, bootstrap 0.5; row 1: Q 2, bootstrap 4; row 3: Q 1, bootstrap 1; row 4: Q 3, no next action;
+//   row 5: Q 0, bootstrap 1.
+TEST_F(DQNTargets, VdnTrainsTheSumOfTheRobotsQOnTheTeamsTarget) {
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(2, 3, 2).trunk_hidden({}).head_hidden({}))
+                     .gamma(0.9)
+                     .vdn_robots(2));
+  auto hand = hand_agent(true);
+  for (const auto& [from, to] : {std::pair{hand.online(), agent.online()}, std::pair{hand.target(), agent.target()}}) {
+    torch::NoGradGuard no_grad;
+    auto src = from->parameters(), dst = to->parameters();
+    for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+  }
+  const auto rows_of_hand = torch::tensor({0, 3, 1, 4, 5, 0, 1}, torch::kLong);
+  auto t = hand_batch().index_select(rows_of_hand);
+  t.discount = torch::Tensor();
+  t.reward = torch::tensor({2.f, 2.f, -1.f, 0.5f, 0.5f, 0.7f, 0.7f});  // each world's team reward on its rows
+  const auto rows = torch::tensor({0, 1, 2, 4, 5, 6, 7}, torch::kLong);
+  const auto ended = torch::tensor({false, false, false, false, false, true, true});
+  torch::Tensor worlds;
+  auto team = join_team(t, rows, 2, 2, ended, &worlds);
+  ASSERT_EQ(team.size(), 4);
+  EXPECT_TRUE(torch::equal(worlds, torch::tensor({0, 1, 2, 3}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(team.state[1], torch::tensor({0.f, 2.f, 0.f, 0.f})));
+  EXPECT_TRUE(torch::equal(decode_team(team.head, 2, 3)[1], torch::tensor({0, -1}, torch::kLong)));
+  EXPECT_TRUE(torch::equal(decode_team(team.action, 2, 4)[0], torch::tensor({0, 0}, torch::kLong)));
+  EXPECT_FALSE(team.next_mask[1].slice(0, 3, 6).any().item<bool>());
+  EXPECT_TRUE(torch::equal(team.reward, torch::tensor({2.f, -1.f, 0.5f, 0.7f})));
+  EXPECT_TRUE(torch::equal(team.done, torch::tensor({0.f, 0.f, 0.f, 1.f})));
+  team.discount = torch::tensor({0.9f, 0.5f, 0.125f, 0.9f});
+  const float y[] = {2 + 0.9f * (0.5f + 1.f), -1 + 0.5f * 4.f, 0.5f + 0.125f * (0.f + 1.f), 0.7f};
+  const float q[] = {0.5f + 1.f, 2.f, 3.f + 0.f, 0.5f + 2.f};
+  const auto targets = agent.targets(team);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(targets[i].item<float>(), y[i], 1e-6) << i;
+  double loss = 0;
+  for (int i = 0; i < 4; ++i) {
+    const double d = y[i] - q[i];
+    loss += (std::abs(d) <= 1 ? 0.5 * d * d : std::abs(d) - 0.5) / 4;
+  }
+  const auto result = agent.update(team);
+  EXPECT_NEAR(result.loss, loss, 1e-6);
+  EXPECT_NEAR(result.mean_q, (q[0] + q[1] + q[2] + q[3]) / 4, 1e-6);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(result.td_errors[i].item<float>(), y[i] - q[i], 1e-6) << i;
+  // A per-robot batch is not a team batch.
+  EXPECT_THROW(agent.update(hand_batch()), Error);
 }
 
 // ---- training steps and the target network ----

@@ -48,7 +48,7 @@ TEST(EnumNames, EveryNameRoundTripsAndAWrongOneListsTheChoices) {
   expect_table<envs::Modality>({"camera", "lidar", "proximity"});
   expect_table<torch_modules::Fusion>({"m2vae", "poe", "mopoe"});
   expect_table<agents::TargetUpdate>({"hard", "polyak"});
-  expect_table<envs::TeamReward>({"mean", "sum", "individual"});
+  expect_table<envs::TeamReward>({"mean", "sum", "individual", "difference"});
   expect_table<envs::KlDirection>({"forward", "reverse"});
   expect_table<envs::GainEstimate>({"privileged", "belief"});
   expect_table<envs::RewardMeasure>({"latent_kl", "class_kl"});

@@ -35,7 +35,8 @@ template <>
 const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
   static const EnumNames<envs::TeamReward> n{{envs::TeamReward::kMean, "mean"},
                                              {envs::TeamReward::kSum, "sum"},
-                                             {envs::TeamReward::kIndividual, "individual"}};
+                                             {envs::TeamReward::kIndividual, "individual"},
+                                             {envs::TeamReward::kDifference, "difference"}};
   return n;
 }
 }  // namespace m2as
@@ -56,6 +57,10 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
                             options_.candidates()));
   if (num_envs < 1) throw Error(fmt::format("perceived environment: need at least one world, got {}", num_envs));
   if (options_.oracle_samples() < 1) throw Error("perceived environment: key 'oracle_samples' must be positive");
+  if (options_.team_reward() == TeamReward::kDifference && options_.reward_measure() != RewardMeasure::kClassKl)
+    throw Error(
+        "perceived environment: key 'team_reward': difference needs reward_measure class_kl (the gain without a "
+        "robot's observation is the class filter's without its likelihood)");
   vae_->eval();
   for (auto& p : vae_->parameters()) p.set_requires_grad(false);
   latent_dim_ = static_cast<int>(vae_->options().latent_dim());
@@ -337,6 +342,17 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     out.candidate_valid = torch::zeros({E * K, num_actions()}, torch::kBool);
   }
   const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
+  const bool difference = options_.team_reward() == TeamReward::kDifference;
+  torch::Tensor start;  // difference: the class beliefs before the step
+  if (difference) {
+    start = log_belief_.clone();
+    step_object_.assign(E * K, -1);
+    step_distance_.assign(E * K, 0.0);
+    step_delta_ = torch::zeros({E * K, log_belief_.size(2)}, torch::kDouble);
+    step_active_.assign(E * K, 0);
+    for (int e = 0; e < E; ++e)
+      for (int k = 0; k < K; ++k) step_active_[e * K + k] = !envs_[e].done && envs_[e].active[k];
+  }
   // Robots act in index order; within one robot index all worlds are fused in one batch. Robot k's expected gains are
   // those of the beliefs the robots before it left (docs/design.md#reward): what its own observation adds.
   for (int k = 0; k < K; ++k) {
@@ -346,6 +362,7 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
     }
     robots_act(k, act.data_ptr<int64_t>(), expected_gain, out);
   }
+  if (difference) difference_rewards(start, act.data_ptr<int64_t>(), out);
   end_step(was_done, out);
   rebuild_batch();
   return out;
@@ -426,6 +443,14 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
   torch::Tensor class_info;
   if (belief_.defined()) {
     auto [after, info] = class_update(fused.env, fused.object, heads_[k], fused.readings);
+    if (step_delta_.defined() && options_.team_reward() == TeamReward::kDifference) {
+      const auto rows_k = fused.env * K + k;
+      step_delta_.index_put_({rows_k}, after - log_belief_.index({fused.env, fused.object}));
+      for (size_t j = 0; j < rows.env.size(); ++j) {
+        step_object_[rows.env[j] * K + k] = rows.object[j];
+        step_distance_[rows.env[j] * K + k] = rows_dist[j];
+      }
+    }
     log_belief_.index_put_({fused.env, fused.object}, after);
     class_info = info.to(torch::kFloat).contiguous();
   }
@@ -444,6 +469,62 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
     kl_out[e * K + k] = gain[j];
     if (class_info.defined()) class_out[e * K + k] = class_info.data_ptr<float>()[j];
     reward[e * K + k] = reward_of(expected_gain ? rows_gain[j] : static_cast<double>(gain[j]), rows_dist[j]);
+  }
+}
+
+// D_k = G − G_{−k}: only the PoI robot k observed differs between the two, so G − G_{−k} = KL(b ‖ b_0) − KL(b_{−k} ‖
+// b_0) there, with b the belief now, b_0 the one at the step's start and b_{−k} ∝ b / (robot k's likelihood). Its
+// expectation over k's reading is the filter's information on b_{−k} (docs/design.md#difference-reward), so
+// expected_reward evaluates every candidate of robot k on the beliefs without its own observation.
+void PerceivedEnv::difference_rewards(const torch::Tensor& start, const int64_t* actions, StepResult& out) {
+  const int E = num_envs(), K = num_robots_, I = options_.candidates();
+  out.difference_reward = torch::zeros({E * K});
+  auto d = out.difference_reward.accessor<float, 1>();
+  torch::Tensor gains;
+  if (options_.expected_reward()) gains = torch::full({E * K, I}, -1.0f);
+  for (int k = 0; k < K; ++k) {
+    std::vector<int64_t> rows, env, object;
+    for (int e = 0; e < E; ++e)
+      if (step_object_[e * K + k] >= 0) {
+        rows.push_back(e * K + k);
+        env.push_back(e);
+        object.push_back(step_object_[e * K + k]);
+      }
+    const auto r = torch::tensor(rows), en = torch::tensor(env), ob = torch::tensor(object);
+    torch::Tensor now, without;
+    if (!rows.empty()) {
+      now = log_belief_.index({en, ob});
+      without = now - step_delta_.index_select(0, r);
+      without = without - without.logsumexp(1, /*keepdim=*/true);
+    }
+    if (gains.defined()) {
+      // Every candidate of robot k as if it had not observed: the beliefs without its own likelihood, and the robots
+      // that chose NOP in this step as still deciding.
+      std::vector<bool> stopped(E, false);
+      for (int e = 0; e < E; ++e) {
+        const auto& s = envs_[e];
+        if (step_active_[e * K + k] && !s.active[k]) {
+          envs_[e].active[k] = true;
+          stopped[e] = true;
+        }
+      }
+      if (!rows.empty()) log_belief_.index_put_({en, ob}, without);
+      robot_gains(k, GainEstimate::kBelief, streams::kRewardDraws, 0, gains);
+      if (!rows.empty()) log_belief_.index_put_({en, ob}, now);
+      candidate_rewards(k, gains.data_ptr<float>(), out);
+      for (int e = 0; e < E; ++e)
+        if (stopped[e]) envs_[e].active[k] = false;
+      auto g = gains.accessor<float, 2>();
+      for (size_t j = 0; j < rows.size(); ++j) {
+        const int64_t choice = actions[rows[j]];
+        d[rows[j]] = reward_of(g[rows[j]][choice], step_distance_[rows[j]]);
+      }
+    } else if (!rows.empty()) {
+      const auto b0 = start.index({en, ob});
+      const auto gain = (ClassBelief::information(now, b0) - ClassBelief::information(without, b0)).contiguous();
+      const double* p = gain.data_ptr<double>();
+      for (size_t j = 0; j < rows.size(); ++j) d[rows[j]] = reward_of(p[j], step_distance_[rows[j]]);
+    }
   }
 }
 

@@ -242,6 +242,95 @@ TEST(ClassBelief, TheSecondRobotOnAPoIIsPaidWhatItAddsAfterTheFirst) {
   EXPECT_NEAR(r.candidate_reward[1][lidar_slot].item<float>(), r.robot_reward[1].item<float>(), 1e-7);
 }
 
+namespace {
+// KL(a ‖ b) of two log-beliefs [C], by hand.
+double kl_of(const torch::Tensor& log_a, const torch::Tensor& log_b) {
+  return (log_a.exp() * (log_a - log_b)).sum().item<double>();
+}
+}  // namespace
+
+// The difference reward (docs/design.md#difference-reward), realised: D_k = G − G_{−k} on the PoI robot k observed,
+// with b_{−k} recovered from a second world of the same seed in which only the camera acts (its reading is the same:
+// it acts first), never from the code under test.
+TEST(ClassBelief, ADifferenceRewardIsTheTeamsGainLessItsGainWithoutTheRobot) {
+  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl).team_reward(TeamReward::kDifference);
+  EXPECT_THROW(PerceivedEnv(small_env_options(5).team_reward(TeamReward::kDifference), env_vae(), 1), Error);
+  PerceivedEnv both(opts, env_vae(), 1), camera(opts, env_vae(), 1);
+  for (auto* env : {&both, &camera}) {
+    env->set_class_belief(hand_belief(0.01));
+    env->reset(0, 5);
+  }
+  const auto b = both.batch();
+  const int target = static_cast<int>(b.candidate_object[0][0].item<int64_t>());
+  const int lidar_slot = slot_of(b, 1, target);
+  ASSERT_GE(lidar_slot, 0);
+  const auto b0 = both.class_log_belief(0)[target].clone();
+  const auto r = both.step(torch::tensor({0, lidar_slot, 4}, torch::kLong));
+  camera.step(torch::tensor({0, 4, 4}, torch::kLong));
+  const auto all = both.class_log_belief(0)[target].clone(), without_lidar = camera.class_log_belief(0)[target].clone();
+  auto without_camera = b0 + all - without_lidar;
+  without_camera = without_camera - without_camera.logsumexp(0);
+  const double team = kl_of(all, b0), lambda = opts.travel_cost();
+  ASSERT_GT(kl_of(without_lidar, b0), 0.01);
+  const double d_camera = team - kl_of(without_camera, b0) - lambda * b.candidate_distance[0][0].item<float>();
+  const double d_lidar = team - kl_of(without_lidar, b0) - lambda * b.candidate_distance[1][lidar_slot].item<float>();
+  ASSERT_TRUE(r.difference_reward.defined());
+  EXPECT_NEAR(r.difference_reward[0].item<float>(), d_camera, 1e-5);
+  EXPECT_NEAR(r.difference_reward[1].item<float>(), d_lidar, 1e-5);
+  EXPECT_EQ(r.difference_reward[2].item<float>(), 0.f);  // NOP
+  // The two credits differ for the camera (the KL of a product of likelihoods is not the sum of the KLs): under credit
+  // in turn it is paid its gain on the prior.
+  EXPECT_GT(std::abs(r.difference_reward[0].item<float>() - r.robot_reward[0].item<float>()), 1e-3);
+  EXPECT_NEAR(r.robot_reward[0].item<float>(),
+              kl_of(without_lidar, b0) - lambda * b.candidate_distance[0][0].item<float>(), 1e-5);
+  // Robots on different PoIs: each difference reward is the robot's own gain.
+  PerceivedEnv apart(opts, env_vae(), 1);
+  apart.set_class_belief(hand_belief(0.01));
+  apart.reset(0, 5);
+  int other = -1;
+  for (int i = 0; i < 4 && other < 0; ++i)
+    if (apart.batch().candidate_object[1][i].item<int64_t>() != target &&
+        apart.batch().candidate_object[1][i].item<int64_t>() >= 0)
+      other = i;
+  ASSERT_GE(other, 0);
+  const auto ra = apart.step(torch::tensor({0, other, 4}, torch::kLong));
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(ra.difference_reward[k].item<float>(), ra.robot_reward[k].item<float>(), 1e-6);
+}
+
+// Expected, the last robot on a PoI is paid what it adds after the others (its reward in turn), every action's reward
+// is the difference reward's, and the first robot's differs from its reward in turn.
+TEST(ClassBelief, AnExpectedDifferenceRewardIsTheGainOnTheBeliefWithoutTheRobot) {
+  std::vector<torch_modules::GaussianNaiveBayes> by{
+      likelihood(torch::tensor({{-2.0, 0.0}, {2.0, 0.0}}), torch::ones({2, 2})),
+      likelihood(torch::tensor({{-1.0, 0.0}, {1.0, 0.0}}), torch::ones({2, 2})),
+      likelihood(torch::tensor({{-1.0, 0.0}, {1.0, 0.0}}), torch::ones({2, 2}))};
+  const ClassBelief belief(by, torch::log(torch::tensor({0.25, 0.75}, torch::kDouble)), 0.0);
+  auto opts = small_env_options(5).reward_measure(RewardMeasure::kClassKl).expected_reward(true);
+  PerceivedEnv turn(opts, env_vae(), 1),
+      diff(PerceivedEnvOptions(opts).team_reward(TeamReward::kDifference), env_vae(), 1);
+  for (auto* env : {&turn, &diff}) {
+    env->set_class_belief(belief);
+    env->reset(0, 5);
+  }
+  const auto b = diff.batch();
+  const int target = static_cast<int>(b.candidate_object[0][0].item<int64_t>());
+  const int lidar_slot = slot_of(b, 1, target);
+  ASSERT_GE(lidar_slot, 0);
+  const auto actions = torch::tensor({0, lidar_slot, 4}, torch::kLong);
+  const auto rt = turn.step(actions), rd = diff.step(actions);
+  EXPECT_TRUE(torch::equal(rt.robot_reward, rd.robot_reward));  // the credit in turn is unchanged
+  EXPECT_FALSE(rt.difference_reward.defined());
+  EXPECT_NEAR(rd.difference_reward[1].item<float>(), rt.robot_reward[1].item<float>(), 1e-5);
+  EXPECT_GT(std::abs(rd.difference_reward[0].item<float>() - rt.robot_reward[0].item<float>()), 1e-4);
+  EXPECT_NEAR(rd.candidate_reward[0][0].item<float>(), rd.difference_reward[0].item<float>(), 1e-7);
+  EXPECT_NEAR(rd.candidate_reward[1][lidar_slot].item<float>(), rd.difference_reward[1].item<float>(), 1e-7);
+  EXPECT_EQ(rd.difference_reward[2].item<float>(), 0.f);
+  // The proximity robot chose NOP: its other actions are still rewarded, on the beliefs the step left.
+  EXPECT_TRUE(rd.candidate_valid[2][0].item<bool>());
+  EXPECT_TRUE(rd.candidate_valid[2][4].item<bool>());
+}
+
 // The team's features (docs/design.md#policy-state): each candidate's class-belief entropy H(b_n) / log C, whoever
 // observed it, and the legs between the candidates, equal to candidate_legs().
 TEST(ClassBelief, EntropyAndLegsInTheStateAreTheTeamsBeliefAndTheCandidateLegs) {

@@ -14,6 +14,7 @@
 
 #include "envs/perceived/perceived_env_util.h"
 #include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/joint_transitions.h"
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"
 #include "m2as/trainers/evaluation/rollout.h"
@@ -298,4 +299,72 @@ TEST(Learner, InTurnTransitionsEndInTheStatesTheRobotsDecidedOnNext) {
   EXPECT_TRUE(found.all().item<bool>()) << found;
   const auto next_claims = next.narrow(1, claims->start, s.env.num_candidates() * claims->width);
   EXPECT_GT(next_claims.sum().item<float>(), 0.f);  // and some of them hold claims
+}
+
+// agent.vdn (docs/design.md#vdn): one team row per world and step, the robots' transitions side by side, with the
+// world's team reward.
+TEST(Learner, WithVdnEachWorldsStepIsOneTeamRowWithTheTeamReward) {
+  EXPECT_NE(error_of([] {
+              Setting::config({"agent.vdn=true", "env.team_reward=individual"});
+            }).find("key 'agent.vdn': needs env.team_reward: sum or mean"),
+            std::string::npos);
+  Setting s({"train.learning_starts=100000", "env.team_reward=sum", "agent.vdn=true"});
+  const int K = s.env.num_robots();
+  const int64_t S = s.env.state_dim(), A = s.env.num_actions();
+  const auto step = s.step(1);
+  ASSERT_EQ(step.rows.numel(), 2 * K);
+  ASSERT_EQ(s.replay.size(), 2);
+  const auto stored = s.replay.get(torch::arange(2));
+  ASSERT_EQ(stored.state.size(1), K * S);
+  for (int w = 0; w < 2; ++w) {
+    EXPECT_EQ(stored.reward[w].item<float>(), step.result.team_reward[w].item<float>());
+    EXPECT_NEAR(step.result.team_reward[w].item<float>(),
+                step.result.robot_reward.narrow(0, w * K, K).sum().item<float>(), 1e-6);
+    const auto heads =
+        agents::decode_team(stored.head.narrow(0, w, 1), K, s.agent.options().network().num_heads() + 1)[0];
+    const auto actions = agents::decode_team(stored.action.narrow(0, w, 1), K, A + 1)[0];
+    for (int k = 0; k < K; ++k) {
+      EXPECT_TRUE(torch::equal(stored.state[w].narrow(0, k * S, S), step.decision.input.state[w * K + k]));
+      EXPECT_TRUE(torch::equal(stored.next_state[w].narrow(0, k * S, S), s.env.batch().state[w * K + k]));
+      EXPECT_EQ(heads[k].item<int64_t>(), s.env.batch().head[w * K + k].item<int64_t>());
+      EXPECT_EQ(actions[k].item<int64_t>(), 0);
+    }
+  }
+}
+
+// agent.vdn with decide_in_turn: a world's team row waits for its next step, and each robot that goes on ends in the
+// state it decided on then; every decision is in exactly one team row.
+TEST(Learner, WithVdnInTurnTeamRowsEndInTheStatesTheRobotsDecidedOnNext) {
+  Setting s({"train.learning_starts=100000", "env.decide_in_turn=true", "env.team_reward=sum", "agent.vdn=true"});
+  const auto* claims = s.env.layout().block(envs::StateLayout::Field::kClaims);
+  ASSERT_NE(claims, nullptr);
+  Follower follower(*claims, s.env.num_candidates());
+  const int K = s.env.num_robots();
+  struct Record : RolloutObserver {
+    int K;
+    int64_t world_steps = 0, decisions = 0;
+    std::vector<torch::Tensor> states;
+    explicit Record(int K) : K(K) {}
+    void on_step(const envs::PerceivedEnv&, const RolloutStep& st) override {
+      world_steps += std::get<0>(torch::_unique(torch::div(st.rows, K, "floor"))).numel();
+      decisions += st.rows.numel();
+      states.push_back(st.decision.input.state);
+    }
+  } record(K);
+  play(s.env, follower, {11, 12}, 2, {&s.learner, &record});
+  ASSERT_EQ(s.replay.size(), record.world_steps);
+  const int64_t S = s.env.state_dim(), A = s.env.num_actions();
+  const auto stored = s.replay.get(torch::arange(s.replay.size()));
+  const auto decided = torch::cat(record.states);
+  const auto heads = agents::decode_team(stored.head, K, s.agent.options().network().num_heads() + 1);
+  EXPECT_EQ((heads >= 0).sum().item<int64_t>(), record.decisions);
+  int64_t checked = 0;
+  for (int64_t j = 0; j < stored.size(); ++j)
+    for (int k = 0; k < K; ++k) {
+      if (!stored.next_mask[j].narrow(0, k * A, A).any().item<bool>()) continue;
+      const auto next = stored.next_state[j].narrow(0, k * S, S);
+      EXPECT_TRUE((decided == next.unsqueeze(0)).all(1).any().item<bool>()) << j << " " << k;
+      ++checked;
+    }
+  EXPECT_GT(checked, 0);
 }

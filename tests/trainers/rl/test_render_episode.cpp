@@ -10,8 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <utility>
 
 #include "envs/perceived/perceived_env_util.h"
 #include "m2as/agents/policy.h"
@@ -49,8 +51,9 @@ const char* kConfig =
     "env: {num_envs: 1, candidates: 4, oracle_samples: 4}\n"
     "agent: {trunk_hidden: [16], head_hidden: [8]}\n";
 
-RLConfig tiny_config() {
+RLConfig tiny_config(const std::vector<std::string>& sets = {}) {
   Config c = Config::parse(kConfig, "tiny.yaml");
+  for (const auto& set : sets) c.apply_override(set);
   return read_rl_config(c);
 }
 
@@ -62,8 +65,9 @@ struct TinyCheckpoint {
   const RLConfig& config = run.config;
   const std::unique_ptr<agents::DQNAgent>& agent = run.agent;
 
-  explicit TinyCheckpoint(const fs::path& dir) : path((dir / "checkpoint.pt").string()) {
-    run.config = tiny_config();
+  explicit TinyCheckpoint(const fs::path& dir, const std::vector<std::string>& sets = {})
+      : path((dir / "checkpoint.pt").string()) {
+    run.config = tiny_config(sets);
     run.vae = m2as::testing::env_vae();
     run.agent = std::make_unique<agents::DQNAgent>(run.config.agent_options(run.vae));
     torch::manual_seed(1);
@@ -130,14 +134,15 @@ TEST(RenderEpisode, WritesOneFramePerStepAndOneCsvRowPerObservation) {
 
   const auto rows = lines_of(read_text(out / "episode.csv"));
   ASSERT_FALSE(rows.empty());
-  EXPECT_EQ(rows[0], "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward");
+  EXPECT_EQ(rows[0], "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward,turn");
   double path = 0;
   int observed = 0;
   for (size_t i = 1; i < rows.size(); ++i) {
     std::stringstream s(rows[i]);
     std::vector<std::string> f;
     for (std::string cell; std::getline(s, cell, ',');) f.push_back(cell);
-    ASSERT_EQ(f.size(), 10u) << rows[i];
+    ASSERT_EQ(f.size(), 11u) << rows[i];
+    EXPECT_EQ(f[10], "0") << "the robots decide at once: " << rows[i];
     EXPECT_GE(std::stoi(f[0]), 1);
     EXPECT_LE(std::stoi(f[0]), T);
     const int k = std::stoi(f[1]);
@@ -190,6 +195,30 @@ TEST(RenderEpisode, EveryBaselinePlays) {
                 9);
     }
   }
+}
+
+// env.decide_in_turn (docs/design.md#in-turn): every step's deciding robots are numbered 1, 2, … in robot order.
+TEST(RenderEpisode, InTurnRowsNameEachRobotsPlaceInTheStepsOrder) {
+  const auto dir = fresh_dir("in_turn");
+  const TinyCheckpoint ck(dir, {"env.decide_in_turn=true"});
+  render_episode(ck.path, kSeed, (dir / "out").string(),
+                 RenderEpisodeOptions().width(400).video(false).progress(false));
+  const auto rows = lines_of(read_text(dir / "out" / "episode.csv"));
+  ASSERT_GT(rows.size(), 1u);
+  std::map<int, std::vector<std::pair<int, int>>> by_step;  // step → (robot, turn)
+  for (size_t i = 1; i < rows.size(); ++i) {
+    std::stringstream s(rows[i]);
+    std::vector<std::string> f;
+    for (std::string cell; std::getline(s, cell, ',');) f.push_back(cell);
+    ASSERT_EQ(f.size(), 11u) << rows[i];
+    by_step[std::stoi(f[0])].emplace_back(std::stoi(f[1]), std::stoi(f[10]));
+  }
+  for (auto& [step, decided] : by_step) {
+    std::sort(decided.begin(), decided.end());
+    for (size_t j = 0; j < decided.size(); ++j)
+      EXPECT_EQ(decided[j].second, static_cast<int>(j) + 1) << "step " << step;
+  }
+  EXPECT_EQ(by_step.at(1).size(), 3u);  // at the first step all three robots decide
 }
 
 TEST(RenderEpisode, ErrorsNameThePathOrThePolicy) {

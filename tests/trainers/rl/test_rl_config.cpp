@@ -18,7 +18,7 @@ using namespace m2as::trainers;
 
 TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
   // The DQN's world must be the one its M²VAE was pretrained on, for both shipped teams.
-  for (const char* name : {"active_sensing.yaml", "class_kl.yaml"}) {
+  for (const char* name : {"active_sensing.yaml", "class_kl.yaml", "team.yaml"}) {
     SCOPED_TRACE(name);
     const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/" + name;
     auto env = Config::load(m2as::testing::env_config_path());
@@ -72,4 +72,16 @@ TEST(Configs, TheRewardHeadIsReadAndRefusedWhereItHasNoTargets) {
       EXPECT_NE(what.find(why), std::string::npos) << what;
     }
   }
+}
+
+// configs/team.yaml is configs/class_kl.yaml with the three levers its comment names, and nothing else: its runs are
+// those of experiments/team_test.yaml's i8_turn bit for bit.
+TEST(Configs, TheRecommendedTeamIsTheClassKlTeamWithItsThreeLevers) {
+  auto team = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/team.yaml");
+  auto levers = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml",
+                             {"env.candidates=8", "env.include_entropy=true", "env.decide_in_turn=true"});
+  const auto a = read_rl_config(team), b = read_rl_config(levers);
+  EXPECT_EQ(a.resolved_yaml, b.resolved_yaml);
+  EXPECT_EQ(a.env.candidates(), 8);
+  EXPECT_TRUE(a.env.decide_in_turn());
 }

@@ -17,6 +17,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "m2as/agents/dqn_agent.h"
@@ -303,6 +304,30 @@ TEST(Train, AShortRunOfTheRecommendedClassKlTeamBeatsNearestOnTeamReturn) {
   EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "nearest", "team_return")) << table;
   EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "random", "team_return")) << table;
   std::cout << table;
+  fs::remove_all(dir);
+}
+
+// The credit levers (docs/design.md#difference-reward, #vdn) on the same short run: each learns a team that beats
+// `random` and `nearest` on the team's return.
+TEST(Train, ShortRunsWithTheDifferenceRewardAndWithVdnBeatNearest) {
+  auto dir = fresh_dir("credit_short");
+  const auto vae = tiny_vae().path;
+  for (const auto& [name, sets] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"difference", {"env.team_reward=difference"}}, {"vdn", {"env.team_reward=sum", "agent.vdn=true"}}}) {
+    SCOPED_TRACE(name);
+    auto c = small_rl();
+    for (const char* set : {"env.reward_measure=class_kl", "env.expected_reward=true", "agent.architecture=equivariant",
+                            "replay.n_step=3", "env.travel_cost=0.7", "train.rounds=40", "train.eval_every=20"})
+      c.apply_override(set);
+    for (const auto& set : sets) c.apply_override(set);
+    run_train(read_rl_config(c), vae, (dir / name).string(), false);
+    const auto table = run_evaluate((dir / name / "checkpoint.pt").string(), {"dqn", "nearest", "random"}, 48,
+                                    (dir / (name + "_eval")).string(), "");
+    const auto json = read_text(dir / (name + "_eval") / "evaluation.json");
+    EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "nearest", "team_return")) << table;
+    EXPECT_GT(json_number(json, "dqn", "team_return"), json_number(json, "random", "team_return")) << table;
+    std::cout << table;
+  }
   fs::remove_all(dir);
 }
 

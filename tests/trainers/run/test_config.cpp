@@ -2,8 +2,10 @@
 // and ranges named with the file, overrides of nested keys, missing or broken files.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/vae/pretrain.h"
@@ -82,4 +84,33 @@ TEST(Config, AnEmptyFileAndAbsurdCountsAreRefused) {
   c.apply_override("data.samples=1000000000000");
   const auto msg = error_of([&] { read_pretrain_config(c); });
   EXPECT_NE(msg.find("key 'data.samples': 1000000000000 would need about"), std::string::npos) << msg;
+}
+
+// `base:` (docs/commands.md#config-files): the base's keys, the file's own laid onto them map by map; a missing base or
+// a cycle is named.
+TEST(Config, ABaseFileIsReadFirstAndTheFilesOwnKeysWin) {
+  const auto dir = fresh_dir("config_base");
+  std::filesystem::create_directories(dir / "sub");
+  std::ofstream(dir / "root.yaml") << "seed: 1\ntrain: {epochs: 2, lr: 0.1}\nmodel: {trunk_hidden: [8, 8]}\n";
+  std::ofstream(dir / "sub" / "mid.yaml") << "base: ../root.yaml\ntrain: {epochs: 5}\n";
+  std::ofstream(dir / "leaf.yaml") << "base: sub/mid.yaml\nmodel: {trunk_hidden: [4]}\nseed: 3\n";
+  auto c = Config::load((dir / "leaf.yaml").string());
+  EXPECT_EQ(c.get_int("seed", 0), 3);
+  EXPECT_EQ(c.get_int("train.epochs", 0), 5);                                      // mid's
+  EXPECT_DOUBLE_EQ(c.get_double("train.lr", 0), 0.1);                              // root's, beside mid's epochs
+  EXPECT_EQ(c.get_int_list("model.trunk_hidden", {}), (std::vector<int64_t>{4}));  // a list replaces
+  EXPECT_FALSE(c.has("base"));
+  EXPECT_NO_THROW(c.check_no_unknown_keys());
+  EXPECT_EQ(c.source(), (dir / "leaf.yaml").string());
+  std::ofstream(dir / "lost.yaml") << "base: nowhere.yaml\n";
+  const auto lost = error_of([&] { Config::load((dir / "lost.yaml").string()); });
+  EXPECT_NE(lost.find("lost.yaml: key 'base': "), std::string::npos) << lost;
+  EXPECT_NE(lost.find("nowhere.yaml does not exist"), std::string::npos) << lost;
+  std::ofstream(dir / "a.yaml") << "base: b.yaml\n";
+  std::ofstream(dir / "b.yaml") << "base: a.yaml\n";
+  EXPECT_NE(error_of([&] { Config::load((dir / "a.yaml").string()); }).find("the bases form a cycle"),
+            std::string::npos);
+  std::ofstream(dir / "list.yaml") << "base: [x.yaml]\n";
+  EXPECT_NE(error_of([&] { Config::load((dir / "list.yaml").string()); }).find("expected the path of another"),
+            std::string::npos);
 }

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "m2as/agents/joint_transitions.h"
 #include "m2as/core/error.h"
 #include "m2as/core/random.h"
 #include "m2as/trainers/rl/slot_permutation.h"
@@ -39,9 +40,10 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   t.state = s.decision.input.state;
   t.head = s.decision.input.head;
   t.action = s.actions;
-  t.reward = cfg_.env.team_reward() == envs::TeamReward::kIndividual
-                 ? res.robot_reward.index_select(0, rows)
-                 : res.team_reward.index_select(0, torch::div(rows, K, "floor"));
+  const auto team = cfg_.env.team_reward();
+  t.reward = team == envs::TeamReward::kIndividual   ? res.robot_reward.index_select(0, rows)
+             : team == envs::TeamReward::kDifference ? res.difference_reward.index_select(0, rows)
+                                                     : res.team_reward.index_select(0, torch::div(rows, K, "floor"));
   auto done = res.robot_done.index_select(0, rows);
   t.next_state = next.state.index_select(0, rows);
   t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
@@ -50,7 +52,9 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
     t.candidate_reward = res.candidate_reward.index_select(0, rows);
     t.candidate_valid = res.candidate_valid.index_select(0, rows);
   }
-  if (!env.options().decide_in_turn()) {
+  if (cfg_.agent.vdn_robots() > 0) {
+    store_team(env, s, t, rows, done);
+  } else if (!env.options().decide_in_turn()) {
     store(env, t, rows, s.step);
   } else {
     // The last step's waiting transitions get the states their robots decided on now (with this step's claims).
@@ -70,6 +74,40 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
     pending_rows_ = rows.index_select(0, goes_on);
   }
   if (sync(true)) learn();
+}
+
+// VDN: the step's rows joined per world (docs/design.md#vdn). With decide_in_turn a world's team row waits for the next
+// step while any of its robots goes on: those robots' next states are the states they decide on then.
+void Learner::store_team(const envs::PerceivedEnv& env, const RolloutStep& s, const agents::Transitions& t,
+                         const torch::Tensor& rows, const torch::Tensor& robot_done) {
+  const int K = env.num_robots();
+  const int64_t heads = agent_.options().network().num_heads();
+  auto store_joined = [&](const agents::Transitions& part, const torch::Tensor& part_rows, int64_t step) {
+    torch::Tensor worlds;
+    const auto world_done = s.result.done.index_select(0, torch::div(part_rows, K, "floor"));
+    auto joint = agents::join_team(part, part_rows, K, heads, world_done, &worlds);
+    if (joint.size() > 0) store(env, joint, worlds, step);
+  };
+  if (!env.options().decide_in_turn()) return store_joined(t, rows, s.step);
+  if (pending_.size() > 0) {
+    auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
+    position.index_put_({rows}, torch::arange(rows.numel()));
+    const auto at = position.index_select(0, pending_rows_);
+    const auto waits = pending_goes_on_.nonzero().flatten();
+    const auto from = at.index_select(0, waits);
+    if ((from < 0).any().item<bool>())
+      throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
+    pending_.next_state.index_copy_(0, waits, s.decision.input.state.index_select(0, from));
+    pending_.next_mask.index_copy_(0, waits, s.decision.input.mask.index_select(0, from));
+    store_joined(pending_, pending_rows_, s.step - 1);
+  }
+  // Worlds that ended now are complete; the others wait, all their rows together.
+  const auto world_done = s.result.done.index_select(0, torch::div(rows, K, "floor"));
+  const auto now = world_done.nonzero().flatten(), later = world_done.logical_not().nonzero().flatten();
+  if (now.numel() > 0) store_joined(t.index_select(now), rows.index_select(0, now), s.step);
+  pending_ = later.numel() > 0 ? t.index_select(later) : agents::Transitions{};
+  pending_rows_ = rows.index_select(0, later);
+  pending_goes_on_ = robot_done.index_select(0, later).logical_not();
 }
 
 void Learner::store(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows,

@@ -39,6 +39,8 @@ struct EpisodeTrace {
   std::vector<std::optional<envs::Pose2>> sensor_poses;
   /// At the end only: per PoI, its final class (the belief's arg max; −1 before the end).
   std::vector<int64_t> final_class;
+  /// env.decide_in_turn: the step's decisions in their order ("1 camera → 3, 2 lidar → NOP, …"); else empty.
+  std::string order;
 };
 
 // Class posteriors of the PoIs, one vector per PoI sized as the class table (classes the
@@ -83,6 +85,7 @@ cv::Mat draw_frame(const envs::PerceivedEnv& env, const torch_modules::GaussianN
   for (const auto& r : w.robots) colours.push_back(envs::modality_colour(r.modality));
   const auto& stats = env.stats(0);
   std::string title = fmt::format("step {}  return {:.2f}  path {:.1f} m", step, stats.team_return, stats.path_length);
+  if (!trace.order.empty()) title += "\nin turn: " + trace.order;
   if (!trace.final_class.empty()) {
     int right = 0;
     for (int n = 0; n < w.num_objects(); ++n) right += trace.final_class[n] == w.objects[n].class_id;
@@ -173,12 +176,26 @@ class EpisodeRecorder : public RolloutObserver {
     // The robots that decided this step and chose NOP (action I): a row each, with no PoI.
     const auto rows = s.rows.accessor<int64_t, 1>();
     const auto actions = s.actions.accessor<int64_t, 1>();
+    // Deciding in turn: each deciding robot's place in the step's order (the rows are in robot order), else 0.
+    const bool in_turn = env.options().decide_in_turn();
+    std::vector<int> turn(env.num_robots(), 0);
     for (int64_t j = 0; j < s.rows.numel(); ++j)
-      if (actions[j] == env.num_candidates()) {
-        const int robot = static_cast<int>(rows[j] % env.num_robots());
-        csv_ += fmt::format("{},{},{},NOP,,,0,0,{},{}\n", s.step, robot, envs::modality_name(w.robots[robot].modality),
-                            s.result.robot_reward[rows[j]].item<double>(), team);
+      if (in_turn) turn[rows[j] % env.num_robots()] = static_cast<int>(j) + 1;
+    trace_.order.clear();
+    for (int64_t j = 0; j < s.rows.numel(); ++j) {
+      const int robot = static_cast<int>(rows[j] % env.num_robots());
+      const auto modality = envs::modality_name(w.robots[robot].modality);
+      if (in_turn) {
+        const auto& events = env.last_events(0);
+        const auto it = std::find_if(events.begin(), events.end(), [&](const auto& e) { return e.robot == robot; });
+        const bool observed = it != events.end() && it->object >= 0;
+        trace_.order += fmt::format("{}{} {} -> {}", j == 0 ? "" : ", ", j + 1, modality,
+                                    observed ? std::to_string(it->object) : std::string("NOP"));
       }
+      if (actions[j] == env.num_candidates())
+        csv_ += fmt::format("{},{},{},NOP,,,0,0,{},{},{}\n", s.step, robot, modality,
+                            s.result.robot_reward[rows[j]].item<double>(), team, turn[robot]);
+    }
     for (const auto& ev : env.last_events(0)) {
       const auto modality = envs::modality_name(w.robots[ev.robot].modality);
       if (ev.object < 0) continue;
@@ -189,9 +206,9 @@ class EpisodeRecorder : public RolloutObserver {
       trace_.kl_this_step[ev.object] += ev.kl;
       // Where it sensed from: its new pose, moved onto the standoff circle facing the PoI.
       trace_.sensor_poses[ev.robot] = envs::observation_pose(w, ev.object, w.robots[ev.robot].pose.position);
-      csv_ += fmt::format("{},{},{},observe,{},{},{},{},{},{}\n", s.step, ev.robot, modality, ev.object,
+      csv_ += fmt::format("{},{},{},observe,{},{},{},{},{},{},{}\n", s.step, ev.robot, modality, ev.object,
                           w.objects[ev.object].class_id, ev.distance, ev.kl,
-                          s.result.robot_reward[ev.robot].item<double>(), team);
+                          s.result.robot_reward[ev.robot].item<double>(), team, turn[ev.robot]);
       what += fmt::format("{}{} -> PoI {} ({:.2f} m, KL {:.3f})", what.empty() ? "" : "; ", modality, ev.object,
                           ev.distance, ev.kl);
     }
@@ -233,7 +250,7 @@ class EpisodeRecorder : public RolloutObserver {
   uint64_t seed_;
   EpisodeTrace trace_;
   std::vector<cv::Mat> frames_;
-  std::string csv_ = "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward\n";
+  std::string csv_ = "step,robot,modality,action,object,true_class,distance,kl,robot_reward,team_reward,turn\n";
   int steps_ = 0;
 };
 

@@ -37,8 +37,9 @@ envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_module
 
 agents::ReplayOptions RLConfig::replay_options(const envs::PerceivedEnv& env) const {
   agents::ReplayOptions o = replay;
-  return o.state_dim(env.state_dim())
-      .num_actions(env.num_actions())
+  const int64_t team = std::max<int64_t>(1, agent.vdn_robots());  // VDN stores team rows (docs/design.md#vdn)
+  return o.state_dim(team * env.state_dim())
+      .num_actions(team * env.num_actions())
       .gamma(agent.gamma())
       .beta_steps(std::max<int64_t>(1, train.rounds() * env.num_envs() * env.max_steps() * train.updates_per_step()));
 }
@@ -83,6 +84,8 @@ RLConfig read_rl_config(Config& c) {
   a.huber_delta(c.get_double("agent.huber_delta", a.huber_delta(), 1e-12));
   a.grad_clip_norm(c.get_double("agent.grad_clip_norm", a.grad_clip_norm(), 0.0));
   a.fused_update(c.get_bool("agent.fused_update", a.fused_update()));
+  const bool vdn = c.get_bool("agent.vdn", false);
+  a.vdn_robots(vdn ? static_cast<int64_t>(e.world().robots().modalities().size()) : 0);
   auto& eps = a.epsilon();
   eps.start(c.get_double("agent.epsilon.start", eps.start(), 0.0, 1.0));
   eps.end(c.get_double("agent.epsilon.end", eps.end(), 0.0, 1.0));
@@ -114,9 +117,18 @@ RLConfig read_rl_config(Config& c) {
       refuse("needs agent.architecture: equivariant");
     if (!e.expected_reward())
       refuse("needs env.expected_reward: true (the candidates' expected rewards are its targets)");
-    if (e.team_reward() != envs::TeamReward::kIndividual)
-      refuse("needs env.team_reward: individual (a team reward is not a function of the robot's own choice)");
+    if (e.team_reward() != envs::TeamReward::kIndividual && e.team_reward() != envs::TeamReward::kDifference)
+      refuse(
+          "needs env.team_reward: individual or difference (a team reward is not a function of the robot's own "
+          "choice)");
+    if (vdn) refuse("not with agent.vdn (the team's Q is trained on the team reward)");
     if (t.slot_permutations() > 0) refuse("not with train.slot_permutations (the equivariant network needs none)");
+  }
+  if (vdn) {  // Q_team = Σ_k Q_k, trained on the team's reward (docs/design.md#vdn)
+    auto refuse = [&](const std::string& why) { throw Error(fmt::format("{}: key 'agent.vdn': {}", c.source(), why)); };
+    if (e.team_reward() != envs::TeamReward::kSum && e.team_reward() != envs::TeamReward::kMean)
+      refuse("needs env.team_reward: sum or mean (the team's Q is the sum of the robots' and learns the team reward)");
+    if (t.slot_permutations() > 0) refuse("not with train.slot_permutations");
   }
   rp.candidate_rewards(net.reward_head());
   t.eval_every(c.get_int("train.eval_every", t.eval_every(), 1));

@@ -3,7 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -45,6 +47,17 @@ void refuse_duplicate_keys(const YAML::Node& node, const std::string& source, co
   }
 }
 
+// `over` laid onto `base`: maps merge key by key (recursively), anything else in `over` replaces what `base` has.
+YAML::Node merged(const YAML::Node& base, const YAML::Node& over) {
+  if (!base.IsDefined() || !base.IsMap() || !over.IsMap()) return YAML::Clone(over);
+  YAML::Node out = YAML::Clone(base);
+  for (const auto& entry : over) {
+    const std::string key = entry.first.Scalar();
+    out[key] = merged(base[key], entry.second);
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string Config::describe(const YAML::Node& n) {
@@ -54,7 +67,33 @@ std::string Config::describe(const YAML::Node& n) {
   return "a map";
 }
 
-Config Config::load(const std::string& path) {
+Config Config::load(const std::string& path) { return load_file(path, {}); }
+
+// A file with `base: OTHER.yaml` is OTHER (its path relative to this file's folder) with this file's keys laid onto it
+// (docs/commands.md#config-files); bases may have bases, but not in a cycle.
+Config Config::load_file(const std::string& path, std::vector<std::string> chain) {
+  const auto canonical = std::filesystem::weakly_canonical(path).string();
+  if (std::find(chain.begin(), chain.end(), canonical) != chain.end())
+    throw Error(fmt::format("{}: key 'base': the bases form a cycle ({} -> {})", chain.front(),
+                            fmt::join(chain, " -> "), canonical));
+  chain.push_back(canonical);
+  Config c = read_file(path);
+  const YAML::Node base = c.root_["base"];
+  if (!base.IsDefined()) return c;
+  if (!base.IsScalar() || base.Scalar().empty())
+    throw Error(
+        fmt::format("{}: key 'base': expected the path of another configuration file, got {}", path, describe(base)));
+  const auto base_path = (std::filesystem::path(path).parent_path() / base.Scalar()).string();
+  if (!std::filesystem::exists(base_path))
+    throw Error(
+        fmt::format("{}: key 'base': {} does not exist (the path is relative to this file's folder)", path, base_path));
+  const Config parent = load_file(base_path, chain);
+  YAML::Node own = YAML::Clone(c.root_);
+  own.remove("base");
+  return Config(merged(parent.root_, own), path);
+}
+
+Config Config::read_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("{}: cannot open the configuration file", path));
   std::stringstream ss;

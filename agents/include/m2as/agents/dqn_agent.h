@@ -80,6 +80,10 @@ struct DQNAgentOptions {
   /// L = Huber(R̂.detach + Ĉ − y) on the taken action + w · mean over the valid actions of
   /// Huber(R̂ − r̄), r̄ the batch's candidate_reward. The TD term does not move R̂.
   TORCH_ARG(double, reward_head_weight) = 1.0;
+  /// K > 0: value decomposition (VDN, Sunehag et al., AAMAS 2018; docs/design.md#vdn). The batches are team rows
+  /// (join_team: K robots' states side by side, head and action encode_team'd) trained on Q_team = Σ_k Q(s_k, a_k)
+  /// against y = R + γ^n Σ_k max Q⁻(s'_k) with the team's reward; acting stays per robot. 0: per-robot DQN.
+  TORCH_ARG(int64_t, vdn_robots) = 0;
   /// Seeds the network initialisation, exploration and replay sampling.
   TORCH_ARG(uint64_t, seed) = 0;
 };
@@ -109,7 +113,7 @@ class DQNAgent {
 
   /// The bootstrap targets y = R + γ^n (1 − done) Q_target(s', a*) [B] (no autograd), with
   /// a* = argmax over the valid actions of s' of Q_online (Double DQN) or of Q_target; a next
-  /// state without valid actions counts as terminal.
+  /// state without valid actions counts as terminal. VDN: the sum of that over the team row's robots.
   torch::Tensor targets(const Transitions& batch);
 
   /// One gradient step on the Huber loss of Q_online(s, a) − y, weighted by `weights` [B]
@@ -156,6 +160,9 @@ class DQNAgent {
 
  private:
   DQNUpdate update_autograd(const Transitions& batch, const torch::Tensor& weights);
+  /// VDN: the team rows' Q_team(s, a) = Σ_k Q_online(s_k, a_k) (with autograd) and targets y [B].
+  torch::Tensor team_q(const Transitions& batch);
+  torch::Tensor team_targets(const Transitions& batch);
   DQNUpdate update_fused(const Transitions& batch, const torch::Tensor& weights);
   void finish_update();
   /// y of targets() from the next-state Q-values of the target network and, for Double DQN, of

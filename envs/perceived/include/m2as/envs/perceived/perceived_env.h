@@ -47,8 +47,11 @@ enum class RewardMeasure { kLatentKl, kClassKl };
 /// rewards (the paper) or their sum, or `individual`: the robot's own reward (its own
 /// information gain minus its travel; the team's return is still reported as the mean). With
 /// a shared belief the robots' own gains add up to the team's, and a robot's own reward is
-/// not blurred by what the others happened to find in the same step.
-enum class TeamReward { kMean, kSum, kIndividual };
+/// not blurred by what the others happened to find in the same step. `difference` (needs
+/// class_kl): the robot's difference reward D_k = G − G_{−k}, the team's information gain in the
+/// step minus the gain it would have had without the robot's observation, on the same beliefs
+/// (StepResult::difference_reward; docs/design.md#difference-reward).
+enum class TeamReward { kMean, kSum, kIndividual, kDifference };
 
 /// Example: `PerceivedEnvOptions().candidates(4).travel_cost(0.5)`.
 struct PerceivedEnvOptions {
@@ -136,6 +139,11 @@ struct StepResult {
   /// the chosen one's being robot_reward; and bool [E·K, A], the actions it holds (an acting
   /// robot's valid ones; none for idle robots and finished worlds).
   torch::Tensor candidate_reward, candidate_valid;
+  /// team_reward difference only (undefined otherwise): float [E·K], each robot's difference reward
+  /// scale · (G − G_{−k}) − λ_d · D (0 for NOP and idle robots); its candidate_reward rows are then
+  /// every action's difference reward (docs/design.md#difference-reward). robot_reward stays the
+  /// credit in turn, whose sum is the team's.
+  torch::Tensor difference_reward;
 };
 
 /// What one robot did in the last step of a world (for rendering and logs).
@@ -322,6 +330,9 @@ class PerceivedEnv {
   StepResult begin_step(std::vector<bool>& was_done);
   void candidate_rewards(int robot, const float* expected_gain, StepResult& out) const;
   void robots_act(int robot, const int64_t* actions, const float* expected_gain, StepResult& out);
+  /// team_reward difference: every observer's D_k (and, expected_reward, every action's) from the step's
+  /// beliefs at its start (`start`, [E, N, C]) and now, less each robot's own log-likelihood step.
+  void difference_rewards(const torch::Tensor& start, const int64_t* actions, StepResult& out);
   double drive_and_observe(int env, int robot, int object, std::vector<float>& readings);
   void end_step(const std::vector<bool>& was_done, StepResult& out);
 
@@ -340,6 +351,12 @@ class PerceivedEnv {
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
   torch::Tensor log_belief_;   // [E, N, C] double: each PoI's class filter (with a class belief)
+  // team_reward difference, per row of the step: the PoI the robot observed (−1: none), its log-belief step
+  // (after − before, double [E·K, C]) and its normalised distance.
+  std::vector<int64_t> step_object_;
+  torch::Tensor step_delta_;
+  std::vector<double> step_distance_;
+  std::vector<char> step_active_;  // the robot decided in this step
   RobotBatch batch_;
   ClassBelief belief_;
   bool record_paths_ = false;

@@ -31,7 +31,8 @@ struct LearningSums {
 /// reordered copies (stored, not counted); then, once the replay holds `train.learning_starts`
 /// transitions and a batch, `train.updates_per_step` updates. With `env.decide_in_turn` a robot's next state is
 /// the one it decides on at its next decision, which holds that step's claims: a transition whose robot goes on waits
-/// for the next step (docs/design.md#in-turn).
+/// for the next step (docs/design.md#in-turn). With agent.vdn the rows of a world are joined into one team row
+/// (agents::join_team; docs/design.md#vdn) and n-step returns run per world.
 ///
 /// In a distributed run every joint step is one global step at which all ranks agree (one small
 /// allreduce) whether each replay is ready and whether any rank still plays; a rank whose worlds
@@ -62,6 +63,9 @@ class Learner : public RolloutObserver {
   void learn();
   /// Stores transitions `t` of batch rows `rows` (1-step, n-step, permuted copies).
   void store(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows, int64_t step);
+  /// agent.vdn: the step's transitions `t` (rows `rows`, robots' done flags `robot_done`) as team rows, one per world.
+  void store_team(const envs::PerceivedEnv& env, const RolloutStep& step, const agents::Transitions& t,
+                  const torch::Tensor& rows, const torch::Tensor& robot_done);
 
   const RLConfig& cfg_;
   agents::DQNAgent& agent_;
@@ -69,8 +73,9 @@ class Learner : public RolloutObserver {
   ProcessGroup& group_;
   std::string checkpoint_;
   std::vector<agents::NStepAccumulator> accumulators_;
-  agents::Transitions pending_;  // decide_in_turn: the last step's transitions of robots that go on …
-  torch::Tensor pending_rows_;   // … and their batch rows
+  agents::Transitions pending_;    // decide_in_turn: the last step's transitions of robots that go on …
+  torch::Tensor pending_rows_;     // … and their batch rows (VDN: every row of a world that goes on …
+  torch::Tensor pending_goes_on_;  // … and which of them wait for their next state)
   int64_t round_ = 0, transitions_ = 0, synced_decisions_ = 0;
   LearningSums sums_;
 };

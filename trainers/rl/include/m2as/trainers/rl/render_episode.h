@@ -37,11 +37,13 @@ struct RenderEpisodeOptions {
 /// world, reset with `seed`) and writes into `out_dir` (created if missing):
 ///  - frame_000.png (the start), frame_001.png … frame_T.png (after each of the T joint steps);
 ///  - episode.csv: `step,robot,modality,action,object,true_class,distance,kl,robot_reward,
-///    team_reward`, one row per observation (action `observe`) and per NOP a robot chose
+///    team_reward,turn`, one row per observation (action `observe`) and per NOP a robot chose
 ///    (action `NOP`, no object): step from 1, true_class the PoI's class, distance in metres,
 ///    kl the raw KL of the embedding before and after, robot_reward the robot's own reward
 ///    (scale · KL − λ_d · distance, what it learns from with env.team_reward individual),
-///    team_reward that of the whole joint step;
+///    team_reward that of the whole joint step, turn the robot's place in the step's order with
+///    env.decide_in_turn (1 decides first; 0 when the robots decide at once), which the frames'
+///    titles also write ("in turn: 1 camera -> 3, 2 lidar -> NOP, …");
 ///  - the last frame marks every PoI [right] or [wrong: c] by the evaluation's classifier;
 ///  - episode.avi, the frames as an MJPG video, where OpenCV can write one (else a note on
 ///    stderr and no video).

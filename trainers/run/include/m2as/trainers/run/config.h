@@ -17,7 +17,9 @@ namespace m2as::trainers {
 
 class Config {
  public:
-  /// Reads a YAML file; m2as::Error for a missing, empty or unparsable file or a non-map top level.
+  /// Reads a YAML file; m2as::Error for a missing, empty or unparsable file or a non-map top level. A file whose
+  /// top level has `base: OTHER.yaml` (relative to its folder) is OTHER with the file's own keys laid onto it,
+  /// map by map (a value or list replaces the base's).
   static Config load(const std::string& path);
   /// Reads a YAML file and applies `--set key=value` overrides in order.
   static Config load(const std::string& path, const std::vector<std::string>& overrides);
@@ -75,6 +77,10 @@ class Config {
 
  private:
   Config(YAML::Node root, std::string source) : root_(root), source_(std::move(source)) {}
+  /// load() with the files whose bases are being read (canonical paths), to refuse a cycle.
+  static Config load_file(const std::string& path, std::vector<std::string> chain);
+  /// One file, without its base.
+  static Config read_file(const std::string& path);
   YAML::Node lookup(const std::string& key) const;
   void record(const std::string& key, const YAML::Node& value);
   [[noreturn]] void fail(const std::string& key, const std::string& expected, const YAML::Node& got) const;
