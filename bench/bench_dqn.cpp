@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/joint_transitions.h"
 #include "m2as/agents/replay.h"
 
 namespace {
@@ -110,7 +111,57 @@ void BM_EquivariantAct(benchmark::State& state) {
   torch::set_num_threads(threads_before);
 }
 
+// The recommended team's update (configs/team.yaml: equivariant network, I = 8, per slot μ ∈ R², D, H and the M = 3
+// claim bits; trunk 128 → 128, heads 64; autograd and torch::optim::Adam), per robot (Arg 0) and with VDN (Arg 1,
+// docs/design.md#vdn): a batch of 64 rows, which VDN's are team rows of K = 3 robots each. One thread. Items = robot
+// transitions (VDN: 3 per row), so items/s compare the cost per transition learnt from.
+void BM_EquivariantUpdate(benchmark::State& state) {
+  const bool vdn = state.range(0) == 1;
+  const int64_t I = 8, A = I + 1, K = 3, batch = 64, n = 20000;
+  const std::vector<int64_t> blocks{2, 1, 1, 3};
+  int64_t S = 0;
+  for (int64_t w : blocks) S += w * I;
+  const int threads_before = at::get_num_threads();
+  torch::set_num_threads(1);
+  DQNAgent agent(DQNAgentOptions(torch_modules::MultiHeadDQNOptions(S, A, kHeads)
+                                     .architecture(torch_modules::DQNArchitecture::kEquivariant)
+                                     .candidate_blocks(blocks))
+                     .batch_size(batch)
+                     .vdn_robots(vdn ? K : 0)
+                     .seed(0));
+  const int64_t width = vdn ? K : 1;
+  ReplayBuffer replay(ReplayOptions(n, width * S, width * A));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(3);
+  const int64_t rows = n * width;
+  auto mask = at::rand({rows, A}, gen) < 0.7;
+  mask.select(1, A - 1).fill_(true);
+  auto head = torch::arange(rows, torch::kLong).remainder(K), action = at::randint(A, {rows}, gen, torch::kLong);
+  Transitions t{at::randn({rows, S}, gen),
+                head,
+                action,
+                at::randn({rows}, gen),
+                at::randn({rows, S}, gen),
+                mask,
+                (at::rand({rows}, gen) < 0.1).to(torch::kFloat),
+                torch::full({rows}, 0.95f)};
+  if (vdn) {  // every K consecutive rows one world's robots
+    const auto world_done = t.done.to(torch::kBool);
+    t.discount = torch::Tensor();
+    t = join_team(t, torch::arange(rows, torch::kLong), K, kHeads, world_done);
+  }
+  replay.add(t);
+  for (int k = 0; k < 5; ++k) agent.train_step(replay);
+  for (auto _ : state) benchmark::DoNotOptimize(agent.train_step(replay).loss);
+  state.SetItemsProcessed(state.iterations() * batch * width);
+  state.counters["threads"] = at::get_num_threads();
+  state.counters["updates/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  torch::set_num_threads(threads_before);
+}
+
 }  // namespace
+
+BENCHMARK(BM_EquivariantUpdate)->ArgNames({"vdn"})->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 BENCHMARK(BM_EquivariantAct)->ArgNames({"set_layer"})->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->UseRealTime();
 

@@ -85,3 +85,18 @@ TEST(Configs, TheRecommendedTeamIsTheClassKlTeamWithItsThreeLevers) {
   EXPECT_EQ(a.env.candidates(), 8);
   EXPECT_TRUE(a.env.decide_in_turn());
 }
+
+// A stored configuration written before an option existed reads now with the option's default, so that --resume and
+// `m2as experiment` take the run as today's; one this version cannot read comes back as it was stored.
+TEST(Configs, AStoredConfigWithoutANewerKeyReadsWithItsDefault) {
+  auto c = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml");
+  const auto now = read_rl_config(c).resolved_yaml;
+  const std::string key = "  vdn: false\n";
+  const auto at = now.find(key);
+  ASSERT_NE(at, std::string::npos) << now;
+  const auto older = now.substr(0, at) + now.substr(at + key.size());
+  EXPECT_NE(older, now);
+  EXPECT_EQ(stored_config_as_read_now(older, "old.yaml"), now);
+  const std::string unreadable = now + "agent_typo: 1\n";
+  EXPECT_EQ(stored_config_as_read_now(unreadable, "typo.yaml"), unreadable);
+}

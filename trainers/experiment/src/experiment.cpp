@@ -89,8 +89,7 @@ bool finished(const fs::path& dir) { return fs::exists(run_evaluation(dir)); }
 void check_same_config(const fs::path& dir, const RLConfig& cfg) {
   const auto ckpt = dir / run_file_name(RunFile::kCheckpoint);
   if (!fs::exists(ckpt)) return;
-  Config stored = Config::parse(RLCheckpoint::read(ckpt.string()).config_yaml(), ckpt.string());
-  if (read_rl_config(stored).resolved_yaml != cfg.resolved_yaml)
+  if (stored_config_as_read_now(RLCheckpoint::read(ckpt.string()).config_yaml(), ckpt.string()) != cfg.resolved_yaml)
     throw Error(
         fmt::format("{}: holds a run of another configuration than the experiment's (remove the folder or "
                     "use another --out)",

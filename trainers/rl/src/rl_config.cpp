@@ -152,4 +152,13 @@ RLConfig read_rl_config(Config& c) {
   return r;
 }
 
+std::string stored_config_as_read_now(const std::string& stored, const std::string& source) {
+  try {
+    Config c = Config::parse(stored, source);
+    return read_rl_config(c).resolved_yaml;
+  } catch (const Error&) {
+    return stored;
+  }
+}
+
 }  // namespace m2as::trainers

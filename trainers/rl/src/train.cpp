@@ -58,7 +58,7 @@ TrainedRun resumed_run(RunSession& session, const RLConfig& cfg, std::optional<R
   ResumeCheckpoint picked =
       session.pick_checkpoint([](const std::string& b, const std::string& n) { RLCheckpoint::from_bytes(b, n); });
   ck = RLCheckpoint::from_bytes(std::move(picked.bytes), picked.path);
-  session.check_resumed_config(picked, ck->config_yaml(), cfg.resolved_yaml);
+  session.check_resumed_config(picked, stored_config_as_read_now(ck->config_yaml(), picked.path), cfg.resolved_yaml);
   const int W = session.group().world_size();
   if (ck->world_size() != W)
     throw Error(

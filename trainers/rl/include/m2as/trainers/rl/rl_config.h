@@ -74,4 +74,9 @@ envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_module
 /// Reads every key (range checks, choices from the enums' name tables) and rejects unknown ones.
 RLConfig read_rl_config(Config& config);
 
+/// A run's stored configuration (`source` names it) as this version reads it, defaults included: a run written before
+/// an option existed has no key for it, and the option's default fills in, so that `--resume` and `m2as experiment`
+/// compare it with today's configuration key for key. One this version cannot read is returned as stored.
+std::string stored_config_as_read_now(const std::string& stored, const std::string& source);
+
 }  // namespace m2as::trainers
