@@ -6,6 +6,9 @@ with the two-stage bootstrap of docs/design.md#metrics (runs with replacement, t
 
   /usr/bin/python3 scripts/paired_across.py --policy lookahead \
       --team runs/team_test/i8_turn/vae-0/seed-1/eval,... --base runs/team_test/i4/vae-0/baselines,...
+
+--policy dqn pairs two learnt teams; --return-scale multiplies the team's returns first (1/3 puts a team trained on the
+team's sum, VDN, in the mean's units: docs/active_sensing.md#credit).
 """
 import argparse
 import csv
@@ -25,6 +28,7 @@ def main():
     p.add_argument('--team', required=True, help='evaluation folders of the team, comma-separated, one per run')
     p.add_argument('--base', required=True, help='evaluation folders holding the baseline, one per run, same order')
     p.add_argument('--policy', required=True, help='the baseline policy in the --base folders')
+    p.add_argument('--return-scale', type=float, default=1.0, help="factor on the team's returns (default 1)")
     a = p.parse_args()
     teams, bases = a.team.split(','), a.base.split(',')
     if len(teams) != len(bases):
@@ -35,7 +39,8 @@ def main():
         common = sorted(set(team) & set(base))
         if not common:
             raise SystemExit(f'paired_across: {t} and {b} share no episode')
-        runs.append(np.array([[float(team[e][k]) - float(base[e][k]) for k in KEYS] for e in common]))
+        scale = {k: a.return_scale if k == 'team_return' else 1.0 for k in KEYS}
+        runs.append(np.array([[scale[k] * float(team[e][k]) - float(base[e][k]) for k in KEYS] for e in common]))
     rng = np.random.default_rng(0)
     point = np.concatenate(runs).mean(0)
     boot = []
