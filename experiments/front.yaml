@@ -1,6 +1,6 @@
 # The accuracy-travel front of the coordinating team (docs/active_sensing.md#front): every object in view, the class
 # belief's entropy and deciding in turn, over the travel cost λ_d, on the test block, against stop-aware greedy and
-# lookahead at the same λ_d (both act on it), tour and clairvoyant; 2 M²VAEs × 5 training seeds (run: 2 × 2, λ_d 0.5 2 × 5).
+# lookahead at the same λ_d (both act on it), tour and clairvoyant; 2 M²VAEs × 5 training seeds.
 #   bash scripts/headline.sh   # once: the two M²VAEs (runs/headline/vae-{1,2})
 #   m2as experiment --config experiments/front.yaml --out runs/front
 # Paths are relative to the working directory (the repository's root).

@@ -110,6 +110,12 @@ TEST(Config, ABaseFileIsReadFirstAndTheFilesOwnKeysWin) {
   std::ofstream(dir / "b.yaml") << "base: a.yaml\n";
   EXPECT_NE(error_of([&] { Config::load((dir / "a.yaml").string()); }).find("the bases form a cycle"),
             std::string::npos);
+  std::ofstream(dir / "device.yaml") << "base: /dev/zero\n";  // would never end if read
+  EXPECT_NE(error_of([&] { Config::load((dir / "device.yaml").string()); }).find("is not a configuration file"),
+            std::string::npos);
+  std::ofstream(dir / "folder.yaml") << "base: sub\n";
+  EXPECT_NE(error_of([&] { Config::load((dir / "folder.yaml").string()); }).find("is not a configuration file"),
+            std::string::npos);
   std::ofstream(dir / "list.yaml") << "base: [x.yaml]\n";
   EXPECT_NE(error_of([&] { Config::load((dir / "list.yaml").string()); }).find("expected the path of another"),
             std::string::npos);

@@ -87,6 +87,8 @@ Config Config::load_file(const std::string& path, std::vector<std::string> chain
   if (!std::filesystem::exists(base_path))
     throw Error(
         fmt::format("{}: key 'base': {} does not exist (the path is relative to this file's folder)", path, base_path));
+  if (!std::filesystem::is_regular_file(base_path))  // a folder, a device, a pipe: never read as a config
+    throw Error(fmt::format("{}: key 'base': {} is not a configuration file", path, base_path));
   const Config parent = load_file(base_path, chain);
   YAML::Node own = YAML::Clone(c.root_);
   own.remove("base");
