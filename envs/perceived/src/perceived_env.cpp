@@ -343,9 +343,9 @@ StepResult PerceivedEnv::step(const torch::Tensor& actions) {
   }
   const float* expected_gain = expected.defined() ? expected.data_ptr<float>() : nullptr;
   const bool difference = options_.team_reward() == TeamReward::kDifference;
-  torch::Tensor start;  // difference: the class beliefs before the step
+  torch::Tensor start;  // difference, realised: the class beliefs before the step
   if (difference) {
-    start = log_belief_.clone();
+    if (!options_.expected_reward()) start = log_belief_.clone();
     step_object_.assign(E * K, -1);
     step_distance_.assign(E * K, 0.0);
     step_delta_ = torch::zeros({E * K, log_belief_.size(2)}, torch::kDouble);

@@ -353,6 +353,8 @@ TEST(Learner, WithVdnInTurnTeamRowsEndInTheStatesTheRobotsDecidedOnNext) {
   } record(K);
   play(s.env, follower, {11, 12}, 2, {&s.learner, &record});
   ASSERT_EQ(s.replay.size(), record.world_steps);
+  // Only each world's last team row is terminal (one episode per world): a row that waited is not.
+  EXPECT_EQ((s.replay.get(torch::arange(s.replay.size())).done == 1).sum().item<int64_t>(), 2);
   const int64_t S = s.env.state_dim(), A = s.env.num_actions();
   const auto stored = s.replay.get(torch::arange(s.replay.size()));
   const auto decided = torch::cat(record.states);

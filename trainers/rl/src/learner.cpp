@@ -13,6 +13,22 @@
 
 namespace m2as::trainers {
 
+namespace {
+
+// decide_in_turn: where the rows `waiting` (batch rows) decided in this step, positions into its rows `rows`; a row
+// that did not decide (a robot that went on must) is an error.
+torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
+                                 const torch::Tensor& waiting) {
+  auto position = torch::full({env.num_envs() * env.num_robots()}, -1, torch::kLong);
+  position.index_put_({rows}, torch::arange(rows.numel()));
+  const auto at = position.index_select(0, waiting);
+  if ((at < 0).any().item<bool>())
+    throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
+  return at;
+}
+
+}  // namespace
+
 Learner::Learner(const RLConfig& config, agents::DQNAgent& agent, agents::ReplayBuffer& replay, int num_rows,
                  ProcessGroup& group, std::string checkpoint)
     : cfg_(config), agent_(agent), replay_(replay), group_(group), checkpoint_(std::move(checkpoint)) {
@@ -59,11 +75,7 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   } else {
     // The last step's waiting transitions get the states their robots decided on now (with this step's claims).
     if (pending_.size() > 0) {
-      auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
-      position.index_put_({rows}, torch::arange(rows.numel()));
-      const auto at = position.index_select(0, pending_rows_);
-      if ((at < 0).any().item<bool>())
-        throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
+      const auto at = decision_positions(env, rows, pending_rows_);
       pending_.next_state = s.decision.input.state.index_select(0, at);
       pending_.next_mask = s.decision.input.mask.index_select(0, at);
       store(env, pending_, pending_rows_, s.step - 1);
@@ -82,29 +94,26 @@ void Learner::store_team(const envs::PerceivedEnv& env, const RolloutStep& s, co
                          const torch::Tensor& rows, const torch::Tensor& robot_done) {
   const int K = env.num_robots();
   const int64_t heads = agent_.options().network().num_heads();
-  auto store_joined = [&](const agents::Transitions& part, const torch::Tensor& part_rows, int64_t step) {
+  // `world_done`: per row, whether its world's episode ended with the rows' step.
+  auto store_joined = [&](const agents::Transitions& part, const torch::Tensor& part_rows,
+                          const torch::Tensor& world_done, int64_t step) {
     torch::Tensor worlds;
-    const auto world_done = s.result.done.index_select(0, torch::div(part_rows, K, "floor"));
     auto joint = agents::join_team(part, part_rows, K, heads, world_done, &worlds);
     if (joint.size() > 0) store(env, joint, worlds, step);
   };
-  if (!env.options().decide_in_turn()) return store_joined(t, rows, s.step);
-  if (pending_.size() > 0) {
-    auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
-    position.index_put_({rows}, torch::arange(rows.numel()));
-    const auto at = position.index_select(0, pending_rows_);
+  const auto world_done = s.result.done.index_select(0, torch::div(rows, K, "floor"));
+  if (!env.options().decide_in_turn()) return store_joined(t, rows, world_done, s.step);
+  if (pending_.size() > 0) {  // the last step's worlds went on: their rows are not terminal
     const auto waits = pending_goes_on_.nonzero().flatten();
-    const auto from = at.index_select(0, waits);
-    if ((from < 0).any().item<bool>())
-      throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
+    const auto from = decision_positions(env, rows, pending_rows_.index_select(0, waits));
     pending_.next_state.index_copy_(0, waits, s.decision.input.state.index_select(0, from));
     pending_.next_mask.index_copy_(0, waits, s.decision.input.mask.index_select(0, from));
-    store_joined(pending_, pending_rows_, s.step - 1);
+    store_joined(pending_, pending_rows_, torch::zeros({pending_rows_.numel()}, torch::kBool), s.step - 1);
   }
   // Worlds that ended now are complete; the others wait, all their rows together.
-  const auto world_done = s.result.done.index_select(0, torch::div(rows, K, "floor"));
   const auto now = world_done.nonzero().flatten(), later = world_done.logical_not().nonzero().flatten();
-  if (now.numel() > 0) store_joined(t.index_select(now), rows.index_select(0, now), s.step);
+  if (now.numel() > 0)
+    store_joined(t.index_select(now), rows.index_select(0, now), world_done.index_select(0, now), s.step);
   pending_ = later.numel() > 0 ? t.index_select(later) : agents::Transitions{};
   pending_rows_ = rows.index_select(0, later);
   pending_goes_on_ = robot_done.index_select(0, later).logical_not();
