@@ -135,6 +135,23 @@ train:
   eval_episodes: 32
   checkpoint_every: 10
 
+curiosity:              # the intrinsic curiosity module (ICM, Pathak et al. 2017; docs/design.md#curiosity); off here
+  icm: false            # add the ICM's intrinsic return to every sampled batch's rewards
+  information: true     # keep the environment's information reward (false: only its travel cost; needs team_reward individual)
+  input: state          # what the ICM observes: state (the policy state) | readings (the last raw reading; no M2VAE)
+  end_reward: 0.0       # per PoI the class belief classifies correctly at the episode's end, to each robot's last transition
+  eta: 0.3              # the normalised intrinsic reward's standard deviation (normalize), or the paper's eta
+  normalize: true       # divide by the running standard deviation of the raw reward (Burda et al. 2019)
+  beta: 0.2             # loss (1 - beta) inverse + beta forward (the paper)
+  feature_dim: 32
+  encoder_hidden: [128]
+  inverse_hidden: [256]
+  forward_hidden: [256]
+  lr: 0.001
+  batch_size: 64
+  updates_per_update: 1 # ICM updates per DQN update
+  grad_clip_norm: 40.0
+
 evaluate:               # m2as evaluate (seeds from 10^9 on are never used in training)
   episodes: 200
   seed: 1000000000

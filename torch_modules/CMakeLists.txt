@@ -1,4 +1,4 @@
-# m2as_torch_modules: pure nn modules (M²VAE, MultiHeadDQN), the naive-Bayes classifier on embeddings and Adam's
+# m2as_torch_modules: pure nn modules (M²VAE, MultiHeadDQN, ICM), the naive-Bayes classifier on embeddings and Adam's
 # state in an archive. No file I/O, no config.
 m2as_library(m2as_torch_modules torch_modules
   src/adam_state.cpp
@@ -7,5 +7,6 @@ m2as_library(m2as_torch_modules torch_modules
   src/m2vae.cpp
   src/multi_head_dqn.cpp
   src/flat_parameters.cpp
-  src/naive_bayes.cpp)
+  src/naive_bayes.cpp
+  src/icm.cpp)
 target_link_libraries(m2as_torch_modules PUBLIC m2as_core torch)

@@ -41,7 +41,7 @@ target_link_libraries(m2as_trainers_vae PUBLIC m2as_trainers_run m2as_torch_modu
 m2as_room(m2as_trainers_rl rl
   rl/src/rl_config.cpp rl/src/learner.cpp rl/src/slot_permutation.cpp rl/src/round_metrics.cpp
   rl/src/training_plots.cpp rl/src/rl_checkpoint.cpp rl/src/policy_export.cpp rl/src/train.cpp
-  rl/src/evaluate_run.cpp rl/src/render_episode.cpp)
+  rl/src/evaluate_run.cpp rl/src/render_episode.cpp rl/src/curiosity_probe.cpp)
 target_link_libraries(m2as_trainers_rl PUBLIC m2as_trainers_vae m2as_trainers_evaluation m2as_trainers_world
   m2as_trainers_plot m2as_trainers_run m2as_agents PRIVATE m2as_opencv)
 

@@ -443,8 +443,11 @@ void DQNAgent::finish_update() {
   }
 }
 
-DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) {
+DQNUpdate DQNAgent::train_step(ReplayBuffer& replay) { return train_step(replay, {}); }
+
+DQNUpdate DQNAgent::train_step(ReplayBuffer& replay, const BatchHook& reshape) {
   auto sample = replay.sample(options_.batch_size(), gen_);
+  if (reshape) reshape(sample.batch);
   auto result = update(sample.batch, replay.options().prioritized() ? sample.weights : torch::Tensor());
   replay.update_priorities(sample.indices, result.td_errors);
   return result;

@@ -45,7 +45,8 @@ torch::Tensor read(torch::serialize::InputArchive& archive, const std::string& k
 
 int64_t ReplayBuffer::bytes_needed(const ReplayOptions& o) {
   const int64_t row =
-      2 * o.state_dim() * 4 + 8 + 8 + 4 + o.num_actions() + 4 + 4 + (o.candidate_rewards() ? o.num_actions() * 5 : 0);
+      2 * o.state_dim() * 4 + 8 + 8 + 4 + o.num_actions() + 4 + 4 + (o.candidate_rewards() ? o.num_actions() * 5 : 0) +
+      (o.curiosity_dim() > 0 ? (o.n_step() + 1) * o.curiosity_dim() * 4 + o.n_step() * (8 + o.num_actions()) : 0);
   int64_t tree = 0;
   if (o.prioritized()) {
     int64_t leaves = 1;
@@ -88,6 +89,13 @@ ReplayBuffer::ReplayBuffer(ReplayOptions options) : options_(std::move(options))
     data_.candidate_reward = torch::zeros({C, A});
     data_.candidate_valid = torch::zeros({C, A}, torch::kBool);
   }
+  require(o.curiosity_dim() >= 0, fmt::format("curiosity_dim must be >= 0, got {}", o.curiosity_dim()));
+  if (o.curiosity_dim() > 0) {
+    const int64_t n = o.n_step();
+    data_.curiosity_obs = torch::zeros({C, n + 1, o.curiosity_dim()});
+    data_.curiosity_action = torch::full({C, n}, -1, torch::kLong);
+    data_.curiosity_mask = torch::zeros({C, n, A}, torch::kBool);
+  }
   if (o.prioritized()) tree_ = std::make_unique<SumTree>(C);
 }
 
@@ -108,6 +116,12 @@ void ReplayBuffer::add(const Transitions& t) {
     rows.candidate_reward = field(t.candidate_reward, "candidate_reward", {n, A}, torch::kFloat, true);
     rows.candidate_valid = field(t.candidate_valid, "candidate_valid", {n, A}, torch::kBool, false);
   }
+  const int64_t X = options_.curiosity_dim(), window = options_.n_step();
+  if (X > 0) {
+    rows.curiosity_obs = field(t.curiosity_obs, "curiosity_obs", {n, window + 1, X}, torch::kFloat, true);
+    rows.curiosity_action = field(t.curiosity_action, "curiosity_action", {n, window}, torch::kLong, false);
+    rows.curiosity_mask = field(t.curiosity_mask, "curiosity_mask", {n, window, A}, torch::kBool, false);
+  }
   // Rows beyond the capacity would be overwritten within this call: keep the last C.
   const int64_t skip = std::max<int64_t>(0, n - C), k = n - skip;
   if (skip > 0) rows = rows.index_select(torch::arange(skip, n));
@@ -124,6 +138,11 @@ void ReplayBuffer::add(const Transitions& t) {
   if (options_.candidate_rewards()) {
     put(data_.candidate_reward, rows.candidate_reward);
     put(data_.candidate_valid, rows.candidate_valid);
+  }
+  if (X > 0) {
+    put(data_.curiosity_obs, rows.curiosity_obs);
+    put(data_.curiosity_action, rows.curiosity_action);
+    put(data_.curiosity_mask, rows.curiosity_mask);
   }
   if (tree_)
     for (int64_t j = 0; j < k; ++j) tree_->set((next_ + skip + j) % C, max_priority_);
@@ -214,6 +233,11 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive) const {
     archive.write("candidate_reward", stored(data_.candidate_reward));
     archive.write("candidate_valid", stored(data_.candidate_valid));
   }
+  if (options_.curiosity_dim() > 0) {
+    archive.write("curiosity_obs", stored(data_.curiosity_obs));
+    archive.write("curiosity_action", stored(data_.curiosity_action));
+    archive.write("curiosity_mask", stored(data_.curiosity_mask));
+  }
   if (tree_) archive.write("priorities", torch::tensor(tree_->leaves(), torch::kDouble));
 }
 
@@ -252,6 +276,12 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive) {
   if (options_.candidate_rewards()) {
     fill(data_.candidate_reward, "candidate_reward");
     fill(data_.candidate_valid, "candidate_valid");
+  }
+  if (options_.curiosity_dim() > 0) {
+    fill(data_.curiosity_obs, "curiosity_obs");
+    fill(data_.curiosity_action, "curiosity_action");
+    fill(data_.curiosity_mask, "curiosity_mask");
+    data_.curiosity_action.narrow(0, size, options_.capacity() - size).fill_(-1);
   }
   size_ = size;
   next_ = next;

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "agents/transitions_util.h"
 #include "m2as/agents/n_step.h"
 #include "m2as/agents/transitions.h"
+#include "m2as/core/error.h"
 #include "torch_util.h"
 
 using namespace m2as;
@@ -112,4 +114,43 @@ TEST_F(NStepReturns, EachTransitionKeepsItsFirstStepsCandidateRewards) {
   auto x = numbered(0, 1);
   x.done = torch::tensor({1.f});
   EXPECT_FALSE(plain.push(x).candidate_reward.defined());
+}
+
+// A 1-step curiosity window for numbered transition t: o_t = (t, −t), o_{t+1} = (t + 1, −t − 1), the action t % A,
+// valid actions a <= t % A (docs/design.md#curiosity).
+static Transitions with_window(int t) {
+  Transitions x = numbered(t, 1);
+  x.curiosity_obs = torch::tensor({1.f * t, -1.f * t, t + 1.f, -t - 1.f}).view({1, 2, 2});
+  x.curiosity_action = torch::tensor({{static_cast<int64_t>(t % kA)}});
+  x.curiosity_mask = torch::arange(kA).le(t % kA).view({1, 1, kA});
+  return x;
+}
+
+TEST_F(NStepReturns, EachRowCarriesTheWindowOfItsStepsPaddedAfterAnEnd) {
+  NStepAccumulator acc(3, 0.9);
+  std::vector<Transitions> out;
+  for (int t = 0; t < 5; ++t) {
+    auto x = with_window(t);
+    x.done = torch::tensor({t == 4 ? 1.f : 0.f});
+    out.push_back(acc.push(x));
+  }
+  auto all = cat(out);
+  ASSERT_EQ(all.size(), 5);
+  ASSERT_EQ(all.curiosity_obs.sizes(), (std::vector<int64_t>{5, 4, 2}));
+  for (int64_t i = 0; i < 5; ++i) {
+    const int t = static_cast<int>(all.state[i][0].item<float>());
+    const int m = std::min(3, 5 - t);  // steps the row sums: 3, or what is left before the end
+    for (int j = 0; j <= 3; ++j) {
+      const float want = j <= m ? static_cast<float>(t + j) : 0.f;  // o_{t+j}, zeros after o_{t+m}
+      EXPECT_EQ(all.curiosity_obs[i][j][0].item<float>(), want) << "row " << i << " step " << j;
+      if (j == 3) continue;
+      EXPECT_EQ(all.curiosity_action[i][j].item<int64_t>(), j < m ? (t + j) % kA : -1) << i << " " << j;
+      EXPECT_EQ(all.curiosity_mask[i][j].sum().item<int64_t>(), j < m ? (t + j) % kA + 1 : 0) << i << " " << j;
+    }
+  }
+  // Steps whose window is not 1-step are refused.
+  auto bad = with_window(0);
+  bad.curiosity_obs = torch::zeros({1, 3, 2});
+  bad.curiosity_action = torch::zeros({1, 2}, torch::kLong);
+  EXPECT_THROW(acc.push(bad), Error);
 }

@@ -249,3 +249,35 @@ TEST_F(Replay, CandidateRewardsTravelWithTheirTransition) {
   plain.add(t);
   EXPECT_FALSE(plain.sample(4, gen).batch.candidate_reward.defined());
 }
+
+TEST_F(Replay, CuriosityWindowsTravelWithTheirTransition) {
+  const int64_t n = 2, X = 3;
+  auto opts = ReplayOptions(16, kS, kA).n_step(n).curiosity_dim(X);
+  ReplayBuffer a(opts);
+  auto t = numbered(0, 10);
+  // Row i's window: observations i + j / 10 at step j, actions (i + j) % A, valid actions all.
+  t.curiosity_obs = (t.reward.view({10, 1, 1}) + torch::arange(n + 1, torch::kFloat).view({1, n + 1, 1}) / 10)
+                        .expand({10, n + 1, X})
+                        .clone();
+  t.curiosity_action = (torch::arange(10).view({10, 1}) + torch::arange(n).view({1, n})).remainder(kA);
+  t.curiosity_mask = torch::ones({10, n, kA}, torch::kBool);
+  a.add(t);
+  auto gen = generator(3);
+  auto s = a.sample(32, gen);
+  ASSERT_TRUE(s.batch.curiosity_obs.defined());
+  EXPECT_TRUE(torch::equal(s.batch.curiosity_obs.select(1, 0).select(1, 0), s.batch.reward));
+  EXPECT_TRUE(torch::equal(s.batch.curiosity_action.select(1, 0), s.batch.reward.to(torch::kLong).remainder(kA)));
+  auto b = saved_and_loaded(a, opts);
+  auto ga = generator(7), gb = generator(7);
+  auto sa = a.sample(16, ga), sb = b.sample(16, gb);
+  EXPECT_TRUE(torch::equal(sa.batch.curiosity_obs, sb.batch.curiosity_obs));
+  EXPECT_TRUE(torch::equal(sa.batch.curiosity_action, sb.batch.curiosity_action));
+  EXPECT_TRUE(torch::equal(sa.batch.curiosity_mask, sb.batch.curiosity_mask));
+  try {  // a row without its window is refused, naming the field
+    a.add(numbered(20, 2));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'curiosity_obs'"), std::string::npos) << e.what();
+  }
+  EXPECT_GT(ReplayBuffer::bytes_needed(opts), ReplayBuffer::bytes_needed(ReplayOptions(16, kS, kA).n_step(n)));
+}

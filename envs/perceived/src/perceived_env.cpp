@@ -83,6 +83,7 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
           fmt::format("perceived environment: the M2VAE's '{}' input has size {} but the world's {} gives {} values",
                       modality_name(m), vae_dim, modality_name(m), sensor_dim));
     heads_.push_back(head);
+    reading_width_ = std::max(reading_width_, sensor_dim);
   }
   layout_ = options_.layout(latent_dim_, static_cast<int>(names.size()));
   for (int c = 0; c < options_.world().classes().size(); ++c)
@@ -377,6 +378,8 @@ StepResult PerceivedEnv::begin_step(std::vector<bool>& was_done) {
   out.kl = torch::zeros({E * K});
   out.class_information = torch::zeros({E * K});
   out.distance = torch::zeros({E * K});
+  out.travel_cost = torch::zeros({E * K});
+  out.readings = torch::zeros({E * K, reading_width_});
   out.robot_done = torch::zeros({E * K}, torch::kBool);
   out.done = torch::zeros({E}, torch::kBool);
   was_done.resize(E);
@@ -455,8 +458,11 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
     class_info = info.to(torch::kFloat).contiguous();
   }
   auto reward = out.robot_reward.accessor<float, 1>();
+  auto travel_out = out.travel_cost.accessor<float, 1>();
   auto kl_out = out.kl.accessor<float, 1>();
   auto class_out = out.class_information.accessor<float, 1>();
+  const auto x = fused.readings.size(1);
+  out.readings.index_put_({fused.env * K + k, torch::indexing::Slice(0, x)}, fused.readings);
   const float* gain = options_.reward_measure() == RewardMeasure::kClassKl
                           ? (class_info.defined() ? class_info.data_ptr<float>() : nullptr)
                           : fused.gain.data_ptr<float>();
@@ -469,6 +475,7 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
     kl_out[e * K + k] = gain[j];
     if (class_info.defined()) class_out[e * K + k] = class_info.data_ptr<float>()[j];
     reward[e * K + k] = reward_of(expected_gain ? rows_gain[j] : static_cast<double>(gain[j]), rows_dist[j]);
+    travel_out[e * K + k] = static_cast<float>(options_.travel_cost() * rows_dist[j]);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <functional>
 #include <limits>
 #include <map>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "envs/perceived/perceived_env_util.h"
+#include "m2as/agents/curiosity.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/joint_transitions.h"
 #include "m2as/agents/replay.h"
@@ -37,18 +39,32 @@ struct Setting {
   agents::DQNAgent agent;
   agents::ReplayBuffer replay;
   ProcessGroup group;
+  std::unique_ptr<agents::Curiosity> curiosity;
   Learner learner;
 
-  explicit Setting(const std::vector<std::string>& sets, int worlds = 2)
+  explicit Setting(const std::vector<std::string>& sets, int worlds = 2, bool with_curiosity = false)
       : cfg(config(sets)),
         env(cfg.env, m2as::testing::env_vae(), worlds),
         agent(cfg.agent_options(env.vae())),
         replay(cfg.replay_options(env)),
-        learner(cfg, agent, replay, env.num_envs() * env.num_robots(), group, "no/checkpoint.pt") {
+        curiosity(with_curiosity ? std::make_unique<agents::Curiosity>(cfg.curiosity_options(env.vae())) : nullptr),
+        learner(cfg, agent, replay, env.num_envs() * env.num_robots(), group, "no/checkpoint.pt", curiosity.get()) {
+    if (cfg.env.reward_measure() == envs::RewardMeasure::kClassKl) env.set_class_belief(belief(cfg));
     std::vector<uint64_t> seeds;
     for (int e = 0; e < worlds; ++e) seeds.push_back(11 + e);
     env.reset_all(seeds);
     learner.start_round(0);
+  }
+
+  // A class belief for the world's classes on the latent space: per modality, class means drawn from a fixed seed,
+  // unit variances, a uniform prior.
+  static envs::ClassBelief belief(const RLConfig& cfg) {
+    const int64_t C = cfg.env.world().classes().size();
+    torch::manual_seed(7);
+    std::vector<torch_modules::GaussianNaiveBayes> by(3);
+    const auto prior = torch::full({C}, -std::log(static_cast<double>(C)), torch::kDouble);
+    for (auto& nb : by) nb.set_state(torch::randn({C, 2}), torch::ones({C, 2}), prior.to(torch::kFloat));
+    return envs::ClassBelief(std::move(by), prior);
   }
 
   // The small config of the training tests with `sets` applied as --set overrides.
@@ -369,4 +385,97 @@ TEST(Learner, WithVdnInTurnTeamRowsEndInTheStatesTheRobotsDecidedOnNext) {
       ++checked;
     }
   EXPECT_GT(checked, 0);
+}
+
+// curiosity.information false: the robots learn from their travel cost alone; every row carries its 1-step window
+// of policy states, and n-step rows the window of their steps (docs/design.md#curiosity).
+TEST(Learner, WithCuriosityRowsCarryTheirWindowAndTheRewardIsTheTravelAlone) {
+  Setting s({"train.learning_starts=100000", "env.team_reward=individual", "env.travel_cost=0.5", "curiosity.icm=true",
+             "curiosity.information=false"},
+            2, /*curiosity=*/true);
+  const auto step = s.step(1);
+  const int64_t n = step.rows.numel();
+  ASSERT_EQ(s.replay.size(), n);
+  const auto stored = s.replay.get(torch::arange(n));
+  EXPECT_TRUE(torch::equal(stored.reward, -step.result.travel_cost.index_select(0, step.rows)));
+  EXPECT_TRUE((stored.reward < 0).all().item<bool>());  // every robot drove to its first candidate
+  EXPECT_TRUE(torch::equal(stored.curiosity_obs.select(1, 0), step.decision.input.state));
+  EXPECT_TRUE(torch::equal(stored.curiosity_obs.select(1, 1), stored.next_state));
+  EXPECT_TRUE(torch::equal(stored.curiosity_action.select(1, 0), step.actions));
+  EXPECT_TRUE(torch::equal(stored.curiosity_mask.select(1, 0), step.decision.input.mask));
+  // The travel cost is λ_d times the normalised distance: the information part is gone from the reward.
+  const auto info =
+      step.result.robot_reward.index_select(0, step.rows) + step.result.travel_cost.index_select(0, step.rows);
+  EXPECT_TRUE(torch::allclose(info, step.result.kl.index_select(0, step.rows), 1e-5, 1e-6));
+}
+
+// curiosity.input readings: o_t is the robot's last reading (zeros at the start), o_{t+1} the one it just took.
+TEST(Learner, ReadingWindowsHoldTheLastAndTheNewReading) {
+  Setting s(
+      {"train.learning_starts=100000", "env.team_reward=individual", "curiosity.icm=true", "curiosity.input=readings"},
+      2, /*curiosity=*/true);
+  const auto first = s.step(1);
+  const int64_t n = first.rows.numel();
+  const auto a = s.replay.get(torch::arange(n));
+  ASSERT_EQ(a.curiosity_obs.size(2), s.env.reading_width());
+  EXPECT_TRUE(torch::equal(a.curiosity_obs.select(1, 0), torch::zeros({n, s.env.reading_width()})));
+  EXPECT_TRUE(torch::equal(a.curiosity_obs.select(1, 1), first.result.readings.index_select(0, first.rows)));
+  EXPECT_GT(a.curiosity_obs.select(1, 1).abs().sum().item<double>(), 0);
+  const auto second = s.step(2);
+  const auto b = s.replay.get(torch::arange(n, n + second.rows.numel()));
+  // Each robot's o_t now is what it read in the first step.
+  auto position = torch::full({s.env.num_envs() * s.env.num_robots()}, -1, torch::kLong);
+  position.index_put_({first.rows}, torch::arange(n));
+  EXPECT_TRUE(torch::equal(b.curiosity_obs.select(1, 0),
+                           a.curiosity_obs.select(1, 1).index_select(0, position.index_select(0, second.rows))));
+}
+
+// curiosity.end_reward: a robot that stops before its world's episode is over waits; its last transition is stored
+// when the world ends, with end_reward per PoI the team's class belief classifies correctly then.
+TEST(Learner, TheEndRewardIsPaidOnEachRobotsLastTransitionWhenItsWorldEnds) {
+  Setting s({"train.learning_starts=100000", "env.team_reward=individual", "env.reward_measure=class_kl",
+             "curiosity.end_reward=0.25"},
+            1);
+  const int K = s.env.num_robots();
+  // Step 1: robot 0 stops (NOP), the others observe their first candidate.
+  const auto& b = s.env.batch();
+  RolloutStep st;
+  st.step = 1;
+  st.rows = b.active.nonzero().flatten();
+  st.decision.input = {b.state.index_select(0, st.rows), b.head.index_select(0, st.rows),
+                       b.mask.index_select(0, st.rows)};
+  st.actions = torch::zeros({K}, torch::kLong);
+  st.actions[0] = s.env.num_candidates();
+  st.result = s.env.step(st.actions);
+  s.learner.on_step(s.env, st);
+  EXPECT_EQ(s.replay.size(), K - 1);  // robot 0's terminal row waits
+  // Then every robot stops: the world is over, every held and final row is stored with its end reward.
+  const auto& b2 = s.env.batch();
+  RolloutStep last;
+  last.step = 2;
+  last.rows = b2.active.nonzero().flatten();
+  ASSERT_EQ(last.rows.numel(), K - 1);
+  last.decision.input = {b2.state.index_select(0, last.rows), b2.head.index_select(0, last.rows),
+                         b2.mask.index_select(0, last.rows)};
+  last.actions = torch::full({K - 1}, s.env.num_candidates(), torch::kLong);
+  auto all = torch::full({K}, s.env.num_candidates(), torch::kLong);
+  last.result = s.env.step(all);
+  ASSERT_TRUE(last.result.done[0].item<bool>());
+  s.learner.on_step(s.env, last);
+  ASSERT_EQ(s.replay.size(), 2 * K - 1);
+  int64_t right = 0;
+  const auto guess = s.env.class_log_belief(0).argmax(1);
+  for (size_t o = 0; o < s.env.world(0).objects.size(); ++o)
+    right += guess[static_cast<int64_t>(o)].item<int64_t>() == s.env.world(0).objects[o].class_id;
+  const auto stored = s.replay.get(torch::arange(2 * K - 1));
+  int paid = 0;
+  for (int64_t j = 0; j < 2 * K - 1; ++j) {
+    if (stored.done[j].item<float>() < 0.5) {
+      continue;
+    }
+    ++paid;
+    // Terminal rows: the NOPs (reward 0) plus the end reward.
+    EXPECT_FLOAT_EQ(stored.reward[j].item<float>(), static_cast<float>(0.25 * right)) << j;
+  }
+  EXPECT_EQ(paid, K);  // every robot's last transition, robot 0's included
 }

@@ -100,3 +100,36 @@ TEST(Configs, AStoredConfigWithoutANewerKeyReadsWithItsDefault) {
   const std::string unreadable = now + "agent_typo: 1\n";
   EXPECT_EQ(stored_config_as_read_now(unreadable, "typo.yaml"), unreadable);
 }
+
+// curiosity.* (docs/design.md#curiosity): read onto the module's options, and refused where it cannot work.
+TEST(Configs, CuriosityIsReadAndRefusedWhereItCannotWork) {
+  const std::string path = std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml";
+  auto ok = Config::load(path, {"curiosity.icm=true", "curiosity.information=false", "curiosity.input=readings",
+                                "curiosity.eta=0.2", "curiosity.feature_dim=16", "curiosity.end_reward=0.1"});
+  const auto r = read_rl_config(ok);
+  EXPECT_TRUE(r.curiosity.icm());
+  EXPECT_FALSE(r.curiosity.information());
+  EXPECT_EQ(r.curiosity.input(), CuriosityInput::kReadings);
+  EXPECT_DOUBLE_EQ(r.curiosity.options().icm().eta(), 0.2);
+  EXPECT_EQ(r.curiosity.options().icm().feature_dim(), 16);
+  EXPECT_DOUBLE_EQ(r.curiosity.end_reward(), 0.1);
+  for (const auto& [sets, why] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"curiosity.information=false"}, "leaves only the travel cost"},
+           {{"curiosity.icm=true", "curiosity.information=false", "env.team_reward=mean"},
+            "needs env.team_reward: individual"},
+           {{"curiosity.end_reward=1", "env.team_reward=sum"}, "needs env.team_reward: individual"},
+           {{"curiosity.icm=true", "env.team_reward=sum", "agent.vdn=true"}, "not with agent.vdn"},
+           {{"curiosity.icm=true", "agent.reward_head=true"}, "not with agent.reward_head"},
+           {{"curiosity.input=pixels"}, "pixels"}}) {
+    SCOPED_TRACE(sets.front());
+    auto c = Config::load(path, sets);
+    try {
+      read_rl_config(c);
+      FAIL() << "no error";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("curiosity."), std::string::npos) << what;
+      EXPECT_NE(what.find(why), std::string::npos) << what;
+    }
+  }
+}

@@ -3,9 +3,11 @@
 // empty cells for what a round did not have, the reduction by field and the progress fields.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
+#include "m2as/trainers/rl/curiosity_probe.h"
 #include "m2as/trainers/rl/round_metrics.h"
 #include "trainers/two_ranks.h"
 
@@ -95,6 +97,26 @@ TEST(RoundMetrics, TheRowLeavesEmptyWhatTheRoundDidNotHave) {
   EXPECT_EQ(names, (std::vector<std::string>{"eps", "return", "eval_return", "eval_acc", "eval_mia", "loss"}));
 }
 
+// With the curiosity module the row gains its columns at the end; without, the header is unchanged (so a run of an
+// older version resumes).
+TEST(RoundMetrics, TheCuriosityColumnsComeLastAndOnlyWithTheModule) {
+  const auto plain = RoundMetrics::header(), with = RoundMetrics::header(true);
+  ASSERT_EQ(with.size(), plain.size() + 6);
+  EXPECT_TRUE(std::equal(plain.begin(), plain.end(), with.begin()));
+  EXPECT_EQ(std::vector<std::string>(with.end() - 6, with.end()),
+            (std::vector<std::string>{"icm_loss", "icm_inverse_loss", "icm_forward_loss", "intrinsic_return",
+                                      "probe_icm_reward", "probe_class_information"}));
+  RoundMetrics m;
+  m.curiosity = true;
+  m.learning = UpdateMeans{0.1, 0.2, 0.3, 0.4, 0.5, 1.5, 2.5, 3.5, 4.5};
+  m.probe = CuriosityProbe{0.05, 0.6};
+  const auto row = m.row();
+  EXPECT_EQ(row[row.size() - 6].second, 1.5);
+  EXPECT_EQ(row[row.size() - 3].second, 4.5);
+  EXPECT_EQ(row[row.size() - 2].second, 0.05);
+  EXPECT_EQ(row.back().second, 0.6);
+}
+
 TEST(RoundMetrics, AReductionSumsEveryFieldIntoItselfOverTheRanks) {
   // Rank r's field i holds (i + 1) · 10^r: the sum of field i over two ranks is 11 (i + 1), and a
   // field summed into another's place would show.
@@ -106,7 +128,7 @@ TEST(RoundMetrics, AReductionSumsEveryFieldIntoItselfOverTheRanks) {
   };
   int fields = 0;
   totals_of(0).for_each_field([&](double&) { ++fields; });
-  EXPECT_EQ(fields, 10);
+  EXPECT_EQ(fields, 14);  // the curiosity module's four included
   std::vector<RoundTotals> reduced(2);
   m2as::testing::two_ranks([&](ProcessGroup& g) { reduced[g.rank()] = reduce_round_totals(g, totals_of(g.rank())); });
   for (auto& r : reduced) {

@@ -215,6 +215,56 @@ TEST(Train, ResumeGivesTheSameNumbersAsAnUninterruptedRun) {
   fs::remove_all(dir / "split");
 }
 
+// The curiosity module (docs/design.md#curiosity): a run that learns from the ICM's reward alone resumes bit for bit
+// (ICM, its Adam and moments, windows in the replay), logs the probe's rewards at every evaluation, and its checkpoint
+// evaluates as any other; the raw-readings ICM with the end reward trains too.
+TEST(Train, AnIcmRunResumesExactlyLogsItsProbeAndEvaluates) {
+  auto dir = fresh_dir("icm");
+  const auto vae = tiny_vae().path;
+  const std::vector<std::string> icm{"curiosity.icm=true", "curiosity.information=false", "env.team_reward=individual",
+                                     "env.travel_cost=0.3", "replay.n_step=2"};
+  auto make = [&](const std::vector<std::string>& extra) {
+    auto c = small_rl();
+    for (const auto& s : icm) c.apply_override(s);
+    for (const auto& s : extra) c.apply_override(s);
+    return read_rl_config(c);
+  };
+  run_train(make({}), vae, (dir / "full").string(), false);
+  run_train(make({"train.rounds=2"}), vae, (dir / "split").string(), false);
+  run_train(make({}), vae, (dir / "split").string(), /*resume=*/true);
+  const auto a = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string()).restore();
+  const auto b = RLCheckpoint::read((dir / "split" / "checkpoint.pt").string()).restore();
+  ASSERT_TRUE(a.curiosity && b.curiosity);
+  EXPECT_GT(a.curiosity->updates(), 0);
+  EXPECT_EQ(a.curiosity->updates(), b.curiosity->updates());
+  EXPECT_EQ(a.curiosity->moments().state()[0].item<double>(), b.curiosity->moments().state()[0].item<double>());
+  for (const auto& p : a.curiosity->module()->named_parameters())
+    EXPECT_TRUE(torch::equal(p.value(), b.curiosity->module()->named_parameters()[p.key()])) << p.key();
+  for (const auto& p : a.agent->online()->named_parameters())
+    EXPECT_TRUE(torch::equal(p.value(), b.agent->online()->named_parameters()[p.key()])) << p.key();
+  const auto rows = csv_rows(read_text(dir / "full" / "metrics.csv"));
+  const auto split_rows = csv_rows(read_text(dir / "split" / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 4u);
+  for (size_t r = 0; r < rows.size(); ++r)
+    for (const char* column : {"icm_loss", "intrinsic_return", "probe_icm_reward", "loss"})
+      if (rows[r].count(column)) EXPECT_EQ(rows[r].at(column), split_rows[r].at(column)) << column << " " << r;
+  ASSERT_TRUE(rows[1].count("probe_icm_reward"));  // evaluated every 2 rounds
+  EXPECT_GT(rows[1].at("probe_icm_reward"), 0);
+  EXPECT_GT(rows[1].at("probe_class_information"), 0);
+  EXPECT_GT(rows[3].at("icm_loss"), 0);
+  // It evaluates like any other checkpoint: the ICM is not needed for that.
+  const auto table =
+      run_evaluate((dir / "full" / "checkpoint.pt").string(), {"dqn", "nearest"}, 8, (dir / "eval").string(), "");
+  EXPECT_NE(table.find("dqn"), std::string::npos) << table;
+  // The raw-readings ICM with the extrinsic end reward.
+  run_train(make({"curiosity.input=readings", "curiosity.end_reward=0.1", "env.reward_measure=class_kl"}), vae,
+            (dir / "readings").string(), false);
+  const auto r = RLCheckpoint::read((dir / "readings" / "checkpoint.pt").string()).restore();
+  ASSERT_TRUE(r.curiosity);
+  EXPECT_EQ(r.curiosity->options().icm().input_dim(), 96);  // the camera's 32 × RGB, the widest reading
+  fs::remove_all(dir);
+}
+
 TEST(Train, CheckpointsThatDoNotFitAreRefused) {
   auto dir = fresh_dir("bad");
   const auto vae = tiny_vae().path;

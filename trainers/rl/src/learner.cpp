@@ -27,11 +27,29 @@ torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Ten
   return at;
 }
 
+// The PoIs of world `env` whose class belief's most probable class is their true one.
+int64_t correctly_classified(const envs::PerceivedEnv& env, int e) {
+  const auto belief = env.class_log_belief(e);
+  if (!belief.defined()) throw Error("train: curiosity.end_reward needs the class belief (a run fitted without one)");
+  const auto guess = belief.argmax(1).contiguous();
+  const auto& objects = env.world(e).objects;
+  int64_t right = 0;
+  for (size_t n = 0; n < objects.size(); ++n) right += guess.data_ptr<int64_t>()[n] == objects[n].class_id;
+  return right;
+}
+
 }  // namespace
 
 Learner::Learner(const RLConfig& config, agents::DQNAgent& agent, agents::ReplayBuffer& replay, int num_rows,
-                 ProcessGroup& group, std::string checkpoint)
-    : cfg_(config), agent_(agent), replay_(replay), group_(group), checkpoint_(std::move(checkpoint)) {
+                 ProcessGroup& group, std::string checkpoint, agents::Curiosity* curiosity)
+    : cfg_(config),
+      agent_(agent),
+      replay_(replay),
+      group_(group),
+      checkpoint_(std::move(checkpoint)),
+      curiosity_(curiosity) {
+  if (config.curiosity.icm() != (curiosity != nullptr))
+    throw Error("train: curiosity.icm and the learner's curiosity module disagree");
   for (int r = 0; r < num_rows; ++r) accumulators_.emplace_back(replay.options());
   transitions_ = replay.size();
   synced_decisions_ = agent.decisions();
@@ -64,6 +82,14 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   t.next_state = next.state.index_select(0, rows);
   t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
   t.done = done.to(torch::kFloat);
+  t.mask = s.decision.input.mask;
+  if (!cfg_.curiosity.information()) t.reward = -res.travel_cost.index_select(0, rows);  // individual only
+  if (curiosity_ && cfg_.curiosity.input() == CuriosityInput::kReadings) {               // the window is known now
+    t.curiosity_obs = readings_.window(env, s, {});
+    t.curiosity_action = s.actions.unsqueeze(1);
+    t.curiosity_mask = s.decision.input.mask.unsqueeze(1);
+  }
+  if (held_.size() > 0) release_held(env, res, s.step);
   if (cfg_.replay.candidate_rewards()) {  // the reward head's targets (read_rl_config checks the env makes them)
     t.candidate_reward = res.candidate_reward.index_select(0, rows);
     t.candidate_valid = res.candidate_valid.index_select(0, rows);
@@ -71,7 +97,7 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   if (cfg_.agent.vdn_robots() > 0) {
     store_team(env, s, t, rows, done);
   } else if (!env.options().decide_in_turn()) {
-    store(env, t, rows, s.step);
+    deliver(env, t, rows, s.step, res);
   } else {
     // The last step's waiting transitions get the states their robots decided on now (with this step's claims).
     if (pending_.size() > 0) {
@@ -81,7 +107,7 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
       store(env, pending_, pending_rows_, s.step - 1);
     }
     const auto ends = done.nonzero().flatten(), goes_on = done.logical_not().nonzero().flatten();
-    if (ends.numel() > 0) store(env, t.index_select(ends), rows.index_select(0, ends), s.step);
+    if (ends.numel() > 0) deliver(env, t.index_select(ends), rows.index_select(0, ends), s.step, res);
     pending_ = goes_on.numel() > 0 ? t.index_select(goes_on) : agents::Transitions{};
     pending_rows_ = rows.index_select(0, goes_on);
   }
@@ -119,8 +145,59 @@ void Learner::store_team(const envs::PerceivedEnv& env, const RolloutStep& s, co
   pending_goes_on_ = robot_done.index_select(0, later).logical_not();
 }
 
-void Learner::store(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows,
+void Learner::deliver(const envs::PerceivedEnv& env, const agents::Transitions& t, const torch::Tensor& rows,
+                      int64_t step, const envs::StepResult& result) {
+  if (cfg_.curiosity.end_reward() <= 0) return store(env, t, rows, step);
+  const int K = env.num_robots();
+  const auto world_over = result.done.index_select(0, torch::div(rows, K, "floor"));
+  const auto terminal = t.done > 0.5;
+  const auto waits = terminal.logical_and(world_over.logical_not());
+  const auto now = waits.logical_not().nonzero().flatten(), later = waits.nonzero().flatten();
+  if (later.numel() > 0) {
+    held_ = agents::cat({held_, t.index_select(later)});
+    held_rows_ =
+        held_rows_.defined() ? torch::cat({held_rows_, rows.index_select(0, later)}) : rows.index_select(0, later);
+  }
+  if (now.numel() == 0) return;
+  auto ready = t.index_select(now);
+  const auto ready_rows = rows.index_select(0, now);
+  // The rows whose episode and world ended now are paid the end reward.
+  const auto ends = terminal.index_select(0, now).logical_and(world_over.index_select(0, now));
+  ready.reward = ready.reward + ends.to(torch::kFloat) * end_rewards(env, ready_rows);
+  store(env, ready, ready_rows, step);
+}
+
+void Learner::release_held(const envs::PerceivedEnv& env, const envs::StepResult& result, int64_t step) {
+  const auto over = result.done.index_select(0, torch::div(held_rows_, env.num_robots(), "floor"));
+  const auto now = over.nonzero().flatten(), later = over.logical_not().nonzero().flatten();
+  if (now.numel() == 0) return;
+  auto ready = held_.index_select(now);
+  const auto ready_rows = held_rows_.index_select(0, now);
+  ready.reward = ready.reward + end_rewards(env, ready_rows);
+  held_ = later.numel() > 0 ? held_.index_select(later) : agents::Transitions{};
+  held_rows_ = held_rows_.index_select(0, later);
+  store(env, ready, ready_rows, step);
+}
+
+torch::Tensor Learner::end_rewards(const envs::PerceivedEnv& env, const torch::Tensor& rows) const {
+  const int K = env.num_robots();
+  auto out = torch::zeros({rows.numel()});
+  const auto r = rows.accessor<int64_t, 1>();
+  for (int64_t j = 0; j < rows.numel(); ++j) {
+    const int e = static_cast<int>(r[j] / K);
+    out[j] = cfg_.curiosity.end_reward() * static_cast<double>(correctly_classified(env, e));
+  }
+  return out;
+}
+
+void Learner::store(const envs::PerceivedEnv& env, const agents::Transitions& given, const torch::Tensor& rows,
                     int64_t step) {
+  agents::Transitions t = given;
+  if (curiosity_ && !t.curiosity_obs.defined()) {  // curiosity.input state: the 1-step window (s_t, s_{t+1})
+    t.curiosity_obs = torch::stack({t.state, t.next_state}, 1);
+    t.curiosity_action = t.action.unsqueeze(1);
+    t.curiosity_mask = t.mask.unsqueeze(1);
+  }
   if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
     replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
                                 derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + step))));
@@ -158,7 +235,19 @@ void Learner::learn() {
   for (int64_t u = 0; u < cfg_.train.updates_per_step(); ++u) {
     agents::DQNUpdate upd;
     try {
-      upd = agent_.train_step(replay_);
+      if (!curiosity_) {
+        upd = agent_.train_step(replay_);
+      } else {  // the intrinsic return of the ICM as it is now, then the ICM learns (docs/design.md#curiosity)
+        upd = agent_.train_step(replay_, [&](agents::Transitions& batch) {
+          const auto intrinsic = curiosity_->intrinsic_returns(batch, agent_.options().gamma());
+          sums_.intrinsic_return += intrinsic.mean().item<double>();
+          batch.reward = batch.reward + intrinsic;
+        });
+        const auto icm = curiosity_->train_step(replay_);
+        sums_.icm_loss += icm.loss;
+        sums_.icm_inverse_loss += icm.inverse_loss;
+        sums_.icm_forward_loss += icm.forward_loss;
+      }
     } catch (const Error& e) {
       throw Error(fmt::format("train: round {}: {}; stopped, the last good checkpoint {} is kept", round_ + 1, e.what(),
                               std::filesystem::exists(checkpoint_) ? checkpoint_ : std::string("(none yet)")));

@@ -44,6 +44,11 @@ void save_rl_checkpoint(const std::string& path, const TrainedRun& run, const RL
   }
   run.agent->save(agent_archive);
   archive.write("agent", agent_archive);
+  if (run.curiosity) {
+    torch::serialize::OutputArchive curiosity_archive;
+    run.curiosity->save(curiosity_archive);
+    archive.write("curiosity", curiosity_archive);
+  }
   archive.write("has_replay", c10::IValue(what.replay() != nullptr));
   if (what.replay()) {
     what.replay()->save(replay_archive);
@@ -61,11 +66,16 @@ void save_rl_checkpoint(const std::string& path, const TrainedRun& run, const RL
   save_archive(archive, path, what.keep_previous());
 }
 
-std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay) {
+std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay,
+                            const agents::Curiosity* curiosity) {
   torch::serialize::OutputArchive part, replay_archive;
   replay.save(replay_archive);
   part.write("replay", replay_archive);
   part.write("generator", agent.generator().get_state());
+  if (curiosity) {  // the rank's own batches and reward moments (its ICM is rank 0's)
+    part.write("curiosity_generator", curiosity->generator().get_state());
+    part.write("curiosity_moments", curiosity->moments().state());
+  }
   std::ostringstream out;
   part.save_to(out);
   return out.str();
@@ -202,7 +212,21 @@ void RLCheckpoint::restore_replay(agents::ReplayBuffer& replay) const {
   }
 }
 
-void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay) const {
+void RLCheckpoint::restore_curiosity(agents::Curiosity& curiosity) const {
+  try {
+    torch::serialize::InputArchive a;
+    if (!archive_->try_read("curiosity", a))
+      throw Error("holds no curiosity module (written by a run without curiosity.icm)");
+    curiosity.load(a);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", path_, e.what()));
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: the curiosity module does not fit the config ({})", path_, data::error_text(e)));
+  }
+}
+
+void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay,
+                                agents::Curiosity* curiosity) const {
   if (rank == 0) return restore_replay(replay);
   if (rank >= world_size_)
     throw Error(fmt::format("{}: holds the state of {} process(es), not of rank {}", path_, world_size_, rank));
@@ -224,6 +248,13 @@ void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::Repla
     replay.load(replay_archive);
     part.read("generator", generator);
     agent.generator().set_state(generator);
+    if (curiosity) {
+      torch::Tensor curiosity_generator, moments;
+      part.read("curiosity_generator", curiosity_generator);
+      part.read("curiosity_moments", moments);
+      curiosity->generator().set_state(curiosity_generator);
+      curiosity->set_moments(moments);
+    }
   } catch (const Error& e) {
     throw Error(fmt::format("{}: rank {}'s part: {}", path_, rank, e.what()));
   } catch (const std::exception& e) {
@@ -264,6 +295,10 @@ TrainedRun RLCheckpoint::restore(const RLConfig& config, const std::vector<std::
     if (sets.empty()) throw;
     throw Error(fmt::format("{}: the trained network cannot serve the changed state ({}); the overrides were: {}",
                             path_, e.what(), fmt::join(sets, " ")));
+  }
+  if (run.config.curiosity.icm() && sets.empty()) {  // training goes on with it; an evaluation needs none
+    run.curiosity = std::make_unique<agents::Curiosity>(run.config.curiosity_options(run.vae));
+    restore_curiosity(*run.curiosity);
   }
   run.round = round_;
   return run;

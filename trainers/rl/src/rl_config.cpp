@@ -6,8 +6,18 @@
 #include <algorithm>
 
 #include "m2as/core/error.h"
+#include "m2as/core/random.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/world/world_config.h"
+
+namespace m2as {
+template <>
+const EnumNames<trainers::CuriosityInput>& enum_names<trainers::CuriosityInput>() {
+  static const EnumNames<trainers::CuriosityInput> n{{trainers::CuriosityInput::kState, "state"},
+                                                     {trainers::CuriosityInput::kReadings, "readings"}};
+  return n;
+}
+}  // namespace m2as
 
 namespace m2as::trainers {
 
@@ -40,9 +50,67 @@ agents::ReplayOptions RLConfig::replay_options(const envs::PerceivedEnv& env) co
   const int64_t team = std::max<int64_t>(1, agent.vdn_robots());  // VDN stores team rows (docs/design.md#vdn)
   return o.state_dim(team * env.state_dim())
       .num_actions(team * env.num_actions())
+      .curiosity_dim(curiosity_dim(env.vae()))
       .gamma(agent.gamma())
       .beta_steps(std::max<int64_t>(1, train.rounds() * env.num_envs() * env.max_steps() * train.updates_per_step()));
 }
+
+int64_t RLConfig::curiosity_dim(const torch_modules::M2VAE& vae) const {
+  if (!curiosity.icm()) return 0;
+  if (curiosity.input() == CuriosityInput::kState)
+    return env.state_dim(static_cast<int>(vae->options().latent_dim()), static_cast<int>(vae->num_modalities()));
+  int width = 0;  // PerceivedEnv::reading_width()
+  for (auto m : env.world().robots().modalities()) width = std::max(width, env.world().sensors().dim(m));
+  return width;
+}
+
+agents::CuriosityOptions RLConfig::curiosity_options(const torch_modules::M2VAE& vae) const {
+  agents::CuriosityOptions o = curiosity.options();
+  o.icm().input_dim(std::max<int64_t>(1, curiosity_dim(vae))).num_actions(env.num_actions());
+  o.icm().num_heads(static_cast<int64_t>(vae->num_modalities()));
+  return o.seed(derive_seed(seed, 0x69636dull));  // "icm"
+}
+
+namespace {
+
+// curiosity.*: the ICM and the rewards it combines with (docs/design.md#curiosity).
+void read_curiosity(Config& c, RLConfig& r) {
+  auto& q = r.curiosity;
+  q.icm(c.get_bool("curiosity.icm", q.icm()));
+  q.information(c.get_bool("curiosity.information", q.information()));
+  q.input(c.get_enum("curiosity.input", q.input()));
+  q.end_reward(c.get_double("curiosity.end_reward", q.end_reward(), 0.0));
+  auto& o = q.options();
+  auto& icm = o.icm();
+  icm.eta(c.get_double("curiosity.eta", 0.3, 1e-12));
+  icm.beta(c.get_double("curiosity.beta", icm.beta(), 0.0, 1.0));
+  icm.feature_dim(c.get_int("curiosity.feature_dim", icm.feature_dim(), 1, 65536));
+  icm.encoder_hidden(c.get_int_list("curiosity.encoder_hidden", icm.encoder_hidden(), 1, 65536));
+  icm.inverse_hidden(c.get_int_list("curiosity.inverse_hidden", icm.inverse_hidden(), 1, 65536));
+  icm.forward_hidden(c.get_int_list("curiosity.forward_hidden", icm.forward_hidden(), 1, 65536));
+  o.normalize(c.get_bool("curiosity.normalize", o.normalize()));
+  o.lr(c.get_double("curiosity.lr", o.lr(), 1e-12, 10.0));
+  o.batch_size(c.get_int("curiosity.batch_size", o.batch_size(), 1));
+  o.updates_per_update(c.get_int("curiosity.updates_per_update", o.updates_per_update(), 0, 1000));
+  o.grad_clip_norm(c.get_double("curiosity.grad_clip_norm", o.grad_clip_norm(), 0.0));
+  auto refuse = [&](const std::string& key, const std::string& why) {
+    throw Error(fmt::format("{}: key 'curiosity.{}': {}", c.source(), key, why));
+  };
+  const bool individual = r.env.team_reward() == envs::TeamReward::kIndividual;
+  if (!q.information() && !q.icm() && q.end_reward() == 0)
+    refuse("information", "false leaves only the travel cost; set curiosity.icm or curiosity.end_reward too");
+  if (!q.information() && !individual)
+    refuse("information", "false needs env.team_reward: individual (the travel cost left is each robot's own)");
+  if (q.end_reward() > 0 && !individual)
+    refuse("end_reward", "needs env.team_reward: individual (it is paid on each robot's last transition)");
+  if (!q.icm()) return;
+  if (r.agent.vdn_robots() > 0) refuse("icm", "not with agent.vdn (the ICM learns per robot)");
+  if (r.agent.network().reward_head())
+    refuse("icm", "not with agent.reward_head (its targets are the environment's expected rewards)");
+  if (r.train.slot_permutations() > 0) refuse("icm", "not with train.slot_permutations (its windows are not permuted)");
+}
+
+}  // namespace
 
 RLConfig read_rl_config(Config& c) {
   RLConfig r;
@@ -135,6 +203,7 @@ RLConfig read_rl_config(Config& c) {
   // Training keeps the evaluation's worlds (about 1.1 MB each for the default 8 m x 8 m map).
   t.eval_episodes(c.get_int("train.eval_episodes", t.eval_episodes(), 1, 4096));
   t.checkpoint_every(c.get_int("train.checkpoint_every", t.checkpoint_every(), 1));
+  read_curiosity(c, r);
 
   auto& v = r.evaluate;
   v.episodes(c.get_int("evaluate.episodes", v.episodes(), 1));

@@ -19,6 +19,10 @@ RoundTotals round_totals(const envs::PerceivedEnv& env, const LearningSums& lear
   t.mean_abs_td = learning.mean_abs_td;
   t.reward_loss = learning.reward_loss;
   t.grad_norm = learning.grad_norm;
+  t.icm_loss = learning.icm_loss;
+  t.icm_inverse_loss = learning.icm_inverse_loss;
+  t.icm_forward_loss = learning.icm_forward_loss;
+  t.intrinsic_return = learning.intrinsic_return;
   return t;
 }
 
@@ -55,8 +59,15 @@ RoundMetrics RoundMetrics::of(const RoundTotals& all, int64_t round, int64_t wor
   m.train_path_length = all.path_length / w;
   if (updates > 0) {
     const double rows = static_cast<double>(std::max<int64_t>(updates, 1) * world_size);
-    m.learning = UpdateMeans{all.loss / rows, all.reward_loss / rows, all.grad_norm / rows, all.mean_q / rows,
-                             all.mean_abs_td / rows};
+    m.learning = UpdateMeans{all.loss / rows,
+                             all.reward_loss / rows,
+                             all.grad_norm / rows,
+                             all.mean_q / rows,
+                             all.mean_abs_td / rows,
+                             all.icm_loss / rows,
+                             all.icm_inverse_loss / rows,
+                             all.icm_forward_loss / rows,
+                             all.intrinsic_return / rows};
   }
   return m;
 }
@@ -69,36 +80,51 @@ CsvRow RoundMetrics::row() const {
   const auto evaluated = [&](double RoundEvaluation::*f) {
     return evaluation ? std::optional<double>((*evaluation).*f) : std::nullopt;
   };
-  return {{"round", d(round)},
-          {"episodes", d(episodes)},
-          {"transitions", d(transitions)},
-          {"updates", d(updates)},
-          {"epsilon", epsilon},
-          {"seconds", seconds},
-          {"seconds_worlds", times.worlds},
-          {"seconds_acting", times.decide},
-          {"seconds_env", times.env_step},
-          {"seconds_learning", times.observers},
-          {"seconds_evaluation", seconds_evaluation},
-          {"steps_per_second", steps_per_second},
-          {"train_return", train_return},
-          {"train_observations", train_observations},
-          {"train_path_length", train_path_length},
-          {"loss", learnt(&UpdateMeans::loss)},
-          {"reward_loss", learnt(&UpdateMeans::reward_loss)},
-          {"grad_norm", learnt(&UpdateMeans::grad_norm)},
-          {"mean_q", learnt(&UpdateMeans::mean_q)},
-          {"mean_abs_td", learnt(&UpdateMeans::mean_abs_td)},
-          {"eval_return", evaluated(&RoundEvaluation::team_return)},
-          {"eval_return_ci95", evaluated(&RoundEvaluation::team_return_ci95)},
-          {"eval_accuracy", evaluated(&RoundEvaluation::accuracy)},
-          {"eval_path_length", evaluated(&RoundEvaluation::path_length)},
-          {"eval_observations", evaluated(&RoundEvaluation::observations)},
-          {"eval_mia_accuracy", evaluated(&RoundEvaluation::mia_accuracy)},
-          {"eval_mia_reward", evaluated(&RoundEvaluation::mia_reward)}};
+  CsvRow row{{"round", d(round)},
+             {"episodes", d(episodes)},
+             {"transitions", d(transitions)},
+             {"updates", d(updates)},
+             {"epsilon", epsilon},
+             {"seconds", seconds},
+             {"seconds_worlds", times.worlds},
+             {"seconds_acting", times.decide},
+             {"seconds_env", times.env_step},
+             {"seconds_learning", times.observers},
+             {"seconds_evaluation", seconds_evaluation},
+             {"steps_per_second", steps_per_second},
+             {"train_return", train_return},
+             {"train_observations", train_observations},
+             {"train_path_length", train_path_length},
+             {"loss", learnt(&UpdateMeans::loss)},
+             {"reward_loss", learnt(&UpdateMeans::reward_loss)},
+             {"grad_norm", learnt(&UpdateMeans::grad_norm)},
+             {"mean_q", learnt(&UpdateMeans::mean_q)},
+             {"mean_abs_td", learnt(&UpdateMeans::mean_abs_td)},
+             {"eval_return", evaluated(&RoundEvaluation::team_return)},
+             {"eval_return_ci95", evaluated(&RoundEvaluation::team_return_ci95)},
+             {"eval_accuracy", evaluated(&RoundEvaluation::accuracy)},
+             {"eval_path_length", evaluated(&RoundEvaluation::path_length)},
+             {"eval_observations", evaluated(&RoundEvaluation::observations)},
+             {"eval_mia_accuracy", evaluated(&RoundEvaluation::mia_accuracy)},
+             {"eval_mia_reward", evaluated(&RoundEvaluation::mia_reward)}};
+  if (!curiosity) return row;
+  const auto probed = [&](double CuriosityProbe::*f) {
+    return probe ? std::optional<double>((*probe).*f) : std::nullopt;
+  };
+  row.insert(row.end(), {{"icm_loss", learnt(&UpdateMeans::icm_loss)},
+                         {"icm_inverse_loss", learnt(&UpdateMeans::icm_inverse_loss)},
+                         {"icm_forward_loss", learnt(&UpdateMeans::icm_forward_loss)},
+                         {"intrinsic_return", learnt(&UpdateMeans::intrinsic_return)},
+                         {"probe_icm_reward", probed(&CuriosityProbe::icm_reward)},
+                         {"probe_class_information", probed(&CuriosityProbe::class_information)}});
+  return row;
 }
 
-std::vector<std::string> RoundMetrics::header() { return csv_header(RoundMetrics{}.row()); }
+std::vector<std::string> RoundMetrics::header(bool curiosity) {
+  RoundMetrics m;
+  m.curiosity = curiosity;
+  return csv_header(m.row());
+}
 
 std::vector<std::pair<std::string, double>> RoundMetrics::progress_fields() const {
   std::vector<std::pair<std::string, double>> fields{{"eps", epsilon}, {"return", train_return}};

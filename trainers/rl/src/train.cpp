@@ -17,6 +17,7 @@
 #include "m2as/core/random.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
 #include "m2as/trainers/evaluation/policy_evaluation.h"
+#include "m2as/trainers/rl/curiosity_probe.h"
 #include "m2as/trainers/rl/learner.h"
 #include "m2as/trainers/rl/policy_export.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
@@ -49,6 +50,7 @@ TrainedRun new_run(const RLConfig& cfg, const std::string& vae_checkpoint) {
   run.belief = std::move(fitted.belief);
   run.classifier = std::move(fitted.joint);
   run.agent = std::make_unique<agents::DQNAgent>(cfg.agent_options(run.vae));
+  if (cfg.curiosity.icm()) run.curiosity = std::make_unique<agents::Curiosity>(cfg.curiosity_options(run.vae));
   return run;
 }
 
@@ -85,13 +87,20 @@ bool finished_before(RunSession& session, const TrainedRun& run) {
   return outputs;
 }
 
-// One network on every rank: rank 0's, with gradients averaged every update.
-void share_network(ProcessGroup& group, agents::DQNAgent& agent) {
+// One network (and ICM) on every rank: rank 0's, with gradients averaged every update.
+void share_network(ProcessGroup& group, agents::DQNAgent& agent, agents::Curiosity* curiosity) {
   if (!group.distributed()) return;
   auto networks = agent.online()->parameters();
   for (const auto& p : agent.target()->parameters()) networks.push_back(p);
-  group.broadcast(networks);
+  if (curiosity)
+    for (const auto& p : curiosity->module()->parameters()) networks.push_back(p);
+  {
+    torch::NoGradGuard no_grad;
+    group.broadcast(networks);
+  }
   agent.set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
+  if (curiosity)
+    curiosity->set_gradient_hook([&group](const std::vector<torch::Tensor>& grads) { group.allreduce_mean(grads); });
 }
 
 // Training's greedy evaluations: train.eval_episodes on the fixed seeds, without the privileged
@@ -180,7 +189,13 @@ class TrainingRounds {
         baselines_(baseline_returns(eval_env, run, eval_options_)),
         best_(session, run.round),
         learner_(cfg_, *run.agent, replay, env.num_envs() * env.num_robots(), session.group(),
-                 session.path(RunFile::kCheckpoint)) {}
+                 session.path(RunFile::kCheckpoint), run.curiosity.get()) {
+    if (run.curiosity) {  // boredom's probe: `nearest`'s first observations on the evaluation's episodes
+      std::vector<uint64_t> seeds(static_cast<size_t>(cfg_.train.eval_episodes()));
+      for (size_t i = 0; i < seeds.size(); ++i) seeds[i] = cfg_.evaluate.seed() + i;
+      probe_ = CuriosityProbeSet::collect(eval_env, cfg_, seeds);
+    }
+  }
 
   TrainingOutcome play_all() {
     session_.begin_units();
@@ -237,6 +252,7 @@ class TrainingRounds {
       group.check_equal(run_.agent->online()->parameters(),
                         fmt::format("the online network after round {}", round + 1));
     RoundMetrics m = RoundMetrics::of(all, round + 1, static_cast<int64_t>(W) * E, learner_.round_sums().updates, W);
+    m.curiosity = cfg_.curiosity.icm();
     m.episodes = (round + 1) * E * W;
     m.updates = run_.agent->updates();
     m.epsilon = run_.agent->epsilon();
@@ -251,6 +267,7 @@ class TrainingRounds {
     agents::DQNPolicy greedy(run_.agent->online());
     auto ev = evaluate_policy(eval_env_, greedy, run_.classifier, eval_options_);
     m.evaluation = RoundEvaluation::of(ev);
+    if (run_.curiosity) m.probe = probe_.measure(*run_.curiosity);
     curves_.add(ev, static_cast<double>(m.transitions));
     outcome_.last_evaluation = ev;
     outcome_.last_evaluation_round = round;
@@ -263,7 +280,8 @@ class TrainingRounds {
     ProcessGroup& group = session_.group();
     std::vector<std::string> parts;
     if (group.distributed()) {
-      parts = group.gather_bytes(group.is_main() ? std::string() : rank_part_bytes(*run_.agent, replay_));
+      parts = group.gather_bytes(group.is_main() ? std::string()
+                                                 : rank_part_bytes(*run_.agent, replay_, run_.curiosity.get()));
       if (group.is_main()) parts.erase(parts.begin());
     }
     if (group.is_main())
@@ -283,6 +301,7 @@ class TrainingRounds {
   Learner learner_;
   EvaluationCurves curves_;
   TrainingOutcome outcome_;
+  CuriosityProbeSet probe_;
   int64_t joint_steps_ = 0;
 };
 
@@ -369,16 +388,17 @@ void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std
   envs::PerceivedEnv env = run.make_env(cfg.num_envs);
   agents::ReplayBuffer replay(cfg.replay_options(env));
   if (ck) {  // every rank restores its own replay and generator
-    ck->restore_rank(group.rank(), *run.agent, replay);
+    ck->restore_rank(group.rank(), *run.agent, replay, run.curiosity.get());
     if (finished_before(session, run)) return;
     fmt::print(stderr, "{}train: resuming {} after round {}\n", group.tag(), session.path(RunFile::kCheckpoint),
                run.round);
   } else if (group.rank() > 0) {  // rank r > 0 explores and samples with its own stream (rank 0 keeps the seed's)
     run.agent->generator().set_current_seed(derive_seed(cfg.seed, 0x72616e6bull + group.rank()));
+    if (run.curiosity) run.curiosity->generator().set_current_seed(derive_seed(cfg.seed, 0x69636d72ull + group.rank()));
   }
-  share_network(group, *run.agent);
+  share_network(group, *run.agent, run.curiosity.get());
   session.commit(ck ? std::vector<RunInput>{} : std::vector<RunInput>{{"vae", vae_checkpoint}}, cfg.resolved_yaml,
-                 RoundMetrics::header(), run.round);
+                 RoundMetrics::header(cfg.curiosity.icm()), run.round);
   // Every evaluation plays the same seeds: their worlds are built once (about 1.1 MB each).
   envs::PerceivedEnv eval_env =
       run.make_env(static_cast<int>(std::min<int64_t>(cfg.evaluate.num_envs(), cfg.train.eval_episodes())));

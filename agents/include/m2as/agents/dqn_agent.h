@@ -123,6 +123,10 @@ class DQNAgent {
   /// Samples batch_size() transitions with the agent's generator, updates, and feeds the TD
   /// errors back to a prioritised replay.
   DQNUpdate train_step(ReplayBuffer& replay);
+  /// The same with the sampled batch handed to `reshape` before the update, e.g. to add the curiosity module's
+  /// intrinsic returns to its rewards (docs/design.md#curiosity); the replay keeps what was stored.
+  using BatchHook = std::function<void(Transitions& batch)>;
+  DQNUpdate train_step(ReplayBuffer& replay, const BatchHook& reshape);
 
   /// θ⁻ ← θ.
   void sync_target();

@@ -38,7 +38,9 @@ class NStepAccumulator {
   struct Step {
     torch::Tensor state, head, action;  // one row each
     double reward;
-    torch::Tensor candidate_reward = {}, candidate_valid = {};  // one row each, when the steps carry them
+    torch::Tensor candidate_reward = {}, candidate_valid = {};           // one row each, when the steps carry them
+    torch::Tensor mask = {};                                             // one row, when the steps carry it
+    torch::Tensor obs = {}, curiosity_action = {}, curiosity_mask = {};  // the curiosity window's first step
   };
   // The m-step transition from pending step i (m = pending() - i) to the newest next state.
   Transitions emit(size_t first, size_t count) const;
@@ -47,6 +49,7 @@ class NStepAccumulator {
   double gamma_;
   std::deque<Step> steps_;
   torch::Tensor next_state_, next_mask_;  // of the newest pushed step, one row
+  torch::Tensor next_obs_;                // its curiosity observation o_{t+1}, [1, X] (when the steps carry one)
   double done_ = 0;
 };
 

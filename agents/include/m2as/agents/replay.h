@@ -45,6 +45,10 @@ struct ReplayOptions {
   /// Store every action's expected reward with each transition (Transitions::candidate_reward
   /// and candidate_valid, which add() then requires), for the reward head.
   TORCH_ARG(bool, candidate_rewards) = false;
+  /// X > 0: store every row's curiosity window (Transitions::curiosity_obs [n + 1, X], curiosity_action [n],
+  /// curiosity_mask [n, A] with n = n_step, which add() then requires), for the curiosity module
+  /// (docs/design.md#curiosity). 0: none.
+  TORCH_ARG(int64_t, curiosity_dim) = 0;
 };
 
 /// A sampled batch: the transitions, their slots and importance weights (1 for uniform).

@@ -144,6 +144,11 @@ struct StepResult {
   /// every action's difference reward (docs/design.md#difference-reward). robot_reward stays the
   /// credit in turn, whose sum is the team's.
   torch::Tensor difference_reward;
+  /// float [E·K]: λ_d · D of each robot's drive (the travel part of its reward; 0 for NOP and idle robots).
+  torch::Tensor travel_cost;
+  /// float [E·K, reading_width()]: the raw reading each robot took (its modality's values, then zeros; all zeros for
+  /// NOP and idle robots), what a curiosity module on raw readings sees (docs/design.md#curiosity).
+  torch::Tensor readings;
 };
 
 /// What one robot did in the last step of a world (for rendering and logs).
@@ -245,6 +250,8 @@ class PerceivedEnv {
   int num_candidates() const { return options_.candidates(); }
   int num_actions() const { return options_.num_actions(); }
   int state_dim() const { return layout_.dim(); }
+  /// The largest reading size of the robots' modalities: the width of StepResult::readings.
+  int reading_width() const { return reading_width_; }
   /// The layout of the policy states (docs/design.md#policy-state).
   const StateLayout& layout() const { return layout_; }
   int latent_dim() const { return latent_dim_; }
@@ -344,7 +351,7 @@ class PerceivedEnv {
 
   PerceivedEnvOptions options_;
   torch_modules::M2VAE vae_;
-  int num_robots_ = 0, latent_dim_ = 0, max_steps_ = 0;
+  int num_robots_ = 0, latent_dim_ = 0, max_steps_ = 0, reading_width_ = 0;
   std::vector<int> heads_;
   std::vector<unsigned> identifying_;  // per class: identifying_modalities
   StateLayout layout_;

@@ -30,6 +30,8 @@ struct TrainedRun {
   torch_modules::GaussianNaiveBayes classifier;
   envs::ClassBelief belief;
   std::unique_ptr<agents::DQNAgent> agent;
+  /// The ICM with its optimiser (curiosity.icm; null otherwise).
+  std::unique_ptr<agents::Curiosity> curiosity;
   int64_t round = 0;
   /// E worlds of the run's perceived environment (its M²VAE and class belief).
   envs::PerceivedEnv make_env(int num_envs) const { return make_perceived_env(config, vae, belief, num_envs); }
@@ -55,7 +57,8 @@ void save_rl_checkpoint(const std::string& path, const TrainedRun& run, const RL
 /// What rank r > 0 of a distributed run adds to the checkpoint (its replay and its agent's
 /// generator; the networks are the same on every rank): the bytes that save_rl_checkpoint's
 /// `rank_parts[r - 1]` takes and RLCheckpoint::restore_rank reads.
-std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay);
+std::string rank_part_bytes(const agents::DQNAgent& agent, const agents::ReplayBuffer& replay,
+                            const agents::Curiosity* curiosity = nullptr);
 
 /// A checkpoint read back; every failure is an m2as::Error naming the file.
 class RLCheckpoint {
@@ -67,7 +70,8 @@ class RLCheckpoint {
   /// Processes of the run that wrote it (1 for single-process runs).
   int64_t world_size() const { return world_size_; }
   /// Rank `rank`'s own part: rank 0's replay, or the replay and generator rank r > 0 added.
-  void restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay) const;
+  void restore_rank(int rank, agents::DQNAgent& agent, agents::ReplayBuffer& replay,
+                    agents::Curiosity* curiosity = nullptr) const;
   const std::string& config_yaml() const { return config_yaml_; }
   int64_t round() const { return round_; }
   const std::string& path() const { return path_; }
@@ -78,6 +82,8 @@ class RLCheckpoint {
   envs::ClassBelief class_belief() const;
   /// m2as::Error naming the sizes when the stored agent does not fit `agent`'s architecture.
   void restore_agent(agents::DQNAgent& agent) const;
+  /// The ICM and its optimiser; m2as::Error when the checkpoint holds none or one of other sizes.
+  void restore_curiosity(agents::Curiosity& curiosity) const;
   void restore_replay(agents::ReplayBuffer& replay) const;
   bool has_replay() const { return has_replay_; }
   /// The run rebuilt: its config (read and checked again), M²VAE, classifiers and agent. The

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "m2as/agents/curiosity.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
 #include "m2as/envs/perceived/perceived_env.h"
@@ -36,6 +37,32 @@ struct TrainOptions {
   TORCH_ARG(int64_t, checkpoint_every) = 10;
 };
 
+/// What the curiosity module observes (docs/design.md#curiosity).
+enum class CuriosityInput {
+  /// The robot's policy state, the DQN's input (the M²VAE's embeddings, distances, …).
+  kState,
+  /// The raw reading the robot took last (zeros before its first; StepResult::readings): no M²VAE at all, the
+  /// curiosity agent one would build without the perceived environment.
+  kReadings,
+};
+
+/// What the robots learn from besides the perceived environment's reward (docs/design.md#curiosity): the ICM's
+/// intrinsic reward and an extrinsic reward at the episode's end. Example:
+/// `CuriosityConfig().icm(true).information(false)`.
+struct CuriosityConfig {
+  /// Add the ICM's intrinsic return to every sampled batch's rewards.
+  TORCH_ARG(bool, icm) = false;
+  /// Keep the environment's information reward; false leaves its travel cost −λ_d · D only (env.team_reward
+  /// individual), so that the ICM's reward replaces the KL.
+  TORCH_ARG(bool, information) = true;
+  TORCH_ARG(CuriosityInput, input) = CuriosityInput::kState;
+  /// Paid at the end of a robot's episode, once its world's episode is over: this much per PoI the team's class
+  /// belief then classifies correctly (env.team_reward individual; 0: none).
+  TORCH_ARG(double, end_reward) = 0.0;
+  /// The module; its sizes are filled in by curiosity_options().
+  TORCH_ARG(agents::CuriosityOptions, options) = agents::CuriosityOptions(torch_modules::ICMOptions(0, 0, 0));
+};
+
 /// Everything of an active-sensing run.
 struct RLConfig {
   uint64_t seed = 1;
@@ -50,6 +77,7 @@ struct RLConfig {
   /// replay_options().
   agents::ReplayOptions replay{100000, 0, 0};
   TrainOptions train;
+  CuriosityConfig curiosity;
   /// The evaluation of `m2as evaluate` (and at the end of `m2as train`).
   EvaluationOptions evaluate;
   /// Several processes (docs/design.md#distributed): the rendezvous timeout and network interface.
@@ -64,6 +92,11 @@ struct RLConfig {
   agents::DQNAgentOptions agent_options(const torch_modules::M2VAE& vae) const;
   /// The replay's options for `env`: its sizes, the agent's γ, β annealed over the whole run.
   agents::ReplayOptions replay_options(const envs::PerceivedEnv& env) const;
+  /// The curiosity module's options on `vae`: its observation size (the policy state or the widest reading), actions
+  /// and modalities; its seed derives from `seed`.
+  agents::CuriosityOptions curiosity_options(const torch_modules::M2VAE& vae) const;
+  /// The size of what the curiosity module observes on `vae` (0 without curiosity.icm).
+  int64_t curiosity_dim(const torch_modules::M2VAE& vae) const;
 };
 
 /// E worlds of the perceived environment of `config` on `vae`, with the class belief when it is
@@ -80,3 +113,9 @@ RLConfig read_rl_config(Config& config);
 std::string stored_config_as_read_now(const std::string& stored, const std::string& source);
 
 }  // namespace m2as::trainers
+
+namespace m2as {
+/// state, readings.
+template <>
+const EnumNames<trainers::CuriosityInput>& enum_names<trainers::CuriosityInput>();
+}  // namespace m2as

@@ -24,12 +24,14 @@ struct RoundTotals {
   double transitions = 0;                                     ///< stored by the rank so far
   /// Sums over the rank's updates of the round.
   double loss = 0, mean_q = 0, mean_abs_td = 0, reward_loss = 0, grad_norm = 0;
+  double icm_loss = 0, icm_inverse_loss = 0, icm_forward_loss = 0, intrinsic_return = 0;
 
   /// Every field, in one list (what the reduction walks).
   template <class F>
   void for_each_field(F&& f) {
-    for (double* field : {&team_return, &observations, &path_length, &joint_steps, &transitions, &loss, &mean_q,
-                          &mean_abs_td, &reward_loss, &grad_norm})
+    for (double* field :
+         {&team_return, &observations, &path_length, &joint_steps, &transitions, &loss, &mean_q, &mean_abs_td,
+          &reward_loss, &grad_norm, &icm_loss, &icm_inverse_loss, &icm_forward_loss, &intrinsic_return})
       f(*field);
   }
 };
@@ -43,6 +45,7 @@ RoundTotals reduce_round_totals(ProcessGroup& group, RoundTotals totals);
 /// The means over the round's updates (all ranks'; each rank makes the same number of updates).
 struct UpdateMeans {
   double loss = 0, reward_loss = 0, grad_norm = 0, mean_q = 0, mean_abs_td = 0;
+  double icm_loss = 0, icm_inverse_loss = 0, icm_forward_loss = 0, intrinsic_return = 0;
 };
 
 /// The greedy evaluation of a round (train.eval_every).
@@ -67,6 +70,9 @@ struct RoundMetrics {
   std::optional<UpdateMeans> learning;
   /// Rounds with an evaluation only.
   std::optional<RoundEvaluation> evaluation;
+  /// curiosity.icm: the ICM's columns (learning's icm_* and intrinsic_return, the probe's) are in the row.
+  bool curiosity = false;
+  std::optional<CuriosityProbe> probe;
 
   /// The round from the totals over every rank (`worlds` = W · E of them, `updates` of the
   /// round per rank, `world_size` ranks); the times and the evaluation are filled in after.
@@ -75,8 +81,8 @@ struct RoundMetrics {
   /// The row: every column with its value, in the file's order (empty cells for what the round
   /// did not have). Its names are the header.
   CsvRow row() const;
-  /// The header of train's metrics.csv.
-  static std::vector<std::string> header();
+  /// The header of train's metrics.csv (with the curiosity module's columns).
+  static std::vector<std::string> header(bool curiosity = false);
   /// The progress line's fields: ε, the return, the evaluation's return, accuracy and
   /// most-informative share, the loss.
   std::vector<std::pair<std::string, double>> progress_fields() const;

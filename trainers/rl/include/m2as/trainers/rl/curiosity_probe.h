@@ -1,0 +1,55 @@
+// Boredom, measured (docs/design.md#curiosity): a fixed probe of first observations, the ones the `nearest` baseline
+// makes on the training evaluation's episodes, on which every evaluation reads the ICM's raw curiosity reward. The
+// KL's reward of the same observations is their class information, which the frozen M²VAE and class belief keep
+// the same for the whole run; the ICM's falls as its forward model learns what they show.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "m2as/agents/curiosity.h"
+#include "m2as/envs/perceived/perceived_env.h"
+#include "m2as/trainers/evaluation/rollout.h"
+#include "m2as/trainers/rl/rl_config.h"
+
+namespace m2as::trainers {
+
+/// curiosity.icm, at every evaluation: the raw curiosity reward r_i = η · ½‖φ̂ − φ‖² of the run's fixed probe of first
+/// observations, and their class information, the KL's reward of the same observations.
+struct CuriosityProbe {
+  double icm_reward = 0, class_information = 0;
+};
+
+/// What curiosity.input gives the ICM as a robot's observation of one step: (o_t, o_{t+1}) for the deciding rows,
+/// with the readings the robots took last kept per batch row (zeros at an episode's start; a NOP sees nothing new).
+class CuriosityObservations {
+ public:
+  explicit CuriosityObservations(CuriosityInput input) : input_(input) {}
+  /// Observations before and after of the step's rows, float [R, 2, X]: the decision states and `next_state`
+  /// (kState), or the last and the new readings (kReadings, which then remembers the new ones).
+  torch::Tensor window(const envs::PerceivedEnv& env, const RolloutStep& step, const torch::Tensor& next_state);
+
+ private:
+  CuriosityInput input_;
+  torch::Tensor last_reading_;  // [E·K, X]
+};
+
+class CuriosityProbeSet {
+ public:
+  /// Plays `nearest` on the training evaluation's `seeds` in `env` and keeps every first observation of a PoI (by
+  /// any robot), as 1-step windows of what `config` lets the ICM observe.
+  static CuriosityProbeSet collect(envs::PerceivedEnv& env, const RLConfig& config, const std::vector<uint64_t>& seeds);
+
+  /// The mean raw ICM reward of the probe and its mean class information.
+  CuriosityProbe measure(agents::Curiosity& curiosity) const;
+  int64_t size() const { return windows_.size(); }
+  const agents::Transitions& windows() const { return windows_; }
+
+ private:
+  agents::Transitions windows_;
+  double class_information_ = 0;
+};
+
+}  // namespace m2as::trainers
