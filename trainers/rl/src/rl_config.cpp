@@ -103,6 +103,8 @@ void read_curiosity(Config& c, RLConfig& r) {
     refuse("information", "false needs env.team_reward: individual (the travel cost left is each robot's own)");
   if (q.end_reward() > 0 && !individual)
     refuse("end_reward", "needs env.team_reward: individual (it is paid on each robot's last transition)");
+  if (!q.information() && r.agent.network().reward_head())
+    refuse("information", "false not with agent.reward_head (its targets are the environment's expected rewards)");
   if (!q.icm()) return;
   if (r.agent.vdn_robots() > 0) refuse("icm", "not with agent.vdn (the ICM learns per robot)");
   if (r.agent.network().reward_head())
