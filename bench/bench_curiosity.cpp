@@ -22,9 +22,14 @@ ReplayBuffer filled(int64_t X) {
   auto gen = at::make_generator<at::CPUGeneratorImpl>(3);
   auto mask = at::rand({kRows, kA}, gen) < 0.7;
   mask.select(1, kA - 1).fill_(true);
-  Transitions t{at::randn({kRows, kS}, gen), torch::arange(kRows, torch::kLong).remainder(kM),
-                torch::full({kRows}, kA - 1, torch::kLong), at::randn({kRows}, gen), at::randn({kRows, kS}, gen), mask,
-                (at::rand({kRows}, gen) < 0.1).to(torch::kFloat), torch::full({kRows}, 0.95f * 0.95f * 0.95f)};
+  Transitions t{at::randn({kRows, kS}, gen),
+                torch::arange(kRows, torch::kLong).remainder(kM),
+                torch::full({kRows}, kA - 1, torch::kLong),
+                at::randn({kRows}, gen),
+                at::randn({kRows, kS}, gen),
+                mask,
+                (at::rand({kRows}, gen) < 0.1).to(torch::kFloat),
+                torch::full({kRows}, 0.95f * 0.95f * 0.95f)};
   t.curiosity_obs = at::randn({kRows, kN + 1, X}, gen);
   t.curiosity_action = torch::full({kRows, kN}, kA - 1, torch::kLong);  // NOP is valid in every window step
   t.curiosity_mask = mask.unsqueeze(1).expand({kRows, kN, kA}).clone();

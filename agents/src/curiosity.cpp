@@ -107,7 +107,8 @@ double Curiosity::reward_scale() const {
 
 torch::Tensor Curiosity::intrinsic_returns(const Transitions& batch, double gamma) {
   const auto r = step_rewards(batch);
-  if (options_.normalize()) moments_.add(r.flatten().index_select(0, (batch.curiosity_action.flatten() >= 0).nonzero().flatten()));
+  if (options_.normalize())
+    moments_.add(r.flatten().index_select(0, (batch.curiosity_action.flatten() >= 0).nonzero().flatten()));
   const int64_t n = r.size(1);
   auto discount = torch::pow(gamma, torch::arange(n, torch::kDouble)).to(torch::kFloat);
   return (r * discount).sum(1) * static_cast<float>(reward_scale());
@@ -144,8 +145,8 @@ CuriosityUpdate Curiosity::update(const Transitions& batch) {
   }
   if (!std::isfinite(out.grad_norm)) {
     optimizer_->zero_grad();
-    throw Error(
-        fmt::format("curiosity update {}: the ICM's gradient norm is {}; no step was taken", updates_ + 1, out.grad_norm));
+    throw Error(fmt::format("curiosity update {}: the ICM's gradient norm is {}; no step was taken", updates_ + 1,
+                            out.grad_norm));
   }
   optimizer_->step();
   ++updates_;
@@ -181,9 +182,10 @@ void Curiosity::save(torch::serialize::OutputArchive& archive) const {
 void Curiosity::load(torch::serialize::InputArchive& archive) {
   const auto want = sizes(options_.icm()), got = read(archive, "sizes").to(torch::kLong).contiguous();
   if (!got.sizes().equals(want.sizes()) || !torch::equal(got, want))
-    throw Error(fmt::format("curiosity checkpoint: the ICM has sizes [{}], the configuration wants [{}] (curiosity.*)",
-                            fmt::join(std::vector<int64_t>(got.data_ptr<int64_t>(), got.data_ptr<int64_t>() + got.numel()), ", "),
-                            fmt::join(std::vector<int64_t>(want.data_ptr<int64_t>(), want.data_ptr<int64_t>() + want.numel()), ", ")));
+    throw Error(fmt::format(
+        "curiosity checkpoint: the ICM has sizes [{}], the configuration wants [{}] (curiosity.*)",
+        fmt::join(std::vector<int64_t>(got.data_ptr<int64_t>(), got.data_ptr<int64_t>() + got.numel()), ", "),
+        fmt::join(std::vector<int64_t>(want.data_ptr<int64_t>(), want.data_ptr<int64_t>() + want.numel()), ", ")));
   torch::serialize::InputArchive module, optimizer;
   if (!archive.try_read("icm", module) || !archive.try_read("optimizer", optimizer))
     throw Error("curiosity checkpoint: missing the ICM or its optimizer state");

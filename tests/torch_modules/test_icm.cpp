@@ -31,7 +31,8 @@ torch_modules::ICM hand_made(double beta, double eta) {
   auto params = icm->named_parameters();
   params["encoder.0.weight"].copy_(torch::eye(2));
   params["encoder.0.bias"].zero_();
-  params["inverse.0.weight"].copy_(torch::tensor({1.f, 0.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 0.f, 1.f, 1.f}).view({3, 4}));
+  params["inverse.0.weight"].copy_(
+      torch::tensor({1.f, 0.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 0.f, 1.f, 1.f}).view({3, 4}));
   params["inverse.0.bias"].zero_();
   params["forward.0.weight"].copy_(torch::tensor({1.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 2.f}).view({2, 5}));
   params["forward.0.bias"].zero_();
@@ -77,8 +78,8 @@ TEST_F(ICMTest, TheInverseModelPutsNoMassOnInvalidActions) {
   torch_modules::ICM icm(torch_modules::ICMOptions(6, 5, 3).feature_dim(4).encoder_hidden({8}));
   auto obs = torch::randn({4, 6}), next = torch::randn({4, 6});
   auto head = torch::tensor({0, 1, 2, 1}, torch::kLong);
-  auto mask = torch::tensor({true, false, true, false, true, false, false, false, false, true, true, true, true,
-                             true, true, false, true, false, true, false})
+  auto mask = torch::tensor({true, false, true, false, true, false, false, false, false, true,
+                             true, true,  true, true,  true, false, true,  false, true,  false})
                   .view({4, 5});
   auto action = torch::tensor({2, 4, 0, 3}, torch::kLong);
   const auto phi = icm->features(obs, head), next_phi = icm->features(next, head);

@@ -16,7 +16,8 @@ ICMImpl::ICMImpl(ICMOptions options) : options_(std::move(options)) {
   TORCH_CHECK(o.eta() > 0, "ICM: eta must be positive, got ", o.eta());
   encoder_ = register_module("encoder", make_mlp(o.input_dim() + o.num_heads(), o.encoder_hidden(), o.feature_dim()));
   inverse_ = register_module("inverse", make_mlp(2 * o.feature_dim(), o.inverse_hidden(), o.num_actions()));
-  forward_ = register_module("forward", make_mlp(o.feature_dim() + o.num_actions(), o.forward_hidden(), o.feature_dim()));
+  forward_ =
+      register_module("forward", make_mlp(o.feature_dim() + o.num_actions(), o.forward_hidden(), o.feature_dim()));
 }
 
 torch::Tensor ICMImpl::encoder_input(const torch::Tensor& obs, const torch::Tensor& head) const {

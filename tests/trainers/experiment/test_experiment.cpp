@@ -216,6 +216,51 @@ TEST(Experiment, ATransferBlockEvaluatesTheSameTeamsElsewhereAndIsReportedOnItsO
   fs::remove_all(dir);
 }
 
+// experiments/icm_vs_kl.yaml's arms (docs/active_sensing.md#curiosity), each with its own `--set`s, on the tiny world
+// with the recommended team's reward (class KL, expected, individual credit): every arm trains, evaluates and is
+// reported, and the ICM's arms log the boredom probe.
+TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
+  const auto real = read_experiment(std::string(M2AS_SOURCE_DIR) + "/experiments/icm_vs_kl.yaml");
+  ASSERT_GE(real.settings.size(), 7u);
+  auto dir = fresh_dir("experiment_icm");
+  const auto config = (dir / "rl.yaml").string();
+  {
+    std::ofstream(config) << small_rl_yaml(
+        "curiosity: {feature_dim: 8, encoder_hidden: [16], inverse_hidden: [16], forward_hidden: [16]}\n");
+  }
+  const auto spec_path = (dir / "grid.yaml").string();
+  {
+    std::ofstream spec(spec_path);
+    spec << "vae: " << tiny_vae().path
+         << "\nseeds: [1]\nepisodes: 8\nbaselines: [nearest]\nreference: " << real.settings[0].name << "\nsettings:\n";
+    for (const auto& s : real.settings) {
+      std::vector<std::string> sets{"env.reward_measure=class_kl", "env.expected_reward=true",
+                                    "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=2"};
+      sets.insert(sets.end(), s.sets.begin(), s.sets.end());
+      spec << "  " << s.name << ": {config: " << config << ", set: [" << fmt::format("{}", fmt::join(sets, ", "))
+           << "]}\n";
+    }
+  }
+  run_experiment(read_experiment(spec_path), (dir / "out").string());
+  const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
+  for (const auto& s : real.settings) {
+    SCOPED_TRACE(s.name);
+    EXPECT_TRUE(fs::exists(dir / "out" / s.name / "seed-1" / "eval" / "evaluation.json"));
+    EXPECT_TRUE(summary.at("settings").contains(s.name));
+    const bool icm = std::find(s.sets.begin(), s.sets.end(), "curiosity.icm=true") != s.sets.end();
+    const auto metrics = read_text(dir / "out" / s.name / "seed-1" / "metrics.csv");
+    EXPECT_EQ(metrics.find("probe_icm_reward") != std::string::npos, icm) << metrics.substr(0, 400);
+    EXPECT_EQ(summary.contains("boredom") && summary.at("boredom").contains(s.name), icm);
+  }
+  // The boredom section: the ICM's share and the KL's, which the frozen model keeps at exactly 1.
+  const auto md = read_text(dir / "out" / "summary.md");
+  EXPECT_NE(md.find("## Boredom"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "out" / "boredom.png"));
+  for (const auto& [name, b] : summary.at("boredom").items())
+    EXPECT_DOUBLE_EQ(b.at("class_information_last_over_first").at("mean").get<double>(), 1.0) << name;
+  fs::remove_all(dir);
+}
+
 TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   auto dir = fresh_dir("experiment_file");
   const auto config = (dir / "rl.yaml").string();

@@ -146,6 +146,7 @@ class SettingReport {
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_return")) ret_[round].push_back(v);
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_accuracy")) acc_[round].push_back(v);
       for (const auto& [round, v] : read_csv_column_by_row(metrics, "eval_mia_accuracy")) mia_[round].push_back(v);
+      add_probe(metrics);
     }
     // The baselines' figures, averaged over the M²VAEs whose baselines have been evaluated.
     std::map<std::string, int> count;
@@ -217,6 +218,39 @@ class SettingReport {
         {s_.name + " (dqn)", {stat_of(values_.at("path_length")).mean}, {stat_of(values_.at("accuracy")).mean}});
   }
 
+  // Boredom (docs/design.md#curiosity): with the ICM, its raw reward on the run's fixed probe of first observations at
+  // each evaluation as a share of the first evaluation's, and the same for the probe's class information (the KL's
+  // reward). summary.md's sentence, summary.json's entry and boredom.png's curves (mean and 95 % CI over runs against
+  // the transitions stored).
+  bool has_probe() const { return !probe_icm_.empty(); }
+  std::string boredom(nlohmann::json& js) const {
+    if (!has_probe()) return "";
+    const auto icm = stat_of(last_share(probe_icm_)), kl = stat_of(last_share(probe_kl_));
+    js["icm_reward_last_over_first"] = stat_json(icm);
+    js["class_information_last_over_first"] = stat_json(kl);
+    js["icm_reward_first"] = stat_json(stat_of(probe_first_));
+    const auto n = probe_first_.size();
+    const auto ci = n > 1
+                        ? fmt::format("95 % CI {:.3f} to {:.3f}, {} runs", icm.mean - icm.ci95, icm.mean + icm.ci95, n)
+                        : std::string("one run");
+    return fmt::format(
+        "- {}: the ICM's reward on the probe at the last evaluation is {:.3f} × the first's ({}); the KL's, {:.3f} ×\n",
+        s_.name, icm.mean, ci, kl.mean);
+  }
+  void add_boredom(LinePanel& panel) const {
+    if (!has_probe()) return;
+    for (const auto* by : {&probe_icm_, &probe_kl_}) {
+      Series c{s_.name + (by == &probe_icm_ ? " ICM" : " class KL"), {}, {}, {}, "95 % CI"};
+      for (const auto& [round, v] : *by) {
+        const auto m = stat_of(v);
+        c.x.push_back(stat_of(transitions_.at(round)).mean);
+        c.y.push_back(m.mean);
+        c.sd.push_back(m.ci95);
+      }
+      panel.series.push_back(c);
+    }
+  }
+
   // Team returns are in each setting's own reward (a latent-KL return is ~8x a class-KL one), so
   // the curves show them as a multiple of the setting's sweep on the evaluation episodes.
   void add_curves(std::vector<LinePanel>& curves) const {
@@ -247,6 +281,28 @@ class SettingReport {
   std::map<std::string, std::vector<double>> values_;
   std::map<int64_t, std::vector<double>> ret_, acc_, mia_;
   std::map<std::string, std::map<std::string, double>> base_;
+  // The probe's ICM reward and class information per evaluation round, each run's as a share of its first
+  // evaluation's; the first's raw values; the transitions stored by each round.
+  std::map<int64_t, std::vector<double>> probe_icm_, probe_kl_, transitions_;
+  std::vector<double> probe_first_;
+
+  void add_probe(const std::string& metrics) {
+    const auto icm = read_csv_column_by_row(metrics, "probe_icm_reward");
+    if (icm.empty()) return;
+    const auto kl = read_csv_column_by_row(metrics, "probe_class_information");
+    const auto transitions = read_csv_column_by_row(metrics, "transitions");
+    const double first_icm = icm.begin()->second, first_kl = kl.begin()->second;
+    probe_first_.push_back(first_icm);
+    for (const auto& [round, v] : icm) {
+      probe_icm_[round].push_back(v / first_icm);
+      probe_kl_[round].push_back(kl.at(round) / first_kl);
+      transitions_[round].push_back(transitions.at(round));
+    }
+  }
+  // Each run's share at its last evaluation.
+  static std::vector<double> last_share(const std::map<int64_t, std::vector<double>>& by_round) {
+    return by_round.rbegin()->second;
+  }
 };
 
 // The per-episode outcomes of one run's learnt team, named `name`.
@@ -511,12 +567,24 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
                                 {"", "most-informative actions (gain)", {}, 0.0, 1.0}};
   std::vector<Series> pareto;
   std::set<std::string> baseline_points;
+  LinePanel boredom_panel{"", "reward on the probe of first observations / at the first evaluation", {}};
+  std::string boredom;
   for (const auto& s : spec.settings) {
     const SettingReport report(spec, s, out);
     if (report.empty()) continue;
     md += report.rows(summary["settings"][s.name]);
     report.add_points(pareto, baseline_points);
     report.add_curves(curves);
+    if (report.has_probe()) boredom += report.boredom(summary["boredom"][s.name]);
+    report.add_boredom(boredom_panel);
+  }
+  if (!boredom.empty()) {
+    md +=
+        "\n## Boredom: the curiosity module's reward on a fixed probe of first observations (docs/design.md#curiosity)"
+        "\n\n" +
+        boredom;
+    plot_line_panels({boredom_panel}, "boredom: the ICM's reward and the KL's on the same first observations",
+                     "transitions stored", (fs::path(out) / "boredom.png").string(), 720, 460);
   }
   md += paired_report(spec, out, summary["paired"]);
   for (const auto& block : transfer_blocks(spec)) {

@@ -40,10 +40,10 @@ struct ICMOptions {
 
 /// One pass of the ICM over B transitions: per-row terms, and the mean loss that trains it.
 struct ICMLosses {
-  torch::Tensor inverse;       ///< float [B]: −log p(a_t | φ(o_t), φ(o_{t+1})), the softmax over the valid actions
-  torch::Tensor forward;       ///< float [B]: ½‖φ̂(φ(o_t), a_t) − φ(o_{t+1})‖² (summed over the F features)
-  torch::Tensor total;         ///< scalar: (1 − β) mean(inverse) + β mean(forward)
-  torch::Tensor features;      ///< float [B, F]: φ(o_t)
+  torch::Tensor inverse;   ///< float [B]: −log p(a_t | φ(o_t), φ(o_{t+1})), the softmax over the valid actions
+  torch::Tensor forward;   ///< float [B]: ½‖φ̂(φ(o_t), a_t) − φ(o_{t+1})‖² (summed over the F features)
+  torch::Tensor total;     ///< scalar: (1 − β) mean(inverse) + β mean(forward)
+  torch::Tensor features;  ///< float [B, F]: φ(o_t)
 };
 
 class ICMImpl : public torch::nn::Module {
