@@ -468,9 +468,14 @@ TEST(Learner, TheEndRewardIsPaidOnEachRobotsLastTransitionWhenItsWorldEnds) {
   for (size_t o = 0; o < s.env.world(0).objects.size(); ++o)
     right += guess[static_cast<int64_t>(o)].item<int64_t>() == s.env.world(0).objects[o].class_id;
   const auto stored = s.replay.get(torch::arange(2 * K - 1));
+  ASSERT_GT(right, 0);  // so that a missing end reward shows
   int paid = 0;
   for (int64_t j = 0; j < 2 * K - 1; ++j) {
-    if (stored.done[j].item<float>() < 0.5) {
+    if (stored.done[j].item<float>() < 0.5) {  // an observation of step 1 that goes on: its own reward, no end reward
+      int64_t r = 0;
+      while (r < K && !torch::equal(st.decision.input.state[r], stored.state[j])) ++r;
+      ASSERT_LT(r, K) << j;
+      EXPECT_EQ(stored.reward[j].item<float>(), st.result.robot_reward[r].item<float>()) << j;
       continue;
     }
     ++paid;
@@ -478,4 +483,48 @@ TEST(Learner, TheEndRewardIsPaidOnEachRobotsLastTransitionWhenItsWorldEnds) {
     EXPECT_FLOAT_EQ(stored.reward[j].item<float>(), static_cast<float>(0.25 * right)) << j;
   }
   EXPECT_EQ(paid, K);  // every robot's last transition, robot 0's included
+}
+
+// Deciding in turn with 3-step returns, the recommended team's learner: each row's window holds the states its robot
+// decided on, claims included, and its last observation is the row's next state.
+TEST(Learner, InTurnNStepWindowsChainTheDecidedStates) {
+  Setting s({"train.learning_starts=100000", "env.team_reward=individual", "env.decide_in_turn=true", "replay.n_step=3",
+             "curiosity.icm=true"},
+            2, /*curiosity=*/true);
+  std::vector<RolloutStep> steps;
+  for (int64_t i = 1; i <= 12 && s.env.batch().active.any().item<bool>(); ++i) {
+    const auto& b = s.env.batch();
+    RolloutStep st;
+    st.step = i;
+    st.rows = b.active.nonzero().flatten();
+    // The claimed states the rollout would hand the policy: every robot takes its first candidate.
+    st.actions = torch::zeros({st.rows.numel()}, torch::kLong);
+    auto joint = torch::full({s.env.num_envs() * s.env.num_robots()}, s.env.num_candidates(), torch::kLong);
+    joint.index_put_({st.rows}, st.actions);
+    st.decision.input = {s.env.claimed_states(st.rows, joint), b.head.index_select(0, st.rows),
+                         b.mask.index_select(0, st.rows)};
+    st.result = s.env.step(joint);
+    s.learner.on_step(s.env, st);
+    steps.push_back(st);
+  }
+  ASSERT_GT(s.replay.size(), 0);
+  const auto stored = s.replay.get(torch::arange(s.replay.size()));
+  int64_t multi = 0;
+  for (int64_t j = 0; j < stored.size(); ++j) {
+    const int64_t m = (stored.curiosity_action[j] >= 0).sum().item<int64_t>();
+    ASSERT_GE(m, 1);
+    multi += m > 1;
+    EXPECT_TRUE(torch::equal(stored.curiosity_obs[j][0], stored.state[j])) << j;
+    EXPECT_TRUE(torch::equal(stored.curiosity_obs[j][m], stored.next_state[j])) << j;
+    EXPECT_EQ(stored.curiosity_action[j][0].item<int64_t>(), stored.action[j].item<int64_t>()) << j;
+    // The window's inner observations are decision states of the same robot.
+    for (int64_t k = 1; k < m; ++k) {
+      bool found = false;
+      for (const auto& st : steps)
+        for (int64_t r = 0; r < st.rows.numel() && !found; ++r)
+          found = torch::equal(st.decision.input.state[r], stored.curiosity_obs[j][k]);
+      EXPECT_TRUE(found) << j << " " << k;
+    }
+  }
+  EXPECT_GT(multi, 0);  // some rows sum more than one step
 }

@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "m2as/agents/curiosity.h"
 #include "m2as/agents/dqn_agent.h"
 #include "m2as/agents/replay.h"
 #include "m2as/core/error.h"
@@ -232,12 +233,34 @@ TEST(Train, AnIcmRunResumesExactlyLogsItsProbeAndEvaluates) {
   run_train(make({}), vae, (dir / "full").string(), false);
   run_train(make({"train.rounds=2"}), vae, (dir / "split").string(), false);
   run_train(make({}), vae, (dir / "split").string(), /*resume=*/true);
-  const auto a = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string()).restore();
-  const auto b = RLCheckpoint::read((dir / "split" / "checkpoint.pt").string()).restore();
+  const auto a = RLCheckpoint::read((dir / "full" / "checkpoint.pt").string()).restore(make({}));
+  const auto b = RLCheckpoint::read((dir / "split" / "checkpoint.pt").string()).restore(make({}));
   ASSERT_TRUE(a.curiosity && b.curiosity);
   EXPECT_GT(a.curiosity->updates(), 0);
   EXPECT_EQ(a.curiosity->updates(), b.curiosity->updates());
-  EXPECT_EQ(a.curiosity->moments().state()[0].item<double>(), b.curiosity->moments().state()[0].item<double>());
+  EXPECT_TRUE(torch::equal(a.curiosity->moments().state(), b.curiosity->moments().state()));
+  EXPECT_TRUE(torch::equal(a.curiosity->generator().get_state(), b.curiosity->generator().get_state()));
+  // An evaluation's restore leaves the ICM out: it is not needed to act.
+  EXPECT_FALSE(RLCheckpoint::read((dir / "full" / "checkpoint.pt").string()).restore().curiosity);
+  {  // A rank r > 0 keeps its own ICM batches and reward moments in its part of a distributed run's checkpoint.
+    const auto cfg = make({});
+    auto env = a.make_env(2);
+    agents::ReplayBuffer replay(cfg.replay_options(env));
+    agents::Curiosity rank1(cfg.curiosity_options(a.vae));
+    rank1.generator().set_current_seed(77);
+    rank1.set_moments(torch::tensor({5.0, 0.5, 2.0}, torch::kDouble));
+    const auto path = (dir / "two_ranks.pt").string();
+    save_rl_checkpoint(
+        path, a, RLCheckpointSave().round(4).replay(&replay).rank_parts({rank_part_bytes(*a.agent, replay, &rank1)}));
+    const auto ck = RLCheckpoint::read(path);
+    auto back = ck.restore(cfg);
+    agents::ReplayBuffer replay_back(cfg.replay_options(env));
+    ck.restore_rank(1, *back.agent, replay_back, back.curiosity.get());
+    EXPECT_TRUE(torch::equal(back.curiosity->generator().get_state(), rank1.generator().get_state()));
+    EXPECT_TRUE(torch::equal(back.curiosity->moments().state(), rank1.moments().state()));
+    for (const auto& p : a.curiosity->module()->named_parameters())  // the ICM itself is rank 0's
+      EXPECT_TRUE(torch::equal(p.value(), back.curiosity->module()->named_parameters()[p.key()])) << p.key();
+  }
   for (const auto& p : a.curiosity->module()->named_parameters())
     EXPECT_TRUE(torch::equal(p.value(), b.curiosity->module()->named_parameters()[p.key()])) << p.key();
   for (const auto& p : a.agent->online()->named_parameters())
@@ -257,9 +280,9 @@ TEST(Train, AnIcmRunResumesExactlyLogsItsProbeAndEvaluates) {
       run_evaluate((dir / "full" / "checkpoint.pt").string(), {"dqn", "nearest"}, 8, (dir / "eval").string(), "");
   EXPECT_NE(table.find("dqn"), std::string::npos) << table;
   // The raw-readings ICM with the extrinsic end reward.
-  run_train(make({"curiosity.input=readings", "curiosity.end_reward=0.1", "env.reward_measure=class_kl"}), vae,
-            (dir / "readings").string(), false);
-  const auto r = RLCheckpoint::read((dir / "readings" / "checkpoint.pt").string()).restore();
+  const auto readings = make({"curiosity.input=readings", "curiosity.end_reward=0.1", "env.reward_measure=class_kl"});
+  run_train(readings, vae, (dir / "readings").string(), false);
+  const auto r = RLCheckpoint::read((dir / "readings" / "checkpoint.pt").string()).restore(readings);
   ASSERT_TRUE(r.curiosity);
   EXPECT_EQ(r.curiosity->options().icm().input_dim(), 96);  // the camera's 32 × RGB, the widest reading
   fs::remove_all(dir);

@@ -225,17 +225,20 @@ class SettingReport {
   bool has_probe() const { return !probe_icm_.empty(); }
   std::string boredom(nlohmann::json& js) const {
     if (!has_probe()) return "";
-    const auto icm = stat_of(last_share(probe_icm_)), kl = stat_of(last_share(probe_kl_));
+    const auto icm = stat_of(last_icm_), kl = stat_of(last_kl_), info = stat_of(probe_information_);
     js["icm_reward_last_over_first"] = stat_json(icm);
     js["class_information_last_over_first"] = stat_json(kl);
     js["icm_reward_first"] = stat_json(stat_of(probe_first_));
-    const auto n = probe_first_.size();
+    js["class_information"] = stat_json(info);
+    const auto n = last_icm_.size();
     const auto ci = n > 1
                         ? fmt::format("95 % CI {:.3f} to {:.3f}, {} runs", icm.mean - icm.ci95, icm.mean + icm.ci95, n)
                         : std::string("one run");
     return fmt::format(
-        "- {}: the ICM's reward on the probe at the last evaluation is {:.3f} × the first's ({}); the KL's, {:.3f} ×\n",
-        s_.name, icm.mean, ci, kl.mean);
+        "- {}: the ICM's reward on the probe at each run's last evaluation is {:.3f} × its first evaluation's ({}); "
+        "the KL's reward of the same observations, their class information ({:.3f} nats), is {:.3f} × (the frozen "
+        "M²VAE and class belief fix it)\n",
+        s_.name, icm.mean, ci, info.mean, kl.mean);
   }
   void add_boredom(LinePanel& panel) const {
     if (!has_probe()) return;
@@ -284,7 +287,7 @@ class SettingReport {
   // The probe's ICM reward and class information per evaluation round, each run's as a share of its first
   // evaluation's; the first's raw values; the transitions stored by each round.
   std::map<int64_t, std::vector<double>> probe_icm_, probe_kl_, transitions_;
-  std::vector<double> probe_first_;
+  std::vector<double> probe_first_, probe_information_, last_icm_, last_kl_;  // per run
 
   void add_probe(const std::string& metrics) {
     const auto icm = read_csv_column_by_row(metrics, "probe_icm_reward");
@@ -292,16 +295,16 @@ class SettingReport {
     const auto kl = read_csv_column_by_row(metrics, "probe_class_information");
     const auto transitions = read_csv_column_by_row(metrics, "transitions");
     const double first_icm = icm.begin()->second, first_kl = kl.begin()->second;
+    if (!(first_icm > 0) || !(first_kl > 0)) return;  // nothing to take a share of
     probe_first_.push_back(first_icm);
+    probe_information_.push_back(first_kl);
     for (const auto& [round, v] : icm) {
       probe_icm_[round].push_back(v / first_icm);
       probe_kl_[round].push_back(kl.at(round) / first_kl);
       transitions_[round].push_back(transitions.at(round));
     }
-  }
-  // Each run's share at its last evaluation.
-  static std::vector<double> last_share(const std::map<int64_t, std::vector<double>>& by_round) {
-    return by_round.rbegin()->second;
+    last_icm_.push_back(icm.rbegin()->second / first_icm);
+    last_kl_.push_back(kl.rbegin()->second / first_kl);
   }
 };
 

@@ -23,13 +23,28 @@ torch::Tensor CuriosityObservations::window(const envs::PerceivedEnv& env, const
 namespace {
 
 // Keeps the step's first observations of a PoI: robots act in index order, so a robot's observation is the first
-// when no robot before it (in this step or an earlier one) observed that PoI.
+// when no robot before it (in this step or an earlier one) observed that PoI. With decide_in_turn and the policy state
+// as the observation, o_{t+1} is the state the robot decides on next, with its teammates' claims (as the Learner
+// stores it): a window whose robot goes on waits for the next step.
 class FirstObservations : public RolloutObserver {
  public:
-  explicit FirstObservations(CuriosityInput input) : observations_(input) {}
-  void on_reset(const envs::PerceivedEnv& env, int /*used*/) override { seen_.assign(env.num_envs(), {}); }
+  FirstObservations(CuriosityInput input, bool in_turn)
+      : observations_(input), wait_(in_turn && input == CuriosityInput::kState) {}
+  void on_reset(const envs::PerceivedEnv& env, int /*used*/) override {
+    seen_.assign(env.num_envs(), {});
+    pending_ = {};
+  }
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& s) override {
     const int K = env.num_robots();
+    if (pending_.size() > 0) {  // last step's windows of robots that went on: their next decision states
+      auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
+      position.index_put_({s.rows}, torch::arange(s.rows.numel()));
+      const auto at = position.index_select(0, pending_rows_);
+      if ((at < 0).any().item<bool>()) throw Error("train: curiosity probe: a robot that went on did not decide");
+      pending_.curiosity_obs.select(1, 1).copy_(s.decision.input.state.index_select(0, at));
+      parts_.push_back(pending_);
+      pending_ = {};
+    }
     const auto next_state = env.batch().state.index_select(0, s.rows);
     const auto window = observations_.window(env, s, next_state);
     std::vector<int64_t> keep;
@@ -50,8 +65,17 @@ class FirstObservations : public RolloutObserver {
     t.curiosity_action = s.actions.index_select(0, at).unsqueeze(1);
     t.curiosity_mask = s.decision.input.mask.index_select(0, at).unsqueeze(1);
     t.state = t.curiosity_obs.select(1, 0);  // sizes the rows (Transitions::size)
-    parts_.push_back(t);
-    information_.push_back(s.result.class_information.index_select(0, s.rows.index_select(0, at)));
+    const auto kept_rows = s.rows.index_select(0, at);
+    information_.push_back(s.result.class_information.index_select(0, kept_rows));
+    if (!wait_) return parts_.push_back(t);
+    const auto goes_on = s.result.robot_done.index_select(0, kept_rows).logical_not();
+    const auto now = goes_on.logical_not().nonzero().flatten(), later = goes_on.nonzero().flatten();
+    if (now.numel() > 0) parts_.push_back(t.index_select(now));
+    if (later.numel() > 0) {
+      pending_ = t.index_select(later);
+      pending_.curiosity_obs = pending_.curiosity_obs.clone();
+      pending_rows_ = kept_rows.index_select(0, later);
+    }
   }
   agents::Transitions windows() const { return agents::cat(parts_); }
   double mean_information() const {
@@ -60,6 +84,9 @@ class FirstObservations : public RolloutObserver {
 
  private:
   CuriosityObservations observations_;
+  bool wait_;
+  agents::Transitions pending_;
+  torch::Tensor pending_rows_;
   std::vector<std::set<int>> seen_;
   std::vector<agents::Transitions> parts_;
   std::vector<torch::Tensor> information_;
@@ -70,7 +97,7 @@ class FirstObservations : public RolloutObserver {
 CuriosityProbeSet CuriosityProbeSet::collect(envs::PerceivedEnv& env, const RLConfig& config,
                                              const std::vector<uint64_t>& seeds) {
   auto nearest = agents::make_policy("nearest", agents::PolicyContext().seed(config.seed));
-  FirstObservations first(config.curiosity.input());
+  FirstObservations first(config.curiosity.input(), env.options().decide_in_turn());
   for (size_t i = 0; i < seeds.size(); i += static_cast<size_t>(env.num_envs())) {
     const int used = static_cast<int>(std::min(seeds.size() - i, static_cast<size_t>(env.num_envs())));
     std::vector<uint64_t> chunk(seeds.begin() + static_cast<std::ptrdiff_t>(i),

@@ -162,8 +162,8 @@ void Learner::deliver(const envs::PerceivedEnv& env, const agents::Transitions& 
   auto ready = t.index_select(now);
   const auto ready_rows = rows.index_select(0, now);
   // The rows whose episode and world ended now are paid the end reward.
-  const auto ends = terminal.index_select(0, now).logical_and(world_over.index_select(0, now));
-  ready.reward = ready.reward + ends.to(torch::kFloat) * end_rewards(env, ready_rows);
+  const auto ends = terminal.index_select(0, now).logical_and(world_over.index_select(0, now)).nonzero().flatten();
+  if (ends.numel() > 0) ready.reward.index_add_(0, ends, end_rewards(env, ready_rows.index_select(0, ends)));
   store(env, ready, ready_rows, step);
 }
 
@@ -232,6 +232,10 @@ bool Learner::sync(bool playing) {
 }
 
 void Learner::learn() {
+  const auto stopped = [&](const std::string& what) {
+    throw Error(fmt::format("train: round {}: {}; stopped, the last good checkpoint {} is kept", round_ + 1, what,
+                            std::filesystem::exists(checkpoint_) ? checkpoint_ : std::string("(none yet)")));
+  };
   for (int64_t u = 0; u < cfg_.train.updates_per_step(); ++u) {
     agents::DQNUpdate upd;
     try {
@@ -249,8 +253,9 @@ void Learner::learn() {
         sums_.icm_forward_loss += icm.forward_loss;
       }
     } catch (const Error& e) {
-      throw Error(fmt::format("train: round {}: {}; stopped, the last good checkpoint {} is kept", round_ + 1, e.what(),
-                              std::filesystem::exists(checkpoint_) ? checkpoint_ : std::string("(none yet)")));
+      stopped(e.what());
+    } catch (const c10::Error& e) {  // a module's own check (the ICM's)
+      stopped(e.what_without_backtrace());
     }
     sums_.loss += upd.loss;
     sums_.mean_q += upd.mean_q;

@@ -264,7 +264,7 @@ void RLCheckpoint::restore_rank(int rank, agents::DQNAgent& agent, agents::Repla
 
 TrainedRun RLCheckpoint::restore() const { return restore(std::vector<std::string>{}); }
 
-TrainedRun RLCheckpoint::restore(const RLConfig& config) const { return restore(config, {}); }
+TrainedRun RLCheckpoint::restore(const RLConfig& config) const { return restore(config, {}, /*curiosity=*/true); }
 
 TrainedRun RLCheckpoint::restore(const std::vector<std::string>& sets) const {
   Config c = Config::parse(config_yaml_, path_ + " (its config)");
@@ -279,10 +279,10 @@ TrainedRun RLCheckpoint::restore(const std::vector<std::string>& sets) const {
                       set, key));
     c.apply_override(set);
   }
-  return restore(read_rl_config(c), sets);
+  return restore(read_rl_config(c), sets, /*curiosity=*/false);
 }
 
-TrainedRun RLCheckpoint::restore(const RLConfig& config, const std::vector<std::string>& sets) const {
+TrainedRun RLCheckpoint::restore(const RLConfig& config, const std::vector<std::string>& sets, bool curiosity) const {
   TrainedRun run;
   run.config = config;
   run.vae = make_vae();
@@ -296,7 +296,7 @@ TrainedRun RLCheckpoint::restore(const RLConfig& config, const std::vector<std::
     throw Error(fmt::format("{}: the trained network cannot serve the changed state ({}); the overrides were: {}",
                             path_, e.what(), fmt::join(sets, " ")));
   }
-  if (run.config.curiosity.icm() && sets.empty()) {  // training goes on with it; an evaluation needs none
+  if (run.config.curiosity.icm() && curiosity) {  // training goes on with it; an evaluation needs none
     run.curiosity = std::make_unique<agents::Curiosity>(run.config.curiosity_options(run.vae));
     restore_curiosity(*run.curiosity);
   }

@@ -248,9 +248,12 @@ class TrainingRounds {
     // The round over every rank's worlds (a single process: its own).
     const RoundTotals all =
         reduce_round_totals(group, round_totals(env_, learner_.round_sums(), learner_.transitions()));
-    if (cfg_.distributed.check_parameters())
+    if (cfg_.distributed.check_parameters()) {
       group.check_equal(run_.agent->online()->parameters(),
                         fmt::format("the online network after round {}", round + 1));
+      if (run_.curiosity)
+        group.check_equal(run_.curiosity->module()->parameters(), fmt::format("the ICM after round {}", round + 1));
+    }
     RoundMetrics m = RoundMetrics::of(all, round + 1, static_cast<int64_t>(W) * E, learner_.round_sums().updates, W);
     m.curiosity = cfg_.curiosity.icm();
     m.episodes = (round + 1) * E * W;

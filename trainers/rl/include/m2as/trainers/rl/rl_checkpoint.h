@@ -91,7 +91,8 @@ class RLCheckpoint {
   /// export, render, resume).
   TrainedRun restore() const;
   /// The same with `config` in place of the stored one (a --resume's, which may differ from it in
-  /// the resume keys only): m2as::Error naming the sizes when the stored agent does not fit.
+  /// the resume keys only): m2as::Error naming the sizes when the stored agent does not fit. Only this form
+  /// restores the curiosity module (TrainedRun::curiosity), which training needs and an evaluation does not.
   TrainedRun restore(const RLConfig& config) const;
   /// The same with `--set key=value` overrides of the stored config, for evaluating where the run
   /// was not trained: only world.*, env.*, evaluate.*, seed and threads (m2as::Error naming any
@@ -99,7 +100,7 @@ class RLCheckpoint {
   TrainedRun restore(const std::vector<std::string>& sets) const;
 
  private:
-  TrainedRun restore(const RLConfig& config, const std::vector<std::string>& sets) const;
+  TrainedRun restore(const RLConfig& config, const std::vector<std::string>& sets, bool curiosity) const;
   static RLCheckpoint load(const std::string& name,
                            const std::function<void(torch::serialize::InputArchive&)>& load_archive);
   std::string path_, config_yaml_, vae_options_;
