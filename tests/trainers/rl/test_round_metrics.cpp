@@ -101,19 +101,20 @@ TEST(RoundMetrics, TheRowLeavesEmptyWhatTheRoundDidNotHave) {
 // older version resumes).
 TEST(RoundMetrics, TheCuriosityColumnsComeLastAndOnlyWithTheModule) {
   const auto plain = RoundMetrics::header(), with = RoundMetrics::header(true);
-  ASSERT_EQ(with.size(), plain.size() + 6);
+  ASSERT_EQ(with.size(), plain.size() + 7);
   EXPECT_TRUE(std::equal(plain.begin(), plain.end(), with.begin()));
-  EXPECT_EQ(std::vector<std::string>(with.end() - 6, with.end()),
+  EXPECT_EQ(std::vector<std::string>(with.end() - 7, with.end()),
             (std::vector<std::string>{"icm_loss", "icm_inverse_loss", "icm_forward_loss", "intrinsic_return",
-                                      "probe_icm_reward", "probe_class_information"}));
+                                      "probe_icm_reward", "probe_icm_reward_used", "probe_class_information"}));
   RoundMetrics m;
   m.curiosity = true;
   m.learning = UpdateMeans{0.1, 0.2, 0.3, 0.4, 0.5, 1.5, 2.5, 3.5, 4.5};
-  m.probe = CuriosityProbe{0.05, 0.6};
+  m.probe = CuriosityProbe{0.05, 0.25, 0.6};
   const auto row = m.row();
-  EXPECT_EQ(row[row.size() - 6].second, 1.5);
-  EXPECT_EQ(row[row.size() - 3].second, 4.5);
-  EXPECT_EQ(row[row.size() - 2].second, 0.05);
+  EXPECT_EQ(row[row.size() - 7].second, 1.5);
+  EXPECT_EQ(row[row.size() - 4].second, 4.5);
+  EXPECT_EQ(row[row.size() - 3].second, 0.05);
+  EXPECT_EQ(row[row.size() - 2].second, 0.25);
   EXPECT_EQ(row.back().second, 0.6);
 }
 

@@ -231,19 +231,33 @@ class SettingReport {
     js["icm_reward_first"] = stat_json(stat_of(probe_first_));
     js["class_information"] = stat_json(info);
     const auto n = last_icm_.size();
-    const auto ci = n > 1
-                        ? fmt::format("95 % CI {:.3f} to {:.3f}, {} runs", icm.mean - icm.ci95, icm.mean + icm.ci95, n)
-                        : std::string("one run");
+    const auto ci = [&](const Stat& x) {
+      return n > 1 ? fmt::format("95 % CI {:.3f} to {:.3f}, {} runs", x.mean - x.ci95, x.mean + x.ci95, n)
+                   : std::string("one run");
+    };
+    std::string used;
+    if (!last_used_.empty()) {
+      const auto u = stat_of(last_used_);
+      js["icm_reward_used_last_over_first"] = stat_json(u);
+      used = fmt::format("; the reward it pays the DQN for them (normalised), {:.3f} × ({})", u.mean, ci(u));
+    }
     return fmt::format(
-        "- {}: the ICM's reward on the probe at each run's last evaluation is {:.3f} × its first evaluation's ({}); "
-        "the KL's reward of the same observations, their class information ({:.3f} nats), is {:.3f} × (the frozen "
-        "M²VAE and class belief fix it)\n",
-        s_.name, icm.mean, ci, info.mean, kl.mean);
+        "- {}: the ICM's raw reward on the probe at each run's last evaluation is {:.3f} × its first evaluation's "
+        "({}){}; the KL's reward of the same observations, their class information ({:.3f} nats), is {:.3f} × (the "
+        "frozen M²VAE and class belief fix it)\n",
+        s_.name, icm.mean, ci(icm), used, info.mean, kl.mean);
   }
   void add_boredom(LinePanel& panel) const {
     if (!has_probe()) return;
-    for (const auto* by : {&probe_icm_, &probe_kl_}) {
-      Series c{s_.name + (by == &probe_icm_ ? " ICM" : " class KL"), {}, {}, {}, "95 % CI"};
+    for (const auto* by : {&probe_icm_, &probe_used_, &probe_kl_}) {
+      if (by->empty()) continue;
+      Series c{s_.name + (by == &probe_icm_    ? " ICM raw"
+                          : by == &probe_used_ ? " ICM paid"
+                                               : " class KL"),
+               {},
+               {},
+               {},
+               "95 % CI"};
       for (const auto& [round, v] : *by) {
         const auto m = stat_of(v);
         c.x.push_back(stat_of(transitions_.at(round)).mean);
@@ -286,8 +300,8 @@ class SettingReport {
   std::map<std::string, std::map<std::string, double>> base_;
   // The probe's ICM reward and class information per evaluation round, each run's as a share of its first
   // evaluation's; the first's raw values; the transitions stored by each round.
-  std::map<int64_t, std::vector<double>> probe_icm_, probe_kl_, transitions_;
-  std::vector<double> probe_first_, probe_information_, last_icm_, last_kl_;  // per run
+  std::map<int64_t, std::vector<double>> probe_icm_, probe_used_, probe_kl_, transitions_;
+  std::vector<double> probe_first_, probe_information_, last_icm_, last_used_, last_kl_;  // per run
 
   void add_probe(const std::string& metrics) {
     const auto icm = read_csv_column_by_row(metrics, "probe_icm_reward");
@@ -305,6 +319,10 @@ class SettingReport {
     }
     last_icm_.push_back(icm.rbegin()->second / first_icm);
     last_kl_.push_back(kl.rbegin()->second / first_kl);
+    const auto used = read_csv_column_by_row(metrics, "probe_icm_reward_used");  // runs since the column exists
+    if (used.empty() || !(used.begin()->second > 0)) return;
+    for (const auto& [round, v] : used) probe_used_[round].push_back(v / used.begin()->second);
+    last_used_.push_back(used.rbegin()->second / used.begin()->second);
   }
 };
 

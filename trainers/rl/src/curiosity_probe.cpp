@@ -115,6 +115,7 @@ CuriosityProbeSet CuriosityProbeSet::collect(envs::PerceivedEnv& env, const RLCo
 CuriosityProbe CuriosityProbeSet::measure(agents::Curiosity& curiosity) const {
   CuriosityProbe p;
   p.icm_reward = curiosity.step_rewards(windows_).mean().item<double>();
+  p.icm_reward_used = p.icm_reward * curiosity.reward_scale();
   p.class_information = class_information_;
   return p;
 }

@@ -116,6 +116,7 @@ CsvRow RoundMetrics::row() const {
                          {"icm_forward_loss", learnt(&UpdateMeans::icm_forward_loss)},
                          {"intrinsic_return", learnt(&UpdateMeans::intrinsic_return)},
                          {"probe_icm_reward", probed(&CuriosityProbe::icm_reward)},
+                         {"probe_icm_reward_used", probed(&CuriosityProbe::icm_reward_used)},
                          {"probe_class_information", probed(&CuriosityProbe::class_information)}});
   return row;
 }

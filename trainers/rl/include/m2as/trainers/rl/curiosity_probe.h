@@ -17,9 +17,10 @@
 namespace m2as::trainers {
 
 /// curiosity.icm, at every evaluation: the raw curiosity reward r_i = η · ½‖φ̂ − φ‖² of the run's fixed probe of first
-/// observations, and their class information, the KL's reward of the same observations.
+/// observations, the reward the DQN then gains for them (r_i · Curiosity::reward_scale(), the normalised r̃_i), and
+/// their class information, the KL's reward of the same observations.
 struct CuriosityProbe {
-  double icm_reward = 0, class_information = 0;
+  double icm_reward = 0, icm_reward_used = 0, class_information = 0;
 };
 
 /// What curiosity.input gives the ICM as a robot's observation of one step: (o_t, o_{t+1}) for the deciding rows,
