@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "gradients.h"
 #include "m2as/core/error.h"
 #include "m2as/torch_modules/adam_state.h"
 
@@ -126,23 +127,7 @@ CuriosityUpdate Curiosity::update(const Transitions& batch) {
   out.forward_loss = losses.forward.mean().item<double>();
   optimizer_->zero_grad();
   losses.total.backward();
-  const auto params = icm_->parameters();
-  if (gradient_hook_) {
-    std::vector<torch::Tensor> grads;
-    for (auto p : params) {
-      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
-      grads.push_back(p.grad());
-    }
-    gradient_hook_(grads);
-  }
-  if (options_.grad_clip_norm() > 0) {
-    out.grad_norm = torch::nn::utils::clip_grad_norm_(params, options_.grad_clip_norm());
-  } else {
-    std::vector<torch::Tensor> norms;
-    for (const auto& p : params)
-      if (p.grad().defined()) norms.push_back(p.grad().norm());
-    out.grad_norm = torch::stack(norms).norm().item<double>();
-  }
+  out.grad_norm = hooked_clipped_norm(icm_->parameters(), gradient_hook_, options_.grad_clip_norm());
   if (!std::isfinite(out.grad_norm)) {
     optimizer_->zero_grad();
     throw Error(fmt::format("curiosity update {}: the ICM's gradient norm is {}; no step was taken", updates_ + 1,

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "gradients.h"
 #include "m2as/agents/joint_transitions.h"
 #include "m2as/core/error.h"
 #include "m2as/torch_modules/adam_state.h"
@@ -321,23 +322,7 @@ DQNUpdate DQNAgent::update_autograd(const Transitions& batch, const torch::Tenso
   if (!std::isfinite(out.loss)) throw_bad_loss(updates_ + 1, out.loss);
   optimizer_->zero_grad();
   loss.backward();
-  const auto params = online_->parameters();
-  if (gradient_hook_) {
-    std::vector<torch::Tensor> grads;
-    for (auto p : params) {
-      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
-      grads.push_back(p.grad());
-    }
-    gradient_hook_(grads);
-  }
-  if (options_.grad_clip_norm() > 0) {
-    out.grad_norm = torch::nn::utils::clip_grad_norm_(params, options_.grad_clip_norm());
-  } else {
-    std::vector<torch::Tensor> norms;
-    for (const auto& p : params)
-      if (p.grad().defined()) norms.push_back(p.grad().norm());
-    out.grad_norm = torch::stack(norms).norm().item<double>();
-  }
+  out.grad_norm = hooked_clipped_norm(online_->parameters(), gradient_hook_, options_.grad_clip_norm());
   if (!std::isfinite(out.grad_norm)) {
     optimizer_->zero_grad();
     throw_bad_gradient(updates_ + 1, out.grad_norm);

@@ -230,8 +230,7 @@ class SettingReport {
     js["class_information_last_over_first"] = stat_json(kl);
     js["icm_reward_first"] = stat_json(stat_of(probe_first_));
     js["class_information"] = stat_json(info);
-    const auto n = last_icm_.size();
-    const auto ci = [&](const Stat& x) {
+    const auto ci = [&](const Stat& x, size_t n) {
       return n > 1 ? fmt::format("95 % CI {:.3f} to {:.3f}, {} runs", x.mean - x.ci95, x.mean + x.ci95, n)
                    : std::string("one run");
     };
@@ -239,13 +238,14 @@ class SettingReport {
     if (!last_used_.empty()) {
       const auto u = stat_of(last_used_);
       js["icm_reward_used_last_over_first"] = stat_json(u);
-      used = fmt::format("; the reward it pays the DQN for them (normalised), {:.3f} × ({})", u.mean, ci(u));
+      used = fmt::format("; the reward it pays the DQN for them (normalised), {:.3f} × ({})", u.mean,
+                         ci(u, last_used_.size()));
     }
     return fmt::format(
         "- {}: the ICM's raw reward on the probe at each run's last evaluation is {:.3f} × its first evaluation's "
         "({}){}; the KL's reward of the same observations, their class information ({:.3f} nats), is {:.3f} × (the "
         "frozen M²VAE and class belief fix it)\n",
-        s_.name, icm.mean, ci(icm), used, info.mean, kl.mean);
+        s_.name, icm.mean, ci(icm, last_icm_.size()), used, info.mean, kl.mean);
   }
   void add_boredom(LinePanel& panel) const {
     if (!has_probe()) return;
