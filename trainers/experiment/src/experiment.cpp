@@ -249,11 +249,14 @@ class SettingReport {
   }
   void add_boredom(LinePanel& panel) const {
     if (!has_probe()) return;
+    const std::string kl_name = "class KL of the same observations (every arm)";
+    const bool kl_drawn =
+        std::any_of(panel.series.begin(), panel.series.end(), [&](const Series& c) { return c.name == kl_name; });
     for (const auto* by : {&probe_icm_, &probe_used_, &probe_kl_}) {
-      if (by->empty()) continue;
-      Series c{s_.name + (by == &probe_icm_    ? " ICM raw"
-                          : by == &probe_used_ ? " ICM paid"
-                                               : " class KL"),
+      if (by->empty() || (by == &probe_kl_ && kl_drawn)) continue;  // the frozen model's: one line for all
+      Series c{by == &probe_icm_    ? s_.name + " ICM raw"
+               : by == &probe_used_ ? s_.name + " ICM paid"
+                                    : kl_name,
                {},
                {},
                {},
