@@ -220,7 +220,11 @@ TEST(Experiment, ATransferBlockEvaluatesTheSameTeamsElsewhereAndIsReportedOnItsO
 // with the recommended team's reward (class KL, expected, individual credit): every arm trains, evaluates and is
 // reported, and the ICM's arms log the boredom probe.
 TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
-  const auto real = read_experiment(std::string(M2AS_SOURCE_DIR) + "/experiments/icm_vs_kl.yaml");
+  // The experiment file's paths are relative to the repository's root, where it is read.
+  const auto here = fs::current_path();
+  fs::current_path(M2AS_SOURCE_DIR);
+  const auto real = read_experiment("experiments/icm_vs_kl.yaml");
+  fs::current_path(here);
   ASSERT_GE(real.settings.size(), 7u);
   auto dir = fresh_dir("experiment_icm");
   const auto config = (dir / "rl.yaml").string();
