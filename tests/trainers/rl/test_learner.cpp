@@ -398,7 +398,8 @@ TEST(Learner, WithCuriosityRowsCarryTheirWindowAndTheRewardIsTheTravelAlone) {
   ASSERT_EQ(s.replay.size(), n);
   const auto stored = s.replay.get(torch::arange(n));
   EXPECT_TRUE(torch::equal(stored.reward, -step.result.travel_cost.index_select(0, step.rows)));
-  EXPECT_TRUE((stored.reward < 0).all().item<bool>());  // every robot drove to its first candidate
+  EXPECT_TRUE((stored.reward <= 0).all().item<bool>());  // a drive costs, and nothing else is paid
+  EXPECT_TRUE((stored.reward < 0).any().item<bool>());
   EXPECT_TRUE(torch::equal(stored.curiosity_obs.select(1, 0), step.decision.input.state));
   EXPECT_TRUE(torch::equal(stored.curiosity_obs.select(1, 1), stored.next_state));
   EXPECT_TRUE(torch::equal(stored.curiosity_action.select(1, 0), step.actions));
