@@ -93,12 +93,18 @@ Curiosity::Steps Curiosity::valid_steps(const Transitions& b) const {
   return s;
 }
 
+torch::Tensor Curiosity::valid_rewards(const Steps& s) {
+  return s.index.numel() > 0 ? icm_->intrinsic_reward(s.obs, s.head, s.action, s.next_obs) : torch::zeros({0});
+}
+
+torch::Tensor Curiosity::on_windows(const Transitions& batch, const Steps& s, const torch::Tensor& values) {
+  const int64_t B = batch.size(), n = batch.curiosity_action.size(1);
+  return torch::zeros({B * n}).index_put_({s.index}, values).view({B, n});
+}
+
 torch::Tensor Curiosity::step_rewards(const Transitions& batch) {
   const auto s = valid_steps(batch);
-  const int64_t B = batch.size(), n = batch.curiosity_action.size(1);
-  auto out = torch::zeros({B * n});
-  if (s.index.numel() > 0) out.index_put_({s.index}, icm_->intrinsic_reward(s.obs, s.head, s.action, s.next_obs));
-  return out.view({B, n});
+  return on_windows(batch, s, valid_rewards(s));
 }
 
 double Curiosity::reward_scale() const {
@@ -107,9 +113,10 @@ double Curiosity::reward_scale() const {
 }
 
 torch::Tensor Curiosity::intrinsic_returns(const Transitions& batch, double gamma) {
-  const auto r = step_rewards(batch);
-  if (options_.normalize())
-    moments_.add(r.flatten().index_select(0, (batch.curiosity_action.flatten() >= 0).nonzero().flatten()));
+  const auto s = valid_steps(batch);
+  const auto valid = valid_rewards(s);
+  if (options_.normalize()) moments_.add(valid);
+  const auto r = on_windows(batch, s, valid);
   const int64_t n = r.size(1);
   auto discount = torch::pow(gamma, torch::arange(n, torch::kDouble)).to(torch::kFloat);
   return (r * discount).sum(1) * static_cast<float>(reward_scale());

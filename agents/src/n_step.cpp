@@ -45,25 +45,25 @@ Transitions NStepAccumulator::emit(size_t first, size_t count) const {
     out.candidate_reward = torch::cat(r, 0);
     out.candidate_valid = torch::cat(v, 0);
   }
-  if (steps_[first].mask.defined()) {
-    std::vector<torch::Tensor> m;
-    for (size_t i = first; i < first + count; ++i) m.push_back(steps_[i].mask);
-    out.mask = torch::cat(m, 0);
-  }
   if (steps_[first].obs.defined()) {  // row i's window: the observations of steps i … total − 1 and the newest next one
     const int64_t X = next_obs_.size(1), A = steps_[first].curiosity_mask.size(2);
     out.curiosity_obs = torch::zeros({c, n_ + 1, X});
     out.curiosity_action = torch::full({c, n_}, -1, torch::kLong);
     out.curiosity_mask = torch::zeros({c, n_, A}, torch::kBool);
+    // The steps from `first` on, once: row i's window is their part from step i.
+    std::vector<torch::Tensor> obs, action, mask;
+    for (size_t k = first; k < total; ++k) {
+      obs.push_back(steps_[k].obs);
+      action.push_back(steps_[k].curiosity_action.view({1}));
+      mask.push_back(steps_[k].curiosity_mask.view({1, A}));
+    }
+    obs.push_back(next_obs_);
+    const auto all_obs = torch::cat(obs, 0), all_action = torch::cat(action, 0), all_mask = torch::cat(mask, 0);
     for (size_t i = first; i < first + count; ++i) {
-      const int64_t row = static_cast<int64_t>(i - first);
-      for (size_t k = i; k < total; ++k) {
-        const int64_t j = static_cast<int64_t>(k - i);
-        out.curiosity_obs[row][j].copy_(steps_[k].obs[0]);
-        out.curiosity_action[row][j] = steps_[k].curiosity_action[0][0];
-        out.curiosity_mask[row][j].copy_(steps_[k].curiosity_mask[0][0]);
-      }
-      out.curiosity_obs[row][static_cast<int64_t>(total - i)].copy_(next_obs_[0]);
+      const auto row = static_cast<int64_t>(i - first), m = static_cast<int64_t>(total - i);
+      out.curiosity_obs[row].narrow(0, 0, m + 1).copy_(all_obs.narrow(0, row, m + 1));
+      out.curiosity_action[row].narrow(0, 0, m).copy_(all_action.narrow(0, row, m));
+      out.curiosity_mask[row].narrow(0, 0, m).copy_(all_mask.narrow(0, row, m));
     }
   }
   return out;
@@ -85,7 +85,6 @@ Transitions NStepAccumulator::push(const Transitions& steps) {
       steps_.back().candidate_reward = steps.candidate_reward.narrow(0, j, 1).clone();
       steps_.back().candidate_valid = steps.candidate_valid.narrow(0, j, 1).clone();
     }
-    if (steps.mask.defined()) steps_.back().mask = steps.mask.narrow(0, j, 1).clone();
     if (steps.curiosity_obs.defined()) {
       if (steps.curiosity_obs.size(1) != 2 || steps.curiosity_action.size(1) != 1)
         throw Error("n-step returns: the steps' curiosity windows must be 1-step ([rows, 2, X] observations)");

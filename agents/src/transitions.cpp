@@ -5,9 +5,19 @@ namespace m2as::agents {
 
 Transitions Transitions::index_select(const torch::Tensor& index) const {
   auto sel = [&](const torch::Tensor& t) { return t.defined() ? t.index_select(0, index) : t; };
-  return {sel(state),     sel(head),          sel(action),           sel(reward),           sel(next_state),
-          sel(next_mask), sel(done),          sel(discount),         sel(candidate_reward), sel(candidate_valid),
-          sel(mask),      sel(curiosity_obs), sel(curiosity_action), sel(curiosity_mask)};
+  return {sel(state),
+          sel(head),
+          sel(action),
+          sel(reward),
+          sel(next_state),
+          sel(next_mask),
+          sel(done),
+          sel(discount),
+          sel(candidate_reward),
+          sel(candidate_valid),
+          sel(curiosity_obs),
+          sel(curiosity_action),
+          sel(curiosity_mask)};
 }
 
 Transitions cat(const std::vector<Transitions>& parts) {
@@ -34,7 +44,6 @@ Transitions cat(const std::vector<Transitions>& parts) {
           join(&Transitions::discount),
           join(&Transitions::candidate_reward),
           join(&Transitions::candidate_valid),
-          join(&Transitions::mask),
           join(&Transitions::curiosity_obs),
           join(&Transitions::curiosity_action),
           join(&Transitions::curiosity_mask)};

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "m2as/core/error.h"
+
 namespace m2as::trainers {
 namespace {
 
@@ -68,6 +70,16 @@ torch::Tensor act_in_turn(const envs::PerceivedEnv& env, agents::Policy& policy,
 }
 
 }  // namespace
+
+torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
+                                 const torch::Tensor& waiting) {
+  auto position = torch::full({env.num_envs() * env.num_robots()}, -1, torch::kLong);
+  position.index_put_({rows}, torch::arange(rows.numel()));
+  const auto at = position.index_select(0, waiting);
+  if ((at < 0).any().item<bool>())
+    throw Error("a robot that was not done did not decide in the next step (decide_in_turn)");
+  return at;
+}
 
 void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uint64_t>& seeds, int used,
           const std::vector<RolloutObserver*>& observers, RolloutTimes* times) {

@@ -37,10 +37,7 @@ class FirstObservations : public RolloutObserver {
   void on_step(const envs::PerceivedEnv& env, const RolloutStep& s) override {
     const int K = env.num_robots();
     if (pending_.size() > 0) {  // last step's windows of robots that went on: their next decision states
-      auto position = torch::full({env.num_envs() * K}, -1, torch::kLong);
-      position.index_put_({s.rows}, torch::arange(s.rows.numel()));
-      const auto at = position.index_select(0, pending_rows_);
-      if ((at < 0).any().item<bool>()) throw Error("train: curiosity probe: a robot that went on did not decide");
+      const auto at = decision_positions(env, s.rows, pending_rows_);
       pending_.curiosity_obs.select(1, 1).copy_(s.decision.input.state.index_select(0, at));
       parts_.push_back(pending_);
       pending_ = {};
@@ -94,17 +91,11 @@ class FirstObservations : public RolloutObserver {
 
 }  // namespace
 
-CuriosityProbeSet CuriosityProbeSet::collect(envs::PerceivedEnv& env, const RLConfig& config,
-                                             const std::vector<uint64_t>& seeds) {
+CuriosityProbeSet CuriosityProbeSet::collect(envs::PerceivedEnv& env, const RLConfig& config, uint64_t first_seed,
+                                             int64_t episodes) {
   auto nearest = agents::make_policy("nearest", agents::PolicyContext().seed(config.seed));
   FirstObservations first(config.curiosity.input(), env.options().decide_in_turn());
-  for (size_t i = 0; i < seeds.size(); i += static_cast<size_t>(env.num_envs())) {
-    const int used = static_cast<int>(std::min(seeds.size() - i, static_cast<size_t>(env.num_envs())));
-    std::vector<uint64_t> chunk(seeds.begin() + static_cast<std::ptrdiff_t>(i),
-                                seeds.begin() + static_cast<std::ptrdiff_t>(i + used));
-    chunk.resize(env.num_envs(), chunk.back());
-    play(env, *nearest, chunk, used, {&first});
-  }
+  play_episodes(env, *nearest, episodes, first_seed, {&first});
   CuriosityProbeSet out;
   out.windows_ = first.windows();
   out.class_information_ = first.mean_information();

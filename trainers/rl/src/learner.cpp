@@ -15,18 +15,6 @@ namespace m2as::trainers {
 
 namespace {
 
-// decide_in_turn: where the rows `waiting` (batch rows) decided in this step, positions into its rows `rows`; a row
-// that did not decide (a robot that went on must) is an error.
-torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
-                                 const torch::Tensor& waiting) {
-  auto position = torch::full({env.num_envs() * env.num_robots()}, -1, torch::kLong);
-  position.index_put_({rows}, torch::arange(rows.numel()));
-  const auto at = position.index_select(0, waiting);
-  if ((at < 0).any().item<bool>())
-    throw Error("train: a robot that was not done did not decide in the next step (decide_in_turn)");
-  return at;
-}
-
 // The PoIs of world `env` whose class belief's most probable class is their true one.
 int64_t correctly_classified(const envs::PerceivedEnv& env, int e) {
   const auto belief = env.class_log_belief(e);
@@ -82,12 +70,11 @@ void Learner::on_step(const envs::PerceivedEnv& env, const RolloutStep& s) {
   t.next_state = next.state.index_select(0, rows);
   t.next_mask = next.mask.index_select(0, rows) & done.logical_not().unsqueeze(1);
   t.done = done.to(torch::kFloat);
-  t.mask = s.decision.input.mask;
   if (!cfg_.curiosity.information()) t.reward = -res.travel_cost.index_select(0, rows);  // individual only
-  if (curiosity_ && cfg_.curiosity.input() == CuriosityInput::kReadings) {               // the window is known now
-    t.curiosity_obs = readings_.window(env, s, {});
+  if (curiosity_) {  // the 1-step window; the policy state's o_{t+1} is the next state, known in store()
     t.curiosity_action = s.actions.unsqueeze(1);
     t.curiosity_mask = s.decision.input.mask.unsqueeze(1);
+    if (cfg_.curiosity.input() == CuriosityInput::kReadings) t.curiosity_obs = readings_.window(env, s, {});
   }
   if (held_.size() > 0) release_held(env, res, s.step);
   if (cfg_.replay.candidate_rewards()) {  // the reward head's targets (read_rl_config checks the env makes them)
@@ -193,11 +180,8 @@ torch::Tensor Learner::end_rewards(const envs::PerceivedEnv& env, const torch::T
 void Learner::store(const envs::PerceivedEnv& env, const agents::Transitions& given, const torch::Tensor& rows,
                     int64_t step) {
   agents::Transitions t = given;
-  if (curiosity_ && !t.curiosity_obs.defined()) {  // curiosity.input state: the 1-step window (s_t, s_{t+1})
+  if (curiosity_ && !t.curiosity_obs.defined())  // curiosity.input state: (s_t, s_{t+1})
     t.curiosity_obs = torch::stack({t.state, t.next_state}, 1);
-    t.curiosity_action = t.action.unsqueeze(1);
-    t.curiosity_mask = t.mask.unsqueeze(1);
-  }
   if (cfg_.train.slot_permutations() > 0)  // augmented copies go to the replay, not into the counts
     replay_.add(permuted_copies(env, t, cfg_.train.slot_permutations(),
                                 derive_seed(cfg_.seed, static_cast<uint64_t>(round_ * 4096 + step))));

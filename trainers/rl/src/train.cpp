@@ -191,9 +191,7 @@ class TrainingRounds {
         learner_(cfg_, *run.agent, replay, env.num_envs() * env.num_robots(), session.group(),
                  session.path(RunFile::kCheckpoint), run.curiosity.get()) {
     if (run.curiosity) {  // boredom's probe: `nearest`'s first observations on the evaluation's episodes
-      std::vector<uint64_t> seeds(static_cast<size_t>(cfg_.train.eval_episodes()));
-      for (size_t i = 0; i < seeds.size(); ++i) seeds[i] = cfg_.evaluate.seed() + i;
-      probe_ = CuriosityProbeSet::collect(eval_env, cfg_, seeds);
+      probe_ = CuriosityProbeSet::collect(eval_env, cfg_, cfg_.evaluate.seed(), cfg_.train.eval_episodes());
     }
   }
 

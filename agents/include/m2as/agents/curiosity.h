@@ -98,6 +98,10 @@ class Curiosity {
     torch::Tensor obs, head, action, next_obs, mask, index;  // index: row · n + j
   };
   Steps valid_steps(const Transitions& batch) const;
+  /// The raw rewards of those steps, float [S].
+  torch::Tensor valid_rewards(const Steps& steps);
+  /// Per-step values [S] put back in the batch's windows, float [B, n] (0 after a row's m steps).
+  static torch::Tensor on_windows(const Transitions& batch, const Steps& steps, const torch::Tensor& values);
 
   CuriosityOptions options_;
   torch_modules::ICM icm_;

@@ -39,7 +39,6 @@ class NStepAccumulator {
     torch::Tensor state, head, action;  // one row each
     double reward;
     torch::Tensor candidate_reward = {}, candidate_valid = {};           // one row each, when the steps carry them
-    torch::Tensor mask = {};                                             // one row, when the steps carry it
     torch::Tensor obs = {}, curiosity_action = {}, curiosity_mask = {};  // the curiosity window's first step
   };
   // The m-step transition from pending step i (m = pending() - i) to the newest next state.

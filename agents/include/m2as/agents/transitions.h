@@ -26,9 +26,6 @@ struct Transitions {
   torch::Tensor candidate_reward = {};
   /// bool [B, A]: the actions of `state` that candidate_reward holds (the valid ones).
   torch::Tensor candidate_valid = {};
-  /// bool [B, A]: the valid actions in `state` (the curiosity module's inverse model needs them; undefined when
-  /// not recorded).
-  torch::Tensor mask = {};
   /// The row's window for the curiosity module (docs/design.md#curiosity), undefined without one: the observations
   /// o_t … o_{t+m} of the m steps the row sums (float [B, n + 1, X], zeros after o_{t+m}), their actions (int64
   /// [B, n], −1 after the m-th) and the valid actions at each (bool [B, n, A]). A 1-step transition has n = 1.

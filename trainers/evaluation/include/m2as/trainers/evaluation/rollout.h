@@ -74,6 +74,12 @@ struct RolloutTimes {
   }
 };
 
+/// decide_in_turn: where the batch rows `waiting` (int64 [R], world · K + robot) are among a step's deciding rows
+/// `rows`, as positions into `rows` (int64 [R]); m2as::Error when one of them did not decide (a robot that went on
+/// must). What an observer that completes a transition with its robot's next decision state needs.
+torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
+                                 const torch::Tensor& waiting);
+
 /// Resets world e to seeds[e] (one seed per world of `env`) and plays until no robot of the
 /// first `used` worlds decides (the other worlds are reset but never act). At each step the
 /// rollout computes what the policy's needs() and the observers' needs() ask, calls the policy on

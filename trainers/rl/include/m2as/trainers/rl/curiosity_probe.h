@@ -39,9 +39,10 @@ class CuriosityObservations {
 
 class CuriosityProbeSet {
  public:
-  /// Plays `nearest` on the training evaluation's `seeds` in `env` and keeps every first observation of a PoI (by
-  /// any robot), as 1-step windows of what `config` lets the ICM observe.
-  static CuriosityProbeSet collect(envs::PerceivedEnv& env, const RLConfig& config, const std::vector<uint64_t>& seeds);
+  /// Plays `nearest` on `episodes` episodes from `first_seed` (the training evaluation's) in `env` and keeps every
+  /// first observation of a PoI (by any robot), as 1-step windows of what `config` lets the ICM observe.
+  static CuriosityProbeSet collect(envs::PerceivedEnv& env, const RLConfig& config, uint64_t first_seed,
+                                   int64_t episodes);
 
   /// The mean raw ICM reward of the probe and its mean class information.
   CuriosityProbe measure(agents::Curiosity& curiosity) const;
