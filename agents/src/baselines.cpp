@@ -43,6 +43,12 @@ torch::Tensor NearestPolicy::act(const Decision& d) {
   return first_true_or(d.input.mask.slice(1, 0, I) & visits.eq(0), I);
 }
 
+torch::Tensor StopPolicy::act(const Decision& d) {
+  check_policy_input(d.input);
+  const int64_t I = num_candidates(d.input);
+  return torch::full({d.input.mask.size(0)}, I, torch::kLong);
+}
+
 torch::Tensor SweepPolicy::act(const Decision& d) {
   check_policy_input(d.input);
   const int64_t I = num_candidates(d.input);

@@ -23,6 +23,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
        }},
       {"random", [](const PolicyContext& c) { return std::make_unique<RandomPolicy>(c.seed() + 17); }},
       {"nearest", [](const PolicyContext&) { return std::make_unique<NearestPolicy>(); }},
+      {"stop", [](const PolicyContext&) { return std::make_unique<StopPolicy>(); }},
       {"sweep", [](const PolicyContext&) { return std::make_unique<SweepPolicy>(); }},
       {"tour", [](const PolicyContext&) { return std::make_unique<TourPolicy>(); }},
       {"oracle", [](const PolicyContext& c) { return std::make_unique<OraclePolicy>(c.threshold(), c.travel_cost()); }},

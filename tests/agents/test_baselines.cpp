@@ -29,6 +29,9 @@ TEST_F(Baselines, DecideByHand) {
   // sweep: always the nearest; nearest: the nearest no robot has seen, NOP when none.
   EXPECT_TRUE(torch::equal(SweepPolicy().act(d), torch::tensor({0, 0, 0}, torch::kLong)));
   EXPECT_TRUE(torch::equal(NearestPolicy().act(d), torch::tensor({1, 3, 0}, torch::kLong)));
+  // stop: NOP (slot I = 3) on every row, whatever is valid or unseen.
+  EXPECT_TRUE(torch::equal(StopPolicy().act(d), torch::tensor({3, 3, 3}, torch::kLong)));
+  EXPECT_EQ(StopPolicy().name(), "stop");
   // oracle on the privileged gains: argmax; NOP where no gain exceeds the threshold 0.1.
   EXPECT_TRUE(torch::equal(OraclePolicy(0.1).act(d), torch::tensor({2, 3, 0}, torch::kLong)));
   // With λ_d = 2: 0.5 − 0.2 = 0.3 beats 0.6 − 0.4 = 0.2 and 0.85 − 0.6 = 0.25.

@@ -20,11 +20,11 @@ class PolicyRegistry : public m2as::testing::OneThread {};
 }  // namespace
 
 TEST_F(PolicyRegistry, MakesEveryNameAndOnlyPrivilegedBaselinesAskForPrivilegedData) {
-  const std::vector<std::string> expected{"dqn",    "random", "nearest",     "sweep",     "tour",
+  const std::vector<std::string> expected{"dqn",    "random", "nearest",     "stop",      "sweep",      "tour",
                                           "oracle", "greedy", "greedy_stop", "lookahead", "clairvoyant"};
   EXPECT_EQ(policy_names(), expected);
   EXPECT_EQ(policy_names_text(),
-            "dqn, random, nearest, sweep, tour, oracle, greedy, greedy_stop, lookahead, clairvoyant");
+            "dqn, random, nearest, stop, sweep, tour, oracle, greedy, greedy_stop, lookahead, clairvoyant");
   torch::manual_seed(3);
   const auto context = PolicyContext()
                            .network(torch_modules::MultiHeadDQN(torch_modules::MultiHeadDQNOptions(6, 4, 1)))

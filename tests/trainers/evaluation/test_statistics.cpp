@@ -139,3 +139,26 @@ TEST(PairedBootstrap, BadInputIsRefused) {
   EXPECT_THROW(paired_bootstrap({1.0, 2.0}, {1.0, 2.0}, 100, 0, {1}), Error);
   EXPECT_THROW(paired_bootstrap({1.0}, {1.0}, 0), Error);
 }
+
+TEST(FrontArea, ByHand) {
+  // Hull (0, .25) → (30, .7) → (50, .95), slopes .015 then .0125 (concave); (40, .6) lies below it and (60, .9) is
+  // beaten by (50, .95). On [20, 60]: F(20) = .55; ∫ = 10 (.55 + .7) / 2 + 20 (.7 + .95) / 2 + 10 · .95 = 32.25.
+  const std::vector<FrontPoint> points{{60, 0.9}, {30, 0.7}, {0, 0.25}, {40, 0.6}, {50, 0.95}};
+  EXPECT_NEAR(front_area(points, 20, 60), 32.25 / 40, 1e-12);
+  // Not concave: (10, .3) lies below the chord (0, .25)–(40, .9) of slope .01625, which a mixture attains.
+  // On [0, 40]: the chord's mean, (.25 + .9) / 2.
+  EXPECT_NEAR(front_area({{0, 0.25}, {10, 0.3}, {40, 0.9}}, 0, 40), 0.575, 1e-12);
+  // Flat after the most accurate point: [50, 70] with the hull ending at 50 is .95.
+  EXPECT_NEAR(front_area(points, 50, 70), 0.95, 1e-12);
+  // A better team (every point more accurate) has a larger area; the order of the points does not matter.
+  const std::vector<FrontPoint> better{{0, 0.25}, {30, 0.75}, {50, 0.96}};
+  EXPECT_GT(front_area(better, 20, 60), front_area(points, 20, 60));
+  EXPECT_DOUBLE_EQ(front_area({{50, 0.95}, {0, 0.25}, {30, 0.7}}, 20, 60), front_area(points, 20, 60));
+}
+
+TEST(FrontArea, BadInputIsRefused) {
+  EXPECT_THROW(front_area({{10, 0.5}, {30, 0.9}}, 5, 40), Error);  // no team at 5 m or less
+  EXPECT_THROW(front_area({{0, 0.25}, {30, 0.9}}, 40, 40), Error);
+  EXPECT_THROW(front_area({{0, 0.25}, {30, std::nan("")}}, 0, 40), Error);
+  EXPECT_THROW(front_area({}, 0, 40), Error);
+}

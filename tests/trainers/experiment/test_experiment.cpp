@@ -14,6 +14,7 @@
 #include <string>
 
 #include "m2as/core/error.h"
+#include "m2as/trainers/evaluation/statistics.h"
 #include "m2as/trainers/experiment/experiment.h"
 #include "test_util.h"
 #include "trainers/train_util.h"
@@ -218,7 +219,7 @@ TEST(Experiment, ATransferBlockEvaluatesTheSameTeamsElsewhereAndIsReportedOnItsO
 
 // experiments/icm_vs_kl.yaml's arms (docs/active_sensing.md#curiosity), each with its own `--set`s, on the tiny world
 // with the recommended team's reward (class KL, expected, individual credit): every arm trains, evaluates and is
-// reported, and the ICM's arms log the boredom probe.
+// reported, the ICM's arms log the boredom probe, the fronts are scored and the ICMs on readings probed.
 TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
   // The experiment file's paths are relative to the repository's root, where it is read.
   const auto here = fs::current_path();
@@ -236,7 +237,8 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
   {
     std::ofstream spec(spec_path);
     spec << "vae: " << tiny_vae().path
-         << "\nseeds: [1]\nepisodes: 8\nbaselines: [nearest]\nreference: " << real.settings[0].name << "\nsettings:\n";
+         << "\nseeds: [1]\nepisodes: 8\nbaselines: [nearest, stop, tour, clairvoyant]\nreference: "
+         << real.settings[0].name << "\nsettings:\n";
     for (const auto& s : real.settings) {
       std::vector<std::string> sets{"env.reward_measure=class_kl", "env.expected_reward=true",
                                     "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=2"};
@@ -244,6 +246,9 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
       spec << "  " << s.name << ": {config: " << config << ", set: [" << fmt::format("{}", fmt::join(sets, ", "))
            << "]}\n";
     }
+    spec << "fronts:\n";
+    for (const auto& f : real.fronts)
+      spec << "  " << f.name << ": [" << fmt::format("{}", fmt::join(f.settings, ", ")) << "]\n";
   }
   run_experiment(read_experiment(spec_path), (dir / "out").string());
   const auto summary = nlohmann::json::parse(read_text(dir / "out" / "summary.json"));
@@ -262,6 +267,44 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
   EXPECT_TRUE(fs::exists(dir / "out" / "boredom.png"));
   for (const auto& [name, b] : summary.at("boredom").items())
     EXPECT_DOUBLE_EQ(b.at("class_information_last_over_first").at("mean").get<double>(), 1.0) << name;
+  // The fronts: each run's area is front_area of its three teams and stop's point between clairvoyant's and tour's
+  // paths, and every front but the reference's is paired with it.
+  ASSERT_GE(real.fronts.size(), 4u);
+  EXPECT_NE(md.find("## Accuracy-path fronts"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "out" / "fronts.png"));
+  const auto figures = [](const fs::path& file, const std::string& policy) {
+    const auto p = nlohmann::json::parse(read_text(file)).at("policies").at(policy);
+    return FrontPoint{p.at("path_length").at("mean").get<double>(), p.at("accuracy").at("mean").get<double>()};
+  };
+  const auto base = dir / "out" / real.fronts[0].settings[0] / "baselines" / "evaluation.json";
+  for (const auto& f : real.fronts) {
+    SCOPED_TRACE(f.name);
+    std::vector<FrontPoint> points{figures(base, "stop")};
+    EXPECT_DOUBLE_EQ(points[0].path, 0.0);
+    for (const auto& name : f.settings)
+      points.push_back(figures(dir / "out" / name / "seed-1" / "eval" / "evaluation.json", "dqn"));
+    const auto& entry = summary.at("fronts").at(f.name);
+    EXPECT_DOUBLE_EQ(entry.at("per_run").at("1").get<double>(),
+                     front_area(points, figures(base, "clairvoyant").path, figures(base, "tour").path));
+    const bool reference = std::find(f.settings.begin(), f.settings.end(), real.reference) != f.settings.end();
+    EXPECT_EQ(entry.contains("minus_reference"), !reference);
+  }
+  for (const char* b : {"nearest", "tour", "clairvoyant"})
+    EXPECT_TRUE(summary.at("fronts").at("baselines").contains(b)) << b;
+  // What the embeddings hold: the ICMs on readings are probed (once: the report reads the run's file again).
+  EXPECT_NE(md.find("## What the embeddings hold"), std::string::npos);
+  for (const auto& s : real.settings) {
+    const bool readings = std::find(s.sets.begin(), s.sets.end(), "curiosity.input=readings") != s.sets.end();
+    EXPECT_EQ(summary.at("embeddings").contains(s.name), readings) << s.name;
+    if (!readings) continue;
+    const auto& e = summary.at("embeddings").at(s.name);
+    for (const char* k : {"icm_all", "vae_all", "vae_fused"}) {
+      const double a = e.at(k).at("mean").get<double>();
+      EXPECT_TRUE(a >= 0 && a <= 1) << s.name << " " << k << " " << a;
+    }
+    EXPECT_TRUE(fs::exists(dir / "out" / s.name / "seed-1" / "embedding_probe.json"));
+  }
+  EXPECT_EQ(write_experiment_report(read_experiment(spec_path), (dir / "out").string()), md);
   fs::remove_all(dir);
 }
 
@@ -283,5 +326,18 @@ TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   EXPECT_EQ(spec.episodes, 200);
   ASSERT_EQ(spec.settings.size(), 1u);
   EXPECT_EQ(spec.settings[0].config, config);
+  // A front names settings of the file and needs the baselines its area is read between.
+  {
+    std::ofstream(spec_path) << "vae: x\nseeds: [1]\nbaselines: [stop, tour, clairvoyant]\nsettings: {a: {config: "
+                             << config << "}}\nfronts: {f: [a, b]}\n";
+  }
+  const auto unknown = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(unknown.find("front 'f': 'b' is not one of the settings"), std::string::npos) << unknown;
+  {
+    std::ofstream(spec_path) << "vae: x\nseeds: [1]\nbaselines: [tour, clairvoyant]\nsettings: {a: {config: " << config
+                             << "}}\nfronts: {f: [a]}\n";
+  }
+  const auto no_stop = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(no_stop.find("needs the baseline 'stop'"), std::string::npos) << no_stop;
   fs::remove_all(dir);
 }

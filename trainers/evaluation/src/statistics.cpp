@@ -114,3 +114,51 @@ PairedDifference paired_bootstrap(const std::vector<double>& a, const std::vecto
 }
 
 }  // namespace m2as::trainers
+
+namespace m2as::trainers {
+
+double front_area(std::vector<FrontPoint> points, double low, double high) {
+  if (!(high > low) || !std::isfinite(low) || !std::isfinite(high))
+    throw Error(fmt::format("front: the path range [{}, {}] is empty", low, high));
+  for (const auto& p : points)
+    if (!std::isfinite(p.path) || !std::isfinite(p.accuracy))
+      throw Error(fmt::format("front: a point ({}, {}) is not finite", p.path, p.accuracy));
+  std::sort(points.begin(), points.end(), [](const FrontPoint& a, const FrontPoint& b) {
+    return a.path < b.path || (a.path == b.path && a.accuracy > b.accuracy);
+  });
+  if (points.empty() || points.front().path > low)
+    throw Error(fmt::format("front: no team drives {} m or less (add the stop baseline's point)", low));
+  // The upper hull by the monotone chain, up to its most accurate point: what mixtures attain, non-decreasing.
+  std::vector<FrontPoint> hull;
+  for (const auto& p : points) {
+    if (!hull.empty() && p.accuracy <= hull.back().accuracy) continue;  // as far or farther, not more accurate
+    while (hull.size() >= 2) {
+      const auto& a = hull[hull.size() - 2];
+      const auto& b = hull.back();
+      // b lies on or below the chord a–p: drop it.
+      if ((b.accuracy - a.accuracy) * (p.path - a.path) <= (p.accuracy - a.accuracy) * (b.path - a.path))
+        hull.pop_back();
+      else
+        break;
+    }
+    hull.push_back(p);
+  }
+  // F(p) on [low, high], piecewise linear through the hull and flat after it; integrated exactly.
+  const auto value = [&](double x) {
+    if (x >= hull.back().path) return hull.back().accuracy;
+    size_t i = 1;
+    while (hull[i].path < x) ++i;
+    const auto &a = hull[i - 1], &b = hull[i];
+    return a.accuracy + (b.accuracy - a.accuracy) * (x - a.path) / (b.path - a.path);
+  };
+  std::vector<double> knots{low, high};
+  for (const auto& p : hull)
+    if (p.path > low && p.path < high) knots.push_back(p.path);
+  std::sort(knots.begin(), knots.end());
+  double area = 0;
+  for (size_t k = 1; k < knots.size(); ++k)
+    area += (knots[k] - knots[k - 1]) * (value(knots[k - 1]) + value(knots[k])) / 2;
+  return area / (high - low);
+}
+
+}  // namespace m2as::trainers

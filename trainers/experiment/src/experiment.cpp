@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -20,6 +21,7 @@
 #include "m2as/trainers/evaluation/evaluation_report.h"
 #include "m2as/trainers/evaluation/statistics.h"
 #include "m2as/trainers/plot/plot.h"
+#include "m2as/trainers/rl/curiosity_probe.h"
 #include "m2as/trainers/rl/evaluate_run.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/rl/rl_config.h"
@@ -27,6 +29,8 @@
 #include "m2as/trainers/run/config.h"
 #include "m2as/trainers/run/metrics_log.h"
 #include "m2as/trainers/run/progress.h"
+#include "m2as/trainers/vae/pretrain_config.h"
+#include "m2as/trainers/vae/vae_checkpoint.h"
 
 namespace fs = std::filesystem;
 
@@ -389,6 +393,208 @@ std::string paired_report(const ExperimentSpec& spec, const std::string& out, nl
   return "\n## Paired differences (bootstrap 95 % intervals: runs resampled, then episodes within each run)\n\n" + md;
 }
 
+// What the embeddings hold (docs/design.md#curiosity): every finished run of a setting with an ICM on readings probed
+// (probe_embeddings on its M²VAE's pretraining data; kept in the run's embedding_probe.json, so a report probes a run
+// once), mean ± sd over runs per setting. summary.md's section and summary.json's entry.
+std::string embeddings_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
+  std::map<size_t, std::pair<data::Dataset, data::Dataset>> data;  // by M²VAE, loaded when first needed
+  std::string rows;
+  std::vector<std::string> modalities;
+  for (const auto& s : spec.settings) {
+    if (setting_config(s, spec.seeds[0]).curiosity.input() != CuriosityInput::kReadings ||
+        !setting_config(s, spec.seeds[0]).curiosity.icm())
+      continue;
+    std::map<std::string, std::vector<double>> by;  // "icm <m>", "vae <m>", "icm all", "vae all", "vae fused"
+    for (const auto& key : run_keys(spec)) {
+      const auto dir = run_dir(spec, out, s, key);
+      if (!finished(dir)) continue;
+      const auto file = dir / "embedding_probe.json";
+      if (!fs::exists(file)) {
+        if (!data.count(key.vae)) {
+          const auto vae = VaeCheckpoint::read(spec.vaes[key.vae]);
+          Config c = Config::parse(vae.config_yaml(), vae.path() + " (its config)");
+          data[key.vae] = load_pretrain_data(read_pretrain_config(c).data);
+        }
+        auto run = RLCheckpoint::read((dir / run_file_name(RunFile::kCheckpoint)).string())
+                       .restore(setting_config(s, key.seed));
+        auto icm = run.curiosity->module();
+        const auto p = probe_embeddings(run.vae, icm, data.at(key.vae).first, data.at(key.vae).second);
+        const nlohmann::json j{{"modalities", p.modalities}, {"icm", p.icm},         {"vae", p.vae},
+                               {"icm_all", p.icm_all},       {"vae_all", p.vae_all}, {"vae_fused", p.vae_fused}};
+        write_file_atomic(file.string(), j.dump(2) + "\n");
+      }
+      const auto j = read_json(file);
+      modalities = j.at("modalities").get<std::vector<std::string>>();
+      for (size_t m = 0; m < modalities.size(); ++m) {
+        by["icm " + modalities[m]].push_back(j.at("icm").at(m).get<double>());
+        by["vae " + modalities[m]].push_back(j.at("vae").at(m).get<double>());
+      }
+      for (const char* k : {"icm_all", "vae_all", "vae_fused"}) by[k].push_back(j.at(k).get<double>());
+    }
+    if (by.empty()) continue;
+    const auto cell = [&](const std::string& k) {
+      const auto m = stat_of(by.at(k));
+      js[s.name][k] = stat_json(m);
+      return fmt::format("{:.3f} ± {:.3f}", m.mean, m.sd);
+    };
+    for (const auto& m : modalities)
+      rows += fmt::format("| {} | {} | {} | {} |\n", s.name, m, cell("icm " + m), cell("vae " + m));
+    rows += fmt::format("| {} | all, side by side | {} | {} (fused μ: {}) |\n", s.name, cell("icm_all"),
+                        cell("vae_all"), cell("vae_fused"));
+    js[s.name]["runs"] = by.at("icm_all").size();
+  }
+  if (rows.empty()) return "";
+  return "\n## What the embeddings hold: a naive-Bayes probe of an object's class (docs/design.md#curiosity)\n\n"
+         "The same Gaussian naive Bayes fitted on the M²VAE's train split and scored on its test split, from the ICM's "
+         "features φ of raw readings and from the M²VAE's means μ (mean ± sd over runs; in the default world one "
+         "modality's reading is right at most half of the time):\n\n| setting | reading | ICM φ | M²VAE μ "
+         "|\n|---|---|---|---|\n" +
+         rows;
+}
+
+// The fronts of docs/design.md#fronts: per M²VAE the range (clairvoyant's and tour's paths) and the stop baseline's
+// point, from the first front's first setting's baselines; per front each run's area (every setting of it finished
+// with that M²VAE and seed), paired with the reference front's; the baselines' fronts over the reference front's
+// settings (a baseline that acts on λ_d moves along them, the others repeat one point). summary.md's section,
+// summary.json's entry, fronts.png's lines.
+std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
+  if (spec.fronts.empty()) return "";
+  const auto setting = [&](const std::string& name) -> const ExperimentSetting& {
+    return *std::find_if(spec.settings.begin(), spec.settings.end(),
+                         [&](const ExperimentSetting& s) { return s.name == name; });
+  };
+  const auto point = [](const nlohmann::json& p) {
+    return FrontPoint{number(p.at("path_length").at("mean")), number(p.at("accuracy").at("mean"))};
+  };
+  auto ref_front = std::find_if(spec.fronts.begin(), spec.fronts.end(), [&](const ExperimentFront& f) {
+    return std::find(f.settings.begin(), f.settings.end(), spec.reference) != f.settings.end();
+  });
+  const auto& along = ref_front == spec.fronts.end() ? spec.fronts.front() : *ref_front;
+  struct Range {
+    FrontPoint stop;
+    double low = 0, high = 0;
+  };
+  std::map<size_t, Range> range;  // by M²VAE
+  for (size_t j = 0; j < spec.vaes.size(); ++j) {
+    const auto file = baselines_dir(spec, out, setting(spec.fronts.front().settings.front()), j) / kEvaluationJson;
+    if (!fs::exists(file)) continue;
+    const auto p = read_json(file).at("policies");
+    range[j] = {point(p.at("stop")), point(p.at("clairvoyant")).path, point(p.at("tour")).path};
+  }
+  if (range.empty()) return "";
+  const auto key_name = [&](const RunKey& k) {
+    return spec.vaes.size() == 1 ? fmt::format("{}", k.seed) : fmt::format("{}/{}", k.vae, k.seed);
+  };
+  // Each front's area per run, and its mean points for the plot.
+  std::map<std::string, std::map<std::string, double>> areas;
+  std::vector<Series> lines;
+  for (const auto& f : spec.fronts) {
+    Series line{f.name, {}, {}};
+    std::map<std::string, std::vector<double>> paths, accuracies;
+    for (const auto& key : run_keys(spec)) {
+      if (!range.count(key.vae)) continue;
+      std::vector<FrontPoint> points{range.at(key.vae).stop};
+      for (const auto& name : f.settings) {
+        const auto file = run_evaluation(run_dir(spec, out, setting(name), key));
+        if (!fs::exists(file)) break;
+        points.push_back(point(read_json(file).at("policies").at("dqn")));
+        paths[name].push_back(points.back().path);
+        accuracies[name].push_back(points.back().accuracy);
+      }
+      if (points.size() != f.settings.size() + 1) continue;
+      areas[f.name][key_name(key)] = front_area(points, range.at(key.vae).low, range.at(key.vae).high);
+    }
+    for (const auto& name : f.settings)
+      if (paths.count(name)) {
+        line.x.push_back(stat_of(paths.at(name)).mean);
+        line.y.push_back(stat_of(accuracies.at(name)).mean);
+      }
+    lines.push_back(line);
+  }
+  // The baselines' areas per M²VAE, and each run's of the reference front against its M²VAE's.
+  std::map<std::string, std::map<size_t, double>> base_areas;
+  for (const auto& b : spec.baselines) {
+    if (b == "stop") continue;
+    Series line{b + " (baseline)", {}, {}};
+    std::map<std::string, std::vector<FrontPoint>> by_setting;
+    for (const auto& [j, r] : range) {
+      std::vector<FrontPoint> points{r.stop};
+      for (const auto& name : along.settings) {
+        const auto file = baselines_dir(spec, out, setting(name), j) / kEvaluationJson;
+        if (!fs::exists(file)) break;
+        points.push_back(point(read_json(file).at("policies").at(b)));
+        by_setting[name].push_back(points.back());
+      }
+      if (points.size() == along.settings.size() + 1) base_areas[b][j] = front_area(points, r.low, r.high);
+    }
+    for (const auto& name : along.settings)
+      if (by_setting.count(name)) {
+        std::vector<double> x, y;
+        for (const auto& p : by_setting.at(name)) x.push_back(p.path), y.push_back(p.accuracy);
+        line.x.push_back(stat_of(x).mean);
+        line.y.push_back(stat_of(y).mean);
+      }
+    lines.push_back(line);
+  }
+  std::vector<double> lows, highs;
+  for (const auto& [j, r] : range) lows.push_back(r.low), highs.push_back(r.high);
+  std::string md = fmt::format(
+      "\n## Accuracy-path fronts (docs/design.md#fronts)\n\nThe mean accuracy over path budgets from `clairvoyant`'s "
+      "path ({:.1f} m) to `tour`'s ({:.1f} m) that each team's settings attain, mixed, with `stop`'s point ({:.3f} "
+      "at 0 m) as the floor; per run (every setting of the front with the same M²VAE and seed), and for a baseline "
+      "per M²VAE over the settings of `{}`. Differences are paired by run (bootstrap 95 % intervals over runs).\n\n"
+      "| front | settings | area | runs | − `{}` |\n|---|---|---|---|---|\n",
+      stat_of(lows).mean, stat_of(highs).mean, range.begin()->second.stop.accuracy, along.name, along.name);
+  const auto& ref_areas = areas[along.name];
+  const auto paired = [&](const std::function<double(const std::string&, double)>& other, nlohmann::json& at) {
+    std::vector<double> a, b;
+    for (const auto& [run, area] : ref_areas) {
+      const double o = other(run, area);
+      if (std::isnan(o)) continue;
+      a.push_back(o), b.push_back(area);
+    }
+    if (a.empty()) return std::string("–");
+    const auto d = paired_bootstrap(a, b);
+    at = {{"mean", d.mean}, {"low", d.low}, {"high", d.high}, {"pairs", d.pairs}};
+    return fmt::format("{:+.4f} [{:+.4f}, {:+.4f}]{}", d.mean, d.low, d.high, d.shown() ? "" : " (not shown)");
+  };
+  for (const auto& f : spec.fronts) {
+    auto& entry = js[f.name];
+    entry["settings"] = f.settings;
+    const auto& by_run = areas[f.name];
+    std::vector<double> v;
+    for (const auto& [run, area] : by_run) entry["per_run"][run] = area, v.push_back(area);
+    if (v.empty()) continue;
+    const auto m = stat_of(v);
+    entry["area"] = stat_json(m);
+    std::string vs = "";
+    if (f.name != along.name)
+      vs = paired([&](const std::string& run, double) { return by_run.count(run) ? by_run.at(run) : std::nan(""); },
+                  entry["minus_reference"]);
+    md += fmt::format("| {} | {} | {:.4f} ± {:.4f} | {} | {} |\n", f.name, fmt::join(f.settings, ", "), m.mean, m.sd,
+                      v.size(), vs);
+  }
+  for (const auto& [b, by_vae] : base_areas) {
+    auto& entry = js["baselines"][b];
+    std::vector<double> v;
+    for (const auto& [j, area] : by_vae) entry["per_vae"][fmt::format("{}", j)] = area, v.push_back(area);
+    // The baseline's area of the run's M²VAE against the reference front's run.
+    const auto vs = paired(
+        [&](const std::string& run, double) {
+          const auto j = spec.vaes.size() == 1 ? size_t{0} : std::stoul(run.substr(0, run.find('/')));
+          return by_vae.count(j) ? by_vae.at(j) : std::nan("");
+        },
+        entry["minus_reference"]);
+    md += fmt::format("| {} (baseline) | {} | {:.4f} | {} M²VAE{} | {} |\n", b, fmt::join(along.settings, ", "),
+                      stat_of(v).mean, v.size(), v.size() == 1 ? "" : "s", vs);
+  }
+  LinePanel panel{"each front's settings (mean over runs) and the baselines'", "PoI accuracy", lines};
+  panel.point_labels = true;
+  plot_line_panels({panel}, "accuracy-path fronts", "path length (m)", (fs::path(out) / "fronts.png").string(), 900,
+                   560, 1);
+  return md;
+}
+
 // curves.png and pareto.png: the whole accuracy-travel plane, and its top (where the accurate
 // policies crowd) with the same x axis.
 void plot_experiment(const std::vector<LinePanel>& curves, const std::vector<Series>& pareto, const std::string& out) {
@@ -458,6 +664,13 @@ ExperimentSpec read_experiment(const std::string& path) {
       throw Error(fmt::format("{}: transfer block '{}': give its overrides, [key=value, ...]", path, name));
     spec.transfers.push_back(t);
   }
+  for (const auto& name : c.map_keys("fronts")) {
+    check_setting_name(name, fmt::format("{}: front '{}'", path, name));
+    ExperimentFront f{name, c.get_string_list("fronts." + name, {})};
+    if (f.settings.empty())
+      throw Error(fmt::format("{}: front '{}': give its settings, [setting, ...] (one per travel cost)", path, name));
+    spec.fronts.push_back(f);
+  }
   c.check_no_unknown_keys();  // a typo (`vea:`) is named as such before a key is missed
   if (spec.vaes.empty())
     throw Error(path + ": key 'vae' (or 'vaes'): the M2VAE checkpoint every run trains on is missing");
@@ -478,6 +691,18 @@ ExperimentSpec read_experiment(const std::string& path) {
   if (!spec.reference.empty() && std::none_of(spec.settings.begin(), spec.settings.end(),
                                               [&](const ExperimentSetting& s) { return s.name == spec.reference; }))
     throw Error(fmt::format("{}: key 'reference': '{}' is not one of the settings", path, spec.reference));
+  for (const auto& f : spec.fronts)
+    for (const auto& name : f.settings)
+      if (std::none_of(spec.settings.begin(), spec.settings.end(),
+                       [&](const ExperimentSetting& s) { return s.name == name; }))
+        throw Error(fmt::format("{}: front '{}': '{}' is not one of the settings", path, f.name, name));
+  if (!spec.fronts.empty())
+    for (const char* b : {"stop", "clairvoyant", "tour"})
+      if (std::find(spec.baselines.begin(), spec.baselines.end(), b) == spec.baselines.end())
+        throw Error(
+            fmt::format("{}: key 'fronts': needs the baseline '{}' in 'baselines' (a front is scored from "
+                        "stop's point between clairvoyant's and tour's paths)",
+                        path, b));
   for (const auto& s : spec.settings) {
     const auto where = fmt::format("{}: setting '{}'", path, s.name);
     if (s.config.empty() || !fs::exists(s.config))
@@ -611,6 +836,8 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
                      "transitions stored", (fs::path(out) / "boredom.png").string(), 720, 460);
   }
   md += paired_report(spec, out, summary["paired"]);
+  md += fronts_report(spec, out, summary["fronts"]);
+  md += embeddings_report(spec, out, summary["embeddings"]);
   for (const auto& block : transfer_blocks(spec)) {
     auto& js = summary["transfer"][block.name];
     js["set"] = block.sets;

@@ -1,10 +1,16 @@
-// The fixed probe of first observations on which boredom is read (docs/design.md#curiosity).
+// The fixed probe of first observations on which boredom is read, and the probe of what the ICM's features and the
+// M²VAE's means hold about an object's class (docs/design.md#curiosity).
 #include "m2as/trainers/rl/curiosity_probe.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <set>
 
 #include "m2as/agents/policy_registry.h"
 #include "m2as/core/error.h"
+#include "m2as/torch_modules/naive_bayes.h"
+#include "m2as/trainers/vae/vae_evaluation.h"
 
 namespace m2as::trainers {
 
@@ -109,6 +115,75 @@ CuriosityProbe CuriosityProbeSet::measure(agents::Curiosity& curiosity) const {
   p.icm_reward_used = p.icm_reward * curiosity.reward_scale();
   p.class_information = class_information_;
   return p;
+}
+
+namespace {
+
+// Per modality the ICM's φ and the single-modality encoder's μ of every row, and the joint encoder's μ, in chunks.
+struct ProbeFeatures {
+  std::vector<torch::Tensor> icm, vae;
+  torch::Tensor fused;
+};
+
+ProbeFeatures probe_features(torch_modules::M2VAE& vae, torch_modules::ICM& icm, const data::Dataset& ds) {
+  torch::NoGradGuard no_grad;
+  const auto x = model_inputs(vae, ds);
+  const int64_t M = vae->num_modalities(), N = ds.size(), X = icm->options().input_dim(), chunk = 4096;
+  std::vector<std::vector<torch::Tensor>> phi(M), mu(M);
+  std::vector<torch::Tensor> fused;
+  for (int64_t b = 0; b < N; b += chunk) {
+    const int64_t e = std::min(N, b + chunk);
+    std::vector<torch::Tensor> xb;
+    for (const auto& t : x) xb.push_back(t.slice(0, b, e));
+    for (int64_t m = 0; m < M; ++m) {
+      const auto padded = torch::zeros({e - b, X});
+      padded.slice(1, 0, xb[m].size(1)).copy_(xb[m]);
+      phi[m].push_back(icm->features(padded, torch::full({e - b}, m, torch::kLong)));
+      mu[m].push_back(vae->encode(torch_modules::SubsetMask{1u << m}, xb).mu);
+    }
+    fused.push_back(vae->encode(torch_modules::SubsetMask{(1u << M) - 1}, xb).mu);
+  }
+  ProbeFeatures f;
+  for (int64_t m = 0; m < M; ++m) f.icm.push_back(torch::cat(phi[m])), f.vae.push_back(torch::cat(mu[m]));
+  f.fused = torch::cat(fused);
+  return f;
+}
+
+double probe_accuracy(const torch::Tensor& train_x, const torch::Tensor& train_y, const torch::Tensor& test_x,
+                      const torch::Tensor& test_y, int64_t classes) {
+  torch_modules::GaussianNaiveBayes probe;
+  probe.fit(train_x, train_y, classes);
+  return probe.accuracy(test_x, test_y);
+}
+
+}  // namespace
+
+EmbeddingProbe probe_embeddings(torch_modules::M2VAE& vae, torch_modules::ICM& icm, const data::Dataset& train,
+                                const data::Dataset& test) {
+  const int64_t M = vae->num_modalities();
+  if (icm->options().num_heads() != M)
+    throw Error(
+        fmt::format("embedding probe: the ICM has {} heads, the M²VAE {} modalities (an ICM on readings has "
+                    "one per modality)",
+                    icm->options().num_heads(), M));
+  for (const auto& name : vae->modality_names())
+    if (train.dim(name) > icm->options().input_dim())
+      throw Error(
+          fmt::format("embedding probe: the ICM takes {} values, modality '{}' reads {} (not an ICM on "
+                      "readings of this M²VAE)",
+                      icm->options().input_dim(), name, train.dim(name)));
+  const auto a = probe_features(vae, icm, train), b = probe_features(vae, icm, test);
+  const int64_t C = std::max(train.labels.max().item<int64_t>(), test.labels.max().item<int64_t>()) + 1;
+  EmbeddingProbe out;
+  out.modalities = vae->modality_names();
+  for (int64_t m = 0; m < M; ++m) {
+    out.icm.push_back(probe_accuracy(a.icm[m], train.labels, b.icm[m], test.labels, C));
+    out.vae.push_back(probe_accuracy(a.vae[m], train.labels, b.vae[m], test.labels, C));
+  }
+  out.icm_all = probe_accuracy(torch::cat(a.icm, 1), train.labels, torch::cat(b.icm, 1), test.labels, C);
+  out.vae_all = probe_accuracy(torch::cat(a.vae, 1), train.labels, torch::cat(b.vae, 1), test.labels, C);
+  out.vae_fused = probe_accuracy(a.fused, train.labels, b.fused, test.labels, C);
+  return out;
 }
 
 }  // namespace m2as::trainers

@@ -17,6 +17,14 @@ class NearestPolicy : public Policy {
   PolicyNeeds needs() const override { return {/*candidates=*/true}; }
 };
 
+/// `stop`: every robot stops at once (NOP): the PoIs are classified from the class prior alone. The floor of every
+/// accuracy-path front (docs/design.md#fronts): the accuracy a team has at no travel.
+class StopPolicy : public Policy {
+ public:
+  torch::Tensor act(const Decision& decision) override;
+  std::string name() const override { return "stop"; }
+};
+
 /// `sweep`: every robot visits every PoI, nearest first (always candidate 1 while one is
 /// left). The upper bound on information, and the most expensive.
 class SweepPolicy : public Policy {

@@ -29,7 +29,7 @@ struct PolicyContext {
   TORCH_ARG(int, lookahead_depth) = 3;
 };
 
-/// Every registered name, in the order of evaluation tables: dqn, random, nearest, sweep, tour,
+/// Every registered name, in the order of evaluation tables: dqn, random, nearest, stop, sweep, tour,
 /// oracle, greedy, greedy_stop, lookahead, clairvoyant.
 const std::vector<std::string>& policy_names();
 /// The names joined with ", " (for help texts and messages).

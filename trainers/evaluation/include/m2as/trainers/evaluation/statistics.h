@@ -42,4 +42,16 @@ struct PairedDifference {
 PairedDifference paired_bootstrap(const std::vector<double>& a, const std::vector<double>& b, int resamples = 10000,
                                   uint64_t seed = 0, const std::vector<int64_t>& cluster = {});
 
+/// A team's figures on the accuracy-path plane: its mean path (m) and PoI accuracy over episodes.
+struct FrontPoint {
+  double path = 0, accuracy = 0;
+};
+
+/// The primary endpoint of a front (docs/design.md#fronts): the mean over path budgets p in [low, high] of the best
+/// accuracy attainable with a mean path of at most p by playing the teams of `points` with some probabilities, the
+/// upper concave envelope of the points kept flat after its most accurate one. `points` must hold one at a path of
+/// at most `low` (the `stop` baseline at 0 m), so that every budget has a team. m2as::Error otherwise, for
+/// non-finite figures, or for high <= low.
+double front_area(std::vector<FrontPoint> points, double low, double high);
+
 }  // namespace m2as::trainers

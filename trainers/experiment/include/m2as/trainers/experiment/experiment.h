@@ -25,6 +25,13 @@ struct TransferBlock {
   std::vector<std::string> sets;
 };
 
+/// A team's accuracy-path front (docs/design.md#fronts): settings that differ only in the travel cost λ_d, whose runs
+/// with the same M²VAE and seed make one front, scored by front_area between `clairvoyant`'s and `tour`'s paths.
+struct ExperimentFront {
+  std::string name;
+  std::vector<std::string> settings;
+};
+
 /// An experiment file (experiments/learnt_team.yaml): the M²VAEs, seeds, evaluation episodes,
 /// the baselines evaluated once per setting and M²VAE, the reference setting of the paired
 /// differences, and the settings in file order.
@@ -45,6 +52,9 @@ struct ExperimentSpec {
   /// `transfer: {NAME: [key=value, ...], ...}`: each run is also evaluated into its transfer-NAME/, the baselines into
   /// the baselines-NAME/ beside its seeds, on the same split; the report gives each block its own table and pairs.
   std::vector<TransferBlock> transfers;
+  /// `fronts: {NAME: [setting, ...], ...}` (needs the baselines stop, clairvoyant and tour): the report's fronts,
+  /// each run's area paired with the front that holds `reference`, and the baselines' fronts over the same settings.
+  std::vector<ExperimentFront> fronts;
 };
 
 /// Reads and checks an experiment file (m2as::Error naming the file and the key; unknown keys,

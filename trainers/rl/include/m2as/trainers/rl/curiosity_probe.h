@@ -10,7 +10,9 @@
 #include <vector>
 
 #include "m2as/agents/curiosity.h"
+#include "m2as/data/dataset.h"
 #include "m2as/envs/perceived/perceived_env.h"
+#include "m2as/torch_modules/m2vae.h"
 #include "m2as/trainers/evaluation/rollout.h"
 #include "m2as/trainers/rl/rl_config.h"
 
@@ -53,5 +55,20 @@ class CuriosityProbeSet {
   agents::Transitions windows_;
   double class_information_ = 0;
 };
+
+/// What the embeddings hold (docs/design.md#curiosity): the accuracy on the M²VAE's test split of one Gaussian naive
+/// Bayes probe of an object's class, fitted on its train split, from the ICM's features φ of raw readings and from the
+/// M²VAE's means μ. Per modality (one reading; a single modality identifies at most half the classes) and of all
+/// three: the ICM's φ of each modality side by side, μ of each side by side, and the fused μ of the joint encoder.
+struct EmbeddingProbe {
+  std::vector<std::string> modalities;
+  std::vector<double> icm, vae;  ///< per modality
+  double icm_all = 0, vae_all = 0, vae_fused = 0;
+};
+
+/// The probe of a run's ICM on readings (curiosity.input readings: its observations are readings padded with zeros to
+/// its input size, its heads the M²VAE's modalities). m2as::Error when the ICM does not take those readings.
+EmbeddingProbe probe_embeddings(torch_modules::M2VAE& vae, torch_modules::ICM& icm, const data::Dataset& train,
+                                const data::Dataset& test);
 
 }  // namespace m2as::trainers
