@@ -479,6 +479,11 @@ std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nl
     const auto file = baselines_dir(spec, out, setting(spec.fronts.front().settings.front()), j) / kEvaluationJson;
     if (!fs::exists(file)) continue;
     const auto p = read_json(file).at("policies");
+    if (!p.contains("stop") || !p.contains("clairvoyant") || !p.contains("tour"))
+      throw Error(
+          fmt::format("{}: the fronts need the baselines stop, clairvoyant and tour in it (an evaluation from "
+                      "before they were listed: remove the folder and run the experiment again)",
+                      file.string()));
     range[j] = {point(p.at("stop")), point(p.at("clairvoyant")).path, point(p.at("tour")).path};
   }
   if (range.empty()) return "";
@@ -522,7 +527,9 @@ std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nl
       for (const auto& name : along.settings) {
         const auto file = baselines_dir(spec, out, setting(name), j) / kEvaluationJson;
         if (!fs::exists(file)) break;
-        points.push_back(point(read_json(file).at("policies").at(b)));
+        const auto policies = read_json(file).at("policies");
+        if (!policies.contains(b)) break;  // a baselines folder from before `b` was listed
+        points.push_back(point(policies.at(b)));
         by_setting[name].push_back(points.back());
       }
       if (points.size() == along.settings.size() + 1) base_areas[b][j] = front_area(points, r.low, r.high);
