@@ -581,7 +581,9 @@ std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nl
     md += fmt::format("| {} | {} | {:.4f} ± {:.4f} | {} | {} |\n", f.name, fmt::join(f.settings, ", "), m.mean, m.sd,
                       v.size(), vs);
   }
-  for (const auto& [b, by_vae] : base_areas) {
+  for (const auto& base : base_areas) {
+    const auto& b = base.first;
+    const auto& by_vae = base.second;  // a plain reference: C++17 lambdas cannot capture a structured binding
     auto& entry = js["baselines"][b];
     std::vector<double> v;
     for (const auto& [j, area] : by_vae) entry["per_vae"][fmt::format("{}", j)] = area, v.push_back(area);
