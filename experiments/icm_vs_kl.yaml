@@ -12,6 +12,8 @@
 #   end          the extrinsic end reward alone (and the travel cost): what icm_end's ICM adds to it
 #   kl_icm_readings  the KL plus the ICM on raw readings: an ICM on readings that sees a classifying team's
 #                observations, for the probe of what its features hold (icm_readings' team stops at once)
+#   icm_features class_kl's team with the state's μ replaced by the φ of kl_icm_readings' ICM of the same M²VAE and
+#                seed, frozen (docs/design.md#icm-state): the ICM's embedding as the policy's input
 # The fronts (docs/design.md#fronts): class_kl, icm_state, kl_icm and icm_end again at λ_d 0.4 and 1.0 (settings
 # *_l0_4, *_l1_0), each arm's three teams of one M²VAE and seed scored by the area under their accuracy-path front
 # between clairvoyant's and tour's paths, with stop (the prior alone) as the floor. latent_kl, icm_readings and end
@@ -43,6 +45,7 @@ settings:
   kl_icm_l0_4: {config: configs/team.yaml, set: [curiosity.icm=true, env.travel_cost=0.4]}
   kl_icm_l1_0: {config: configs/team.yaml, set: [curiosity.icm=true, env.travel_cost=1.0]}
   kl_icm_readings: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.input=readings]}
+  icm_features: {config: configs/team.yaml, state_icm_from: kl_icm_readings}
   icm_end: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.information=false,
                                              curiosity.end_reward=0.25]}
   icm_end_l0_4: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.information=false,

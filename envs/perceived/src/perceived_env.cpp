@@ -44,7 +44,8 @@ const EnumNames<envs::TeamReward>& enum_names<envs::TeamReward>() {
 namespace m2as::envs {
 
 StateLayout PerceivedEnvOptions::layout(int latent_dim, int num_modalities) const {
-  return StateLayout(candidates(), latent_dim, num_modalities, include_sigma(), include_visits(), include_entropy(),
+  const int mean_width = state_features() > 0 ? num_modalities * state_features() : latent_dim;
+  return StateLayout(candidates(), mean_width, num_modalities, include_sigma(), include_visits(), include_entropy(),
                      include_legs(), decide_in_turn());
 }
 
@@ -61,6 +62,13 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
     throw Error(
         "perceived environment: key 'team_reward': difference needs reward_measure class_kl (the gain without a "
         "robot's observation is the class filter's without its likelihood)");
+  if (options_.state_features() < 0)
+    throw Error(fmt::format("perceived environment: key 'state_features': expected 0 or a positive size, got {}",
+                            options_.state_features()));
+  if (options_.state_features() > 0 && options_.include_sigma())
+    throw Error(
+        "perceived environment: key 'include_sigma': σ belongs to μ, and state_features puts the ICM's φ in its "
+        "place");
   vae_->eval();
   for (auto& p : vae_->parameters()) p.set_requires_grad(false);
   latent_dim_ = static_cast<int>(vae_->options().latent_dim());
@@ -93,7 +101,29 @@ PerceivedEnv::PerceivedEnv(PerceivedEnvOptions options, torch_modules::M2VAE vae
   envs_.resize(num_envs);
   mu_ = torch::zeros({num_envs, N, latent_dim_});
   logvar_ = torch::zeros({num_envs, N, latent_dim_});
+  if (options_.state_features() > 0)
+    phi_ = torch::zeros({num_envs, N, static_cast<int64_t>(names.size()) * options_.state_features()});
   rebuild_batch();
+}
+
+void PerceivedEnv::set_state_features(torch_modules::ICM icm) {
+  if (options_.state_features() <= 0)
+    throw Error("perceived environment: an ICM for the state, but key 'state_features' is 0 (the state holds μ)");
+  const auto& o = icm->options();
+  if (o.feature_dim() != options_.state_features())
+    throw Error(fmt::format("perceived environment: key 'state_features' is {} but the ICM's features have size {}",
+                            options_.state_features(), o.feature_dim()));
+  if (o.input_dim() != reading_width_)
+    throw Error(
+        fmt::format("perceived environment: the state's ICM reads inputs of size {}, but a raw reading here has {} "
+                    "values (an ICM on the policy state, or another world's?)",
+                    o.input_dim(), reading_width_));
+  if (o.num_heads() != static_cast<int64_t>(vae_->num_modalities()))
+    throw Error(fmt::format("perceived environment: the state's ICM knows {} modalities, the M2VAE {}", o.num_heads(),
+                            vae_->num_modalities()));
+  icm->eval();
+  for (auto& p : icm->parameters()) p.set_requires_grad(false);
+  state_icm_ = std::move(icm);
 }
 
 // ---- episodes and the policy state ----
@@ -111,8 +141,13 @@ void PerceivedEnv::start_episode(int env, uint64_t seed, World world) {
   s.done = false;
   s.stats = EpisodeStats{};
   s.events.clear();
+  if (options_.state_features() > 0 && !state_icm_)
+    throw Error(
+        "perceived environment: key 'state_features' needs the ICM whose features fill the state "
+        "(set_state_features)");
   mu_[env].zero_();
   logvar_[env].zero_();
+  if (phi_.defined()) phi_[env].zero_();
   if (log_belief_.defined()) log_belief_[env].copy_(belief_.prior(s.world.num_objects()));
   update_candidates(env);
 }
@@ -185,6 +220,10 @@ void PerceivedEnv::rebuild_batch() {
   const float* mu = mu_.data_ptr<float>();
   const float* logvar = logvar_.data_ptr<float>();
   const int64_t N = mu_.size(1), D = latent_dim_;
+  // The mean block's values: μ, or the ICM's φ side by side (state_features).
+  const float* mean = phi_.defined() ? phi_.data_ptr<float>() : mu;
+  const int64_t mean_width = phi_.defined() ? phi_.size(2) : D;
+  TORCH_INTERNAL_ASSERT(!phi_.defined() || phi_.is_contiguous());
   const bool entropy = options_.include_entropy() && log_belief_.defined();
   const double log_c = entropy ? std::log(static_cast<double>(belief_.num_classes())) : 1.0;
   const double* log_b = entropy ? log_belief_.data_ptr<double>() : nullptr;
@@ -218,8 +257,8 @@ void PerceivedEnv::rebuild_batch() {
           if (std::isfinite(lb)) h -= std::exp(lb) * lb;
         }
         layout_.write_slot(state + static_cast<int64_t>(r) * S, static_cast<int>(i),
-                           SlotValues{mu + at, logvar + at, s.distance[k][i], s.observed[n], h / log_c,
-                                      legs.empty() ? nullptr : legs.data() + i * static_cast<size_t>(I)});
+                           SlotValues{mean + (e * N + n) * mean_width, logvar + at, s.distance[k][i], s.observed[n],
+                                      h / log_c, legs.empty() ? nullptr : legs.data() + i * static_cast<size_t>(I)});
       }
     }
   }
@@ -463,6 +502,13 @@ void PerceivedEnv::robots_act(int k, const int64_t* actions, const float* expect
   auto class_out = out.class_information.accessor<float, 1>();
   const auto x = fused.readings.size(1);
   out.readings.index_put_({fused.env * K + k, torch::indexing::Slice(0, x)}, fused.readings);
+  if (phi_.defined()) {  // the frozen ICM's φ of this reading, in its modality's place of the PoI's features
+    torch::NoGradGuard no_grad;
+    const auto padded = torch::constant_pad_nd(fused.readings, {0, reading_width_ - x});
+    const auto phi = state_icm_->features(padded, torch::full({padded.size(0)}, heads_[k], torch::kLong));
+    const int64_t F = options_.state_features();
+    phi_.index_put_({fused.env, fused.object, torch::indexing::Slice(heads_[k] * F, (heads_[k] + 1) * F)}, phi);
+  }
   const float* gain = options_.reward_measure() == RewardMeasure::kClassKl
                           ? (class_info.defined() ? class_info.data_ptr<float>() : nullptr)
                           : fused.gain.data_ptr<float>();

@@ -43,6 +43,11 @@ double ClassTable::reflectivity(int id) const {
   return it->second;
 }
 
+double ClassTable::spread(int id) const {
+  const auto it = material_spread.find(at(id).material);
+  return it == material_spread.end() ? 0.0 : it->second;
+}
+
 namespace {
 template <class Map>
 std::string known(const Map& m) {
@@ -66,6 +71,17 @@ void ClassTable::validate(const std::string& where) const {
     if (!(r >= 0.0 && r <= 1.0)) {
       std::ostringstream msg;
       msg << pre << "materials." << name << "': expected a reflectivity in [0, 1], got " << r;
+      throw Error(msg.str());
+    }
+  }
+  for (const auto& [name, s] : material_spread) {
+    const auto it = materials.find(name);
+    if (it == materials.end())
+      throw Error(pre + "materials." + name + "': a spread for an unknown material (known: " + known(materials) + ")");
+    if (!(s > 0.0 && it->second - s >= 0.0 && it->second + s <= 1.0)) {
+      std::ostringstream msg;
+      msg << pre << "materials." << name << ".spread': expected a positive half-width with [" << it->second
+          << " - spread, " << it->second << " + spread] in [0, 1], got " << s;
       throw Error(msg.str());
     }
   }
@@ -100,12 +116,13 @@ ClassTable default_class_table() {
 
 unsigned identifying_modalities(const ClassTable& table, int id) {
   const auto& me = table.at(id);
+  auto noisy = [&](const std::string& material) { return table.material_spread.count(material) > 0; };
   auto tells_apart = [&](unsigned set) {
     for (int other = 0; other < table.size(); ++other) {
       if (other == id) continue;
       const auto& o = table.classes[other];
       const bool differs = ((set & 1u) && o.colour != me.colour) || ((set & 2u) && o.shape != me.shape) ||
-                           ((set & 4u) && o.material != me.material);
+                           ((set & 4u) && o.material != me.material && !noisy(o.material) && !noisy(me.material));
       if (!differs) return false;
     }
     return true;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "m2as/core/error.h"
@@ -174,11 +175,23 @@ std::vector<float> sense_lidar(const LidarOptions& o, const Scene& scene, const 
 std::vector<float> sense_proximity(const ProximityOptions& o, const Scene& scene, const Pose2& pose, Rng& rng) {
   const auto hits = cast_all(even_angles(o.beams(), o.fov()), o.max_range(), scene, pose);
   std::vector<float> out(hits.size());
+  // A noisy material's reflectivity is drawn once per object and reading (docs/design.md#distractor); a world
+  // without one draws nothing more, so its readings stay what they were.
+  std::map<int, double> drawn;
+  auto reflectivity = [&](int object) {
+    const int c = scene.objects[object].class_id;
+    const double s = scene.classes.spread(c);
+    if (s <= 0.0) return scene.classes.reflectivity(c);
+    const auto it = drawn.find(object);
+    if (it != drawn.end()) return it->second;
+    const double r = scene.classes.reflectivity(c);
+    return drawn[object] = rng.uniform(r - s, r + s);
+  };
   for (size_t i = 0; i < hits.size(); ++i) {
     const RayHit& h = hits[i];
     double v = o.no_hit();
     if (h.kind == HitKind::kWall) v = o.wall_reflectivity();
-    if (h.kind == HitKind::kObject) v = scene.classes.reflectivity(scene.objects[h.object].class_id);
+    if (h.kind == HitKind::kObject) v = reflectivity(h.object);
     out[i] = clamp01(noisy(v, o.noise(), rng));
   }
   return out;

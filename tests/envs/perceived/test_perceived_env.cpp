@@ -341,6 +341,54 @@ TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
   EXPECT_FLOAT_EQ(b.state[0][20 + slot * 3 + 0].item<float>(), 0.f);
 }
 
+TEST(PerceivedEnv, StateFeaturesPutTheFrozenIcmsPhiOfEachReadingInPlaceOfMu) {
+  // docs/design.md#icm-state: the mean block holds M · F features per slot, modality m's φ of its reading at m · F.
+  const int F = 4;
+  PerceivedEnv probe(small_env_options(5), env_vae(), 1);
+  const auto X = probe.reading_width();
+  torch::manual_seed(3);
+  torch_modules::ICM icm(torch_modules::ICMOptions(X, 5, 3).feature_dim(F).encoder_hidden({8}));
+  PerceivedEnv env(small_env_options(5).include_visits(true).state_features(F), env_vae(), 1);
+  try {
+    env.reset(0, 9);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("set_state_features"), std::string::npos) << e.what();
+  }
+  env.set_state_features(icm);
+  env.reset(0, 9);
+  EXPECT_EQ(env.state_dim(), 4 * 3 * F + 4 + 4 * 3);
+  EXPECT_EQ(env.batch().state.slice(1, 0, 4 * 3 * F).abs().sum().item<float>(), 0.f);  // nothing observed yet
+  // The lidar (head 1) observes a PoI the camera also has as a candidate.
+  int n = -1, lidar_slot = -1;
+  for (int i = 0; i < 4 && n < 0; ++i) {
+    const int o = static_cast<int>(env.batch().candidate_object[1][i].item<int64_t>());
+    if (slot_of(env.batch(), 0, o) >= 0) n = o, lidar_slot = i;
+  }
+  ASSERT_GE(n, 0);
+  // The camera observes another PoI (a NOP would end its episode); with 5 PoIs n stays its candidate.
+  const int camera_slot = slot_of(env.batch(), 0, n) == 0 ? 1 : 0;
+  const auto r = env.step(torch::tensor({camera_slot, lidar_slot, 4}, torch::kLong));
+  torch::NoGradGuard no_grad;
+  const auto phi = icm->features(r.readings.slice(0, 1, 2), torch::tensor({1}, torch::kLong))[0];
+  const int slot = slot_of(env.batch(), 0, n);  // still the camera's candidate (it has not seen it)
+  ASSERT_GE(slot, 0);
+  const auto mean = env.batch().state[0].slice(0, slot * 3 * F, (slot + 1) * 3 * F);
+  EXPECT_TRUE(torch::allclose(mean.slice(0, F, 2 * F), phi, 1e-6, 1e-6)) << mean << phi;
+  EXPECT_EQ(mean.slice(0, 0, F).abs().sum().item<float>(), 0.f);  // the camera's and proximity's places stay 0
+  EXPECT_EQ(mean.slice(0, 2 * F, 3 * F).abs().sum().item<float>(), 0.f);
+  EXPECT_GT(phi.abs().sum().item<float>(), 0.f);
+  EXPECT_GT(env.mu(0)[n].abs().sum().item<float>(), 0.f);  // μ is fused as before, for the belief and the reward
+  // The ICM must fit: its feature size, its input (raw readings), and σ has no place beside φ.
+  PerceivedEnv other(small_env_options(5).state_features(F + 1), env_vae(), 1);
+  EXPECT_THROW(other.set_state_features(icm), Error);
+  torch_modules::ICM on_state(torch_modules::ICMOptions(X + 1, 5, 3).feature_dim(F));
+  EXPECT_THROW(env.set_state_features(on_state), Error);
+  EXPECT_THROW(PerceivedEnv(small_env_options(5).include_sigma(true).state_features(F), env_vae(), 1), Error);
+  PerceivedEnv plain(small_env_options(5), env_vae(), 1);
+  EXPECT_THROW(plain.set_state_features(icm), Error);
+}
+
 TEST(PerceivedEnv, PermutingCandidatesMovesEveryBlockOfASlotTogether) {
   PerceivedEnv env(small_env_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
   // I = 4, D = 2, M = 3: S = 8 + 4 + 8 + 12 = 32; column c holds c.

@@ -3,6 +3,7 @@
 // shape -> lidar, material -> proximity).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "m2as/core/error.h"
@@ -204,4 +205,35 @@ TEST(Sensors, BadOptionsNameTheKey) {
   SensorOptions c;
   c.camera().fov(4.0);
   EXPECT_THROW(c.validate("x"), m2as::Error);
+}
+
+TEST(Sensors, ANoisyMaterialDrawsOneReflectivityPerReading) {
+  // docs/design.md#distractor: every beam on the object reads the same draw from U[r − s, r + s], a new one per
+  // reading.
+  SensorOptions s = quiet();
+  s.proximity().beams(8).max_range(3.0);
+  ClassTable t = one_class("blue", Shape::kRound, "noise");
+  t.materials["noise"] = 0.55;
+  t.material_spread["noise"] = 0.35;
+  const int n = 4000;
+  double sum = 0, sum2 = 0;
+  const auto on = hits_object(Modality::kProximity, t, s);
+  const auto first = std::find(on.begin(), on.end(), true) - on.begin();
+  ASSERT_LT(first, static_cast<std::ptrdiff_t>(on.size()));
+  for (int seed = 0; seed < n; ++seed) {
+    const auto r = read(Modality::kProximity, t, s, static_cast<uint64_t>(seed));
+    const double v = r[first];
+    for (size_t i = 0; i < r.size(); ++i) ASSERT_EQ(r[i], on[i] ? r[first] : 0.5f) << i;  // beside it: the wall
+    ASSERT_GE(v, 0.2 - 1e-6);
+    ASSERT_LE(v, 0.9 + 1e-6);
+    sum += v;
+    sum2 += v * v;
+  }
+  // The uniform's mean 0.55 and variance (2s)² / 12 = 0.04083, each within 4 standard errors.
+  const double mean = sum / n, var = sum2 / n - mean * mean;
+  EXPECT_NEAR(mean, 0.55, 4.0 * std::sqrt(0.04083 / n));
+  EXPECT_NEAR(var, 0.04083,
+              4.0 * 0.7 * 0.7 / std::sqrt(180.0 * n));  // sd of a uniform's sample variance: (2s)²/√(180 n)
+  EXPECT_NE(read(Modality::kProximity, t, s, 1)[first], read(Modality::kProximity, t, s, 2)[first]);
+  EXPECT_EQ(read(Modality::kProximity, t, s, 1), read(Modality::kProximity, t, s, 1));
 }

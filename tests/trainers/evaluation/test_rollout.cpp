@@ -352,3 +352,35 @@ TEST(Rollout, TourObservesWhatSweepDoesOnAShorterPath) {
   EXPECT_EQ(nearest_first.observations, 12 * 6 * 3);
   EXPECT_LT(routed.path, nearest_first.path) << "tour " << routed.path << " m, sweep " << nearest_first.path << " m";
 }
+
+TEST(Rollout, ObservationsByClassCountEveryObservationOnceAndPoolPerPoI) {
+  // docs/design.md#distractor: per class, the observations of its PoIs and how many there were. The first-valid policy
+  // observes every PoI with every modality (the seen PoIs leave a modality's candidates), so each PoI gets M = 3.
+  envs::PerceivedEnv env(small_env_options(4), env_vae(), 2);
+  torch::manual_seed(1);
+  torch_modules::GaussianNaiveBayes gnb;
+  gnb.fit(torch::randn({200, 2}), torch::arange(200) % 4, 4);
+  RecordingPolicy policy;
+  const auto r = evaluate_policy(env, policy, gnb, EvaluationOptions().episodes(6).seed(70).num_envs(2));
+  ASSERT_EQ(r.outcomes.size(), 6u);
+  std::vector<double> seen(4, 0.0), pois(4, 0.0);
+  for (const auto& o : r.outcomes) {
+    ASSERT_EQ(o.observations_by_class.size(), 4u);
+    int64_t total = 0, objects = 0;
+    for (int c = 0; c < 4; ++c) {
+      EXPECT_EQ(o.observations_by_class[c], 3 * o.pois_by_class[c]) << "class " << c;
+      total += o.observations_by_class[c], objects += o.pois_by_class[c];
+      seen[c] += static_cast<double>(o.observations_by_class[c]), pois[c] += static_cast<double>(o.pois_by_class[c]);
+    }
+    EXPECT_EQ(total, static_cast<int64_t>(o.observations));
+    EXPECT_EQ(objects, o.objects);
+  }
+  ASSERT_EQ(r.observations_per_poi.size(), 4u);
+  for (int c = 0; c < 4; ++c)
+    if (pois[c] > 0) EXPECT_DOUBLE_EQ(r.observations_per_poi[c], 3.0);
+  // A team that stops at once spends nothing on any class.
+  agents::StopPolicy stop;
+  const auto s = evaluate_policy(env, stop, gnb, EvaluationOptions().episodes(2).seed(70).num_envs(2));
+  for (double v : s.observations_per_poi)
+    if (!std::isnan(v)) EXPECT_EQ(v, 0.0);
+}

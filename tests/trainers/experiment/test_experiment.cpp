@@ -243,8 +243,8 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
       std::vector<std::string> sets{"env.reward_measure=class_kl", "env.expected_reward=true",
                                     "env.team_reward=individual", "env.travel_cost=0.7", "train.rounds=2"};
       sets.insert(sets.end(), s.sets.begin(), s.sets.end());
-      spec << "  " << s.name << ": {config: " << config << ", set: [" << fmt::format("{}", fmt::join(sets, ", "))
-           << "]}\n";
+      spec << "  " << s.name << ": {config: " << config << ", set: [" << fmt::format("{}", fmt::join(sets, ", ")) << "]"
+           << (s.state_icm_from.empty() ? "" : ", state_icm_from: " + s.state_icm_from) << "}\n";
     }
     spec << "fronts:\n";
     for (const auto& f : real.fronts)
@@ -304,6 +304,18 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
     }
     EXPECT_TRUE(fs::exists(dir / "out" / s.name / "seed-1" / "embedding_probe.json"));
   }
+  // The team whose state is the ICM's features (docs/design.md#icm-state) read them from its source's run.
+  const auto features = std::find_if(real.settings.begin(), real.settings.end(),
+                                     [](const ExperimentSetting& s) { return !s.state_icm_from.empty(); });
+  ASSERT_NE(features, real.settings.end());
+  const auto run_config = read_text(dir / "out" / features->name / "seed-1" / "config.yaml");
+  const auto source = (dir / "out" / features->state_icm_from / "seed-1" / "checkpoint.pt").string();
+  EXPECT_NE(run_config.find("state_icm: " + source), std::string::npos) << run_config;
+  EXPECT_NE(run_config.find("state_features: 8"), std::string::npos) << run_config;
+  // Where the observations go: every class's observations per PoI, for every setting.
+  EXPECT_NE(md.find("## Where the observations go"), std::string::npos);
+  EXPECT_EQ(summary.at("observations").at("classes").size(), 4u);
+  EXPECT_TRUE(summary.at("observations").at("settings").contains(features->name));
   EXPECT_EQ(write_experiment_report(read_experiment(spec_path), (dir / "out").string()), md);
   fs::remove_all(dir);
 }
@@ -339,5 +351,19 @@ TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   }
   const auto no_stop = error_of([&] { read_experiment(spec_path); });
   EXPECT_NE(no_stop.find("needs the baseline 'stop'"), std::string::npos) << no_stop;
+  // The ICM a state reads comes from a setting before it that trains one on raw readings.
+  {
+    std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {a: {config: " << config
+                             << ", state_icm_from: b}, b: {config: " << config << "}}\n";
+  }
+  const auto later = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(later.find("setting 'a': key 'state_icm_from': 'b' is not a setting listed before it"), std::string::npos)
+      << later;
+  {
+    std::ofstream(spec_path) << "vae: x\nseeds: [1]\nsettings: {b: {config: " << config << "}, a: {config: " << config
+                             << ", state_icm_from: b}}\n";
+  }
+  const auto no_icm = error_of([&] { read_experiment(spec_path); });
+  EXPECT_NE(no_icm.find("'b' trains no ICM on raw readings"), std::string::npos) << no_icm;
   fs::remove_all(dir);
 }

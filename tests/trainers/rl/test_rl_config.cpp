@@ -31,6 +31,17 @@ TEST(Configs, ShippedRLConfigsShareTheEnvWorld) {
     auto full = Config::load(path);
     EXPECT_NO_THROW(read_rl_config(full));
   }
+  // The distractor world's team trains on the distractor world's M²VAE (docs/design.md#distractor).
+  auto env = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/env_distractor.yaml");
+  auto rl = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/team_distractor.yaml");
+  const auto world = read_world_options(env, "world");
+  read_world_options(rl, "world");
+  EXPECT_EQ(env.resolved_yaml(), rl.resolved_yaml());
+  ASSERT_EQ(world.classes().size(), 5);
+  EXPECT_GT(world.classes().spread(4), 0.0);
+  EXPECT_EQ(envs::identifying_modalities(world.classes(), 4), 1u);  // its colour alone
+  auto full = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/team_distractor.yaml");
+  EXPECT_NO_THROW(read_rl_config(full));
   // The recommended team differs from the paper's in its four documented choices.
   auto paper = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/active_sensing.yaml");
   auto recommended = Config::load(std::string(M2AS_SOURCE_DIR) + "/configs/class_kl.yaml");

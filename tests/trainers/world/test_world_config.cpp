@@ -102,6 +102,38 @@ TEST(EnvConfig, OverridesAndCustomClassTablesReachTheOptions) {
   EXPECT_EQ(world.objects[2].class_id, 1);
 }
 
+TEST(EnvConfig, ANoisyMaterialIsAReflectivityAndASpread) {
+  auto c = Config::parse(
+      "world:\n"
+      "  materials: {matte: 0.45, noise: {reflectivity: 0.55, spread: 0.35}}\n"
+      "  classes:\n"
+      "    - {name: a, colour: blue, shape: round, material: noise}\n"
+      "    - {name: b, colour: red, shape: round, material: matte}\n",
+      "distractor.yaml");
+  const auto w = trainers::read_world_section(c);
+  EXPECT_EQ(w.classes().reflectivity(0), 0.55);
+  EXPECT_EQ(w.classes().spread(0), 0.35);
+  EXPECT_EQ(w.classes().spread(1), 0.0);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"world: {materials: {matte: 0.45, shiny: 0.6, noise: {reflectivity: 0.5, spread: -0.1}}}",
+       "key 'world.materials.noise.spread': expected a positive half-width, got '-0.1'"},
+      {"world: {materials: {matte: 0.45, shiny: 0.6, noise: {reflectivity: 0.5}}}",
+       "key 'world.materials.noise': expected {reflectivity, spread}"},
+      {"world: {materials: {matte: 0.45, shiny: 0.6, noise: {reflectivity: 0.5, spread: 0.1, seed: 3}}}",
+       "key 'world.materials.noise.seed': unknown key"},
+      {"world: {materials: {matte: 0.45, shiny: 0.6, noise: {reflectivity: 0.8, spread: 0.3}}}",
+       "key 'world.materials.noise.spread'"}};
+  for (const auto& [yaml, expected] : cases) {
+    auto bad = Config::parse(yaml, "env.yaml");
+    try {
+      trainers::read_world_section(bad);
+      ADD_FAILURE() << yaml << ": no error";
+    } catch (const m2as::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(EnvConfig, ErrorsNameTheFileAndTheKey) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"world: {classes: [{name: a, colour: green, shape: round, material: matte},"

@@ -22,7 +22,7 @@ const double EpisodeOutcome::*const kPairedField[] = {&EpisodeOutcome::accuracy,
                                                       &EpisodeOutcome::log_loss};
 
 // A bin's mean, null when the bin is empty.
-nlohmann::json calibration_numbers(const std::vector<double>& v) {
+nlohmann::json numbers_or_null(const std::vector<double>& v) {
   auto j = nlohmann::json::array();
   for (double x : v) j.push_back(std::isnan(x) ? nlohmann::json(nullptr) : nlohmann::json(x));
   return j;
@@ -275,11 +275,12 @@ nlohmann::json evaluation_json(const std::vector<PolicyEvaluation>& results, con
                                {"log_loss", stat(r.log_loss)},
                                {"brier", stat(r.brier)},
                                {"class_information", stat(r.class_information)},
+                               {"observations_per_poi_by_class", numbers_or_null(r.observations_per_poi)},
                                {"calibration",
                                 {{"ece", r.calibration.ece},
                                  {"count", r.calibration.count},
-                                 {"confidence", calibration_numbers(r.calibration.confidence)},
-                                 {"accuracy", calibration_numbers(r.calibration.accuracy)}}}};
+                                 {"confidence", numbers_or_null(r.calibration.confidence)},
+                                 {"accuracy", numbers_or_null(r.calibration.accuracy)}}}};
   }
   j["evaluation_seed"] = o.seed();
   j["mia_ratio"] = o.mia_ratio();

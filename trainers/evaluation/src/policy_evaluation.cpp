@@ -115,6 +115,12 @@ void EvaluationMetrics::on_end(const envs::PerceivedEnv& env, int used) {
     o.path_length = env.stats(e).path_length;
     o.observations = env.stats(e).observations;
     o.team_return = env.stats(e).team_return;
+    o.observations_by_class.assign(env.world(e).classes.size(), 0);
+    o.pois_by_class.assign(env.world(e).classes.size(), 0);
+    for (size_t n = 0; n < truth.size(); ++n) {
+      o.observations_by_class.at(truth[n]) += __builtin_popcountll(static_cast<uint64_t>(env.observed(e)[n]));
+      o.pois_by_class.at(truth[n]) += 1;
+    }
     outcomes_.push_back(o);
   }
 }
@@ -136,6 +142,15 @@ PolicyEvaluation EvaluationMetrics::result() const {
   out.brier = column(&EpisodeOutcome::brier);
   out.class_information = column(&EpisodeOutcome::class_information);
   out.calibration = calibration_of(confidence_, right_poi_);
+  std::vector<double> seen, pois;
+  for (const auto& o : outcomes_)
+    for (size_t c = 0; c < o.pois_by_class.size(); ++c) {
+      if (seen.size() <= c) seen.resize(c + 1, 0.0), pois.resize(c + 1, 0.0);
+      seen[c] += static_cast<double>(o.observations_by_class[c]);
+      pois[c] += static_cast<double>(o.pois_by_class[c]);
+    }
+  for (size_t c = 0; c < seen.size(); ++c)
+    out.observations_per_poi.push_back(pois[c] > 0 ? seen[c] / pois[c] : std::nan(""));
   out.outcomes = outcomes_;
   const auto d = static_cast<double>(out.decisions);
   auto share = [&](int64_t right, bool measured) {

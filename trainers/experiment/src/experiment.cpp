@@ -44,6 +44,18 @@ RLConfig setting_config(const ExperimentSetting& s, int64_t seed) {
   return read_rl_config(c);
 }
 
+// The setting with env.state_icm set to `checkpoint` and env.state_features to the feature size of `spec`'s setting
+// it names (state_icm_from; as given when empty).
+ExperimentSetting with_state_icm(const ExperimentSpec& spec, ExperimentSetting s, const std::string& checkpoint) {
+  if (s.state_icm_from.empty()) return s;
+  const auto from = std::find_if(spec.settings.begin(), spec.settings.end(),
+                                 [&](const ExperimentSetting& o) { return o.name == s.state_icm_from; });
+  const auto features = setting_config(*from, spec.seeds[0]).curiosity.options().icm().feature_dim();
+  s.sets.push_back("env.state_icm=" + checkpoint);
+  s.sets.push_back(fmt::format("env.state_features={}", features));
+  return s;
+}
+
 // One training run of a setting: the M²VAE (index into spec.vaes) and the seed.
 struct RunKey {
   size_t vae = 0;
@@ -67,6 +79,16 @@ fs::path vae_dir(const ExperimentSpec& spec, const std::string& out, const Exper
 
 fs::path run_dir(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s, const RunKey& k) {
   return vae_dir(spec, out, s, k.vae) / fmt::format("seed-{}", k.seed);
+}
+
+// The checkpoint whose ICM fills the state of `s`'s run `k` (state_icm_from: that setting's run of the same M²VAE and
+// seed); "" without.
+std::string source_checkpoint(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s,
+                              const RunKey& k) {
+  if (s.state_icm_from.empty()) return "";
+  const auto from = std::find_if(spec.settings.begin(), spec.settings.end(),
+                                 [&](const ExperimentSetting& o) { return o.name == s.state_icm_from; });
+  return (run_dir(spec, out, *from, k) / run_file_name(RunFile::kCheckpoint)).string();
 }
 
 // The episodes an evaluation is on: the experiment's own (a run's eval/, the baselines/ beside the seeds) or a
@@ -401,9 +423,8 @@ std::string embeddings_report(const ExperimentSpec& spec, const std::string& out
   std::string rows;
   std::vector<std::string> modalities;
   for (const auto& s : spec.settings) {
-    if (setting_config(s, spec.seeds[0]).curiosity.input() != CuriosityInput::kReadings ||
-        !setting_config(s, spec.seeds[0]).curiosity.icm())
-      continue;
+    const auto curiosity = setting_config(s, spec.seeds[0]).curiosity;
+    if (curiosity.input() != CuriosityInput::kReadings || !curiosity.icm()) continue;
     std::map<std::string, std::vector<double>> by;  // "icm <m>", "vae <m>", "icm all", "vae all", "vae fused"
     for (const auto& key : run_keys(spec)) {
       const auto dir = run_dir(spec, out, s, key);
@@ -450,6 +471,99 @@ std::string embeddings_report(const ExperimentSpec& spec, const std::string& out
          "modality's reading is right at most half of the time):\n\n| setting | reading | ICM φ | M²VAE μ "
          "|\n|---|---|---|---|\n" +
          rows;
+}
+
+// Where the observations go (docs/design.md#distractor): per setting the learnt team's observations per PoI of each
+// class (mean ± sd over runs), its paired difference to the reference's runs (same M²VAE and seed; bootstrap over
+// runs), and the baselines' beside the reference (mean over the M²VAEs). Runs evaluated before the figure existed are
+// left out. summary.md's section and summary.json's entry.
+std::string observations_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
+  const auto per_class = [](const nlohmann::json& p) {
+    std::vector<double> v;
+    if (!p.contains("observations_per_poi_by_class")) return v;
+    for (const auto& x : p.at("observations_per_poi_by_class")) v.push_back(number(x));
+    return v;
+  };
+  // By setting: per run (named as the fronts name them) the learnt team's figures.
+  std::map<std::string, std::map<std::string, std::vector<double>>> runs;
+  std::string rows;
+  std::vector<std::string> names;
+  for (const auto& s : spec.settings) {
+    const RLConfig config = setting_config(s, spec.seeds[0]);
+    const auto& table = config.env.world().classes();
+    if (names.empty())
+      for (const auto& c : table.classes) names.push_back(c.name);
+    if (static_cast<size_t>(table.size()) != names.size()) continue;  // another world's table: not one column set
+    for (const auto& key : run_keys(spec)) {
+      const auto file = run_evaluation(run_dir(spec, out, s, key));
+      if (!fs::exists(file)) continue;
+      const auto v = per_class(read_json(file).at("policies").at("dqn"));
+      if (v.size() == names.size())
+        runs[s.name][spec.vaes.size() == 1 ? fmt::format("{}", key.seed) : fmt::format("{}/{}", key.vae, key.seed)] = v;
+    }
+    if (!runs.count(s.name)) continue;
+    auto& entry = js["settings"][s.name];
+    std::string cells;
+    for (size_t c = 0; c < names.size(); ++c) {
+      std::vector<double> v;
+      for (const auto& [run, figures] : runs.at(s.name)) v.push_back(figures[c]);
+      const auto m = stat_of(v);
+      entry[names[c]] = stat_json(m);
+      cells += fmt::format(" {:.2f} ± {:.2f} |", m.mean, m.sd);
+    }
+    // Paired with the reference's run of the same M²VAE and seed, class by class.
+    std::string vs;
+    if (!spec.reference.empty() && s.name != spec.reference && runs.count(spec.reference)) {
+      const auto& ref = runs.at(spec.reference);
+      for (size_t c = 0; c < names.size(); ++c) {
+        std::vector<double> a, b;
+        for (const auto& [run, figures] : runs.at(s.name))
+          if (ref.count(run)) a.push_back(figures[c]), b.push_back(ref.at(run)[c]);
+        if (a.empty()) continue;
+        const auto d = paired_bootstrap(a, b);
+        entry["minus_reference"][names[c]] = {{"mean", d.mean}, {"low", d.low}, {"high", d.high}, {"pairs", d.pairs}};
+        vs += fmt::format("{}{:+.2f} [{:+.2f}, {:+.2f}]{}", vs.empty() ? "" : "; ", d.mean, d.low, d.high,
+                          d.shown() ? "" : " (not shown)");
+      }
+    }
+    rows += fmt::format("| {} | dqn |{} {} | {} |\n", s.name, cells, runs.at(s.name).size(), vs.empty() ? "" : vs);
+    // The baselines beside the reference (or the first setting), averaged over the M²VAEs evaluated.
+    if (s.name != (spec.reference.empty() ? spec.settings.front().name : spec.reference)) continue;
+    std::map<std::string, std::vector<std::vector<double>>> base;
+    for (size_t j = 0; j < spec.vaes.size(); ++j) {
+      const auto file = baselines_dir(spec, out, s, j) / kEvaluationJson;
+      if (!fs::exists(file)) continue;
+      for (const auto& [name, p] : read_json(file).at("policies").items()) {
+        const auto v = per_class(p);
+        if (v.size() == names.size()) base[name].push_back(v);
+      }
+    }
+    for (const auto& [name, by_vae] : base) {
+      std::string bcells;
+      for (size_t c = 0; c < names.size(); ++c) {
+        double sum = 0;
+        for (const auto& v : by_vae) sum += v[c];
+        entry["baselines"][name][names[c]] = sum / static_cast<double>(by_vae.size());
+        bcells += fmt::format(" {:.2f} |", sum / static_cast<double>(by_vae.size()));
+      }
+      rows += fmt::format("| {} | {} |{} {} M²VAE{} | |\n", s.name, name, bcells, by_vae.size(),
+                          by_vae.size() == 1 ? "" : "s");
+    }
+  }
+  if (rows.empty()) return "";
+  js["classes"] = names;
+  std::string head = "| setting | policy |", rule = "|---|---|";
+  for (const auto& n : names) head += fmt::format(" {} |", n), rule += "---|";
+  return fmt::format(
+      "\n## Where the observations go: observations per PoI of each class (docs/design.md#distractor)\n\nEach "
+      "modality observes a PoI at most once (at most {} per PoI); the learnt team's mean ± sd over runs{}, and the "
+      "baselines beside `{}`, mean over the M²VAEs.\n\n{} runs | − reference |\n{}---|---|\n{}",
+      setting_config(spec.settings.front(), spec.seeds[0]).env.world().robots().modalities().size(),
+      spec.reference.empty() ? std::string()
+                             : fmt::format(", its paired difference to `{}` class by class (bootstrap 95 % intervals "
+                                           "over runs of the same M²VAE and seed)",
+                                           spec.reference),
+      spec.reference.empty() ? spec.settings.front().name : spec.reference, head, rule, rows);
 }
 
 // The fronts of docs/design.md#fronts: per M²VAE the range (clairvoyant's and tour's paths) and the stop baseline's
@@ -518,6 +632,12 @@ std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nl
   }
   // The baselines' areas per M²VAE, and each run's of the reference front against its M²VAE's.
   std::map<std::string, std::map<size_t, double>> base_areas;
+  std::map<std::string, nlohmann::json> baselines_read;  // each baselines file read once, by path
+  const auto baselines_of = [&](const fs::path& file) -> const nlohmann::json& {
+    auto it = baselines_read.find(file.string());
+    if (it == baselines_read.end()) it = baselines_read.emplace(file.string(), read_json(file).at("policies")).first;
+    return it->second;
+  };
   for (const auto& b : spec.baselines) {
     if (b == "stop") continue;
     Series line{b + " (baseline)", {}, {}};
@@ -527,7 +647,7 @@ std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nl
       for (const auto& name : along.settings) {
         const auto file = baselines_dir(spec, out, setting(name), j) / kEvaluationJson;
         if (!fs::exists(file)) break;
-        const auto policies = read_json(file).at("policies");
+        const auto& policies = baselines_of(file);
         if (!policies.contains(b)) break;  // a baselines folder from before `b` was listed
         points.push_back(point(policies.at(b)));
         by_setting[name].push_back(points.back());
@@ -664,6 +784,7 @@ ExperimentSpec read_experiment(const std::string& path) {
     s.name = name;
     s.config = c.get_string("settings." + name + ".config", "");
     s.sets = c.get_string_list("settings." + name + ".set", {});
+    s.state_icm_from = c.get_string("settings." + name + ".state_icm_from", "");
     spec.settings.push_back(s);
   }
   for (const auto& name : c.map_keys("transfer")) {
@@ -725,9 +846,23 @@ ExperimentSpec read_experiment(const std::string& path) {
         throw Error(
             fmt::format("{}: transfer block '{}': '{}': an evaluation overrides world.*, env.* or evaluate.* keys",
                         path, t.name, set));
+  for (size_t i = 0; i < spec.settings.size(); ++i) {
+    const auto& s = spec.settings[i];
+    if (s.state_icm_from.empty()) continue;
+    const auto from = std::find_if(spec.settings.begin(), spec.settings.begin() + static_cast<std::ptrdiff_t>(i),
+                                   [&](const ExperimentSetting& o) { return o.name == s.state_icm_from; });
+    const auto where = fmt::format("{}: setting '{}': key 'state_icm_from'", path, s.name);
+    if (from == spec.settings.begin() + static_cast<std::ptrdiff_t>(i))
+      throw Error(
+          fmt::format("{}: '{}' is not a setting listed before it (its runs train first)", where, s.state_icm_from));
+    const auto source = setting_config(*from, spec.seeds[0]);
+    if (!source.curiosity.icm() || source.curiosity.input() != CuriosityInput::kReadings)
+      throw Error(fmt::format("{}: '{}' trains no ICM on raw readings (curiosity.icm, curiosity.input readings)", where,
+                              s.state_icm_from));
+  }
   for (const auto& s : spec.settings) {
     try {
-      setting_config(s, spec.seeds[0]);
+      setting_config(with_state_icm(spec, s, s.state_icm_from), spec.seeds[0]);
       for (const auto& t : spec.transfers) {
         auto with = s;
         with.sets.insert(with.sets.end(), t.sets.begin(), t.sets.end());
@@ -753,7 +888,7 @@ void run_experiment(const ExperimentSpec& spec, const std::string& out) {
   for (const auto& s : spec.settings) {
     for (const auto& key : keys) {
       const auto dir = run_dir(spec, out, s, key);
-      const auto cfg = setting_config(s, key.seed);
+      const auto cfg = setting_config(with_state_icm(spec, s, source_checkpoint(spec, out, s, key)), key.seed);
       check_same_config(dir, cfg);
       ++done;
       const auto what = spec.vaes.size() == 1 ? fmt::format("{} seed {}", s.name, key.seed)
@@ -847,6 +982,7 @@ std::string write_experiment_report(const ExperimentSpec& spec, const std::strin
   md += paired_report(spec, out, summary["paired"]);
   md += fronts_report(spec, out, summary["fronts"]);
   md += embeddings_report(spec, out, summary["embeddings"]);
+  md += observations_report(spec, out, summary["observations"]);
   for (const auto& block : transfer_blocks(spec)) {
     auto& js = summary["transfer"][block.name];
     js["set"] = block.sets;

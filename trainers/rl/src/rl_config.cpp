@@ -8,6 +8,7 @@
 #include "m2as/core/error.h"
 #include "m2as/core/random.h"
 #include "m2as/trainers/evaluation/episode_seeds.h"
+#include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/world/world_config.h"
 
 namespace m2as {
@@ -42,6 +43,22 @@ envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_module
                                       const envs::ClassBelief& belief, int num_envs) {
   envs::PerceivedEnv env(config.env, vae, num_envs);  // checks the M2VAE against the world
   if (belief.defined()) env.set_class_belief(belief);
+  if (!config.state_icm.empty()) {
+    // The source run's ICM as its own config made it (docs/design.md#icm-state).
+    const auto source = RLCheckpoint::read(config.state_icm);
+    Config c = Config::parse(source.config_yaml(), config.state_icm + " (its config)");
+    const RLConfig stored = read_rl_config(c);
+    if (!stored.curiosity.icm() || stored.curiosity.input() != CuriosityInput::kReadings)
+      throw Error(
+          fmt::format("{}: key 'env.state_icm': this run has no ICM on raw readings (curiosity.icm with "
+                      "curiosity.input readings), so none can fill the state",
+                      config.state_icm));
+    try {
+      env.set_state_features(source.restore(stored).curiosity->module());
+    } catch (const Error& e) {
+      throw Error(fmt::format("key 'env.state_icm' ({}): {}", config.state_icm, e.what()));
+    }
+  }
   return env;
 }
 
@@ -136,6 +153,17 @@ RLConfig read_rl_config(Config& c) {
   e.max_steps(static_cast<int>(c.get_int("env.max_steps", e.max_steps(), 0, 1 << 20)));
   e.oracle_samples(static_cast<int>(c.get_int("env.oracle_samples", e.oracle_samples(), 1, 4096)));
   e.expected_reward(c.get_bool("env.expected_reward", e.expected_reward()));
+  r.state_icm = c.get_string("env.state_icm", r.state_icm);
+  e.state_features(static_cast<int>(c.get_int("env.state_features", r.state_icm.empty() ? 0 : 32, 0, 65536)));
+  if (r.state_icm.empty() != (e.state_features() == 0))
+    throw Error(fmt::format("{}: key 'env.state_features': {}", c.source(),
+                            r.state_icm.empty() ? "the ICM's features need the run that trained it (env.state_icm)"
+                                                : "env.state_icm's features need their size (0 is μ's state)"));
+  if (e.state_features() > 0 && e.include_sigma())
+    throw Error(
+        fmt::format("{}: key 'env.include_sigma': σ belongs to μ, and env.state_icm puts the ICM's φ in its "
+                    "place",
+                    c.source()));
 
   auto& a = r.agent;
   auto& net = a.network();

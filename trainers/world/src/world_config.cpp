@@ -102,7 +102,17 @@ YAML::Node colours_yaml(const envs::ClassTable& t) {
 }
 YAML::Node materials_yaml(const envs::ClassTable& t) {
   YAML::Node n(YAML::NodeType::Map);
-  for (const auto& [name, r] : t.materials) n[name] = r;
+  for (const auto& [name, r] : t.materials) {
+    const auto s = t.material_spread.find(name);
+    if (s == t.material_spread.end()) {
+      n[name] = r;
+      continue;
+    }
+    YAML::Node e(YAML::NodeType::Map);
+    e["reflectivity"] = r;
+    e["spread"] = s->second;
+    n[name] = flow(e);
+  }
   return n;
 }
 YAML::Node classes_yaml(const envs::ClassTable& t) {
@@ -133,10 +143,24 @@ envs::ClassTable read_class_table(Reader& r) {
   if (!materials.IsMap() || materials.size() == 0)
     r.fail("materials", "expected a map of material names to reflectivities, got " + Reader::describe(materials));
   for (const auto& kv : materials) {
-    const std::string name = kv.first.as<std::string>();
-    const double v = r.number(kv.second, "materials." + name, "expected a reflectivity in [0, 1]");
-    if (!(v >= 0.0 && v <= 1.0))
-      r.fail("materials." + name, fmt::format("expected a reflectivity in [0, 1], got '{}'", v));
+    // A material is a reflectivity, or {reflectivity, spread} for a noisy one (docs/design.md#distractor).
+    const std::string name = kv.first.as<std::string>(), key = "materials." + name;
+    const YAML::Node entry = kv.second;
+    if (entry.IsMap()) {
+      for (const auto& f : entry) {
+        const std::string field = f.first.as<std::string>();
+        if (field != "reflectivity" && field != "spread")
+          r.fail(key + "." + field, "unknown key (a noisy material has reflectivity and spread)");
+      }
+      if (!entry["reflectivity"] || !entry["spread"])
+        r.fail(key, "expected {reflectivity, spread} (a noisy material has both), got " + Reader::describe(entry));
+      const double s = r.number(entry["spread"], key + ".spread", "expected a positive half-width");
+      if (!(s > 0.0)) r.fail(key + ".spread", fmt::format("expected a positive half-width, got '{}'", s));
+      t.material_spread[name] = s;
+    }
+    const YAML::Node value = entry.IsMap() ? entry["reflectivity"] : entry;
+    const double v = r.number(value, key, "expected a reflectivity in [0, 1]");
+    if (!(v >= 0.0 && v <= 1.0)) r.fail(key, fmt::format("expected a reflectivity in [0, 1], got '{}'", v));
     t.materials[name] = v;
   }
   const YAML::Node classes = c.node(r.key("classes"), classes_yaml(def));

@@ -23,6 +23,7 @@
 #include "m2as/envs/perceived/state_layout.h"
 #include "m2as/envs/perceived/world_cache.h"
 #include "m2as/envs/world/world.h"
+#include "m2as/torch_modules/icm.h"
 #include "m2as/torch_modules/m2vae.h"
 
 namespace m2as::envs {
@@ -94,13 +95,18 @@ struct PerceivedEnvOptions {
   /// order, so robot k's expected gains are those of the belief the robots before it left in the
   /// same step: two robots observing one PoI together are paid what each adds, not both the first's.
   TORCH_ARG(bool, expected_reward) = false;
+  /// F > 0: the state's mean block holds, in place of μ, the features φ (F per modality, the M modalities side by
+  /// side, zeros where a modality has not observed the PoI) of a frozen ICM on raw readings (set_state_features): the
+  /// team whose state is the ICM's embedding (docs/design.md#icm-state). 0: μ (the paper). Not with include_sigma.
+  TORCH_ARG(int, state_features) = 0;
 
  public:
   /// The layout of a robot's policy state for a latent size and modality count.
   StateLayout layout(int latent_dim, int num_modalities) const;
   /// Size of a robot's policy state: layout(·).dim().
   int state_dim(int latent_dim, int num_modalities) const { return layout(latent_dim, num_modalities).dim(); }
-  /// Widths of the per-candidate blocks of the state, in its order: {latent, 1 [, latent] [, M] [, 1] [, I]}
+  /// Widths of the per-candidate blocks of the state, in its order: {latent (M · F with state_features), 1 [, latent]
+  /// [, M] [, 1] [, I]}
   /// (what the equivariant DQN reads per slot; Σ widths · I = state_dim): layout(·).block_widths().
   std::vector<int64_t> candidate_blocks(int latent_dim, int num_modalities) const {
     return layout(latent_dim, num_modalities).block_widths();
@@ -182,6 +188,10 @@ class PerceivedEnv {
   /// from the next reset on.
   void set_class_belief(ClassBelief belief);
   const ClassBelief& class_belief() const { return belief_; }
+  /// The frozen ICM whose φ of each reading fills the state's mean block (PerceivedEnvOptions::state_features; needed
+  /// before the first reset then). Its feature size must be state_features, its input the raw readings
+  /// (reading_width()) and its heads the M²VAE's modalities (m2as::Error naming each otherwise).
+  void set_state_features(torch_modules::ICM icm);
 
   /// Starts a new episode in world `env` from `seed` (the same seed gives the same episode for
   /// the same actions).
@@ -357,7 +367,9 @@ class PerceivedEnv {
   StateLayout layout_;
   std::vector<EnvState> envs_;
   torch::Tensor mu_, logvar_;  // [E, N, D_z]
-  torch::Tensor log_belief_;   // [E, N, C] double: each PoI's class filter (with a class belief)
+  torch_modules::ICM state_icm_{nullptr};
+  torch::Tensor phi_;         // [E, N, M·F]: the frozen ICM's φ of each modality's reading (state_features)
+  torch::Tensor log_belief_;  // [E, N, C] double: each PoI's class filter (with a class belief)
   // team_reward difference, per row of the step: the PoI the robot observed (−1: none), its log-belief step
   // (after − before, double [E·K, C]) and its normalised distance.
   std::vector<int64_t> step_object_;

@@ -45,6 +45,9 @@ struct ClassTable {
   std::map<std::string, Eigen::Vector3d> colours;
   /// Material name -> reflectivity in [0, 1] (what the proximity sensor reads).
   std::map<std::string, double> materials;
+  /// Material name -> half-width s > 0 of a noisy material: each reading draws its reflectivity uniformly from
+  /// [r − s, r + s] (docs/design.md#distractor). Materials not named here read r.
+  std::map<std::string, double> material_spread;
   /// The classes; a class id is an index into this list.
   std::vector<ObjectClass> classes;
 
@@ -53,19 +56,22 @@ struct ClassTable {
   const ObjectClass& at(int id) const;
   Eigen::Vector3d rgb(int id) const;
   double reflectivity(int id) const;
+  /// The half-width of class `id`'s material (0 unless it is noisy).
+  double spread(int id) const;
   Shape shape(int id) const { return at(id).shape; }
 
   /// Throws m2as::Error naming `where` and the key (e.g. "configs/env.yaml: key
   /// 'classes[2].colour': unknown colour 'blue' (known: green, red)") for an empty table,
-  /// an unknown colour or material, an RGB or reflectivity outside [0, 1], an empty or
-  /// duplicate class name.
+  /// an unknown colour or material, an RGB or reflectivity outside [0, 1], a spread that is not positive, names no
+  /// material or reaches outside [0, 1], an empty or duplicate class name.
   void validate(const std::string& where) const;
 };
 
 /// The smallest set of modalities whose attributes (camera: colour, lidar: shape, proximity:
 /// material) tell class `id` apart from every other class of the table, as bits 1 << Modality
-/// (the first such set by size, then by bits); 0 when no set does (a twin class). docs/design.md#world's
-/// table gives camera, lidar, all three, proximity.
+/// (the first such set by size, then by bits); 0 when no set does (a twin class). A noisy material (one with a
+/// spread) tells no class apart: its readings cover the others'. docs/design.md#world's table gives camera, lidar,
+/// all three, proximity.
 unsigned identifying_modalities(const ClassTable& table, int id);
 
 /// docs/design.md#world's table: 0 green matte cylinder, 1 red matte cube, 2 red matte cylinder, 3 red shiny

@@ -63,6 +63,9 @@ struct EpisodeOutcome {
   /// Per PoI, means over the world's PoIs: −log b(true class), Σ_c (b(c) − [c = true])², and the
   /// class information its observations added up to (nats; at most H(C) in expectation).
   double log_loss = 0, brier = 0, class_information = 0;
+  /// Per class of the world's table: the observations of its PoIs (each modality observes a PoI at most once) and
+  /// how many PoIs it had (docs/design.md#distractor: what a team spends on a class it cannot learn more about).
+  std::vector<int64_t> observations_by_class, pois_by_class;
 };
 
 /// The reliability diagram of the final class beliefs: PoIs binned by confidence (the arg max's
@@ -94,6 +97,8 @@ struct PolicyEvaluation {
   Stat accuracy, path_length, observations, team_return;
   Stat joint_accuracy, log_loss, brier, class_information;
   Calibration calibration;
+  /// Per class: observations per PoI of that class over every episode (pooled; NaN for a class no episode had).
+  std::vector<double> observations_per_poi;
   /// Fraction of decisions that were most informative by the expected gains under the agent's
   /// belief (the headline figure), and by the privileged gains (a reference no policy that sees
   /// only its state can reach; NaN when not estimated), and how many decisions there were.

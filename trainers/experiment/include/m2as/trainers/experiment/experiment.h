@@ -16,6 +16,10 @@ struct ExperimentSetting {
   std::string name;
   std::string config;
   std::vector<std::string> sets;
+  /// `state_icm_from: SETTING`: each run's state holds the ICM features of SETTING's run with the same M²VAE and seed
+  /// (its checkpoint as env.state_icm; docs/design.md#icm-state). SETTING comes earlier in the file and trains an ICM
+  /// on raw readings.
+  std::string state_icm_from;
 };
 
 /// A block of episodes elsewhere: every trained team and the baselines evaluated again, without retraining, with

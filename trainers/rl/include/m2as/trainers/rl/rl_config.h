@@ -70,6 +70,9 @@ struct RLConfig {
   /// Worlds stepped side by side during training.
   int num_envs = 16;
   envs::PerceivedEnvOptions env;
+  /// env.state_icm: an RL checkpoint (its path as given) whose ICM on raw readings, frozen, fills the state's mean
+  /// block in place of μ (env.state_features; docs/design.md#icm-state); "" for μ.
+  std::string state_icm;
   /// The agent; the network's sizes (state, actions, heads) come from the environment
   /// (agent_options()), its seed is `seed`.
   agents::DQNAgentOptions agent{torch_modules::MultiHeadDQNOptions(0, 0, 0)};
@@ -100,7 +103,8 @@ struct RLConfig {
 };
 
 /// E worlds of the perceived environment of `config` on `vae`, with the class belief when it is
-/// defined (docs/design.md#class-belief).
+/// defined (docs/design.md#class-belief) and the frozen ICM of config.state_icm (read from its checkpoint).
+/// m2as::Error naming the file when that checkpoint cannot be read or holds no ICM on raw readings.
 envs::PerceivedEnv make_perceived_env(const RLConfig& config, const torch_modules::M2VAE& vae,
                                       const envs::ClassBelief& belief, int num_envs);
 
