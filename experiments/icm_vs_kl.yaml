@@ -14,6 +14,8 @@
 #                observations, for the probe of what its features hold (icm_readings' team stops at once)
 #   icm_features class_kl's team with the state's μ replaced by the φ of kl_icm_readings' ICM of the same M²VAE and
 #                seed, frozen (docs/design.md#icm-state): the ICM's embedding as the policy's input
+#   class_kl_no_entropy, icm_features_no_entropy  the same two without the class belief's entropies in the state, so
+#                that μ or φ alone tells the team what its observations have resolved
 # The fronts (docs/design.md#fronts): class_kl, icm_state, kl_icm and icm_end again at λ_d 0.4 and 1.0 (settings
 # *_l0_4, *_l1_0), each arm's three teams of one M²VAE and seed scored by the area under their accuracy-path front
 # between clairvoyant's and tour's paths, with stop (the prior alone) as the floor. latent_kl, icm_readings and end
@@ -46,6 +48,9 @@ settings:
   kl_icm_l1_0: {config: configs/team.yaml, set: [curiosity.icm=true, env.travel_cost=1.0]}
   kl_icm_readings: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.input=readings]}
   icm_features: {config: configs/team.yaml, state_icm_from: kl_icm_readings}
+  class_kl_no_entropy: {config: configs/team.yaml, set: [env.include_entropy=false]}
+  icm_features_no_entropy: {config: configs/team.yaml, set: [env.include_entropy=false],
+                            state_icm_from: kl_icm_readings}
   icm_end: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.information=false,
                                              curiosity.end_reward=0.25]}
   icm_end_l0_4: {config: configs/team.yaml, set: [curiosity.icm=true, curiosity.information=false,

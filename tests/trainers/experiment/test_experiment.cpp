@@ -316,6 +316,10 @@ TEST(Experiment, EveryArmOfTheCuriosityComparisonRunsOnATinyGrid) {
   EXPECT_NE(md.find("## Where the observations go"), std::string::npos);
   EXPECT_EQ(summary.at("observations").at("classes").size(), 4u);
   EXPECT_TRUE(summary.at("observations").at("settings").contains(features->name));
+  // The baselines beside the reference: stop observes nothing, tour everything (3 per PoI).
+  const auto& beside = summary.at("observations").at("settings").at(real.reference).at("baselines");
+  for (const auto& [name, v] : beside.at("stop").items()) EXPECT_EQ(v.get<double>(), 0.0) << name;
+  for (const auto& [name, v] : beside.at("tour").items()) EXPECT_EQ(v.get<double>(), 3.0) << name;
   EXPECT_EQ(write_experiment_report(read_experiment(spec_path), (dir / "out").string()), md);
   fs::remove_all(dir);
 }

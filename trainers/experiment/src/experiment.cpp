@@ -533,7 +533,8 @@ std::string observations_report(const ExperimentSpec& spec, const std::string& o
     for (size_t j = 0; j < spec.vaes.size(); ++j) {
       const auto file = baselines_dir(spec, out, s, j) / kEvaluationJson;
       if (!fs::exists(file)) continue;
-      for (const auto& [name, p] : read_json(file).at("policies").items()) {
+      const auto evaluation = read_json(file);  // held: the loop runs over a part of it
+      for (const auto& [name, p] : evaluation.at("policies").items()) {
         const auto v = per_class(p);
         if (v.size() == names.size()) base[name].push_back(v);
       }
