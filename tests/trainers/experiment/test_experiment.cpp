@@ -371,3 +371,18 @@ TEST(ExperimentFile, ATypoIsNamedAsSuchAndNegativeSeedsAreRefused) {
   EXPECT_NE(no_icm.find("'b' trains no ICM on raw readings"), std::string::npos) << no_icm;
   fs::remove_all(dir);
 }
+
+TEST(ExperimentFile, EveryShippedFileReads) {
+  // Each experiments/*.yaml reads as it is run, from the repository's root (keys, settings, fronts, state_icm_from).
+  const auto here = fs::current_path();
+  fs::current_path(M2AS_SOURCE_DIR);
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator("experiments")) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    EXPECT_NO_THROW(read_experiment(entry.path().string()));
+    ++files;
+  }
+  fs::current_path(here);
+  EXPECT_GE(files, 3);
+}
