@@ -317,6 +317,18 @@ TEST(PerceivedEnv, SameSeedAndActionsGiveTheSameEpisodeAndGainsDoNotDisturbIt) {
   EXPECT_TRUE(torch::equal(a.mu(0), b.mu(0)));
 }
 
+namespace {
+/// A PoI robot `a` and robot `b` both have as candidates, and its slot in `a`'s state: (object, slot), (−1, −1) for
+/// none.
+std::pair<int, int> shared_candidate(const RobotBatch& batch, int a, int b) {
+  for (int i = 0; i < batch.candidate_object.size(1); ++i) {
+    const int o = static_cast<int>(batch.candidate_object[a][i].item<int64_t>());
+    if (o >= 0 && slot_of(batch, b, o) >= 0) return {o, i};
+  }
+  return {-1, -1};
+}
+}  // namespace
+
 TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
   PerceivedEnv env(small_env_options(5).include_sigma(true).include_visits(true), env_vae(), 1);
   env.reset(0, 9);
@@ -325,11 +337,7 @@ TEST(PerceivedEnv, OptionalSigmaAndVisitBitsExtendTheState) {
   EXPECT_FLOAT_EQ(s[0][12].item<float>(), 1.f);  // σ of the prior
   EXPECT_FLOAT_EQ(s[0][20].item<float>(), 0.f);  // no visit bits yet
   // An object that both the camera and the lidar have as candidates; the lidar observes it.
-  int n = -1, lidar_slot = -1;
-  for (int i = 0; i < 4 && n < 0; ++i) {
-    const int o = static_cast<int>(env.batch().candidate_object[1][i].item<int64_t>());
-    if (slot_of(env.batch(), 0, o) >= 0) n = o, lidar_slot = i;
-  }
+  const auto [n, lidar_slot] = shared_candidate(env.batch(), 1, 0);
   ASSERT_GE(n, 0);
   // The camera observes another object (with 5 objects its 4 remaining ones stay candidates).
   const int camera_slot = slot_of(env.batch(), 0, n) == 0 ? 1 : 0;
@@ -360,11 +368,7 @@ TEST(PerceivedEnv, StateFeaturesPutTheFrozenIcmsPhiOfEachReadingInPlaceOfMu) {
   EXPECT_EQ(env.state_dim(), 4 * 3 * F + 4 + 4 * 3);
   EXPECT_EQ(env.batch().state.slice(1, 0, 4 * 3 * F).abs().sum().item<float>(), 0.f);  // nothing observed yet
   // The lidar (head 1) observes a PoI the camera also has as a candidate.
-  int n = -1, lidar_slot = -1;
-  for (int i = 0; i < 4 && n < 0; ++i) {
-    const int o = static_cast<int>(env.batch().candidate_object[1][i].item<int64_t>());
-    if (slot_of(env.batch(), 0, o) >= 0) n = o, lidar_slot = i;
-  }
+  const auto [n, lidar_slot] = shared_candidate(env.batch(), 1, 0);
   ASSERT_GE(n, 0);
   // The camera observes another PoI (a NOP would end its episode); with 5 PoIs n stays its candidate.
   const int camera_slot = slot_of(env.batch(), 0, n) == 0 ? 1 : 0;

@@ -44,13 +44,18 @@ RLConfig setting_config(const ExperimentSetting& s, int64_t seed) {
   return read_rl_config(c);
 }
 
+// The setting named `name` (read_experiment has checked that it is one).
+const ExperimentSetting& named_setting(const ExperimentSpec& spec, const std::string& name) {
+  return *std::find_if(spec.settings.begin(), spec.settings.end(),
+                       [&](const ExperimentSetting& s) { return s.name == name; });
+}
+
 // The setting with env.state_icm set to `checkpoint` and env.state_features to the feature size of `spec`'s setting
 // it names (state_icm_from; as given when empty).
 ExperimentSetting with_state_icm(const ExperimentSpec& spec, ExperimentSetting s, const std::string& checkpoint) {
   if (s.state_icm_from.empty()) return s;
-  const auto from = std::find_if(spec.settings.begin(), spec.settings.end(),
-                                 [&](const ExperimentSetting& o) { return o.name == s.state_icm_from; });
-  const auto features = setting_config(*from, spec.seeds[0]).curiosity.options().icm().feature_dim();
+  const auto features =
+      setting_config(named_setting(spec, s.state_icm_from), spec.seeds[0]).curiosity.options().icm().feature_dim();
   s.sets.push_back("env.state_icm=" + checkpoint);
   s.sets.push_back(fmt::format("env.state_features={}", features));
   return s;
@@ -86,9 +91,7 @@ fs::path run_dir(const ExperimentSpec& spec, const std::string& out, const Exper
 std::string source_checkpoint(const ExperimentSpec& spec, const std::string& out, const ExperimentSetting& s,
                               const RunKey& k) {
   if (s.state_icm_from.empty()) return "";
-  const auto from = std::find_if(spec.settings.begin(), spec.settings.end(),
-                                 [&](const ExperimentSetting& o) { return o.name == s.state_icm_from; });
-  return (run_dir(spec, out, *from, k) / run_file_name(RunFile::kCheckpoint)).string();
+  return (run_dir(spec, out, named_setting(spec, s.state_icm_from), k) / run_file_name(RunFile::kCheckpoint)).string();
 }
 
 // The episodes an evaluation is on: the experiment's own (a run's eval/, the baselines/ beside the seeds) or a
@@ -389,8 +392,7 @@ std::string paired_report(const ExperimentSpec& spec, const std::string& out, nl
   }
   if (!md.empty()) md = "Each setting's learnt team against its baselines, paired on the same episodes:\n\n" + md;
   if (!spec.reference.empty()) {
-    const auto& ref = *std::find_if(spec.settings.begin(), spec.settings.end(),
-                                    [&](const ExperimentSetting& s) { return s.name == spec.reference; });
+    const auto& ref = named_setting(spec, spec.reference);
     std::string vs;
     for (const auto& s : spec.settings) {
       if (s.name == ref.name) continue;
@@ -488,11 +490,14 @@ std::string observations_report(const ExperimentSpec& spec, const std::string& o
   std::map<std::string, std::map<std::string, std::vector<double>>> runs;
   std::string rows;
   std::vector<std::string> names;
+  size_t modalities = 0;  // of the first setting's world, whose class table sets the columns
   for (const auto& s : spec.settings) {
     const RLConfig config = setting_config(s, spec.seeds[0]);
     const auto& table = config.env.world().classes();
-    if (names.empty())
+    if (names.empty()) {
       for (const auto& c : table.classes) names.push_back(c.name);
+      modalities = config.env.world().robots().modalities().size();
+    }
     if (static_cast<size_t>(table.size()) != names.size()) continue;  // another world's table: not one column set
     for (const auto& key : run_keys(spec)) {
       const auto file = run_evaluation(run_dir(spec, out, s, key));
@@ -559,7 +564,7 @@ std::string observations_report(const ExperimentSpec& spec, const std::string& o
       "\n## Where the observations go: observations per PoI of each class (docs/design.md#distractor)\n\nEach "
       "modality observes a PoI at most once (at most {} per PoI); the learnt team's mean ± sd over runs{}, and the "
       "baselines beside `{}`, mean over the M²VAEs.\n\n{} runs | − reference |\n{}---|---|\n{}",
-      setting_config(spec.settings.front(), spec.seeds[0]).env.world().robots().modalities().size(),
+      modalities,
       spec.reference.empty() ? std::string()
                              : fmt::format(", its paired difference to `{}` class by class (bootstrap 95 % intervals "
                                            "over runs of the same M²VAE and seed)",
@@ -574,10 +579,7 @@ std::string observations_report(const ExperimentSpec& spec, const std::string& o
 // summary.json's entry, fronts.png's lines.
 std::string fronts_report(const ExperimentSpec& spec, const std::string& out, nlohmann::json& js) {
   if (spec.fronts.empty()) return "";
-  const auto setting = [&](const std::string& name) -> const ExperimentSetting& {
-    return *std::find_if(spec.settings.begin(), spec.settings.end(),
-                         [&](const ExperimentSetting& s) { return s.name == name; });
-  };
+  const auto setting = [&](const std::string& name) -> const ExperimentSetting& { return named_setting(spec, name); };
   const auto point = [](const nlohmann::json& p) {
     return FrontPoint{number(p.at("path_length").at("mean")), number(p.at("accuracy").at("mean"))};
   };

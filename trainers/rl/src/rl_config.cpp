@@ -154,7 +154,8 @@ RLConfig read_rl_config(Config& c) {
   e.oracle_samples(static_cast<int>(c.get_int("env.oracle_samples", e.oracle_samples(), 1, 4096)));
   e.expected_reward(c.get_bool("env.expected_reward", e.expected_reward()));
   r.state_icm = c.get_string("env.state_icm", r.state_icm);
-  e.state_features(static_cast<int>(c.get_int("env.state_features", r.state_icm.empty() ? 0 : 32, 0, 65536)));
+  const int64_t icm_features = torch_modules::ICMOptions(1, 1, 1).feature_dim();  // the ICM's default F
+  e.state_features(static_cast<int>(c.get_int("env.state_features", r.state_icm.empty() ? 0 : icm_features, 0, 65536)));
   if (r.state_icm.empty() != (e.state_features() == 0))
     throw Error(fmt::format("{}: key 'env.state_features': {}", c.source(),
                             r.state_icm.empty() ? "the ICM's features need the run that trained it (env.state_icm)"
