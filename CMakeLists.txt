@@ -12,6 +12,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(M2AS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(M2AS_BUILD_BENCH "Build the Google Benchmark suite" ON)
+# The Python module (python/, docs/python.md): needs pybind11-dev and python3-torch; scripts/build.sh turns it on.
+option(M2AS_BUILD_PYTHON "Build the Python module m2as" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
@@ -54,6 +56,9 @@ add_library(m2as INTERFACE)
 target_link_libraries(m2as INTERFACE m2as_core m2as_data m2as_torch_modules m2as_world m2as_perceived_env m2as_agents m2as_trainers)
 add_library(m2as::m2as ALIAS m2as)
 
+if(M2AS_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(M2AS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -58,3 +58,13 @@ if(M2AS_CLANG_FORMAT)
     COMMAND bash -c "files=$(git ls-files '*.cpp' '*.h') && [ -n \"$files\" ] && clang-format --dry-run --Werror $files > /dev/null 2>&1 || bash scripts/format.sh --check"
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
+
+# The Python module's tests (tests/python, pytest from Debian's python3-pytest) against the module in build/python and
+# this build's m2as command: one CTest test, started early (COST) because it trains and evaluates small runs.
+if(TARGET m2as_python)
+  add_test(NAME Python
+    COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Python PROPERTIES TIMEOUT 900 COST 900
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;M2AS_CLI=$<TARGET_FILE:m2as_cli>;M2AS_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/python_tmp")
+endif()

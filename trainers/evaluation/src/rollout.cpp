@@ -69,7 +69,53 @@ torch::Tensor act_in_turn(const envs::PerceivedEnv& env, agents::Policy& policy,
   return actions;
 }
 
+// The policy's inputs for s.rows besides its PolicyInput, as its needs() ask (the candidates' distances and visits also
+// when `candidates`); `privileged_all` [E·K, I]: the privileged gains when already estimated for the observers.
+void policy_inputs(envs::PerceivedEnv& env, const agents::PolicyNeeds& needs, bool candidates,
+                   const torch::Tensor& privileged_all, RolloutStep& s, agents::PrivilegedInfo& privileged) {
+  const envs::RobotBatch& b = env.batch();
+  const auto& rows = s.rows;
+  if (candidates || needs.candidates) {
+    s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
+    s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
+  }
+  if (needs.belief_gain)
+    s.decision.candidates.belief_gain =
+        env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
+  if (needs.tour) s.decision.candidates.tour = env.tour_lengths().index_select(0, rows);
+  if (needs.legs) s.decision.candidates.legs = env.candidate_legs().index_select(0, rows);
+  if (needs.privileged) {
+    privileged.expected_gain =
+        s.privileged_gain.defined()
+            ? s.privileged_gain
+            : (privileged_all.defined() ? privileged_all : env.expected_gains(envs::GainEstimate::kPrivileged))
+                  .index_select(0, rows);
+    privileged.needed = b.candidate_needed.index_select(0, rows);
+    s.decision.privileged = &privileged;
+  }
+}
+
+// The policy's actions for s.rows: all at once, or the robots in turn (decide_in_turn).
+torch::Tensor act(const envs::PerceivedEnv& env, agents::Policy& policy, RolloutStep& s) {
+  return env.options().decide_in_turn() ? act_in_turn(env, policy, s) : policy.act(s.decision);
+}
+
 }  // namespace
+
+torch::Tensor decide(envs::PerceivedEnv& env, agents::Policy& policy) {
+  const int E = env.num_envs(), K = env.num_robots();
+  auto joint = torch::full({E * K}, env.num_candidates(), torch::kLong);
+  const envs::RobotBatch& b = env.batch();
+  RolloutStep s;
+  s.rows = b.active.nonzero().flatten();
+  if (s.rows.numel() == 0) return joint;
+  torch::NoGradGuard no_grad;
+  s.decision.input = {b.state.index_select(0, s.rows), b.head.index_select(0, s.rows), b.mask.index_select(0, s.rows)};
+  agents::PrivilegedInfo privileged;
+  policy_inputs(env, policy.needs(), false, torch::Tensor(), s, privileged);
+  joint.index_put_({s.rows}, act(env, policy, s));
+  return joint;
+}
 
 torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
                                  const torch::Tensor& waiting) {
@@ -121,22 +167,8 @@ void play(envs::PerceivedEnv& env, agents::Policy& policy, const std::vector<uin
         s.belief_gain_check =
             env.expected_gains(envs::GainEstimate::kBelief, kCheckDraws, lattice).index_select(0, rows);
       const auto policy_start = std::chrono::steady_clock::now();
-      if (candidates) {
-        s.decision.candidates.visits = b.candidate_visits.index_select(0, rows);
-        s.decision.candidates.distance = b.candidate_distance.index_select(0, rows);
-      }
-      if (needs.belief_gain)
-        s.decision.candidates.belief_gain =
-            env.expected_gains(envs::GainEstimate::kBelief, kPolicyDraws).index_select(0, rows);
-      if (needs.tour) s.decision.candidates.tour = env.tour_lengths().index_select(0, rows);
-      if (needs.legs) s.decision.candidates.legs = env.candidate_legs().index_select(0, rows);
-      if (needs.privileged) {
-        privileged.expected_gain =
-            s.privileged_gain.defined() ? s.privileged_gain : privileged_all.index_select(0, rows);
-        privileged.needed = b.candidate_needed.index_select(0, rows);
-        s.decision.privileged = &privileged;
-      }
-      s.actions = env.options().decide_in_turn() ? act_in_turn(env, policy, s) : policy.act(s.decision);
+      policy_inputs(env, needs, candidates, privileged_all, s, privileged);
+      s.actions = act(env, policy, s);
       if (times)
         times->policy += std::chrono::duration<double>(std::chrono::steady_clock::now() - policy_start).count();
       auto joint = torch::full({E * K}, I, torch::kLong);

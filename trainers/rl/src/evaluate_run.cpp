@@ -19,6 +19,7 @@
 #include "m2as/trainers/evaluation/policy_evaluation.h"
 #include "m2as/trainers/plot/plot.h"
 #include "m2as/trainers/rl/rl_checkpoint.h"
+#include "m2as/trainers/rl/train.h"
 #include "m2as/trainers/run/progress.h"
 #include "m2as/trainers/run/provenance.h"
 #include "m2as/trainers/run/run_folder.h"
@@ -53,20 +54,25 @@ void plot_calibration(const std::vector<PolicyEvaluation>& results, const std::s
 
 }  // namespace
 
-std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
-                         const std::string& out_dir, const std::string& decisions_out,
-                         const std::vector<std::string>& sets, const std::string& reference_name) {
-  const std::string reference = reference_name.empty() ? default_reference(policies) : reference_name;
-  if (std::find(policies.begin(), policies.end(), reference) == policies.end())
-    throw Error(fmt::format("evaluate: the reference '{}' is not among the policies evaluated", reference));
-  // A --decisions-out that cannot be written is refused before the episodes are played.
-  if (!decisions_out.empty()) check_output_file(decisions_out, "--decisions-out");
-  const auto ckpt = RLCheckpoint::read(checkpoint);
-  const auto run = ckpt.restore(sets);
+namespace {
+
+// Where the evaluated run came from, for the files: the inputs whose SHA-256 run.json records (role, path), the
+// title of evaluation.md and what evaluation.json says of it.
+struct EvaluatedSource {
+  std::vector<RunInput> inputs;
+  std::string title;
+  int64_t round = 0;
+};
+
+// The evaluation of `run` into out_dir (run_evaluate's body after the run is restored).
+std::string evaluate_into(const TrainedRun& run, const EvaluatedSource& source,
+                          const std::vector<std::string>& policies, const std::vector<agents::Policy*>& extra,
+                          int64_t episodes, const std::string& out_dir, const std::string& decisions_out,
+                          const std::vector<std::string>& sets, const std::string& reference) {
   const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
   const auto context = agents::PolicyContext()
-                           .network(run.agent->online())
+                           .network(run.agent ? run.agent->online() : torch_modules::MultiHeadDQN(nullptr))
                            .seed(cfg.seed)
                            .threshold(cfg.evaluate.mia_threshold())
                            .travel_cost(cfg.env.travel_cost())
@@ -74,12 +80,15 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                            .lookahead_depth(cfg.evaluate.lookahead_depth());
   std::vector<std::unique_ptr<agents::Policy>> made;
   for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
+  std::vector<agents::Policy*> playing;
+  for (auto& p : made) playing.push_back(p.get());
+  for (auto* p : extra) playing.push_back(p);
   make_folder(out_dir);
   auto env = run.make_env(cfg.evaluate.num_envs());
   auto eo = cfg.evaluate;
   if (episodes > 0) eo.episodes(episodes);
   std::vector<PolicyEvaluation> results;
-  for (auto& policy : made) {
+  for (auto* policy : playing) {
     const auto t0 = std::chrono::steady_clock::now();
     const bool record = policy->name() == "dqn" && !decisions_out.empty();
     DecisionRecorder recorder;
@@ -114,12 +123,16 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                 "in expectation.\n",
                 json["class_entropy"].get<double>())
           : std::string();
-  const auto provenance = run_provenance({{"checkpoint", checkpoint}}, cfg.threads);  // reads the file once
-  const auto& input = provenance["inputs"][0];
-  json["checkpoint"] = {{"path", checkpoint},
-                        {"absolute_path", input.value("absolute_path", checkpoint)},
-                        {"round", ckpt.round()},
-                        {"sha256", input["sha256"]}};
+  const auto provenance = run_provenance(source.inputs, cfg.threads);  // reads each file once
+  for (size_t i = 0; i < source.inputs.size(); ++i) {
+    const auto& [role, path] = source.inputs[i];
+    const auto& input = provenance["inputs"][i];
+    nlohmann::json entry = {
+        {"path", path}, {"absolute_path", input.value("absolute_path", path)}, {"sha256", input["sha256"]}};
+    if (role == "checkpoint") entry["round"] = source.round;
+    json[role] = entry;
+  }
+  if (!run.agent) json["config"] = cfg.resolved_yaml;
   json["sets"] = sets;
   // decide_in_turn (docs/design.md#in-turn): the order in which the robots decide within a joint step.
   std::vector<std::string> order;
@@ -142,13 +155,13 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
   write_run_provenance(out_dir, provenance, false);
   write_file_atomic(
       (fs::path(out_dir) / kEvaluationTable).string(),
-      fmt::format("Evaluation of {} (round {}) on {} episodes of the {} block (seeds from {}), mean ± sd over "
+      fmt::format("Evaluation of {} on {} episodes of the {} block (seeds from {}), mean ± sd over "
                   "episodes{}; 95 % "
                   "confidence intervals of the means are in evaluation.json, every episode in "
                   "evaluation_episodes.csv.\n"
                   "Decisions are judged by belief gains from {}; the estimator agreement is the share "
                   "of decisions where greedy on a second estimate ({}) is most informative by them.\n\n{}",
-                  checkpoint, ckpt.round(), eo.episodes(), block, eo.seed(),
+                  source.title, eo.episodes(), block, eo.seed(),
                   sets.empty() ? "" : fmt::format(", with --set {}", fmt::join(sets, " ")),
                   eo.gain_lattice() > 0 ? fmt::format("a lattice rule of {} points per candidate", eo.gain_lattice())
                                         : fmt::format("{} random draws per candidate", cfg.env.oracle_samples()),
@@ -160,6 +173,52 @@ std::string run_evaluate(const std::string& checkpoint, const std::vector<std::s
                                        fmt::join(order, ", "))) +
           entropy_text + paired_text);
   return table + paired_text;
+}
+
+// The names of the policies played, registry names first: m2as::Error for a name given twice or a reference
+// not among them; the reference (default_reference when empty).
+std::string checked_reference(const std::vector<std::string>& policies, const std::vector<agents::Policy*>& extra,
+                              const std::string& reference_name) {
+  std::vector<std::string> names = policies;
+  for (const auto* p : extra) {
+    if (!p) throw Error("evaluate: a policy given is null");
+    names.push_back(p->name());
+  }
+  if (names.empty()) throw Error("evaluate: no policy to evaluate");
+  for (size_t i = 0; i < names.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (names[i] == names[j]) throw Error(fmt::format("evaluate: the policy '{}' is given twice", names[i]));
+  const std::string reference = reference_name.empty() ? default_reference(names) : reference_name;
+  if (std::find(names.begin(), names.end(), reference) == names.end())
+    throw Error(fmt::format("evaluate: the reference '{}' is not among the policies evaluated", reference));
+  return reference;
+}
+
+}  // namespace
+
+std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
+                         const std::string& out_dir, const std::string& decisions_out,
+                         const std::vector<std::string>& sets, const std::string& reference_name,
+                         const std::vector<agents::Policy*>& extra) {
+  const std::string reference = checked_reference(policies, extra, reference_name);
+  // A --decisions-out that cannot be written is refused before the episodes are played.
+  if (!decisions_out.empty()) check_output_file(decisions_out, "--decisions-out");
+  const auto ckpt = RLCheckpoint::read(checkpoint);
+  const auto run = ckpt.restore(sets);
+  return evaluate_into(
+      run, {{{"checkpoint", checkpoint}}, fmt::format("{} (round {})", checkpoint, ckpt.round()), ckpt.round()},
+      policies, extra, episodes, out_dir, decisions_out, sets, reference);
+}
+
+std::string run_evaluate_untrained(const RLConfig& config, const std::string& vae_checkpoint,
+                                   const std::vector<std::string>& policies, const std::vector<agents::Policy*>& extra,
+                                   int64_t episodes, const std::string& out_dir, const std::string& reference_name) {
+  const std::string reference = checked_reference(policies, extra, reference_name);
+  if (std::find(policies.begin(), policies.end(), "dqn") != policies.end())
+    throw Error("evaluate: 'dqn' needs a trained run (an RL checkpoint), not an M2VAE and a config");
+  const auto run = untrained_run(config, vae_checkpoint);
+  return evaluate_into(run, {{{"vae", vae_checkpoint}}, fmt::format("policies on the M2VAE {}", vae_checkpoint), 0},
+                       policies, extra, episodes, out_dir, "", {}, reference);
 }
 
 std::string run_compare(const std::vector<std::string>& evaluations, const std::string& reference,

@@ -32,23 +32,9 @@ namespace fs = std::filesystem;
 namespace m2as::trainers {
 namespace {
 
-// A new run: the M²VAE of `vae_checkpoint`, checked against the config's world, the class belief
-// fit on its pretraining data, and a new agent.
+// A new run: untrained_run with a new agent, whose weights come from the seed.
 TrainedRun new_run(const RLConfig& cfg, const std::string& vae_checkpoint) {
-  if (vae_checkpoint.empty()) throw Error("train: no M2VAE given (--vae runs/env-vae/checkpoint.pt)");
-  const auto vck = VaeCheckpoint::read(vae_checkpoint);
-  TrainedRun run;
-  run.config = cfg;
-  run.vae = vck.make_model();
-  torch::manual_seed(cfg.seed);  // after the M²VAE's own initialisation: the agent's weights come from it
-  try {                          // the M2VAE against the world, before the slow fit
-    envs::PerceivedEnv check(cfg.env, run.vae, 1);
-  } catch (const Error& e) {
-    throw Error(fmt::format("{}: this M2VAE does not fit the config's world: {}", vae_checkpoint, e.what()));
-  }
-  auto fitted = fit_class_belief(run.vae, vck);
-  run.belief = std::move(fitted.belief);
-  run.classifier = std::move(fitted.joint);
+  auto run = untrained_run(cfg, vae_checkpoint, [&] { torch::manual_seed(cfg.seed); });
   run.agent = std::make_unique<agents::DQNAgent>(cfg.agent_options(run.vae));
   if (cfg.curiosity.icm()) run.curiosity = std::make_unique<agents::Curiosity>(cfg.curiosity_options(run.vae));
   return run;
@@ -365,6 +351,25 @@ const std::vector<std::string>& train_resume_keys() {
   static const std::vector<std::string> keys{"threads", "train.rounds", "train.eval_every", "train.checkpoint_every",
                                              "distributed."};
   return keys;
+}
+
+TrainedRun untrained_run(const RLConfig& cfg, const std::string& vae_checkpoint,
+                         const std::function<void()>& after_model) {
+  if (vae_checkpoint.empty()) throw Error("train: no M2VAE given (--vae runs/env-vae/checkpoint.pt)");
+  const auto vck = VaeCheckpoint::read(vae_checkpoint);
+  TrainedRun run;
+  run.config = cfg;
+  run.vae = vck.make_model();
+  if (after_model) after_model();
+  try {  // the M2VAE against the world, before the slow fit
+    envs::PerceivedEnv check(cfg.env, run.vae, 1);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: this M2VAE does not fit the config's world: {}", vae_checkpoint, e.what()));
+  }
+  auto fitted = fit_class_belief(run.vae, vck);
+  run.belief = std::move(fitted.belief);
+  run.classifier = std::move(fitted.joint);
+  return run;
 }
 
 void run_train(const RLConfig& cfg, const std::string& vae_checkpoint, const std::string& out_dir,

@@ -80,6 +80,10 @@ struct RolloutTimes {
 torch::Tensor decision_positions(const envs::PerceivedEnv& env, const torch::Tensor& rows,
                                  const torch::Tensor& waiting);
 
+/// One joint decision of `policy` for every robot of `env` that decides now (RobotBatch::active), its inputs computed
+/// as play() computes them (what its needs() ask; the robots in turn with decide_in_turn): int64 [E·K], NOP (I) for
+/// every other row. For a caller that steps the environment itself (the Python module's baselines).
+torch::Tensor decide(envs::PerceivedEnv& env, agents::Policy& policy);
 /// Resets world e to seeds[e] (one seed per world of `env`) and plays until no robot of the
 /// first `used` worlds decides (the other worlds are reset but never act). At each step the
 /// rollout computes what the policy's needs() and the observers' needs() ask, calls the policy on

@@ -6,6 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "m2as/agents/policy.h"
+#include "m2as/trainers/rl/rl_config.h"
+
 namespace m2as::trainers {
 
 /// Plays `policies` (names of agents/policy_registry.h) for `episodes` episodes each (0: the
@@ -15,9 +18,18 @@ namespace m2as::trainers {
 /// `sets` override the checkpoint's world.*, env.* and evaluate.* keys (RLCheckpoint::restore).
 /// With two policies or more, every other policy is compared with `reference` on the same
 /// episodes (paired bootstrap intervals, in both files; default_reference when empty).
+/// `extra` are policies of the caller's (borrowed; e.g. the Python module's), played after the named ones on the same
+/// episodes under their own name().
 std::string run_evaluate(const std::string& checkpoint, const std::vector<std::string>& policies, int64_t episodes,
                          const std::string& out_dir, const std::string& decisions_out = "",
-                         const std::vector<std::string>& sets = {}, const std::string& reference = "");
+                         const std::vector<std::string>& sets = {}, const std::string& reference = "",
+                         const std::vector<agents::Policy*>& extra = {});
+/// run_evaluate for policies without a trained run: `config`'s world, environment and evaluation on the M²VAE of
+/// `vae_checkpoint`, with the class belief fit on its pretraining data (untrained_run); the same files (evaluation.json
+/// names the M²VAE and holds the config). `dqn` is refused (it needs a checkpoint).
+std::string run_evaluate_untrained(const RLConfig& config, const std::string& vae_checkpoint,
+                                   const std::vector<std::string>& policies, const std::vector<agents::Policy*>& extra,
+                                   int64_t episodes, const std::string& out_dir, const std::string& reference = "");
 
 /// `m2as compare` (docs/design.md#metrics): `reference` against every other policy over several
 /// evaluation folders of `m2as evaluate` (runs: e.g. training seeds × M²VAEs, each on the same

@@ -3,13 +3,21 @@
 // on seeds never used in training every few rounds.
 #pragma once
 
+#include <functional>
 #include <string>
 
+#include "m2as/trainers/rl/rl_checkpoint.h"
 #include "m2as/trainers/rl/rl_config.h"
 #include "m2as/trainers/run/run_folder.h"
 
 namespace m2as::trainers {
 
+/// A run before training: `config` and the M²VAE of `vae_checkpoint` (m2as::Error naming the file when it does not
+/// fit the config's world), with the class belief and the joint classifier fit on its pretraining data
+/// (docs/design.md#class-belief), and no agent: what `m2as train` starts from and the Python module's environments
+/// are made of. `after_model` runs once the M²VAE is made (training seeds its agent's weights there).
+TrainedRun untrained_run(const RLConfig& config, const std::string& vae_checkpoint,
+                         const std::function<void()>& after_model = {});
 /// Trains into `out_dir`: config.yaml, metrics.csv, return.png, loss.png, evaluation.png,
 /// checkpoint.pt (agent, replay, M²VAE, classifiers, round, config; written atomically) and
 /// policy.pt (TorchScript). `vae_checkpoint` is the M²VAE of `m2as pretrain` (not needed with
