@@ -17,7 +17,9 @@ PACKAGES=(
   clang libclang-rt-14-dev  # the sanitizer and libFuzzer build (scripts/build_sanitize.sh, fuzz.sh)
   libssl-dev              # SHA-256 of the inputs a run folder records (trainers/run/provenance.h)
   nlohmann-json3-dev      # JSON summaries, reports and the digits files of mnist-fashion
-  python3-torch           # tests: Python reads our files; torchrun launches the multi-process tests
+  python3-torch           # the Python module's torch (libtorch_python); tests read our files; torchrun launches ranks
+  python3-dev pybind11-dev  # the Python module m2as (python/, docs/python.md)
+  python3-pytest          # the Python module's tests (tests/python)
   "$@"                    # extra packages a caller asks for (e.g. get_mnist_fashion.sh)
 )
 

@@ -76,12 +76,13 @@ uint64_t VectorEnv::next_seed(int e) {
 }
 
 py::dict VectorEnv::obs() const {
+  // Copies (a few kB): a caller that writes into its observations must not change what the worlds check and read.
   const auto& b = env_.batch();
   py::dict o;
-  o["state"] = b.state;
-  o["mask"] = b.mask;
-  o["head"] = b.head;
-  o["active"] = b.active;
+  o["state"] = b.state.clone();
+  o["mask"] = b.mask.clone();
+  o["head"] = b.head.clone();
+  o["active"] = b.active.clone();
   return o;
 }
 
