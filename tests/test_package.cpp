@@ -114,6 +114,30 @@ TEST(Package, ConsumerBuildsAgainstInstalledPrefix) {
     EXPECT_EQ(code, 0) << "the consumer failed";
     EXPECT_NE(output.find("a_b"), std::string::npos) << "no subset a_b in the consumer output";
     ok = code == 0 && output.find("a_b") != std::string::npos;
+
+    // The Python module, when this build has it (docs/python.md): importable from the prefix alone, an environment
+    // made and reset with it.
+    const std::string python = cache_value(binary_dir / "CMakeCache.txt", "Python_EXECUTABLE");
+    if (!python.empty() && fs::exists(binary_dir / "python" / "m2as")) {
+      fs::path site;
+      for (const auto& entry : fs::recursive_directory_iterator(prefix / "lib"))
+        if (entry.path().filename() == "m2as" && fs::exists(entry.path() / "__init__.py"))
+          site = entry.path().parent_path();
+      ASSERT_FALSE(site.empty()) << "no Python package m2as under " << prefix / "lib";
+      const fs::path python_out = tmp / "python.out";
+      const std::string script =
+          "import m2as; assert m2as.__file__.startswith('" + prefix.string() +
+          "'), m2as.__file__; e = m2as.PerceivedEnv({}, m2as.M2VAE([('camera', 96), ('lidar', 64), ('proximity', "
+          "64)]), num_envs=2); o, _ = e.reset(seed=1); print('python', tuple(o['state'].shape))";
+      const int py_code = run("cd " + quote(tmp.string()) + " && PYTHONPATH=" + quote(site.string()) + " " +
+                                  quote(python) + " -c " + quote(script),
+                              log, python_out);
+      const std::string py_output = read_file(python_out);
+      append(log, "python output:\n" + py_output);
+      EXPECT_EQ(py_code, 0) << "the installed Python module failed";
+      EXPECT_NE(py_output.find("python (6, 12)"), std::string::npos) << py_output;
+      ok = ok && py_code == 0 && py_output.find("python (6, 12)") != std::string::npos;
+    }
   }();
 
   if (ok && !::testing::Test::HasFailure()) {

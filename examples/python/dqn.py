@@ -7,7 +7,7 @@ Adam, gradient clipping and a hard target copy. The worlds play the training epi
 seed (a round: every world one episode). At the end the greedy policy is evaluated with m2as.evaluate beside the
 baselines on the validation episodes, into OUT/eval (evaluation.json, evaluation.md, evaluation_episodes.csv).
 
-    PYTHONPATH=build/python /usr/bin/python3 examples/python/dqn.py --vae runs/default/vae/checkpoint.pt
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/dqn.py --vae runs/default/vae-env/checkpoint.pt
 """
 import argparse
 import json

@@ -12,7 +12,7 @@ Two ways, on the same episodes:
      in the last bits (seen: 4e-6 of a return).
 Exits 1 when either differs.
 
-    PYTHONPATH=build/python /usr/bin/python3 examples/python/play_policy.py --run runs/default/team
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/play_policy.py --run runs/default/rl-team
 """
 import argparse
 import csv

@@ -3,7 +3,7 @@
 The C++ library's own objects, stepped at native speed; tensors cross without a copy (docs/python.md).
 
     import m2as
-    env = m2as.PerceivedEnv("configs/team.yaml", "runs/default/vae/checkpoint.pt", num_envs=16)
+    env = m2as.PerceivedEnv("configs/class_kl.yaml", "runs/default/vae-env/checkpoint.pt", num_envs=16)
     obs, info = env.reset(seed=1)
     greedy = m2as.policy("greedy_stop", env)
     obs, reward, terminated, truncated, info = env.step(greedy.act())

@@ -25,13 +25,20 @@ namespace {
 const char* field_name(envs::StateLayout::Field f) {
   using F = envs::StateLayout::Field;
   switch (f) {
-    case F::kMean: return "mean";
-    case F::kDistance: return "distance";
-    case F::kSigma: return "sigma";
-    case F::kVisits: return "visits";
-    case F::kEntropy: return "entropy";
-    case F::kClaims: return "claims";
-    case F::kLegs: return "legs";
+    case F::kMean:
+      return "mean";
+    case F::kDistance:
+      return "distance";
+    case F::kSigma:
+      return "sigma";
+    case F::kVisits:
+      return "visits";
+    case F::kEntropy:
+      return "entropy";
+    case F::kClaims:
+      return "claims";
+    case F::kLegs:
+      return "legs";
   }
   return "?";
 }
@@ -107,8 +114,7 @@ py::tuple VectorEnv::reset(std::optional<uint64_t> seed, const py::object& optio
     if (!py::isinstance<py::dict>(options)) throw Error("reset: options must be a dict, e.g. {'first_episode': s}");
     for (const auto& [key, value] : options.cast<py::dict>()) {
       const auto name = py::str(key).cast<std::string>();
-      if (name != "first_episode")
-        throw Error(fmt::format("reset: unknown option '{}' (known: first_episode)", name));
+      if (name != "first_episode") throw Error(fmt::format("reset: unknown option '{}' (known: first_episode)", name));
       if (seed) throw Error("reset: give a seed (training episodes) or options['first_episode'], not both");
       block_ = true;
       first_episode_ = value.cast<uint64_t>();
@@ -170,29 +176,36 @@ py::tuple VectorEnv::step(const py::object& actions_in) {
   }
   auto terminated = torch::zeros({E}, torch::kBool), truncated = torch::zeros({E}, torch::kBool);
   auto final = torch::zeros({E}, torch::kBool), began = torch::zeros({E}, torch::kBool);
-  auto ep_return = torch::full({E}, std::nan(""), torch::kDouble), path = torch::full({E}, std::nan(""), torch::kDouble);
+  auto ep_return = torch::full({E}, std::nan(""), torch::kDouble),
+       path = torch::full({E}, std::nan(""), torch::kDouble);
   auto accuracy = torch::full({E}, std::nan(""), torch::kDouble);
   auto length = torch::zeros({E}, torch::kLong), observations = torch::zeros({E}, torch::kLong);
   auto final_class = torch::full({E, N}, -1, torch::kLong), true_class = torch::full({E, N}, -1, torch::kLong);
+  auto term_a = terminated.accessor<bool, 1>(), trunc_a = truncated.accessor<bool, 1>();
+  auto final_a = final.accessor<bool, 1>(), began_a = began.accessor<bool, 1>();
+  auto return_a = ep_return.accessor<double, 1>(), path_a = path.accessor<double, 1>();
+  auto accuracy_a = accuracy.accessor<double, 1>();
+  auto length_a = length.accessor<int64_t, 1>(), observations_a = observations.accessor<int64_t, 1>();
   const auto done = r.done.contiguous();
+  const bool* done_p = done.data_ptr<bool>();
   for (int e = 0; e < E; ++e) {
     if (was_done[e]) {
-      if (!(autoreset_ && pending_[e])) terminated[e] = true;  // still over (no autoreset)
+      if (!(autoreset_ && pending_[e])) term_a[e] = true;  // still over (no autoreset)
       continue;
     }
-    if (!done.data_ptr<bool>()[e]) continue;
+    if (!done_p[e]) continue;
     const auto& s = env_.stats(e);
     const bool cut = s.steps >= env_.max_steps();
-    (cut ? truncated : terminated)[e] = true;
-    final[e] = true;
-    ep_return[e] = s.team_return;
-    path[e] = s.path_length;
-    length[e] = s.steps;
-    observations[e] = s.observations;
+    (cut ? trunc_a[e] : term_a[e]) = true;
+    final_a[e] = true;
+    return_a[e] = s.team_return;
+    path_a[e] = s.path_length;
+    length_a[e] = s.steps;
+    observations_a[e] = s.observations;
     const auto fc = final_classes(e), tc = true_classes(e);
     final_class[e] = fc;
     true_class[e] = tc;
-    if (fc.min().item<int64_t>() >= 0) accuracy[e] = (fc == tc).to(torch::kDouble).mean().item<double>();
+    if (fc.min().item<int64_t>() >= 0) accuracy_a[e] = (fc == tc).to(torch::kDouble).mean().item<double>();
   }
   // Next-step autoreset: a world whose episode ended in the step before starts its next one now (its action was
   // ignored, its reward is 0).
@@ -205,8 +218,8 @@ py::tuple VectorEnv::step(const py::object& actions_in) {
       env_.reset(e, episode_seed_[e]);
     }
   }
-  for (int e : restarted) began[e] = true;
-  for (int e = 0; e < E; ++e) pending_[e] = final[e].item<bool>();
+  for (int e : restarted) began_a[e] = true;
+  for (int e = 0; e < E; ++e) pending_[e] = final_a[e];
   py::dict info;
   info["robot_reward"] = r.robot_reward;
   info["kl"] = r.kl;
@@ -276,8 +289,8 @@ std::shared_ptr<trainers::TrainedRun> run_of(const py::object& config, const py:
 void bind_env(py::module_& m) {
   m.attr("FIRST_VALIDATION_SEED") = trainers::kFirstValidationSeed;
   m.attr("FIRST_TEST_SEED") = trainers::kFirstTestSeed;
-  m.def("training_episode_seed", &trainers::training_episode_seed, py::arg("seed"), py::arg("round"),
-        py::arg("world"), py::arg("worlds"),
+  m.def("training_episode_seed", &trainers::training_episode_seed, py::arg("seed"), py::arg("round"), py::arg("world"),
+        py::arg("worlds"),
         "The seed of training world `world` of `worlds` in round `round` of a run of seed `seed` (what m2as train "
         "plays; docs/design.md#episode-blocks).");
 
@@ -328,16 +341,17 @@ void bind_env(py::module_& m) {
           py::arg("estimate") = "belief", py::arg("draws") = 1, py::arg("lattice") = 0)
       .def("tour_lengths", [](const VectorEnv& v) { return v.env().tour_lengths(); })
       .def("candidate_legs", [](const VectorEnv& v) { return v.env().candidate_legs(); })
-      .def("mu", [](const VectorEnv& v, int e) { return v.env().mu(v.check_world(e)); }, py::arg("world"))
-      .def("logvar", [](const VectorEnv& v, int e) { return v.env().logvar(v.check_world(e)); }, py::arg("world"))
+      .def(
+          "mu", [](const VectorEnv& v, int e) { return v.env().mu(v.check_world(e)); }, py::arg("world"))
+      .def(
+          "logvar", [](const VectorEnv& v, int e) { return v.env().logvar(v.check_world(e)); }, py::arg("world"))
       .def(
           "class_log_belief", [](const VectorEnv& v, int e) { return v.env().class_log_belief(v.check_world(e)); },
           py::arg("world"))
-      .def("true_classes", [](const VectorEnv& v, int e) { return v.true_classes(v.check_world(e)); },
-           py::arg("world"))
       .def(
-          "world", [](const VectorEnv& v, int e) { return PyWorld{v.env().world(v.check_world(e))}; },
-          py::arg("world"))
+          "true_classes", [](const VectorEnv& v, int e) { return v.true_classes(v.check_world(e)); }, py::arg("world"))
+      .def(
+          "world", [](const VectorEnv& v, int e) { return PyWorld{v.env().world(v.check_world(e))}; }, py::arg("world"))
       .def("layout", &VectorEnv::layout)
       .def_property_readonly("num_envs", &VectorEnv::num_envs)
       .def_property_readonly("num_robots", [](const VectorEnv& v) { return v.env().num_robots(); })

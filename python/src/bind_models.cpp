@@ -95,7 +95,8 @@ void bind_world(py::module_& m) {
       "load_ros_map", [](const std::string& yaml) { return PyGridMap{envs::load_ros_map(yaml)}; }, py::arg("yaml"),
       "A ROS map_server map (its YAML file naming a PGM or PNG image; docs/design.md#maps).");
 
-  py::class_<PyWorld>(m, "World", "One world: a map, the PoIs with their classes and the robots (docs/design.md#world).")
+  py::class_<PyWorld>(m, "World",
+                      "One world: a map, the PoIs with their classes and the robots (docs/design.md#world).")
       .def(py::init([](const py::object& config, uint64_t seed, const std::vector<std::string>& sets,
                        std::optional<PyGridMap> map) {
              auto c = config_of(config, sets);
@@ -153,15 +154,15 @@ void bind_world(py::module_& m) {
 
 void bind_vae(py::module_& m) {
   py::class_<PyM2VAE>(m, "M2VAE", "A frozen M²VAE (docs/design.md#m2vae): encode a subset, fuse, decode.")
-      .def(py::init([](const std::vector<std::pair<std::string, int64_t>>& modalities, int64_t latent_dim,
-                       uint64_t seed) {
-             std::vector<torch_modules::ModalitySpec> specs;
-             for (const auto& [name, size] : modalities) specs.push_back({name, size});
-             torch::manual_seed(seed);
-             torch_modules::M2VAE vae(torch_modules::M2VAEOptions(specs).latent_dim(latent_dim));
-             vae->eval();
-             return PyM2VAE{vae};
-           }),
+      .def(py::init(
+               [](const std::vector<std::pair<std::string, int64_t>>& modalities, int64_t latent_dim, uint64_t seed) {
+                 std::vector<torch_modules::ModalitySpec> specs;
+                 for (const auto& [name, size] : modalities) specs.push_back({name, size});
+                 torch::manual_seed(seed);
+                 torch_modules::M2VAE vae(torch_modules::M2VAEOptions(specs).latent_dim(latent_dim));
+                 vae->eval();
+                 return PyM2VAE{vae};
+               }),
            py::arg("modalities"), py::arg("latent_dim") = 2, py::arg("seed") = 0,
            "An untrained M²VAE of the docs/design.md#m2vae sizes for [(name, size), ...], its weights from `seed` "
            "(torch's global generator is seeded with it): for benchmarks and tests.")
@@ -288,8 +289,8 @@ void bind_evaluate(py::module_& m) {
         }
         return table;
       },
-      py::arg("policy"), py::arg("name"), py::arg("checkpoint"), py::arg("config"), py::arg("vae"),
-      py::arg("policies"), py::arg("episodes"), py::arg("out"), py::arg("reference"), py::arg("sets"));
+      py::arg("policy"), py::arg("name"), py::arg("checkpoint"), py::arg("config"), py::arg("vae"), py::arg("policies"),
+      py::arg("episodes"), py::arg("out"), py::arg("reference"), py::arg("sets"));
 }
 
 }  // namespace

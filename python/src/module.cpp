@@ -74,9 +74,10 @@ torch::Tensor CallablePolicy::act(const agents::Decision& d) {
   }
   const int64_t B = d.input.mask.size(0);
   if (actions.numel() != B || actions.dim() > 1 || actions.is_floating_point() || actions.is_complex())
-    throw Error(fmt::format("policy '{}': returned {} {} for {} decisions (give {} integer actions)", name_,
-                            actions.dim() == 0 ? std::string("a scalar") : fmt::format("[{}]", fmt::join(actions.sizes(), ", ")),
-                            std::string(actions.dtype().name()), B, B));
+    throw Error(fmt::format(
+        "policy '{}': returned {} {} for {} decisions (give {} integer actions)", name_,
+        actions.dim() == 0 ? std::string("a scalar") : fmt::format("[{}]", fmt::join(actions.sizes(), ", ")),
+        std::string(actions.dtype().name()), B, B));
   actions = actions.reshape({B}).to(torch::kLong);
   check_actions_valid(actions, d.input.mask, fmt::format("policy '{}'", name_),
                       [](int64_t b) { return fmt::format("decision row {}", b); });

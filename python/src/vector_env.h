@@ -65,8 +65,8 @@ class VectorEnv {
   envs::PerceivedEnv env_;
   uint64_t seed_ = 0, first_episode_ = 0;
   bool block_ = false, autoreset_ = true, belief_gains_ = false, has_classifier_ = false, started_ = false;
-  std::vector<int64_t> episode_;      // per world: episodes begun since the last seeding
-  std::vector<bool> pending_;         // per world: its episode ended in the last step (autoreset in the next)
+  std::vector<int64_t> episode_;        // per world: episodes begun since the last seeding
+  std::vector<bool> pending_;           // per world: its episode ended in the last step (autoreset in the next)
   std::vector<uint64_t> episode_seed_;  // per world: the seed of its current episode
 };
 
