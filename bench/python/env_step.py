@@ -8,7 +8,11 @@ nearest open PoI (action 0 where valid, NOP otherwise), and a world whose robots
 outside the timed region. Items = joint steps × worlds, as the C++ benchmark counts them. Python's timed region holds
 the action computation (torch ops from Python), env.step and the dicts it returns.
 
-    PYTHONPATH=build/python /usr/bin/python3 bench/python/env_step.py [--cpp build/bin/m2as_bench] [--seconds 5]
+The overhead is measured in one process: the module's own C++ loop (`_native_joint_steps`, the benchmark's loop on the
+same environment) and the Python loop play the same episodes alternately, so the machine's drift between runs does
+not enter the ratio; BM_PerceivedEnvJointStep's own figure is printed beside it.
+
+    PYTHONPATH=build/python /usr/bin/python3 bench/python/env_step.py [--cpp build/bin/m2as_bench] [--steps 600]
 """
 import argparse
 import json
@@ -28,26 +32,34 @@ def nearest_actions(obs, num_candidates):
     return actions, bool(can.all())
 
 
-def python_steps_per_second(worlds, seconds, repeats):
+def python_seconds(env, steps, first):
+    """`steps` timed joint steps through the module from episode `first` on; the timed seconds."""
+    I, E = env.num_candidates, env.num_envs
+    obs, _ = env.reset(options={"first_episode": first})
+    n, timed = 0, 0.0
+    while n < steps:
+        t0 = time.perf_counter()
+        actions, all_can = nearest_actions(obs, I)
+        if not all_can:  # as the C++ benchmark: reset outside the timed region
+            first += E
+            obs, _ = env.reset(options={"first_episode": first})
+            continue
+        obs, *_ = env.step(actions)
+        timed += time.perf_counter() - t0
+        n += 1
+    return timed
+
+
+def in_process(worlds, steps, repeats):
+    """The same environment and episodes stepped alternately by the C++ loop and through the module: the best rate of
+    each (items = steps × worlds per second)."""
     env = m2as.PerceivedEnv({}, m2as.M2VAE(SPEC, seed=0), num_envs=worlds, autoreset=False)
-    I = env.num_candidates
-    next_first = 1
-    best = 0.0
-    obs, _ = env.reset(options={"first_episode": next_first})
+    native, python = [], []
     for _ in range(repeats):
-        steps, timed = 0, 0.0
-        while timed < seconds:
-            t0 = time.perf_counter()
-            actions, all_can = nearest_actions(obs, I)
-            if not all_can:  # as the C++ benchmark: reset outside the timed region
-                next_first += worlds
-                obs, _ = env.reset(options={"first_episode": next_first})
-                continue
-            obs, *_ = env.step(actions)
-            timed += time.perf_counter() - t0
-            steps += 1
-        best = max(best, steps * worlds / timed)
-    return best
+        seconds, _ = env._native_joint_steps(steps, 1)
+        native.append(steps * worlds / seconds)
+        python.append(steps * worlds / python_seconds(env, steps, 1))
+    return max(native), max(python)
 
 
 def cpp_steps_per_second(binary, repetitions):
@@ -65,20 +77,21 @@ def cpp_steps_per_second(binary, repetitions):
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cpp", default="build/bin/m2as_bench", help="the C++ benchmark binary ('' to skip it)")
-    p.add_argument("--seconds", type=float, default=3.0, help="timed seconds per repeat")
-    p.add_argument("--repeats", type=int, default=3, help="repeats (the best is reported, as for the C++ side)")
+    p.add_argument("--steps", type=int, default=600, help="timed joint steps per repeat and side")
+    p.add_argument("--repeats", type=int, default=5, help="alternations (the best of each side is reported)")
     args = p.parse_args()
     torch.set_num_threads(1)
     m2as.keep_freed_memory()
-    py = {w: python_steps_per_second(w, args.seconds, args.repeats) for w in (1, 16)}
-    cpp = cpp_steps_per_second(args.cpp, args.repeats) if args.cpp else {}
-    print(f"joint steps × worlds per second, 1 thread (torch {torch.__version__}, m2as {m2as.__version__}); "
-          f"best of {args.repeats}")
-    print("| worlds | Python (m2as.PerceivedEnv) | C++ (BM_PerceivedEnvJointStep) | Python / C++ |")
-    print("|---|---|---|---|")
+    rows = {w: in_process(w, args.steps if w > 1 else 4 * args.steps, args.repeats) for w in (1, 16)}
+    cpp = cpp_steps_per_second(args.cpp, 3) if args.cpp else {}
+    print(f"joint steps × worlds per second, 1 thread (torch {torch.__version__}, m2as {m2as.__version__}); best of "
+          f"{args.repeats} alternations of the same episodes; BM_PerceivedEnvJointStep best of 3")
+    print("| worlds | through the module | C++ loop, same process | module / C++ loop | BM_PerceivedEnvJointStep |")
+    print("|---|---|---|---|---|")
     for w in (1, 16):
+        native, python = rows[w]
         c = cpp.get(w)
-        print(f"| {w} | {py[w]:,.0f} | {f'{c:,.0f}' if c else '–'} | {f'{py[w] / c:.3f}' if c else '–'} |")
+        print(f"| {w} | {python:,.0f} | {native:,.0f} | {python / native:.3f} | {f'{c:,.0f}' if c else '–'} |")
 
 
 if __name__ == "__main__":

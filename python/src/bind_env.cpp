@@ -4,6 +4,7 @@
 // The GIL is released while C++ builds worlds, steps and decides.
 #include <fmt/format.h>
 
+#include <chrono>
 #include <memory>
 #include <optional>
 
@@ -59,6 +60,34 @@ torch::Tensor joint_actions(const py::object& value, int E, int K) {
   if (a.is_floating_point() || a.is_complex() || a.scalar_type() == torch::kBool)
     throw Error(fmt::format("step: actions must be integers, not {}", std::string(a.dtype().name())));
   return a.reshape({E * K}).to(torch::kLong).contiguous();
+}
+
+// BM_PerceivedEnvJointStep's loop on `env` (bench/bench_perceived_env.cpp): every robot to its nearest open PoI, worlds
+// with nothing left reset (to episodes first_episode, … on) outside the timed part; `steps` timed joint steps from a
+// reset. The timed seconds; first_episode is advanced past the episodes begun.
+double native_joint_steps(envs::PerceivedEnv& env, int64_t steps, uint64_t& first_episode) {
+  const int E = env.num_envs(), K = env.num_robots(), I = env.num_candidates();
+  auto reset = [&] {
+    std::vector<uint64_t> seeds(E);
+    for (int e = 0; e < E; ++e) seeds[e] = first_episode + static_cast<uint64_t>(e);
+    first_episode += static_cast<uint64_t>(E);
+    env.reset_all(seeds);
+  };
+  double seconds = 0;
+  reset();
+  for (int64_t n = 0; n < steps;) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto can = env.batch().mask.select(1, 0) & env.batch().active;
+    const auto actions = torch::where(can, torch::zeros({E * K}, torch::kLong), torch::full({E * K}, I, torch::kLong));
+    if (!can.view({E, K}).all(1).all().item<bool>()) {
+      reset();
+      continue;
+    }
+    auto r = env.step(actions);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++n;
+  }
+  return seconds;
 }
 
 }  // namespace
@@ -160,9 +189,7 @@ py::tuple VectorEnv::step(const py::object& actions_in) {
   const auto& b = env_.batch();
   // Only the robots that decide are checked (the entries of idle robots and finished worlds are ignored), before
   // anything moves, so a bad action leaves the worlds as they were.
-  const auto rows = b.active.nonzero().flatten();
-  check_actions_valid(actions.index_select(0, rows), b.mask.index_select(0, rows), "step", [&](int64_t i) {
-    const int64_t r = rows[i].item<int64_t>();
+  check_actions_valid(actions, b.mask, b.active, "step", [&](int64_t r) {
     return fmt::format("row {} (world {}, robot {} of modality {})", r, r / K, r % K,
                        env_.vae()->modality_names().at(env_.head_of(static_cast<int>(r % K))));
   });
@@ -352,6 +379,20 @@ void bind_env(py::module_& m) {
           "true_classes", [](const VectorEnv& v, int e) { return v.true_classes(v.check_world(e)); }, py::arg("world"))
       .def(
           "world", [](const VectorEnv& v, int e) { return PyWorld{v.env().world(v.check_world(e))}; }, py::arg("world"))
+      .def(
+          "_native_joint_steps",
+          [](VectorEnv& v, int64_t steps, uint64_t first_episode) {
+            // bench/python/env_step.py's reference: BM_PerceivedEnvJointStep's loop in C++ on this environment (every
+            // robot to its nearest open PoI; worlds with nothing left reset outside the timed part). Returns the
+            // timed seconds and the first episode seed after the last reset.
+            double seconds = 0;
+            {
+              py::gil_scoped_release release;
+              seconds = native_joint_steps(v.env(), steps, first_episode);
+            }
+            return py::make_tuple(seconds, first_episode);
+          },
+          py::arg("steps"), py::arg("first_episode"))
       .def("layout", &VectorEnv::layout)
       .def_property_readonly("num_envs", &VectorEnv::num_envs)
       .def_property_readonly("num_robots", [](const VectorEnv& v) { return v.env().num_robots(); })

@@ -43,9 +43,9 @@ class CallablePolicy : public agents::Policy {
   std::string name_;
 };
 
-/// m2as::Error unless every row of `actions` (int64 [B]) is a valid action of its row of `mask` (bool [B, A]); `who`
-/// and `row_name(b)` name them in the message.
-void check_actions_valid(const torch::Tensor& actions, const torch::Tensor& mask, const std::string& who,
-                         const std::function<std::string(int64_t)>& row_name);
+/// m2as::Error unless every row of `actions` (int64 [B]) is a valid action of its row of `mask` (bool [B, A]), the
+/// rows whose `active` (bool [B]; undefined: every row) is false aside; `who` and `row_name(b)` name them.
+void check_actions_valid(const torch::Tensor& actions, const torch::Tensor& mask, const torch::Tensor& active,
+                         const std::string& who, const std::function<std::string(int64_t)>& row_name);
 
 }  // namespace m2as::python

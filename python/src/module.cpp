@@ -34,14 +34,17 @@ torch::Tensor as_tensor(const py::handle& value) {
   return py::cast<torch::Tensor>(py::module_::import("torch").attr("as_tensor")(value));
 }
 
-void check_actions_valid(const torch::Tensor& actions, const torch::Tensor& mask, const std::string& who,
-                         const std::function<std::string(int64_t)>& row_name) {
+void check_actions_valid(const torch::Tensor& actions, const torch::Tensor& mask, const torch::Tensor& active,
+                         const std::string& who, const std::function<std::string(int64_t)>& row_name) {
   const int64_t A = mask.size(1);
   const auto a = actions.contiguous();
   const auto m = mask.contiguous();
+  const auto act = active.defined() ? active.contiguous() : active;
   const int64_t* pa = a.data_ptr<int64_t>();
   const bool* pm = m.data_ptr<bool>();
+  const bool* pact = act.defined() ? act.data_ptr<bool>() : nullptr;
   for (int64_t b = 0; b < a.numel(); ++b) {
+    if (pact && !pact[b]) continue;
     if (pa[b] >= 0 && pa[b] < A && pm[b * A + pa[b]]) continue;
     std::vector<int64_t> valid;
     for (int64_t j = 0; j < A; ++j)
@@ -79,7 +82,7 @@ torch::Tensor CallablePolicy::act(const agents::Decision& d) {
         actions.dim() == 0 ? std::string("a scalar") : fmt::format("[{}]", fmt::join(actions.sizes(), ", ")),
         std::string(actions.dtype().name()), B, B));
   actions = actions.reshape({B}).to(torch::kLong);
-  check_actions_valid(actions, d.input.mask, fmt::format("policy '{}'", name_),
+  check_actions_valid(actions, d.input.mask, torch::Tensor(), fmt::format("policy '{}'", name_),
                       [](int64_t b) { return fmt::format("decision row {}", b); });
   return actions;
 }
