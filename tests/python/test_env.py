@@ -2,6 +2,7 @@
 clear errors that leave the worlds as they were, bounded memory over many resets, separate environments on threads."""
 import csv
 import json
+import math
 import threading
 
 import pytest
@@ -203,7 +204,7 @@ def test_many_resets_do_not_grow_the_memory():
         obs, _ = env.reset(seed=s)
         env.step(sweep(obs))
     grown = rss_mb() - before
-    assert grown < 40, f"RSS grew {grown:.1f} MB over 400 resets"
+    assert grown < 10, f"RSS grew {grown:.1f} MB over 400 resets"
 
 
 def test_separate_environments_step_on_threads_as_they_do_alone():
@@ -245,3 +246,20 @@ def test_decide_runs_a_python_policy_on_the_deciding_rows_and_checks_its_actions
         env.decide(lambda d: torch.zeros(2, dtype=torch.long))
     with pytest.raises(m2as.Error, match="policy 'python' raised"):
         env.decide(lambda d: 1 / 0)
+
+
+def test_belief_gains_on_request_are_the_agents_expected_gains_of_each_candidate(vae):
+    env = m2as.PerceivedEnv(CONFIG, vae, num_envs=3, belief_gains=True)
+    obs, info = env.reset(seed=6)
+    assert "belief_gain" not in untrained_env().reset(seed=6)[1]
+    log_classes = math.log(len(env.world(0).classes))
+    for _ in range(3):
+        gain, padding = info["belief_gain"], info["candidate_object"] < 0
+        assert gain.shape == (9, env.num_candidates)
+        assert bool((gain[padding | ~obs["active"][:, None]] == -1).all())
+        assert bool((gain[~padding & obs["active"][:, None]] >= 0).all())
+        # The policies' own draws (draws 1), independent of the evaluator's (draws 0).
+        assert torch.equal(gain, env.expected_gains("belief", draws=1))
+        # A class-KL gain is the mutual information of class and observation: at most H(b_n) <= log C.
+        assert float(gain.max()) <= log_classes + 1e-5
+        obs, _, _, _, info = env.step(sweep(obs))
