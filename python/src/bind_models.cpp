@@ -224,26 +224,22 @@ void bind_vae(py::module_& m) {
           py::arg("modality"), py::arg("z"), "The decoder mean of `modality` for z [B, D_z], in [0, 1].");
 }
 
+// The joint actions of `p` for its environment's current states (trainers::decide, without the GIL).
+torch::Tensor policy_act(PyPolicy& p) {
+  if (!p.env->started()) throw Error("policy: reset the environment first");
+  py::gil_scoped_release release;
+  return trainers::decide(p.env->env(), *p.policy);
+}
+
 void bind_policies(py::module_& m) {
   m.def("policy_names", &agents::policy_names, "Every baseline's name (and dqn), in the evaluation tables' order.");
   py::class_<PyPolicy>(m, "Policy", "A registered policy deciding for one environment's robots.")
       .def_property_readonly("name", [](const PyPolicy& p) { return p.policy->name(); })
+      .def("act", &policy_act,
+           "The joint actions [E·K] for the environment's current states (NOP for robots that do not decide).")
       .def(
-          "act",
-          [](PyPolicy& p) {
-            if (!p.env->started()) throw Error("policy: reset the environment first");
-            py::gil_scoped_release release;
-            return trainers::decide(p.env->env(), *p.policy);
-          },
-          "The joint actions [E·K] for the environment's current states (NOP for robots that do not decide).")
-      .def(
-          "__call__",
-          [](PyPolicy& p, const py::object&) {
-            if (!p.env->started()) throw Error("policy: reset the environment first");
-            py::gil_scoped_release release;
-            return trainers::decide(p.env->env(), *p.policy);
-          },
-          py::arg("obs") = py::none(), "act(); obs is not read (the policy reads the environment).");
+          "__call__", [](PyPolicy& p, const py::object&) { return policy_act(p); }, py::arg("obs") = py::none(),
+          "act(); obs is not read (the policy reads the environment).");
   m.def(
       "_policy",
       [](const std::string& name, std::shared_ptr<VectorEnv> env, std::optional<uint64_t> seed) {
