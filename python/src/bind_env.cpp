@@ -139,16 +139,22 @@ void VectorEnv::candidate_info(py::dict& info) {
 }
 
 py::tuple VectorEnv::reset(std::optional<uint64_t> seed, const py::object& options) {
-  if (!options.is_none()) {
+  std::optional<uint64_t> first;
+  if (!options.is_none()) {  // checked whole before anything changes
     if (!py::isinstance<py::dict>(options)) throw Error("reset: options must be a dict, e.g. {'first_episode': s}");
     for (const auto& [key, value] : options.cast<py::dict>()) {
       const auto name = py::str(key).cast<std::string>();
       if (name != "first_episode") throw Error(fmt::format("reset: unknown option '{}' (known: first_episode)", name));
-      if (seed) throw Error("reset: give a seed (training episodes) or options['first_episode'], not both");
-      block_ = true;
-      first_episode_ = value.cast<uint64_t>();
-      std::fill(episode_.begin(), episode_.end(), 0);
+      if (!py::isinstance<py::int_>(value) || value.cast<py::int_>() < py::int_(0))
+        throw Error("reset: options['first_episode'] must be a seed, an integer >= 0");
+      first = value.cast<uint64_t>();
     }
+    if (first && seed) throw Error("reset: give a seed (training episodes) or options['first_episode'], not both");
+  }
+  if (first) {
+    block_ = true;
+    first_episode_ = *first;
+    std::fill(episode_.begin(), episode_.end(), 0);
   }
   if (seed) {
     block_ = false;

@@ -182,6 +182,10 @@ def test_bad_configs_and_files_raise_errors_that_name_them(tmp_path):
         m2as.PerceivedEnv({}, m2as.M2VAE(SPEC), num_envs=0)
     with pytest.raises(m2as.Error, match="unknown option 'episodes'"):
         untrained_env().reset(options={"episodes": 3})
+    with pytest.raises(m2as.Error, match="must be a seed, an integer >= 0"):
+        untrained_env().reset(options={"first_episode": -1})
+    with pytest.raises(m2as.Error, match="not both"):
+        untrained_env().reset(seed=1, options={"first_episode": 5})
     with pytest.raises(m2as.Error, match="does not fit|modalit"):
         m2as.PerceivedEnv({}, m2as.M2VAE([("camera", 96), ("lidar", 64)]))
 
