@@ -158,14 +158,18 @@ void bind_vae(py::module_& m) {
                [](const std::vector<std::pair<std::string, int64_t>>& modalities, int64_t latent_dim, uint64_t seed) {
                  std::vector<torch_modules::ModalitySpec> specs;
                  for (const auto& [name, size] : modalities) specs.push_back({name, size});
+                 // The weights from `seed`, and torch's global generator left as it was.
+                 auto global = at::detail::getDefaultCPUGenerator();
+                 const auto saved = global.get_state();
                  torch::manual_seed(seed);
                  torch_modules::M2VAE vae(torch_modules::M2VAEOptions(specs).latent_dim(latent_dim));
+                 global.set_state(saved);
                  vae->eval();
                  return PyM2VAE{vae};
                }),
            py::arg("modalities"), py::arg("latent_dim") = 2, py::arg("seed") = 0,
            "An untrained M²VAE of the docs/design.md#m2vae sizes for [(name, size), ...], its weights from `seed` "
-           "(torch's global generator is seeded with it): for benchmarks and tests.")
+           "(torch's global generator is left as it was): for benchmarks and tests.")
       .def_static(
           "load",
           [](const std::string& path) {

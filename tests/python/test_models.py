@@ -91,3 +91,14 @@ def test_policies_by_name_decide_like_their_definitions():
         m2as.policy("nope", env)
     with pytest.raises(m2as.Error, match="dqn"):
         m2as.policy("dqn", env)
+
+
+def test_an_untrained_m2vae_is_its_seeds_and_leaves_torchs_generator_alone():
+    torch.manual_seed(123)
+    expected = torch.rand(3)
+    torch.manual_seed(123)
+    a, b = m2as.M2VAE(SPEC, seed=5), m2as.M2VAE(SPEC, seed=5)
+    assert torch.equal(torch.rand(3), expected)
+    x = {"camera": torch.rand(2, 96)}
+    assert torch.equal(a.encode(x)[0], b.encode(x)[0])
+    assert not torch.equal(a.encode(x)[0], m2as.M2VAE(SPEC, seed=6).encode(x)[0])
