@@ -200,8 +200,12 @@ void bind_vae(py::module_& m) {
               subset |= torch_modules::SubsetMask{1} << i;
             }
             if (subset == 0) throw Error("M2VAE.encode: give at least one modality's readings");
-            torch::NoGradGuard no_grad;
-            const auto g = v.vae->encode(subset, inputs);
+            torch_modules::Gaussian g;
+            {
+              py::gil_scoped_release release;
+              torch::NoGradGuard no_grad;
+              g = v.vae->encode(subset, inputs);
+            }
             return py::make_tuple(g.mu, g.logvar);
           },
           py::arg("readings"),
@@ -211,8 +215,13 @@ void bind_vae(py::module_& m) {
           [](PyM2VAE& v, const torch::Tensor& mu, const torch::Tensor& seen, const py::object& modality,
              const py::object& x) {
             const auto i = modality_index(v.vae, modality);
-            torch::NoGradGuard no_grad;
-            const auto g = v.vae->fuse(mu.to(torch::kFloat), seen.to(torch::kLong), i, modality_input(v.vae, i, x));
+            const auto readings = modality_input(v.vae, i, x);
+            torch_modules::Gaussian g;
+            {
+              py::gil_scoped_release release;
+              torch::NoGradGuard no_grad;
+              g = v.vae->fuse(mu.to(torch::kFloat), seen.to(torch::kLong), i, readings);
+            }
             return py::make_tuple(g.mu, g.logvar);
           },
           py::arg("mu"), py::arg("seen"), py::arg("modality"), py::arg("readings"),
@@ -222,6 +231,7 @@ void bind_vae(py::module_& m) {
           "decode",
           [](PyM2VAE& v, const py::object& modality, const torch::Tensor& z) {
             const auto i = modality_index(v.vae, modality);
+            py::gil_scoped_release release;
             torch::NoGradGuard no_grad;
             return v.vae->decode(i, z.to(torch::kFloat));
           },

@@ -4,6 +4,8 @@ import os
 import pathlib
 import subprocess
 import tempfile
+import threading
+import time
 
 import pytest
 
@@ -46,3 +48,27 @@ def trained(tmp_root, vae):
     run_cli("train", "--config", CONFIG, "--vae", vae, "--set", "train.rounds=8", "--set", "train.eval_every=4",
             "--set", "train.eval_episodes=8", "--out", out, "--force")
     return out
+
+
+def thread_share_during(call):
+    """How much of its solo rate a spinning Python thread keeps while `call()` runs in this thread: about 1 when `call`
+    releases the GIL, at most one switch interval (5 ms) of the call's time when it holds it. (share, call's seconds)."""
+    count, stop = [0], threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            count[0] += 1
+
+    t = threading.Thread(target=spin)
+    t.start()
+    try:
+        c0, t0 = count[0], time.perf_counter()
+        time.sleep(0.2)  # the spinner alone (sleeping releases the GIL)
+        rate = (count[0] - c0) / (time.perf_counter() - t0)
+        c1, t1 = count[0], time.perf_counter()
+        call()
+        during, seconds = count[0] - c1, time.perf_counter() - t1
+    finally:
+        stop.set()
+        t.join()
+    return during / (rate * seconds), seconds

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 import m2as
-from conftest import CONFIG, run_cli
+from conftest import CONFIG, run_cli, thread_share_during
 
 SPEC = [("camera", 96), ("lidar", 64), ("proximity", 64)]
 
@@ -267,3 +267,11 @@ def test_belief_gains_on_request_are_the_agents_expected_gains_of_each_candidate
         # A class-KL gain is the mutual information of class and observation: at most H(b_n) <= log C.
         assert float(gain.max()) <= log_classes + 1e-5
         obs, _, _, _, info = env.step(sweep(obs))
+
+
+def test_the_gil_is_released_while_cpp_builds_the_worlds():
+    """A Python thread keeps running during one long reset (32 worlds built in C++, about 0.3 s): with the GIL held it
+    would get at most a switch interval of it (measured with a call that holds it: 2 % of its solo rate)."""
+    env = untrained_env(num_envs=32)
+    share, seconds = thread_share_during(lambda: env.reset(seed=1))
+    assert seconds > 0.05 and share > 0.25, (share, seconds)

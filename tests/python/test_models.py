@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import m2as
-from conftest import ROOT
+from conftest import ROOT, thread_share_during
 
 SPEC = [("camera", 96), ("lidar", 64), ("proximity", 64)]
 
@@ -102,3 +102,11 @@ def test_an_untrained_m2vae_is_its_seeds_and_leaves_torchs_generator_alone():
     x = {"camera": torch.rand(2, 96)}
     assert torch.equal(a.encode(x)[0], b.encode(x)[0])
     assert not torch.equal(a.encode(x)[0], m2as.M2VAE(SPEC, seed=6).encode(x)[0])
+
+
+def test_the_m2vae_releases_the_gil_while_it_encodes():
+    """As for the environment (test_env.py): another Python thread keeps running during one long encode."""
+    model = m2as.M2VAE(SPEC, seed=0)
+    x = {"camera": torch.rand(100_000, 96)}
+    share, seconds = thread_share_during(lambda: model.encode(x))
+    assert seconds > 0.05 and share > 0.25, (share, seconds)
