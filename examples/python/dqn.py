@@ -2,7 +2,7 @@
 """A multi-headed DQN on m2as.PerceivedEnv in plain PyTorch, in one file (CleanRL's style; docs/python.md#dqn).
 
 The same learner as `m2as train` in outline (docs/design.md#dqn): one shared trunk and one head per modality, the
-robots' transitions in one replay, Double-DQN targets over the valid actions of the next state, the Huber loss,
+robots' transitions in one replay (with robots deciding in turn, each robot's state holding its teammates' claims), Double-DQN targets over the valid actions of the next state, the Huber loss,
 Adam, gradient clipping and a hard target copy. The worlds play the training episodes `m2as train` plays for the same
 seed (a round: every world one episode). At the end the greedy policy is evaluated with m2as.evaluate beside the
 baselines on the validation episodes, into OUT/eval (evaluation.json, evaluation.md, evaluation_episodes.csv).
@@ -113,15 +113,27 @@ def main():
 
     env = m2as.PerceivedEnv(args.config, args.vae, num_envs=args.num_envs, seed=args.seed, autoreset=False,
                             sets=[f"threads={args.threads}"])
-    if env.decide_in_turn:
-        raise SystemExit("dqn.py: robots deciding in turn (env.decide_in_turn) need the claims protocol; "
-                         "use a config without it or m2as train")
-    A, heads = env.num_actions, len(env.vae.modalities)
+    E, K, S, A, heads = env.num_envs, env.num_robots, env.state_dim, env.num_actions, len(env.vae.modalities)
     q_net = MultiHeadDQN(env.state_dim, A, heads, args.trunk, args.head)
     target = MultiHeadDQN(env.state_dim, A, heads, args.trunk, args.head)
     target.load_state_dict(q_net.state_dict())
     optimizer = torch.optim.Adam(q_net.parameters(), lr=args.lr)
     replay = Replay(args.buffer_size, env.state_dim, A)
+
+    def act(state, head, mask, epsilon):
+        """ε-greedy over each row's valid actions."""
+        with torch.no_grad():
+            greedy = masked_argmax(q_net(state, head), mask)
+        explore = torch.rand(len(state), generator=gen) < epsilon
+        uniform = masked_argmax(torch.rand(len(state), A, generator=gen), mask)
+        return torch.where(explore, uniform, greedy)
+
+    # Robots deciding in turn (env.decide_in_turn, docs/python.md#in-turn): robot k's state holds the claims of the
+    # robots before it in the same joint step, so its transition ends at its next decision, whose state holds that
+    # step's claims. Until then it waits here, one row per robot.
+    wait_state, wait_head = torch.zeros(E * K, S), torch.zeros(E * K, dtype=torch.long)
+    wait_action, wait_reward = torch.zeros(E * K, dtype=torch.long), torch.zeros(E * K)
+    waiting = torch.zeros(E * K, dtype=torch.bool)
 
     stored = updates = episodes = 0
     returns = []
@@ -134,17 +146,41 @@ def main():
             state, head, mask = obs["state"][rows], obs["head"][rows], obs["mask"][rows]
             epsilon = max(args.epsilon_end, args.epsilon_start - (args.epsilon_start - args.epsilon_end) *
                           stored / args.epsilon_steps)
-            with torch.no_grad():
-                greedy = masked_argmax(q_net(state, head), mask)
-            explore = torch.rand(len(rows), generator=gen) < epsilon
-            uniform = masked_argmax(torch.rand(len(rows), A, generator=gen), mask)
-            chosen = torch.where(explore, uniform, greedy)
-            actions = torch.full((env.num_envs * env.num_robots,), A - 1)
-            actions[rows] = chosen
+            actions = torch.full((E * K,), A - 1)
+            if not env.decide_in_turn:
+                chosen = act(state, head, mask, epsilon)
+                actions[rows] = chosen
+            else:
+                chosen = torch.empty(len(rows), dtype=torch.long)
+                for k in range(K):  # robot 0 of every world first, then robot 1 seeing robot 0's choice, …
+                    sel = (rows % K == k).nonzero().flatten()
+                    if len(sel):
+                        state[sel] = env.claimed_states(rows[sel], actions)
+                        chosen[sel] = act(state[sel], head[sel], mask[sel], epsilon)
+                        actions[rows[sel]] = chosen[sel]
+                ended = waiting[rows]  # the transitions that end at this decision
+                if ended.any():
+                    w = rows[ended]
+                    replay.add(wait_state[w], wait_head[w], wait_action[w], wait_reward[w], state[ended], mask[ended],
+                               torch.zeros(len(w)))
+                    stored += len(w)
+                waiting[rows] = False
             next_obs, reward, terminated, truncated, info = env.step(actions)
-            replay.add(state, head, chosen, info["robot_reward"][rows], next_obs["state"][rows],
-                       next_obs["mask"][rows], info["robot_done"][rows].float())
-            stored += len(rows)
+            robot_reward, robot_done = info["robot_reward"][rows], info["robot_done"][rows]
+            if not env.decide_in_turn:
+                replay.add(state, head, chosen, robot_reward, next_obs["state"][rows], next_obs["mask"][rows],
+                           robot_done.float())
+                stored += len(rows)
+            else:
+                if robot_done.any():  # the robot's last transition: no next state
+                    n = int(robot_done.sum())
+                    replay.add(state[robot_done], head[robot_done], chosen[robot_done], robot_reward[robot_done],
+                               torch.zeros(n, S), torch.ones(n, A, dtype=torch.bool), torch.ones(n))
+                    stored += n
+                go_on = rows[~robot_done]
+                wait_state[go_on], wait_head[go_on] = state[~robot_done], head[~robot_done]
+                wait_action[go_on], wait_reward[go_on] = chosen[~robot_done], robot_reward[~robot_done]
+                waiting[go_on] = True
             for e in info["final"].nonzero().flatten().tolist():
                 returns.append(float(info["episode_return"][e]))
                 episodes += 1

@@ -28,6 +28,17 @@ def test_the_python_dqn_learns_to_beat_random(vae, tmp_path):
     assert summary["episodes"] == 12 * 16 and summary["evaluation"]["python_dqn"] > summary["evaluation"]["random"]
 
 
+def test_the_python_dqn_learns_with_robots_deciding_in_turn(vae, tmp_path):
+    """configs/team.yaml: robots decide in turn, each state holding the claims of the robots before it."""
+    out = tmp_path / "dqn_team"
+    run_example("dqn.py", "--config", ROOT / "configs" / "team.yaml", "--vae", vae, "--rounds", 12,
+                "--epsilon-steps", 3000, "--eval-episodes", 60, "--baselines", "random", "--seed", 1, "--out", out)
+    evaluation = json.load(open(out / "eval" / "evaluation.json"))
+    assert evaluation["decide_in_turn"] == ["camera", "lidar", "proximity"]
+    diff = evaluation["paired"]["policies"]["random"]["team_return"]
+    assert diff["ci95"][0] > 0, f"python_dqn − random: {diff}"
+
+
 def test_the_exported_policy_decides_as_the_cpp_evaluation(trained, tmp_path):
     stdout = run_example("play_policy.py", "--run", trained, "--episodes", 30, "--out", tmp_path / "pp")
     assert "differ on 0 of 30 episodes" in stdout and "30 episodes, 0 differ" in stdout
