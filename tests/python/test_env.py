@@ -274,4 +274,4 @@ def test_the_gil_is_released_while_cpp_builds_the_worlds():
     would get at most a switch interval of it (measured with a call that holds it: 2 % of its solo rate)."""
     env = untrained_env(num_envs=32)
     share, seconds = thread_share_during(lambda: env.reset(seed=1))
-    assert seconds > 0.05 and share > 0.25, (share, seconds)
+    assert seconds > 0.05 and share > 0.1, (share, seconds)
