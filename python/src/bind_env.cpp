@@ -93,13 +93,12 @@ double native_joint_steps(envs::PerceivedEnv& env, int64_t steps, uint64_t& firs
 }  // namespace
 
 VectorEnv::VectorEnv(std::shared_ptr<const trainers::TrainedRun> run, int num_envs, uint64_t seed, bool autoreset,
-                     bool belief_gains, bool has_classifier)
+                     bool belief_gains)
     : run_(std::move(run)),
       env_(run_->make_env(num_envs)),
       seed_(seed),
       autoreset_(autoreset),
       belief_gains_(belief_gains),
-      has_classifier_(has_classifier),
       episode_(num_envs, 0),
       pending_(num_envs, false),
       episode_seed_(num_envs, 0) {}
@@ -178,7 +177,7 @@ torch::Tensor VectorEnv::final_classes(int e) const {
   const int N = env_.num_objects();
   const auto belief = env_.class_log_belief(e);
   if (belief.defined()) return belief.argmax(1).to(torch::kLong);
-  if (has_classifier_) return run_->classifier.predict(env_.mu(e)).to(torch::kLong);
+  if (run_->classifier.means().defined()) return run_->classifier.predict(env_.mu(e)).to(torch::kLong);
   return torch::full({N}, -1, torch::kLong);
 }
 
@@ -300,19 +299,17 @@ namespace {
 // The M²VAE of `vae` (a checkpoint's path, with the class belief fit on its pretraining data, or an m2as.M2VAE) and
 // `config` as the run an environment is made of.
 std::shared_ptr<trainers::TrainedRun> run_of(const py::object& config, const py::object& vae,
-                                             const std::vector<std::string>& sets, bool& has_classifier) {
+                                             const std::vector<std::string>& sets) {
   auto cfg = rl_config_of(config, sets);
   if (py::isinstance<PyM2VAE>(vae)) {
     auto run = std::make_shared<trainers::TrainedRun>();
     run->config = cfg;
     run->vae = vae.cast<PyM2VAE&>().vae;
-    has_classifier = false;
     return run;
   }
   if (!py::isinstance<py::str>(vae) && !py::hasattr(vae, "__fspath__"))
     throw Error("PerceivedEnv: vae must be an M2VAE checkpoint's path or an m2as.M2VAE");
   const auto path = py::module_::import("os").attr("fspath")(vae).cast<std::string>();
-  has_classifier = true;
   py::gil_scoped_release release;
   return std::make_shared<trainers::TrainedRun>(trainers::untrained_run(cfg, path));
 }
@@ -331,11 +328,10 @@ void bind_env(py::module_& m) {
       .def(py::init([](const py::object& config, const py::object& vae, int num_envs, std::optional<uint64_t> seed,
                        const std::vector<std::string>& sets, bool autoreset, bool belief_gains) {
              if (num_envs < 1) throw Error(fmt::format("PerceivedEnv: num_envs must be at least 1, not {}", num_envs));
-             bool has_classifier = false;
-             auto run = run_of(config, vae, sets, has_classifier);
+             auto run = run_of(config, vae, sets);
              const uint64_t s = seed.value_or(run->config.seed);
              py::gil_scoped_release release;
-             return std::make_shared<VectorEnv>(run, num_envs, s, autoreset, belief_gains, has_classifier);
+             return std::make_shared<VectorEnv>(run, num_envs, s, autoreset, belief_gains);
            }),
            py::arg("config"), py::arg("vae"), py::arg("num_envs") = 16, py::arg("seed") = py::none(),
            py::arg("sets") = std::vector<std::string>{}, py::arg("autoreset") = true, py::arg("belief_gains") = false)
@@ -348,7 +344,7 @@ void bind_env(py::module_& m) {
             const auto ck = trainers::RLCheckpoint::read(checkpoint);
             auto run = std::make_shared<trainers::TrainedRun>(ck.restore(sets));
             const uint64_t s = seed.value_or(run->config.seed);
-            return std::make_shared<VectorEnv>(run, num_envs, s, autoreset, belief_gains, true);
+            return std::make_shared<VectorEnv>(run, num_envs, s, autoreset, belief_gains);
           },
           py::arg("checkpoint"), py::arg("num_envs") = 16, py::arg("seed") = py::none(),
           py::arg("sets") = std::vector<std::string>{}, py::arg("autoreset") = true, py::arg("belief_gains") = false)

@@ -257,15 +257,8 @@ void bind_policies(py::module_& m) {
   m.def(
       "_policy",
       [](const std::string& name, std::shared_ptr<VectorEnv> env, std::optional<uint64_t> seed) {
-        const auto& run = env->run();
-        const auto& cfg = run.config;
-        auto context = agents::PolicyContext()
-                           .seed(seed.value_or(cfg.seed))
-                           .threshold(cfg.evaluate.mia_threshold())
-                           .travel_cost(cfg.env.travel_cost())
-                           .reward_scale(cfg.env.reward_scale())
-                           .lookahead_depth(cfg.evaluate.lookahead_depth());
-        if (run.agent) context.network(run.agent->online());
+        auto context = env->run().policy_context();
+        if (seed) context.seed(*seed);
         return PyPolicy{env, agents::make_policy(name, context)};
       },
       py::arg("name"), py::arg("env"), py::arg("seed") = py::none());

@@ -30,7 +30,7 @@ struct PyWorld {
 class VectorEnv {
  public:
   VectorEnv(std::shared_ptr<const trainers::TrainedRun> run, int num_envs, uint64_t seed, bool autoreset,
-            bool belief_gains, bool has_classifier);
+            bool belief_gains);
   /// (obs, info) of every world's first episode (from `seed` or options["first_episode"]).
   py::tuple reset(std::optional<uint64_t> seed, const py::object& options);
   /// (obs, team reward [E], terminated [E], truncated [E], info) of one joint action.
@@ -64,7 +64,7 @@ class VectorEnv {
   std::shared_ptr<const trainers::TrainedRun> run_;
   envs::PerceivedEnv env_;
   uint64_t seed_ = 0, first_episode_ = 0;
-  bool block_ = false, autoreset_ = true, belief_gains_ = false, has_classifier_ = false, started_ = false;
+  bool block_ = false, autoreset_ = true, belief_gains_ = false, started_ = false;
   std::vector<int64_t> episode_;        // per world: episodes begun since the last seeding
   std::vector<bool> pending_;           // per world: its episode ended in the last step (autoreset in the next)
   std::vector<uint64_t> episode_seed_;  // per world: the seed of its current episode

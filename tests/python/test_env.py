@@ -140,18 +140,21 @@ def test_bad_actions_raise_a_clear_error_and_leave_the_worlds_as_they_were():
         env.step(torch.zeros(5, dtype=torch.long))
     with pytest.raises(m2as.Error, match="step: actions must be integers"):
         env.step(torch.zeros(6))
-    # A robot that has seen its nearest PoI: after one step every robot's candidates are others, so steer one row
-    # onto a masked-out action if there is one, and always onto an action beyond A.
     obs, *_ = env.step(sweep(obs))
     twin.step(sweep(twin.reset(seed=4)[0]))
-    invalid = ((~obs["mask"]) & obs["active"][:, None]).nonzero()
-    if len(invalid):
-        row, action = invalid[0].tolist()
-        bad = sweep(obs)
-        bad[row] = action
-        with pytest.raises(m2as.Error, match=rf"step: action {action} of row {row} \(world {row // 3}, robot "
-                                             rf"{row % 3} of modality \w+\) is not valid"):
-            env.step(bad)
+    # An action the mask forbids: in a world of 3 PoIs the 4th candidate slot (action 3) is always padding.
+    small = m2as.PerceivedEnv({"seed": 3, "world": {"objects": {"count": 3}}}, m2as.M2VAE(SPEC, seed=0), num_envs=2)
+    small_obs, _ = small.reset(seed=4)
+    assert not small_obs["mask"][:, 3].any()
+    bad = sweep(small_obs)
+    bad[4] = 3
+    with pytest.raises(m2as.Error, match=r"step: action 3 of row 4 \(world 1, robot 1 of modality lidar\) is not "
+                                         r"valid \(valid: 0, 1, 2, 4; 4 is NOP\)"):
+        small.step(bad)
+    small_twin = m2as.PerceivedEnv({"seed": 3, "world": {"objects": {"count": 3}}}, m2as.M2VAE(SPEC, seed=0),
+                                   num_envs=2)
+    small_twin.reset(seed=4)
+    assert torch.equal(small.step(sweep(small_obs))[1], small_twin.step(sweep(small_obs))[1])
     bad = sweep(obs)
     bad[obs["active"].nonzero()[0]] = 9
     with pytest.raises(m2as.Error, match="step: action 9 of row .* is not valid .*4 is NOP"):

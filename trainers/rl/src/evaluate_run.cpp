@@ -71,13 +71,7 @@ std::string evaluate_into(const TrainedRun& run, const EvaluatedSource& source,
                           const std::vector<std::string>& sets, const std::string& reference) {
   const auto& cfg = run.config;
   torch::set_num_threads(cfg.threads);
-  const auto context = agents::PolicyContext()
-                           .network(run.agent ? run.agent->online() : torch_modules::MultiHeadDQN(nullptr))
-                           .seed(cfg.seed)
-                           .threshold(cfg.evaluate.mia_threshold())
-                           .travel_cost(cfg.env.travel_cost())
-                           .reward_scale(cfg.env.reward_scale())
-                           .lookahead_depth(cfg.evaluate.lookahead_depth());
+  const auto context = run.policy_context();
   std::vector<std::unique_ptr<agents::Policy>> made;
   for (const auto& name : policies) made.push_back(agents::make_policy(name, context));
   std::vector<agents::Policy*> playing;

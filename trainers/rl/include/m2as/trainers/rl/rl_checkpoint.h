@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "m2as/agents/dqn_agent.h"
+#include "m2as/agents/policy_registry.h"
 #include "m2as/agents/replay.h"
 #include "m2as/envs/perceived/perceived_env.h"
 #include "m2as/torch_modules/m2vae.h"
@@ -35,6 +36,17 @@ struct TrainedRun {
   int64_t round = 0;
   /// E worlds of the run's perceived environment (its M²VAE and class belief).
   envs::PerceivedEnv make_env(int num_envs) const { return make_perceived_env(config, vae, belief, num_envs); }
+  /// What the registry's policies are made with for this run (agents/policy_registry.h): its network (none without an
+  /// agent), seed, NOP threshold, λ_d, reward scale and look-ahead depth.
+  agents::PolicyContext policy_context() const {
+    return agents::PolicyContext()
+        .network(agent ? agent->online() : torch_modules::MultiHeadDQN(nullptr))
+        .seed(config.seed)
+        .threshold(config.evaluate.mia_threshold())
+        .travel_cost(config.env.travel_cost())
+        .reward_scale(config.env.reward_scale())
+        .lookahead_depth(config.evaluate.lookahead_depth());
+  }
 };
 
 /// What a checkpoint holds besides the run. Example: `RLCheckpointSave().round(12).replay(&replay)`.
